@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(flashcov VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: coverage on city meshes is a hot loop.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(FLASHCOV_WERROR "Treat warnings in flashcov's own code as errors" OFF)
+option(FLASHCOV_BUILD_TESTS "Build the unit tests" ON)
+option(FLASHCOV_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+option(FLASHCOV_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Warnings for our own targets only (dependencies' headers are SYSTEM).
+add_library(flashcov_warnings INTERFACE)
+target_compile_options(flashcov_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       -Wnon-virtual-dtor -Wconversion-null $<$<BOOL:${FLASHCOV_WERROR}>:-Werror>)
+
+if(FLASHCOV_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(embree 3 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(TBB REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(yaml-cpp REQUIRED)
+
+add_subdirectory(sensors)
+add_subdirectory(occlusion)
+add_subdirectory(engine)
+add_subdirectory(apps)
+
+if(FLASHCOV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

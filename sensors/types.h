@@ -1,0 +1,34 @@
+// Eigen aliases, named component indices and physical constants shared by every layer.
+// SPEC "Units": metres, seconds and radians everywhere inside the code.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace flashcov {
+
+template <class T>
+using Vec3T = Eigen::Matrix<T, 3, 1>;
+template <class T>
+using Mat3T = Eigen::Matrix<T, 3, 3>;
+using Vec3 = Vec3T<double>;
+using Mat3 = Mat3T<double>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+// Pose components q = [x, y, z, eta, omega, gamma] (SPEC §1, eq. 7).
+enum PoseIndex : int { kX = 0, kY = 1, kZ = 2, kEta = 3, kOmega = 4, kGamma = 5 };
+inline constexpr const char* kPoseComponentNames[6] = {"x", "y", "z", "eta", "omega", "gamma"};
+
+inline constexpr double kSpeedOfLight = 299'792'458.0;  // m/s, SPEC §2 (not the paper's 3e8)
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+inline constexpr double kPi = std::numbers::pi;
+inline constexpr double kFloatEpsilon = 1.0 / (1 << 23);  // 2^-23, SPEC §5 self-occlusion margin
+
+inline constexpr double DegToRad(double deg) { return deg * (kPi / 180.0); }
+inline constexpr double RadToDeg(double rad) { return rad * (180.0 / kPi); }
+inline constexpr double NsToSeconds(double ns) { return ns * 1e-9; }
+
+}  // namespace flashcov

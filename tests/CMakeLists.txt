@@ -1,0 +1,19 @@
+# Unit tests mirror the modules (gtest_discover_tests).
+include(GoogleTest)
+set(FLASHCOV_TEST_SOURCES
+  test_model.cc
+  test_measure.cc
+  test_mesh_io.cc
+  test_scene.cc
+  test_occlusion.cc
+  test_evaluator.cc
+  test_cli.cc
+)
+add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES})
+target_link_libraries(flashcov_tests PRIVATE flashcov::engine GTest::gtest_main flashcov_warnings)
+target_compile_definitions(flashcov_tests PRIVATE
+  FLASHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  FLASHCOV_BINARY="$<TARGET_FILE:flashcov>"
+  FLASHCOV_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+add_dependencies(flashcov_tests flashcov)
+gtest_discover_tests(flashcov_tests DISCOVERY_TIMEOUT 60)
