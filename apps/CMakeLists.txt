@@ -1,3 +1,10 @@
 # The flashcov command line.
-add_executable(flashcov main.cc)
+add_executable(flashcov
+  main.cc
+  cli.cc
+  run_info.cc
+  cmd_scene.cc
+  cmd_evaluate.cc
+)
+target_compile_definitions(flashcov PRIVATE FLASHCOV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(flashcov PRIVATE flashcov::engine flashcov_warnings)

@@ -6,6 +6,9 @@ add_library(flashcov_engine
   task_points.cc
   evaluator.cc
   output.cc
+  json.cc
+  sha256.cc
+  session.cc
 )
 add_library(flashcov::engine ALIAS flashcov_engine)
 target_include_directories(flashcov_engine PUBLIC ${PROJECT_SOURCE_DIR})

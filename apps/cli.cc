@@ -1,0 +1,112 @@
+#include "apps/cli.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+
+namespace flashcov::cli {
+
+Args::Args(const std::string& command, int argc, char** argv, std::set<std::string> with_value,
+           std::set<std::string> flags)
+    : command_(command) {
+  with_value.insert("--threads");
+  flags.insert("--help");
+  flags.insert("-h");
+  flags.insert("--quiet");
+  command_line_ = "flashcov " + command;
+  for (int i = 0; i < argc; ++i) command_line_ += std::string(" ") + argv[i];
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.rfind("--", 0) == 0 || a == "-h") {
+      std::string value;
+      const auto eq = a.find('=');
+      bool inline_value = false;
+      if (eq != std::string::npos) {
+        value = a.substr(eq + 1);
+        a = a.substr(0, eq);
+        inline_value = true;
+      }
+      if (a == "-h") a = "--help";
+      if (with_value.count(a)) {
+        if (!inline_value) {
+          if (i + 1 >= argc) throw UsageError("flashcov " + command + ": " + a + " needs a value");
+          value = argv[++i];
+        }
+        values_[a] = value;
+      } else if (flags.count(a)) {
+        if (inline_value) throw UsageError("flashcov " + command + ": " + a + " takes no value");
+        values_[a] = "";
+      } else {
+        throw UsageError("flashcov " + command + ": unknown option '" + a + "' (see --help)");
+      }
+    } else {
+      positional_.push_back(a);
+    }
+  }
+  if (Has("--threads")) {
+    const long long t = Integer("--threads");
+    if (t < 1 || t > 1024) throw UsageError("flashcov " + command + ": --threads must be in [1, 1024]");
+    threads_ = static_cast<int>(t);
+  }
+}
+
+std::optional<std::string> Args::Maybe(const std::string& opt) const {
+  auto it = values_.find(opt);
+  if (it == values_.end()) return std::nullopt;
+  return it->second;
+}
+
+double Args::Number(const std::string& opt) const {
+  const std::string v = Get(opt);
+  double x = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size() || !std::isfinite(x))
+    throw UsageError("flashcov " + command_ + ": " + opt + " expects a number, got '" + v + "'");
+  return x;
+}
+
+long long Args::Integer(const std::string& opt) const {
+  const std::string v = Get(opt);
+  long long x = 0;
+  const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
+  if (r.ec != std::errc() || r.ptr != v.data() + v.size())
+    throw UsageError("flashcov " + command_ + ": " + opt + " expects an integer, got '" + v + "'");
+  return x;
+}
+
+std::string Args::One(const char* what) const {
+  if (positional_.size() != 1)
+    throw UsageError("flashcov " + command_ + ": expected one " + what + " (see --help)");
+  return positional_[0];
+}
+
+Progress::Progress(std::string label, bool quiet)
+    : label_(std::move(label)), enabled_(!quiet && ::isatty(2)) {}
+
+Progress::~Progress() { Done(); }
+
+void Progress::Update(double fraction, const std::string& extra) {
+  if (!enabled_) return;
+  const int permille = static_cast<int>(std::lround(std::clamp(fraction, 0.0, 1.0) * 1000));
+  if (permille == last_permille_ && extra.empty()) return;
+  last_permille_ = permille;
+  constexpr int kWidth = 30;
+  const int fill = permille * kWidth / 1000;
+  std::string bar(static_cast<std::size_t>(fill), '#');
+  bar.append(static_cast<std::size_t>(kWidth - fill), '.');
+  std::fprintf(stderr, "\r%s [%s] %5.1f%% %s", label_.c_str(), bar.c_str(), permille / 10.0,
+               extra.c_str());
+  std::fflush(stderr);
+  open_ = true;
+}
+
+void Progress::Done() {
+  if (enabled_ && open_) {
+    std::fprintf(stderr, "\n");
+    open_ = false;
+  }
+}
+
+}  // namespace flashcov::cli

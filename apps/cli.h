@@ -1,0 +1,64 @@
+// Command-line plumbing shared by the subcommands: option parsing, the progress bar, and the
+// mapping of errors to exit statuses (CONTRACT: 0 success, 2 bad usage or input, 1 otherwise).
+#pragma once
+
+#include <cstdio>
+#include <map>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace flashcov::cli {
+
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Parsed arguments of one subcommand. Every subcommand takes --help, --threads N, --quiet.
+class Args {
+ public:
+  // `with_value`: options taking a value; `flags`: options without. Throws UsageError.
+  Args(const std::string& command, int argc, char** argv, std::set<std::string> with_value,
+       std::set<std::string> flags);
+
+  bool Has(const std::string& opt) const { return values_.count(opt) > 0; }
+  std::string Get(const std::string& opt) const { return values_.at(opt); }
+  std::optional<std::string> Maybe(const std::string& opt) const;
+  double Number(const std::string& opt) const;
+  long long Integer(const std::string& opt) const;
+  const std::vector<std::string>& positional() const { return positional_; }
+  // The single positional argument (the scene file); UsageError otherwise.
+  std::string One(const char* what) const;
+
+  int threads() const { return threads_; }
+  bool quiet() const { return Has("--quiet"); }
+  bool help() const { return Has("--help"); }
+  const std::string& command_line() const { return command_line_; }
+
+ private:
+  std::string command_;
+  std::map<std::string, std::string> values_;
+  std::vector<std::string> positional_;
+  int threads_ = 0;
+  std::string command_line_;
+};
+
+// A progress bar on stderr, shown only on a terminal and without --quiet.
+class Progress {
+ public:
+  Progress(std::string label, bool quiet);
+  ~Progress();
+  void Update(double fraction, const std::string& extra = "");
+  void Done();
+
+ private:
+  std::string label_;
+  bool enabled_;
+  int last_permille_ = -1;
+  bool open_ = false;
+};
+
+}  // namespace flashcov::cli

@@ -1,0 +1,110 @@
+// flashcov evaluate.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "apps/run_info.h"
+#include "engine/atomic_file.h"
+#include "engine/output.h"
+#include "engine/parallel.h"
+#include "engine/session.h"
+#include "sensors/error.h"
+
+namespace flashcov::cli {
+
+namespace {
+
+constexpr const char* kHelp =
+    "usage: flashcov evaluate SCENE.yaml --out DIR [--gradient] [--per-point FILE.csv]\n"
+    "                         [--no-occlusion] [--heatmap-field F] [--threads N] [--quiet]\n"
+    "Coverage of the scene's sensors (SPEC §5-6). Writes DIR/report.json (results, identical\n"
+    "for any thread count), DIR/run.json (timings, version, the resolved scene) and\n"
+    "DIR/coverage.ply (task-point triangles coloured by coverage); --per-point writes one CSV\n"
+    "row per task point; --gradient adds dH/dq of each sensor to report.json.";
+
+}  // namespace
+
+int Evaluate(int argc, char** argv) {
+  Args args("evaluate", argc, argv, {"--out", "--per-point", "--heatmap-field"},
+            {"--gradient", "--no-occlusion"});
+  if (args.help()) {
+    std::puts(kHelp);
+    return 0;
+  }
+  if (!args.Has("--out")) throw UsageError("flashcov evaluate: --out DIR is required");
+  const std::filesystem::path out_dir = args.Get("--out");
+  const std::string scene_file = args.One("scene file");
+  ThreadLimit limit(args.threads());
+
+  SessionOptions so;
+  so.threads = args.threads();
+  {
+    // Occlusion decides whether a BVH is needed.
+    SceneLoadOptions lo;
+    so.need_rays = true;
+  }
+  auto t_start = std::chrono::steady_clock::now();
+  std::unique_ptr<Session> s;
+  {
+    Scene scene = LoadScene(scene_file, so.load);
+    if (args.Has("--heatmap-field")) {
+      const std::string f = args.Get("--heatmap-field");
+      bool found = false;
+      for (HeatmapField v : {HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
+                             HeatmapField::kSensor, HeatmapField::kReason})
+        if (f == HeatmapFieldName(v)) scene.heatmap.field = v, found = true;
+      if (!found)
+        throw UsageError("flashcov evaluate: --heatmap-field expects coverage, covered, k, sensor or reason");
+    }
+    so.need_rays = scene.app.occlusion_enabled && !args.Has("--no-occlusion");
+    s = OpenSession(std::move(scene), so);
+  }
+  s->load_s += 0;
+  for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  EnsureWritableDir(out_dir);
+
+  const Evaluator evaluator = s->MakeEvaluator();
+  const std::vector<PlacedSensor> placed = PlaceSensors(s->scene.sensors, s->world);
+  EvaluateOptions eo;
+  eo.occlusion = s->scene.app.occlusion_enabled && !args.Has("--no-occlusion");
+  Progress progress("evaluate", args.quiet());
+  eo.progress = [&](double f) { progress.Update(f); };
+  auto t0 = std::chrono::steady_clock::now();
+  const Evaluation ev = evaluator.Evaluate(placed, eo);
+  const double evaluate_s = SecondsSince(t0);
+  progress.Done();
+
+  std::vector<Vec6> gradient;
+  double gradient_s = 0;
+  if (args.Has("--gradient")) {
+    t0 = std::chrono::steady_clock::now();
+    gradient = evaluator.Gradient(placed, ev.points);
+    gradient_s = SecondsSince(t0);
+  }
+
+  t0 = std::chrono::steady_clock::now();
+  OutputSet out(out_dir);
+  out.Add("report.json", ReportJson(s->scene, s->world, s->scene.sensors, ev, gradient));
+  out.Add("coverage.ply", CoveragePly(s->world, ev));
+  if (args.Has("--per-point")) out.Add(std::filesystem::absolute(args.Get("--per-point")), PerPointCsv(s->world, ev));
+  RunTimings timings{s->load_s, s->bvh_s, evaluate_s, gradient_s, SecondsSince(t0)};
+  out.Add("run.json", RunJson(args, scene_file, s->scene, timings));
+  out.Commit();
+
+  if (!args.quiet()) {
+    std::printf(
+        "H = %.6g (H_normalized %.4f) over %zu task points, %.6g m²; covered %.2f%% of the area "
+        "(%.6g m²) by %zu sensors; %llu rays cast in %.3f s (load %.3f s, BVH %.3f s).\n"
+        "outputs in %s\n",
+        ev.H, ev.H_normalized, s->world.points.size(), ev.total_area, 100 * ev.covered_fraction,
+        ev.covered_area, s->scene.sensors.size(), static_cast<unsigned long long>(ev.rays_cast),
+        evaluate_s, s->load_s, s->bvh_s, std::filesystem::absolute(out_dir).c_str());
+  }
+  (void)t_start;
+  return 0;
+}
+
+}  // namespace flashcov::cli

@@ -1,0 +1,92 @@
+// flashcov validate / flashcov model.
+#include <cstdio>
+#include <iostream>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "engine/json.h"
+#include "engine/parallel.h"
+#include "engine/session.h"
+
+namespace flashcov::cli {
+
+int Validate(int argc, char** argv) {
+  Args args("validate", argc, argv, {}, {});
+  if (args.help()) {
+    std::puts(
+        "usage: flashcov validate SCENE.yaml [--threads N] [--quiet]\n"
+        "Parses the scene, loads its meshes and checks every rule of SPEC; prints the models\n"
+        "with their derived ranges, the sensors, triangles, task points and skipped triangles.\n"
+        "Exit status 0 when valid, 2 with a one-line error otherwise.");
+    return 0;
+  }
+  ThreadLimit limit(args.threads());
+  SessionOptions so;
+  so.need_rays = false;
+  so.load.allow_no_sensors = true;
+  const auto s = OpenSession(args.One("scene file"), so);
+  for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  const Scene& sc = s->scene;
+  std::printf("scene %s: valid\n", sc.FileName().c_str());
+  for (std::size_t i = 0; i < sc.models.size(); ++i) {
+    const DerivedRanges& d = sc.ranges[i];
+    std::printf("  model %s: R_c = %.4f m, z_min = %.4f m, z_max = %.4f m, O_c = [%g, %g, %g]\n",
+                sc.models[i].name.c_str(), d.R_c, d.z_min, d.z_max, d.center.x(), d.center.y(),
+                d.center.z());
+  }
+  std::printf("  sensors: %zu\n", sc.sensors.size());
+  for (std::size_t i = 0; i < sc.sensors.size(); ++i) {
+    const auto& p = sc.sensors[i].pose;
+    std::printf("    %zu: %s at [%g, %g, %g], rotation_deg [%g, %g, %g]\n", i,
+                sc.sensors[i].model.c_str(), p.position.x(), p.position.y(), p.position.z(),
+                RadToDeg(p.euler.x()), RadToDeg(p.euler.y()), RadToDeg(p.euler.z()));
+  }
+  std::printf("  triangles: %zu (%zu skipped as degenerate)\n", s->world.input_triangles,
+              s->world.skipped_triangles);
+  std::printf("  task points: %zu\n", s->world.points.size());
+  return 0;
+}
+
+int Model(int argc, char** argv) {
+  Args args("model", argc, argv, {"--depth"}, {});
+  if (args.help()) {
+    std::puts(
+        "usage: flashcov model SCENE.yaml [--depth Z]\n"
+        "Prints, as JSON keyed by model name, the derived intrinsics of SPEC §2: R_c, z_min,\n"
+        "z_max, z_h, z_v, center, and with --depth Z (m) the lateral resolutions R_h, R_v at Z.\n"
+        "An infinite value is null. Meshes are not loaded.");
+    return 0;
+  }
+  std::optional<double> depth;
+  if (args.Has("--depth")) {
+    depth = args.Number("--depth");
+    if (*depth <= 0) throw UsageError("flashcov model: --depth must be positive");
+  }
+  SceneLoadOptions lo;
+  lo.allow_no_sensors = true;
+  const Scene sc = LoadScene(args.One("scene file"), lo);
+  JsonWriter w;
+  w.BeginObject();
+  for (std::size_t i = 0; i < sc.models.size(); ++i) {
+    const SensorModel& m = sc.models[i];
+    const DerivedRanges& d = sc.ranges[i];
+    w.Key(m.name).BeginObject();
+    w.Key("R_c").Number(d.R_c);
+    w.Key("z_min").Number(d.z_min);
+    w.Key("z_max").Number(d.z_max);
+    w.Key("z_h").NumberOrNull(d.z_h);
+    w.Key("z_v").NumberOrNull(d.z_v);
+    w.Key("center").NumberArray(d.center.data(), 3);
+    if (depth) {
+      w.Key("depth").Number(*depth);
+      w.Key("R_h").Number(LateralResolutionH(m.receiver_fov_azimuth, m.width_px, *depth));
+      w.Key("R_v").Number(LateralResolutionV(m.receiver_fov_elevation, m.height_px, *depth));
+    }
+    w.EndObject();
+  }
+  w.EndObject();
+  std::fputs(w.str().c_str(), stdout);
+  return 0;
+}
+
+}  // namespace flashcov::cli

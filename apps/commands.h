@@ -1,0 +1,10 @@
+// The subcommands of `flashcov` (CONTRACT "Command line"). Each returns the exit status.
+#pragma once
+
+namespace flashcov::cli {
+
+int Validate(int argc, char** argv);
+int Model(int argc, char** argv);
+int Evaluate(int argc, char** argv);
+
+}  // namespace flashcov::cli

@@ -1,0 +1,61 @@
+// flashcov: ray-traced coverage of flash LiDAR sensor networks.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "sensors/error.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: flashcov <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  validate SCENE.yaml                 check a scene and its meshes, print a summary\n"
+    "  model SCENE.yaml [--depth Z]        derived intrinsics of each sensor model (JSON)\n"
+    "  evaluate SCENE.yaml --out DIR       coverage of the scene's sensors\n"
+    "\n"
+    "every command takes --help, --threads N and --quiet.\n";
+
+struct Command {
+  const char* name;
+  int (*run)(int, char**);
+};
+
+constexpr Command kCommands[] = {
+    {"validate", flashcov::cli::Validate},
+    {"model", flashcov::cli::Model},
+    {"evaluate", flashcov::cli::Evaluate},
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  for (const Command& c : kCommands) {
+    if (std::strcmp(argv[1], c.name) != 0) continue;
+    try {
+      return c.run(argc - 2, argv + 2);
+    } catch (const flashcov::cli::UsageError& e) {
+      std::fprintf(stderr, "%s\n", e.what());
+      return 2;
+    } catch (const flashcov::InputError& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      return 2;
+    } catch (const std::bad_alloc&) {
+      std::fprintf(stderr, "error: out of memory\n");
+      return 1;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "internal error: %s\n", e.what());
+      return 1;
+    }
+  }
+  std::fprintf(stderr, "flashcov: unknown command '%s'\n%s", argv[1], kUsage);
+  return 2;
+}

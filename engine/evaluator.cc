@@ -1,0 +1,442 @@
+#include "engine/evaluator.h"
+
+#include <tbb/enumerable_thread_specific.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numeric>
+
+#include "engine/parallel.h"
+#include "sensors/error.h"
+
+namespace flashcov {
+
+namespace {
+
+constexpr std::size_t kBlockSize = 1024;  // task points per block (fixed: determinism)
+
+// Per-pair ray state inside a block.
+enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
+
+Reason ReasonFromConstraint(Constraint c) {
+  switch (c) {
+    case Constraint::kNear: return Reason::kTooNear;
+    case Constraint::kFar: return Reason::kTooFar;
+    case Constraint::kCone: return Reason::kOutsideBeam;
+    default: return Reason::kOutsideFov;
+  }
+}
+
+// A sensor with everything the hot loop needs precomputed.
+struct SensorRuntime {
+  const SensorGeometry* geometry;
+  SensorFrameT<double> frame;
+  Vec3 emitter_origin;  // r_s + R b
+  bool has_baseline;
+};
+
+std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<PlacedSensor>& sensors) {
+  std::vector<SensorRuntime> rt;
+  rt.reserve(sensors.size());
+  for (const PlacedSensor& s : sensors) {
+    SensorRuntime r;
+    r.geometry = &scene.geometry[s.model];
+    r.frame = MakeSensorFrame<double>(s.pose);
+    const Vec3& b = scene.models[s.model].emitter_baseline;
+    r.emitter_origin = r.frame.position + r.frame.world_from_sensor * b;
+    r.has_baseline = b.squaredNorm() > 0;
+    rt.push_back(r);
+  }
+  return rt;
+}
+
+// Partial sums of one block, reduced in block order.
+struct BlockSums {
+  double H = 0, total = 0, weighted = 0, covered = 0;
+  std::array<double, kReasonCount> reasons{};
+  std::vector<double> k_hist;       // n + 1
+  std::vector<double> per_sensor;   // 3 per sensor: covered, cell area, cell H
+  std::uint64_t rays = 0;
+};
+
+// Scratch of one thread for one block.
+struct Scratch {
+  std::vector<double> g, gamma, psi, ds;   // B × S
+  std::vector<std::uint8_t> exit, state;   // B × S
+  std::vector<std::uint16_t> cand;         // B × S candidate sensors, by decreasing C
+  std::vector<std::uint16_t> ncand, cursor;
+  std::vector<std::int32_t> best;
+  std::vector<std::uint32_t> request;      // pair index p * S + i
+  std::vector<std::uint32_t> request_sorted;
+  std::vector<std::uint32_t> bucket;
+  std::vector<Segment> segments;
+  std::vector<std::uint32_t> segment_pair;
+  std::vector<std::uint8_t> occluded;
+  void Resize(std::size_t b, std::size_t s) {
+    const std::size_t n = b * s;
+    g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
+    exit.resize(n), state.resize(n), cand.resize(n);
+    ncand.resize(b), cursor.resize(b), best.resize(b);
+    bucket.resize(s + 1);
+  }
+};
+
+}  // namespace
+
+const char* ReasonName(Reason r) {
+  static const char* const kNames[kReasonCount] = {"covered", "occluded", "view_angle", "too_near",
+                                                   "too_far", "outside_fov", "outside_beam"};
+  return kNames[static_cast<int>(r)];
+}
+
+std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, const World& world) {
+  std::vector<PlacedSensor> out;
+  out.reserve(sensors.size());
+  for (const SensorSpec& s : sensors) {
+    PlacedSensor p;
+    p.model = s.model_index;
+    p.pose.position = world.ToLocal(s.pose.position);
+    p.pose.euler = s.pose.euler;
+    out.push_back(p);
+  }
+  return out;
+}
+
+bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
+                           double segment_margin, double max_abs_coord, Segment& out) {
+  const Vec3 d = target - origin;
+  const double length = d.norm();
+  if (!(length > 0)) return false;
+  const Vec3 dir = d / length;
+  // SPEC §5 self-occlusion margin: relative term and a float32 term for grazing rays.
+  const double cos_theta = std::abs(dir.dot(normal));
+  const double margin = std::max(segment_margin * length,
+                                 32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, 0.05));
+  const double tfar = length - margin;
+  if (!(tfar > 0)) return false;
+  for (int k = 0; k < 3; ++k) {
+    out.org[k] = static_cast<float>(origin[k]);
+    out.dir[k] = static_cast<float>(dir[k]);
+  }
+  out.tfar = static_cast<float>(tfar);
+  return true;
+}
+
+Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays)
+    : scene_(scene), world_(world), rays_(rays) {}
+
+Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
+                               const EvaluateOptions& options) const {
+  const TaskPoints& tp = world_.points;
+  const std::size_t n_points = tp.size();
+  const std::size_t n_sensors = sensors.size();
+  FLASHCOV_CHECK_LT(n_sensors, std::size_t{65535});
+  const bool occlusion = options.occlusion && rays_ != nullptr;
+  const bool emitter_rays = occlusion && scene_.app.occlusion_emitter;
+  const double floor = scene_.app.coverage_floor;
+  const double margin = scene_.app.segment_margin;
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+
+  Evaluation ev;
+  PointResults& pr = ev.points;
+  pr.coverage.assign(n_points, 0.0);
+  pr.best.assign(n_points, -1);
+  pr.k.assign(n_points, 0);
+  pr.gamma.assign(n_points, std::nan(""));
+  pr.psi.assign(n_points, std::nan(""));
+  pr.reason.assign(n_points, 0);
+
+  const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
+  std::vector<BlockSums> sums(n_blocks);
+  tbb::enumerable_thread_specific<Scratch> scratch_tls;
+  std::atomic<std::size_t> blocks_done{0};
+  std::mutex record_mutex;
+
+  auto run_block = [&](std::size_t blk) {
+    Scratch& sc = scratch_tls.local();
+    const std::size_t p0 = blk * kBlockSize;
+    const std::size_t nb = std::min(kBlockSize, n_points - p0);
+    const std::size_t S = n_sensors;
+    sc.Resize(nb, S);
+    BlockSums& bs = sums[blk];
+    bs.k_hist.assign(S + 1, 0.0);
+    bs.per_sensor.assign(3 * S, 0.0);
+
+    // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every pair (SPEC §4).
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t t = p0 + p;
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+      std::uint16_t nc = 0;
+      for (std::size_t i = 0; i < S; ++i) {
+        const PointMeasure m = MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n);
+        const std::size_t q = p * S + i;
+        sc.g[q] = m.coverage;
+        sc.gamma[q] = m.gamma;
+        sc.psi[q] = m.psi;
+        sc.ds[q] = m.distance;
+        sc.exit[q] = static_cast<std::uint8_t>(m.exit);
+        sc.state[q] = kUnknown;
+        // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
+        // geometrically covered pair, which always gets its ray.
+        if ((m.coverage > 0 && m.coverage >= floor) || GeometricallyCovered(m.gamma, m.psi))
+          sc.cand[p * S + nc++] = static_cast<std::uint16_t>(i);
+      }
+      // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index).
+      std::uint16_t* cb = &sc.cand[p * S];
+      const double* gp = &sc.g[p * S];
+      std::sort(cb, cb + nc, [gp](std::uint16_t a, std::uint16_t b) {
+        return gp[a] > gp[b] || (gp[a] == gp[b] && a < b);
+      });
+      sc.ncand[p] = nc;
+      sc.cursor[p] = 0;
+      sc.best[p] = -1;
+    }
+
+    // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
+    //    candidate of every point whose best so far was hidden.
+    if (occlusion) {
+      sc.request.clear();
+      for (std::size_t p = 0; p < nb; ++p) {
+        for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
+          const std::size_t q = p * S + sc.cand[p * S + r];
+          if (r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
+            sc.state[q] = kPending;
+            sc.request.push_back(static_cast<std::uint32_t>(q));
+          }
+        }
+      }
+      while (!sc.request.empty()) {
+        // Group the round's rays by sensor (coherent origins), points in order within.
+        std::fill(sc.bucket.begin(), sc.bucket.end(), 0u);
+        for (std::uint32_t q : sc.request) ++sc.bucket[q % S + 1];
+        for (std::size_t i = 0; i < S; ++i) sc.bucket[i + 1] += sc.bucket[i];
+        sc.request_sorted.resize(sc.request.size());
+        for (std::uint32_t q : sc.request) sc.request_sorted[sc.bucket[q % S]++] = q;
+        sc.segments.clear();
+        sc.segment_pair.clear();
+        for (std::uint32_t q : sc.request_sorted) {
+          const std::size_t p = q / S, i = q % S, t = p0 + p;
+          const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+          const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+          Segment seg;
+          if (MakeVisibilitySegment(rt[i].frame.position, c, n, margin, world_.max_abs_coord, seg)) {
+            sc.segments.push_back(seg);
+            sc.segment_pair.push_back(q);
+          }
+          if (emitter_rays && rt[i].has_baseline &&
+              MakeVisibilitySegment(rt[i].emitter_origin, c, n, margin, world_.max_abs_coord, seg)) {
+            sc.segments.push_back(seg);
+            sc.segment_pair.push_back(q);
+          }
+          sc.state[q] = kVisible;  // until a segment says otherwise
+        }
+        sc.occluded.resize(sc.segments.size());
+        rays_->Occluded(sc.segments.data(), sc.segments.size(), sc.occluded.data());
+        bs.rays += sc.segments.size();
+        if (options.record_segments) {
+          std::lock_guard<std::mutex> lock(record_mutex);
+          options.record_segments->insert(options.record_segments->end(), sc.segments.begin(),
+                                          sc.segments.end());
+        }
+        for (std::size_t s = 0; s < sc.segments.size(); ++s)
+          if (sc.occluded[s]) sc.state[sc.segment_pair[s]] = kHidden;
+
+        sc.request.clear();
+        for (std::size_t p = 0; p < nb; ++p) {
+          if (sc.best[p] >= 0) continue;
+          std::uint16_t& cur = sc.cursor[p];
+          while (cur < sc.ncand[p]) {
+            const std::size_t q = p * S + sc.cand[p * S + cur];
+            if (sc.state[q] == kVisible) {
+              sc.best[p] = sc.cand[p * S + cur];
+              break;
+            }
+            if (sc.state[q] == kUnknown) {
+              sc.state[q] = kPending;
+              sc.request.push_back(static_cast<std::uint32_t>(q));
+              break;
+            }
+            if (sc.state[q] == kPending) break;
+            ++cur;  // hidden: the next candidate
+          }
+        }
+      }
+    } else {
+      for (std::size_t p = 0; p < nb; ++p) {
+        for (std::size_t i = 0; i < S; ++i) sc.state[p * S + i] = kVisible;
+        if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * S];
+      }
+    }
+
+    // 3. Per point results and block sums, in point order.
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t t = p0 + p;
+      const double area = tp.area[t], phi = tp.phi[t];
+      int k = 0;
+      for (std::size_t i = 0; i < S; ++i) {
+        const std::size_t q = p * S + i;
+        if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
+          ++k;
+          bs.per_sensor[3 * i] += area;
+        }
+      }
+      const std::int32_t b = sc.best[p];
+      Reason reason = Reason::kCovered;
+      if (k == 0) {
+        // SPEC §5: the nearest sensor by d_s (visibility ignored, ties to the lower index).
+        std::size_t j = 0;
+        for (std::size_t i = 1; i < S; ++i)
+          if (sc.ds[p * S + i] < sc.ds[p * S + j]) j = i;
+        const std::size_t q = p * S + j;
+        if (S == 0 || !std::isfinite(sc.ds[q])) reason = Reason::kViewAngle;
+        else if (sc.gamma[q] <= 1 && sc.psi[q] <= 1) reason = Reason::kOccluded;
+        else if (sc.gamma[q] <= 1) reason = Reason::kViewAngle;
+        else reason = ReasonFromConstraint(static_cast<Constraint>(sc.exit[q]));
+      }
+      pr.k[t] = static_cast<std::uint16_t>(k);
+      pr.reason[t] = static_cast<std::uint8_t>(reason);
+      pr.best[t] = b;
+      double cov = 0;
+      if (b >= 0) {
+        const std::size_t q = p * S + static_cast<std::size_t>(b);
+        cov = sc.g[q];
+        pr.gamma[t] = sc.gamma[q];
+        pr.psi[t] = sc.psi[q];
+        bs.per_sensor[3 * b + 1] += area;
+        bs.per_sensor[3 * b + 2] += area * phi * cov;
+      }
+      pr.coverage[t] = cov;
+      bs.H += area * phi * cov;  // eq. 29/31
+      bs.total += area;
+      bs.weighted += area * phi;
+      if (k > 0) bs.covered += area;
+      bs.k_hist[static_cast<std::size_t>(k)] += area;
+      bs.reasons[static_cast<int>(reason)] += area;
+    }
+    const std::size_t done = ++blocks_done;
+    (void)done;
+  };
+
+  if (options.progress) {
+    // Progress in slices, so the callback runs on this thread between parallel slices.
+    const std::size_t slice = std::max<std::size_t>(1, n_blocks / 50);
+    for (std::size_t b0 = 0; b0 < n_blocks; b0 += slice) {
+      const std::size_t b1 = std::min(n_blocks, b0 + slice);
+      ParallelForBlocks(b1 - b0, [&](std::size_t b) { run_block(b0 + b); });
+      options.progress(static_cast<double>(b1) / static_cast<double>(n_blocks));
+    }
+  } else {
+    ParallelForBlocks(n_blocks, run_block);
+  }
+
+  // Fixed-order reduction over blocks.
+  ev.k_histogram.assign(n_sensors + 1, 0.0);
+  ev.sensors.assign(n_sensors, SensorSummary{});
+  for (const BlockSums& bs : sums) {
+    ev.H += bs.H;
+    ev.total_area += bs.total;
+    ev.weighted_area += bs.weighted;
+    ev.covered_area += bs.covered;
+    ev.rays_cast += bs.rays;
+    for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
+    for (std::size_t k = 0; k <= n_sensors; ++k) ev.k_histogram[k] += bs.k_hist[k];
+    for (std::size_t i = 0; i < n_sensors; ++i) {
+      ev.sensors[i].covered_area += bs.per_sensor[3 * i];
+      ev.sensors[i].cell_area += bs.per_sensor[3 * i + 1];
+      ev.sensors[i].cell_H += bs.per_sensor[3 * i + 2];
+    }
+  }
+  ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
+  ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
+  ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
+  return ev;
+}
+
+double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const {
+  const TaskPoints& tp = world_.points;
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  std::vector<double> partial(n_blocks, 0.0);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
+    double acc = 0;
+    for (std::size_t t = p0; t < p1; ++t) {
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+      for (const SensorRuntime& s : rt) acc += MeasurePoint<double>(*s.geometry, s.frame, c, n).coverage;
+    }
+    partial[blk] = acc;
+  });
+  return std::accumulate(partial.begin(), partial.end(), 0.0);
+}
+
+namespace {
+
+// A pose whose six components carry unit derivatives (forward mode, SPEC §6).
+PoseT<Dual6> DualPose(const Pose& p) {
+  PoseT<Dual6> d;
+  for (int k = 0; k < 3; ++k) {
+    d.position[k] = Dual6(p.position[k], 6, k);
+    d.euler[k] = Dual6(p.euler[k], 6, 3 + k);
+  }
+  return d;
+}
+
+}  // namespace
+
+std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
+                                      const PointResults& frozen) const {
+  const TaskPoints& tp = world_.points;
+  const std::size_t S = sensors.size();
+  std::vector<SensorFrameT<Dual6>> frames;
+  frames.reserve(S);
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<Dual6>(DualPose(s.pose)));
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  std::vector<std::vector<Vec6>> partial(n_blocks);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    std::vector<Vec6>& acc = partial[blk];
+    acc.assign(S, Vec6::Zero());
+    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
+    for (std::size_t t = p0; t < p1; ++t) {
+      const std::int32_t i = frozen.best[t];
+      if (i < 0) continue;
+      // Δ of the owner at the frozen configuration (the paper's split into V_i¹ and V_i²).
+      const double delta = Delta(frozen.gamma[t], frozen.psi[t]);
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+      const auto m = MeasurePoint<Dual6>(scene_.geometry[sensors[i].model], frames[i], c, n, &delta);
+      // ∂C/∂q = −μ C ∂d_s/∂q, carried by AutoDiff through exp (eq. 28, 40).
+      acc[i] += tp.area[t] * tp.phi[t] * m.coverage.derivatives();
+    }
+  });
+  std::vector<Vec6> grad(S, Vec6::Zero());
+  for (const auto& acc : partial)
+    for (std::size_t i = 0; i < S; ++i) grad[i] += acc[i];
+  return grad;
+}
+
+double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors, const PointResults& frozen) const {
+  const TaskPoints& tp = world_.points;
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  std::vector<double> partial(n_blocks, 0.0);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
+    double acc = 0;
+    for (std::size_t t = p0; t < p1; ++t) {
+      const std::int32_t i = frozen.best[t];
+      if (i < 0) continue;
+      const double delta = Delta(frozen.gamma[t], frozen.psi[t]);
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+      acc += tp.area[t] * tp.phi[t] *
+             MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n, &delta).coverage;
+    }
+    partial[blk] = acc;
+  });
+  return std::accumulate(partial.begin(), partial.end(), 0.0);
+}
+
+}  // namespace flashcov

@@ -1,0 +1,105 @@
+// Coverage evaluation (SPEC §5-6): the geometric measure of every (task point, sensor) pair in
+// a tight loop, then visibility rays only where they decide something — for max_i C_i the
+// sensors in decreasing C until the first visible one (pairs below the coverage floor need
+// none), and every geometrically covered pair (for k and the per-sensor covered sets).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "engine/scene.h"
+#include "engine/task_points.h"
+#include "occlusion/occlusion.h"
+
+namespace flashcov {
+
+// SPEC §5 "Reason", in report order.
+enum class Reason : std::uint8_t {
+  kCovered = 0,
+  kOccluded,
+  kViewAngle,
+  kTooNear,
+  kTooFar,
+  kOutsideFov,
+  kOutsideBeam,
+};
+inline constexpr int kReasonCount = 7;
+const char* ReasonName(Reason r);
+
+// A sensor as the evaluator sees it: its model and its pose in the local (re-centred) frame.
+struct PlacedSensor {
+  int model = 0;
+  Pose pose;  // local frame
+};
+
+// Converts the scene's sensors (file coordinates) to the local frame of `world`.
+std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, const World& world);
+
+struct PointResults {
+  std::vector<double> coverage;     // max_i C_i (eq. 28, 29)
+  std::vector<std::int32_t> best;   // Voronoi cell (eq. 30), −1 for none
+  std::vector<std::uint16_t> k;     // sensors covering the point
+  std::vector<double> gamma, psi;   // Γ, Ψ of the best sensor (NaN for none)
+  std::vector<std::uint8_t> reason;  // Reason
+};
+
+struct SensorSummary {
+  double covered_area = 0;  // area this sensor covers (V = 1, Γ ≤ 1, Ψ ≤ 1)
+  double cell_area = 0;     // area of its Voronoi cell
+  double cell_H = 0;        // Σ over its cell of A φ C
+};
+
+struct Evaluation {
+  PointResults points;
+  double H = 0, H_normalized = 0, total_area = 0, weighted_area = 0;
+  double covered_area = 0, covered_fraction = 0;
+  std::vector<double> k_histogram;               // area with k = 0 … n
+  std::array<double, kReasonCount> area_by_reason{};
+  std::vector<SensorSummary> sensors;
+  std::uint64_t rays_cast = 0;
+  std::uint64_t pairs = 0;  // (task point, sensor) pairs measured
+};
+
+struct EvaluateOptions {
+  bool occlusion = true;  // false: V = 1 (--no-occlusion)
+  // Called with the fraction done (0 … 1) from the calling thread's loop; may be empty.
+  std::function<void(double)> progress;
+  // When set, every segment cast is appended here in cast order (the benchmark's replay).
+  std::vector<Segment>* record_segments = nullptr;
+};
+
+class Evaluator {
+ public:
+  // `rays` may be null when occlusion is off.
+  Evaluator(const Scene& scene, const World& world, const RayScene* rays);
+
+  Evaluation Evaluate(const std::vector<PlacedSensor>& sensors, const EvaluateOptions& options) const;
+
+  // The geometric pass alone (no rays, no reductions beyond a checksum): for the benchmark.
+  double GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const;
+
+  // eq. 40: ∂H/∂q_i for every sensor, over its cell, with V, cells and Δ of `frozen` held
+  // fixed (SPEC §6), per metre and per radian.
+  std::vector<Vec6> Gradient(const std::vector<PlacedSensor>& sensors,
+                             const PointResults& frozen) const;
+  // H with V, cells and Δ frozen from `frozen` (the quantity the gradient differentiates).
+  double FrozenH(const std::vector<PlacedSensor>& sensors, const PointResults& frozen) const;
+
+  const World& world() const { return world_; }
+  const Scene& scene() const { return scene_; }
+
+ private:
+  const Scene& scene_;
+  const World& world_;
+  const RayScene* rays_;
+};
+
+// SPEC §5: the visibility segment from `origin` to the task point at `target` (normal n),
+// stopped short by max(m L, 32 ε R / max(cos θ, 0.05)). Returns false when the segment is
+// empty after the margin (nothing can lie between).
+bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
+                           double segment_margin, double max_abs_coord, Segment& out);
+
+}  // namespace flashcov

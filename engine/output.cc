@@ -1,0 +1,170 @@
+#include "engine/output.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "engine/json.h"
+
+namespace flashcov {
+
+std::string ReportJson(const Scene& scene, const World& world, const std::vector<SensorSpec>& sensors,
+                       const Evaluation& ev, const std::vector<Vec6>& gradient) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("H").Number(ev.H);
+  w.Key("H_normalized").Number(ev.H_normalized);
+  w.Key("total_area").Number(ev.total_area);
+  w.Key("weighted_area").Number(ev.weighted_area);
+  w.Key("covered_area").Number(ev.covered_area);
+  w.Key("covered_fraction").Number(ev.covered_fraction);
+  w.Key("k_histogram").NumberArray(ev.k_histogram.data(), ev.k_histogram.size());
+  w.Key("area_by_reason").BeginObject();
+  for (int r = 0; r < kReasonCount; ++r)
+    w.Key(ReasonName(static_cast<Reason>(r))).Number(ev.area_by_reason[r]);
+  w.EndObject();
+  w.Key("task_points").Int(static_cast<long long>(world.points.size()));
+  w.Key("skipped_triangles").Int(static_cast<long long>(world.skipped_triangles));
+  w.Key("rays_cast").Int(static_cast<long long>(ev.rays_cast));
+  w.Key("sensors").BeginArray();
+  for (std::size_t i = 0; i < sensors.size(); ++i) {
+    const SensorSpec& s = sensors[i];
+    const SensorSummary& sum = ev.sensors[i];
+    w.BeginObject();
+    w.Key("index").Int(static_cast<long long>(i));
+    w.Key("model").String(s.model);
+    w.Key("position").NumberArray(s.pose.position.data(), 3);
+    const Vec3 deg = s.pose.euler * (180.0 / kPi);
+    w.Key("rotation_deg").NumberArray(deg.data(), 3);
+    w.Key("covered_area").Number(sum.covered_area);
+    w.Key("cell_area").Number(sum.cell_area);
+    w.Key("cell_H").Number(sum.cell_H);
+    if (!gradient.empty()) w.Key("gradient").NumberArray(gradient[i].data(), 6);
+    w.EndObject();
+  }
+  w.EndArray();
+  (void)scene;
+  w.EndObject();
+  return w.str();
+}
+
+namespace {
+
+// %.9g-style formatting without locale: 9+ significant digits (CONTRACT).
+void AppendG(std::string& out, double x) {
+  char buf[40];
+  const int n = std::snprintf(buf, sizeof buf, "%.10g", x);
+  out.append(buf, static_cast<std::size_t>(n));
+}
+
+}  // namespace
+
+std::string PerPointCsv(const World& world, const Evaluation& ev) {
+  const TaskPoints& tp = world.points;
+  std::string out = "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n";
+  out.reserve(out.size() + tp.size() * 160);
+  for (std::size_t t = 0; t < tp.size(); ++t) {
+    out += std::to_string(t);
+    const Vec3 c = world.ToFile(tp.Centroid(t));
+    // Centroids at city coordinates need more digits than 10 to keep millimetres.
+    for (int k = 0; k < 3; ++k) {
+      char buf[40];
+      const int n = std::snprintf(buf, sizeof buf, ",%.15g", c[k]);
+      out.append(buf, static_cast<std::size_t>(n));
+    }
+    for (double v : {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.phi[t], ev.points.coverage[t]}) {
+      out += ',';
+      AppendG(out, v);
+    }
+    out += ',';
+    out += std::to_string(ev.points.best[t]);
+    out += ',';
+    out += std::to_string(ev.points.k[t]);
+    out += ',';
+    if (ev.points.best[t] >= 0) AppendG(out, ev.points.gamma[t]);
+    out += ',';
+    if (ev.points.best[t] >= 0) {
+      if (std::isfinite(ev.points.psi[t])) AppendG(out, ev.points.psi[t]);
+      else out += "inf";
+    }
+    out += ',';
+    out += ReasonName(static_cast<Reason>(ev.points.reason[t]));
+    out += '\n';
+  }
+  return out;
+}
+
+void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
+  // A viridis-like ramp by five anchors (dark blue → teal → green → yellow).
+  static const double kAnchors[5][3] = {
+      {68, 1, 84}, {59, 82, 139}, {33, 145, 140}, {94, 201, 98}, {253, 231, 37}};
+  double s = hi > lo ? (value - lo) / (hi - lo) : 1.0;
+  s = std::clamp(s, 0.0, 1.0) * 4.0;
+  const int i = std::min(3, static_cast<int>(s));
+  const double f = s - i;
+  for (int k = 0; k < 3; ++k)
+    rgb[k] = static_cast<unsigned char>(std::lround(kAnchors[i][k] * (1 - f) + kAnchors[i + 1][k] * f));
+}
+
+std::string CoveragePly(const World& world, const Evaluation& ev) {
+  const TaskPoints& tp = world.points;
+  const std::size_t n = tp.size();
+  double lo = kInf, hi = -kInf;
+  for (std::size_t t = 0; t < n; ++t)
+    if (ev.points.best[t] >= 0) lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
+  std::string head =
+      "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: file coordinates, "
+      "one face per task point\nelement vertex " +
+      std::to_string(3 * n) +
+      "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\n"
+      "property uchar green\nproperty uchar blue\nproperty float coverage\nproperty ushort k\n"
+      "property int best_sensor\nelement face " +
+      std::to_string(n) +
+      "\nproperty list uchar int vertex_indices\nproperty float coverage\nproperty ushort k\n"
+      "property int best_sensor\nend_header\n";
+  constexpr std::size_t kVertexBytes = 3 * 8 + 3 + 4 + 2 + 4;
+  constexpr std::size_t kFaceBytes = 1 + 3 * 4 + 4 + 2 + 4;
+  std::string out = head;
+  const std::size_t base = out.size();
+  out.resize(base + n * (3 * kVertexBytes + kFaceBytes));
+  char* v = out.data() + base;
+  char* f = v + n * 3 * kVertexBytes;
+  auto put = [](char*& dst, const void* src, std::size_t bytes) {
+    std::memcpy(dst, src, bytes);
+    dst += bytes;
+  };
+  for (std::size_t t = 0; t < n; ++t) {
+    Vec3 corner[3];
+    if (!tp.corners.empty()) {
+      for (int k = 0; k < 3; ++k) corner[k] = Vec3(tp.corners[9 * t + 3 * k], tp.corners[9 * t + 3 * k + 1], tp.corners[9 * t + 3 * k + 2]);
+    } else {
+      const std::uint32_t tri = tp.triangle[t];
+      for (int k = 0; k < 3; ++k) corner[k] = world.LocalVertex(world.triangles[3 * tri + k]);
+    }
+    unsigned char rgb[3] = {150, 150, 150};
+    if (ev.points.best[t] >= 0 && ev.points.k[t] > 0) CoverageColour(ev.points.coverage[t], lo, hi, rgb);
+    else if (ev.points.best[t] >= 0) rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
+    const float cov = static_cast<float>(ev.points.coverage[t]);
+    const std::uint16_t k = ev.points.k[t];
+    const std::int32_t best = ev.points.best[t];
+    for (int c = 0; c < 3; ++c) {
+      const Vec3 p = world.ToFile(corner[c]);
+      put(v, p.data(), 24);
+      put(v, rgb, 3);
+      put(v, &cov, 4);
+      put(v, &k, 2);
+      put(v, &best, 4);
+    }
+    const unsigned char three = 3;
+    put(f, &three, 1);
+    for (int c = 0; c < 3; ++c) {
+      const std::int32_t idx = static_cast<std::int32_t>(3 * t + c);
+      put(f, &idx, 4);
+    }
+    put(f, &cov, 4);
+    put(f, &k, 2);
+    put(f, &best, 4);
+  }
+  return out;
+}
+
+}  // namespace flashcov

@@ -1,0 +1,122 @@
+// The scene file of CONTRACT.md, parsed with yaml-cpp into value types (SI units inside).
+// Every key of CONTRACT's table is known here with its default; an unknown key, a wrong type
+// or an out-of-range value is an InputError naming the file, the key path and the problem.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sensors/measure.h"
+#include "sensors/model.h"
+
+namespace flashcov {
+
+enum class UpAxis { kZ, kY };
+
+struct Box {
+  Vec3 min = Vec3::Zero();
+  Vec3 max = Vec3::Zero();
+  bool Contains(const Vec3& p) const {
+    return (p.array() >= min.array()).all() && (p.array() <= max.array()).all();
+  }
+};
+
+struct RelevanceBox {
+  Box box;     // file coordinates (m)
+  double phi;  // φ ∈ [0, 1], eq. 29
+};
+
+struct SensorSpec {
+  std::string model;
+  int model_index = -1;     // into Scene::models
+  Pose pose;                // file (world) coordinates, radians
+  std::optional<Box> bounds;  // own workspace bounds (wins over optimize.bounds)
+  std::array<bool, 6> fixed{};  // pose components that never move (kX ... kGamma)
+};
+
+struct RandomInit {
+  std::uint64_t seed = 1;
+  int count = 0;
+  std::string model;
+  Box box;
+  Vec3 rotation = Vec3::Zero();  // rad
+  double jitter = 0;             // rad
+};
+
+struct OptimizeOptions {
+  double duration = 90;  // s
+  double dt = 0.1;       // s
+  double k_x = 0.5;
+  double k_phi = 1e-5;
+  double max_linear_speed = 0.05;    // m/s
+  double max_angular_speed = 0.005;  // rad/s
+  std::optional<Box> bounds;
+  std::optional<double> stop_window;  // s
+  double stop_rel_tol = 1e-4;
+  int visibility_refresh_steps = 1;
+  std::optional<RandomInit> random_init;
+  std::optional<std::filesystem::path> candidates;  // resolved path
+  std::string candidates_entry;                     // as written
+  double target_covered_fraction = 0.95;
+  std::optional<int> max_sensors;
+  bool refine = false;
+};
+
+enum class HeatmapField { kCoverage, kCovered, kK, kSensor, kReason };
+
+struct HeatmapOptions {
+  double resolution = 0;  // m per pixel; 0 = auto (longest side 2048 px)
+  HeatmapField field = HeatmapField::kCoverage;
+};
+
+struct Scene {
+  std::filesystem::path file;                     // the scene file as given
+  std::vector<std::filesystem::path> meshes;      // resolved mesh paths
+  std::vector<std::string> mesh_entries;          // as written in the file
+  UpAxis up_axis = UpAxis::kZ;
+  double scale = 1.0;
+  std::optional<Vec3> origin;  // absent = auto (bounding box centre)
+  double max_edge = 0;         // m; 0 = no subdivision
+  std::vector<RelevanceBox> relevance;
+  std::vector<SensorModel> models;     // in file order
+  std::vector<DerivedRanges> ranges;   // per model
+  std::vector<SensorGeometry> geometry;  // per model
+  Application app;
+  std::vector<SensorSpec> sensors;
+  OptimizeOptions optimize;
+  HeatmapOptions heatmap;
+
+  int ModelIndex(const std::string& name) const;
+  std::string FileName() const { return file.string(); }
+};
+
+struct SceneLoadOptions {
+  bool allow_no_sensors = false;  // optimize with random_init or candidates (CONTRACT)
+};
+
+// Parses and validates a scene file. Mesh files must exist; they are read later (LoadWorld).
+Scene LoadScene(const std::filesystem::path& file, const SceneLoadOptions& options = {});
+// The same from YAML text (fuzzing, tests); relative paths resolve from `base_dir`.
+Scene ParseScene(const std::string& yaml_text, const std::filesystem::path& file_label,
+                 const std::filesystem::path& base_dir, const SceneLoadOptions& options = {},
+                 bool check_mesh_files = true);
+
+// Parses a candidates file (a `sensors:` list, CONTRACT) against the scene's models.
+std::vector<SensorSpec> LoadCandidates(const std::filesystem::path& file, const Scene& scene);
+
+// World rotation of a look_at pose (CONTRACT "look_at"): columns x, y, z of the sensor frame.
+Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll);
+
+const char* HeatmapFieldName(HeatmapField f);
+
+// The scene with every default filled in, as JSON (run.json "resolved") or as a complete
+// scene YAML (optimized.yaml), with numbers at 17 significant digits.
+std::string ResolvedSceneJson(const Scene& scene);
+std::string SceneYaml(const Scene& scene, const std::vector<SensorSpec>& sensors,
+                      const std::filesystem::path& out_dir);
+
+}  // namespace flashcov

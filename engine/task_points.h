@@ -1,0 +1,66 @@
+// The world: meshes re-centred in double precision, the float triangle arrays handed to the
+// ray backend, and the task points of SPEC §5 in structure-of-arrays form.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/mesh_io.h"
+#include "engine/scene.h"
+
+namespace flashcov {
+
+// Task points (SPEC §5, paper Section III-B): one per kept triangle, or one per leaf of the
+// max_edge subdivision. Local (re-centred) coordinates, double precision.
+struct TaskPoints {
+  std::vector<double> cx, cy, cz;  // centroid
+  std::vector<double> nx, ny, nz;  // unit normal from the winding (right-hand rule)
+  std::vector<double> area;        // A_t (m²)
+  std::vector<double> phi;         // relevance φ_t, eq. 29
+  std::vector<std::uint32_t> triangle;  // the kept (BVH) triangle this point lies on
+  // With max_edge: the corners of each leaf (9 doubles per point); empty otherwise, where a
+  // point's triangle is its BVH triangle.
+  std::vector<double> corners;
+
+  std::size_t size() const { return area.size(); }
+  Vec3 Centroid(std::size_t i) const { return {cx[i], cy[i], cz[i]}; }
+  Vec3 Normal(std::size_t i) const { return {nx[i], ny[i], nz[i]}; }
+};
+
+struct World {
+  Vec3 origin = Vec3::Zero();            // file coordinates of the local frame's origin
+  std::vector<double> vertices;          // local coordinates, double (x, y, z per vertex)
+  std::vector<float> vertices_f;         // the same as float32, for the BVH
+  std::vector<std::uint32_t> triangles;  // kept triangles (3 indices each), BVH primitives
+  std::vector<std::uint32_t> point_begin;  // first task point of each kept triangle (+ end)
+  TaskPoints points;
+  std::size_t input_triangles = 0;
+  std::size_t skipped_triangles = 0;  // zero area in double, or a non-finite coordinate
+  double max_abs_coord = 0;           // R of SPEC §5's self-occlusion margin
+  Vec3 bounds_min = Vec3::Zero(), bounds_max = Vec3::Zero();  // local, of kept triangles
+  std::vector<std::string> warnings;
+
+  std::size_t TriangleCount() const { return triangles.size() / 3; }
+  Vec3 LocalVertex(std::uint32_t v) const {
+    return {vertices[3 * v], vertices[3 * v + 1], vertices[3 * v + 2]};
+  }
+  Vec3 ToLocal(const Vec3& file_coords) const { return file_coords - origin; }
+  Vec3 ToFile(const Vec3& local) const { return local + origin; }
+};
+
+// Reads the scene's meshes (SPEC §5): up_axis, scale, origin, degenerate counting, the
+// 1e7 m guard, task points with max_edge and relevance.
+World LoadWorld(const Scene& scene);
+// The same from meshes already in memory (tests); `names` label errors.
+World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
+                 const std::vector<std::string>& names);
+
+// SPEC §5: the 1 → 4 split at edge midpoints, children (v0,m01,m20), (m01,v1,m12),
+// (m20,m12,v2), (m01,m12,m20); `leaves` receives 9 doubles per leaf, depth-first.
+void SubdivideTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge,
+                       std::vector<double>& leaves);
+// Number of leaves SubdivideTriangle would make (for the size guard).
+std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge);
+
+}  // namespace flashcov

@@ -1,0 +1,73 @@
+// The ray-casting backend (Embree 3) behind a small interface: no Embree header leaves this
+// folder (STYLE: Open3D's RaycastingScene behind a pimpl). It answers batches; the engine
+// decides how batches are spread over threads. Every call is thread-safe.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace flashcov {
+
+enum class BuildQuality { kLow, kMedium, kHigh };
+
+struct RaySceneOptions {
+  BuildQuality quality = BuildQuality::kMedium;  // Embree's BVH build quality
+  bool robust = true;  // RTC_SCENE_FLAG_ROBUST: watertight edges, no leaks between triangles
+  int threads = 0;     // threads for the BVH build; 0 = all
+};
+
+// A segment from `org` along `dir` (unit length) up to distance `tfar`.
+struct Segment {
+  float org[3];
+  float dir[3];
+  float tfar;
+};
+
+// A ray for first-hit queries (`dir` need not be unit; t is in units of |dir|).
+struct Ray {
+  float org[3];
+  float dir[3];
+  float tfar;
+};
+
+inline constexpr std::uint32_t kNoHit = 0xFFFFFFFFu;
+
+struct Hit {
+  float t = 0;                   // distance along the ray, in units of |dir|
+  std::uint32_t prim = kNoHit;   // triangle index, kNoHit when nothing was hit
+  float u = 0, v = 0;            // barycentrics of the hit (Embree's: p = (1-u-v) v0 + u v1 + v v2)
+  float ng[3] = {0, 0, 0};       // geometric normal (unnormalised, from the winding)
+};
+
+class RayScene {
+ public:
+  // Builds a BVH over `triangle_count` triangles. The buffers are shared, not copied: they
+  // must outlive the RayScene. `vertices` holds 3 floats per vertex (plus one float of
+  // padding readable after the last vertex, as Embree reads 16 bytes).
+  RayScene(const float* vertices, std::size_t vertex_count, const std::uint32_t* triangles,
+           std::size_t triangle_count, const RaySceneOptions& options = {});
+  ~RayScene();
+  RayScene(const RayScene&) = delete;
+  RayScene& operator=(const RayScene&) = delete;
+
+  // occluded[i] = 1 when a triangle meets segment i, else 0. Uses rtcOccluded1M over the
+  // batch (callers order it for coherence).
+  void Occluded(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
+  // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).
+  void OccludedSingle(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
+  // First hit of each ray.
+  void Intersect(const Ray* rays, std::size_t count, Hit* hits) const;
+
+  std::size_t triangle_count() const { return triangle_count_; }
+  // Errors Embree reported through its callback (empty when none).
+  std::string errors() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::size_t triangle_count_ = 0;
+};
+
+}  // namespace flashcov

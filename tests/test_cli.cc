@@ -1,0 +1,222 @@
+// The command line end to end (CONTRACT): outputs, their meaning, determinism, bad input.
+#include <gtest/gtest.h>
+
+#include <regex>
+
+#include "test_util.h"
+
+namespace flashcov {
+namespace {
+namespace fs = std::filesystem;
+
+using test::RunCli;
+
+// A small scene with occlusion and several sensors: ground, a wall and a box building.
+struct CliScene {
+  fs::path dir;
+  fs::path scene;
+  CliScene() {
+    dir = test::TempDir("cliscene");
+    RawMesh m;
+    test::AddGrid(m, 0, 0, 20, 20, 0, 40);
+    test::AddWallX(m, 8, 2, 18, 0, 3);
+    test::AddPlate(m, 12, 12, 15, 15, 4);
+    test::WriteText(dir / "city.obj", test::ObjText(m));
+    scene = dir / "scene.yaml";
+    test::WriteText(scene, R"(scene:
+  mesh: city.obj
+models:
+  wide:
+    receiver_fov_deg: [90, 60]
+    emitter_divergence_deg: [100, 70]
+    pixels: [64, 32]
+    pulse_width_ns: 10
+    nominal_range: 15
+application:
+  acceptable_view_angle_deg: 70
+sensors:
+  - {model: wide, position: [5, 5, 6], rotation_deg: [180, 0, 0]}
+  - {model: wide, position: [14, 8, 7], look_at: [14, 14, 0]}
+  - {model: wide, position: [4, 16, 5], rotation_deg: [200, 10, 30]}
+)");
+  }
+  ~CliScene() { fs::remove_all(dir); }
+};
+
+std::vector<std::vector<std::string>> ReadCsv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::string cell;
+    std::istringstream ls(line);
+    while (std::getline(ls, cell, ',')) cells.push_back(cell);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
+  std::smatch m;
+  if (!std::regex_search(json, m, re)) return std::nan("");
+  return std::stod(m[1]);
+}
+
+TEST(Cli, EvaluateWritesContractFilesWithTheirMeaning) {
+  CliScene s;
+  const fs::path out = s.dir / "out";
+  const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --per-point " +
+                        (out / "points.csv").string() + " --gradient --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* f : {"report.json", "run.json", "coverage.ply", "points.csv"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const std::string report = test::ReadText(out / "report.json");
+  const auto rows = ReadCsv(test::ReadText(out / "points.csv"));
+  ASSERT_GT(rows.size(), 100u);
+  EXPECT_EQ(rows[0].size(), 15u);
+  EXPECT_EQ(rows[0][0], "index");
+  EXPECT_EQ(rows[0][14], "reason");
+  // Sums of the CSV reproduce report.json.
+  double H = 0, covered = 0, total = 0;
+  std::map<std::string, double> by_reason;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    ASSERT_EQ(rows[i].size(), 15u) << i;
+    const double area = std::stod(rows[i][7]), phi = std::stod(rows[i][8]), cov = std::stod(rows[i][9]);
+    H += area * phi * cov;
+    total += area;
+    if (std::stoi(rows[i][11]) > 0) covered += area;
+    by_reason[rows[i][14]] += area;
+    if (rows[i][10] == "-1") {
+      EXPECT_EQ(rows[i][12], "");  // no best sensor: gamma and psi empty
+      EXPECT_EQ(cov, 0.0);
+    }
+    if (std::stoi(rows[i][11]) > 0) {
+      EXPECT_EQ(rows[i][14], "covered");
+    }
+  }
+  EXPECT_NEAR(JsonNumber(report, "H"), H, 1e-6 * H);
+  EXPECT_NEAR(JsonNumber(report, "covered_area"), covered, 1e-6 * covered);
+  EXPECT_NEAR(JsonNumber(report, "total_area"), total, 1e-6 * total);
+  EXPECT_NEAR(JsonNumber(report, "occluded"), by_reason["occluded"], 1e-6 * total);
+  EXPECT_GT(by_reason["occluded"], 0.0);  // the scene has real occlusion
+  EXPECT_GT(by_reason["covered"], 0.0);
+  EXPECT_NE(report.find("\"gradient\": ["), std::string::npos);
+  // run.json names the run; the PLY header is the CONTRACT's.
+  const std::string run = test::ReadText(out / "run.json");
+  for (const char* k : {"version", "command", "scene_sha256", "threads", "timings_s", "resolved"})
+    EXPECT_NE(run.find(std::string("\"") + k + "\""), std::string::npos) << k;
+  const std::string ply = test::ReadText(out / "coverage.ply").substr(0, 800);
+  EXPECT_NE(ply.find("format binary_little_endian 1.0"), std::string::npos);
+  EXPECT_NE(ply.find("property double x"), std::string::npos);
+  EXPECT_NE(ply.find("property float coverage"), std::string::npos);
+  // The shared checker agrees (names, not values); images are the imaging issue's.
+  const fs::path checker = fs::path(FLASHCOV_SHARED_DIR) / "tools/check_outputs.py";
+  if (fs::exists(checker)) {
+    fs::remove(out / "points.csv");
+    const std::string cmd = "python3 " + checker.string() + " " + out.string() +
+                            " --without 'heatmap.png,sensor_*.png,sensors.ply' >/dev/null";
+    EXPECT_EQ(std::system(cmd.c_str()), 0);
+  }
+}
+
+TEST(Cli, ThreadCountDoesNotChangeResults) {
+  CliScene s;
+  std::string reports[3], csvs[3], plys[3];
+  const char* threads[3] = {"1", "2", "4"};
+  for (int i = 0; i < 3; ++i) {
+    const fs::path out = s.dir / ("out" + std::to_string(i));
+    const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --threads " +
+                          threads[i] + " --gradient --quiet --per-point " + (out / "p.csv").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    reports[i] = test::ReadText(out / "report.json");
+    csvs[i] = test::ReadText(out / "p.csv");
+    plys[i] = test::ReadText(out / "coverage.ply");
+  }
+  for (int i = 1; i < 3; ++i) {
+    EXPECT_EQ(reports[0], reports[i]) << "threads " << threads[i];
+    EXPECT_EQ(csvs[0], csvs[i]);
+    EXPECT_EQ(plys[0], plys[i]);
+  }
+}
+
+// Bad input: exit 2, one line on stderr naming the file and the key, no output written.
+void ExpectBadInput(const std::string& args, const std::string& must_name, const fs::path& out = {}) {
+  const auto r = RunCli(args);
+  EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+  EXPECT_EQ(test::CountLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(must_name), std::string::npos) << r.err;
+  if (!out.empty()) {
+    EXPECT_FALSE(fs::exists(out / "report.json")) << args;
+  }
+}
+
+TEST(Cli, BadInputExitsTwoWithOneLine) {
+  CliScene s;
+  const std::string good = test::ReadText(s.scene);
+  auto variant = [&](const std::string& name, const std::string& from, const std::string& to) {
+    std::string t = good;
+    t.replace(t.find(from), from.size(), to);
+    const fs::path p = s.dir / name;
+    test::WriteText(p, t);
+    return p.string();
+  };
+  const fs::path out = s.dir / "bad_out";
+  ExpectBadInput("evaluate " + variant("a.yaml", "nominal_range: 15", "nominal_range: 1") + " --out " + out.string(),
+                 "models.wide", out);
+  ExpectBadInput("evaluate " + variant("b.yaml", "    pixels", "    pixel: 1\n    pixels") + " --out " + out.string(),
+                 "models.wide.pixel", out);
+  ExpectBadInput("evaluate " + variant("c.yaml", "[90, 60]", "[190, 60]") + " --out " + out.string(),
+                 "receiver_fov_deg[0]", out);
+  ExpectBadInput("evaluate " + variant("d.yaml", "[64, 32]", "[0, 32]") + " --out " + out.string(),
+                 "pixels[0]", out);
+  ExpectBadInput("evaluate " + variant("e.yaml", "city.obj", "missing.obj") + " --out " + out.string(),
+                 "scene.mesh", out);
+  ExpectBadInput("evaluate " + variant("f.yaml", "    nominal_range: 15", "    nominal_range: 15\n    center: [0, 0, 30]") +
+                     " --out " + out.string(),
+                 "models.wide.center", out);
+  test::WriteText(s.dir / "garbage.obj", "v 1 2\nf 1 2 3\n");
+  ExpectBadInput("evaluate " + variant("g.yaml", "city.obj", "garbage.obj") + " --out " + out.string(),
+                 "garbage.obj", out);
+  ExpectBadInput("evaluate " + s.scene.string(), "--out");
+  ExpectBadInput("evaluate " + s.scene.string() + " --out " + out.string() + " --bogus", "--bogus");
+  ExpectBadInput("evaluate " + s.scene.string() + " --out /proc/flashcov_cannot_write", "/proc/flashcov_cannot_write");
+  ExpectBadInput("validate " + (s.dir / "nope.yaml").string(), "nope.yaml");
+}
+
+TEST(Cli, FailedRunLeavesExistingOutputIntact) {
+  CliScene s;
+  const fs::path out = s.dir / "out";
+  ASSERT_EQ(RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --quiet").status, 0);
+  const std::string before = test::ReadText(out / "report.json");
+  std::string t = test::ReadText(s.scene);
+  t.replace(t.find("city.obj"), 8, "gone.obj");
+  test::WriteText(s.dir / "broken.yaml", t);
+  EXPECT_EQ(RunCli("evaluate " + (s.dir / "broken.yaml").string() + " --out " + out.string()).status, 2);
+  EXPECT_EQ(test::ReadText(out / "report.json"), before);
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << "leftover " << e.path();
+}
+
+TEST(Cli, ModelPrintsDerivedRanges) {
+  CliScene s;
+  const auto r = RunCli("model " + s.scene.string() + " --depth 1.37");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NEAR(JsonNumber(r.out, "R_c"), 1.49896229, 1e-8);
+  EXPECT_NEAR(JsonNumber(r.out, "z_max"), 15, 0);
+  EXPECT_NE(r.out.find("\"z_h\": null"), std::string::npos);  // no R_d: infinite
+  EXPECT_NEAR(JsonNumber(r.out, "R_h"), 2 * 1.37 * 1.0 / 64, 1e-12);
+}
+
+TEST(Cli, ValidateSummarises) {
+  CliScene s;
+  const auto r = RunCli("validate " + s.scene.string());
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("task points: 3204"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sensors: 3"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace flashcov

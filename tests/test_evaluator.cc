@@ -1,0 +1,241 @@
+// engine/evaluator: closed-form coverage scenes (SPEC §5-6).
+#include <gtest/gtest.h>
+
+#include "engine/evaluator.h"
+#include "engine/scene.h"
+#include "engine/task_points.h"
+#include "test_util.h"
+
+namespace flashcov {
+namespace {
+
+// Pyramid 60° × 40°, z ∈ [R_c, 8] with R_c = c · 10 ns / 2 ≈ 1.499 m, no emitter cone.
+const char* kScene = R"(
+scene:
+  mesh: ground.obj
+  origin: [0, 0, 0]
+models:
+  box:
+    receiver_fov_deg: [60, 40]
+    pixels: [64, 32]
+    pulse_width_ns: 10
+    nominal_range: 8
+EMITTER
+application:
+  acceptable_view_angle_deg: 60
+OCCLUSION
+sensors:
+SENSORS
+)";
+
+std::string Sub(std::string s, const std::string& key, const std::string& value) {
+  return s.replace(s.find(key), key.size(), value);
+}
+
+struct Fixture {
+  Scene scene;
+  World world;
+  std::unique_ptr<RayScene> rays;
+  Evaluation Run(bool occlusion = true) {
+    Evaluator ev(scene, world, rays.get());
+    EvaluateOptions o;
+    o.occlusion = occlusion;
+    return ev.Evaluate(PlaceSensors(scene.sensors, world), o);
+  }
+};
+
+std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
+                              const std::string& emitter = "", const std::string& occlusion = "") {
+  auto f = std::make_unique<Fixture>();
+  std::string t = Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "OCCLUSION", occlusion);
+  f->scene = ParseScene(t, "s.yaml", ".", {}, false);
+  f->world = BuildWorld(f->scene, {mesh}, {"m.obj"});
+  f->rays = std::make_unique<RayScene>(f->world.vertices_f.data(), f->world.vertices.size() / 3,
+                                       f->world.triangles.data(), f->world.TriangleCount());
+  return f;
+}
+
+constexpr double kCell = 0.05;
+RawMesh Ground() {
+  RawMesh m;
+  test::AddGrid(m, -5, -5, 5, 5, 0, static_cast<int>(10 / kCell));
+  return m;
+}
+
+const double kTanA = std::tan(DegToRad(30)), kTanE = std::tan(DegToRad(20));
+
+double AreaWhere(const Fixture& f, const Evaluation& ev, auto pred) {
+  double a = 0;
+  for (std::size_t i = 0; i < f.world.points.size(); ++i)
+    if (pred(i, ev)) a += f.world.points.area[i];
+  return a;
+}
+
+TEST(Evaluate, FootprintOfDownwardSensorOnFlatGround) {
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}", Ground());
+  const Evaluation ev = f->Run();
+  // D_E ∩ {z = 0}: depth 5, so |x| ≤ 5 tan 30°, |y| ≤ 5 tan 20°.
+  const double w = 2 * 5 * kTanA, h = 2 * 5 * kTanE;
+  const double tol = 0.25 * 2 * (w + h) * kCell;  // discretisation along the outline
+  EXPECT_NEAR(ev.covered_area, w * h, tol);
+  EXPECT_NEAR(ev.sensors[0].covered_area, w * h, tol);
+  EXPECT_NEAR(ev.total_area, 100.0, 1e-9);
+  EXPECT_NEAR(ev.covered_fraction, ev.covered_area / 100.0, 1e-12);
+  EXPECT_NEAR(ev.k_histogram[1], ev.covered_area, 1e-12);
+  EXPECT_NEAR(ev.k_histogram[0] + ev.k_histogram[1], 100.0, 1e-9);
+  // Each task point is covered exactly when its centroid lies in the analytic rectangle.
+  for (std::size_t i = 0; i < f->world.points.size(); ++i) {
+    const bool inside = std::abs(f->world.points.cx[i]) <= 5 * kTanA && std::abs(f->world.points.cy[i]) <= 5 * kTanE;
+    EXPECT_EQ(ev.points.k[i] == 1, inside) << i;
+  }
+  // H summed directly: every ground point is visible; C = exp(−μ d_s) with Ψ = 0.
+  double H = 0;
+  const SensorFrameT<double> frame = MakeSensorFrame<double>(f->scene.sensors[0].pose);
+  for (std::size_t i = 0; i < f->world.points.size(); ++i) {
+    const PointMeasure m = MeasurePoint<double>(f->scene.geometry[0], frame, f->world.points.Centroid(i),
+                                                f->world.points.Normal(i));
+    EXPECT_EQ(m.psi, 0.0);
+    H += f->world.points.area[i] * m.coverage;
+  }
+  EXPECT_NEAR(ev.H, H, 1e-9 * H);
+  EXPECT_NEAR(ev.H_normalized, H / 100.0, 1e-12);
+  // Why the rest is not covered: outside the pyramid (no point is too near or too far here).
+  EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kOutsideFov)], 100.0 - ev.covered_area, 1e-9);
+  EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kCovered)], ev.covered_area, 1e-12);
+}
+
+TEST(Evaluate, TooFarAndTooNear) {
+  // At 9 m the ground lies beyond z_max = 8 m; at 1 m it lies inside the blind zone z_min ≈ 1.5 m.
+  auto far = Make("  - {model: box, position: [0, 0, 9], rotation_deg: [180, 0, 0]}", Ground());
+  Evaluation ev = far->Run();
+  EXPECT_EQ(ev.covered_area, 0.0);
+  EXPECT_GT(ev.area_by_reason[static_cast<int>(Reason::kTooFar)], 0.5 * 2 * 8 * kTanA * 2 * 8 * kTanE);
+  EXPECT_GT(ev.H, 0.0);  // C > 0 outside D_E (SPEC §5 note)
+  auto near = Make("  - {model: box, position: [0, 0, 1], rotation_deg: [180, 0, 0]}", Ground());
+  ev = near->Run();
+  EXPECT_EQ(ev.covered_area, 0.0);
+  EXPECT_GT(ev.area_by_reason[static_cast<int>(Reason::kTooNear)], 0.0);
+}
+
+TEST(Evaluate, WallCastsAnalyticShadow) {
+  // A wall x = 1, 0 ≤ z ≤ 2, between the sensor at (0, 0, 5) and the ground: a ray to
+  // (x_g, y, 0) crosses x = 1 at height 5 (1 − 1/x_g), below 2 m for x_g < 5/3.
+  RawMesh m = Ground();
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}", m);
+  const Evaluation ev = f->Run(true);
+  const Evaluation free = f->Run(false);
+  const double w = 2 * 5 * kTanA, h = 2 * 5 * kTanE, shadow = (5.0 / 3 - 1.0) * h;
+  const double tol = 0.25 * 2 * (w + h + 2 * h) * kCell;
+  EXPECT_NEAR(free.covered_area, w * h, tol);  // removing occlusion restores the footprint
+  EXPECT_NEAR(ev.covered_area, w * h - shadow, tol);
+  EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kOccluded)], shadow, tol);
+  EXPECT_GT(ev.rays_cast, 0u);
+  EXPECT_EQ(free.rays_cast, 0u);
+  // Point by point: ground points with 1 < x < 5/3 inside the footprint are occluded.
+  for (std::size_t i = 0; i < f->world.points.size(); ++i) {
+    const auto& p = f->world.points;
+    if (p.nz[i] != 1.0 || std::abs(p.cy[i]) > 5 * kTanE - kCell) continue;
+    if (p.cx[i] > 1 + kCell && p.cx[i] < 5.0 / 3 - kCell) {
+      EXPECT_EQ(ev.points.reason[i], static_cast<int>(Reason::kOccluded)) << p.cx[i];
+    }
+    if (p.cx[i] > 5.0 / 3 + kCell && p.cx[i] < 5 * kTanA - kCell) {
+      EXPECT_EQ(ev.points.k[i], 1) << p.cx[i];
+    }
+  }
+}
+
+TEST(Evaluate, EmitterShadowInBistaticCase) {
+  // Emitter 2 m to +x of the receiver (sensor x = world x for rotation [180, 0, 0]): the wall
+  // also hides ground points with 1/3 < x_g < 1 from the emitter at (2, 0, 5).
+  RawMesh m = Ground();
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  const std::string sensor = "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}";
+  const std::string emitter = "    emitter_baseline: [2, 0, 0]";
+  auto rx_only = Make(sensor, m, emitter);
+  auto both = Make(sensor, m, emitter, "  occlusion: {emitter: true}");
+  const double h = 2 * 5 * kTanE, cell_tol = 0.25 * 4 * h * kCell;
+  const Evaluation a = rx_only->Run(), b = both->Run();
+  EXPECT_NEAR(a.covered_area - b.covered_area, (1.0 - 1.0 / 3) * h, cell_tol);
+  EXPECT_GT(b.rays_cast, a.rays_cast);
+}
+
+TEST(Evaluate, CellsSplitWhereDistancesAreEqual) {
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+                "  - {model: box, position: [2, 0, 5], rotation_deg: [180, 0, 0]}",
+                Ground());
+  const Evaluation ev = f->Run();
+  const auto& p = f->world.points;
+  const auto f0 = MakeSensorFrame<double>(f->scene.sensors[0].pose);
+  const auto f1 = MakeSensorFrame<double>(f->scene.sensors[1].pose);
+  int split_checked = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double d0 = MeasurePoint<double>(f->scene.geometry[0], f0, p.Centroid(i), p.Normal(i)).distance;
+    const double d1 = MeasurePoint<double>(f->scene.geometry[0], f1, p.Centroid(i), p.Normal(i)).distance;
+    // eq. 30: the smaller d_s owns the point; exact ties (where the elevation faces bound Γ for
+    // both sensors) go to the lower index.
+    EXPECT_EQ(ev.points.best[i], d0 <= d1 ? 0 : 1) << p.cx[i] << " " << p.cy[i];
+    // Near the x axis the azimuth faces bound Γ: the cells meet at x = 1.
+    if (std::abs(p.cy[i]) < 0.3 && std::abs(p.cx[i] - 1) > 1e-9 && std::abs(p.cx[i] - 1) < 1.5) {
+      EXPECT_EQ(ev.points.best[i], p.cx[i] < 1 ? 0 : 1) << p.cx[i];
+      ++split_checked;
+    }
+  }
+  EXPECT_GT(split_checked, 100);
+  // The overlap of the footprints has k = 2.
+  const double h = 2 * 5 * kTanE, overlap = (2 * 5 * kTanA - 2) * h;
+  EXPECT_NEAR(ev.k_histogram[2], overlap, 0.25 * 2 * (overlap / h + h) * kCell);
+  EXPECT_NEAR(ev.sensors[0].cell_H + ev.sensors[1].cell_H, ev.H, 1e-9 * ev.H);
+}
+
+TEST(Evaluate, IdenticalSensorsTieToTheLowerIndex) {
+  auto f = Make("  - {model: box, position: [0.3, 0, 5], rotation_deg: [180, 0, 0]}\n"
+                "  - {model: box, position: [0.3, 0, 5], rotation_deg: [180, 0, 0]}",
+                Ground());
+  const Evaluation ev = f->Run();
+  for (std::size_t i = 0; i < f->world.points.size(); ++i)
+    EXPECT_NE(ev.points.best[i], 1);
+  EXPECT_EQ(ev.sensors[1].cell_area, 0.0);
+  EXPECT_NEAR(ev.sensors[0].cell_area, 100.0, 1e-9);
+  EXPECT_EQ(ev.sensors[0].covered_area, ev.sensors[1].covered_area);
+  EXPECT_EQ(ev.k_histogram[1], 0.0);
+  EXPECT_NEAR(ev.k_histogram[2], ev.covered_area, 1e-12);
+}
+
+TEST(Evaluate, ViewAngleReasonAndTwoSided) {
+  // A ground seen from below: faces point away (cos θ_t = −1): Ψ = ∞, C = 0, reason view_angle.
+  auto f = Make("  - {model: box, position: [0, 0, -5], rotation_deg: [0, 0, 0]}", Ground());
+  const Evaluation ev = f->Run();
+  EXPECT_EQ(ev.H, 0.0);
+  EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kViewAngle)], 100.0, 1e-9);
+  // two_sided: the same ground is covered from below like from above.
+  std::string t = Sub(Sub(Sub(kScene, "SENSORS", "  - {model: box, position: [0, 0, -5], rotation_deg: [0, 0, 0]}"),
+                          "EMITTER", ""), "OCCLUSION", "");
+  t = Sub(t, "  origin: [0, 0, 0]\n", "  origin: [0, 0, 0]\n  two_sided: true\n");
+  Fixture g;
+  g.scene = ParseScene(t, "s.yaml", ".", {}, false);
+  g.world = BuildWorld(g.scene, {Ground()}, {"m.obj"});
+  g.rays = std::make_unique<RayScene>(g.world.vertices_f.data(), g.world.vertices.size() / 3,
+                                      g.world.triangles.data(), g.world.TriangleCount());
+  const Evaluation two = g.Run();
+  EXPECT_NEAR(two.covered_area, 2 * 5 * kTanA * 2 * 5 * kTanE, 0.25 * 2 * (5.77 + 3.64) * kCell);
+}
+
+TEST(Evaluate, CoverageFloorSkipsRaysButNotCoveredPairs) {
+  RawMesh m = Ground();
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+                "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+                m);
+  const Evaluation floor_default = f->Run();
+  f->scene.app.coverage_floor = 0;
+  const Evaluation exact = f->Run();
+  f->scene.app.coverage_floor = 0.5;  // a floor above many C values: fewer rays
+  const Evaluation high = f->Run();
+  EXPECT_LE(high.rays_cast, exact.rays_cast);
+  EXPECT_EQ(high.covered_area, exact.covered_area);  // covered pairs always get their ray
+  EXPECT_NEAR(floor_default.H, exact.H, 1e-12 * 100);
+}
+
+}  // namespace
+}  // namespace flashcov

@@ -1,0 +1,99 @@
+// occlusion/: Embree behind RayScene. A wall must hide what is behind it: this fails at once
+// if a ray is left at mask 0 (Debian's Embree is built with ray masks).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "engine/evaluator.h"
+#include "occlusion/occlusion.h"
+
+namespace flashcov {
+namespace {
+
+// A 10 × 10 m wall in the plane x = 5.
+struct Wall {
+  std::vector<float> v = {5, -5, -5, 5, 5, -5, 5, 5, 5, 5, -5, 5, 0};
+  std::vector<std::uint32_t> t = {0, 1, 2, 0, 2, 3};
+};
+
+Segment Seg(Vec3 from, Vec3 to) {
+  Segment s;
+  const Vec3 d = to - from;
+  for (int k = 0; k < 3; ++k) s.org[k] = float(from[k]), s.dir[k] = float(d.normalized()[k]);
+  s.tfar = float(d.norm());
+  return s;
+}
+
+TEST(RayScene, WallHidesWhatIsBehindIt) {
+  Wall w;
+  RayScene rs(w.v.data(), 4, w.t.data(), 2);
+  const Segment segs[] = {Seg({0, 0, 0}, {10, 0, 0}), Seg({0, 0, 0}, {4, 0, 0}),
+                          Seg({0, 0, 0}, {10, 20, 0}), Seg({10, 1, 1}, {0, 1, 1})};
+  std::uint8_t occ[4] = {9, 9, 9, 9};
+  rs.Occluded(segs, 4, occ);
+  EXPECT_EQ(occ[0], 1);  // through the wall
+  EXPECT_EQ(occ[1], 0);  // stops before it
+  EXPECT_EQ(occ[2], 0);  // passes beside it
+  EXPECT_EQ(occ[3], 1);  // from behind: the wall is two-sided for occlusion
+  std::uint8_t single[4];
+  rs.OccludedSingle(segs, 4, single);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(single[i], occ[i]);
+  EXPECT_EQ(rs.errors(), "");
+}
+
+TEST(RayScene, FirstHitDistanceAndPrimitive) {
+  Wall w;
+  RayScene rs(w.v.data(), 4, w.t.data(), 2);
+  Ray r{{0, 1, -2}, {1, 0, 0}, 100};
+  Hit h;
+  rs.Intersect(&r, 1, &h);
+  ASSERT_NE(h.prim, kNoHit);
+  EXPECT_NEAR(h.t, 5.0f, 1e-5);
+  Ray miss{{0, 0, 0}, {-1, 0, 0}, 100};
+  rs.Intersect(&miss, 1, &h);
+  EXPECT_EQ(h.prim, kNoHit);
+}
+
+TEST(RayScene, StreamAndSingleAgreeOnRandomRays) {
+  // A box of random triangles; many random segments through it.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-10, 10);
+  std::vector<float> v;
+  std::vector<std::uint32_t> t;
+  for (int i = 0; i < 300; ++i) {
+    const float cx = u(rng), cy = u(rng), cz = u(rng);
+    for (int k = 0; k < 3; ++k) v.insert(v.end(), {cx + u(rng) / 5, cy + u(rng) / 5, cz + u(rng) / 5});
+    t.insert(t.end(), {3u * i, 3u * i + 1, 3u * i + 2});
+  }
+  v.push_back(0);
+  RayScene rs(v.data(), 900, t.data(), 300);
+  std::vector<Segment> segs;
+  for (int i = 0; i < 5000; ++i) segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
+  std::vector<std::uint8_t> a(segs.size()), b(segs.size());
+  rs.Occluded(segs.data(), segs.size(), a.data());
+  rs.OccludedSingle(segs.data(), segs.size(), b.data());
+  EXPECT_EQ(a, b);
+  int hidden = 0;
+  for (auto x : a) hidden += x;
+  EXPECT_GT(hidden, 100);  // the test means something: many rays are blocked
+  EXPECT_LT(hidden, 4900);
+}
+
+TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
+  // A point on the wall seen from the front: the segment ends before the wall (SPEC §5 margin).
+  Wall w;
+  RayScene rs(w.v.data(), 4, w.t.data(), 2);
+  Segment s;
+  ASSERT_TRUE(MakeVisibilitySegment(Vec3(0, 0.3, 0.2), Vec3(5, 1, 1), Vec3(-1, 0, 0), 1e-4, 5.0, s));
+  const double length = (Vec3(5, 1, 1) - Vec3(0, 0.3, 0.2)).norm();
+  EXPECT_NEAR(s.tfar, length * (1 - 1e-4), 1e-5);
+  std::uint8_t occ = 9;
+  rs.Occluded(&s, 1, &occ);
+  EXPECT_EQ(occ, 0);
+  // Grazing: the float term 32 ε R / max(cos θ, 0.05) dominates at a large R.
+  ASSERT_TRUE(MakeVisibilitySegment(Vec3(0, 0, 0), Vec3(100, 0, 0), Vec3(0, 0, 1), 1e-4, 3000.0, s));
+  EXPECT_NEAR(100 - s.tfar, 32 * kFloatEpsilon * 3000 / 0.05, 1e-3);
+}
+
+}  // namespace
+}  // namespace flashcov

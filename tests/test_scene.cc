@@ -1,0 +1,353 @@
+// The scene file (CONTRACT "Scene file") and mesh loading into task points (SPEC §5).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "engine/scene.h"
+#include "engine/task_points.h"
+#include "sensors/error.h"
+#include "test_util.h"
+
+namespace flashcov {
+namespace {
+namespace fs = std::filesystem;
+
+const char* kBase = R"(
+scene:
+  mesh: ground.obj
+models:
+  vu8:
+    receiver_fov_deg: [92, 3]
+    emitter_divergence_deg: [100, 3]
+    pixels: [8, 1]
+    pulse_width_ns: 20
+    nominal_range: 34
+application:
+  acceptable_view_angle_deg: 60
+sensors:
+  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}
+)";
+
+Scene Parse(const std::string& text, SceneLoadOptions o = {}) {
+  return ParseScene(text, "s.yaml", ".", o, /*check_mesh_files=*/false);
+}
+
+// Expects an InputError whose key starts with `key` and whose message contains `what`.
+void ExpectError(const std::string& text, const std::string& key, const std::string& what = "") {
+  try {
+    Parse(text);
+    ADD_FAILURE() << "no error, expected one at " << key;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "s.yaml");
+    EXPECT_EQ(e.key().substr(0, key.size()), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << "one line";
+  }
+}
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const auto at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return s.replace(at, from.size(), to);
+}
+
+TEST(Scene, DefaultsAndUnits) {
+  const Scene s = Parse(kBase);
+  ASSERT_EQ(s.models.size(), 1u);
+  EXPECT_NEAR(s.models[0].receiver_fov_azimuth, DegToRad(92), 1e-15);
+  EXPECT_NEAR(s.models[0].pulse_width_s, 20e-9, 1e-20);
+  EXPECT_DOUBLE_EQ(s.app.decay, 0.01);
+  EXPECT_DOUBLE_EQ(s.app.coverage_floor, 1e-12);
+  EXPECT_TRUE(s.app.occlusion_enabled);
+  EXPECT_FALSE(s.app.occlusion_emitter);
+  EXPECT_DOUBLE_EQ(s.app.segment_margin, 1e-4);
+  EXPECT_EQ(s.app.view_angle, ViewAngleMode::kBoresight);
+  EXPECT_EQ(s.up_axis, UpAxis::kZ);
+  EXPECT_DOUBLE_EQ(s.scale, 1.0);
+  EXPECT_FALSE(s.origin.has_value());
+  EXPECT_DOUBLE_EQ(s.optimize.duration, 90);
+  EXPECT_DOUBLE_EQ(s.optimize.k_phi, 1e-5);
+  EXPECT_DOUBLE_EQ(s.optimize.max_angular_speed, 0.005);
+  EXPECT_EQ(s.heatmap.field, HeatmapField::kCoverage);
+  ASSERT_EQ(s.sensors.size(), 1u);
+  EXPECT_NEAR(s.sensors[0].pose.euler[0], kPi, 1e-15);
+}
+
+TEST(Scene, ContractExampleKeysParse) {
+  std::string t = kBase;
+  t = Replace(t, "  mesh: ground.obj\n",
+              "  mesh: [ground.obj, b.ply]\n  up_axis: y\n  scale: 0.01\n  origin: [1, 2, 3]\n"
+              "  two_sided: true\n  max_edge: 2\n  relevance:\n"
+              "    - {box: [[0, 0, -1], [50, 20, 5]], phi: 0.5}\n");
+  t = Replace(t, "    nominal_range: 34\n",
+              "    nominal_range: 34\n    emitter_baseline: [0.05, 0, 0]\n"
+              "    emitter_rotation_deg: [0, 0, 0]\n    timer_resolution_ns: 20\n"
+              "    saturation_range: 0\n    configuration_range: 0\n    center: [0, 0, 9]\n"
+              "    depth_render: [8, 1]\n    samples_per_pixel: 1\n");
+  t = Replace(t, "  acceptable_view_angle_deg: 60\n",
+              "  acceptable_view_angle_deg: 60\n  required_resolution: 4.0\n  decay: 0.02\n"
+              "  coverage_floor: 1.0e-12\n  view_angle: ray\n"
+              "  occlusion: {enabled: true, emitter: true, segment_margin: 1.0e-4}\n");
+  t += "  - {model: vu8, position: [30, 10, 6], look_at: [30, 20, 0], roll_deg: 0,\n"
+       "     bounds: {min: [25, 5, 6], max: [35, 15, 6]}, fixed: [eta]}\n"
+       "optimize:\n  duration: 90\n  dt: 0.1\n  k_x: 0.5\n  k_phi: 1.0e-5\n"
+       "  max_linear_speed: 0.05\n  max_angular_speed: 0.005\n"
+       "  bounds: {min: [0, 0, 2], max: [50, 50, 10]}\n  stop: {window: 10, rel_tol: 1.0e-4}\n"
+       "  visibility_refresh_steps: 1\n"
+       "  random_init: {seed: 1, count: 7, model: vu8, box: {min: [0, 0, 2], max: [12, 12, 4]},\n"
+       "                rotation_deg: [180, 0, 0], jitter_deg: 15}\n"
+       "  candidates: candidates.yaml\n  target_covered_fraction: 0.95\n  max_sensors: 20\n"
+       "  refine: false\n"
+       "output:\n  heatmap: {resolution: auto, field: coverage}\n";
+  const Scene s = Parse(t);
+  EXPECT_EQ(s.meshes.size(), 2u);
+  EXPECT_EQ(s.up_axis, UpAxis::kY);
+  EXPECT_DOUBLE_EQ(s.scale, 0.01);
+  EXPECT_TRUE(s.app.two_sided);
+  EXPECT_EQ(s.app.view_angle, ViewAngleMode::kRay);
+  EXPECT_TRUE(s.app.occlusion_emitter);
+  EXPECT_NEAR(*s.app.required_resolution, 4.0, 0);
+  EXPECT_NEAR(s.ranges[0].z_max, 15.45, 5e-3);  // CONTRACT: here z_max = z_h = 15.45 m
+  ASSERT_EQ(s.sensors.size(), 2u);
+  EXPECT_TRUE(s.sensors[1].fixed[kEta]);
+  EXPECT_FALSE(s.sensors[1].fixed[kX]);
+  ASSERT_TRUE(s.optimize.random_init.has_value());
+  EXPECT_EQ(s.optimize.random_init->count, 7);
+  EXPECT_DOUBLE_EQ(*s.optimize.stop_window, 10);
+}
+
+TEST(Scene, LookAtStraightDownEqualsRotation180) {
+  const Mat3 r = LookAtRotation(Vec3(1, 2, 10), Vec3(1, 2, 0), 0);
+  EXPECT_TRUE(r.isApprox(RotationFromEuler<double>(Vec3(kPi, 0, 0)), 1e-12));
+}
+
+TEST(Scene, LookAtNorthPutsRowsDown) {
+  const Mat3 r = LookAtRotation(Vec3(0, 0, 5), Vec3(0, 10, 5), 0);
+  EXPECT_TRUE(r.col(2).isApprox(Vec3(0, 1, 0)));   // boresight north
+  EXPECT_TRUE(r.col(0).isApprox(Vec3(1, 0, 0)));   // columns run east
+  EXPECT_TRUE(r.col(1).isApprox(Vec3(0, 0, -1)));  // rows run downward
+  // The equivalent rotation_deg: Rx(−90°) turns +z to +y and +y to −z.
+  EXPECT_TRUE(r.isApprox(RotationFromEuler<double>(Vec3(-kPi / 2, 0, 0)), 1e-12));
+}
+
+TEST(Scene, LookAtParsedAgreesWithRotationDeg) {
+  std::string t = kBase;
+  t += "  - {model: vu8, position: [0, 0, 5], look_at: [10, 0, 5], roll_deg: 30}\n";
+  const Scene s = Parse(t);
+  const Mat3 from_euler = RotationFromEuler<double>(s.sensors[1].pose.euler);
+  const Mat3 want = LookAtRotation(Vec3(0, 0, 5), Vec3(10, 0, 5), DegToRad(30));
+  EXPECT_TRUE(from_euler.isApprox(want, 1e-12));
+  EXPECT_TRUE(from_euler.col(2).isApprox(Vec3(1, 0, 0), 1e-12));
+}
+
+TEST(SceneErrors, EachNamesFileAndKey) {
+  ExpectError(Replace(kBase, "    pixels: [8, 1]\n", "    pixels: [8, 1]\n    pixel: 3\n"),
+              "models.vu8.pixel", "unknown key 'pixel'");
+  ExpectError(Replace(kBase, "[92, 3]", "[180, 3]"), "models.vu8.receiver_fov_deg[0]", "(0, 180)");
+  ExpectError(Replace(kBase, "[92, 3]", "[0, 3]"), "models.vu8.receiver_fov_deg[0]");
+  ExpectError(Replace(kBase, "[8, 1]", "[0, 1]"), "models.vu8.pixels[0]", "positive integer");
+  ExpectError(Replace(kBase, "[8, 1]", "[8, -2]"), "models.vu8.pixels[1]");
+  ExpectError(Replace(kBase, "nominal_range: 34", "nominal_range: 2"), "models.vu8", "empty");
+  ExpectError(Replace(kBase, "    nominal_range: 34\n", "    nominal_range: 34\n    center: [0, 0, 50]\n"),
+              "models.vu8.center", "inside");
+  ExpectError(Replace(kBase, "pulse_width_ns: 20", "pulse_width_ns: abc"), "models.vu8.pulse_width_ns",
+              "expected a number");
+  ExpectError(Replace(kBase, "pulse_width_ns: 20", "pulse_width_ns: .nan"), "models.vu8.pulse_width_ns",
+              "finite");
+  ExpectError(Replace(kBase, "nominal_range: 34", "nominal_range: .inf"), "models.vu8.nominal_range");
+  ExpectError(Replace(kBase, "[92, 3]", "92"), "models.vu8.receiver_fov_deg", "list of 2");
+  ExpectError(Replace(kBase, "acceptable_view_angle_deg: 60", "acceptable_view_angle_deg: 0"),
+              "application.acceptable_view_angle_deg");
+  ExpectError(Replace(kBase, "  acceptable_view_angle_deg: 60\n", "  acceptable_view_angle_deg: 60\n  decay: 0\n"),
+              "application.decay");
+  ExpectError(Replace(kBase, "  acceptable_view_angle_deg: 60\n", "  decay: 0.01\n"),
+              "application.acceptable_view_angle_deg",
+              "required");
+  ExpectError(Replace(kBase, "{model: vu8,", "{model: vu9,"), "sensors[0].model", "unknown model 'vu9'");
+  ExpectError(Replace(kBase, "position: [10, 10, 6]", "position: [10, 10]"), "sensors[0].position");
+  ExpectError(Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""),
+              "sensors", "no sensors");
+  ExpectError(std::string(kBase) + "extra: 1\n", "extra", "unknown key");
+  ExpectError("scene: [unclosed\n", "line", "malformed YAML");
+  ExpectError(Replace(kBase, "rotation_deg: [180, 0, 0]", "rotation_deg: [180, 0, 0], look_at: [0, 0, 0]"),
+              "sensors[0]", "either");
+}
+
+TEST(SceneErrors, ZeroSensorsAllowedForOptimizeInit) {
+  SceneLoadOptions o;
+  o.allow_no_sensors = true;
+  const Scene s = Parse(Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""), o);
+  EXPECT_TRUE(s.sensors.empty());
+}
+
+TEST(SceneErrors, MissingMeshFile) {
+  const auto dir = test::TempDir("scene");
+  try {
+    ParseScene(kBase, dir / "s.yaml", dir, {}, true);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key().substr(0, 10), "scene.mesh");
+    EXPECT_NE(std::string(e.what()).find("ground.obj"), std::string::npos);
+  }
+}
+
+// ---- World building (SPEC §5) ------------------------------------------------------------
+
+Scene MeshScene(const std::string& extra_scene_keys = "") {
+  return Parse(Replace(kBase, "  mesh: ground.obj\n", "  mesh: ground.obj\n" + extra_scene_keys));
+}
+
+TEST(World, TaskPointsCentroidNormalArea) {
+  RawMesh m;
+  m.positions = {0, 0, 0, 2, 0, 0, 0, 3, 0};
+  m.triangles = {0, 1, 2};
+  const World w = BuildWorld(MeshScene("  origin: [0, 0, 0]\n"), {m}, {"m.obj"});
+  ASSERT_EQ(w.points.size(), 1u);
+  EXPECT_NEAR(w.points.cx[0], 2.0 / 3, 1e-15);
+  EXPECT_NEAR(w.points.cy[0], 1.0, 1e-15);
+  EXPECT_NEAR(w.points.area[0], 3.0, 1e-15);
+  EXPECT_EQ(w.points.nz[0], 1.0);  // counter-clockwise from above: +Z
+  // Reversed winding flips the normal.
+  m.triangles = {0, 2, 1};
+  EXPECT_EQ(BuildWorld(MeshScene(), {m}, {"m.obj"}).points.nz[0], -1.0);
+}
+
+TEST(World, UpAxisYRotatesPlusNinetyAboutX) {
+  // A Y-up triangle lying in the y = 0 plane (normal +Y) becomes Z-up with normal +Z;
+  // (x, y, z) → (x, −z, y).
+  RawMesh m;
+  m.positions = {0, 0, 0, 0, 0, -1, 1, 0, 0};  // normal (0,0,-1)x(1,0,0) = (0,-1,0)... see below
+  m.triangles = {0, 2, 1};                      // (1,0,0)x(0,0,-1) = (0,1,0): +Y up
+  const World w = BuildWorld(MeshScene("  up_axis: y\n  origin: [0, 0, 0]\n"), {m}, {"m.obj"});
+  EXPECT_NEAR(w.points.nz[0], 1.0, 1e-15);
+  // Vertex (0, 0, −1) maps to (0, 1, 0).
+  bool found = false;
+  for (std::size_t v = 0; v < w.vertices.size() / 3; ++v)
+    found |= std::abs(w.vertices[3 * v + 1] - 1.0) < 1e-15 && std::abs(w.vertices[3 * v + 2]) < 1e-15;
+  EXPECT_TRUE(found);
+}
+
+TEST(World, YUpObjFileAndMeshList) {
+  const auto dir = test::TempDir("world");
+  // A Y-up OBJ: a quad in the x-z plane facing +Y, 10 m wide, at y = 2 (height 2 m).
+  test::WriteText(dir / "yup.obj", "v 0 2 0\nv 10 2 0\nv 10 2 -10\nv 0 2 -10\nf 1 2 3 4\n");
+  RawMesh g;
+  test::AddGrid(g, 0, 0, 10, 10, 0, 2);
+  test::WriteText(dir / "ground.obj", test::ObjText(g));
+  std::string t = Replace(kBase, "  mesh: ground.obj\n", "  mesh: [ground.obj, yup.obj]\n  up_axis: y\n  origin: [0, 0, 0]\n");
+  const Scene s = ParseScene(t, dir / "s.yaml", dir, {}, true);
+  const World w = LoadWorld(s);
+  EXPECT_EQ(w.input_triangles, 8u + 2u);
+  EXPECT_EQ(w.points.size(), 10u);
+  // The Y-up quad: after rotation z = 2, normal +Z; the ground grid (z = 0 in its file) is
+  // rotated as well: it becomes a vertical plane y = 0.
+  double quad_area = 0;
+  for (std::size_t i = 0; i < w.points.size(); ++i)
+    if (std::abs(w.points.cz[i] - 2.0) < 1e-12) {
+      EXPECT_NEAR(w.points.nz[i], 1.0, 1e-12);
+      quad_area += w.points.area[i];
+    }
+  EXPECT_NEAR(quad_area, 100.0, 1e-9);
+}
+
+TEST(World, MaxEdgeSubdivisionCounts) {
+  RawMesh m;
+  m.positions = {0, 0, 0, 4, 0, 0, 0, 4, 0};  // legs 4, hypotenuse 5.66
+  m.triangles = {0, 1, 2};
+  // Longest edge 5.66: L = 3 → one split (2.83) → 4 leaves; L = 1.5 → 16; L = 0.5 → 4^4 = 256.
+  for (auto [L, want] : {std::pair{10.0, 1}, {3.0, 4}, {1.5, 16}, {0.5, 256}}) {
+    const World w = BuildWorld(MeshScene("  max_edge: " + std::to_string(L) + "\n"), {m}, {"m.obj"});
+    EXPECT_EQ(w.points.size(), static_cast<std::size_t>(want)) << "L = " << L;
+    double area = 0;
+    for (double a : w.points.area) area += a;
+    EXPECT_NEAR(area, 8.0, 1e-12);
+    for (std::size_t i = 0; i < w.points.size(); ++i) EXPECT_NEAR(w.points.nz[i], 1.0, 1e-15);
+  }
+  // The children order of SPEC §5: the first child is (v0, m01, m20), centroid (2/3, 2/3).
+  const World w = BuildWorld(MeshScene("  max_edge: 3\n  origin: [0, 0, 0]\n"), {m}, {"m.obj"});
+  EXPECT_NEAR(w.points.cx[0], 2.0 / 3, 1e-15);
+  EXPECT_NEAR(w.points.cy[0], 2.0 / 3, 1e-15);
+  EXPECT_NEAR(w.points.cx[3], 4.0 / 3, 1e-15);  // the middle child (m01, m12, m20)
+  EXPECT_NEAR(w.points.cy[3], 4.0 / 3, 1e-15);
+}
+
+TEST(World, DegenerateTrianglesSkippedAndCounted) {
+  RawMesh m;
+  m.positions = {0, 0, 0, 1, 0, 0, 0, 1, 0, 2, 0, 0, std::nan(""), 0, 0};
+  m.triangles = {0, 1, 2, 0, 1, 3 /* collinear */, 0, 0, 2 /* repeated */, 0, 1, 4 /* NaN */};
+  const World w = BuildWorld(MeshScene(), {m}, {"m.obj"});
+  EXPECT_EQ(w.skipped_triangles, 3u);
+  EXPECT_EQ(w.points.size(), 1u);
+  EXPECT_EQ(w.TriangleCount(), 1u);
+  ASSERT_EQ(w.warnings.size(), 1u);
+}
+
+TEST(World, FarCoordinatesAreAnError) {
+  RawMesh m;
+  m.positions = {0, 0, 0, 1, 0, 0, 2e7, 1, 0};
+  m.triangles = {0, 1, 2};
+  EXPECT_THROW(BuildWorld(MeshScene(), {m}, {"m.obj"}), InputError);
+}
+
+TEST(World, RelevanceLastBoxWins) {
+  RawMesh m;
+  test::AddGrid(m, 0, 0, 10, 10, 0, 10);
+  const World w = BuildWorld(
+      MeshScene("  relevance:\n    - {box: [[0, 0, -1], [5, 10, 1]], phi: 0.5}\n"
+                "    - {box: [[0, 0, -1], [2, 10, 1]], phi: 0.25}\n"),
+      {m}, {"m.obj"});
+  for (std::size_t i = 0; i < w.points.size(); ++i) {
+    const double x = w.points.cx[i] + w.origin.x();
+    const double want = x <= 2 ? 0.25 : x <= 5 ? 0.5 : 1.0;
+    EXPECT_EQ(w.points.phi[i], want) << x;
+  }
+}
+
+// The Delft block at RD coordinates (x ≈ 85 km, y ≈ 447 km): 3 zero-area triangles, and
+// re-centring keeps centroids to well under a millimetre of a double computation from the file.
+TEST(World, DelftDegeneratesAndRecentring) {
+  const fs::path obj = fs::path(FLASHCOV_SHARED_DIR) / "data/delft_3dfier_testarea/testarea.obj";
+  if (!fs::exists(obj)) GTEST_SKIP() << "shared data absent";
+  std::string t = Replace(kBase, "  mesh: ground.obj\n", "  mesh: " + obj.string() + "\n");
+  const Scene s = ParseScene(t, "s.yaml", ".", {}, true);
+  const World w = LoadWorld(s);
+  EXPECT_EQ(w.input_triangles, 28619u);
+  EXPECT_EQ(w.skipped_triangles, 3u);
+  EXPECT_EQ(w.points.size(), 28619u - 3u);
+  // Independent double-precision read of the file (istringstream, not flashcov's reader).
+  std::ifstream in(obj);
+  std::vector<Vec3> v;
+  std::vector<Vec3> centroids;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    std::string tag;
+    ls >> tag;
+    if (tag == "v") {
+      double x, y, z;
+      ls >> x >> y >> z;
+      v.emplace_back(x, y, z);
+    } else if (tag == "f") {
+      std::vector<int> idx;
+      std::string tok;
+      while (ls >> tok) idx.push_back(std::stoi(tok.substr(0, tok.find('/'))));
+      for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+        const Vec3 a = v[idx[0] - 1], b = v[idx[k] - 1], c = v[idx[k + 1] - 1];
+        if ((b - a).cross(c - a).norm() < 1e-12) continue;  // the 3 degenerate (< 1e-13 m²)
+        centroids.push_back((a + b + c) / 3);
+      }
+    }
+  }
+  ASSERT_EQ(centroids.size(), w.points.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < centroids.size(); ++i)
+    worst = std::max(worst, (w.ToFile(w.points.Centroid(i)) - centroids[i]).norm());
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_LT(worst, 1e-6);  // in fact far better than the required millimetre
+  // The float copy for the BVH is re-centred: its coordinates are small.
+  EXPECT_LT(w.max_abs_coord, 400.0);
+}
+
+}  // namespace
+}  // namespace flashcov

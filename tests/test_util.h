@@ -1,0 +1,106 @@
+// Helpers for tests: temporary folders, small meshes with known geometry, running the CLI.
+#pragma once
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/mesh_io.h"
+
+namespace flashcov::test {
+
+namespace fs = std::filesystem;
+
+inline fs::path TempDir(const std::string& name) {
+  static std::mt19937_64 rng(std::random_device{}());
+  fs::path p = fs::temp_directory_path() / ("flashcov_test_" + name + "_" + std::to_string(rng() % 1000000000));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+inline void WriteText(const fs::path& p, const std::string& text) {
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+inline std::string ReadText(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A square grid in the plane z = `z` from (x0, y0) to (x1, y1), n × n cells, 2 triangles per cell,
+// normals +Z (counter-clockwise seen from above).
+inline void AddGrid(RawMesh& m, double x0, double y0, double x1, double y1, double z, int n) {
+  const auto base = static_cast<std::uint32_t>(m.VertexCount());
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      m.positions.push_back(x0 + (x1 - x0) * i / n);
+      m.positions.push_back(y0 + (y1 - y0) * j / n);
+      m.positions.push_back(z);
+    }
+  auto id = [&](int i, int j) { return base + static_cast<std::uint32_t>(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      m.triangles.insert(m.triangles.end(), {id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+}
+
+// A vertical wall (two triangles) in the plane x = `x`, from y0 to y1 and z0 to z1, normal −X.
+inline void AddWallX(RawMesh& m, double x, double y0, double y1, double z0, double z1) {
+  const auto b = static_cast<std::uint32_t>(m.VertexCount());
+  for (double y : {y0, y1})
+    for (double z : {z0, z1}) m.positions.insert(m.positions.end(), {x, y, z});
+  // vertices: 0 (y0,z0), 1 (y0,z1), 2 (y1,z0), 3 (y1,z1)
+  m.triangles.insert(m.triangles.end(), {b, b + 1, b + 2, b + 2, b + 1, b + 3});
+}
+
+// A horizontal rectangle (roof/plate) at height z, normal +Z.
+inline void AddPlate(RawMesh& m, double x0, double y0, double x1, double y1, double z) {
+  AddGrid(m, x0, y0, x1, y1, z, 1);
+}
+
+inline std::string ObjText(const RawMesh& m) {
+  std::ostringstream os;
+  os.precision(17);
+  for (std::size_t v = 0; v < m.VertexCount(); ++v)
+    os << "v " << m.positions[3 * v] << " " << m.positions[3 * v + 1] << " " << m.positions[3 * v + 2] << "\n";
+  for (std::size_t t = 0; t < m.TriangleCount(); ++t)
+    os << "f " << m.triangles[3 * t] + 1 << " " << m.triangles[3 * t + 1] + 1 << " " << m.triangles[3 * t + 2] + 1 << "\n";
+  return os.str();
+}
+
+struct CliResult {
+  int status = -1;
+  std::string out, err;
+};
+
+// Runs the flashcov binary with `args` (a shell-quoted string), capturing stdout and stderr.
+inline CliResult RunCli(const std::string& args) {
+  const fs::path dir = TempDir("cli");
+  const std::string cmd = std::string(FLASHCOV_BINARY) + " " + args + " >" + (dir / "out").string() +
+                          " 2>" + (dir / "err").string();
+  CliResult r;
+  const int raw = std::system(cmd.c_str());
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = ReadText(dir / "out");
+  r.err = ReadText(dir / "err");
+  fs::remove_all(dir);
+  return r;
+}
+
+inline int CountLines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+}  // namespace flashcov::test
