@@ -57,6 +57,7 @@ struct BlockSums {
   std::array<double, kReasonCount> reasons{};
   std::vector<double> k_hist;       // n + 1
   std::vector<double> per_sensor;   // 3 per sensor: covered, cell area, cell H
+  std::vector<std::uint16_t> covered_by;  // the block's covering sensors, point by point
   std::uint64_t rays = 0;
 };
 
@@ -162,6 +163,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     BlockSums& bs = sums[blk];
     bs.k_hist.assign(S + 1, 0.0);
     bs.per_sensor.assign(3 * S, 0.0);
+    bs.covered_by.clear();
 
     // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every pair (SPEC §4).
     for (std::size_t p = 0; p < nb; ++p) {
@@ -280,6 +282,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
           ++k;
           bs.per_sensor[3 * i] += area;
+          bs.covered_by.push_back(static_cast<std::uint16_t>(i));
         }
       }
       const std::int32_t b = sc.best[p];
@@ -332,6 +335,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   }
 
   // Fixed-order reduction over blocks.
+  pr.covered_begin.assign(n_points + 1, 0);
+  for (std::size_t t = 0; t < n_points; ++t) pr.covered_begin[t + 1] = pr.covered_begin[t] + pr.k[t];
+  pr.covered_by.reserve(pr.covered_begin[n_points]);
+  for (BlockSums& bs : sums) {
+    pr.covered_by.insert(pr.covered_by.end(), bs.covered_by.begin(), bs.covered_by.end());
+    std::vector<std::uint16_t>().swap(bs.covered_by);
+  }
   ev.k_histogram.assign(n_sensors + 1, 0.0);
   ev.sensors.assign(n_sensors, SensorSummary{});
   for (const BlockSums& bs : sums) {

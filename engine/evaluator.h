@@ -43,6 +43,15 @@ struct PointResults {
   std::vector<std::uint16_t> k;     // sensors covering the point
   std::vector<double> gamma, psi;   // Γ, Ψ of the best sensor (NaN for none)
   std::vector<std::uint8_t> reason;  // Reason
+  // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, as CSR:
+  // point t's sensors are covered_by[covered_begin[t] .. covered_begin[t + 1]).
+  std::vector<std::uint32_t> covered_begin;
+  std::vector<std::uint16_t> covered_by;
+  bool CoveredBy(std::size_t t, int sensor) const {
+    for (std::uint32_t j = covered_begin[t]; j < covered_begin[t + 1]; ++j)
+      if (covered_by[j] == sensor) return true;
+    return false;
+  }
 };
 
 struct SensorSummary {

@@ -154,6 +154,11 @@ class ObjParser {
     throw InputError(file_, "line " + std::to_string(line_), std::move(reason));
   }
 
+  // The next token of an OBJ line; a '#' starts a comment that runs to the end of the line.
+  static bool NextObjToken(const char*& p, const char* eol, std::string_view& token) {
+    return NextToken(p, eol, token) && token[0] != '#';
+  }
+
   void ParseLine(const char* p, const char* eol) {
     std::string_view keyword;
     if (!NextToken(p, eol, keyword)) return;
@@ -172,7 +177,7 @@ class ObjParser {
     double xyz[3];
     for (int k = 0; k < 3; ++k) {
       std::string_view token;
-      if (!NextToken(p, eol, token))
+      if (!NextObjToken(p, eol, token))
         Fail("a vertex needs 3 coordinates, found " + std::to_string(k));
       if (!ParseDouble(token, xyz[k])) Fail("malformed number " + Quote(token) + " in a vertex");
     }
@@ -214,7 +219,7 @@ class ObjParser {
     std::size_t corners = 0;
     std::uint32_t first = 0, previous = 0;
     std::string_view token;
-    while (NextToken(p, eol, token)) {
+    while (NextObjToken(p, eol, token)) {
       const std::uint32_t v = ParseCorner(token);
       if (corners == 0) {
         first = v;

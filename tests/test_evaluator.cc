@@ -200,6 +200,10 @@ TEST(Evaluate, IdenticalSensorsTieToTheLowerIndex) {
   EXPECT_EQ(ev.sensors[0].covered_area, ev.sensors[1].covered_area);
   EXPECT_EQ(ev.k_histogram[1], 0.0);
   EXPECT_NEAR(ev.k_histogram[2], ev.covered_area, 1e-12);
+  for (std::size_t i = 0; i < f->world.points.size(); ++i) {
+    EXPECT_EQ(ev.points.CoveredBy(i, 0), ev.points.k[i] == 2);
+    EXPECT_EQ(ev.points.CoveredBy(i, 1), ev.points.k[i] == 2);
+  }
 }
 
 TEST(Evaluate, ViewAngleReasonAndTwoSided) {

@@ -143,10 +143,11 @@ TEST(ParseObj, CrlfTrailingWhitespaceAndIgnoredLines) {
       "p 1\r\n"
       "vp 0.5\r\n"
       "f 1 2 3  \t\r\n"
+      "f 3 2 1 # a trailing comment\r\n"
       "# end",
       "t.obj");
   EXPECT_EQ(m.positions, (std::vector<double>{1, 2, 3, 4, 5, 6, 7, 8, 9}));
-  EXPECT_EQ(m.triangles, Tris({0, 1, 2}));
+  EXPECT_EQ(m.triangles, Tris({0, 1, 2, 2, 1, 0}));
 }
 
 TEST(ParseObj, NanAndDegenerateTrianglesAreKept) {
