@@ -19,7 +19,12 @@ option(FLASHCOV_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 # Warnings for our own targets only (dependencies' headers are SYSTEM).
 add_library(flashcov_warnings INTERFACE)
 target_compile_options(flashcov_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
-                       -Wnon-virtual-dtor -Wconversion-null $<$<BOOL:${FLASHCOV_WERROR}>:-Werror>)
+                       -Wnon-virtual-dtor $<$<BOOL:${FLASHCOV_WERROR}>:-Werror>)
+# g++ 12 reports a false -Wrestrict inside std::string for `"literal" + std::string&&`
+# (GCC bug 105329); it is not about our code.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(flashcov_warnings INTERFACE -Wno-restrict)
+endif()
 
 if(FLASHCOV_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

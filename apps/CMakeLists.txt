@@ -5,6 +5,7 @@ add_executable(flashcov
   run_info.cc
   cmd_scene.cc
   cmd_evaluate.cc
+  cmd_optimize.cc
 )
 target_compile_definitions(flashcov PRIVATE FLASHCOV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(flashcov PRIVATE flashcov::engine flashcov_warnings)

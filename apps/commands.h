@@ -6,5 +6,6 @@ namespace flashcov::cli {
 int Validate(int argc, char** argv);
 int Model(int argc, char** argv);
 int Evaluate(int argc, char** argv);
+int Optimize(int argc, char** argv);
 
 }  // namespace flashcov::cli

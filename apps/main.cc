@@ -17,6 +17,7 @@ constexpr const char* kUsage =
     "  validate SCENE.yaml                 check a scene and its meshes, print a summary\n"
     "  model SCENE.yaml [--depth Z]        derived intrinsics of each sensor model (JSON)\n"
     "  evaluate SCENE.yaml --out DIR       coverage of the scene's sensors\n"
+    "  optimize SCENE.yaml --out DIR       move the sensors to raise H (or greedy picks)\n"
     "\n"
     "every command takes --help, --threads N and --quiet.\n";
 
@@ -29,6 +30,7 @@ constexpr Command kCommands[] = {
     {"validate", flashcov::cli::Validate},
     {"model", flashcov::cli::Model},
     {"evaluate", flashcov::cli::Evaluate},
+    {"optimize", flashcov::cli::Optimize},
 };
 
 }  // namespace

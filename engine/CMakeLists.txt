@@ -9,6 +9,7 @@ add_library(flashcov_engine
   json.cc
   sha256.cc
   session.cc
+  optimizer.cc
 )
 add_library(flashcov::engine ALIAS flashcov_engine)
 target_include_directories(flashcov_engine PUBLIC ${PROJECT_SOURCE_DIR})

@@ -151,6 +151,29 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
   std::vector<BlockSums> sums(n_blocks);
   tbb::enumerable_thread_specific<Scratch> scratch_tls;
+
+  // The visibility cache: a sensor's entries stay valid while its ray origins stay put.
+  VisibilityCache* cache = occlusion ? options.cache : nullptr;
+  std::vector<char> cache_valid(n_sensors, 0);
+  if (cache) {
+    const bool fresh = cache->state.size() != n_points * n_sensors;
+    if (fresh) {
+      cache->state.assign(n_points * n_sensors, 0);
+      cache->receiver.assign(n_sensors, Vec3::Constant(kInf));
+      cache->emitter.assign(n_sensors, Vec3::Constant(kInf));
+    }
+    for (std::size_t i = 0; i < n_sensors; ++i) {
+      const bool same = cache->receiver[i] == rt[i].frame.position &&
+                        (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
+      cache_valid[i] = !fresh && (same || cache->reuse_stale);
+      if (!cache_valid[i]) {
+        cache->receiver[i] = rt[i].frame.position;
+        cache->emitter[i] = rt[i].emitter_origin;
+      }
+    }
+    cache->reused = 0;
+  }
+  std::atomic<std::uint64_t> reused{0};
   std::atomic<std::size_t> blocks_done{0};
   std::mutex record_mutex;
 
@@ -199,17 +222,34 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
     //    candidate of every point whose best so far was hidden.
     if (occlusion) {
+      std::uint8_t* cached = cache ? &cache->state[p0 * S] : nullptr;
+      if (cache) {
+        std::uint64_t hits = 0;
+        for (std::size_t i = 0; i < S; ++i) {
+          if (!cache_valid[i]) {
+            for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
+            continue;
+          }
+          for (std::size_t p = 0; p < nb; ++p) {
+            const std::uint8_t c = cached[p * S + i];
+            if (c) sc.state[p * S + i] = c == 1 ? kVisible : kHidden, ++hits;
+          }
+        }
+        reused += hits;
+      }
       sc.request.clear();
       for (std::size_t p = 0; p < nb; ++p) {
         for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
           const std::size_t q = p * S + sc.cand[p * S + r];
-          if (r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
+          if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
             sc.request.push_back(static_cast<std::uint32_t>(q));
           }
         }
       }
-      while (!sc.request.empty()) {
+      bool first_round = true;
+      while (!sc.request.empty() || first_round) {
+        first_round = false;
         // Group the round's rays by sensor (coherent origins), points in order within.
         std::fill(sc.bucket.begin(), sc.bucket.end(), 0u);
         for (std::uint32_t q : sc.request) ++sc.bucket[q % S + 1];
@@ -244,6 +284,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         }
         for (std::size_t s = 0; s < sc.segments.size(); ++s)
           if (sc.occluded[s]) sc.state[sc.segment_pair[s]] = kHidden;
+        if (cached)
+          for (std::uint32_t q : sc.request_sorted) cached[q] = sc.state[q] == kVisible ? 1 : 2;
 
         sc.request.clear();
         for (std::size_t p = 0; p < nb; ++p) {
@@ -358,6 +400,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       ev.sensors[i].cell_H += bs.per_sensor[3 * i + 2];
     }
   }
+  if (cache) cache->reused = reused;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;

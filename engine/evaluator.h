@@ -71,8 +71,21 @@ struct Evaluation {
   std::uint64_t pairs = 0;  // (task point, sensor) pairs measured
 };
 
+// Visibility of (task point, sensor) pairs kept between evaluations (the optimizer): a
+// visibility ray depends only on the ray origins, so a sensor whose receiver (and emitter)
+// origin did not move needs no new rays. One byte per pair: 0 unknown, 1 visible, 2 hidden.
+struct VisibilityCache {
+  std::vector<std::uint8_t> state;  // task point × sensor, row-major
+  std::vector<Vec3> receiver, emitter;  // the origins the entries were cast from
+  // When set, entries are reused even if an origin moved (the optimizer's approximate
+  // `visibility_refresh_steps` > 1); the next exact evaluation clears it.
+  bool reuse_stale = false;
+  std::uint64_t reused = 0;  // pairs answered from the cache in the last evaluation
+};
+
 struct EvaluateOptions {
   bool occlusion = true;  // false: V = 1 (--no-occlusion)
+  VisibilityCache* cache = nullptr;  // optional, see VisibilityCache
   // Called with the fraction done (0 … 1) from the calling thread's loop; may be empty.
   std::function<void(double)> progress;
   // When set, every segment cast is appended here in cast order (the benchmark's replay).

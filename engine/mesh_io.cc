@@ -10,12 +10,16 @@
 // vertices, a malformed number, a truncated file, zero triangles) are errors here.
 #include "engine/mesh_io.h"
 
+#include <assimp/config.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <assimp/Importer.hpp>
 #include <bit>
 #include <cctype>
 #include <cerrno>
@@ -24,11 +28,6 @@
 #include <limits>
 #include <system_error>
 #include <utility>
-
-#include <assimp/Importer.hpp>
-#include <assimp/config.h>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 
 #include "engine/atomic_file.h"
 #include "sensors/error.h"
@@ -231,8 +230,7 @@ class ObjParser {
       previous = v;
       ++corners;
     }
-    if (corners < 3)
-      Fail("a face has " + std::to_string(corners) + " vertices, needs at least 3");
+    if (corners < 3) Fail("a face has " + std::to_string(corners) + " vertices, needs at least 3");
   }
 
   std::string_view text_;
@@ -246,18 +244,25 @@ class ObjParser {
 // PLY
 // ---------------------------------------------------------------------------------------------
 
-enum class PlyType : std::uint8_t { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
+enum class PlyType : std::uint8_t {
+  kInt8,
+  kUint8,
+  kInt16,
+  kUint16,
+  kInt32,
+  kUint32,
+  kFloat32,
+  kFloat64
+};
 
 bool ParsePlyType(std::string_view name, PlyType& type) {
   static constexpr std::pair<std::string_view, PlyType> kNames[] = {
-      {"char", PlyType::kInt8},       {"int8", PlyType::kInt8},
-      {"uchar", PlyType::kUint8},     {"uint8", PlyType::kUint8},
-      {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
-      {"ushort", PlyType::kUint16},   {"uint16", PlyType::kUint16},
-      {"int", PlyType::kInt32},       {"int32", PlyType::kInt32},
-      {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
-      {"float", PlyType::kFloat32},   {"float32", PlyType::kFloat32},
-      {"double", PlyType::kFloat64},  {"float64", PlyType::kFloat64},
+      {"char", PlyType::kInt8},       {"int8", PlyType::kInt8},       {"uchar", PlyType::kUint8},
+      {"uint8", PlyType::kUint8},     {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUint16},   {"uint16", PlyType::kUint16},   {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},     {"uint", PlyType::kUint32},     {"uint32", PlyType::kUint32},
+      {"float", PlyType::kFloat32},   {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
+      {"float64", PlyType::kFloat64},
   };
   for (const auto& [n, t] : kNames) {
     if (n == name) {
@@ -271,29 +276,56 @@ bool ParsePlyType(std::string_view name, PlyType& type) {
 constexpr std::size_t TypeSize(PlyType t) {
   switch (t) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
 
-constexpr bool IsInteger(PlyType t) { return t != PlyType::kFloat32 && t != PlyType::kFloat64; }
+constexpr bool IsInteger(PlyType t) {
+  return t != PlyType::kFloat32 && t != PlyType::kFloat64;
+}
 
-template <std::size_t N> struct UintOfSize;
-template <> struct UintOfSize<1> { using type = std::uint8_t; };
-template <> struct UintOfSize<2> { using type = std::uint16_t; };
-template <> struct UintOfSize<4> { using type = std::uint32_t; };
-template <> struct UintOfSize<8> { using type = std::uint64_t; };
+template <std::size_t N>
+struct UintOfSize;
+template <>
+struct UintOfSize<1> {
+  using type = std::uint8_t;
+};
+template <>
+struct UintOfSize<2> {
+  using type = std::uint16_t;
+};
+template <>
+struct UintOfSize<4> {
+  using type = std::uint32_t;
+};
+template <>
+struct UintOfSize<8> {
+  using type = std::uint64_t;
+};
 
-inline std::uint8_t ByteSwap(std::uint8_t v) { return v; }
-inline std::uint16_t ByteSwap(std::uint16_t v) { return __builtin_bswap16(v); }
-inline std::uint32_t ByteSwap(std::uint32_t v) { return __builtin_bswap32(v); }
-inline std::uint64_t ByteSwap(std::uint64_t v) { return __builtin_bswap64(v); }
+inline std::uint8_t ByteSwap(std::uint8_t v) {
+  return v;
+}
+inline std::uint16_t ByteSwap(std::uint16_t v) {
+  return __builtin_bswap16(v);
+}
+inline std::uint32_t ByteSwap(std::uint32_t v) {
+  return __builtin_bswap32(v);
+}
+inline std::uint64_t ByteSwap(std::uint64_t v) {
+  return __builtin_bswap64(v);
+}
 
 // A value of type T stored at p (no alignment assumed), byte-swapped when kSwap.
 template <class T, bool kSwap>
@@ -311,14 +343,22 @@ inline T Load(const char* p) {
 template <class F>
 inline decltype(auto) WithType(PlyType t, F&& f) {
   switch (t) {
-    case PlyType::kInt8: return f(std::int8_t{});
-    case PlyType::kUint8: return f(std::uint8_t{});
-    case PlyType::kInt16: return f(std::int16_t{});
-    case PlyType::kUint16: return f(std::uint16_t{});
-    case PlyType::kInt32: return f(std::int32_t{});
-    case PlyType::kUint32: return f(std::uint32_t{});
-    case PlyType::kFloat32: return f(float{});
-    case PlyType::kFloat64: break;
+    case PlyType::kInt8:
+      return f(std::int8_t{});
+    case PlyType::kUint8:
+      return f(std::uint8_t{});
+    case PlyType::kInt16:
+      return f(std::int16_t{});
+    case PlyType::kUint16:
+      return f(std::uint16_t{});
+    case PlyType::kInt32:
+      return f(std::int32_t{});
+    case PlyType::kUint32:
+      return f(std::uint32_t{});
+    case PlyType::kFloat32:
+      return f(float{});
+    case PlyType::kFloat64:
+      break;
   }
   return f(double{});
 }
@@ -364,7 +404,9 @@ struct PlyHeader {
   std::size_t data_offset = 0;  // first byte after the end_header line
 };
 
-std::string HeaderKey(std::size_t line) { return "header line " + std::to_string(line); }
+std::string HeaderKey(std::size_t line) {
+  return "header line " + std::to_string(line);
+}
 
 PlyHeader ParsePlyHeader(std::string_view bytes, const std::string& file) {
   if (bytes.empty()) throw InputError(file, "", "the mesh file is empty");
@@ -422,8 +464,7 @@ PlyHeader ParsePlyHeader(std::string_view bytes, const std::string& file) {
         throw InputError(file, key, "malformed element count " + Quote(tokens[2]));
       header.elements.push_back(std::move(element));
     } else if (word == "property") {
-      if (header.elements.empty())
-        throw InputError(file, key, "a property before any element");
+      if (header.elements.empty()) throw InputError(file, key, "a property before any element");
       PlyProperty property;
       if (tokens.size() >= 2 && tokens[1] == "list") {
         if (tokens.size() != 5)
@@ -578,9 +619,8 @@ class PlyReader {
       if (min_size == 0 || element.count == 0) continue;
       if (element.count > remaining / min_size)
         throw InputError(file_, HeaderKey(element.header_line),
-                         "element " + element.name + " declares " +
-                             std::to_string(element.count) + " records of at least " +
-                             std::to_string(min_size) +
+                         "element " + element.name + " declares " + std::to_string(element.count) +
+                             " records of at least " + std::to_string(min_size) +
                              (header_.format == PlyFormat::kAscii ? " values" : " bytes") +
                              " each, but only " + std::to_string(available) +
                              " bytes of data follow the header (truncated or garbage file)");
@@ -852,8 +892,8 @@ class FileDescriptor {
 
 std::string ReadWholeFile(const fs::path& path) {
   const auto cannot_open = [&](int error) {
-    return InputError(path.string(), "", std::string("cannot open mesh file: ") +
-                                             std::strerror(error));
+    return InputError(path.string(), "",
+                      std::string("cannot open mesh file: ") + std::strerror(error));
   };
   FileDescriptor fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
   if (fd.get() < 0) throw cannot_open(errno);
@@ -897,7 +937,8 @@ RawMesh ReadWithAssimp(const fs::path& path) {
   }
   RawMesh mesh;
   std::uint64_t total_vertices = 0;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) total_vertices += scene->mMeshes[m]->mNumVertices;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m)
+    total_vertices += scene->mMeshes[m]->mNumVertices;
   if (total_vertices > kMaxVertices)
     throw InputError(path.string(), "",
                      "too many vertices (more than " + std::to_string(kMaxVertices) + ")");
@@ -915,11 +956,10 @@ RawMesh ReadWithAssimp(const fs::path& path) {
       if (face.mNumIndices != 3) continue;  // points and lines left after triangulation
       for (unsigned c = 0; c < 3; ++c) {
         if (face.mIndices[c] >= in->mNumVertices)
-          throw InputError(path.string(),
-                           "mesh " + std::to_string(m) + " face " + std::to_string(f),
-                           "vertex index " + std::to_string(face.mIndices[c]) +
-                               " out of range (mesh has " + std::to_string(in->mNumVertices) +
-                               " vertices)");
+          throw InputError(
+              path.string(), "mesh " + std::to_string(m) + " face " + std::to_string(f),
+              "vertex index " + std::to_string(face.mIndices[c]) + " out of range (mesh has " +
+                  std::to_string(in->mNumVertices) + " vertices)");
         mesh.triangles.push_back(base + face.mIndices[c]);
       }
     }
@@ -955,22 +995,28 @@ void WritePlyBinary(const fs::path& path, const RawMesh& mesh) {
   const std::size_t vertex_count = mesh.VertexCount();
   const std::size_t triangle_count = mesh.TriangleCount();
   // Indices are written as int.
-  FLASHCOV_CHECK_LE(vertex_count, static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()));
+  FLASHCOV_CHECK_LE(vertex_count,
+                    static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()));
   if (!mesh.triangles.empty()) {
     const std::uint32_t max_index = *std::max_element(mesh.triangles.begin(), mesh.triangles.end());
     FLASHCOV_CHECK_LT(static_cast<std::size_t>(max_index), vertex_count);
   }
 
-  const std::string header = "ply\n"
-                             "format binary_little_endian 1.0\n"
-                             "comment written by flashcov\n"
-                             "element vertex " + std::to_string(vertex_count) + "\n"
-                             "property double x\n"
-                             "property double y\n"
-                             "property double z\n"
-                             "element face " + std::to_string(triangle_count) + "\n"
-                             "property list uchar int vertex_indices\n"
-                             "end_header\n";
+  const std::string header =
+      "ply\n"
+      "format binary_little_endian 1.0\n"
+      "comment written by flashcov\n"
+      "element vertex " +
+      std::to_string(vertex_count) +
+      "\n"
+      "property double x\n"
+      "property double y\n"
+      "property double z\n"
+      "element face " +
+      std::to_string(triangle_count) +
+      "\n"
+      "property list uchar int vertex_indices\n"
+      "end_header\n";
   constexpr std::size_t kVertexBytes = 3 * sizeof(double);
   constexpr std::size_t kFaceBytes = 1 + 3 * sizeof(std::int32_t);
   std::string buffer;

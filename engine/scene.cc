@@ -55,8 +55,11 @@ class Cursor {
   // Rejects any key not in `allowed` (a typo must not fall back to a default).
   void AllowOnly(std::initializer_list<const char*> allowed) const {
     ExpectMap();
+    std::set<std::string> seen;
     for (const auto& kv : node_) {
       const std::string k = kv.first.as<std::string>();
+      if (!seen.insert(k).second)
+        Cursor(file_, kv.first, path_.empty() ? k : path_ + "." + k).Fail("duplicate key '" + k + "'");
       bool ok = false;
       for (const char* a : allowed) ok = ok || k == a;
       if (!ok) {
@@ -245,7 +248,7 @@ SensorSpec ParseSensor(const Cursor& c, const Scene& scene) {
 void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   c.AllowOnly({"duration", "dt", "k_x", "k_phi", "max_linear_speed", "max_angular_speed",
                "bounds", "stop", "visibility_refresh_steps", "random_init", "candidates",
-               "target_covered_fraction", "max_sensors", "refine"});
+               "candidate_grid", "target_covered_fraction", "max_sensors", "refine"});
   OptimizeOptions& o = scene.optimize;
   if (c.Has("duration")) o.duration = PositiveNumber(c.Get("duration"));
   if (c.Has("dt")) o.dt = PositiveNumber(c.Get("dt"));
@@ -285,6 +288,26 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   if (c.Has("candidates")) {
     o.candidates_entry = c.Get("candidates").Str();
     o.candidates = base_dir / o.candidates_entry;
+  }
+  if (c.Has("candidate_grid")) {
+    const Cursor g = c.Get("candidate_grid");
+    g.AllowOnly({"model", "box", "step", "rotations_deg"});
+    CandidateGrid grid;
+    grid.model = g.Required("model").Str();
+    if (scene.ModelIndex(grid.model) < 0) g.Get("model").Fail("unknown model '" + grid.model + "'");
+    grid.box = ParseBox(g.Required("box"));
+    grid.step = g.Required("step").Vector3();
+    for (int k = 0; k < 3; ++k) {
+      if (grid.step[k] < 0) g.Get("step").Fail("steps must be >= 0");
+      if (grid.step[k] == 0 && grid.box.max[k] > grid.box.min[k])
+        g.Get("step").Fail("a zero step needs a flat box in that component");
+      if (grid.step[k] > 0 && (grid.box.max[k] - grid.box.min[k]) / grid.step[k] > 10000)
+        g.Get("step").Fail("too many grid positions");
+    }
+    const Cursor r = g.Required("rotations_deg");
+    if (!r.IsSequence() || r.size() == 0) r.Fail("expected a non-empty list of [eta, omega, gamma]");
+    for (std::size_t i = 0; i < r.size(); ++i) grid.rotations.push_back(r.At(i).Vector3() * (kPi / 180.0));
+    o.candidate_grid = grid;
   }
   if (c.Has("target_covered_fraction")) {
     o.target_covered_fraction = c.Get("target_covered_fraction").Number();
@@ -497,8 +520,13 @@ void WriteBox(JsonWriter& w, const Box& b) {
 std::string YamlNum(double x) { return FormatNumber(x); }
 
 std::string YamlVec(const Vec3& v, double factor = 1.0) {
-  return "[" + YamlNum(v[0] * factor) + ", " + YamlNum(v[1] * factor) + ", " +
-         YamlNum(v[2] * factor) + "]";
+  std::string out("[");  // built by appends: g++ 12 warns falsely on "literal" + string&&
+  for (int k = 0; k < 3; ++k) {
+    if (k) out += ", ";
+    out += YamlNum(v[k] * factor);
+  }
+  out += ']';
+  return out;
 }
 
 std::string YamlBox(const Box& b) { return "{min: " + YamlVec(b.min) + ", max: " + YamlVec(b.max) + "}"; }

@@ -47,6 +47,15 @@ struct RandomInit {
   double jitter = 0;             // rad
 };
 
+// Greedy candidates on a grid (beyond CONTRACT's `candidates` file): every position of the
+// box sampled at `step`, with every orientation of `rotations`.
+struct CandidateGrid {
+  std::string model;
+  Box box;
+  Vec3 step = Vec3::Ones();           // m; a component may be 0 when the box is flat there
+  std::vector<Vec3> rotations;        // rad (given in degrees)
+};
+
 struct OptimizeOptions {
   double duration = 90;  // s
   double dt = 0.1;       // s
@@ -61,6 +70,7 @@ struct OptimizeOptions {
   std::optional<RandomInit> random_init;
   std::optional<std::filesystem::path> candidates;  // resolved path
   std::string candidates_entry;                     // as written
+  std::optional<CandidateGrid> candidate_grid;
   double target_covered_fraction = 0.95;
   std::optional<int> max_sensors;
   bool refine = false;

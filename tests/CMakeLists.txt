@@ -8,6 +8,7 @@ set(FLASHCOV_TEST_SOURCES
   test_occlusion.cc
   test_evaluator.cc
   test_cli.cc
+  test_optimizer.cc
 )
 add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES})
 target_link_libraries(flashcov_tests PRIVATE flashcov::engine GTest::gtest_main flashcov_warnings)

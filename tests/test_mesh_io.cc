@@ -1,6 +1,4 @@
 // Tests for engine/mesh_io: the OBJ and PLY readers, the assimp fallback, the PLY writer.
-#include "engine/mesh_io.h"
-
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -15,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/mesh_io.h"
 #include "sensors/error.h"
 
 namespace flashcov {
@@ -23,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // gmock is not linked: a substring check that prints both strings.
-#define EXPECT_CONTAINS(haystack, needle)                                            \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos)                   \
+#define EXPECT_CONTAINS(haystack, needle)                          \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) \
       << "\"" << (haystack) << "\" does not contain \"" << (needle) << "\""
 
 // A fresh folder per test, removed afterwards.
@@ -64,7 +63,9 @@ InputError ExpectInputError(F&& f) {
   return InputError("", "", "<none thrown>");
 }
 
-std::vector<std::uint32_t> Tris(std::initializer_list<std::uint32_t> v) { return v; }
+std::vector<std::uint32_t> Tris(std::initializer_list<std::uint32_t> v) {
+  return v;
+}
 
 // ---- OBJ -------------------------------------------------------------------------------------
 
@@ -85,8 +86,8 @@ TEST(ParseObj, Basic) {
 }
 
 TEST(ParseObj, ExactDoubles) {
-  const RawMesh m = ParseObj("v 85000.123456789 447500.987654321 -0.47\nv 0 0 0\nv 1 1 1\nf 1 2 3\n",
-                             "t.obj");
+  const RawMesh m =
+      ParseObj("v 85000.123456789 447500.987654321 -0.47\nv 0 0 0\nv 1 1 1\nf 1 2 3\n", "t.obj");
   EXPECT_EQ(m.positions[0], 85000.123456789);
   EXPECT_EQ(m.positions[1], 447500.987654321);
   EXPECT_EQ(m.positions[2], -0.47);
@@ -95,8 +96,8 @@ TEST(ParseObj, ExactDoubles) {
 TEST(ParseObj, PolygonsAreFanTriangulated) {
   const RawMesh m = ParseObj(
       "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 0.5 0\n"
-      "f 1 2 3 4\n"       // quad: 2 triangles
-      "f 1 2 3 4 5\n",    // pentagon: 3 triangles
+      "f 1 2 3 4\n"     // quad: 2 triangles
+      "f 1 2 3 4 5\n",  // pentagon: 3 triangles
       "t.obj");
   ASSERT_EQ(m.TriangleCount(), 5u);
   EXPECT_EQ(m.triangles, Tris({0, 1, 2, 0, 2, 3,  //
@@ -135,7 +136,7 @@ TEST(ParseObj, CrlfTrailingWhitespaceAndIgnoredLines) {
       "g group1\r\n"
       "s off\r\n"
       "usemtl Building\r\n"
-      "v 1 2 3 1.0\r\n"            // w
+      "v 1 2 3 1.0\r\n"             // w
       "v 4 5 6 0.5 0.25 0.125\r\n"  // vertex colours
       "\tv  7\t8  9   \r\n"
       "   \r\n"
@@ -162,8 +163,8 @@ TEST(ParseObj, ForwardReferencesAreResolvedAtTheEnd) {
 }
 
 TEST(ParseObj, OutOfRangeIndexNamesLineIndexAndCount) {
-  const InputError e = ExpectInputError(
-      [] { ParseObj("v 0 0 0\nv 1 0 0\n# c\nv 0 1 0\nf 1 2 7\n", "scene.obj"); });
+  const InputError e =
+      ExpectInputError([] { ParseObj("v 0 0 0\nv 1 0 0\n# c\nv 0 1 0\nf 1 2 7\n", "scene.obj"); });
   EXPECT_EQ(e.file(), "scene.obj");
   EXPECT_EQ(e.key(), "line 5");
   EXPECT_CONTAINS(e.reason(), "vertex index 7");
@@ -296,10 +297,15 @@ std::string BinaryHeader(const char* format, const std::string& body_declaration
 // Two triangles and a quad over 4 vertices, double xyz, uchar/int faces.
 std::string SimpleBinaryPly(bool big_endian) {
   Bytes b(big_endian);
-  const double xyz[4][3] = {{0, 0, 0}, {85000.123456789, 0, 0}, {1, 447500.987654321, 0}, {0, 1, -2}};
+  const double xyz[4][3] = {
+      {0, 0, 0}, {85000.123456789, 0, 0}, {1, 447500.987654321, 0}, {0, 1, -2}};
   for (const auto& v : xyz) b.Put(v[0]).Put(v[1]).Put(v[2]);
   b.Put<std::uint8_t>(3).Put<std::int32_t>(0).Put<std::int32_t>(1).Put<std::int32_t>(2);
-  b.Put<std::uint8_t>(4).Put<std::int32_t>(0).Put<std::int32_t>(1).Put<std::int32_t>(2).Put<std::int32_t>(3);
+  b.Put<std::uint8_t>(4)
+      .Put<std::int32_t>(0)
+      .Put<std::int32_t>(1)
+      .Put<std::int32_t>(2)
+      .Put<std::int32_t>(3);
   b.Put<std::uint8_t>(3).Put<std::int32_t>(3).Put<std::int32_t>(2).Put<std::int32_t>(1);
   return BinaryHeader(big_endian ? "binary_big_endian" : "binary_little_endian",
                       "element vertex 4\nproperty double x\nproperty double y\nproperty double z\n"
@@ -314,9 +320,13 @@ void ExpectSimpleMesh(const RawMesh& m) {
   EXPECT_EQ(m.triangles, Tris({0, 1, 2, 0, 1, 2, 0, 2, 3, 3, 2, 1}));
 }
 
-TEST(ParsePly, BinaryLittleEndian) { ExpectSimpleMesh(ParsePly(SimpleBinaryPly(false), "t.ply")); }
+TEST(ParsePly, BinaryLittleEndian) {
+  ExpectSimpleMesh(ParsePly(SimpleBinaryPly(false), "t.ply"));
+}
 
-TEST(ParsePly, BinaryBigEndian) { ExpectSimpleMesh(ParsePly(SimpleBinaryPly(true), "t.ply")); }
+TEST(ParsePly, BinaryBigEndian) {
+  ExpectSimpleMesh(ParsePly(SimpleBinaryPly(true), "t.ply"));
+}
 
 // float normals before xyz, uchar colours after, an edge element between vertex and face, an
 // extra face property, and an element after the face.
@@ -324,16 +334,26 @@ std::string ExtraPropertiesPly(bool big_endian) {
   Bytes b(big_endian);
   const float xyz[3][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1.5f, 0}};
   for (const auto& v : xyz) {
-    b.Put(0.1f).Put(0.2f).Put(0.3f);          // nx ny nz
-    b.Put(v[0]).Put(v[1]).Put(v[2]);          // x y z
+    b.Put(0.1f).Put(0.2f).Put(0.3f);                                      // nx ny nz
+    b.Put(v[0]).Put(v[1]).Put(v[2]);                                      // x y z
     b.Put<std::uint8_t>(10).Put<std::uint8_t>(20).Put<std::uint8_t>(30);  // red green blue
-    b.Put<std::int16_t>(-5);                  // short quality
+    b.Put<std::int16_t>(-5);                                              // short quality
   }
   b.Put<std::int32_t>(0).Put<std::int32_t>(1).Put<std::uint8_t>(7);  // edge 0
   b.Put<std::int32_t>(1).Put<std::int32_t>(2).Put<std::uint8_t>(7);  // edge 1
   // face: int flags, list ushort uint vertex_indices, uchar red
-  b.Put<std::int32_t>(42).Put<std::uint16_t>(3).Put<std::uint32_t>(0).Put<std::uint32_t>(1).Put<std::uint32_t>(2).Put<std::uint8_t>(9);
-  b.Put<std::int32_t>(43).Put<std::uint16_t>(3).Put<std::uint32_t>(2).Put<std::uint32_t>(1).Put<std::uint32_t>(0).Put<std::uint8_t>(9);
+  b.Put<std::int32_t>(42)
+      .Put<std::uint16_t>(3)
+      .Put<std::uint32_t>(0)
+      .Put<std::uint32_t>(1)
+      .Put<std::uint32_t>(2)
+      .Put<std::uint8_t>(9);
+  b.Put<std::int32_t>(43)
+      .Put<std::uint16_t>(3)
+      .Put<std::uint32_t>(2)
+      .Put<std::uint32_t>(1)
+      .Put<std::uint32_t>(0)
+      .Put<std::uint8_t>(9);
   // element material 1 with a list: list int double values
   b.Put<std::int32_t>(2).Put(1.0).Put(2.0);
   return BinaryHeader(big_endian ? "binary_big_endian" : "binary_little_endian",
@@ -397,7 +417,8 @@ TEST(ParsePly, ListCountAndIndexTypes) {
     const std::string ply =
         BinaryHeader("binary_little_endian",
                      "element vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
-                     "element face 2\n" + std::string(c.declaration)) +
+                     "element face 2\n" +
+                         std::string(c.declaration)) +
         b.str();
     const RawMesh m = ParsePly(ply, "t.ply");
     EXPECT_EQ(m.triangles, Tris({0, 1, 2, 3, 2, 1, 3, 1, 0}));
@@ -434,10 +455,11 @@ TEST(ParsePly, OutOfRangeIndexNamesTheFace) {
   EXPECT_CONTAINS(e.reason(), "vertex index -1 out of range");
 
   e = ExpectInputError([] {
-    ParsePly("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-             "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
-             "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 3\n",
-             "a.ply");
+    ParsePly(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+        "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 3\n",
+        "a.ply");
   });
   EXPECT_EQ(e.key(), "face 1");
   EXPECT_EQ(e.reason(), "vertex index 3 out of range (mesh has 3 vertices)");
@@ -448,7 +470,8 @@ TEST(ParsePly, TruncatedBinaryFiles) {
   const std::size_t header_size = ply.find("end_header\n") + 11;
   // Every cut inside the data is an error, never a crash or garbage.
   for (std::size_t cut = header_size; cut < ply.size(); ++cut) {
-    const InputError e = ExpectInputError([&] { ParsePly(std::string_view(ply).substr(0, cut), "t.ply"); });
+    const InputError e =
+        ExpectInputError([&] { ParsePly(std::string_view(ply).substr(0, cut), "t.ply"); });
     SCOPED_TRACE(e.what());
     const bool worded = e.reason().find("truncated") != std::string::npos ||
                         e.reason().find("declares") != std::string::npos;
@@ -459,8 +482,8 @@ TEST(ParsePly, TruncatedBinaryFiles) {
       [&] { ParsePly(std::string_view(ply).substr(0, header_size + 2 * 24 + 5), "t.ply"); });
   EXPECT_CONTAINS(e.reason(), "declares");  // the size check catches it first
   // The whole vertex data but a face cut short.
-  const InputError f = ExpectInputError(
-      [&] { ParsePly(std::string_view(ply).substr(0, ply.size() - 3), "t.ply"); });
+  const InputError f =
+      ExpectInputError([&] { ParsePly(std::string_view(ply).substr(0, ply.size() - 3), "t.ply"); });
   EXPECT_EQ(f.key(), "face 2");
   EXPECT_CONTAINS(f.reason(), "truncated: expected 12 bytes of face data");
   EXPECT_CONTAINS(f.reason(), "file ends at byte " + std::to_string(ply.size() - 3));
@@ -470,7 +493,11 @@ TEST(ParsePly, TruncatedVertexDataNamesTheVertex) {
   // A quad face before the vertices is 4 bytes longer than the smallest face the size check
   // assumes, so a cut inside the vertex data gets past it and is caught by the vertex reader.
   Bytes b(false);
-  b.Put<std::uint8_t>(4).Put<std::int32_t>(0).Put<std::int32_t>(1).Put<std::int32_t>(2).Put<std::int32_t>(0);
+  b.Put<std::uint8_t>(4)
+      .Put<std::int32_t>(0)
+      .Put<std::int32_t>(1)
+      .Put<std::int32_t>(2)
+      .Put<std::int32_t>(0);
   b.Put(0.0).Put(0.0).Put(0.0).Put(1.0).Put(0.0).Put(0.0).Put(0.0).Put(1.0).Put(0.0);
   const std::string ply =
       BinaryHeader("binary_little_endian",
@@ -479,7 +506,8 @@ TEST(ParsePly, TruncatedVertexDataNamesTheVertex) {
       b.str();
   EXPECT_EQ(ParsePly(ply, "t.ply").TriangleCount(), 2u);
   const std::size_t cut = ply.size() - 2;
-  const InputError e = ExpectInputError([&] { ParsePly(std::string_view(ply).substr(0, cut), "t.ply"); });
+  const InputError e =
+      ExpectInputError([&] { ParsePly(std::string_view(ply).substr(0, cut), "t.ply"); });
   EXPECT_EQ(e.key(), "vertex 2");
   EXPECT_EQ(e.reason(), "truncated: expected 24 bytes of vertex data at byte " +
                             std::to_string(ply.size() - 24) + ", file ends at byte " +
@@ -490,7 +518,8 @@ TEST(ParsePly, AsciiTruncatedAndMalformed) {
   const std::string head =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
-  InputError e = ExpectInputError([&] { ParsePly(head + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n", "t.ply"); });
+  InputError e =
+      ExpectInputError([&] { ParsePly(head + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n", "t.ply"); });
   EXPECT_EQ(e.key(), "face 0");
   EXPECT_CONTAINS(e.reason(), "truncated");
   e = ExpectInputError([&] { ParsePly(head + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n", "t.ply"); });
@@ -507,38 +536,42 @@ TEST(ParsePly, AsciiTruncatedAndMalformed) {
 TEST(ParsePly, HugeElementCountIsRejectedBeforeAllocating) {
   // If the reader trusted these counts it would try to allocate terabytes (or exabytes).
   InputError e = ExpectInputError([] {
-    ParsePly("ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
-             "property double x\nproperty double y\nproperty double z\n"
-             "element face 1\nproperty list uchar int vertex_indices\nend_header\nabc",
-             "t.ply");
+    ParsePly(
+        "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\n"
+        "property double x\nproperty double y\nproperty double z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\nabc",
+        "t.ply");
   });
   EXPECT_EQ(e.key(), "header line 3");
   EXPECT_CONTAINS(e.reason(), "declares 4000000000 records");
 
   e = ExpectInputError([] {
-    ParsePly("ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
-             "property float x\nproperty float y\nproperty float z\n"
-             "element face 18446744073709551615\nproperty list uchar int vertex_indices\n"
-             "end_header\n0123456789012345678901234567890123456789",
-             "t.ply");
+    ParsePly(
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        "element face 18446744073709551615\nproperty list uchar int vertex_indices\n"
+        "end_header\n0123456789012345678901234567890123456789",
+        "t.ply");
   });
   EXPECT_EQ(e.key(), "header line 7");
 
   e = ExpectInputError([] {
-    ParsePly("ply\nformat ascii 1.0\nelement vertex 3\n"
-             "property float x\nproperty float y\nproperty float z\n"
-             "element face 1000000000000\nproperty list uchar int vertex_indices\n"
-             "end_header\n0 0 0 1 0 0 0 1 0 3 0 1 2\n",
-             "t.ply");
+    ParsePly(
+        "ply\nformat ascii 1.0\nelement vertex 3\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        "element face 1000000000000\nproperty list uchar int vertex_indices\n"
+        "end_header\n0 0 0 1 0 0 0 1 0 3 0 1 2\n",
+        "t.ply");
   });
   EXPECT_EQ(e.key(), "header line 7");
 
   // Too many vertices for 32-bit indices.
   e = ExpectInputError([] {
-    ParsePly("ply\nformat binary_little_endian 1.0\nelement vertex 5000000000\n"
-             "property double x\nproperty double y\nproperty double z\n"
-             "element face 1\nproperty list uchar int vertex_indices\nend_header\nabc",
-             "t.ply");
+    ParsePly(
+        "ply\nformat binary_little_endian 1.0\nelement vertex 5000000000\n"
+        "property double x\nproperty double y\nproperty double z\n"
+        "element face 1\nproperty list uchar int vertex_indices\nend_header\nabc",
+        "t.ply");
   });
   EXPECT_CONTAINS(e.reason(), "too many vertices");
 }
@@ -561,16 +594,18 @@ TEST(ParsePly, ZeroVerticesBinary) {
 
 TEST(ParsePly, ZeroTrianglesIsAnError) {
   InputError e = ExpectInputError([] {
-    ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-             "property float z\nelement face 0\nproperty list uchar int vertex_indices\n"
-             "end_header\n0 0 0\n",
-             "t.ply");
+    ParsePly(
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 0\nproperty list uchar int vertex_indices\n"
+        "end_header\n0 0 0\n",
+        "t.ply");
   });
   EXPECT_EQ(e.reason(), "the mesh has no triangles");
   e = ExpectInputError([] {
-    ParsePly("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-             "property float z\nend_header\n0 0 0\n",
-             "t.ply");
+    ParsePly(
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+        "property float z\nend_header\n0 0 0\n",
+        "t.ply");
   });
   EXPECT_CONTAINS(e.reason(), "no triangles");
 }
@@ -583,8 +618,8 @@ TEST(ParsePly, HeaderErrorsNameTheLine) {
   const Case cases[] = {
       {"plx\nformat ascii 1.0\nend_header\n", "header line 1", "not a PLY file"},
       {"ply\nformat ascii2 1.0\nend_header\n", "header line 2", "unknown PLY format"},
-      {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float80 x\nend_header\n",
-       "header line 4", "unknown property type 'float80'"},
+      {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float80 x\nend_header\n", "header line 4",
+       "unknown property type 'float80'"},
       {"ply\nformat ascii 1.0\nproperty float x\nend_header\n", "header line 3",
        "before any element"},
       {"ply\nformat ascii 1.0\nelement vertex -3\nend_header\n", "header line 3",
@@ -619,8 +654,8 @@ TEST(ParsePly, HeaderErrorsNameTheLine) {
 TEST(ReadMeshFile, WritePlyBinaryRoundTripIsExact) {
   const TempDir dir;
   RawMesh mesh;
-  mesh.positions = {85000.123456789, 447500.987654321, -0.470, 85001.5, 447500.25, 13.58,
-                    84616.468, 447422.999, 1e-300, std::nan(""), -0.0, 1e300};
+  mesh.positions = {85000.123456789, 447500.987654321, -0.470, 85001.5,      447500.25, 13.58,
+                    84616.468,       447422.999,       1e-300, std::nan(""), -0.0,      1e300};
   mesh.triangles = {0, 1, 2, 2, 1, 3, 3, 3, 3};
   const fs::path path = dir.path() / "out.ply";
   WritePlyBinary(path, mesh);

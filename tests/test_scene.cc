@@ -169,6 +169,8 @@ TEST(SceneErrors, EachNamesFileAndKey) {
   ExpectError(Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""),
               "sensors", "no sensors");
   ExpectError(std::string(kBase) + "extra: 1\n", "extra", "unknown key");
+  ExpectError(Replace(kBase, "    nominal_range: 34\n", "    nominal_range: 34\n    nominal_range: 30\n"),
+              "models.vu8.nominal_range", "duplicate key");
   ExpectError("scene: [unclosed\n", "line", "malformed YAML");
   ExpectError(Replace(kBase, "rotation_deg: [180, 0, 0]", "rotation_deg: [180, 0, 0], look_at: [0, 0, 0]"),
               "sensors[0]", "either");

@@ -1,0 +1,153 @@
+// flashcov bench: times the evaluation and its raw-Embree baselines (CONTRACT "bench JSON").
+#include <cinttypes>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "engine/atomic_file.h"
+#include "engine/bench.h"
+#include "engine/evaluator.h"
+#include "engine/parallel.h"
+#include "engine/scene.h"
+#include "sensors/error.h"
+
+namespace flashcov::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kHelp =
+    "usage: flashcov bench SCENE.yaml [--repeat K] [--json FILE] [--skip-missing]\n"
+    "                      [--threads N] [--quiet]\n"
+    "Times the coverage evaluation of the scene's sensors and two raw-Embree baselines, and\n"
+    "prints a table of medians over K repeats (default 3):\n"
+    "  load, bvh    a fresh session per repeat: scene parse + mesh read + task points; BVH build\n"
+    "  geometric    the geometric pass alone (every task point x sensor pair, no rays)\n"
+    "  rays         evaluate - geometric (visibility rays and reductions)\n"
+    "  evaluate     the whole evaluation; gradient: dH/dq on its cells\n"
+    "  raw replay   the evaluator's own segments (recorded in one extra, untimed evaluation)\n"
+    "               through raw Embree: recorded order with rtcOccluded1M, shuffled with\n"
+    "               rtcOccluded1M, recorded with rtcOccluded1; the fastest is raw_replay_s\n"
+    "  naive raw    one segment per (task point, sensor) pair, streamed block by block\n"
+    "with the ratios (evaluate - geometric) / raw_replay and naive_raw / evaluate, the rays\n"
+    "saved, the task points by reason and the peak resident memory.\n"
+    "--json FILE writes CONTRACT's bench JSON (plus documented extras, data/bench/README.md).\n"
+    "--skip-missing: when a mesh of the scene does not exist, print 'skipped: data absent'\n"
+    "and exit 0 (for the bundled scenes whose data is optional).";
+
+// The scene's mesh files that do not exist (the scene file itself must).
+std::vector<fs::path> MissingMeshes(const fs::path& scene_file) {
+  std::ifstream in(scene_file, std::ios::binary);
+  if (!in) throw InputError(scene_file.string(), "", "cannot open the scene file");
+  std::stringstream text;
+  text << in.rdbuf();
+  SceneLoadOptions lo;
+  lo.allow_no_sensors = true;
+  const Scene scene = ParseScene(text.str(), scene_file, scene_file.parent_path(), lo,
+                                 /*check_mesh_files=*/false);
+  std::vector<fs::path> missing;
+  for (const fs::path& m : scene.meshes)
+    if (!fs::exists(m)) missing.push_back(m);
+  return missing;
+}
+
+std::string Seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, s < 10 ? "%.4f s" : "%.2f s", s);
+  return buf;
+}
+
+std::string Millions(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3f M", x * 1e-6);
+  return buf;
+}
+
+double Ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
+
+void PrintTable(const BenchResult& r, const std::string& scene) {
+  const auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
+  std::printf("bench %s\n", scene.c_str());
+  std::printf("  %llu triangles, %llu task points, %llu sensors, %d threads, %d repeats (medians)\n",
+              u(r.triangles), u(r.task_points), u(r.sensors), r.threads, r.repeat);
+  std::printf("  %-12s %12s  %s\n", "load", Seconds(r.load_s).c_str(),
+              "fresh session per repeat: scene parse + mesh read + task points");
+  std::printf("  %-12s %12s  %s\n", "bvh", Seconds(r.bvh_s).c_str(), "Embree BVH build");
+  std::printf("  %-12s %12s  %llu pairs, %.2f ns/pair (wall clock, all threads)\n", "geometric",
+              Seconds(r.geometric_s).c_str(), u(r.pairs), r.geometric_ns_per_pair);
+  std::printf("  %-12s %12s  evaluate - geometric: %llu rays, %s rays/s\n", "rays",
+              Seconds(r.rays_s).c_str(), u(r.rays_cast), Millions(r.rays_per_s).c_str());
+  std::printf("  %-12s %12s  %s task points/s\n", "evaluate", Seconds(r.evaluate_s).c_str(),
+              Millions(r.task_points_per_s).c_str());
+  std::printf("  %-12s %12s\n", "gradient", Seconds(r.gradient_s).c_str());
+  std::printf("  %-12s %12s  fastest: %s (%s rays/s)\n", "raw replay",
+              Seconds(r.raw_replay_s).c_str(), r.raw_replay_config.c_str(),
+              Millions(Ratio(static_cast<double>(r.rays_cast), r.raw_replay_s)).c_str());
+  std::printf("  %-12s %12s  coherent rtcOccluded1M\n", "", Seconds(r.replay_coherent_s).c_str());
+  std::printf("  %-12s %12s  shuffled rtcOccluded1M\n", "", Seconds(r.replay_shuffled_s).c_str());
+  std::printf("  %-12s %12s  coherent rtcOccluded1\n", "", Seconds(r.replay_single_s).c_str());
+  std::printf("  %-12s %12s  %llu segments (%llu occluded), %s rays/s\n", "naive raw",
+              Seconds(r.naive_raw_s).c_str(), u(r.naive_segments), u(r.naive_occluded),
+              Millions(Ratio(static_cast<double>(r.naive_segments), r.naive_raw_s)).c_str());
+  std::printf("  ratios: (evaluate - geometric) / raw_replay = %.3f, naive_raw / evaluate = %.3f\n",
+              Ratio(r.rays_s, r.raw_replay_s), Ratio(r.naive_raw_s, r.evaluate_s));
+  std::printf("  rays: naive %llu, cast %llu, saved %lld (%.2f %%)\n", u(r.naive_rays),
+              u(r.rays_cast),
+              static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),
+              100.0 * (1.0 - Ratio(static_cast<double>(r.rays_cast), static_cast<double>(r.naive_rays))));
+  std::printf("  task points: %llu with a candidate sensor, %llu without (no ray); by reason:",
+              u(r.points_with_candidate), u(r.points_without_candidate));
+  for (int i = 0; i < kReasonCount; ++i)
+    std::printf(" %s %llu", ReasonName(static_cast<Reason>(i)),
+                u(r.points_by_reason[static_cast<std::size_t>(i)]));
+  std::printf("\n  H = %.6g, covered fraction = %.6g\n", r.H, r.covered_fraction);
+  std::printf("  peak RSS %.1f MiB (%.1f bytes/triangle); with the baselines %.1f MiB\n",
+              static_cast<double>(r.peak_rss_bytes) / (1 << 20), r.bytes_per_triangle,
+              static_cast<double>(r.peak_rss_total_bytes) / (1 << 20));
+}
+
+}  // namespace
+
+int Bench(int argc, char** argv) {
+  Args args("bench", argc, argv, {"--repeat", "--json"}, {"--skip-missing"});
+  if (args.help()) {
+    std::puts(kHelp);
+    return 0;
+  }
+  const fs::path scene_file = args.One("scene file");
+  BenchOptions bo;
+  if (args.Has("--repeat")) {
+    const long long k = args.Integer("--repeat");
+    if (k < 1 || k > 1000) throw UsageError("flashcov bench: --repeat must be in [1, 1000]");
+    bo.repeat = static_cast<int>(k);
+  }
+  if (args.Has("--skip-missing")) {
+    const std::vector<fs::path> missing = MissingMeshes(scene_file);
+    if (!missing.empty()) {
+      std::printf("bench %s: skipped: data absent (%s)\n", scene_file.string().c_str(),
+                  missing.front().string().c_str());
+      return 0;
+    }
+  }
+  std::optional<fs::path> json;
+  if (args.Has("--json")) {
+    json = fs::path(args.Get("--json"));
+    // Fail now, not after a long run, when the JSON cannot be written.
+    if (json->has_parent_path()) EnsureWritableDir(json->parent_path());
+  }
+  ThreadLimit limit(args.threads());
+  bo.threads = args.threads();
+  Progress progress("bench", args.quiet());
+  bo.progress = [&](const std::string& stage, double f) { progress.Update(f, stage + "          "); };
+  const BenchResult r = RunBench(scene_file, bo);
+  progress.Done();
+  PrintTable(r, scene_file.string());
+  if (json) WriteFileAtomic(*json, BenchJson(r, scene_file.string()));
+  return 0;
+}
+
+}  // namespace flashcov::cli

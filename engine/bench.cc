@@ -1,0 +1,373 @@
+#include "engine/bench.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <string>
+
+#include "engine/evaluator.h"
+#include "engine/gencity.h"
+#include "engine/json.h"
+#include "engine/parallel.h"
+#include "engine/session.h"
+#include "sensors/error.h"
+
+namespace flashcov {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Task points per block of the candidate analysis (any fixed size: only counts come out).
+constexpr std::size_t kAnalysisBlock = 1024;
+
+// The segments in chunks of `chunk`, one chunk per parallel task; occluded[i] per segment.
+template <class Cast>
+double TimeReplay(const std::vector<Segment>& segments, std::size_t chunk,
+                  std::vector<std::uint8_t>& occluded, const Cast& cast) {
+  occluded.assign(segments.size(), 0);
+  const auto t0 = Clock::now();
+  ParallelForBlocks(BlockCount(segments.size(), chunk), [&](std::size_t b) {
+    const std::size_t s0 = b * chunk, n = std::min(chunk, segments.size() - s0);
+    cast(segments.data() + s0, n, occluded.data() + s0);
+  });
+  return SecondsSince(t0);
+}
+
+std::uint64_t CountOccluded(const std::vector<std::uint8_t>& occluded) {
+  return static_cast<std::uint64_t>(std::count(occluded.begin(), occluded.end(), std::uint8_t{1}));
+}
+
+struct NaiveCount {
+  std::uint64_t segments = 0, occluded = 0;
+};
+
+// One segment per (task point, sensor) pair, block by block: a block of points × every
+// sensor, sensor-major (coherent origins), generated and cast by the task that owns it.
+NaiveCount NaiveCast(const World& world, const Scene& scene, const RayScene& rays,
+                     const std::vector<PlacedSensor>& sensors, std::size_t chunk) {
+  const TaskPoints& tp = world.points;
+  const std::size_t S = std::max<std::size_t>(1, sensors.size());
+  const std::size_t block = std::max<std::size_t>(1, chunk / S);
+  const std::size_t n_blocks = BlockCount(tp.size(), block);
+  std::vector<NaiveCount> counts(n_blocks);
+  ParallelForBlocks(n_blocks, [&](std::size_t b) {
+    // Per task, not per thread: one small allocation per ~4096 rays, off the hot loop.
+    std::vector<Segment> segments;
+    segments.reserve(block * S);
+    const std::size_t p0 = b * block, p1 = std::min(tp.size(), p0 + block);
+    for (const PlacedSensor& s : sensors)
+      for (std::size_t t = p0; t < p1; ++t) {
+        Segment seg;
+        if (MakeVisibilitySegment(s.pose.position, tp.Centroid(t), tp.Normal(t),
+                                  scene.app.segment_margin, world.max_abs_coord, seg))
+          segments.push_back(seg);
+      }
+    std::vector<std::uint8_t> occluded(segments.size());
+    rays.Occluded(segments.data(), segments.size(), occluded.data());
+    counts[b].segments = segments.size();
+    counts[b].occluded = static_cast<std::uint64_t>(std::count(occluded.begin(), occluded.end(), 1));
+  });
+  NaiveCount total;
+  for (const NaiveCount& c : counts) total.segments += c.segments, total.occluded += c.occluded;
+  return total;
+}
+
+// Pairs worth a ray under the evaluator's rule (SPEC §5 coverage floor): points without any.
+struct CandidateCount {
+  std::uint64_t with = 0, without = 0;
+};
+
+CandidateCount CountCandidates(const World& world, const Scene& scene,
+                               const std::vector<PlacedSensor>& sensors) {
+  const TaskPoints& tp = world.points;
+  std::vector<SensorFrameT<double>> frames;
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<double>(s.pose));
+  const std::size_t n_blocks = BlockCount(tp.size(), kAnalysisBlock);
+  std::vector<std::uint64_t> with(n_blocks, 0);
+  ParallelForBlocks(n_blocks, [&](std::size_t b) {
+    const std::size_t p0 = b * kAnalysisBlock, p1 = std::min(tp.size(), p0 + kAnalysisBlock);
+    for (std::size_t t = p0; t < p1; ++t) {
+      for (std::size_t i = 0; i < sensors.size(); ++i) {
+        const auto m = MeasurePoint<double>(scene.geometry[sensors[i].model], frames[i],
+                                            tp.Centroid(t), tp.Normal(t));
+        if ((m.coverage > 0 && m.coverage >= scene.app.coverage_floor) ||
+            GeometricallyCovered(m.gamma, m.psi)) {
+          ++with[b];
+          break;
+        }
+      }
+    }
+  });
+  CandidateCount c;
+  c.with = std::accumulate(with.begin(), with.end(), std::uint64_t{0});
+  c.without = tp.size() - c.with;
+  return c;
+}
+
+// A deterministic Fisher-Yates shuffle (splitmix64, no standard distribution).
+void Shuffle(std::vector<Segment>& v, std::uint64_t seed) {
+  SplitMix64 rng(seed);
+  for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng.Below(i)]);
+}
+
+double Ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
+
+}  // namespace
+
+double Median(std::vector<double> v) {
+  FLASHCOV_CHECK(!v.empty());
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::uint64_t PeakRssBytes() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) {
+      const std::uint64_t kib = std::stoull(line.substr(6));  // "VmHWM:   123456 kB"
+      return kib * 1024;
+    }
+  }
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<std::uint64_t>(usage.ru_maxrss) * 1024;  // kilobytes on Linux
+}
+
+int ActiveThreads() {
+  return static_cast<int>(
+      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+}
+
+BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions& options) {
+  FLASHCOV_CHECK_LE(1, options.repeat);
+  FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
+  const int K = options.repeat;
+  // Steps for the progress fraction: per repeat open, geometric, evaluate, gradient; then the
+  // recording, K × 3 replays, K naive casts and the analysis.
+  const double steps = 4.0 * K + 1 + 3.0 * K + K + 1;
+  double step = 0;
+  const auto report = [&](const std::string& stage, double within = 0) {
+    if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
+  };
+
+  BenchResult r;
+  r.repeat = K;
+  r.threads = ActiveThreads();
+  SessionOptions so;
+  so.threads = options.threads;
+  std::unique_ptr<Session> session;
+  Evaluation ev;
+  std::vector<PlacedSensor> sensors;
+  for (int k = 0; k < K; ++k) {
+    const std::string of = " " + std::to_string(k + 1) + "/" + std::to_string(K);
+    report("load + bvh" + of);
+    ev = Evaluation{};
+    session.reset();  // one world in memory at a time
+    session = OpenSession(scene_file, so);
+    step += 1;
+    r.load_samples.push_back(session->load_s);
+    r.bvh_samples.push_back(session->bvh_s);
+    const Evaluator evaluator = session->MakeEvaluator();
+    sensors = PlaceSensors(session->scene.sensors, session->world);
+
+    report("geometric" + of);
+    auto t0 = Clock::now();
+    r.geometric_checksum = evaluator.GeometricPassChecksum(sensors);
+    r.geometric_samples.push_back(SecondsSince(t0));
+    step += 1;
+
+    EvaluateOptions eo;
+    eo.occlusion = session->scene.app.occlusion_enabled;
+    const std::string stage = "evaluate" + of;
+    eo.progress = [&](double f) { report(stage, f); };
+    report(stage);
+    t0 = Clock::now();
+    ev = evaluator.Evaluate(sensors, eo);
+    r.evaluate_samples.push_back(SecondsSince(t0));
+    step += 1;
+
+    report("gradient" + of);
+    t0 = Clock::now();
+    const std::vector<Vec6> gradient = evaluator.Gradient(sensors, ev.points);
+    r.gradient_samples.push_back(SecondsSince(t0));
+    step += 1;
+    FLASHCOV_CHECK_EQ(gradient.size(), sensors.size());
+  }
+  r.peak_rss_bytes = PeakRssBytes();
+
+  const World& world = session->world;
+  const Scene& scene = session->scene;
+  r.triangles = world.input_triangles;
+  r.task_points = world.points.size();
+  r.sensors = sensors.size();
+  r.rays_cast = ev.rays_cast;
+  r.pairs = ev.pairs;
+  r.naive_rays = r.task_points * r.sensors;
+  r.H = ev.H;
+  r.covered_fraction = ev.covered_fraction;
+  r.points_by_reason.assign(kReasonCount, 0);
+  for (std::uint8_t reason : ev.points.reason) ++r.points_by_reason[reason];
+
+  if (session->rays) {
+    const RayScene& rays = *session->rays;
+    const Evaluator evaluator = session->MakeEvaluator();
+    // The evaluator's own segments, in cast order (untimed).
+    report("record");
+    ev = Evaluation{};  // one evaluation in memory at a time
+    std::vector<Segment> recorded;
+    recorded.reserve(r.rays_cast);
+    EvaluateOptions eo;
+    eo.occlusion = scene.app.occlusion_enabled;
+    eo.record_segments = &recorded;
+    const Evaluation again = evaluator.Evaluate(sensors, eo);
+    FLASHCOV_CHECK_EQ(recorded.size(), again.rays_cast);
+    FLASHCOV_CHECK_EQ(again.rays_cast, r.rays_cast);
+    step += 1;
+
+    std::vector<Segment> shuffled = recorded;
+    Shuffle(shuffled, options.shuffle_seed);
+    std::vector<std::uint8_t> occluded;
+    std::vector<double> coherent, random, single;
+    const auto stream = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.Occluded(s, n, o); };
+    const auto one = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.OccludedSingle(s, n, o); };
+    for (int k = 0; k < K; ++k) {
+      const std::string of = " " + std::to_string(k + 1) + "/" + std::to_string(K);
+      report("replay coherent" + of);
+      coherent.push_back(TimeReplay(recorded, options.replay_chunk, occluded, stream));
+      r.replay_occluded = CountOccluded(occluded);
+      step += 1;
+      report("replay shuffled" + of);
+      random.push_back(TimeReplay(shuffled, options.replay_chunk, occluded, stream));
+      FLASHCOV_CHECK_EQ(CountOccluded(occluded), r.replay_occluded);
+      step += 1;
+      report("replay rtcOccluded1" + of);
+      single.push_back(TimeReplay(recorded, options.replay_chunk, occluded, one));
+      FLASHCOV_CHECK_EQ(CountOccluded(occluded), r.replay_occluded);
+      step += 1;
+    }
+    std::vector<Segment>().swap(shuffled);
+    std::vector<Segment>().swap(recorded);
+    r.replay_coherent_s = Median(coherent);
+    r.replay_shuffled_s = Median(random);
+    r.replay_single_s = Median(single);
+    r.raw_replay_s = r.replay_coherent_s;
+    r.raw_replay_config = "coherent rtcOccluded1M";
+    r.replay_samples = coherent;
+    if (r.replay_shuffled_s < r.raw_replay_s) {
+      r.raw_replay_s = r.replay_shuffled_s;
+      r.raw_replay_config = "shuffled rtcOccluded1M";
+      r.replay_samples = random;
+    }
+    if (r.replay_single_s < r.raw_replay_s) {
+      r.raw_replay_s = r.replay_single_s;
+      r.raw_replay_config = "coherent rtcOccluded1";
+      r.replay_samples = single;
+    }
+
+    for (int k = 0; k < K; ++k) {
+      report("naive " + std::to_string(k + 1) + "/" + std::to_string(K));
+      const auto t0 = Clock::now();
+      const NaiveCount c = NaiveCast(world, scene, rays, sensors, options.naive_chunk);
+      r.naive_samples.push_back(SecondsSince(t0));
+      r.naive_segments = c.segments;
+      r.naive_occluded = c.occluded;
+      step += 1;
+    }
+    r.naive_raw_s = Median(r.naive_samples);
+  } else {
+    r.raw_replay_config = "none (occlusion off)";
+    step += 1 + 4.0 * K;
+  }
+
+  report("analysis");
+  const CandidateCount cc = CountCandidates(world, scene, sensors);
+  r.points_with_candidate = cc.with;
+  r.points_without_candidate = cc.without;
+  step += 1;
+  report("done");
+
+  r.load_s = Median(r.load_samples);
+  r.bvh_s = Median(r.bvh_samples);
+  r.geometric_s = Median(r.geometric_samples);
+  r.evaluate_s = Median(r.evaluate_samples);
+  r.gradient_s = Median(r.gradient_samples);
+  r.rays_s = std::max(0.0, r.evaluate_s - r.geometric_s);
+  r.geometric_ns_per_pair = Ratio(r.geometric_s * 1e9, static_cast<double>(r.pairs));
+  r.rays_per_s = Ratio(static_cast<double>(r.rays_cast), r.rays_s);
+  r.task_points_per_s = Ratio(static_cast<double>(r.task_points), r.evaluate_s);
+  r.bytes_per_triangle = Ratio(static_cast<double>(r.peak_rss_bytes), static_cast<double>(r.triangles));
+  r.peak_rss_total_bytes = PeakRssBytes();
+  return r;
+}
+
+std::string BenchJson(const BenchResult& r, const std::string& scene) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("load_s").Number(r.load_s);
+  w.Key("bvh_s").Number(r.bvh_s);
+  w.Key("geometric_s").Number(r.geometric_s);
+  w.Key("rays_s").Number(r.rays_s);
+  w.Key("gradient_s").Number(r.gradient_s);
+  w.Key("evaluate_s").Number(r.evaluate_s);
+  w.Key("rays_cast").Int(static_cast<long long>(r.rays_cast));
+  w.Key("naive_rays").Int(static_cast<long long>(r.naive_rays));
+  w.Key("raw_replay_s").Number(r.raw_replay_s);
+  w.Key("naive_raw_s").Number(r.naive_raw_s);
+  w.Key("pairs").Int(static_cast<long long>(r.pairs));
+  w.Key("geometric_ns_per_pair").Number(r.geometric_ns_per_pair);
+  w.Key("rays_per_s").Number(r.rays_per_s);
+  w.Key("task_points_per_s").Number(r.task_points_per_s);
+  w.Key("peak_rss_bytes").Int(static_cast<long long>(r.peak_rss_bytes));
+  w.Key("bytes_per_triangle").Number(r.bytes_per_triangle);
+  w.Key("triangles").Int(static_cast<long long>(r.triangles));
+  w.Key("task_points").Int(static_cast<long long>(r.task_points));
+  w.Key("sensors").Int(static_cast<long long>(r.sensors));
+  w.Key("threads").Int(r.threads);
+  w.Key("repeat").Int(r.repeat);
+  // Extras.
+  w.Key("scene").String(scene);
+  w.Key("raw_replay_config").String(r.raw_replay_config);
+  w.Key("replay_coherent_s").Number(r.replay_coherent_s);
+  w.Key("replay_shuffled_s").Number(r.replay_shuffled_s);
+  w.Key("replay_single_s").Number(r.replay_single_s);
+  w.Key("replay_occluded").Int(static_cast<long long>(r.replay_occluded));
+  w.Key("naive_segments").Int(static_cast<long long>(r.naive_segments));
+  w.Key("naive_occluded").Int(static_cast<long long>(r.naive_occluded));
+  w.Key("rays_ratio_evaluate_minus_geometric_over_raw_replay")
+      .Number(Ratio(r.rays_s, r.raw_replay_s));
+  w.Key("ratio_naive_raw_over_evaluate").Number(Ratio(r.naive_raw_s, r.evaluate_s));
+  w.Key("rays_saved").Int(static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast));
+  w.Key("peak_rss_total_bytes").Int(static_cast<long long>(r.peak_rss_total_bytes));
+  w.Key("H").Number(r.H);
+  w.Key("covered_fraction").Number(r.covered_fraction);
+  w.Key("points_with_candidate").Int(static_cast<long long>(r.points_with_candidate));
+  w.Key("points_without_candidate").Int(static_cast<long long>(r.points_without_candidate));
+  w.Key("points_by_reason").BeginObject();
+  for (int i = 0; i < kReasonCount; ++i)
+    w.Key(ReasonName(static_cast<Reason>(i))).Int(static_cast<long long>(r.points_by_reason[static_cast<std::size_t>(i)]));
+  w.EndObject();
+  w.Key("samples_s").BeginObject();
+  const auto samples = [&](const char* key, const std::vector<double>& v) {
+    w.Key(key).NumberArray(v.data(), v.size());
+  };
+  samples("load", r.load_samples);
+  samples("bvh", r.bvh_samples);
+  samples("geometric", r.geometric_samples);
+  samples("evaluate", r.evaluate_samples);
+  samples("gradient", r.gradient_samples);
+  samples("raw_replay", r.replay_samples);
+  samples("naive_raw", r.naive_samples);
+  w.EndObject();
+  w.EndObject();
+  return w.str();
+}
+
+}  // namespace flashcov

@@ -1,0 +1,87 @@
+// The benchmark of `flashcov bench` (CONTRACT "bench JSON", issue #6): the evaluation and its
+// stages timed over several repeats, against two raw-Embree baselines in the same process:
+//
+//   * replay: exactly the segments the evaluator cast (recorded in one extra, untimed
+//     evaluation), through RayScene in chunks spread over the threads, in three
+//     configurations: recorded (coherent) order with rtcOccluded1M, shuffled order with
+//     rtcOccluded1M, recorded order with rtcOccluded1. raw_replay_s is the fastest.
+//   * naive: one segment per (task point, sensor) pair (MakeVisibilitySegment, receiver only),
+//     generated block by block and cast at once, never materialised for the whole scene.
+//
+// Each repeat opens a fresh session (scene parse, mesh read, task points: load_s; BVH build:
+// bvh_s), then times the geometric pass, the evaluation and the gradient on it. The replays
+// and the naive cast run on the last repeat's session, `repeat` times each. Every figure is a
+// median over the repeats; rays_s is median(evaluate_s) − median(geometric_s).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace flashcov {
+
+struct BenchOptions {
+  int repeat = 3;                    // ≥ 1
+  int threads = 0;                   // BVH build threads (0 = all); the caller holds the ThreadLimit
+  std::size_t replay_chunk = 4096;   // segments per parallel task in the replays
+  std::size_t naive_chunk = 4096;    // about this many naive segments per parallel task
+  std::uint64_t shuffle_seed = 1;    // the shuffled replay's permutation
+  // Called from the calling thread with a stage name and the overall fraction done (0 … 1).
+  std::function<void(const std::string& stage, double fraction)> progress;
+};
+
+struct BenchResult {
+  // CONTRACT "bench JSON", in its order. Seconds unless named otherwise.
+  double load_s = 0, bvh_s = 0, geometric_s = 0, rays_s = 0, gradient_s = 0, evaluate_s = 0;
+  std::uint64_t rays_cast = 0;   // segments the evaluator cast
+  std::uint64_t naive_rays = 0;  // task points × sensors
+  double raw_replay_s = 0;       // the fastest replay configuration
+  double naive_raw_s = 0;
+  std::uint64_t pairs = 0;             // (task point, sensor) pairs of the geometric pass
+  double geometric_ns_per_pair = 0;    // geometric_s · 1e9 / pairs (wall clock, all threads)
+  double rays_per_s = 0;               // rays_cast / rays_s
+  double task_points_per_s = 0;        // task_points / evaluate_s
+  std::uint64_t peak_rss_bytes = 0;    // VmHWM after the timed repeats (before the baselines)
+  double bytes_per_triangle = 0;       // peak_rss_bytes / triangles
+  std::uint64_t triangles = 0;         // input triangles of the scene's meshes
+  std::uint64_t task_points = 0, sensors = 0;
+  int threads = 0, repeat = 0;
+
+  // Extras (documented in data/bench/README.md).
+  std::string raw_replay_config;       // which configuration gave raw_replay_s
+  double replay_coherent_s = 0;        // recorded order, rtcOccluded1M
+  double replay_shuffled_s = 0;        // shuffled order, rtcOccluded1M
+  double replay_single_s = 0;          // recorded order, rtcOccluded1
+  std::uint64_t replay_occluded = 0;   // segments found occluded by the replay (all configurations agree)
+  std::uint64_t naive_segments = 0;    // naive pairs with a non-empty segment (cast)
+  std::uint64_t naive_occluded = 0;
+  std::uint64_t peak_rss_total_bytes = 0;  // VmHWM at the end, baselines included
+  double H = 0, covered_fraction = 0;      // of the evaluation, for a sanity check
+  // Task points by SPEC §5 reason (counts, not areas), in Reason order.
+  std::vector<std::uint64_t> points_by_reason;
+  std::uint64_t points_with_candidate = 0;  // points with at least one pair worth a ray
+  std::uint64_t points_without_candidate = 0;  // no sensor can cover them: no ray at all
+  // Per-repeat samples, in repeat order.
+  std::vector<double> load_samples, bvh_samples, geometric_samples, evaluate_samples,
+      gradient_samples, replay_samples, naive_samples;
+  double geometric_checksum = 0;
+};
+
+// Runs the benchmark on a scene file. Throws InputError on bad input.
+BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions& options);
+
+// CONTRACT's keys first, then the extras.
+std::string BenchJson(const BenchResult& r, const std::string& scene);
+
+// Peak resident set size of this process so far (VmHWM; getrusage as a fallback), bytes.
+std::uint64_t PeakRssBytes();
+
+// The number of threads parallel loops may use now.
+int ActiveThreads();
+
+// The median of a non-empty list (the mean of the middle two for an even count).
+double Median(std::vector<double> v);
+
+}  // namespace flashcov

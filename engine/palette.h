@@ -1,0 +1,51 @@
+// The colours of flashcov's images and coloured meshes, in one place so that a sensor has the
+// same colour in heatmap.png, sensor_<i>.png, after.png and sensors.ply, and tests can name the
+// colour a pixel must have. RGB, 8 bits per channel. No OpenCV here (STYLE habit 7).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace flashcov {
+
+using Rgb = std::array<std::uint8_t, 3>;
+
+// One colour per sensor, cycled (a qualitative palette, Tableau-like, without its grey, which
+// means "nothing" in every image).
+inline constexpr std::array<Rgb, 12> kSensorPalette = {{{31, 119, 180},
+                                                        {255, 127, 14},
+                                                        {44, 160, 44},
+                                                        {214, 39, 40},
+                                                        {148, 103, 189},
+                                                        {140, 86, 75},
+                                                        {227, 119, 194},
+                                                        {188, 189, 34},
+                                                        {23, 190, 207},
+                                                        {0, 64, 128},
+                                                        {128, 64, 0},
+                                                        {0, 110, 70}}};
+inline Rgb SensorColour(std::size_t sensor) { return kSensorPalette[sensor % kSensorPalette.size()]; }
+
+// Field `covered` (two clear colours, also for colour-blind readers: blue vs orange).
+inline constexpr Rgb kCoveredColour = {0, 114, 178};
+inline constexpr Rgb kUncoveredColour = {230, 159, 0};
+// "No sensor sees this point" (coverage, sensor fields) and "not covered by this sensor"
+// (per-sensor maps).
+inline constexpr Rgb kNoSensorColour = {190, 190, 190};
+// Field `k`: k = 0 (not covered) is a light grey; k ≥ 1 use a sequential ramp (KColour).
+inline constexpr Rgb kZeroKColour = {215, 215, 215};
+// Field `reason`, indexed by Reason (evaluator.h): covered, occluded, view_angle, too_near,
+// too_far, outside_fov, outside_beam (Okabe-Ito colours; outside_fov, usually most of a
+// scene, in a quiet grey).
+inline constexpr std::array<Rgb, 7> kReasonPalette = {{{0, 158, 115},
+                                                       {213, 94, 0},
+                                                       {204, 121, 167},
+                                                       {240, 228, 66},
+                                                       {0, 114, 178},
+                                                       {200, 200, 200},
+                                                       {86, 180, 233}}};
+// Image background (no surface below the pixel) and the map's frame.
+inline constexpr Rgb kBackgroundColour = {255, 255, 255};
+
+}  // namespace flashcov
