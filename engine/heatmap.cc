@@ -1,6 +1,7 @@
 #include "engine/heatmap.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -293,3 +294,419 @@ void SetContinuousTicks(HeatmapLegend& lg) {
   for (double v : lg.tick_values) lg.tick_labels.push_back(draw::FormatSignificant(v, digits));
 }
 
+FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedSensor>& placed) {
+  const TaskPoints& tp = q.world.points;
+  const PointResults& pr = q.evaluation.points;
+  const std::size_t n = tp.size();
+  FLASHCOV_CHECK_EQ(pr.coverage.size(), n);
+  const Evaluation& ev = q.evaluation;
+  const double total = ev.total_area;
+  FieldColours fc;
+  fc.point.assign(n, draw::Bgr3(kNoSensorColour));
+  HeatmapLegend& lg = fc.legend;
+  auto entry = [&](const std::string& label, const Rgb& colour) {
+    lg.entries.push_back(label);
+    lg.entry_colours.push_back(colour);
+  };
+  auto range = [&](const std::vector<double>& value, const std::vector<char>& has) {
+    lg.continuous = true;
+    lg.lo = kInf, lg.hi = -kInf;
+    for (std::size_t t = 0; t < n; ++t)
+      if (has[t]) lg.lo = std::min(lg.lo, value[t]), lg.hi = std::max(lg.hi, value[t]);
+    lg.has_range = lg.lo <= lg.hi;
+    if (!lg.has_range) lg.lo = lg.hi = 0;
+    for (std::size_t t = 0; t < n; ++t)
+      if (has[t]) fc.point[t] = draw::Bgr3(CoverageFieldColour(value[t], lg.lo, lg.hi));
+    SetContinuousTicks(lg);
+  };
+
+  if (q.only_sensor >= 0) {
+    // One sensor: its own C = exp(−μ d_s) (eq. 28, V = 1) on the points it covers.
+    const int i = q.only_sensor;
+    const SensorFrameT<double> frame = MakeSensorFrame<double>(placed[i].pose);
+    const SensorGeometry& g = q.scene.geometry[placed[i].model];
+    std::vector<double> c(n, 0.0);
+    std::vector<char> has(n, 0);
+    for (std::size_t t = 0; t < n; ++t) {
+      if (!pr.CoveredBy(t, i)) continue;
+      c[t] = MeasurePoint<double>(g, frame, tp.Centroid(t), tp.Normal(t)).coverage;
+      has[t] = 1;
+    }
+    lg.heading = Printf("C of sensor %d where it covers", i);
+    range(c, has);
+    entry(Printf("not covered by sensor %d", i), kNoSensorColour);
+    return fc;
+  }
+
+  switch (q.field) {
+    case HeatmapField::kCoverage: {
+      std::vector<char> has(n);
+      for (std::size_t t = 0; t < n; ++t) has[t] = pr.best[t] >= 0;
+      lg.heading = "max C = exp(-mu d_s)";
+      range(pr.coverage, has);
+      double none = 0;
+      for (std::size_t t = 0; t < n; ++t)
+        if (!has[t]) none += tp.area[t];
+      entry("no sensor sees it  " + Percent(none, total), kNoSensorColour);
+      break;
+    }
+    case HeatmapField::kCovered: {
+      lg.heading = "covered by >= 1 sensor";
+      for (std::size_t t = 0; t < n; ++t)
+        fc.point[t] = draw::Bgr3(pr.k[t] > 0 ? kCoveredColour : kUncoveredColour);
+      entry("covered  " + Percent(ev.covered_area, total), kCoveredColour);
+      entry("not covered  " + Percent(total - ev.covered_area, total), kUncoveredColour);
+      break;
+    }
+    case HeatmapField::kK: {
+      lg.heading = "k: sensors covering";
+      int k_max = 1;
+      for (std::size_t t = 0; t < n; ++t) {
+        fc.point[t] = draw::Bgr3(KColour(pr.k[t]));
+        k_max = std::max<int>(k_max, pr.k[t]);
+      }
+      // k ≥ 8 share the ramp's last colour: one entry "k >= 8" with their summed area.
+      for (int k = 0; k <= std::min(k_max, 8); ++k) {
+        double area = 0;
+        for (std::size_t j = static_cast<std::size_t>(k); j < ev.k_histogram.size(); ++j) {
+          area += ev.k_histogram[j];
+          if (k < 8) break;
+        }
+        const std::string name = k == 0                  ? std::string("k = 0 (not covered)")
+                                 : (k == 8 && k_max > 8) ? std::string("k >= 8")
+                                                         : Printf("k = %d", k);
+        entry(name + "  " + Percent(area, total), KColour(k));
+      }
+      break;
+    }
+    case HeatmapField::kSensor: {
+      lg.heading = "Voronoi cell (best sensor)";
+      double none = total;
+      for (std::size_t t = 0; t < n; ++t)
+        if (pr.best[t] >= 0) fc.point[t] = draw::Bgr3(Pastel(SensorColour(pr.best[t])));
+      for (std::size_t i = 0; i < placed.size(); ++i) {
+        entry(Printf("sensor %zu  ", i) + Percent(ev.sensors[i].cell_area, total),
+              Pastel(SensorColour(i)));
+        none -= ev.sensors[i].cell_area;
+      }
+      entry("none  " + Percent(std::max(0.0, none), total), kNoSensorColour);
+      break;
+    }
+    case HeatmapField::kReason: {
+      lg.heading = "why (not) covered";
+      for (std::size_t t = 0; t < n; ++t) fc.point[t] = draw::Bgr3(kReasonPalette[pr.reason[t]]);
+      for (int r = 0; r < kReasonCount; ++r)
+        entry(std::string(ReasonHint(static_cast<Reason>(r))) + "  " +
+                  Percent(ev.area_by_reason[r], total),
+              kReasonPalette[r]);
+      break;
+    }
+  }
+  return fc;
+}
+
+const char* FieldDescription(HeatmapField f) {
+  switch (f) {
+    case HeatmapField::kCoverage: return "max C over the sensors";
+    case HeatmapField::kCovered: return "covered or not";
+    case HeatmapField::kK: return "number of sensors covering";
+    case HeatmapField::kSensor: return "Voronoi cell = best sensor";
+    case HeatmapField::kReason: return "why a point is (not) covered";
+  }
+  return "";
+}
+
+// Draws sensor i's marker: a filled circle in its colour, its index in a label box, and the
+// boresight arrow (horizontal part) or a ring for a vertical boresight.
+void DrawMarker(cv::Mat& img, cv::Point at, int index, const Vec3& boresight, const draw::Style& st,
+                bool highlight) {
+  const cv::Scalar colour = highlight ? draw::Bgr(SensorColour(index)) : cv::Scalar(150, 150, 150);
+  const int radius = highlight ? st.Px(7) : st.Px(4);
+  if (highlight) {
+    const double h = std::hypot(boresight.x(), boresight.y());
+    if (h >= kVerticalBoresight) {
+      const double len = st.Px(30) + st.Px(50) * h;  // longer the more horizontal
+      const cv::Point tip(at.x + static_cast<int>(std::lround(len * boresight.x() / h)),
+                          at.y - static_cast<int>(std::lround(len * boresight.y() / h)));
+      cv::arrowedLine(img, at, tip, draw::kWhite, st.Thick(4), cv::LINE_AA, 0, 0.25);
+      cv::arrowedLine(img, at, tip, draw::kBlack, st.Thick(2), cv::LINE_AA, 0, 0.25);
+    } else {
+      cv::circle(img, at, st.Px(13), draw::kWhite, st.Thick(4), cv::LINE_AA);
+      cv::circle(img, at, st.Px(13), draw::kBlack, st.Thick(2), cv::LINE_AA);
+    }
+  }
+  cv::circle(img, at, radius, colour, cv::FILLED, cv::LINE_AA);
+  cv::circle(img, at, radius, draw::kBlack, st.Thick(1), cv::LINE_AA);
+  const std::string label = std::to_string(index);
+  const double font = st.Font(highlight ? 0.5 : 0.4);
+  const int thick = st.Thick(highlight ? 1.4 : 1);
+  int baseline = 0;
+  const cv::Size ts = draw::TextSize(label, font, thick, &baseline);
+  const cv::Point org(at.x + radius + st.Px(3), at.y - radius - st.Px(2));
+  const cv::Rect box(org.x - st.Px(2), org.y - ts.height - st.Px(2), ts.width + st.Px(4),
+                     ts.height + st.Px(4) + baseline / 2);
+  cv::rectangle(img, box, draw::kWhite, cv::FILLED);
+  cv::rectangle(img, box, highlight ? draw::kBlack : cv::Scalar(150, 150, 150), 1);
+  draw::Text(img, label, org, font, highlight ? draw::kBlack : draw::kDarkGrey, thick);
+}
+
+// The outline of a footprint mask, drawn with a dark casing so it shows on any colour.
+void DrawOutline(cv::Mat& img, const cv::Mat& mask, cv::Point offset, const cv::Scalar& colour,
+                 const draw::Style& st) {
+  std::vector<std::vector<cv::Point>> contours;
+  cv::Mat work = mask.clone();  // findContours may modify its input (OpenCV < 3.2)
+  cv::findContours(work, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+  cv::drawContours(img, contours, -1, draw::kBlack, st.Thick(4), cv::LINE_8, cv::noArray(),
+                   INT_MAX, offset);
+  cv::drawContours(img, contours, -1, colour, st.Thick(2), cv::LINE_8, cv::noArray(), INT_MAX,
+                   offset);
+}
+
+}  // namespace
+
+HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
+  MapHits own;
+  const MapHits* hits = q.hits;
+  if (!hits) {
+    own = ComputeMapHits(q.scene, q.world, q.rays);
+    hits = &own;
+  }
+  const HeatmapLayout& L = hits->layout;
+  FLASHCOV_CHECK_LT(q.only_sensor, static_cast<int>(q.sensors.size()));
+  FLASHCOV_CHECK_EQ(q.evaluation.points.coverage.size(), q.world.points.size());
+  const std::vector<PlacedSensor> placed = PlaceSensors(q.sensors, q.world);
+  std::vector<SensorFrameT<double>> frames;
+  for (const PlacedSensor& s : placed) frames.push_back(MakeSensorFrame<double>(s.pose));
+  const FieldColours fc = MakeFieldColours(q, placed);
+  const draw::Style st{L.ui};
+  const int W = L.map_width, H = L.map_height;
+
+  HeatmapImage out;
+  out.layout = L;
+  out.legend = fc.legend;
+  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  cv::Mat map = img(cv::Rect(L.left, L.top, W, H));
+
+  // 1. Surface colours: field colour × shade, dark where the height steps.
+  const double step = std::max(kEdgeStepMin, kEdgeStepPerPixel * L.resolution);
+  auto idx = [W](int r, int c) { return static_cast<std::size_t>(r) * W + c; };
+  ParallelForBlocks(BlockCount(static_cast<std::size_t>(H), kRowsPerBlock), [&](std::size_t b) {
+    const int r0 = static_cast<int>(b) * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
+    for (int r = r0; r < r1; ++r) {
+      cv::Vec3b* row = map.ptr<cv::Vec3b>(r);
+      for (int c = 0; c < W; ++c) {
+        const std::uint32_t pt = hits->point[idx(r, c)];
+        if (pt == kNoPoint) continue;
+        const float z = hits->z[idx(r, c)];
+        bool edge = false;
+        const int nb[4][2] = {{r - 1, c}, {r + 1, c}, {r, c - 1}, {r, c + 1}};
+        for (const auto& q2 : nb) {
+          if (q2[0] < 0 || q2[0] >= H || q2[1] < 0 || q2[1] >= W) continue;
+          const float zn = hits->z[idx(q2[0], q2[1])];
+          if (std::isnan(zn) || std::abs(zn - z) > step) edge = true;
+        }
+        double f = hits->shade[idx(r, c)];
+        if (edge) f *= kEdgeDarken;
+        row[c] = Scale(fc.point[pt], f);
+      }
+    }
+  });
+  cv::rectangle(img, cv::Rect(L.left - 1, L.top - 1, W + 2, H + 2), draw::kDarkGrey, 1);
+
+  // 2. Footprints: surface pixels whose hit point lies in the sensor's D_E.
+  const cv::Point offset(L.left, L.top);
+  for (std::size_t i = 0; i < placed.size(); ++i) {
+    if (q.only_sensor >= 0 && static_cast<int>(i) != q.only_sensor) continue;
+    const SensingRegion& region = q.scene.geometry[placed[i].model].region;
+    cv::Mat mask(H, W, CV_8UC1, cv::Scalar(0));
+    ParallelForBlocks(BlockCount(static_cast<std::size_t>(H), kRowsPerBlock), [&](std::size_t b) {
+      const int r0 = static_cast<int>(b) * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
+      for (int r = r0; r < r1; ++r) {
+        std::uint8_t* m = mask.ptr<std::uint8_t>(r);
+        for (int c = 0; c < W; ++c) {
+          const float z = hits->z[idx(r, c)];
+          if (std::isnan(z)) continue;
+          const Vec3 p(L.PixelX(c), L.PixelY(r), z);
+          if (InSensingRegion(region, SensorFromWorld<double>(frames[i], p))) m[c] = 255;
+        }
+      }
+    });
+    DrawOutline(img, mask, offset, draw::Bgr(SensorColour(i)), st);
+  }
+
+  // 3. Paths (file coordinates), the start marked by a square.
+  if (q.paths) {
+    for (std::size_t i = 0; i < q.paths->size() && i < placed.size(); ++i) {
+      if (q.only_sensor >= 0 && static_cast<int>(i) != q.only_sensor) continue;
+      const std::vector<Vec3>& path = (*q.paths)[i];
+      if (path.empty()) continue;
+      std::vector<cv::Point> pts;
+      for (const Vec3& p : path) {
+        const Vec3 lp = q.world.ToLocal(p);
+        const auto ip = L.ImagePoint(lp.x(), lp.y());
+        pts.emplace_back(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
+      }
+      const cv::Scalar colour = draw::Bgr(SensorColour(i));
+      cv::polylines(img, pts, false, draw::kWhite, st.Thick(4), cv::LINE_AA);
+      cv::polylines(img, pts, false, colour, st.Thick(2), cv::LINE_AA);
+      const int s = st.Px(6);
+      const cv::Rect start(pts.front().x - s, pts.front().y - s, 2 * s, 2 * s);
+      cv::rectangle(img, start, draw::kWhite, cv::FILLED);
+      cv::rectangle(img, start, colour, st.Thick(2));
+    }
+  }
+
+  // 4. Markers (the selected sensor last, on top).
+  bool any_vertical = false;
+  auto marker_at = [&](std::size_t i) {
+    const auto ip = L.ImagePoint(placed[i].pose.position.x(), placed[i].pose.position.y());
+    return cv::Point(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
+  };
+  for (std::size_t i = 0; i < placed.size(); ++i) {
+    const bool selected = q.only_sensor < 0 || static_cast<int>(i) == q.only_sensor;
+    if (selected && std::hypot(frames[i].boresight.x(), frames[i].boresight.y()) < kVerticalBoresight)
+      any_vertical = true;
+    if (q.only_sensor >= 0 && selected) continue;
+    DrawMarker(img, marker_at(i), static_cast<int>(i), frames[i].boresight, st, selected);
+  }
+  if (q.only_sensor >= 0)
+    DrawMarker(img, marker_at(q.only_sensor), q.only_sensor, frames[q.only_sensor].boresight, st,
+               true);
+
+  // 5. Title: what this is, H and the covered fraction (SPEC §5 note: images show both).
+  const Evaluation& ev = q.evaluation;
+  const int text_w = L.image_width - 2 * L.left;
+  std::string line1, line2;
+  if (q.only_sensor >= 0) {
+    const int i = q.only_sensor;
+    const SensorSpec& s = q.sensors[i];
+    line1 = Printf("%s | sensor %d (%s) at [%.2f, %.2f, %.2f]: what it covers", q.title.c_str(), i,
+                   s.model.c_str(), s.pose.position.x(), s.pose.position.y(), s.pose.position.z());
+    line2 = Printf("sensor %d covers %.4g m^2 = %.2f %% of the area | its cell %.4g m^2, cell H %.5g"
+                   " | all sensors: H = %.6g, covered %.2f %%",
+                   i, ev.sensors[i].covered_area,
+                   ev.total_area > 0 ? 100 * ev.sensors[i].covered_area / ev.total_area : 0.0,
+                   ev.sensors[i].cell_area, ev.sensors[i].cell_H, ev.H, 100 * ev.covered_fraction);
+  } else {
+    line1 = Printf("%s | field: %s (%s)", q.title.c_str(), HeatmapFieldName(q.field),
+                   FieldDescription(q.field));
+    line2 = Printf("H = %.6g (H_normalized %.4f) | covered %.2f %% of %.6g m^2 | %zu sensors | "
+                   "%.3g m per px",
+                   ev.H, ev.H_normalized, 100 * ev.covered_fraction, ev.total_area, placed.size(),
+                   L.resolution);
+  }
+  draw::Text(img, line1, {L.left, st.Px(26)}, st.Font(0.62), draw::kBlack, st.Thick(1.6), text_w);
+  draw::Text(img, line2, {L.left, st.Px(52)}, st.Font(0.48), draw::kBlack, st.Thick(1.2), text_w);
+
+  // 6. Legend panel right of the map.
+  const HeatmapLegend& lg = out.legend;
+  const int px0 = L.left + W + st.Px(24);
+  const int panel_w = L.image_width - px0 - st.Px(8);
+  const int panel_bottom = L.top + L.panel_height;
+  const double font = st.Font(0.45);
+  const int thick = st.Thick(1.1);
+  const int row_h = st.Px(24), sw = st.Px(16);
+  int y = L.top + st.Px(14);
+  draw::Text(img, lg.heading, {px0, y}, st.Font(0.52), draw::kBlack, st.Thick(1.5), panel_w);
+  y += st.Px(14);
+  if (lg.continuous) {
+    if (lg.has_range) {
+      const int bar_h = std::clamp(static_cast<int>(0.45 * L.panel_height), st.Px(120), st.Px(300));
+      const cv::Rect bar(px0, y, st.Px(22), bar_h);
+      std::vector<double> f;
+      for (double v : lg.tick_values) f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
+      draw::ColourBar(
+          img, bar,
+          [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
+          lg.tick_labels, st, font);
+      draw::Text(img, "max", {bar.x + bar.width + st.Px(8), bar.y - st.Px(4)}, st.Font(0.36),
+                 draw::kDarkGrey, st.Thick(1));
+      y += bar_h + st.Px(10);
+      draw::Text(img, "ends = data min, max", {px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey,
+                 st.Thick(1), panel_w);
+      y += st.Px(24);
+    } else {
+      draw::Text(img, "no point has a value", {px0, y + st.Px(12)}, font, draw::kBlack, thick,
+                 panel_w);
+      y += row_h;
+    }
+  }
+  std::size_t shown = 0;
+  for (std::size_t e = 0; e < lg.entries.size(); ++e) {
+    if (y + 2 * row_h > panel_bottom && e + 1 < lg.entries.size()) {
+      draw::Text(img, Printf("... %zu more", lg.entries.size() - e), {px0, y + sw - st.Px(2)}, font,
+                 draw::kBlack, thick, panel_w);
+      y += row_h;
+      break;
+    }
+    draw::Swatch(img, {px0, y}, sw, draw::Bgr(lg.entry_colours[e]));
+    draw::Text(img, lg.entries[e], {px0 + sw + st.Px(8), y + sw - st.Px(2)}, font, draw::kBlack,
+               thick, panel_w - sw - st.Px(8));
+    y += row_h;
+    ++shown;
+  }
+  (void)shown;
+
+  // Key to the symbols.
+  y += st.Px(14);
+  auto key_row = [&](const std::string& label, auto&& symbol) {
+    if (y + row_h > panel_bottom) return;
+    symbol(cv::Point(px0 + sw / 2, y + sw / 2));
+    draw::Text(img, label, {px0 + sw + st.Px(16), y + sw - st.Px(2)}, st.Font(0.42), draw::kBlack,
+               st.Thick(1), panel_w - sw - st.Px(16));
+    y += row_h;
+  };
+  if (y + row_h < panel_bottom)
+    draw::Text(img, "key", {px0, y + st.Px(12)}, st.Font(0.5), draw::kBlack, st.Thick(1.5));
+  y += st.Px(22);
+  const cv::Scalar key_colour = draw::Bgr(SensorColour(0));
+  key_row("sensor and its index", [&](cv::Point c) {
+    cv::circle(img, c, st.Px(7), key_colour, cv::FILLED, cv::LINE_AA);
+    cv::circle(img, c, st.Px(7), draw::kBlack, st.Thick(1), cv::LINE_AA);
+  });
+  key_row("footprint: D_E on the surface", [&](cv::Point c) {
+    cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, draw::kBlack, st.Thick(4));
+    cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, key_colour, st.Thick(2));
+  });
+  key_row("boresight (horizontal part)", [&](cv::Point c) {
+    cv::arrowedLine(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, draw::kBlack, st.Thick(2),
+                    cv::LINE_AA, 0, 0.35);
+  });
+  if (any_vertical)
+    key_row("ring: boresight vertical", [&](cv::Point c) {
+      cv::circle(img, c, st.Px(9), draw::kBlack, st.Thick(2), cv::LINE_AA);
+    });
+  if (q.paths)
+    key_row("path (square = start)", [&](cv::Point c) {
+      cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, key_colour, st.Thick(2));
+      cv::rectangle(img, cv::Rect(c.x - st.Px(12) - st.Px(4), c.y - st.Px(4), st.Px(8), st.Px(8)),
+                    key_colour, st.Thick(2));
+    });
+  key_row("dark line: height step", [&](cv::Point c) {
+    cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, cv::Scalar(60, 60, 60), st.Thick(2));
+  });
+
+  // 7. Scale bar (a round length) and the extent in file coordinates.
+  const int sy = L.top + L.panel_height + st.Px(14);
+  const double bar_m = draw::NiceFloor(std::max(L.resolution, 0.25 * W * L.resolution));
+  const int bar_px = std::max(2, static_cast<int>(std::lround(bar_m / L.resolution)));
+  const int bh = st.Px(8);
+  cv::rectangle(img, cv::Rect(L.left, sy, bar_px / 2, bh), draw::kBlack, cv::FILLED);
+  cv::rectangle(img, cv::Rect(L.left, sy, bar_px, bh), draw::kBlack, st.Thick(1));
+  draw::Text(img, draw::FormatSignificant(bar_m, 6) + " m", {L.left + bar_px + st.Px(8), sy + bh},
+             st.Font(0.48), draw::kBlack, st.Thick(1.2));
+  const Vec3 lo = q.world.ToFile(Vec3(L.x0, L.y1 - H * L.resolution, 0));
+  const Vec3 hi = q.world.ToFile(Vec3(L.x0 + W * L.resolution, L.y1, 0));
+  draw::Text(img,
+             Printf("top view, north (+y) up | x %.2f .. %.2f m, y %.2f .. %.2f m (scene file "
+                    "coordinates) | %d x %d px",
+                    lo.x(), hi.x(), lo.y(), hi.y(), W, H),
+             {L.left, sy + bh + st.Px(26)}, st.Font(0.4), draw::kDarkGrey, st.Thick(1), text_w);
+
+  out.png = draw::EncodePng(img);
+  return out;
+}
+
+std::string RenderHeatmapPng(const HeatmapRequest& request) { return RenderHeatmap(request).png; }
+
+}  // namespace flashcov

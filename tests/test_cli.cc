@@ -220,3 +220,84 @@ TEST(Cli, ValidateSummarises) {
 
 }  // namespace
 }  // namespace flashcov
+
+namespace flashcov {
+namespace {
+
+TEST(CliOptimize, TrajectoryAndOptimizedSceneReproduceH) {
+  CliScene s;
+  const fs::path out = s.dir / "opt";
+  const auto r = RunCli("optimize " + s.scene.string() + " --out " + out.string() + " --duration 1 --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto rows = ReadCsv(test::ReadText(out / "trajectory.csv"));
+  ASSERT_EQ(rows.size(), 1u + 11u);  // header + t = 0 … 1 s in steps of 0.1 s
+  EXPECT_EQ(rows[0][0], "t");
+  EXPECT_EQ(rows[0][4], "x_0");
+  EXPECT_EQ(rows[0][9], "gamma_0");
+  EXPECT_EQ(rows[0].size(), 4u + 6u * 3u);
+  EXPECT_EQ(rows.back()[0], "1");
+  const double H_final = JsonNumber(test::ReadText(out / "report.json"), "H");
+  EXPECT_NEAR(std::stod(rows.back()[1]), H_final, 1e-12 * H_final);
+  // optimized.yaml is a complete scene: evaluating it reproduces H (CONTRACT: to 1e-9).
+  const fs::path again = s.dir / "again";
+  const auto e = RunCli("evaluate " + (out / "optimized.yaml").string() + " --out " + again.string() + " --quiet");
+  ASSERT_EQ(e.status, 0) << e.err;
+  const double H_again = JsonNumber(test::ReadText(again / "report.json"), "H");
+  EXPECT_NEAR(H_again, H_final, 1e-9 * H_final);
+  EXPECT_EQ(test::ReadText(out / "optimized.yaml").find("random_init"), std::string::npos);
+}
+
+TEST(CliOptimize, RandomInitAndZeroSensorRules) {
+  CliScene s;
+  std::string t = test::ReadText(s.scene);
+  const auto at = t.find("sensors:");
+  std::string no_sensors = t.substr(0, at) + "sensors: []\n";
+  test::WriteText(s.dir / "none.yaml", no_sensors);
+  // evaluate and plain optimize refuse a scene without sensors.
+  auto r = RunCli("evaluate " + (s.dir / "none.yaml").string() + " --out " + (s.dir / "o1").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("sensors"), std::string::npos) << r.err;
+  r = RunCli("optimize " + (s.dir / "none.yaml").string() + " --out " + (s.dir / "o2").string());
+  EXPECT_EQ(r.status, 2);
+  // random_init generates them, deterministically for a seed.
+  test::WriteText(s.dir / "rand.yaml", no_sensors +
+                  "optimize:\n  random_init: {seed: 3, count: 4, model: wide, box: {min: [5, 5, 5], max: [15, 15, 7]},\n"
+                  "                rotation_deg: [180, 0, 0], jitter_deg: 10}\n");
+  std::string first;
+  for (int i = 0; i < 2; ++i) {
+    const fs::path out = s.dir / ("rand" + std::to_string(i));
+    r = RunCli("optimize " + (s.dir / "rand.yaml").string() + " --out " + out.string() + " --duration 0.3 --quiet");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string traj = test::ReadText(out / "trajectory.csv");
+    EXPECT_EQ(ReadCsv(traj)[0].size(), 4u + 6u * 4u);
+    if (i == 0) first = traj;
+    else EXPECT_EQ(traj, first);
+  }
+}
+
+TEST(CliOptimize, GreedyFromCandidatesFile) {
+  CliScene s;
+  test::WriteText(s.dir / "cand.yaml",
+                  "sensors:\n"
+                  "  - {model: wide, position: [5, 5, 6], rotation_deg: [180, 0, 0]}\n"
+                  "  - {model: wide, position: [15, 5, 6], rotation_deg: [180, 0, 0]}\n"
+                  "  - {model: wide, position: [5, 15, 6], rotation_deg: [180, 0, 0]}\n"
+                  "  - {model: wide, position: [15, 15, 6], rotation_deg: [180, 0, 0]}\n"
+                  "  - {model: wide, position: [15, 15, 2], rotation_deg: [180, 0, 0]}\n");
+  std::string t = test::ReadText(s.scene);
+  t += "optimize:\n  candidates: cand.yaml\n  target_covered_fraction: 0.99\n  max_sensors: 3\n";
+  test::WriteText(s.dir / "greedy.yaml", t);
+  const fs::path out = s.dir / "greedy";
+  const auto r = RunCli("optimize " + (s.dir / "greedy.yaml").string() + " --method greedy --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto rows = ReadCsv(test::ReadText(out / "greedy.csv"));
+  ASSERT_EQ(rows.size(), 4u);  // header + 3 picks (max_sensors)
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"count", "covered_fraction", "H", "added"}));
+  for (std::size_t i = 2; i < rows.size(); ++i) EXPECT_GE(std::stod(rows[i][1]), std::stod(rows[i - 1][1]));
+  EXPECT_FALSE(fs::exists(out / "trajectory.csv"));  // not refined
+  const std::string opt = test::ReadText(out / "optimized.yaml");
+  EXPECT_EQ(std::count(opt.begin(), opt.end(), '{') >= 3, true);
+}
+
+}  // namespace
+}  // namespace flashcov
