@@ -34,7 +34,26 @@ struct SensorRuntime {
   SensorFrameT<double> frame;
   Vec3 emitter_origin;  // r_s + R b
   bool has_baseline;
+  // The half-space terms of Γ as affine functions of the world point: w_k · r + b_k.
+  std::array<Vec3, kHalfSpaceCount> term_w;
+  std::array<double, kHalfSpaceCount> term_b;
 };
+
+// A lower bound of d_s over every point of the box [lo, hi] (see step 0 of Evaluate).
+double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi) {
+  double g = -kInf;
+  for (int k = 0; k < kHalfSpaceCount; ++k) {
+    const Vec3& w = s.term_w[k];
+    double m = s.term_b[k];
+    for (int d = 0; d < 3; ++d) m += w[d] * (w[d] >= 0 ? lo[d] : hi[d]);
+    g = std::max(g, m);
+  }
+  // Rounding: the bound is computed differently from Γ itself; keep it safely below.
+  g -= 1e-9 * (1.0 + std::abs(g));
+  if (!(g > 1.0)) return 0.0;  // possibly inside D_E: no bound
+  const double delta = std::ceil(g) - 1.0;
+  return g * std::sqrt(1.0 + delta * delta);
+}
 
 std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<PlacedSensor>& sensors) {
   std::vector<SensorRuntime> rt;
@@ -46,20 +65,75 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
     const Vec3& b = scene.models[s.model].emitter_baseline;
     r.emitter_origin = r.frame.position + r.frame.world_from_sensor * b;
     r.has_baseline = b.squaredNorm() > 0;
+    const SensingRegion& reg = r.geometry->region;
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      // a·(Rᵀ(r − r_s) − O_c) / slack = (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
+      r.term_w[k] = r.frame.world_from_sensor * reg.normal[k] * reg.inv_slack[k];
+      r.term_b[k] = -r.term_w[k].dot(r.frame.position) - reg.normal[k].dot(reg.center) * reg.inv_slack[k];
+    }
     rt.push_back(r);
   }
   return rt;
 }
 
-// Partial sums of one block, reduced in block order.
+// What a (spatial) block hands back besides the per-point results.
 struct BlockSums {
-  double H = 0, total = 0, weighted = 0, covered = 0;
-  std::array<double, kReasonCount> reasons{};
-  std::vector<double> k_hist;       // n + 1
-  std::vector<double> per_sensor;   // 3 per sensor: covered, cell area, cell H
   std::vector<std::uint16_t> covered_by;  // the block's covering sensors, point by point
   std::uint64_t rays = 0;
 };
+
+// Partial sums of H and the areas over a block of task points in index order.
+struct PointOrderSums {
+  double H = 0, total = 0, weighted = 0, covered = 0;
+  std::array<double, kReasonCount> reasons{};
+  std::vector<double> k_hist;      // n + 1
+  std::vector<double> per_sensor;  // 3 per sensor: covered, cell area, cell H
+};
+
+// The sums of report.json from the per-point results, over blocks of task points in index
+// order, reduced in block order: bit-identical for any thread count and evaluation order.
+void ReduceInPointOrder(const World& world, std::size_t n_sensors, Evaluation& ev) {
+  const TaskPoints& tp = world.points;
+  const PointResults& pr = ev.points;
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  std::vector<PointOrderSums> sums(n_blocks);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    PointOrderSums& bs = sums[blk];
+    bs.k_hist.assign(n_sensors + 1, 0.0);
+    bs.per_sensor.assign(3 * n_sensors, 0.0);
+    const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
+    for (std::size_t t = t0; t < t1; ++t) {
+      const double area = tp.area[t], phi = tp.phi[t], cov = pr.coverage[t];
+      for (std::uint32_t c = pr.covered_begin[t]; c < pr.covered_begin[t + 1]; ++c)
+        bs.per_sensor[3 * pr.covered_by[c]] += area;
+      if (pr.best[t] >= 0) {
+        bs.per_sensor[3 * pr.best[t] + 1] += area;
+        bs.per_sensor[3 * pr.best[t] + 2] += area * phi * cov;
+      }
+      bs.H += area * phi * cov;  // eq. 29/31
+      bs.total += area;
+      bs.weighted += area * phi;
+      if (pr.k[t] > 0) bs.covered += area;
+      bs.k_hist[pr.k[t]] += area;
+      bs.reasons[pr.reason[t]] += area;
+    }
+  });
+  ev.k_histogram.assign(n_sensors + 1, 0.0);
+  ev.sensors.assign(n_sensors, SensorSummary{});
+  for (const PointOrderSums& bs : sums) {
+    ev.H += bs.H;
+    ev.total_area += bs.total;
+    ev.weighted_area += bs.weighted;
+    ev.covered_area += bs.covered;
+    for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
+    for (std::size_t k = 0; k <= n_sensors; ++k) ev.k_histogram[k] += bs.k_hist[k];
+    for (std::size_t i = 0; i < n_sensors; ++i) {
+      ev.sensors[i].covered_area += bs.per_sensor[3 * i];
+      ev.sensors[i].cell_area += bs.per_sensor[3 * i + 1];
+      ev.sensors[i].cell_H += bs.per_sensor[3 * i + 2];
+    }
+  }
+}
 
 // Scratch of one thread for one block.
 struct Scratch {
@@ -74,6 +148,8 @@ struct Scratch {
   std::vector<Segment> segments;
   std::vector<std::uint32_t> segment_pair;
   std::vector<std::uint8_t> occluded;
+  std::vector<std::uint16_t> active;                       // sensors measured in this block
+  std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
   void Resize(std::size_t b, std::size_t s) {
     const std::size_t n = b * s;
     g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
@@ -138,6 +214,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   const double floor = scene_.app.coverage_floor;
   const double margin = scene_.app.segment_margin;
   const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  // Blocks follow the spatial order of the task points (tight bounding boxes for culling,
+  // coherent rays); results land at each point's own index.
+  const std::vector<std::uint32_t>& order = tp.order;
+  FLASHCOV_CHECK_EQ(order.size(), n_points);
 
   Evaluation ev;
   PointResults& pr = ev.points;
@@ -174,6 +254,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     cache->reused = 0;
   }
   std::atomic<std::uint64_t> reused{0};
+  std::atomic<std::uint64_t> culled_pairs{0};
   std::atomic<std::size_t> blocks_done{0};
   std::mutex record_mutex;
 
@@ -184,17 +265,39 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     const std::size_t S = n_sensors;
     sc.Resize(nb, S);
     BlockSums& bs = sums[blk];
-    bs.k_hist.assign(S + 1, 0.0);
-    bs.per_sensor.assign(3 * S, 0.0);
     bs.covered_by.clear();
 
-    // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every pair (SPEC §4).
+    // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
+    //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
+    //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
+    //    whose bound puts every point outside D_E and below the coverage floor needs neither
+    //    the measure nor a ray; it can only matter for the reason of an uncovered point,
+    //    which step 3 settles exactly.
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
     for (std::size_t p = 0; p < nb; ++p) {
-      const std::size_t t = p0 + p;
+      const std::size_t t = order[p0 + p];
+      lo = lo.cwiseMin(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
+      hi = hi.cwiseMax(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
+    }
+    sc.active.clear();
+    sc.culled.clear();
+    for (std::size_t i = 0; i < S; ++i) {
+      const double lb = DistanceLowerBound(rt[i], lo, hi);
+      if (floor > 0 && lb > 0 && GeometricCoverage<double>(lb, rt[i].geometry->decay) < floor)
+        sc.culled.push_back({lb, static_cast<std::uint16_t>(i)});
+      else
+        sc.active.push_back(static_cast<std::uint16_t>(i));
+    }
+    std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
+    culled_pairs += sc.culled.size() * nb;
+
+    // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t t = order[p0 + p];
       const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
       const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
       std::uint16_t nc = 0;
-      for (std::size_t i = 0; i < S; ++i) {
+      for (const std::uint16_t i : sc.active) {
         const PointMeasure m = MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n);
         const std::size_t q = p * S + i;
         sc.g[q] = m.coverage;
@@ -202,12 +305,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         sc.psi[q] = m.psi;
         sc.ds[q] = m.distance;
         sc.exit[q] = static_cast<std::uint8_t>(m.exit);
-        sc.state[q] = kUnknown;
         // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
         // geometrically covered pair, which always gets its ray.
         if ((m.coverage > 0 && m.coverage >= floor) || GeometricallyCovered(m.gamma, m.psi))
-          sc.cand[p * S + nc++] = static_cast<std::uint16_t>(i);
+          sc.cand[p * S + nc++] = i;
       }
+      for (const auto& [lb, i] : sc.culled) sc.state[p * S + i] = kUnknown, sc.g[p * S + i] = 0;
+      for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kUnknown;
       // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index).
       std::uint16_t* cb = &sc.cand[p * S];
       const double* gp = &sc.g[p * S];
@@ -259,7 +363,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         sc.segments.clear();
         sc.segment_pair.clear();
         for (std::uint32_t q : sc.request_sorted) {
-          const std::size_t p = q / S, i = q % S, t = p0 + p;
+          const std::size_t p = q / S, i = q % S, t = order[p0 + p];
           const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
           const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
           Segment seg;
@@ -314,16 +418,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
     }
 
-    // 3. Per point results and block sums, in point order.
+    // 3. Per point results (the sums follow in task point order, after all blocks).
     for (std::size_t p = 0; p < nb; ++p) {
-      const std::size_t t = p0 + p;
-      const double area = tp.area[t], phi = tp.phi[t];
+      const std::size_t t = order[p0 + p];
       int k = 0;
-      for (std::size_t i = 0; i < S; ++i) {
+      for (const std::uint16_t i : sc.active) {
         const std::size_t q = p * S + i;
         if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
           ++k;
-          bs.per_sensor[3 * i] += area;
           bs.covered_by.push_back(static_cast<std::uint16_t>(i));
         }
       }
@@ -331,14 +433,32 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       Reason reason = Reason::kCovered;
       if (k == 0) {
         // SPEC §5: the nearest sensor by d_s (visibility ignored, ties to the lower index).
-        std::size_t j = 0;
-        for (std::size_t i = 1; i < S; ++i)
-          if (sc.ds[p * S + i] < sc.ds[p * S + j]) j = i;
-        const std::size_t q = p * S + j;
-        if (S == 0 || !std::isfinite(sc.ds[q])) reason = Reason::kViewAngle;
-        else if (sc.gamma[q] <= 1 && sc.psi[q] <= 1) reason = Reason::kOccluded;
-        else if (sc.gamma[q] <= 1) reason = Reason::kViewAngle;
-        else reason = ReasonFromConstraint(static_cast<Constraint>(sc.exit[q]));
+        // Culled sensors are measured only while their bound could still beat the nearest.
+        double ds_j = kInf, gamma_j = 0, psi_j = 0;
+        std::size_t j = S;
+        Constraint exit_j = Constraint::kNone;
+        for (const std::uint16_t i : sc.active) {
+          const std::size_t q = p * S + i;
+          if (j == S || sc.ds[q] < ds_j) {
+            j = i, ds_j = sc.ds[q], gamma_j = sc.gamma[q], psi_j = sc.psi[q];
+            exit_j = static_cast<Constraint>(sc.exit[q]);
+          }
+        }
+        if (!sc.culled.empty()) {
+          const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+          const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+          for (const auto& [lb, i] : sc.culled) {
+            if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
+            const PointMeasure m = MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n);
+            if (j == S || m.distance < ds_j || (m.distance == ds_j && i < j)) {
+              j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
+            }
+          }
+        }
+        if (j == S || !std::isfinite(ds_j)) reason = Reason::kViewAngle;
+        else if (gamma_j <= 1 && psi_j <= 1) reason = Reason::kOccluded;
+        else if (gamma_j <= 1) reason = Reason::kViewAngle;
+        else reason = ReasonFromConstraint(exit_j);
       }
       pr.k[t] = static_cast<std::uint16_t>(k);
       pr.reason[t] = static_cast<std::uint8_t>(reason);
@@ -349,16 +469,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         cov = sc.g[q];
         pr.gamma[t] = sc.gamma[q];
         pr.psi[t] = sc.psi[q];
-        bs.per_sensor[3 * b + 1] += area;
-        bs.per_sensor[3 * b + 2] += area * phi * cov;
       }
       pr.coverage[t] = cov;
-      bs.H += area * phi * cov;  // eq. 29/31
-      bs.total += area;
-      bs.weighted += area * phi;
-      if (k > 0) bs.covered += area;
-      bs.k_hist[static_cast<std::size_t>(k)] += area;
-      bs.reasons[static_cast<int>(reason)] += area;
     }
     const std::size_t done = ++blocks_done;
     (void)done;
@@ -376,49 +488,56 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     ParallelForBlocks(n_blocks, run_block);
   }
 
-  // Fixed-order reduction over blocks.
+  // The covering sensors of every point, as CSR in task point order.
   pr.covered_begin.assign(n_points + 1, 0);
   for (std::size_t t = 0; t < n_points; ++t) pr.covered_begin[t + 1] = pr.covered_begin[t] + pr.k[t];
-  pr.covered_by.reserve(pr.covered_begin[n_points]);
-  for (BlockSums& bs : sums) {
-    pr.covered_by.insert(pr.covered_by.end(), bs.covered_by.begin(), bs.covered_by.end());
-    std::vector<std::uint16_t>().swap(bs.covered_by);
-  }
-  ev.k_histogram.assign(n_sensors + 1, 0.0);
-  ev.sensors.assign(n_sensors, SensorSummary{});
-  for (const BlockSums& bs : sums) {
-    ev.H += bs.H;
-    ev.total_area += bs.total;
-    ev.weighted_area += bs.weighted;
-    ev.covered_area += bs.covered;
-    ev.rays_cast += bs.rays;
-    for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
-    for (std::size_t k = 0; k <= n_sensors; ++k) ev.k_histogram[k] += bs.k_hist[k];
-    for (std::size_t i = 0; i < n_sensors; ++i) {
-      ev.sensors[i].covered_area += bs.per_sensor[3 * i];
-      ev.sensors[i].cell_area += bs.per_sensor[3 * i + 1];
-      ev.sensors[i].cell_H += bs.per_sensor[3 * i + 2];
+  pr.covered_by.resize(pr.covered_begin[n_points]);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    BlockSums& bs = sums[blk];
+    std::size_t j = 0;
+    const std::size_t p0 = blk * kBlockSize, p1 = std::min(n_points, p0 + kBlockSize);
+    for (std::size_t p = p0; p < p1; ++p) {
+      const std::size_t t = order[p];
+      for (std::uint32_t c = pr.covered_begin[t]; c < pr.covered_begin[t + 1]; ++c) pr.covered_by[c] = bs.covered_by[j++];
     }
-  }
+    std::vector<std::uint16_t>().swap(bs.covered_by);
+  });
+  for (const BlockSums& bs : sums) ev.rays_cast += bs.rays;
+  ReduceInPointOrder(world_, n_sensors, ev);
   if (cache) cache->reused = reused;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
+  ev.culled_pairs = culled_pairs;
   return ev;
 }
 
 double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const {
+  // Steps 0 and 1 of Evaluate (block culling, then the measure of the remaining pairs).
   const TaskPoints& tp = world_.points;
   const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  const double floor = scene_.app.coverage_floor;
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
   std::vector<double> partial(n_blocks, 0.0);
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
     const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    for (std::size_t p = p0; p < p1; ++p) {
+      const std::size_t t = tp.order[p];
+      lo = lo.cwiseMin(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
+      hi = hi.cwiseMax(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
+    }
+    std::vector<const SensorRuntime*> active;
+    for (const SensorRuntime& s : rt) {
+      const double lb = DistanceLowerBound(s, lo, hi);
+      if (!(floor > 0 && lb > 0 && GeometricCoverage<double>(lb, s.geometry->decay) < floor)) active.push_back(&s);
+    }
     double acc = 0;
-    for (std::size_t t = p0; t < p1; ++t) {
+    for (std::size_t p = p0; p < p1; ++p) {
+      const std::size_t t = tp.order[p];
       const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
       const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-      for (const SensorRuntime& s : rt) acc += MeasurePoint<double>(*s.geometry, s.frame, c, n).coverage;
+      for (const SensorRuntime* s : active) acc += MeasurePoint<double>(*s->geometry, s->frame, c, n).coverage;
     }
     partial[blk] = acc;
   });

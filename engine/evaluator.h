@@ -68,7 +68,8 @@ struct Evaluation {
   std::array<double, kReasonCount> area_by_reason{};
   std::vector<SensorSummary> sensors;
   std::uint64_t rays_cast = 0;
-  std::uint64_t pairs = 0;  // (task point, sensor) pairs measured
+  std::uint64_t pairs = 0;  // (task point, sensor) pairs: task points × sensors
+  std::uint64_t culled_pairs = 0;  // pairs settled by the block bound, never measured
 };
 
 // Visibility of (task point, sensor) pairs kept between evaluations (the optimizer): a

@@ -1,5 +1,6 @@
 #include "engine/task_points.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "sensors/error.h"
@@ -200,7 +201,37 @@ World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
     }
   }
   w.point_begin.push_back(static_cast<std::uint32_t>(tp.size()));
+  tp.order = SpatialOrder(tp, w.bounds_min, w.bounds_max);
   return w;
+}
+
+std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, const Vec3& hi) {
+  // 21 bits per axis, interleaved into a 63-bit Morton key; ties keep the index order.
+  auto spread = [](std::uint64_t x) {
+    x &= 0x1FFFFF;
+    x = (x | x << 32) & 0x1F00000000FFFFull;
+    x = (x | x << 16) & 0x1F0000FF0000FFull;
+    x = (x | x << 8) & 0x100F00F00F00F00Full;
+    x = (x | x << 4) & 0x10C30C30C30C30C3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+  };
+  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
+  const std::size_t n = tp.size();
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    std::uint64_t key = 0;
+    const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
+    for (int d = 0; d < 3; ++d) {
+      const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
+      key |= spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
+    }
+    keyed[t] = {key, static_cast<std::uint32_t>(t)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::uint32_t> order(n);
+  for (std::size_t t = 0; t < n; ++t) order[t] = keyed[t].second;
+  return order;
 }
 
 World LoadWorld(const Scene& scene) {

@@ -22,6 +22,9 @@ struct TaskPoints {
   // With max_edge: the corners of each leaf (9 doubles per point); empty otherwise, where a
   // point's triangle is its BVH triangle.
   std::vector<double> corners;
+  // The evaluation order: task point indices sorted along a Morton (Z-order) curve of their
+  // centroids, so that consecutive points are near each other (engine/evaluator.cc).
+  std::vector<std::uint32_t> order;
 
   std::size_t size() const { return area.size(); }
   Vec3 Centroid(std::size_t i) const { return {cx[i], cy[i], cz[i]}; }
@@ -60,6 +63,9 @@ World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
 // (m20,m12,v2), (m01,m12,m20); `leaves` receives 9 doubles per leaf, depth-first.
 void SubdivideTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge,
                        std::vector<double>& leaves);
+// The Morton order of the task points' centroids within the box [lo, hi].
+std::vector<std::uint32_t> SpatialOrder(const TaskPoints& points, const Vec3& lo, const Vec3& hi);
+
 // Number of leaves SubdivideTriangle would make (for the size guard).
 std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge);
 
