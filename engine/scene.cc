@@ -425,8 +425,25 @@ Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll) {
   return r;
 }
 
+namespace {
+Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
+                          const SceneLoadOptions& options, bool check_mesh_files);
+}  // namespace
+
 Scene ParseScene(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
                  const SceneLoadOptions& options, bool check_mesh_files) {
+  try {
+    return ParseSceneUnchecked(text, file_label, base_dir, options, check_mesh_files);
+  } catch (const YAML::Exception& e) {
+    // Anything yaml-cpp throws beyond the checks above (a mapping used as a key, ...).
+    throw InputError(file_label.string(), "line " + std::to_string(e.mark.line + 1),
+                     "unexpected YAML structure: " + e.msg);
+  }
+}
+
+namespace {
+Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
+                          const SceneLoadOptions& options, bool check_mesh_files) {
   const std::string file = file_label.string();
   YAML::Node root;
   try {
@@ -473,6 +490,7 @@ Scene ParseScene(const std::string& text, const fs::path& file_label, const fs::
                      "may start without)");
   return scene;
 }
+}  // namespace
 
 Scene LoadScene(const fs::path& file, const SceneLoadOptions& options) {
   std::ifstream in(file, std::ios::binary);

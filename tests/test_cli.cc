@@ -301,3 +301,121 @@ TEST(CliOptimize, GreedyFromCandidatesFile) {
 
 }  // namespace
 }  // namespace flashcov
+
+namespace flashcov {
+namespace {
+
+// Issue #7's catalogue of bad meshes: each is exit 2, one line naming the mesh file, no output.
+TEST(CliBadInput, BrokenMeshesAreOneLineErrors) {
+  CliScene s;
+  const std::string good = test::ReadText(s.scene);
+  struct Case {
+    const char* name;
+    std::string bytes;
+    const char* must_name;
+  };
+  std::string garbage(4096, '\0');
+  for (std::size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 2654435761u) >> 13);
+  const std::vector<Case> cases = {
+      {"empty.obj", "", "empty"},
+      {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no triangles"},
+      {"range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "line 4"},
+      {"far.obj", "v 0 0 0\nv 1 0 0\nv 2e7 1 0\nf 1 2 3\n", "1e7"},
+      {"garbage.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\n"
+                      "property float y\nproperty float z\nelement face 100\n"
+                      "property list uchar int vertex_indices\nend_header\n" + std::string(50, 'x'),
+       "garbage.ply"},
+      {"noise.ply", garbage, "noise.ply"},
+      {"noise.obj", "v 0 0 0\n" + garbage, "noise.obj"},
+  };
+  for (const Case& c : cases) {
+    test::WriteText(s.dir / c.name, c.bytes);
+    std::string t = good;
+    t.replace(t.find("city.obj"), 8, c.name);
+    const fs::path scene = s.dir / (std::string(c.name) + ".yaml");
+    test::WriteText(scene, t);
+    const fs::path out = s.dir / (std::string("out_") + c.name);
+    const auto r = RunCli("evaluate " + scene.string() + " --out " + out.string());
+    EXPECT_EQ(r.status, 2) << c.name << ": " << r.err;
+    EXPECT_EQ(test::CountLines(r.err), 1) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.name), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.must_name), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << c.name << ": no output folder for a failed run";
+  }
+}
+
+TEST(CliBadInput, NanVerticesAreSkippedWithAWarning) {
+  CliScene s;
+  std::string obj = test::ReadText(s.dir / "city.obj");
+  obj = "v nan 0 0\nv 1 0 0\nv 0 1 nan\n" + obj;  // 3 new vertices at the front: shift indices
+  // Re-index the faces of the original mesh by 3 and add one face on the NaN vertices.
+  std::istringstream in(obj);
+  std::string line, fixed;
+  while (std::getline(in, line)) {
+    if (line.rfind("f ", 0) == 0) {
+      std::istringstream ls(line.substr(2));
+      int a, b, c;
+      ls >> a >> b >> c;
+      line = "f " + std::to_string(a + 3) + " " + std::to_string(b + 3) + " " + std::to_string(c + 3);
+    }
+    fixed += line + "\n";
+  }
+  fixed += "f 1 2 3\n";
+  test::WriteText(s.dir / "city.obj", fixed);
+  const fs::path out = s.dir / "nan_out";
+  const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("skipped 1 degenerate"), std::string::npos) << r.err;
+  EXPECT_NEAR(JsonNumber(test::ReadText(out / "report.json"), "skipped_triangles"), 1, 0);
+}
+
+}  // namespace
+}  // namespace flashcov
+
+namespace flashcov {
+namespace {
+
+TEST(CliBundled, EveryBundledSceneValidates) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(FLASHCOV_SOURCE_DIR) / "data/scenes")) {
+    if (e.path().extension() != ".yaml") continue;
+    const auto r = RunCli("validate " + e.path().string());
+    EXPECT_EQ(r.status, 0) << e.path() << "\n" << r.err;
+    ++n;
+  }
+  EXPECT_GE(n, 3);
+}
+
+TEST(CliOptimize, EarlyStopAndGreedyGridWithRefine) {
+  CliScene s;
+  std::string t = test::ReadText(s.scene);
+  // Early stop: a window of 0.5 s with a tolerance no step can beat stops at t = 0.5 s.
+  test::WriteText(s.dir / "stop.yaml", t + "optimize:\n  stop: {window: 0.5, rel_tol: 0.5}\n");
+  const fs::path out = s.dir / "stop";
+  auto r = RunCli("optimize " + (s.dir / "stop.yaml").string() + " --out " + out.string() + " --duration 5 --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto rows = ReadCsv(test::ReadText(out / "trajectory.csv"));
+  EXPECT_EQ(rows.back()[0], "0.5");
+  // Greedy on a candidate grid (2 × 2 positions × 2 orientations), then refined by the law.
+  const auto at = t.find("sensors:");
+  test::WriteText(s.dir / "grid.yaml",
+                  t.substr(0, at) + "sensors: []\noptimize:\n  duration: 0.3\n  refine: true\n  max_sensors: 2\n"
+                  "  candidate_grid: {model: wide, box: {min: [5, 5, 6], max: [15, 15, 6]}, step: [10, 10, 0],\n"
+                  "                   rotations_deg: [[180, 0, 0], [160, 0, 0]]}\n");
+  const fs::path g = s.dir / "grid";
+  r = RunCli("optimize " + (s.dir / "grid.yaml").string() + " --method greedy --out " + g.string() + " --quiet");
+  ASSERT_EQ(r.status, 0) << r.err;
+  rows = ReadCsv(test::ReadText(g / "greedy.csv"));
+  ASSERT_EQ(rows.size(), 3u);
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const int added = std::stoi(rows[i][3]);
+    EXPECT_GE(added, 0);
+    EXPECT_LT(added, 8);
+  }
+  rows = ReadCsv(test::ReadText(g / "trajectory.csv"));
+  EXPECT_EQ(rows.size(), 1u + 4u);  // refined: t = 0, 0.1, 0.2, 0.3
+  EXPECT_EQ(rows[0].size(), 4u + 12u);  // two sensors
+}
+
+}  // namespace
+}  // namespace flashcov
