@@ -5,7 +5,10 @@ add_executable(flashcov
   run_info.cc
   cmd_scene.cc
   cmd_evaluate.cc
+  cmd_gencity.cc
+  cmd_bench.cc
   cmd_optimize.cc
+  cmd_depth.cc
 )
 target_compile_definitions(flashcov PRIVATE FLASHCOV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(flashcov PRIVATE flashcov::engine flashcov_warnings)

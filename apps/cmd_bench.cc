@@ -77,8 +77,9 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
   std::printf("  %-12s %12s  %s\n", "load", Seconds(r.load_s).c_str(),
               "fresh session per repeat: scene parse + mesh read + task points");
   std::printf("  %-12s %12s  %s\n", "bvh", Seconds(r.bvh_s).c_str(), "Embree BVH build");
-  std::printf("  %-12s %12s  %llu pairs, %.2f ns/pair (wall clock, all threads)\n", "geometric",
-              Seconds(r.geometric_s).c_str(), u(r.pairs), r.geometric_ns_per_pair);
+  std::printf("  %-12s %12s  %llu pairs (%llu culled by block bounds), %.2f ns/pair (wall clock, all threads)\n",
+              "geometric", Seconds(r.geometric_s).c_str(), u(r.pairs), u(r.culled_pairs),
+              r.geometric_ns_per_pair);
   std::printf("  %-12s %12s  evaluate - geometric: %llu rays, %s rays/s\n", "rays",
               Seconds(r.rays_s).c_str(), u(r.rays_cast), Millions(r.rays_per_s).c_str());
   std::printf("  %-12s %12s  %s task points/s\n", "evaluate", Seconds(r.evaluate_s).c_str(),
@@ -87,9 +88,12 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
   std::printf("  %-12s %12s  fastest: %s (%s rays/s)\n", "raw replay",
               Seconds(r.raw_replay_s).c_str(), r.raw_replay_config.c_str(),
               Millions(Ratio(static_cast<double>(r.rays_cast), r.raw_replay_s)).c_str());
-  std::printf("  %-12s %12s  coherent rtcOccluded1M\n", "", Seconds(r.replay_coherent_s).c_str());
-  std::printf("  %-12s %12s  shuffled rtcOccluded1M\n", "", Seconds(r.replay_shuffled_s).c_str());
-  std::printf("  %-12s %12s  coherent rtcOccluded1\n", "", Seconds(r.replay_single_s).c_str());
+  std::printf("  %-12s %12s  coherent rtcOccluded1M (%llu occluded)\n", "",
+              Seconds(r.replay_coherent_s).c_str(), u(r.replay_occluded));
+  std::printf("  %-12s %12s  shuffled rtcOccluded1M (%llu answers differ)\n", "",
+              Seconds(r.replay_shuffled_s).c_str(), u(r.replay_mismatch_shuffled));
+  std::printf("  %-12s %12s  coherent rtcOccluded1 (%llu answers differ)\n", "",
+              Seconds(r.replay_single_s).c_str(), u(r.replay_mismatch_single));
   std::printf("  %-12s %12s  %llu segments (%llu occluded), %s rays/s\n", "naive raw",
               Seconds(r.naive_raw_s).c_str(), u(r.naive_segments), u(r.naive_occluded),
               Millions(Ratio(static_cast<double>(r.naive_segments), r.naive_raw_s)).c_str());

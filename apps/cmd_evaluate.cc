@@ -8,8 +8,10 @@
 #include "apps/commands.h"
 #include "apps/run_info.h"
 #include "engine/atomic_file.h"
+#include "engine/heatmap.h"
 #include "engine/output.h"
 #include "engine/parallel.h"
+#include "engine/sensor_mesh.h"
 #include "engine/session.h"
 #include "sensors/error.h"
 
@@ -22,8 +24,12 @@ constexpr const char* kHelp =
     "                         [--no-occlusion] [--heatmap-field F] [--threads N] [--quiet]\n"
     "Coverage of the scene's sensors (SPEC §5-6). Writes DIR/report.json (results, identical\n"
     "for any thread count), DIR/run.json (timings, version, the resolved scene) and\n"
-    "DIR/coverage.ply (task-point triangles coloured by coverage); --per-point writes one CSV\n"
-    "row per task point; --gradient adds dH/dq of each sensor to report.json.";
+    "DIR/coverage.ply (task-point triangles coloured by coverage), DIR/sensors.ply (each\n"
+    "sensor's sensing region D_E as a closed mesh), DIR/heatmap.png (top view coloured by the\n"
+    "field of output.heatmap.field or --heatmap-field: coverage, covered, k, sensor or reason)\n"
+    "and DIR/sensor_<i>.png (what sensor i covers); --per-point writes one CSV row per task\n"
+    "point; --gradient adds dH/dq of each sensor to report.json. Nothing is written when any\n"
+    "step fails.";
 
 }  // namespace
 
@@ -41,11 +47,9 @@ int Evaluate(int argc, char** argv) {
 
   SessionOptions so;
   so.threads = args.threads();
-  {
-    // Occlusion decides whether a BVH is needed.
-    SceneLoadOptions lo;
-    so.need_rays = true;
-  }
+  // The images cast first-hit rays, so the BVH is built even with --no-occlusion (which only
+  // sets V = 1 in the evaluation below).
+  so.need_rays = true;
   auto t_start = std::chrono::steady_clock::now();
   std::unique_ptr<Session> s;
   {
@@ -59,11 +63,12 @@ int Evaluate(int argc, char** argv) {
       if (!found)
         throw UsageError("flashcov evaluate: --heatmap-field expects coverage, covered, k, sensor or reason");
     }
-    so.need_rays = scene.app.occlusion_enabled && !args.Has("--no-occlusion");
     s = OpenSession(std::move(scene), so);
   }
   s->load_s += 0;
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  // A too-large map is an input error before any work (not an out-of-memory at the end).
+  (void)ComputeHeatmapLayout(s->scene, s->world);
   EnsureWritableDir(out_dir);
 
   const Evaluator evaluator = s->MakeEvaluator();
@@ -89,6 +94,20 @@ int Evaluate(int argc, char** argv) {
   OutputSet out(out_dir);
   out.Add("report.json", ReportJson(s->scene, s->world, s->scene.sensors, ev, gradient));
   out.Add("coverage.ply", CoveragePly(s->world, ev));
+  out.Add("sensors.ply", SensorsPly(s->scene, s->scene.sensors));
+  // Maps: one set of first hits for all of them.
+  const auto t_images = std::chrono::steady_clock::now();
+  const MapHits hits = ComputeMapHits(s->scene, s->world, *s->rays);
+  HeatmapRequest request(s->scene, s->world, *s->rays, s->scene.sensors, ev);
+  request.field = s->scene.heatmap.field;
+  request.title = std::filesystem::path(scene_file).filename().string();
+  request.hits = &hits;
+  out.Add("heatmap.png", RenderHeatmapPng(request));
+  for (std::size_t i = 0; i < s->scene.sensors.size(); ++i) {
+    request.only_sensor = static_cast<int>(i);
+    out.Add("sensor_" + std::to_string(i) + ".png", RenderHeatmapPng(request));
+  }
+  const double images_s = SecondsSince(t_images);
   if (args.Has("--per-point")) out.Add(std::filesystem::absolute(args.Get("--per-point")), PerPointCsv(s->world, ev));
   RunTimings timings{s->load_s, s->bvh_s, evaluate_s, gradient_s, SecondsSince(t0)};
   out.Add("run.json", RunJson(args, scene_file, s->scene, timings));
@@ -97,11 +116,12 @@ int Evaluate(int argc, char** argv) {
   if (!args.quiet()) {
     std::printf(
         "H = %.6g (H_normalized %.4f) over %zu task points, %.6g m²; covered %.2f%% of the area "
-        "(%.6g m²) by %zu sensors; %llu rays cast in %.3f s (load %.3f s, BVH %.3f s).\n"
+        "(%.6g m²) by %zu sensors; %llu rays cast in %.3f s (load %.3f s, BVH %.3f s, images "
+        "%.3f s).\n"
         "outputs in %s\n",
         ev.H, ev.H_normalized, s->world.points.size(), ev.total_area, 100 * ev.covered_fraction,
         ev.covered_area, s->scene.sensors.size(), static_cast<unsigned long long>(ev.rays_cast),
-        evaluate_s, s->load_s, s->bvh_s, std::filesystem::absolute(out_dir).c_str());
+        evaluate_s, s->load_s, s->bvh_s, images_s, std::filesystem::absolute(out_dir).c_str());
   }
   (void)t_start;
   return 0;

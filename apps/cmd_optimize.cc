@@ -6,10 +6,12 @@
 #include "apps/commands.h"
 #include "apps/run_info.h"
 #include "engine/atomic_file.h"
+#include "engine/heatmap.h"
 #include "engine/json.h"
 #include "engine/optimizer.h"
 #include "engine/output.h"
 #include "engine/parallel.h"
+#include "engine/plots.h"
 #include "engine/session.h"
 #include "sensors/error.h"
 
@@ -103,10 +105,16 @@ int Optimize(int argc, char** argv) {
   const Evaluator evaluator = s->MakeEvaluator();
   OutputSet out(out_dir);
 
+  (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails before the work
   std::vector<SensorSpec> start = s->scene.sensors;
   std::vector<SensorSpec> final_sensors = start;
   Evaluation final_ev;
   bool have_final = false;
+  // before.png shows the starting configuration (the scene's or random_init's sensors; for
+  // greedy, its picks when they are refined, else the scene's own sensors, possibly none).
+  std::vector<SensorSpec> before_sensors = start;
+  std::optional<Evaluation> before_ev;
+  std::vector<std::vector<Vec3>> paths;
   t0 = std::chrono::steady_clock::now();
 
   if (method == "greedy") {
@@ -128,6 +136,7 @@ int Optimize(int argc, char** argv) {
       std::printf("\n");
     }
     start = final_sensors;
+    if (opt.refine) before_sensors = start;
   }
 
   if (method == "gradient" || (opt.refine && !final_sensors.empty())) {
@@ -145,6 +154,15 @@ int Optimize(int argc, char** argv) {
     const GradientRunResult r = RunGradientOptimizer(evaluator, start, go);
     progress.Done();
     out.Add("trajectory.csv", TrajectoryCsv(r.trajectory, start.size()));
+    std::vector<double> ts, hs, cs;
+    for (const TrajectoryRow& row : r.trajectory) {
+      ts.push_back(row.t), hs.push_back(row.H), cs.push_back(row.covered_fraction);
+    }
+    out.Add("history.png", HistoryPng(ts, hs, cs, s->scene.file.filename().string() + ": optimization"));
+    before_ev = r.initial_evaluation;
+    paths.assign(start.size(), {});
+    for (const TrajectoryRow& row : r.trajectory)
+      for (std::size_t i = 0; i < row.poses.size(); ++i) paths[i].push_back(row.poses[i].position);
     final_sensors = r.final_sensors;
     final_ev = r.final_evaluation;
     have_final = true;
@@ -155,7 +173,24 @@ int Optimize(int argc, char** argv) {
                   r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast));
   }
   if (!have_final) final_ev = evaluator.Evaluate(PlaceSensors(final_sensors, s->world), {});
+  if (!before_ev) before_ev = evaluator.Evaluate(PlaceSensors(before_sensors, s->world), {});
   const double optimize_s = SecondsSince(t0);
+
+  // before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.
+  const MapHits hits = ComputeMapHits(s->scene, s->world, *s->rays);
+  {
+    HeatmapRequest before(s->scene, s->world, *s->rays, before_sensors, *before_ev);
+    before.field = s->scene.heatmap.field;
+    before.title = s->scene.file.filename().string() + " before";
+    before.hits = &hits;
+    out.Add("before.png", RenderHeatmapPng(before));
+    HeatmapRequest after(s->scene, s->world, *s->rays, final_sensors, final_ev);
+    after.field = s->scene.heatmap.field;
+    after.title = s->scene.file.filename().string() + " after";
+    after.hits = &hits;
+    if (!paths.empty()) after.paths = &paths;
+    out.Add("after.png", RenderHeatmapPng(after));
+  }
 
   Scene final_scene = s->scene;
   final_scene.sensors = final_sensors;

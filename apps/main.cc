@@ -18,6 +18,9 @@ constexpr const char* kUsage =
     "  model SCENE.yaml [--depth Z]        derived intrinsics of each sensor model (JSON)\n"
     "  evaluate SCENE.yaml --out DIR       coverage of the scene's sensors\n"
     "  optimize SCENE.yaml --out DIR       move the sensors to raise H (or greedy picks)\n"
+    "  bench SCENE.yaml [--json FILE]      time the evaluation against raw Embree baselines\n"
+    "  depth SCENE.yaml --sensor I --out DIR   synthetic depth image of one sensor\n"
+    "  gencity --triangles N --seed S --out FILE.ply   a procedural benchmark city\n"
     "\n"
     "every command takes --help, --threads N and --quiet.\n";
 
@@ -31,6 +34,9 @@ constexpr Command kCommands[] = {
     {"model", flashcov::cli::Model},
     {"evaluate", flashcov::cli::Evaluate},
     {"optimize", flashcov::cli::Optimize},
+    {"bench", flashcov::cli::Bench},
+    {"gencity", flashcov::cli::GenCity},
+    {"depth", flashcov::cli::Depth},
 };
 
 }  // namespace

@@ -9,7 +9,14 @@ add_library(flashcov_engine
   json.cc
   sha256.cc
   session.cc
+  gencity.cc
+  bench.cc
   optimizer.cc
+  draw.cc
+  heatmap.cc
+  depth.cc
+  plots.cc
+  sensor_mesh.cc
 )
 add_library(flashcov::engine ALIAS flashcov_engine)
 target_include_directories(flashcov_engine PUBLIC ${PROJECT_SOURCE_DIR})

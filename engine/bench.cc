@@ -111,7 +111,7 @@ CandidateCount CountCandidates(const World& world, const Scene& scene,
 }
 
 // A deterministic Fisher-Yates shuffle (splitmix64, no standard distribution).
-void Shuffle(std::vector<Segment>& v, std::uint64_t seed) {
+void Shuffle(std::vector<std::uint32_t>& v, std::uint64_t seed) {
   SplitMix64 rng(seed);
   for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng.Below(i)]);
 }
@@ -210,6 +210,7 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.sensors = sensors.size();
   r.rays_cast = ev.rays_cast;
   r.pairs = ev.pairs;
+  r.culled_pairs = ev.culled_pairs;
   r.naive_rays = r.task_points * r.sensors;
   r.H = ev.H;
   r.covered_fraction = ev.covered_fraction;
@@ -232,9 +233,15 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     FLASHCOV_CHECK_EQ(again.rays_cast, r.rays_cast);
     step += 1;
 
-    std::vector<Segment> shuffled = recorded;
-    Shuffle(shuffled, options.shuffle_seed);
-    std::vector<std::uint8_t> occluded;
+    // The shuffled copy through a permutation, so that answers can be compared segment by
+    // segment: Embree's packet and single-ray kernels may disagree on a ray that grazes an edge.
+    FLASHCOV_CHECK_LT(recorded.size(), std::size_t{0xFFFFFFFFu});
+    std::vector<std::uint32_t> perm(recorded.size());
+    std::iota(perm.begin(), perm.end(), 0u);
+    Shuffle(perm, options.shuffle_seed);
+    std::vector<Segment> shuffled(recorded.size());
+    for (std::size_t k = 0; k < perm.size(); ++k) shuffled[k] = recorded[perm[k]];
+    std::vector<std::uint8_t> reference, occluded;
     std::vector<double> coherent, random, single;
     const auto stream = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.Occluded(s, n, o); };
     const auto one = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.OccludedSingle(s, n, o); };
@@ -242,17 +249,25 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       const std::string of = " " + std::to_string(k + 1) + "/" + std::to_string(K);
       report("replay coherent" + of);
       coherent.push_back(TimeReplay(recorded, options.replay_chunk, occluded, stream));
-      r.replay_occluded = CountOccluded(occluded);
+      if (k == 0) {
+        reference = occluded;
+        r.replay_occluded = CountOccluded(reference);
+      }
       step += 1;
       report("replay shuffled" + of);
       random.push_back(TimeReplay(shuffled, options.replay_chunk, occluded, stream));
-      FLASHCOV_CHECK_EQ(CountOccluded(occluded), r.replay_occluded);
+      std::uint64_t differ = 0;
+      for (std::size_t i = 0; i < perm.size(); ++i) differ += occluded[i] != reference[perm[i]];
+      r.replay_mismatch_shuffled = std::max(r.replay_mismatch_shuffled, differ);
       step += 1;
       report("replay rtcOccluded1" + of);
       single.push_back(TimeReplay(recorded, options.replay_chunk, occluded, one));
-      FLASHCOV_CHECK_EQ(CountOccluded(occluded), r.replay_occluded);
+      differ = 0;
+      for (std::size_t i = 0; i < occluded.size(); ++i) differ += occluded[i] != reference[i];
+      r.replay_mismatch_single = std::max(r.replay_mismatch_single, differ);
       step += 1;
     }
+    std::vector<std::uint32_t>().swap(perm);
     std::vector<Segment>().swap(shuffled);
     std::vector<Segment>().swap(recorded);
     r.replay_coherent_s = Median(coherent);
@@ -339,6 +354,9 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("replay_shuffled_s").Number(r.replay_shuffled_s);
   w.Key("replay_single_s").Number(r.replay_single_s);
   w.Key("replay_occluded").Int(static_cast<long long>(r.replay_occluded));
+  w.Key("replay_mismatch_shuffled").Int(static_cast<long long>(r.replay_mismatch_shuffled));
+  w.Key("replay_mismatch_single").Int(static_cast<long long>(r.replay_mismatch_single));
+  w.Key("culled_pairs").Int(static_cast<long long>(r.culled_pairs));
   w.Key("naive_segments").Int(static_cast<long long>(r.naive_segments));
   w.Key("naive_occluded").Int(static_cast<long long>(r.naive_occluded));
   w.Key("rays_ratio_evaluate_minus_geometric_over_raw_replay")

@@ -54,7 +54,11 @@ struct BenchResult {
   double replay_coherent_s = 0;        // recorded order, rtcOccluded1M
   double replay_shuffled_s = 0;        // shuffled order, rtcOccluded1M
   double replay_single_s = 0;          // recorded order, rtcOccluded1
-  std::uint64_t replay_occluded = 0;   // segments found occluded by the replay (all configurations agree)
+  std::uint64_t replay_occluded = 0;   // segments the coherent replay found occluded
+  // Segments whose answer differs from the coherent replay's (the most over the repeats):
+  // Embree's packet and single-ray kernels may disagree on a ray grazing an edge.
+  std::uint64_t replay_mismatch_shuffled = 0, replay_mismatch_single = 0;
+  std::uint64_t culled_pairs = 0;      // pairs the evaluator settled by its block bound, unmeasured
   std::uint64_t naive_segments = 0;    // naive pairs with a non-empty segment (cast)
   std::uint64_t naive_occluded = 0;
   std::uint64_t peak_rss_total_bytes = 0;  // VmHWM at the end, baselines included

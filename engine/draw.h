@@ -44,8 +44,9 @@ std::vector<double> NiceTicks(double lo, double hi, int target);
 // The largest 1, 2, 5 × 10^k not above x (x > 0).
 double NiceFloor(double x);
 
-// A number with `significant` digits, without trailing zeros ("0.9", "0.925", "1.2e+04").
-std::string FormatSignificant(double v, int significant);
+// A number with `significant` digits, without trailing zeros ("0.9", "0.925", "1.2e+04"), or
+// with them when `keep_zeros` ("0.900", "1.000": the label shows its precision).
+std::string FormatSignificant(double v, int significant, bool keep_zeros = false);
 // The significant digits that tell apart values `step` apart around max(|lo|, |hi|) (2 … 10).
 int DigitsToSeparate(double lo, double hi, double step);
 

@@ -18,18 +18,19 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Generated coordinates are rounded to this grid (1 mm), so the output does not depend on
-// the last bit of a platform's floating-point arithmetic.
-constexpr double kCoordinateQuantum = 1e-3;
-// Pole positions and look_at points are written to this grid (1 cm): short, readable YAML.
-constexpr double kPoseQuantum = 1e-2;
+// Generated coordinates are rounded to 1 mm (steps per metre), so the output does not depend
+// on the last bit of a platform's floating-point arithmetic.
+constexpr double kCoordinateSteps = 1000;
+// Pole positions and look_at points are written to 1 cm: short, readable YAML.
+constexpr double kPoseSteps = 100;
 // Vertical probes start this far above the highest building and end as far below the lowest.
 constexpr double kProbeMargin = 1.0;
 // Height of the horizontal probes that pick a pole's viewing direction, above the ground.
 constexpr double kStreetProbeHeight = 1.5;
 constexpr int kProbeDirections = 8;
 
-double Quantize(double v, double quantum) { return std::round(v / quantum) * quantum; }
+// v rounded to a multiple of 1 / steps (the integer divided last, so 0.01 steps print short).
+double Quantize(double v, double steps) { return std::round(v * steps) / steps; }
 
 // A per-stream seed: the user's seed mixed with a stream index through splitmix64.
 std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t stream) {
@@ -74,10 +75,10 @@ void AddGroundGrid(RawMesh& m, double x0, double y0, double x1, double y1, std::
   m.triangles.reserve(m.triangles.size() + 6 * cells_x * cells_y);
   for (std::size_t j = 0; j <= cells_y; ++j) {
     const double y = Quantize(y0 + (y1 - y0) * static_cast<double>(j) / static_cast<double>(cells_y),
-                              kCoordinateQuantum);
+                              kCoordinateSteps);
     for (std::size_t i = 0; i <= cells_x; ++i) {
       const double x = Quantize(
-          x0 + (x1 - x0) * static_cast<double>(i) / static_cast<double>(cells_x), kCoordinateQuantum);
+          x0 + (x1 - x0) * static_cast<double>(i) / static_cast<double>(cells_x), kCoordinateSteps);
       m.positions.insert(m.positions.end(), {x, y, z(x, y)});
     }
   }
@@ -159,9 +160,9 @@ GeneratedCity GenerateCity(const CityOptions& options) {
           const double x0 = bx + li * kLot + kLotMargin + ux * (kLot - 2 * kLotMargin - w);
           const double y0 = by + lj * kLot + kLotMargin + uy * (kLot - 2 * kLotMargin - d);
           const double h = kHeightMin + (kHeightMax - kHeightMin) * uh * uh;
-          AddBox(m, Quantize(x0, kCoordinateQuantum), Quantize(y0, kCoordinateQuantum),
-                 Quantize(x0 + w, kCoordinateQuantum), Quantize(y0 + d, kCoordinateQuantum),
-                 Quantize(h, kCoordinateQuantum));
+          AddBox(m, Quantize(x0, kCoordinateSteps), Quantize(y0, kCoordinateSteps),
+                 Quantize(x0 + w, kCoordinateSteps), Quantize(y0 + d, kCoordinateSteps),
+                 Quantize(h, kCoordinateSteps));
           ++city.buildings;
         }
     }
@@ -315,7 +316,7 @@ RawMesh GroundMesh(const Terrain& terrain, const GroundOptions& options) {
   AddGroundGrid(m, e.min_x, e.min_y, e.max_x, e.max_y, cells(e.max_x - e.min_x),
                 cells(e.max_y - e.min_y), [&](double x, double y) {
                   // Rounded down, so the rounding never lifts the ground above a base.
-                  return std::floor(terrain.HeightAt(x, y) / kCoordinateQuantum) * kCoordinateQuantum;
+                  return std::floor(terrain.HeightAt(x, y) * kCoordinateSteps) / kCoordinateSteps;
                 });
   return m;
 }
@@ -401,12 +402,12 @@ std::vector<PolePose> OpenGroundPoles(const RawMesh& buildings, const Terrain& t
       if (free > best_free) best_free = free, best = k;
     }
     const double a = 2 * kPi * best / kProbeDirections;
-    const double lx = Quantize(c.x + po.look_distance_m * std::cos(a), kPoseQuantum);
-    const double ly = Quantize(c.y + po.look_distance_m * std::sin(a), kPoseQuantum);
+    const double lx = Quantize(c.x + po.look_distance_m * std::cos(a), kPoseSteps);
+    const double ly = Quantize(c.y + po.look_distance_m * std::sin(a), kPoseSteps);
     PolePose p;
-    p.position = Vec3(Quantize(c.x, kPoseQuantum), Quantize(c.y, kPoseQuantum),
-                      Quantize(ground + po.height_m, kPoseQuantum));
-    p.look_at = Vec3(lx, ly, Quantize(terrain.HeightAt(lx, ly), kPoseQuantum));
+    p.position = Vec3(Quantize(c.x, kPoseSteps), Quantize(c.y, kPoseSteps),
+                      Quantize(ground + po.height_m, kPoseSteps));
+    p.look_at = Vec3(lx, ly, Quantize(terrain.HeightAt(lx, ly), kPoseSteps));
     poles.push_back(p);
   }
   if (static_cast<int>(poles.size()) < po.count)

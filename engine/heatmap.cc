@@ -245,15 +245,15 @@ Rgb CoverageFieldColour(double value, double lo, double hi) {
 }
 
 Rgb KColour(int k) {
-  // A sequential ramp (light green → dark blue), one step per sensor, the last for k ≥ 8.
-  static constexpr std::array<Rgb, 8> kRamp = {{{199, 233, 180},
-                                                {127, 205, 187},
-                                                {65, 182, 196},
-                                                {29, 145, 192},
-                                                {34, 94, 168},
-                                                {37, 52, 148},
-                                                {8, 29, 88},
-                                                {4, 15, 50}}};
+  // Viridis-like steps from green to purple, then warm for many sensors (the last for k ≥ 8).
+  static constexpr std::array<Rgb, 8> kRamp = {{{122, 209, 81},
+                                                {34, 168, 132},
+                                                {42, 120, 142},
+                                                {65, 68, 135},
+                                                {68, 1, 84},
+                                                {120, 28, 109},
+                                                {187, 55, 84},
+                                                {237, 105, 37}}};
   if (k <= 0) return kZeroKColour;
   return kRamp[static_cast<std::size_t>(std::min(k, 8) - 1)];
 }
@@ -290,8 +290,11 @@ void SetContinuousTicks(HeatmapLegend& lg) {
   } else {
     lg.tick_values.push_back(lg.lo);
   }
-  const int digits = draw::DigitsToSeparate(lg.lo, lg.hi, (lg.hi - lg.lo) / kIntervals);
-  for (double v : lg.tick_values) lg.tick_labels.push_back(draw::FormatSignificant(v, digits));
+  constexpr int kMinDigits = 3;
+  const int digits =
+      std::max(kMinDigits, draw::DigitsToSeparate(lg.lo, lg.hi, (lg.hi - lg.lo) / kIntervals));
+  for (double v : lg.tick_values)
+    lg.tick_labels.push_back(draw::FormatSignificant(v, digits, /*keep_zeros=*/true));
 }
 
 FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedSensor>& placed) {
@@ -462,6 +465,34 @@ void DrawOutline(cv::Mat& img, const cv::Mat& mask, cv::Point offset, const cv::
                    offset);
 }
 
+// A magnified copy of the map around a footprint (and its sensor) in `room`, when it gains at
+// least kMinZoom; the zoomed area is framed on the map.
+void DrawZoom(cv::Mat& img, const cv::Mat& mask, cv::Point marker, const HeatmapLayout& L,
+              const draw::Style& st, const cv::Rect& room) {
+  constexpr double kMinZoom = 1.5, kMaxZoom = 8, kPad = 0.15;
+  const cv::Rect map_rect(L.left, L.top, L.map_width, L.map_height);
+  cv::Rect box = cv::boundingRect(mask);
+  if (box.area() == 0) return;
+  box.x += L.left, box.y += L.top;
+  box |= cv::Rect(marker.x - st.Px(10), marker.y - st.Px(10), st.Px(20), st.Px(20));
+  const int pad = static_cast<int>(kPad * std::max(box.width, box.height)) + st.Px(10);
+  box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) & map_rect;
+  const int label_h = st.Px(22);
+  if (box.area() == 0 || room.width <= 0 || room.height <= label_h) return;
+  const double zoom = std::min({static_cast<double>(room.width) / box.width,
+                                static_cast<double>(room.height - label_h) / box.height, kMaxZoom});
+  if (zoom < kMinZoom) return;
+  cv::Mat inset;
+  cv::resize(img(box), inset, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
+  const cv::Rect at(room.x, room.y + label_h, inset.cols, inset.rows);
+  if ((at & cv::Rect(0, 0, img.cols, img.rows)) != at) return;
+  draw::Text(img, Printf("zoom x%.1f on the framed area", zoom), {room.x, room.y + st.Px(14)},
+             st.Font(0.42), draw::kBlack, st.Thick(1), room.width);
+  inset.copyTo(img(at));
+  cv::rectangle(img, at, draw::kDarkGrey, st.Thick(1));
+  cv::rectangle(img, box, draw::kDarkGrey, st.Thick(1));
+}
+
 }  // namespace
 
 HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
@@ -515,6 +546,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
 
   // 2. Footprints: surface pixels whose hit point lies in the sensor's D_E.
   const cv::Point offset(L.left, L.top);
+  cv::Mat selected_mask;  // the per-sensor map's footprint (for its zoom)
   for (std::size_t i = 0; i < placed.size(); ++i) {
     if (q.only_sensor >= 0 && static_cast<int>(i) != q.only_sensor) continue;
     const SensingRegion& region = q.scene.geometry[placed[i].model].region;
@@ -532,6 +564,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
       }
     });
     DrawOutline(img, mask, offset, draw::Bgr(SensorColour(i)), st);
+    if (q.only_sensor >= 0) selected_mask = mask;
   }
 
   // 3. Paths (file coordinates), the start marked by a square.
@@ -608,10 +641,13 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   const int row_h = st.Px(24), sw = st.Px(16);
   int y = L.top + st.Px(14);
   draw::Text(img, lg.heading, {px0, y}, st.Font(0.52), draw::kBlack, st.Thick(1.5), panel_w);
-  y += st.Px(14);
+  y += lg.continuous ? st.Px(24) : st.Px(14);
   if (lg.continuous) {
     if (lg.has_range) {
-      const int bar_h = std::clamp(static_cast<int>(0.45 * L.panel_height), st.Px(120), st.Px(300));
+      // A shorter bar on per-sensor maps leaves room for the zoom on the footprint.
+      const double bar_share = q.only_sensor >= 0 ? 0.3 : 0.45;
+      const int bar_h =
+          std::clamp(static_cast<int>(bar_share * L.panel_height), st.Px(120), st.Px(300));
       const cv::Rect bar(px0, y, st.Px(22), bar_h);
       std::vector<double> f;
       for (double v : lg.tick_values) f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
@@ -619,8 +655,6 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
           img, bar,
           [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
           lg.tick_labels, st, font);
-      draw::Text(img, "max", {bar.x + bar.width + st.Px(8), bar.y - st.Px(4)}, st.Font(0.36),
-                 draw::kDarkGrey, st.Thick(1));
       y += bar_h + st.Px(10);
       draw::Text(img, "ends = data min, max", {px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey,
                  st.Thick(1), panel_w);
@@ -631,7 +665,6 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
       y += row_h;
     }
   }
-  std::size_t shown = 0;
   for (std::size_t e = 0; e < lg.entries.size(); ++e) {
     if (y + 2 * row_h > panel_bottom && e + 1 < lg.entries.size()) {
       draw::Text(img, Printf("... %zu more", lg.entries.size() - e), {px0, y + sw - st.Px(2)}, font,
@@ -643,9 +676,13 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
     draw::Text(img, lg.entries[e], {px0 + sw + st.Px(8), y + sw - st.Px(2)}, font, draw::kBlack,
                thick, panel_w - sw - st.Px(8));
     y += row_h;
-    ++shown;
   }
-  (void)shown;
+  if (!lg.continuous && y + row_h <= panel_bottom) {
+    // Walls count in the area shares but are edge-on, so unseen, from above.
+    draw::Text(img, "% of the area, walls included", {px0, y + st.Px(10)}, st.Font(0.38),
+               draw::kDarkGrey, st.Thick(1), panel_w);
+    y += st.Px(20);
+  }
 
   // Key to the symbols.
   y += st.Px(14);
@@ -659,7 +696,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   if (y + row_h < panel_bottom)
     draw::Text(img, "key", {px0, y + st.Px(12)}, st.Font(0.5), draw::kBlack, st.Thick(1.5));
   y += st.Px(22);
-  const cv::Scalar key_colour = draw::Bgr(SensorColour(0));
+  const cv::Scalar key_colour = draw::Bgr(SensorColour(q.only_sensor >= 0 ? q.only_sensor : 0));
   key_row("sensor and its index", [&](cv::Point c) {
     cv::circle(img, c, st.Px(7), key_colour, cv::FILLED, cv::LINE_AA);
     cv::circle(img, c, st.Px(7), draw::kBlack, st.Thick(1), cv::LINE_AA);
@@ -685,6 +722,9 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   key_row("dark line: height step", [&](cv::Point c) {
     cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, cv::Scalar(60, 60, 60), st.Thick(2));
   });
+  if (!selected_mask.empty())
+    DrawZoom(img, selected_mask, marker_at(q.only_sensor), L, st,
+             cv::Rect(px0, y + st.Px(16), panel_w, panel_bottom - y - st.Px(16)));
 
   // 7. Scale bar (a round length) and the extent in file coordinates.
   const int sy = L.top + L.panel_height + st.Px(14);

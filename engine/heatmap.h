@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "engine/evaluator.h"
+#include "engine/palette.h"
 #include "engine/scene.h"
 #include "engine/task_points.h"
 #include "occlusion/occlusion.h"
@@ -83,8 +84,8 @@ std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double 
 
 struct HeatmapRequest {
   HeatmapRequest(const Scene& s, const World& w, const RayScene& r,
-                 const std::vector<SensorSpec>& placed_in_file, const Evaluation& e)
-      : scene(s), world(w), rays(r), sensors(placed_in_file), evaluation(e) {}
+                 const std::vector<SensorSpec>& specs, const Evaluation& e)
+      : scene(s), world(w), rays(r), sensors(specs), evaluation(e) {}
   const Scene& scene;
   const World& world;
   const RayScene& rays;

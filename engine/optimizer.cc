@@ -99,6 +99,8 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   Evaluation ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
   result.rays_cast += ev.rays_cast;
   record(0.0, ev, true);
+  result.initial_sensors = sensors;
+  result.initial_evaluation = ev;
   if (options.progress) options.progress(0.0, options.duration, ev.H);
 
   for (int step = 1; step <= steps; ++step) {

@@ -51,6 +51,8 @@ struct GradientRunOptions {
 
 struct GradientRunResult {
   std::vector<TrajectoryRow> trajectory;  // initial configuration first, last row exact
+  std::vector<SensorSpec> initial_sensors;
+  Evaluation initial_evaluation;  // of the initial poses
   std::vector<SensorSpec> final_sensors;
   Evaluation final_evaluation;  // exact, of the final poses
   bool stopped_early = false;

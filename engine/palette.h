@@ -29,7 +29,7 @@ inline Rgb SensorColour(std::size_t sensor) { return kSensorPalette[sensor % kSe
 
 // Field `covered` (two clear colours, also for colour-blind readers: blue vs orange).
 inline constexpr Rgb kCoveredColour = {0, 114, 178};
-inline constexpr Rgb kUncoveredColour = {230, 159, 0};
+inline constexpr Rgb kUncoveredColour = {240, 180, 70};
 // "No sensor sees this point" (coverage, sensor fields) and "not covered by this sensor"
 // (per-sensor maps).
 inline constexpr Rgb kNoSensorColour = {190, 190, 190};

@@ -8,10 +8,14 @@ set(FLASHCOV_TEST_SOURCES
   test_occlusion.cc
   test_evaluator.cc
   test_cli.cc
+  test_gencity.cc
+  test_bench.cc
   test_optimizer.cc
+  test_images.cc
 )
 add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES})
 target_link_libraries(flashcov_tests PRIVATE flashcov::engine GTest::gtest_main flashcov_warnings)
+target_link_libraries(flashcov_tests PRIVATE ${OpenCV_LIBS})  # test_images.cc decodes PNGs
 target_compile_definitions(flashcov_tests PRIVATE
   FLASHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FLASHCOV_BINARY="$<TARGET_FILE:flashcov>"

@@ -38,6 +38,8 @@ sensors:
   - {model: wide, position: [5, 5, 6], rotation_deg: [180, 0, 0]}
   - {model: wide, position: [14, 8, 7], look_at: [14, 14, 0]}
   - {model: wide, position: [4, 16, 5], rotation_deg: [200, 10, 30]}
+output:
+  heatmap: {resolution: 0.1}
 )");
   }
   ~CliScene() { fs::remove_all(dir); }

@@ -1,0 +1,89 @@
+// flashcov depth: the synthetic depth image of one sensor (SPEC §8).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "apps/cli.h"
+#include "apps/commands.h"
+#include "engine/atomic_file.h"
+#include "engine/depth.h"
+#include "engine/parallel.h"
+#include "engine/session.h"
+#include "sensors/error.h"
+
+namespace flashcov::cli {
+
+namespace {
+
+constexpr const char* kHelp =
+    "usage: flashcov depth SCENE.yaml --sensor I --out DIR [--threads N] [--quiet]\n"
+    "Synthetic depth image of sensor I (0-based, SPEC §8): one pixel per receiver pixel (or\n"
+    "the model's depth_render: [W, H] grid, with samples_per_pixel: S giving S x S sub-rays\n"
+    "per pixel and the first return). Pixel (i, j) looks along\n"
+    "  normalize(tan(fov_a/2) (2 (i + 0.5) / W - 1), tan(fov_e/2) (2 (j + 0.5) / H - 1), 1)\n"
+    "in the sensor frame (x right, y down, z = boresight; row 0 is the top of the image). A\n"
+    "pixel returns when its first hit lies in the sensing region D_E; its range is quantized\n"
+    "to the timer bins, r_q = R_c floor(r / R_c). Writes DIR/depth_I.png (16-bit, value =\n"
+    "round(r_q / depth_scale), 0 = no return), DIR/depth_I.json (depth_scale in m per unit,\n"
+    "R_c, size, sensor pose, z_min, z_max and the conventions) and DIR/depth_I_preview.png\n"
+    "(colour-mapped, with a legend in metres). Nothing is written when anything fails.\n"
+    "Example: flashcov depth data/scenes/vu8_box.yaml --sensor 0 --out out/vu8";
+
+}  // namespace
+
+int Depth(int argc, char** argv) {
+  Args args("depth", argc, argv, {"--out", "--sensor"}, {});
+  if (args.help()) {
+    std::puts(kHelp);
+    return 0;
+  }
+  if (!args.Has("--out")) throw UsageError("flashcov depth: --out DIR is required");
+  if (!args.Has("--sensor")) throw UsageError("flashcov depth: --sensor I is required");
+  const std::filesystem::path out_dir = args.Get("--out");
+  const std::string scene_file = args.One("scene file");
+  const long long index = args.Integer("--sensor");
+  ThreadLimit limit(args.threads());
+
+  Scene scene = LoadScene(scene_file);
+  const auto count = static_cast<long long>(scene.sensors.size());
+  if (index < 0 || index >= count)
+    throw InputError(scene_file, "--sensor",
+                     "sensor " + std::to_string(index) + " does not exist: the scene has " +
+                         std::to_string(count) + " sensor(s), indices 0 to " +
+                         std::to_string(count - 1));
+  SessionOptions so;
+  so.threads = args.threads();
+  so.need_rays = true;
+  const auto s = OpenSession(std::move(scene), so);
+  for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const int sensor = static_cast<int>(index);
+  const DepthImage image = RenderDepth(s->scene, s->world, *s->rays, sensor);
+  const std::string stem = "depth_" + std::to_string(sensor);
+  const std::string title = std::filesystem::path(scene_file).filename().string();
+  const std::string png = DepthPng(image), json = DepthJson(s->scene, image),
+                    preview = DepthPreviewPng(s->scene, image, title);
+  EnsureWritableDir(out_dir);
+  OutputSet out(out_dir);
+  out.Add(stem + ".png", png);
+  out.Add(stem + ".json", json);
+  out.Add(stem + "_preview.png", preview);
+  out.Commit();
+
+  if (!args.quiet()) {
+    int returns = 0;
+    double lo = kInf, hi = 0;
+    for (double r : image.range)
+      if (r > 0) ++returns, lo = std::min(lo, r), hi = std::max(hi, r);
+    std::printf("depth image of sensor %d (%s): %d x %d px, %d x %d rays per px, %d px return",
+                sensor, s->scene.sensors[sensor].model.c_str(), image.width, image.height,
+                image.samples_per_pixel, image.samples_per_pixel, returns);
+    if (returns > 0) std::printf(" (quantized range %.4g .. %.4g m, R_c = %.4g m)", lo, hi, image.R_c);
+    std::printf(" in %.3f s (load %.3f s, BVH %.3f s).\noutputs in %s\n", SecondsSince(t0),
+                s->load_s, s->bvh_s, std::filesystem::absolute(out_dir).c_str());
+  }
+  return 0;
+}
+
+}  // namespace flashcov::cli

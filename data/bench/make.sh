@@ -1,0 +1,28 @@
+#!/bin/sh
+# Regenerates the benchmark scenes of issue #6 (see README.md here): the meshes go to
+# out/bench/ (ignored by git, hundreds of MB); the scene files in this folder are rewritten,
+# byte for byte the same (gencity is deterministic). Then prints the bench commands.
+#   data/bench/make.sh            (from anywhere; FLASHCOV=path/to/flashcov to override)
+set -eu
+here=$(cd "$(dirname "$0")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+flashcov=${FLASHCOV:-$repo/build/apps/flashcov}
+linz=../shared/data/linz_center_lod2/linz_center_lod2.obj  # relative to the repository
+
+cd "$repo"
+mkdir -p out/bench
+"$flashcov" gencity --triangles 1000000 --seed 1 --sensor-count 7 \
+  --out out/bench/city1m.ply --scene data/bench/city1m.yaml
+"$flashcov" gencity --triangles 10000000 --seed 1 --sensor-count 64 \
+  --out out/bench/city10m.ply --scene data/bench/city10m.yaml
+if [ -f "$linz" ]; then
+  "$flashcov" gencity --ground-for "$linz" --seed 1 --sensor-count 64 \
+    --out out/bench/linz_ground.ply --scene data/bench/linz.yaml
+else
+  echo "linz: skipped: data absent ($linz)"
+fi
+
+echo "benchmarks (from $repo):"
+echo "  $flashcov bench data/bench/city1m.yaml --json out/bench/city1m.json"
+echo "  $flashcov bench data/bench/city10m.yaml --json out/bench/city10m.json"
+echo "  $flashcov bench data/bench/linz.yaml --skip-missing --json out/bench/linz.json"

@@ -1,0 +1,139 @@
+// Tests for engine/bench and `flashcov bench`: the figures are there, consistent and finite.
+// Nothing here checks a speed.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <regex>
+
+#include "engine/bench.h"
+#include "engine/gencity.h"
+#include "test_util.h"
+
+namespace flashcov {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The number after "key": in a JSON text; NaN when absent or not a number.
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\": (-?[0-9][0-9.eE+-]*)");
+  std::smatch m;
+  if (!std::regex_search(json, m, re)) return std::nan("");
+  return std::stod(m[1]);
+}
+
+// A small generated city with its scene, in a temporary folder.
+struct SmallCity {
+  fs::path dir = test::TempDir("bench_city");
+  fs::path scene = dir / "city.yaml";
+  explicit SmallCity(int sensors = 3) {
+    const auto r = test::RunCli("gencity --triangles 20000 --seed 1 --out " + (dir / "city.ply").string() +
+                                " --sensor-count " + std::to_string(sensors) + " --scene " +
+                                scene.string() + " --quiet");
+    EXPECT_EQ(r.status, 0) << r.err;
+  }
+  ~SmallCity() { fs::remove_all(dir); }
+};
+
+TEST(Bench, CliSmokeRunWritesEveryContractField) {
+  SmallCity city;
+  const fs::path json = city.dir / "out" / "bench.json";
+  const auto r = test::RunCli("bench " + city.scene.string() + " --repeat 1 --json " + json.string() +
+                              " --quiet --threads 1");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  for (const char* line : {"load", "bvh", "geometric", "rays", "evaluate", "gradient", "raw replay",
+                           "naive raw", "ratios:", "saved", "peak RSS"})
+    EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
+  const std::string j = test::ReadText(json);
+  for (const char* key :
+       {"load_s", "bvh_s", "geometric_s", "rays_s", "gradient_s", "evaluate_s", "rays_cast", "naive_rays",
+        "raw_replay_s", "naive_raw_s", "pairs", "geometric_ns_per_pair", "rays_per_s",
+        "task_points_per_s", "peak_rss_bytes", "bytes_per_triangle", "triangles", "task_points",
+        "sensors", "threads", "repeat"}) {
+    const double v = JsonNumber(j, key);
+    EXPECT_TRUE(std::isfinite(v)) << key << "\n" << j;
+    EXPECT_GE(v, 0) << key;
+  }
+  EXPECT_EQ(JsonNumber(j, "sensors"), 3);
+  EXPECT_EQ(JsonNumber(j, "repeat"), 1);
+  EXPECT_EQ(JsonNumber(j, "threads"), 1);
+  EXPECT_EQ(JsonNumber(j, "naive_rays"), JsonNumber(j, "task_points") * 3);
+  EXPECT_EQ(JsonNumber(j, "pairs"), JsonNumber(j, "naive_rays"));
+  EXPECT_GT(JsonNumber(j, "rays_cast"), 0);
+  EXPECT_LT(JsonNumber(j, "rays_cast"), JsonNumber(j, "naive_rays"));
+  EXPECT_GT(JsonNumber(j, "peak_rss_bytes"), 1e6);
+  EXPECT_NEAR(JsonNumber(j, "triangles"), 20000, 200);
+  // The ratios the README quotes are finite.
+  const double replay_ratio = JsonNumber(j, "rays_s") / JsonNumber(j, "raw_replay_s");
+  const double naive_ratio = JsonNumber(j, "naive_raw_s") / JsonNumber(j, "evaluate_s");
+  EXPECT_TRUE(std::isfinite(replay_ratio)) << j;
+  EXPECT_TRUE(std::isfinite(naive_ratio)) << j;
+  EXPECT_TRUE(std::isfinite(JsonNumber(j, "rays_ratio_evaluate_minus_geometric_over_raw_replay")));
+  EXPECT_TRUE(std::isfinite(JsonNumber(j, "ratio_naive_raw_over_evaluate")));
+}
+
+TEST(Bench, FiguresAreConsistent) {
+  SmallCity city(4);
+  BenchOptions o;
+  o.repeat = 2;
+  o.replay_chunk = 100;  // several chunks even on a small scene
+  int calls = 0;
+  double last = -1;
+  bool monotone = true;
+  o.progress = [&](const std::string&, double f) {
+    ++calls;
+    monotone = monotone && f >= last;
+    last = f;
+  };
+  const BenchResult r = RunBench(city.scene, o);
+  EXPECT_GT(calls, 10);
+  EXPECT_TRUE(monotone);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+  EXPECT_EQ(r.repeat, 2);
+  EXPECT_EQ(r.load_samples.size(), 2u);
+  EXPECT_EQ(r.naive_samples.size(), 2u);
+  EXPECT_EQ(r.sensors, 4u);
+  EXPECT_EQ(r.naive_rays, r.task_points * 4);
+  EXPECT_EQ(r.pairs, r.naive_rays);
+  EXPECT_LE(r.naive_segments, r.naive_rays);
+  EXPECT_GT(r.naive_segments, r.naive_rays * 9 / 10);
+  EXPECT_LE(r.replay_occluded, r.rays_cast);
+  EXPECT_LE(r.naive_occluded, r.naive_segments);
+  EXPECT_DOUBLE_EQ(r.rays_s, std::max(0.0, r.evaluate_s - r.geometric_s));
+  EXPECT_LE(r.raw_replay_s, std::min({r.replay_coherent_s, r.replay_shuffled_s, r.replay_single_s}));
+  EXPECT_EQ(r.points_with_candidate + r.points_without_candidate, r.task_points);
+  std::uint64_t by_reason = 0;
+  for (std::uint64_t n : r.points_by_reason) by_reason += n;
+  EXPECT_EQ(by_reason, r.task_points);
+  // A point with no candidate sensor gets no ray; each other point at least one.
+  EXPECT_GE(r.rays_cast, r.points_with_candidate);
+  EXPECT_GT(r.H, 0);
+  EXPECT_EQ(Median({3.0, 1.0, 2.0}), 2.0);
+  EXPECT_EQ(Median({4.0, 1.0}), 2.5);
+}
+
+TEST(Bench, SkipMissingData) {
+  const fs::path dir = test::TempDir("bench_missing");
+  test::WriteText(dir / "scene.yaml", R"(scene:
+  mesh: [absent.ply]
+models:
+  m: {receiver_fov_deg: [90, 30], pixels: [8, 2], pulse_width_ns: 10, nominal_range: 20}
+application:
+  acceptable_view_angle_deg: 70
+sensors:
+  - {model: m, position: [0, 0, 5], rotation_deg: [180, 0, 0]}
+)");
+  const auto skipped = test::RunCli("bench " + (dir / "scene.yaml").string() + " --skip-missing --quiet");
+  EXPECT_EQ(skipped.status, 0) << skipped.err;
+  EXPECT_NE(skipped.out.find("skipped: data absent"), std::string::npos) << skipped.out;
+  const auto failed = test::RunCli("bench " + (dir / "scene.yaml").string() + " --quiet");
+  EXPECT_EQ(failed.status, 2);
+  EXPECT_NE(failed.err.find("absent.ply"), std::string::npos) << failed.err;
+  const auto bad = test::RunCli("bench " + (dir / "scene.yaml").string() + " --repeat 0");
+  EXPECT_EQ(bad.status, 2);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace flashcov
