@@ -93,7 +93,7 @@ int Evaluate(int argc, char** argv) {
   t0 = std::chrono::steady_clock::now();
   OutputSet out(out_dir);
   out.Add("report.json", ReportJson(s->scene, s->world, s->scene.sensors, ev, gradient));
-  out.Add("coverage.ply", CoveragePly(s->world, ev));
+  out.AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) { CoveragePly(s->world, ev, sink); });
   out.Add("sensors.ply", SensorsPly(s->scene, s->scene.sensors));
   // Maps: one set of first hits for all of them.
   const auto t_images = std::chrono::steady_clock::now();
@@ -108,7 +108,9 @@ int Evaluate(int argc, char** argv) {
     out.Add("sensor_" + std::to_string(i) + ".png", RenderHeatmapPng(request));
   }
   const double images_s = SecondsSince(t_images);
-  if (args.Has("--per-point")) out.Add(std::filesystem::absolute(args.Get("--per-point")), PerPointCsv(s->world, ev));
+  if (args.Has("--per-point"))
+    out.AddStreamed(std::filesystem::absolute(args.Get("--per-point")),
+                    [&](const OutputSet::Sink& sink) { PerPointCsv(s->world, ev, sink); });
   RunTimings timings{s->load_s, s->bvh_s, evaluate_s, gradient_s, SecondsSince(t0)};
   out.Add("run.json", RunJson(args, scene_file, s->scene, timings));
   out.Commit();

@@ -73,6 +73,20 @@ void OutputSet::Add(const fs::path& name, std::string_view bytes) {
   staged_.emplace_back(tmp, target);
 }
 
+void OutputSet::AddStreamed(const fs::path& name, const std::function<void(const Sink&)>& producer) {
+  const fs::path target = name.is_absolute() ? name : dir_ / name;
+  const fs::path tmp = TempNameFor(target);
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw InputError(target.string(), "", std::string("cannot write: ") + std::strerror(errno));
+  staged_.emplace_back(tmp, target);  // removed by the destructor unless committed
+  bool ok = true;
+  producer([&](std::string_view chunk) {
+    ok = ok && std::fwrite(chunk.data(), 1, chunk.size(), f) == chunk.size();
+  });
+  const bool closed = std::fclose(f) == 0;
+  if (!ok || !closed) throw InputError(target.string(), "", "write failed (disk full?)");
+}
+
 void OutputSet::Commit() {
   for (const auto& [tmp, target] : staged_) RenameInto(tmp, target);
   committed_ = true;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -26,6 +27,10 @@ class OutputSet {
 
   // Stages `bytes` under `name` (relative to the folder, or an absolute path).
   void Add(const std::filesystem::path& name, std::string_view bytes);
+  // A sink receiving a file's bytes chunk by chunk, and a producer that feeds one: big outputs
+  // (coverage.ply, the per-point CSV of a city) are streamed instead of built in memory.
+  using Sink = std::function<void(std::string_view)>;
+  void AddStreamed(const std::filesystem::path& name, const std::function<void(const Sink&)>& producer);
   void Commit();
   const std::filesystem::path& dir() const { return dir_; }
 

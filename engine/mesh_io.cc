@@ -25,6 +25,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cstring>
+#include <memory>
 #include <limits>
 #include <system_error>
 #include <utility>
@@ -890,7 +891,15 @@ class FileDescriptor {
   int fd_;
 };
 
-std::string ReadWholeFile(const fs::path& path) {
+// The bytes of a file, in a buffer that is not zero-filled first (a 250 MB mesh would
+// otherwise touch every fresh page twice: fill, then read).
+struct FileBytes {
+  std::unique_ptr<char[]> data;
+  std::size_t size = 0;
+  std::string_view view() const { return {data.get(), size}; }
+};
+
+FileBytes ReadWholeFile(const fs::path& path) {
   const auto cannot_open = [&](int error) {
     return InputError(path.string(), "",
                       std::string("cannot open mesh file: ") + std::strerror(error));
@@ -902,24 +911,28 @@ std::string ReadWholeFile(const fs::path& path) {
   if (S_ISDIR(st.st_mode)) throw cannot_open(EISDIR);
 
   constexpr std::size_t kMinChunk = 1 << 16;
-  std::string data;
-  data.reserve(st.st_size > 0 ? static_cast<std::size_t>(st.st_size) : kMinChunk);
-  AdviseHugePages(data.data(), data.capacity());
-  data.resize(data.capacity());
-  std::size_t used = 0;
+  std::size_t capacity = st.st_size > 0 ? static_cast<std::size_t>(st.st_size) + 1 : kMinChunk;
+  FileBytes bytes;
+  bytes.data = std::make_unique_for_overwrite<char[]>(capacity);
+  AdviseHugePages(bytes.data.get(), capacity);
   for (;;) {
-    if (used == data.size()) data.resize(data.size() + std::max(kMinChunk, data.size() / 2));
-    const ssize_t n = ::read(fd.get(), data.data() + used, data.size() - used);
+    if (bytes.size == capacity) {  // the file grew (or st_size was 0): enlarge
+      const std::size_t bigger = capacity + std::max(kMinChunk, capacity / 2);
+      auto grown = std::make_unique_for_overwrite<char[]>(bigger);
+      std::memcpy(grown.get(), bytes.data.get(), bytes.size);
+      bytes.data = std::move(grown);
+      capacity = bigger;
+    }
+    const ssize_t n = ::read(fd.get(), bytes.data.get() + bytes.size, capacity - bytes.size);
     if (n < 0) {
       if (errno == EINTR) continue;
       throw InputError(path.string(), "",
                        std::string("cannot read mesh file: ") + std::strerror(errno));
     }
     if (n == 0) break;
-    used += static_cast<std::size_t>(n);
+    bytes.size += static_cast<std::size_t>(n);
   }
-  data.resize(used);
-  return data;
+  return bytes;
 }
 
 RawMesh ReadWithAssimp(const fs::path& path) {
@@ -979,7 +992,8 @@ RawMesh ParsePly(std::string_view bytes, const std::string& file) {
 }
 
 RawMesh ReadMeshFile(const fs::path& path) {
-  const std::string bytes = ReadWholeFile(path);
+  const FileBytes file = ReadWholeFile(path);
+  const std::string_view bytes = file.view();
   if (bytes.empty()) throw InputError(path.string(), "", "the mesh file is empty");
   std::string extension = path.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(),

@@ -59,10 +59,21 @@ void AppendG(std::string& out, double x) {
 }  // namespace
 
 std::string PerPointCsv(const World& world, const Evaluation& ev) {
+  std::string all;
+  PerPointCsv(world, ev, [&](std::string_view chunk) { all += chunk; });
+  return all;
+}
+
+void PerPointCsv(const World& world, const Evaluation& ev, const OutputSet::Sink& sink) {
+  constexpr std::size_t kChunk = 1 << 20;
   const TaskPoints& tp = world.points;
   std::string out = "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n";
-  out.reserve(out.size() + tp.size() * 160);
+  out.reserve(kChunk + 4096);
   for (std::size_t t = 0; t < tp.size(); ++t) {
+    if (out.size() >= kChunk) {
+      sink(out);
+      out.clear();
+    }
     out += std::to_string(t);
     const Vec3 c = world.ToFile(tp.Centroid(t));
     // Centroids at city coordinates need more digits than 10 to keep millimetres.
@@ -90,7 +101,7 @@ std::string PerPointCsv(const World& world, const Evaluation& ev) {
     out += ReasonName(static_cast<Reason>(ev.points.reason[t]));
     out += '\n';
   }
-  return out;
+  sink(out);
 }
 
 void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
@@ -106,12 +117,18 @@ void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
 }
 
 std::string CoveragePly(const World& world, const Evaluation& ev) {
+  std::string all;
+  CoveragePly(world, ev, [&](std::string_view chunk) { all += chunk; });
+  return all;
+}
+
+void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink) {
   const TaskPoints& tp = world.points;
   const std::size_t n = tp.size();
   double lo = kInf, hi = -kInf;
   for (std::size_t t = 0; t < n; ++t)
     if (ev.points.best[t] >= 0) lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
-  std::string head =
+  const std::string head =
       "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: file coordinates, "
       "one face per task point\nelement vertex " +
       std::to_string(3 * n) +
@@ -121,50 +138,60 @@ std::string CoveragePly(const World& world, const Evaluation& ev) {
       std::to_string(n) +
       "\nproperty list uchar int vertex_indices\nproperty float coverage\nproperty ushort k\n"
       "property int best_sensor\nend_header\n";
+  sink(head);
   constexpr std::size_t kVertexBytes = 3 * 8 + 3 + 4 + 2 + 4;
   constexpr std::size_t kFaceBytes = 1 + 3 * 4 + 4 + 2 + 4;
-  std::string out = head;
-  const std::size_t base = out.size();
-  out.resize(base + n * (3 * kVertexBytes + kFaceBytes));
-  char* v = out.data() + base;
-  char* f = v + n * 3 * kVertexBytes;
+  constexpr std::size_t kPointsPerChunk = 1 << 15;
   auto put = [](char*& dst, const void* src, std::size_t bytes) {
     std::memcpy(dst, src, bytes);
     dst += bytes;
   };
-  for (std::size_t t = 0; t < n; ++t) {
-    Vec3 corner[3];
-    if (!tp.corners.empty()) {
-      for (int k = 0; k < 3; ++k) corner[k] = Vec3(tp.corners[9 * t + 3 * k], tp.corners[9 * t + 3 * k + 1], tp.corners[9 * t + 3 * k + 2]);
-    } else {
-      const std::uint32_t tri = tp.triangle[t];
-      for (int k = 0; k < 3; ++k) corner[k] = world.LocalVertex(world.triangles[3 * tri + k]);
+  std::string buf;
+  // Vertices (3 per task point), then faces, chunk by chunk.
+  for (int pass = 0; pass < 2; ++pass) {
+    for (std::size_t t0 = 0; t0 < n; t0 += kPointsPerChunk) {
+      const std::size_t t1 = std::min(n, t0 + kPointsPerChunk);
+      buf.resize((t1 - t0) * (pass == 0 ? 3 * kVertexBytes : kFaceBytes));
+      char* dst = buf.data();
+      for (std::size_t t = t0; t < t1; ++t) {
+        const float cov = static_cast<float>(ev.points.coverage[t]);
+        const std::uint16_t k = ev.points.k[t];
+        const std::int32_t best = ev.points.best[t];
+        if (pass == 1) {
+          const unsigned char three = 3;
+          put(dst, &three, 1);
+          for (int c = 0; c < 3; ++c) {
+            const std::int32_t idx = static_cast<std::int32_t>(3 * t + c);
+            put(dst, &idx, 4);
+          }
+          put(dst, &cov, 4);
+          put(dst, &k, 2);
+          put(dst, &best, 4);
+          continue;
+        }
+        Vec3 corner[3];
+        if (!tp.corners.empty()) {
+          for (int c = 0; c < 3; ++c)
+            corner[c] = Vec3(tp.corners[9 * t + 3 * c], tp.corners[9 * t + 3 * c + 1], tp.corners[9 * t + 3 * c + 2]);
+        } else {
+          const std::uint32_t tri = tp.triangle[t];
+          for (int c = 0; c < 3; ++c) corner[c] = world.LocalVertex(world.triangles[3 * tri + c]);
+        }
+        unsigned char rgb[3] = {150, 150, 150};
+        if (ev.points.best[t] >= 0 && ev.points.k[t] > 0) CoverageColour(ev.points.coverage[t], lo, hi, rgb);
+        else if (ev.points.best[t] >= 0) rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
+        for (int c = 0; c < 3; ++c) {
+          const Vec3 p = world.ToFile(corner[c]);
+          put(dst, p.data(), 24);
+          put(dst, rgb, 3);
+          put(dst, &cov, 4);
+          put(dst, &k, 2);
+          put(dst, &best, 4);
+        }
+      }
+      sink(buf);
     }
-    unsigned char rgb[3] = {150, 150, 150};
-    if (ev.points.best[t] >= 0 && ev.points.k[t] > 0) CoverageColour(ev.points.coverage[t], lo, hi, rgb);
-    else if (ev.points.best[t] >= 0) rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
-    const float cov = static_cast<float>(ev.points.coverage[t]);
-    const std::uint16_t k = ev.points.k[t];
-    const std::int32_t best = ev.points.best[t];
-    for (int c = 0; c < 3; ++c) {
-      const Vec3 p = world.ToFile(corner[c]);
-      put(v, p.data(), 24);
-      put(v, rgb, 3);
-      put(v, &cov, 4);
-      put(v, &k, 2);
-      put(v, &best, 4);
-    }
-    const unsigned char three = 3;
-    put(f, &three, 1);
-    for (int c = 0; c < 3; ++c) {
-      const std::int32_t idx = static_cast<std::int32_t>(3 * t + c);
-      put(f, &idx, 4);
-    }
-    put(f, &cov, 4);
-    put(f, &k, 2);
-    put(f, &best, 4);
   }
-  return out;
 }
 
 }  // namespace flashcov

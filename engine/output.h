@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/atomic_file.h"
 #include "engine/evaluator.h"
 
 namespace flashcov {
@@ -15,10 +16,12 @@ std::string ReportJson(const Scene& scene, const World& world, const std::vector
 
 // index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason (file coordinates).
 std::string PerPointCsv(const World& world, const Evaluation& ev);
+void PerPointCsv(const World& world, const Evaluation& ev, const OutputSet::Sink& sink);
 
 // coverage.ply: unshared vertices (double, file coordinates), vertex colours, and coverage,
 // k, best_sensor as vertex and face properties, binary little-endian.
 std::string CoveragePly(const World& world, const Evaluation& ev);
+void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink);
 
 // The colour of a coverage value in coverage.ply (and the heatmap's scale): `lo`..`hi` mapped
 // through a perceptual ramp; uncovered points are grey.
