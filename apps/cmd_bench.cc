@@ -1,4 +1,5 @@
 // flashcov bench: times the evaluation and its raw-Embree baselines (CONTRACT "bench JSON").
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
@@ -29,6 +30,7 @@ constexpr const char* kHelp =
     "  geometric    the geometric pass alone (every task point x sensor pair, no rays)\n"
     "  rays         evaluate - geometric (visibility rays and reductions)\n"
     "  evaluate     the whole evaluation; gradient: dH/dq on its cells\n"
+    "  no rays      the evaluation with occlusion off (everything but the rays)\n"
     "  raw replay   the evaluator's own segments (recorded in one extra, untimed evaluation)\n"
     "               through raw Embree: recorded order with rtcOccluded1M, shuffled with\n"
     "               rtcOccluded1M, recorded with rtcOccluded1; the fastest is raw_replay_s\n"
@@ -84,6 +86,9 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
               Seconds(r.rays_s).c_str(), u(r.rays_cast), Millions(r.rays_per_s).c_str());
   std::printf("  %-12s %12s  %s task points/s\n", "evaluate", Seconds(r.evaluate_s).c_str(),
               Millions(r.task_points_per_s).c_str());
+  std::printf("  %-12s %12s  the evaluation with occlusion off (no rays): rays inside it cost %s\n",
+              "no rays", Seconds(r.evaluate_no_rays_s).c_str(),
+              Seconds(std::max(0.0, r.evaluate_s - r.evaluate_no_rays_s)).c_str());
   std::printf("  %-12s %12s\n", "gradient", Seconds(r.gradient_s).c_str());
   std::printf("  %-12s %12s  fastest: %s (%s rays/s)\n", "raw replay",
               Seconds(r.raw_replay_s).c_str(), r.raw_replay_config.c_str(),

@@ -150,9 +150,9 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   FLASHCOV_CHECK_LE(1, options.repeat);
   FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
   const int K = options.repeat;
-  // Steps for the progress fraction: per repeat open, geometric, evaluate, gradient; then the
-  // recording, K × 3 replays, K naive casts and the analysis.
-  const double steps = 4.0 * K + 1 + 3.0 * K + K + 1;
+  // Steps for the progress fraction: per repeat open, geometric, evaluate without rays,
+  // evaluate, gradient; then the recording, K × 3 replays, K naive casts and the analysis.
+  const double steps = 5.0 * K + 1 + 3.0 * K + K + 1;
   double step = 0;
   const auto report = [&](const std::string& stage, double within = 0) {
     if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
@@ -182,6 +182,16 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     auto t0 = Clock::now();
     r.geometric_checksum = evaluator.GeometricPassChecksum(sensors);
     r.geometric_samples.push_back(SecondsSince(t0));
+    step += 1;
+
+    // The evaluation without rays (V = 1): geometric pass, candidate bookkeeping, reasons
+    // and reductions; evaluate_s minus this is what the rays cost inside the evaluator.
+    report("evaluate without rays" + of);
+    EvaluateOptions no_rays;
+    no_rays.occlusion = false;
+    t0 = Clock::now();
+    evaluator.Evaluate(sensors, no_rays);
+    r.evaluate_no_rays_samples.push_back(SecondsSince(t0));
     step += 1;
 
     EvaluateOptions eo;
@@ -314,6 +324,7 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.geometric_s = Median(r.geometric_samples);
   r.evaluate_s = Median(r.evaluate_samples);
   r.gradient_s = Median(r.gradient_samples);
+  r.evaluate_no_rays_s = Median(r.evaluate_no_rays_samples);
   r.rays_s = std::max(0.0, r.evaluate_s - r.geometric_s);
   r.geometric_ns_per_pair = Ratio(r.geometric_s * 1e9, static_cast<double>(r.pairs));
   r.rays_per_s = Ratio(static_cast<double>(r.rays_cast), r.rays_s);
@@ -349,6 +360,7 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("repeat").Int(r.repeat);
   // Extras.
   w.Key("scene").String(scene);
+  w.Key("evaluate_no_rays_s").Number(r.evaluate_no_rays_s);
   w.Key("raw_replay_config").String(r.raw_replay_config);
   w.Key("replay_coherent_s").Number(r.replay_coherent_s);
   w.Key("replay_shuffled_s").Number(r.replay_shuffled_s);
@@ -381,6 +393,7 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   samples("geometric", r.geometric_samples);
   samples("evaluate", r.evaluate_samples);
   samples("gradient", r.gradient_samples);
+  samples("evaluate_no_rays", r.evaluate_no_rays_samples);
   samples("raw_replay", r.replay_samples);
   samples("naive_raw", r.naive_samples);
   w.EndObject();

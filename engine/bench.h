@@ -9,7 +9,8 @@
 //     generated block by block and cast at once, never materialised for the whole scene.
 //
 // Each repeat opens a fresh session (scene parse, mesh read, task points: load_s; BVH build:
-// bvh_s), then times the geometric pass, the evaluation and the gradient on it. The replays
+// bvh_s), then times the geometric pass, the evaluation without rays (an extra), the
+// evaluation and the gradient on it. The replays
 // and the naive cast run on the last repeat's session, `repeat` times each. Every figure is a
 // median over the repeats; rays_s is median(evaluate_s) − median(geometric_s).
 #pragma once
@@ -50,6 +51,7 @@ struct BenchResult {
   int threads = 0, repeat = 0;
 
   // Extras (documented in data/bench/README.md).
+  double evaluate_no_rays_s = 0;       // Evaluate with occlusion off (V = 1): everything but rays
   std::string raw_replay_config;       // which configuration gave raw_replay_s
   double replay_coherent_s = 0;        // recorded order, rtcOccluded1M
   double replay_shuffled_s = 0;        // shuffled order, rtcOccluded1M
@@ -69,7 +71,7 @@ struct BenchResult {
   std::uint64_t points_without_candidate = 0;  // no sensor can cover them: no ray at all
   // Per-repeat samples, in repeat order.
   std::vector<double> load_samples, bvh_samples, geometric_samples, evaluate_samples,
-      gradient_samples, replay_samples, naive_samples;
+      gradient_samples, evaluate_no_rays_samples, replay_samples, naive_samples;
   double geometric_checksum = 0;
 };
 

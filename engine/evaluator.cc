@@ -558,18 +558,20 @@ PoseT<Dual6> DualPose(const Pose& p) {
 
 }  // namespace
 
-std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
-                                      const PointResults& frozen) const {
-  const TaskPoints& tp = world_.points;
+namespace {
+
+// Σ over each sensor's cell of A φ C_i with V, cells and Δ frozen (eq. 31, 40), per sensor, in
+// scalar T: double for H itself, Dual6 for H and its six pose derivatives. Fixed-order sums.
+template <class T>
+std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
+                              const std::vector<PlacedSensor>& sensors,
+                              const std::vector<SensorFrameT<T>>& frames, const PointResults& frozen) {
   const std::size_t S = sensors.size();
-  std::vector<SensorFrameT<Dual6>> frames;
-  frames.reserve(S);
-  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<Dual6>(DualPose(s.pose)));
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
-  std::vector<std::vector<Vec6>> partial(n_blocks);
+  std::vector<std::vector<T>> partial(n_blocks);
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    std::vector<Vec6>& acc = partial[blk];
-    acc.assign(S, Vec6::Zero());
+    std::vector<T>& acc = partial[blk];
+    acc.assign(S, T(0.0));
     const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
     for (std::size_t t = p0; t < p1; ++t) {
       const std::int32_t i = frozen.best[t];
@@ -578,37 +580,34 @@ std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
       const double delta = Delta(frozen.gamma[t], frozen.psi[t]);
       const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
       const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-      const auto m = MeasurePoint<Dual6>(scene_.geometry[sensors[i].model], frames[i], c, n, &delta);
-      // ∂C/∂q = −μ C ∂d_s/∂q, carried by AutoDiff through exp (eq. 28, 40).
-      acc[i] += tp.area[t] * tp.phi[t] * m.coverage.derivatives();
+      const auto m = MeasurePoint<T>(scene.geometry[sensors[i].model], frames[i], c, n, &delta);
+      // With T = Dual6, ∂C/∂q = −μ C ∂d_s/∂q is carried by AutoDiff through exp (eq. 28, 40).
+      acc[i] += tp.area[t] * tp.phi[t] * m.coverage;
     }
   });
-  std::vector<Vec6> grad(S, Vec6::Zero());
+  std::vector<T> sums(S, T(0.0));
   for (const auto& acc : partial)
-    for (std::size_t i = 0; i < S; ++i) grad[i] += acc[i];
+    for (std::size_t i = 0; i < S; ++i) sums[i] += acc[i];
+  return sums;
+}
+
+}  // namespace
+
+std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
+                                      const PointResults& frozen) const {
+  std::vector<SensorFrameT<Dual6>> frames;
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<Dual6>(DualPose(s.pose)));
+  std::vector<Vec6> grad;
+  for (const Dual6& sum : FrozenCellSums<Dual6>(scene_, world_.points, sensors, frames, frozen))
+    grad.push_back(sum.derivatives());
   return grad;
 }
 
 double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors, const PointResults& frozen) const {
-  const TaskPoints& tp = world_.points;
-  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
-  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
-  std::vector<double> partial(n_blocks, 0.0);
-  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
-    double acc = 0;
-    for (std::size_t t = p0; t < p1; ++t) {
-      const std::int32_t i = frozen.best[t];
-      if (i < 0) continue;
-      const double delta = Delta(frozen.gamma[t], frozen.psi[t]);
-      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
-      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-      acc += tp.area[t] * tp.phi[t] *
-             MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n, &delta).coverage;
-    }
-    partial[blk] = acc;
-  });
-  return std::accumulate(partial.begin(), partial.end(), 0.0);
+  std::vector<SensorFrameT<double>> frames;
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<double>(s.pose));
+  const std::vector<double> sums = FrozenCellSums<double>(scene_, world_.points, sensors, frames, frozen);
+  return std::accumulate(sums.begin(), sums.end(), 0.0);
 }
 
 }  // namespace flashcov

@@ -93,6 +93,8 @@ TEST(Bench, FiguresAreConsistent) {
   EXPECT_EQ(r.repeat, 2);
   EXPECT_EQ(r.load_samples.size(), 2u);
   EXPECT_EQ(r.naive_samples.size(), 2u);
+  EXPECT_EQ(r.evaluate_no_rays_samples.size(), 2u);
+  EXPECT_GT(r.evaluate_no_rays_s, 0);
   EXPECT_EQ(r.sensors, 4u);
   EXPECT_EQ(r.naive_rays, r.task_points * 4);
   EXPECT_EQ(r.pairs, r.naive_rays);
