@@ -20,6 +20,8 @@ option(FLASHCOV_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 add_library(flashcov_warnings INTERFACE)
 target_compile_options(flashcov_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        -Wnon-virtual-dtor $<$<BOOL:${FLASHCOV_WERROR}>:-Werror>)
+# No errno from libm: flashcov never reads it, and exp's underflow path is slow with it.
+add_compile_options(-fno-math-errno)
 # g++ 12 reports a false -Wrestrict inside std::string for `"literal" + std::string&&`
 # (GCC bug 105329); it is not about our code.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -1,5 +1,8 @@
 // flashcov: ray-traced coverage of flash LiDAR sensor networks.
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -41,7 +44,19 @@ constexpr Command kCommands[] = {
 
 }  // namespace
 
+// glibc's malloc marks its large mappings MADV_HUGEPAGE under this tunable. With transparent
+// huge pages in `madvise` mode (Debian's default), first-touch page faults dominate loading a
+// 10 M-triangle city: `flashcov validate` on it took 6.5 s without, 3.1 s with (2-core VM).
+// The process re-executes itself once with the tunable set; FLASHCOV_NO_REEXEC=1 turns it off.
+void EnableHugePagesOnce(char** argv) {
+  if (std::getenv("GLIBC_TUNABLES") || std::getenv("FLASHCOV_NO_REEXEC")) return;
+  ::setenv("GLIBC_TUNABLES", "glibc.malloc.hugetlb=1", 1);
+  ::execv("/proc/self/exe", argv);
+  ::unsetenv("GLIBC_TUNABLES");  // exec failed: carry on as we are
+}
+
 int main(int argc, char** argv) {
+  EnableHugePagesOnce(argv);
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

@@ -221,6 +221,7 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.rays_cast = ev.rays_cast;
   r.pairs = ev.pairs;
   r.culled_pairs = ev.culled_pairs;
+  r.reason_measures = ev.reason_measures;
   r.naive_rays = r.task_points * r.sensors;
   r.H = ev.H;
   r.covered_fraction = ev.covered_fraction;
@@ -369,6 +370,7 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("replay_mismatch_shuffled").Int(static_cast<long long>(r.replay_mismatch_shuffled));
   w.Key("replay_mismatch_single").Int(static_cast<long long>(r.replay_mismatch_single));
   w.Key("culled_pairs").Int(static_cast<long long>(r.culled_pairs));
+  w.Key("reason_measures").Int(static_cast<long long>(r.reason_measures));
   w.Key("naive_segments").Int(static_cast<long long>(r.naive_segments));
   w.Key("naive_occluded").Int(static_cast<long long>(r.naive_occluded));
   w.Key("rays_ratio_evaluate_minus_geometric_over_raw_replay")

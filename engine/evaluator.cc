@@ -15,6 +15,7 @@ namespace flashcov {
 namespace {
 
 constexpr std::size_t kBlockSize = 1024;  // task points per block (fixed: determinism)
+constexpr std::size_t kSubBlock = 32;     // task points per sub-block of the reason search
 
 // Per-pair ray state inside a block.
 enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
@@ -80,6 +81,7 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
 struct BlockSums {
   std::vector<std::uint16_t> covered_by;  // the block's covering sensors, point by point
   std::uint64_t rays = 0;
+  std::uint64_t reason_measures = 0;  // culled pairs measured to settle a reason
 };
 
 // Partial sums of H and the areas over a block of task points in index order.
@@ -150,6 +152,8 @@ struct Scratch {
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint16_t> active;                       // sensors measured in this block
   std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
+  std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
+  std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
   void Resize(std::size_t b, std::size_t s) {
     const std::size_t n = b * s;
     g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
@@ -266,6 +270,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     sc.Resize(nb, S);
     BlockSums& bs = sums[blk];
     bs.covered_by.clear();
+    bs.reason_measures = 0;
 
     // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
     //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
@@ -281,6 +286,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     }
     sc.active.clear();
     sc.culled.clear();
+    sc.sub_block = ~std::size_t{0};
     for (std::size_t i = 0; i < S; ++i) {
       const double lb = DistanceLowerBound(rt[i], lo, hi);
       if (floor > 0 && lb > 0 && GeometricCoverage<double>(lb, rt[i].geometry->decay) < floor)
@@ -310,7 +316,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         if ((m.coverage > 0 && m.coverage >= floor) || GeometricallyCovered(m.gamma, m.psi))
           sc.cand[p * S + nc++] = i;
       }
-      for (const auto& [lb, i] : sc.culled) sc.state[p * S + i] = kUnknown, sc.g[p * S + i] = 0;
+      // Only the active sensors' entries are ever read for this block.
       for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kUnknown;
       // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index).
       std::uint16_t* cb = &sc.cand[p * S];
@@ -413,7 +419,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
     } else {
       for (std::size_t p = 0; p < nb; ++p) {
-        for (std::size_t i = 0; i < S; ++i) sc.state[p * S + i] = kVisible;
+        for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kVisible;
         if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * S];
       }
     }
@@ -445,10 +451,28 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           }
         }
         if (!sc.culled.empty()) {
+          // Bounds over the point's sub-block of kSubBlock points: much tighter than the
+          // block's, so that few culled sensors need their exact measure.
+          const std::size_t sub = p / kSubBlock;
+          if (sub != sc.sub_block) {
+            sc.sub_block = sub;
+            Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
+            const std::size_t q1 = std::min(nb, (sub + 1) * kSubBlock);
+            for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
+              const std::size_t u = order[p0 + q];
+              slo = slo.cwiseMin(Vec3(tp.cx[u], tp.cy[u], tp.cz[u]));
+              shi = shi.cwiseMax(Vec3(tp.cx[u], tp.cy[u], tp.cz[u]));
+            }
+            sc.sub_culled.clear();
+            for (const auto& [lb, i] : sc.culled)
+              sc.sub_culled.push_back({std::max(lb, DistanceLowerBound(rt[i], slo, shi)), i});
+            std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+          }
           const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
           const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-          for (const auto& [lb, i] : sc.culled) {
+          for (const auto& [lb, i] : sc.sub_culled) {
             if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
+            ++bs.reason_measures;
             const PointMeasure m = MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n);
             if (j == S || m.distance < ds_j || (m.distance == ds_j && i < j)) {
               j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
@@ -502,7 +526,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     }
     std::vector<std::uint16_t>().swap(bs.covered_by);
   });
-  for (const BlockSums& bs : sums) ev.rays_cast += bs.rays;
+  for (const BlockSums& bs : sums) ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
   ReduceInPointOrder(world_, n_sensors, ev);
   if (cache) cache->reused = reused;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;

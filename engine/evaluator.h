@@ -70,6 +70,7 @@ struct Evaluation {
   std::uint64_t rays_cast = 0;
   std::uint64_t pairs = 0;  // (task point, sensor) pairs: task points × sensors
   std::uint64_t culled_pairs = 0;  // pairs settled by the block bound, never measured
+  std::uint64_t reason_measures = 0;  // culled pairs measured after all, to settle a reason
 };
 
 // Visibility of (task point, sensor) pairs kept between evaluations (the optimizer): a

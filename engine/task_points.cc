@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/parallel_sort.h>
+
+#include "engine/parallel.h"
 #include "sensors/error.h"
 
 namespace flashcov {
@@ -62,35 +65,48 @@ std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, 
   return n;
 }
 
-World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
-                 const std::vector<std::string>& names) {
+World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vector<std::string>& names) {
   World w;
-  // 1. File coordinates in double: scale, then up_axis (SPEC §5: (x, y, z) → (x, −z, y)).
-  std::size_t total_vertices = 0;
-  for (const RawMesh& m : meshes) total_vertices += m.VertexCount();
+  // 1. File coordinates in double: scale, then up_axis (SPEC §5: (x, y, z) → (x, −z, y)). One
+  //    mesh is used in place (a 10 M-triangle city is not copied); several are concatenated.
   std::vector<double> pos;
-  pos.reserve(3 * total_vertices);
   std::vector<std::uint32_t> tris;
-  std::vector<std::uint32_t> tri_mesh;  // which input mesh each triangle came from
-  for (std::size_t mi = 0; mi < meshes.size(); ++mi) {
-    const RawMesh& m = meshes[mi];
-    const std::uint32_t base = static_cast<std::uint32_t>(pos.size() / 3);
-    if (pos.size() / 3 + m.VertexCount() > 0xFFFFFFF0ull)
-      throw InputError(names[mi], "", "too many vertices (more than 2^32)");
-    for (std::size_t v = 0; v < m.VertexCount(); ++v) {
-      double x = m.positions[3 * v] * scene.scale, y = m.positions[3 * v + 1] * scene.scale,
-             z = m.positions[3 * v + 2] * scene.scale;
-      if (scene.up_axis == UpAxis::kY) {
-        const double y_up = y;
-        y = -z;
-        z = y_up;
-      }
-      pos.push_back(x), pos.push_back(y), pos.push_back(z);
+  std::vector<std::size_t> mesh_first_triangle;  // to name the mesh and its triangle in errors
+  if (meshes.size() == 1) {
+    pos = std::move(meshes[0].positions);
+    tris = std::move(meshes[0].triangles);
+    mesh_first_triangle.push_back(0);
+  } else {
+    std::size_t total_vertices = 0, total_indices = 0;
+    for (const RawMesh& m : meshes) total_vertices += m.VertexCount(), total_indices += m.triangles.size();
+    if (total_vertices > 0xFFFFFFF0ull)
+      throw InputError(names.empty() ? scene.FileName() : names[0], "", "too many vertices (more than 2^32)");
+    pos.reserve(3 * total_vertices);
+    tris.reserve(total_indices);
+    for (RawMesh& m : meshes) {
+      const auto base = static_cast<std::uint32_t>(pos.size() / 3);
+      mesh_first_triangle.push_back(tris.size() / 3);
+      pos.insert(pos.end(), m.positions.begin(), m.positions.end());
+      for (std::uint32_t idx : m.triangles) tris.push_back(base + idx);
+      RawMesh().positions.swap(m.positions);
+      RawMesh().triangles.swap(m.triangles);
     }
-    for (std::uint32_t idx : m.triangles) tris.push_back(base + idx);
-    tri_mesh.insert(tri_mesh.end(), m.TriangleCount(), static_cast<std::uint32_t>(mi));
+  }
+  for (std::size_t v = 0; v < pos.size(); v += 3) {
+    double x = pos[v] * scene.scale, y = pos[v + 1] * scene.scale, z = pos[v + 2] * scene.scale;
+    if (scene.up_axis == UpAxis::kY) {
+      const double y_up = y;
+      y = -z;
+      z = y_up;
+    }
+    pos[v] = x, pos[v + 1] = y, pos[v + 2] = z;
   }
   w.input_triangles = tris.size() / 3;
+  auto mesh_of = [&](std::size_t t) {
+    std::size_t mi = 0;
+    while (mi + 1 < mesh_first_triangle.size() && mesh_first_triangle[mi + 1] <= t) ++mi;
+    return mi;
+  };
 
   // 2. Degenerate triangles: a non-finite coordinate or zero area in double (SPEC §5).
   auto vertex = [&](std::uint32_t i) { return Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]); };
@@ -104,11 +120,12 @@ World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
       continue;
     }
     for (const Vec3* v : {&a, &b, &c}) {
-      if (v->cwiseAbs().maxCoeff() > kMaxCoordinate)
-        throw InputError(names[tri_mesh[t]],
-                         "triangle " + std::to_string(t - 0),
+      if (v->cwiseAbs().maxCoeff() > kMaxCoordinate) {
+        const std::size_t mi = mesh_of(t);
+        throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
                          "coordinate (" + Num(v->x()) + ", " + Num(v->y()) + ", " + Num(v->z()) +
                              ") lies more than 1e7 m from the origin (check scene.scale)");
+      }
       lo = lo.cwiseMin(*v);
       hi = hi.cwiseMax(*v);
     }
@@ -133,7 +150,9 @@ World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
 
   // 4. Compact the vertices used by kept triangles, in first-use order.
   std::vector<std::uint32_t> remap(pos.size() / 3, 0xFFFFFFFFu);
-  w.triangles.reserve(3 * kept);
+  w.triangles.resize(3 * kept);
+  w.vertices.reserve(pos.size());
+  std::size_t out = 0;
   for (std::size_t t = 0; t < w.input_triangles; ++t) {
     if (!keep[t]) continue;
     for (int k = 0; k < 3; ++k) {
@@ -142,16 +161,24 @@ World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
         remap[v] = static_cast<std::uint32_t>(w.vertices.size() / 3);
         for (int d = 0; d < 3; ++d) w.vertices.push_back(pos[3 * v + d] - w.origin[d]);
       }
-      w.triangles.push_back(remap[v]);
+      w.triangles[out++] = remap[v];
     }
   }
-  w.vertices_f.assign(w.vertices.begin(), w.vertices.end());
-  w.vertices_f.push_back(0.0f);  // Embree reads 16 bytes at the last vertex
-  for (double x : w.vertices) w.max_abs_coord = std::max(w.max_abs_coord, std::abs(x));
+  std::vector<double>().swap(pos);
+  std::vector<std::uint32_t>().swap(tris);
+  std::vector<std::uint32_t>().swap(remap);
+  std::vector<char>().swap(keep);
+  w.vertices_f.resize(w.vertices.size() + 1);
+  for (std::size_t i = 0; i < w.vertices.size(); ++i) {
+    w.vertices_f[i] = static_cast<float>(w.vertices[i]);
+    w.max_abs_coord = std::max(w.max_abs_coord, std::abs(w.vertices[i]));
+  }
+  w.vertices_f.back() = 0.0f;  // Embree reads 16 bytes at the last vertex
 
   // 5. Task points: centroid, unit normal, area per kept triangle or subdivision leaf.
   TaskPoints& tp = w.points;
   const bool split = scene.max_edge > 0;
+  std::size_t n_points = kept;
   if (split) {
     std::uint64_t total = 0;
     for (std::size_t t = 0; t < kept; ++t) {
@@ -163,44 +190,55 @@ World BuildWorld(const Scene& scene, const std::vector<RawMesh>& meshes,
                          "max_edge " + Num(scene.max_edge) + " m would make more than " +
                              std::to_string(kMaxTaskPoints) + " task points");
     }
+    n_points = static_cast<std::size_t>(total);
   }
-  w.point_begin.reserve(kept + 1);
-  std::vector<double> leaves;
-  auto push_point = [&](const Vec3& a, const Vec3& b, const Vec3& c, std::uint32_t tri) {
+  for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area, &tp.phi}) v->resize(n_points);
+  tp.triangle.resize(n_points);
+  if (split) tp.corners.resize(9 * n_points);
+  auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c, std::uint32_t tri) {
     const Vec3 cross = (b - a).cross(c - a);
     const double norm = cross.norm();
     const Vec3 centroid = (a + b + c) / 3.0;
-    tp.cx.push_back(centroid.x()), tp.cy.push_back(centroid.y()), tp.cz.push_back(centroid.z());
     const Vec3 n = cross / norm;
-    tp.nx.push_back(n.x()), tp.ny.push_back(n.y()), tp.nz.push_back(n.z());
-    tp.area.push_back(norm / 2.0);
-    tp.triangle.push_back(tri);
+    tp.cx[i] = centroid.x(), tp.cy[i] = centroid.y(), tp.cz[i] = centroid.z();
+    tp.nx[i] = n.x(), tp.ny[i] = n.y(), tp.nz[i] = n.z();
+    tp.area[i] = norm / 2.0;
+    tp.triangle[i] = tri;
     // eq. 29 relevance: the φ of the last box containing the centroid (file coordinates).
     double phi = 1.0;
     const Vec3 file_centroid = centroid + w.origin;
     for (const RelevanceBox& r : scene.relevance)
       if (r.box.Contains(file_centroid)) phi = r.phi;
-    tp.phi.push_back(phi);
+    tp.phi[i] = phi;
   };
-  for (std::size_t t = 0; t < kept; ++t) {
-    w.point_begin.push_back(static_cast<std::uint32_t>(tp.size()));
-    const Vec3 a = w.LocalVertex(w.triangles[3 * t]), b = w.LocalVertex(w.triangles[3 * t + 1]),
-               c = w.LocalVertex(w.triangles[3 * t + 2]);
-    if (!split) {
-      push_point(a, b, c, static_cast<std::uint32_t>(t));
-      continue;
-    }
-    leaves.clear();
-    SubdivideTriangle(a, b, c, scene.max_edge, leaves);
-    for (std::size_t l = 0; l < leaves.size(); l += 9) {
-      const Vec3 la(leaves[l], leaves[l + 1], leaves[l + 2]);
-      const Vec3 lb(leaves[l + 3], leaves[l + 4], leaves[l + 5]);
-      const Vec3 lc(leaves[l + 6], leaves[l + 7], leaves[l + 8]);
-      push_point(la, lb, lc, static_cast<std::uint32_t>(t));
-      tp.corners.insert(tp.corners.end(), leaves.begin() + l, leaves.begin() + l + 9);
+  w.point_begin.resize(kept + 1);
+  if (!split) {
+    constexpr std::size_t kChunk = 1 << 14;
+    ParallelForBlocks(BlockCount(kept, kChunk), [&](std::size_t blk) {
+      const std::size_t t1 = std::min(kept, (blk + 1) * kChunk);
+      for (std::size_t t = blk * kChunk; t < t1; ++t) {
+        set_point(t, w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
+                  w.LocalVertex(w.triangles[3 * t + 2]), static_cast<std::uint32_t>(t));
+        w.point_begin[t] = static_cast<std::uint32_t>(t);
+      }
+    });
+  } else {
+    std::vector<double> leaves;
+    std::size_t i = 0;
+    for (std::size_t t = 0; t < kept; ++t) {
+      w.point_begin[t] = static_cast<std::uint32_t>(i);
+      leaves.clear();
+      SubdivideTriangle(w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
+                        w.LocalVertex(w.triangles[3 * t + 2]), scene.max_edge, leaves);
+      for (std::size_t l = 0; l < leaves.size(); l += 9, ++i) {
+        set_point(i, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
+                  Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
+                  Vec3(leaves[l + 6], leaves[l + 7], leaves[l + 8]), static_cast<std::uint32_t>(t));
+        std::copy(leaves.begin() + l, leaves.begin() + l + 9, tp.corners.begin() + 9 * i);
+      }
     }
   }
-  w.point_begin.push_back(static_cast<std::uint32_t>(tp.size()));
+  w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
   tp.order = SpatialOrder(tp, w.bounds_min, w.bounds_max);
   return w;
 }
@@ -219,16 +257,21 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
   const std::size_t n = tp.size();
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
-  for (std::size_t t = 0; t < n; ++t) {
-    std::uint64_t key = 0;
-    const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
-    for (int d = 0; d < 3; ++d) {
-      const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
-      key |= spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
+  constexpr std::size_t kChunk = 1 << 14;
+  ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
+    const std::size_t t1 = std::min(n, (blk + 1) * kChunk);
+    for (std::size_t t = blk * kChunk; t < t1; ++t) {
+      std::uint64_t key = 0;
+      const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
+      for (int d = 0; d < 3; ++d) {
+        const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
+        key |= spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
+      }
+      keyed[t] = {key, static_cast<std::uint32_t>(t)};
     }
-    keyed[t] = {key, static_cast<std::uint32_t>(t)};
-  }
-  std::sort(keyed.begin(), keyed.end());
+  });
+  // Keys are unique (the index breaks ties), so the parallel sort's result is deterministic.
+  tbb::parallel_sort(keyed.begin(), keyed.end());
   std::vector<std::uint32_t> order(n);
   for (std::size_t t = 0; t < n; ++t) order[t] = keyed[t].second;
   return order;
@@ -241,7 +284,7 @@ World LoadWorld(const Scene& scene) {
     meshes.push_back(ReadMeshFile(p));
     names.push_back(p.string());
   }
-  return BuildWorld(scene, meshes, names);
+  return BuildWorld(scene, std::move(meshes), names);
 }
 
 }  // namespace flashcov

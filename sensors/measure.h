@@ -111,7 +111,10 @@ T DistanceMeasure(const T& gamma, const T& psi, double delta) {
 template <class T>
 T GeometricCoverage(const T& distance, double decay) {
   using std::exp;
-  if (!std::isfinite(Value(distance))) return T(0.0);
+  // exp(x) is exactly 0 for x < −745.2; returning it directly skips libm's slow underflow path
+  // (which sets errno), taken by every far pair of a city scene. The value is unchanged.
+  constexpr double kExpUnderflow = -746.0;
+  if (!std::isfinite(Value(distance)) || -decay * Value(distance) < kExpUnderflow) return T(0.0);
   return exp(-decay * distance);
 }
 
