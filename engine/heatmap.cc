@@ -147,8 +147,8 @@ HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world) {
 
 std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
                              const Vec3& p) {
-  const std::uint32_t begin = world.point_begin[triangle];
-  const std::uint32_t count = world.point_begin[triangle + 1] - begin;
+  const auto [begin, end] = world.PointsOfTriangle(triangle);
+  const std::uint32_t count = end - begin;
   if (count <= 1 || world.points.corners.empty()) return begin;
   const int depth = QuadDepth(count);
   if (depth >= 0) {

@@ -174,7 +174,7 @@ void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink
           for (int c = 0; c < 3; ++c)
             corner[c] = Vec3(tp.corners[9 * t + 3 * c], tp.corners[9 * t + 3 * c + 1], tp.corners[9 * t + 3 * c + 2]);
         } else {
-          const std::uint32_t tri = tp.triangle[t];
+          const std::uint32_t tri = world.TriangleOfPoint(t);
           for (int c = 0; c < 3; ++c) corner[c] = world.LocalVertex(world.triangles[3 * tri + c]);
         }
         unsigned char rgb[3] = {150, 150, 150};

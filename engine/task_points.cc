@@ -193,8 +193,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     n_points = static_cast<std::size_t>(total);
   }
   for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area, &tp.phi}) v->resize(n_points);
-  tp.triangle.resize(n_points);
-  if (split) tp.corners.resize(9 * n_points);
+  if (split) tp.triangle.resize(n_points), tp.corners.resize(9 * n_points);
   auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c, std::uint32_t tri) {
     const Vec3 cross = (b - a).cross(c - a);
     const double norm = cross.norm();
@@ -203,7 +202,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     tp.cx[i] = centroid.x(), tp.cy[i] = centroid.y(), tp.cz[i] = centroid.z();
     tp.nx[i] = n.x(), tp.ny[i] = n.y(), tp.nz[i] = n.z();
     tp.area[i] = norm / 2.0;
-    tp.triangle[i] = tri;
+    if (split) tp.triangle[i] = tri;
     // eq. 29 relevance: the φ of the last box containing the centroid (file coordinates).
     double phi = 1.0;
     const Vec3 file_centroid = centroid + w.origin;
@@ -211,7 +210,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
       if (r.box.Contains(file_centroid)) phi = r.phi;
     tp.phi[i] = phi;
   };
-  w.point_begin.resize(kept + 1);
+  if (split) w.point_begin.resize(kept + 1);
   if (!split) {
     constexpr std::size_t kChunk = 1 << 14;
     ParallelForBlocks(BlockCount(kept, kChunk), [&](std::size_t blk) {
@@ -219,7 +218,6 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
       for (std::size_t t = blk * kChunk; t < t1; ++t) {
         set_point(t, w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
                   w.LocalVertex(w.triangles[3 * t + 2]), static_cast<std::uint32_t>(t));
-        w.point_begin[t] = static_cast<std::uint32_t>(t);
       }
     });
   } else {
@@ -238,7 +236,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
       }
     }
   }
-  w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
+  if (split) w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
   tp.order = SpatialOrder(tp, w.bounds_min, w.bounds_max);
   return w;
 }

@@ -18,7 +18,9 @@ struct TaskPoints {
   std::vector<double> nx, ny, nz;  // unit normal from the winding (right-hand rule)
   std::vector<double> area;        // A_t (m²)
   std::vector<double> phi;         // relevance φ_t, eq. 29
-  std::vector<std::uint32_t> triangle;  // the kept (BVH) triangle this point lies on
+  // The kept (BVH) triangle each point lies on; empty without max_edge, where point t lies
+  // on triangle t (use World::TriangleOfPoint).
+  std::vector<std::uint32_t> triangle;
   // With max_edge: the corners of each leaf (9 doubles per point); empty otherwise, where a
   // point's triangle is its BVH triangle.
   std::vector<double> corners;
@@ -36,7 +38,9 @@ struct World {
   std::vector<double> vertices;          // local coordinates, double (x, y, z per vertex)
   std::vector<float> vertices_f;         // the same as float32, for the BVH
   std::vector<std::uint32_t> triangles;  // kept triangles (3 indices each), BVH primitives
-  std::vector<std::uint32_t> point_begin;  // first task point of each kept triangle (+ end)
+  // First task point of each kept triangle (+ end); empty without max_edge, where triangle t
+  // holds point t alone (use World::PointsOfTriangle).
+  std::vector<std::uint32_t> point_begin;
   TaskPoints points;
   std::size_t input_triangles = 0;
   std::size_t skipped_triangles = 0;  // zero area in double, or a non-finite coordinate
@@ -45,6 +49,14 @@ struct World {
   std::vector<std::string> warnings;
 
   std::size_t TriangleCount() const { return triangles.size() / 3; }
+  std::uint32_t TriangleOfPoint(std::size_t t) const {
+    return points.triangle.empty() ? static_cast<std::uint32_t>(t) : points.triangle[t];
+  }
+  // The task points [first, second) on kept triangle `tri`.
+  std::pair<std::uint32_t, std::uint32_t> PointsOfTriangle(std::uint32_t tri) const {
+    if (point_begin.empty()) return {tri, tri + 1};
+    return {point_begin[tri], point_begin[tri + 1]};
+  }
   Vec3 LocalVertex(std::uint32_t v) const {
     return {vertices[3 * v], vertices[3 * v + 1], vertices[3 * v + 2]};
   }

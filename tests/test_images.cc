@@ -311,8 +311,8 @@ TEST(Heatmap, MaxEdgeLeafUnderEveryHitIsTheOneContainingIt) {
       if (u + v > 1) u = 1 - u, v = 1 - v;
       const Vec3 p = (1 - u - v) * a + u * b + v * c;
       const std::uint32_t pt = TaskPointAtHit(f->world, tri, u, v, p);
-      ASSERT_GE(pt, f->world.point_begin[tri]);
-      ASSERT_LT(pt, f->world.point_begin[tri + 1]);
+      ASSERT_GE(pt, f->world.PointsOfTriangle(tri).first);
+      ASSERT_LT(pt, f->world.PointsOfTriangle(tri).second);
       // Containment in the leaf (2D: the ground is flat).
       const double* k = &f->world.points.corners[9 * pt];
       auto side = [&](int i, int j) {
