@@ -33,6 +33,7 @@ std::string RunJson(const Args& args, const std::string& scene_file, const Scene
   w.Key("evaluate").Number(t.evaluate);
   w.Key("gradient").Number(t.gradient);
   w.Key("write").Number(t.write);
+  w.Key("images").Number(t.images);
   w.EndObject();
   w.Key("resolved").Raw(ResolvedSceneJson(scene));
   w.EndObject();

@@ -11,6 +11,7 @@ namespace flashcov::cli {
 
 struct RunTimings {
   double load = 0, bvh = 0, evaluate = 0, gradient = 0, write = 0;
+  double images = 0;  // beyond CONTRACT: the heatmaps (their time is also inside `write`)
 };
 
 std::string RunJson(const Args& args, const std::string& scene_file, const Scene& scene,

@@ -734,7 +734,7 @@ TEST(ReadMeshFile, AssimpFailureIsAnInputError) {
 }
 
 TEST(ReadMeshFile, DelftTestArea) {
-  const fs::path path = FLASHCOV_SHARED_DIR "/data/delft_3dfier_testarea/testarea.obj";
+  const fs::path path = FLASHCOV_SOURCE_DIR "/data/meshes/delft/testarea.obj";  // bundled copy
   if (!fs::exists(path)) GTEST_SKIP() << path << " is absent";
   const RawMesh m = ReadMeshFile(path);
   EXPECT_EQ(m.TriangleCount(), 28619u);

@@ -309,7 +309,7 @@ TEST(World, RelevanceLastBoxWins) {
 // The Delft block at RD coordinates (x ≈ 85 km, y ≈ 447 km): 3 zero-area triangles, and
 // re-centring keeps centroids to well under a millimetre of a double computation from the file.
 TEST(World, DelftDegeneratesAndRecentring) {
-  const fs::path obj = fs::path(FLASHCOV_SHARED_DIR) / "data/delft_3dfier_testarea/testarea.obj";
+  const fs::path obj = fs::path(FLASHCOV_SOURCE_DIR) / "data/meshes/delft/testarea.obj";  // bundled copy
   if (!fs::exists(obj)) GTEST_SKIP() << "shared data absent";
   std::string t = Replace(kBase, "  mesh: ground.obj\n", "  mesh: " + obj.string() + "\n");
   const Scene s = ParseScene(t, "s.yaml", ".", {}, true);
