@@ -482,6 +482,7 @@ Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label, c
   if (top.Has("sensors") && !top.Get("sensors").node().IsNull()) {
     const Cursor s = top.Get("sensors");
     if (!s.IsSequence()) s.Fail("expected a list of sensors");
+    if (s.size() > 65534) s.Fail("more than 65534 sensors");
     for (std::size_t i = 0; i < s.size(); ++i) scene.sensors.push_back(ParseSensor(s.At(i), scene));
   }
   if (scene.sensors.empty() && !options.allow_no_sensors)
