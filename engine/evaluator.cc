@@ -472,8 +472,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
           for (const auto& [lb, i] : sc.sub_culled) {
             if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
+            // The same bound at the point itself (a box of one point) skips most measures.
+            if (j != S && DistanceLowerBound(rt[i], c, c) > ds_j) continue;
             ++bs.reason_measures;
-            const PointMeasure m = MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n);
+            const PointMeasure m = MeasurePoint<double, false>(*rt[i].geometry, rt[i].frame, c, n);
             if (j == S || m.distance < ds_j || (m.distance == ds_j && i < j)) {
               j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
             }

@@ -143,7 +143,8 @@ using PointMeasure = PointMeasureT<double>;
 
 // The per-point measure of SPEC §4 for one sensor and one task point (centroid r_t, unit
 // normal n_t, world frame). With `fixed_delta` (the gradient, SPEC §6) Δ is not recomputed.
-template <class T>
+// `kWithCoverage = false` leaves `coverage` at 0: for callers that only compare d_s.
+template <class T, bool kWithCoverage = true>
 PointMeasureT<T> MeasurePoint(const SensorGeometry& g, const SensorFrameT<T>& f, const Vec3& r_t,
                               const Vec3& n_t, const double* fixed_delta = nullptr) {
   PointMeasureT<T> m;
@@ -151,7 +152,7 @@ PointMeasureT<T> MeasurePoint(const SensorGeometry& g, const SensorFrameT<T>& f,
   m.psi = Psi<T>(CosViewAngle<T>(f, r_t, n_t, g.view_angle, g.two_sided), g.tan_half_acceptable);
   m.delta = fixed_delta ? *fixed_delta : Delta(Value(m.gamma), Value(m.psi));
   m.distance = DistanceMeasure<T>(m.gamma, m.psi, m.delta);
-  m.coverage = GeometricCoverage<T>(m.distance, g.decay);
+  m.coverage = kWithCoverage ? GeometricCoverage<T>(m.distance, g.decay) : T(0.0);
   return m;
 }
 
