@@ -243,3 +243,65 @@ TEST(Evaluate, CoverageFloorSkipsRaysButNotCoveredPairs) {
 
 }  // namespace
 }  // namespace flashcov
+
+namespace flashcov {
+namespace {
+
+// The evaluator's shortcuts (block culling of sensors, sub-block and per-point bounds in the
+// reason search, early termination of the ray search) against a brute force over every pair,
+// on a scene where most blocks cull most sensors (μ = 1: the floor 1e-12 is hit near Γ ≈ 5).
+TEST(Evaluate, ShortcutsAgreeWithBruteForceOverEveryPair) {
+  RawMesh m;
+  test::AddGrid(m, -200, -200, 200, 200, 0, 100);
+  for (double x : {-150.0, -40.0, 30.0, 120.0}) test::AddWallX(m, x, -180, 150, 0, 6);
+  std::string sensors;
+  const double pos[][2] = {{-180, -170}, {-120, 60}, {-60, -20}, {-10, 150}, {20, -110}, {60, 40},
+                           {100, -160}, {140, 110}, {170, -30}, {-170, 170}, {0, 0}, {90, 90}};
+  for (int i = 0; i < 12; ++i)
+    sensors += "  - {model: box, position: [" + std::to_string(pos[i][0]) + ", " + std::to_string(pos[i][1]) +
+               ", 6], rotation_deg: [" + std::to_string(150 + 5 * i) + ", " + std::to_string(-10 + 2 * i) + ", " +
+               std::to_string(30 * i) + "]}\n";
+  auto f = Make(sensors, m, "", "  decay: 1.0");
+  const Evaluation ev = f->Run();
+  const auto& tp = f->world.points;
+  const auto placed = PlaceSensors(f->scene.sensors, f->world);
+  const double floor = f->scene.app.coverage_floor;
+  EXPECT_GT(ev.culled_pairs, ev.pairs / 2) << "the scene must exercise the culling";
+  for (std::size_t t = 0; t < tp.size(); ++t) {
+    double best_c = 0, ds_min = kInf;
+    int best = -1, k = 0, nearest = -1;
+    PointMeasure near_m{};
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+      const auto frame = MakeSensorFrame<double>(placed[i].pose);
+      const PointMeasure pm = MeasurePoint<double>(f->scene.geometry[0], frame, tp.Centroid(t), tp.Normal(t));
+      if (nearest < 0 || pm.distance < ds_min) nearest = static_cast<int>(i), ds_min = pm.distance, near_m = pm;
+      const bool covered = GeometricallyCovered(pm.gamma, pm.psi);
+      if (!covered && !(pm.coverage > 0 && pm.coverage >= floor)) continue;
+      Segment seg;
+      std::uint8_t occ = 0;
+      if (MakeVisibilitySegment(frame.position, tp.Centroid(t), tp.Normal(t), f->scene.app.segment_margin,
+                                f->world.max_abs_coord, seg))
+        f->rays->Occluded(&seg, 1, &occ);
+      if (occ) continue;
+      if (covered) ++k;
+      if (pm.coverage > best_c) best_c = pm.coverage, best = static_cast<int>(i);
+    }
+    ASSERT_EQ(ev.points.best[t], best) << t;
+    ASSERT_EQ(ev.points.coverage[t], best_c) << t;
+    ASSERT_EQ(ev.points.k[t], k) << t;
+    Reason reason = Reason::kCovered;
+    if (k == 0) {
+      if (!std::isfinite(ds_min)) reason = Reason::kViewAngle;
+      else if (near_m.gamma <= 1 && near_m.psi <= 1) reason = Reason::kOccluded;
+      else if (near_m.gamma <= 1) reason = Reason::kViewAngle;
+      else if (near_m.exit == Constraint::kNear) reason = Reason::kTooNear;
+      else if (near_m.exit == Constraint::kFar) reason = Reason::kTooFar;
+      else if (near_m.exit == Constraint::kCone) reason = Reason::kOutsideBeam;
+      else reason = Reason::kOutsideFov;
+    }
+    ASSERT_EQ(ev.points.reason[t], static_cast<int>(reason)) << t;
+  }
+}
+
+}  // namespace
+}  // namespace flashcov
