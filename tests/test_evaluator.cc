@@ -28,14 +28,9 @@ sensors:
 SENSORS
 )";
 
-std::string Sub(std::string s, const std::string& key, const std::string& value) {
-  return s.replace(s.find(key), key.size(), value);
-}
+using test::Sub;
 
-struct Fixture {
-  Scene scene;
-  World world;
-  std::unique_ptr<RayScene> rays;
+struct Fixture : test::SceneFixture {
   Evaluation Run(bool occlusion = true) {
     Evaluator ev(scene, world, rays.get());
     EvaluateOptions o;
@@ -48,10 +43,7 @@ std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
                               const std::string& emitter = "", const std::string& occlusion = "") {
   auto f = std::make_unique<Fixture>();
   std::string t = Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "OCCLUSION", occlusion);
-  f->scene = ParseScene(t, "s.yaml", ".", {}, false);
-  f->world = BuildWorld(f->scene, {mesh}, {"m.obj"});
-  f->rays = std::make_unique<RayScene>(f->world.vertices_f.data(), f->world.vertices.size() / 3,
-                                       f->world.triangles.data(), f->world.TriangleCount());
+  f->Build(t, mesh);
   return f;
 }
 

@@ -35,9 +35,7 @@ Rgb PixelRgb(const cv::Mat& img, const std::array<int, 2>& colrow) {
   return {bgr[2], bgr[1], bgr[0]};
 }
 
-std::string Sub(std::string s, const std::string& key, const std::string& value) {
-  return s.replace(s.find(key), key.size(), value);
-}
+using test::Sub;
 
 // Pyramid 60° × 40°, z ∈ [R_c, 8] with R_c = c · 10 ns / 2 ≈ 1.499 m (as test_evaluator.cc).
 const char* kScene = R"(
@@ -60,10 +58,7 @@ sensors:
 SENSORS
 )";
 
-struct Fixture {
-  Scene scene;
-  World world;
-  std::unique_ptr<RayScene> rays;
+struct Fixture : test::SceneFixture {
   Evaluation ev;
   void Evaluate() {
     Evaluator e(scene, world, rays.get());
@@ -83,10 +78,7 @@ std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
   auto f = std::make_unique<Fixture>();
   std::string t = Sub(Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "RESOLUTION", resolution),
                       "EXTRA", extra);
-  f->scene = ParseScene(t, "s.yaml", ".", {}, false);
-  f->world = BuildWorld(f->scene, {mesh}, {"m.obj"});
-  f->rays = std::make_unique<RayScene>(f->world.vertices_f.data(), f->world.vertices.size() / 3,
-                                       f->world.triangles.data(), f->world.TriangleCount());
+  f->Build(t, mesh);
   if (evaluate) f->Evaluate();
   return f;
 }

@@ -12,19 +12,11 @@ namespace flashcov {
 namespace {
 namespace fs = std::filesystem;
 
-struct Fixture {
-  Scene scene;
-  World world;
-  std::unique_ptr<RayScene> rays;
-  Evaluator Eval() const { return Evaluator(scene, world, rays.get()); }
-};
+using Fixture = test::SceneFixture;
 
 std::unique_ptr<Fixture> Make(const std::string& yaml, const RawMesh& mesh) {
   auto f = std::make_unique<Fixture>();
-  f->scene = ParseScene(yaml, "s.yaml", ".", {}, false);
-  f->world = BuildWorld(f->scene, {mesh}, {"m.obj"});
-  f->rays = std::make_unique<RayScene>(f->world.vertices_f.data(), f->world.vertices.size() / 3,
-                                       f->world.triangles.data(), f->world.TriangleCount());
+  f->Build(yaml, mesh);
   return f;
 }
 

@@ -6,12 +6,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "engine/evaluator.h"
 #include "engine/mesh_io.h"
+#include "engine/scene.h"
+#include "engine/task_points.h"
+#include "occlusion/occlusion.h"
 
 namespace flashcov::test {
 
@@ -76,6 +81,25 @@ inline std::string ObjText(const RawMesh& m) {
   for (std::size_t t = 0; t < m.TriangleCount(); ++t)
     os << "f " << m.triangles[3 * t] + 1 << " " << m.triangles[3 * t + 1] + 1 << " " << m.triangles[3 * t + 2] + 1 << "\n";
   return os.str();
+}
+
+// A parsed scene (its mesh files are not read), a world built from `mesh`, and its BVH.
+struct SceneFixture {
+  Scene scene;
+  World world;
+  std::unique_ptr<RayScene> rays;
+  Evaluator Eval() const { return Evaluator(scene, world, rays.get()); }
+  void Build(const std::string& yaml, const RawMesh& mesh) {
+    scene = ParseScene(yaml, "s.yaml", ".", {}, /*check_mesh_files=*/false);
+    world = BuildWorld(scene, {mesh}, {"m.obj"});
+    rays = std::make_unique<RayScene>(world.vertices_f.data(), world.vertices.size() / 3,
+                                      world.triangles.data(), world.TriangleCount());
+  }
+};
+
+// Replaces the first `key` in `s` by `value`.
+inline std::string Sub(std::string s, const std::string& key, const std::string& value) {
+  return s.replace(s.find(key), key.size(), value);
 }
 
 struct CliResult {
