@@ -125,22 +125,23 @@ TEST(Cli, EvaluateWritesContractFilesWithTheirMeaning) {
 }
 
 TEST(Cli, ThreadCountDoesNotChangeResults) {
+  // Byte-identical report.json, CSV, PLYs and PNGs for --threads 1, 2, 4 and a repeated run.
   CliScene s;
-  std::string reports[3], csvs[3], plys[3];
-  const char* threads[3] = {"1", "2", "4"};
-  for (int i = 0; i < 3; ++i) {
+  const char* threads[4] = {"1", "2", "4", "2"};
+  const char* files[] = {"report.json", "p.csv", "coverage.ply", "sensors.ply", "heatmap.png", "sensor_0.png",
+                         "sensor_2.png"};
+  std::map<std::string, std::string> first;
+  for (int i = 0; i < 4; ++i) {
     const fs::path out = s.dir / ("out" + std::to_string(i));
     const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --threads " +
                           threads[i] + " --gradient --quiet --per-point " + (out / "p.csv").string());
     ASSERT_EQ(r.status, 0) << r.err;
-    reports[i] = test::ReadText(out / "report.json");
-    csvs[i] = test::ReadText(out / "p.csv");
-    plys[i] = test::ReadText(out / "coverage.ply");
-  }
-  for (int i = 1; i < 3; ++i) {
-    EXPECT_EQ(reports[0], reports[i]) << "threads " << threads[i];
-    EXPECT_EQ(csvs[0], csvs[i]);
-    EXPECT_EQ(plys[0], plys[i]);
+    for (const char* f : files) {
+      const std::string bytes = test::ReadText(out / f);
+      ASSERT_FALSE(bytes.empty()) << f;
+      if (i == 0) first[f] = bytes;
+      else EXPECT_TRUE(bytes == first[f]) << f << " differs with --threads " << threads[i];
+    }
   }
 }
 
