@@ -110,7 +110,7 @@ int Evaluate(int argc, char** argv) {
   const double images_s = SecondsSince(t_images);
   if (args.Has("--per-point"))
     out.AddStreamed(std::filesystem::absolute(args.Get("--per-point")),
-                    [&](const OutputSet::Sink& sink) { PerPointCsv(s->world, ev, sink); });
+                    [&](const OutputSet::Sink& sink) { PerPointCsv(s->scene, s->world, placed, ev, sink); });
   RunTimings timings{s->load_s, s->bvh_s, evaluate_s, gradient_s, SecondsSince(t0), images_s};
   out.Add("run.json", RunJson(args, scene_file, s->scene, timings));
   out.Commit();

@@ -204,6 +204,16 @@ bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& n
   return true;
 }
 
+std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
+                                        const std::vector<PlacedSensor>& sensors,
+                                        const PointResults& results, std::size_t t) {
+  const std::int32_t b = results.best[t];
+  if (b < 0) return std::nullopt;
+  const PlacedSensor& s = sensors[static_cast<std::size_t>(b)];
+  return MeasurePoint<double>(scene.geometry[s.model], MakeSensorFrame<double>(s.pose),
+                              world.points.Centroid(t), world.points.Normal(t));
+}
+
 Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays)
     : scene_(scene), world_(world), rays_(rays) {}
 
@@ -228,8 +238,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   pr.coverage.assign(n_points, 0.0);
   pr.best.assign(n_points, -1);
   pr.k.assign(n_points, 0);
-  pr.gamma.assign(n_points, std::nan(""));
-  pr.psi.assign(n_points, std::nan(""));
+  pr.delta.assign(n_points, 0.0f);
   pr.reason.assign(n_points, 0);
 
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
@@ -493,8 +502,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       if (b >= 0) {
         const std::size_t q = p * S + static_cast<std::size_t>(b);
         cov = sc.g[q];
-        pr.gamma[t] = sc.gamma[q];
-        pr.psi[t] = sc.psi[q];
+        pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
       }
       pr.coverage[t] = cov;
     }
@@ -603,7 +611,7 @@ std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
       const std::int32_t i = frozen.best[t];
       if (i < 0) continue;
       // Δ of the owner at the frozen configuration (the paper's split into V_i¹ and V_i²).
-      const double delta = Delta(frozen.gamma[t], frozen.psi[t]);
+      const double delta = frozen.delta[t];
       const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
       const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
       const auto m = MeasurePoint<T>(scene.geometry[sensors[i].model], frames[i], c, n, &delta);

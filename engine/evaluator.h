@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "engine/scene.h"
@@ -41,7 +42,10 @@ struct PointResults {
   std::vector<double> coverage;     // max_i C_i (eq. 28, 29)
   std::vector<std::int32_t> best;   // Voronoi cell (eq. 30), −1 for none
   std::vector<std::uint16_t> k;     // sensors covering the point
-  std::vector<double> gamma, psi;   // Γ, Ψ of the best sensor (NaN for none)
+  // Δ of the best sensor (eq. 27; an integer, exact in float; 0 for none), all the gradient
+  // needs of the frozen measure. Γ and Ψ of the best are recomputed where they are written
+  // out (BestMeasure), which keeps 12 bytes per task point out of a city-scale run.
+  std::vector<float> delta;
   std::vector<std::uint8_t> reason;  // Reason
   // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, as CSR:
   // point t's sensors are covered_by[covered_begin[t] .. covered_begin[t + 1]).
@@ -119,6 +123,11 @@ class Evaluator {
   const World& world_;
   const RayScene* rays_;
 };
+
+// Γ, Ψ (and the rest) of task point t's best sensor, recomputed; nullopt for none.
+std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
+                                        const std::vector<PlacedSensor>& sensors,
+                                        const PointResults& results, std::size_t t);
 
 // SPEC §5: the visibility segment from `origin` to the task point at `target` (normal n),
 // stopped short by max(m L, 32 ε R / max(cos θ, 0.05)). Returns false when the segment is

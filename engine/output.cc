@@ -58,13 +58,15 @@ void AppendG(std::string& out, double x) {
 
 }  // namespace
 
-std::string PerPointCsv(const World& world, const Evaluation& ev) {
+std::string PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
+                        const Evaluation& ev) {
   std::string all;
-  PerPointCsv(world, ev, [&](std::string_view chunk) { all += chunk; });
+  PerPointCsv(scene, world, sensors, ev, [&](std::string_view chunk) { all += chunk; });
   return all;
 }
 
-void PerPointCsv(const World& world, const Evaluation& ev, const OutputSet::Sink& sink) {
+void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
+                 const Evaluation& ev, const OutputSet::Sink& sink) {
   constexpr std::size_t kChunk = 1 << 20;
   const TaskPoints& tp = world.points;
   std::string out = "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n";
@@ -91,10 +93,11 @@ void PerPointCsv(const World& world, const Evaluation& ev, const OutputSet::Sink
     out += ',';
     out += std::to_string(ev.points.k[t]);
     out += ',';
-    if (ev.points.best[t] >= 0) AppendG(out, ev.points.gamma[t]);
+    const std::optional<PointMeasure> m = BestMeasure(scene, world, sensors, ev.points, t);
+    if (m) AppendG(out, m->gamma);
     out += ',';
-    if (ev.points.best[t] >= 0) {
-      if (std::isfinite(ev.points.psi[t])) AppendG(out, ev.points.psi[t]);
+    if (m) {
+      if (std::isfinite(m->psi)) AppendG(out, m->psi);
       else out += "inf";
     }
     out += ',';

@@ -15,8 +15,12 @@ std::string ReportJson(const Scene& scene, const World& world, const std::vector
                        const Evaluation& ev, const std::vector<Vec6>& gradient);
 
 // index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason (file coordinates).
-std::string PerPointCsv(const World& world, const Evaluation& ev);
-void PerPointCsv(const World& world, const Evaluation& ev, const OutputSet::Sink& sink);
+// `sensors` are the evaluated sensors (local frame, PlaceSensors): Γ and Ψ of each point's best
+// sensor are recomputed from them.
+std::string PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
+                        const Evaluation& ev);
+void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
+                 const Evaluation& ev, const OutputSet::Sink& sink);
 
 // coverage.ply: unshared vertices (double, file coordinates), vertex colours, and coverage,
 // k, best_sensor as vertex and face properties, binary little-endian.
