@@ -50,22 +50,18 @@ int Evaluate(int argc, char** argv) {
   // The images cast first-hit rays, so the BVH is built even with --no-occlusion (which only
   // sets V = 1 in the evaluation below).
   so.need_rays = true;
-  auto t_start = std::chrono::steady_clock::now();
   std::unique_ptr<Session> s;
   {
     Scene scene = LoadScene(scene_file, so.load);
     if (args.Has("--heatmap-field")) {
       const std::string f = args.Get("--heatmap-field");
-      bool found = false;
-      for (HeatmapField v : {HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
-                             HeatmapField::kSensor, HeatmapField::kReason})
-        if (f == HeatmapFieldName(v)) scene.heatmap.field = v, found = true;
-      if (!found)
+      const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
+      if (!field)
         throw UsageError("flashcov evaluate: --heatmap-field expects coverage, covered, k, sensor or reason");
+      scene.heatmap.field = *field;
     }
     s = OpenSession(std::move(scene), so);
   }
-  s->load_s += 0;
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   // A too-large map is an input error before any work (not an out-of-memory at the end).
   (void)ComputeHeatmapLayout(s->scene, s->world);
@@ -125,7 +121,6 @@ int Evaluate(int argc, char** argv) {
         ev.covered_area, s->scene.sensors.size(), static_cast<unsigned long long>(ev.rays_cast),
         evaluate_s, s->load_s, s->bvh_s, images_s, std::filesystem::absolute(out_dir).c_str());
   }
-  (void)t_start;
   return 0;
 }
 

@@ -268,7 +268,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   }
   std::atomic<std::uint64_t> reused{0};
   std::atomic<std::uint64_t> culled_pairs{0};
-  std::atomic<std::size_t> blocks_done{0};
   std::mutex record_mutex;
 
   auto run_block = [&](std::size_t blk) {
@@ -506,8 +505,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
       pr.coverage[t] = cov;
     }
-    const std::size_t done = ++blocks_done;
-    (void)done;
   };
 
   if (options.progress) {

@@ -332,12 +332,9 @@ void ParseOutput(const Cursor& c, Scene& scene) {
   }
   if (h.Has("field")) {
     const std::string f = h.Get("field").Str();
-    bool found = false;
-    for (HeatmapField v : {HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
-                           HeatmapField::kSensor, HeatmapField::kReason})
-      if (f == HeatmapFieldName(v)) scene.heatmap.field = v, found = true;
-    if (!found)
-      h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got '" + f + "'");
+    const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
+    if (!field) h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got '" + f + "'");
+    scene.heatmap.field = *field;
   }
 }
 
@@ -409,6 +406,13 @@ const char* HeatmapFieldName(HeatmapField f) {
     case HeatmapField::kReason: return "reason";
   }
   return "coverage";
+}
+
+std::optional<HeatmapField> HeatmapFieldFromName(const std::string& name) {
+  for (HeatmapField v : {HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
+                         HeatmapField::kSensor, HeatmapField::kReason})
+    if (name == HeatmapFieldName(v)) return v;
+  return std::nullopt;
 }
 
 Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll) {

@@ -122,6 +122,8 @@ std::vector<SensorSpec> LoadCandidates(const std::filesystem::path& file, const 
 Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll);
 
 const char* HeatmapFieldName(HeatmapField f);
+// The field named `name` (coverage, covered, k, sensor, reason), nullopt for another name.
+std::optional<HeatmapField> HeatmapFieldFromName(const std::string& name);
 
 // The scene with every default filled in, as JSON (run.json "resolved") or as a complete
 // scene YAML (optimized.yaml), with numbers at 17 significant digits.
