@@ -56,6 +56,12 @@ double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi
   return g * std::sqrt(1.0 + delta * delta);
 }
 
+// The culling rule of Evaluate's step 0: with d_s ≥ `bound` everywhere in a box, the sensor's
+// C lies below the coverage floor there (and no point is inside D_E: the bound is 0 otherwise).
+bool CulledByBound(const SensorRuntime& s, double bound, double floor) {
+  return floor > 0 && bound > 0 && GeometricCoverage<double>(bound, s.geometry->decay) < floor;
+}
+
 std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<PlacedSensor>& sensors) {
   std::vector<SensorRuntime> rt;
   rt.reserve(sensors.size());
@@ -297,7 +303,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     sc.sub_block = ~std::size_t{0};
     for (std::size_t i = 0; i < S; ++i) {
       const double lb = DistanceLowerBound(rt[i], lo, hi);
-      if (floor > 0 && lb > 0 && GeometricCoverage<double>(lb, rt[i].geometry->decay) < floor)
+      if (CulledByBound(rt[i], lb, floor))
         sc.culled.push_back({lb, static_cast<std::uint16_t>(i)});
       else
         sc.active.push_back(static_cast<std::uint16_t>(i));
@@ -561,7 +567,7 @@ double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors
     std::vector<const SensorRuntime*> active;
     for (const SensorRuntime& s : rt) {
       const double lb = DistanceLowerBound(s, lo, hi);
-      if (!(floor > 0 && lb > 0 && GeometricCoverage<double>(lb, s.geometry->decay) < floor)) active.push_back(&s);
+      if (!CulledByBound(s, lb, floor)) active.push_back(&s);
     }
     double acc = 0;
     for (std::size_t p = p0; p < p1; ++p) {
