@@ -38,10 +38,15 @@ struct SensorRuntime {
   // The half-space terms of Γ as affine functions of the world point: w_k · r + b_k.
   std::array<Vec3, kHalfSpaceCount> term_w;
   std::array<double, kHalfSpaceCount> term_b;
+  // Beyond this d_s, exp(−μ d_s) lies below the coverage floor by a factor e or more, so
+  // step 1 skips the exponential (∞ without a floor).
+  double floor_distance;
+  double floor_distance2;  // its square
 };
 
-// A lower bound of d_s over every point of the box [lo, hi] (see step 0 of Evaluate).
-double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi) {
+// The largest half-space term of Γ over the box [lo, hi], made safely smaller than the exact
+// one: each term is linear in the point, so its minimum lies at a box corner.
+inline double HalfSpaceBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi) {
   double g = -kInf;
   for (int k = 0; k < kHalfSpaceCount; ++k) {
     const Vec3& w = s.term_w[k];
@@ -50,10 +55,25 @@ double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi
     g = std::max(g, m);
   }
   // Rounding: the bound is computed differently from Γ itself; keep it safely below.
-  g -= 1e-9 * (1.0 + std::abs(g));
+  return g - 1e-9 * (1.0 + std::abs(g));
+}
+
+// A lower bound of d_s over every point of the box [lo, hi] (see step 0 of GeometricBlock).
+inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi) {
+  const double g = HalfSpaceBound(s, lo, hi);
   if (!(g > 1.0)) return 0.0;  // possibly inside D_E: no bound
   const double delta = std::ceil(g) - 1.0;
   return g * std::sqrt(1.0 + delta * delta);
+}
+
+// The square of DistanceLowerBound(s, c, c), the bound at the single point c (0 when it may
+// lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
+// rounding of the squares.
+inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c) {
+  const double g = HalfSpaceBound(s, c, c);
+  if (!(g > 1.0)) return 0.0;
+  const double delta = std::ceil(g) - 1.0;
+  return g * g * (1.0 + delta * delta);
 }
 
 // The culling rule of Evaluate's step 0: with d_s ≥ `bound` everywhere in a box, the sensor's
@@ -72,6 +92,9 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
     const Vec3& b = scene.models[s.model].emitter_baseline;
     r.emitter_origin = r.frame.position + r.frame.world_from_sensor * b;
     r.has_baseline = b.squaredNorm() > 0;
+    const double floor = scene.app.coverage_floor;
+    r.floor_distance = floor > 0 ? (1.0 - std::log(floor)) / r.geometry->decay : kInf;
+    r.floor_distance2 = r.floor_distance * r.floor_distance;
     const SensingRegion& reg = r.geometry->region;
     for (int k = 0; k < kHalfSpaceCount; ++k) {
       // a·(Rᵀ(r − r_s) − O_c) / slack = (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
@@ -150,6 +173,7 @@ struct Scratch {
   std::vector<std::uint16_t> cand;         // B × S candidate sensors, by decreasing C
   std::vector<std::uint16_t> ncand, cursor;
   std::vector<std::int32_t> best;
+  std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
   std::vector<std::uint32_t> request;      // pair index p * S + i
   std::vector<std::uint32_t> request_sorted;
   std::vector<std::uint32_t> bucket;
@@ -164,10 +188,173 @@ struct Scratch {
     const std::size_t n = b * s;
     g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
     exit.resize(n), state.resize(n), cand.resize(n);
-    ncand.resize(b), cursor.resize(b), best.resize(b);
+    ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
     bucket.resize(s + 1);
   }
 };
+
+constexpr std::uint8_t kReasonUnknown = 0xFF;
+// Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
+constexpr std::uint8_t kExitBounded = 0xFE;
+
+// One block of task points as the steps of Evaluate see it: points order[0 .. nb).
+struct BlockView {
+  const TaskPoints& tp;
+  const std::uint32_t* order;  // the block's first entry of TaskPoints::order
+  std::size_t nb;              // points in the block
+  const std::vector<SensorRuntime>& rt;
+  Vec3 Centroid(std::size_t p) const { return tp.Centroid(order[p]); }
+  Vec3 Normal(std::size_t p) const { return tp.Normal(order[p]); }
+};
+
+// SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
+// d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
+// step 1; culled ones are measured only while their bound could still beat the nearest.
+Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uint64_t& measures) {
+  const std::size_t S = bv.rt.size();
+  double ds_j = kInf, gamma_j = 0, psi_j = 0;
+  std::size_t j = S;
+  Constraint exit_j = Constraint::kNone;
+  bool bounded = false;
+  for (const std::uint16_t i : sc.active) {
+    const std::size_t q = p * S + i;
+    if (sc.exit[q] == kExitBounded) {
+      bounded = true;
+      continue;
+    }
+    if (j == S || sc.ds[q] < ds_j) {
+      j = i, ds_j = sc.ds[q], gamma_j = sc.gamma[q], psi_j = sc.psi[q];
+      exit_j = static_cast<Constraint>(sc.exit[q]);
+    }
+  }
+  const Vec3 c = bv.Centroid(p), n = bv.Normal(p);
+  // (d_s, index) decides, so the order in which contenders are measured does not matter.
+  const auto contend = [&](std::uint16_t i) {
+    ++measures;
+    const PointMeasure m = MeasurePoint<double, false>(*bv.rt[i].geometry, bv.rt[i].frame, c, n);
+    if (j == S || m.distance < ds_j || (m.distance == ds_j && i < j))
+      j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
+  };
+  if (bounded)
+    for (const std::uint16_t i : sc.active) {
+      const std::size_t q = p * S + i;
+      if (sc.exit[q] == kExitBounded && !(j != S && sc.ds[q] > ds_j * ds_j)) contend(i);
+    }
+  if (!sc.culled.empty()) {
+    // Bounds over the point's sub-block of kSubBlock points: much tighter than the block's,
+    // so that few culled sensors need their exact measure.
+    const std::size_t sub = p / kSubBlock;
+    if (sub != sc.sub_block) {
+      sc.sub_block = sub;
+      Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
+      const std::size_t q1 = std::min(bv.nb, (sub + 1) * kSubBlock);
+      for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
+        const Vec3 cq = bv.Centroid(q);
+        slo = slo.cwiseMin(cq);
+        shi = shi.cwiseMax(cq);
+      }
+      sc.sub_culled.clear();
+      for (const auto& [lb, i] : sc.culled)
+        sc.sub_culled.push_back({std::max(lb, DistanceLowerBound(bv.rt[i], slo, shi)), i});
+      std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+    }
+    for (const auto& [lb, i] : sc.sub_culled) {
+      if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
+      // The same bound at the point itself (a box of one point) skips most measures.
+      if (j != S && SquaredPointBound(bv.rt[i], c) > ds_j * ds_j) continue;
+      contend(i);
+    }
+  }
+  if (j == S || !std::isfinite(ds_j)) return Reason::kViewAngle;
+  if (gamma_j <= 1 && psi_j <= 1) return Reason::kOccluded;
+  if (gamma_j <= 1) return Reason::kViewAngle;
+  return ReasonFromConstraint(exit_j);
+}
+
+// Steps 0 and 1 of Evaluate for one block (the benchmark's geometric pass runs exactly this).
+// Leaves in `sc` the active and culled sensors, the measure of every active pair, each point's
+// candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
+// the pairs culled.
+std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
+                             std::uint64_t& reason_measures) {
+  const std::size_t nb = bv.nb, S = bv.rt.size();
+  const std::vector<SensorRuntime>& rt = bv.rt;
+  sc.Resize(nb, S);
+
+  // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
+  //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
+  //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
+  //    whose bound puts every point outside D_E and below the coverage floor needs neither
+  //    the measure nor a ray; it can only matter for the reason of an uncovered point,
+  //    which UncoveredReason settles exactly.
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  for (std::size_t p = 0; p < nb; ++p) {
+    const Vec3 c = bv.Centroid(p);
+    lo = lo.cwiseMin(c);
+    hi = hi.cwiseMax(c);
+  }
+  sc.active.clear();
+  sc.culled.clear();
+  sc.sub_block = ~std::size_t{0};
+  for (std::size_t i = 0; i < S; ++i) {
+    const double lb = DistanceLowerBound(rt[i], lo, hi);
+    if (CulledByBound(rt[i], lb, floor))
+      sc.culled.push_back({lb, static_cast<std::uint16_t>(i)});
+    else
+      sc.active.push_back(static_cast<std::uint16_t>(i));
+  }
+  std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
+
+  // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
+  for (std::size_t p = 0; p < nb; ++p) {
+    const Vec3 c = bv.Centroid(p), n = bv.Normal(p);
+    std::uint16_t nc = 0;
+    bool may_cover = false;
+    for (const std::uint16_t i : sc.active) {
+      const std::size_t q = p * S + i;
+      // The bound of step 0 at the point itself: most far pairs are settled by it without
+      // their measure. Such a pair is no candidate and outside D_E; its squared bound stays
+      // in ds for UncoveredReason, which measures it only if it could be the nearest.
+      const double lb2 = SquaredPointBound(rt[i], c);
+      if (lb2 > rt[i].floor_distance2) {
+        sc.g[q] = 0;
+        sc.gamma[q] = sc.psi[q] = kInf;
+        sc.ds[q] = lb2;
+        sc.exit[q] = kExitBounded;
+        continue;
+      }
+      PointMeasure m = MeasurePoint<double, false>(*rt[i].geometry, rt[i].frame, c, n);
+      if (m.distance <= rt[i].floor_distance)
+        m.coverage = GeometricCoverage<double>(m.distance, rt[i].geometry->decay);
+      sc.g[q] = m.coverage;
+      sc.gamma[q] = m.gamma;
+      sc.psi[q] = m.psi;
+      sc.ds[q] = m.distance;
+      sc.exit[q] = static_cast<std::uint8_t>(m.exit);
+      // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
+      // geometrically covered pair, which always gets its ray.
+      const bool covered = GeometricallyCovered(m.gamma, m.psi);
+      may_cover |= covered;
+      if ((m.coverage > 0 && m.coverage >= floor) || covered) sc.cand[p * S + nc++] = i;
+    }
+    // Only the active sensors' entries are ever read for this block.
+    for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kUnknown;
+    // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index).
+    std::uint16_t* cb = &sc.cand[p * S];
+    const double* gp = &sc.g[p * S];
+    std::sort(cb, cb + nc, [gp](std::uint16_t a, std::uint16_t b) {
+      return gp[a] > gp[b] || (gp[a] == gp[b] && a < b);
+    });
+    sc.ncand[p] = nc;
+    sc.cursor[p] = 0;
+    sc.best[p] = -1;
+    // A point no sensor covers geometrically has k = 0 whatever the rays say (culled sensors
+    // have Γ > 1 on the whole block): its reason is geometric and settled here.
+    sc.reason[p] = may_cover ? kReasonUnknown
+                             : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
+  }
+  return static_cast<std::uint64_t>(sc.culled.size()) * nb;
+}
 
 }  // namespace
 
@@ -281,67 +468,11 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     const std::size_t p0 = blk * kBlockSize;
     const std::size_t nb = std::min(kBlockSize, n_points - p0);
     const std::size_t S = n_sensors;
-    sc.Resize(nb, S);
     BlockSums& bs = sums[blk];
     bs.covered_by.clear();
     bs.reason_measures = 0;
-
-    // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
-    //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
-    //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
-    //    whose bound puts every point outside D_E and below the coverage floor needs neither
-    //    the measure nor a ray; it can only matter for the reason of an uncovered point,
-    //    which step 3 settles exactly.
-    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-    for (std::size_t p = 0; p < nb; ++p) {
-      const std::size_t t = order[p0 + p];
-      lo = lo.cwiseMin(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
-      hi = hi.cwiseMax(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
-    }
-    sc.active.clear();
-    sc.culled.clear();
-    sc.sub_block = ~std::size_t{0};
-    for (std::size_t i = 0; i < S; ++i) {
-      const double lb = DistanceLowerBound(rt[i], lo, hi);
-      if (CulledByBound(rt[i], lb, floor))
-        sc.culled.push_back({lb, static_cast<std::uint16_t>(i)});
-      else
-        sc.active.push_back(static_cast<std::uint16_t>(i));
-    }
-    std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
-    culled_pairs += sc.culled.size() * nb;
-
-    // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
-    for (std::size_t p = 0; p < nb; ++p) {
-      const std::size_t t = order[p0 + p];
-      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
-      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-      std::uint16_t nc = 0;
-      for (const std::uint16_t i : sc.active) {
-        const PointMeasure m = MeasurePoint<double>(*rt[i].geometry, rt[i].frame, c, n);
-        const std::size_t q = p * S + i;
-        sc.g[q] = m.coverage;
-        sc.gamma[q] = m.gamma;
-        sc.psi[q] = m.psi;
-        sc.ds[q] = m.distance;
-        sc.exit[q] = static_cast<std::uint8_t>(m.exit);
-        // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
-        // geometrically covered pair, which always gets its ray.
-        if ((m.coverage > 0 && m.coverage >= floor) || GeometricallyCovered(m.gamma, m.psi))
-          sc.cand[p * S + nc++] = i;
-      }
-      // Only the active sensors' entries are ever read for this block.
-      for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kUnknown;
-      // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index).
-      std::uint16_t* cb = &sc.cand[p * S];
-      const double* gp = &sc.g[p * S];
-      std::sort(cb, cb + nc, [gp](std::uint16_t a, std::uint16_t b) {
-        return gp[a] > gp[b] || (gp[a] == gp[b] && a < b);
-      });
-      sc.ncand[p] = nc;
-      sc.cursor[p] = 0;
-      sc.best[p] = -1;
-    }
+    const BlockView bv{tp, &order[p0], nb, rt};
+    culled_pairs += GeometricBlock(bv, floor, sc, bs.reason_measures);
 
     // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
     //    candidate of every point whose best so far was hidden.
@@ -451,55 +582,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
       const std::int32_t b = sc.best[p];
       Reason reason = Reason::kCovered;
-      if (k == 0) {
-        // SPEC §5: the nearest sensor by d_s (visibility ignored, ties to the lower index).
-        // Culled sensors are measured only while their bound could still beat the nearest.
-        double ds_j = kInf, gamma_j = 0, psi_j = 0;
-        std::size_t j = S;
-        Constraint exit_j = Constraint::kNone;
-        for (const std::uint16_t i : sc.active) {
-          const std::size_t q = p * S + i;
-          if (j == S || sc.ds[q] < ds_j) {
-            j = i, ds_j = sc.ds[q], gamma_j = sc.gamma[q], psi_j = sc.psi[q];
-            exit_j = static_cast<Constraint>(sc.exit[q]);
-          }
-        }
-        if (!sc.culled.empty()) {
-          // Bounds over the point's sub-block of kSubBlock points: much tighter than the
-          // block's, so that few culled sensors need their exact measure.
-          const std::size_t sub = p / kSubBlock;
-          if (sub != sc.sub_block) {
-            sc.sub_block = sub;
-            Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
-            const std::size_t q1 = std::min(nb, (sub + 1) * kSubBlock);
-            for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
-              const std::size_t u = order[p0 + q];
-              slo = slo.cwiseMin(Vec3(tp.cx[u], tp.cy[u], tp.cz[u]));
-              shi = shi.cwiseMax(Vec3(tp.cx[u], tp.cy[u], tp.cz[u]));
-            }
-            sc.sub_culled.clear();
-            for (const auto& [lb, i] : sc.culled)
-              sc.sub_culled.push_back({std::max(lb, DistanceLowerBound(rt[i], slo, shi)), i});
-            std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
-          }
-          const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
-          const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-          for (const auto& [lb, i] : sc.sub_culled) {
-            if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
-            // The same bound at the point itself (a box of one point) skips most measures.
-            if (j != S && DistanceLowerBound(rt[i], c, c) > ds_j) continue;
-            ++bs.reason_measures;
-            const PointMeasure m = MeasurePoint<double, false>(*rt[i].geometry, rt[i].frame, c, n);
-            if (j == S || m.distance < ds_j || (m.distance == ds_j && i < j)) {
-              j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
-            }
-          }
-        }
-        if (j == S || !std::isfinite(ds_j)) reason = Reason::kViewAngle;
-        else if (gamma_j <= 1 && psi_j <= 1) reason = Reason::kOccluded;
-        else if (gamma_j <= 1) reason = Reason::kViewAngle;
-        else reason = ReasonFromConstraint(exit_j);
-      }
+      if (k == 0)
+        reason = sc.reason[p] != kReasonUnknown ? static_cast<Reason>(sc.reason[p])
+                                                : UncoveredReason(bv, p, sc, bs.reason_measures);
       pr.k[t] = static_cast<std::uint16_t>(k);
       pr.reason[t] = static_cast<std::uint8_t>(reason);
       pr.best[t] = b;
@@ -550,31 +635,23 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
 }
 
 double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const {
-  // Steps 0 and 1 of Evaluate (block culling, then the measure of the remaining pairs).
+  // Steps 0 and 1 of Evaluate, the same code (GeometricBlock): block culling, the measure of
+  // the remaining pairs, candidates, and the reason of every point no sensor can cover.
   const TaskPoints& tp = world_.points;
   const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
-  const double floor = scene_.app.coverage_floor;
+  const std::size_t S = sensors.size();
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  tbb::enumerable_thread_specific<Scratch> scratch_tls;
   std::vector<double> partial(n_blocks, 0.0);
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
-    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-    for (std::size_t p = p0; p < p1; ++p) {
-      const std::size_t t = tp.order[p];
-      lo = lo.cwiseMin(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
-      hi = hi.cwiseMax(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
-    }
-    std::vector<const SensorRuntime*> active;
-    for (const SensorRuntime& s : rt) {
-      const double lb = DistanceLowerBound(s, lo, hi);
-      if (!CulledByBound(s, lb, floor)) active.push_back(&s);
-    }
+    Scratch& sc = scratch_tls.local();
+    const std::size_t p0 = blk * kBlockSize, nb = std::min(kBlockSize, tp.size() - p0);
+    std::uint64_t measures = 0;
+    GeometricBlock(BlockView{tp, &tp.order[p0], nb, rt}, scene_.app.coverage_floor, sc, measures);
     double acc = 0;
-    for (std::size_t p = p0; p < p1; ++p) {
-      const std::size_t t = tp.order[p];
-      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
-      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
-      for (const SensorRuntime* s : active) acc += MeasurePoint<double>(*s->geometry, s->frame, c, n).coverage;
+    for (std::size_t p = 0; p < nb; ++p) {
+      for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) acc += sc.g[p * S + sc.cand[p * S + r]];
+      acc += sc.reason[p];
     }
     partial[blk] = acc;
   });
