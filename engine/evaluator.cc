@@ -168,6 +168,7 @@ void ReduceInPointOrder(const World& world, std::size_t n_sensors, Evaluation& e
 
 // Scratch of one thread for one block.
 struct Scratch {
+  std::vector<Vec3> centroid, normal;      // B: the block's task points, gathered once
   std::vector<double> g, gamma, psi, ds;   // B × S
   std::vector<std::uint8_t> exit, state;   // B × S
   std::vector<std::uint16_t> cand;         // B × S candidate sensors, by decreasing C
@@ -188,6 +189,7 @@ struct Scratch {
     const std::size_t n = b * s;
     g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
     exit.resize(n), state.resize(n), cand.resize(n);
+    centroid.resize(b), normal.resize(b);
     ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
     bucket.resize(s + 1);
   }
@@ -203,8 +205,6 @@ struct BlockView {
   const std::uint32_t* order;  // the block's first entry of TaskPoints::order
   std::size_t nb;              // points in the block
   const std::vector<SensorRuntime>& rt;
-  Vec3 Centroid(std::size_t p) const { return tp.Centroid(order[p]); }
-  Vec3 Normal(std::size_t p) const { return tp.Normal(order[p]); }
 };
 
 // SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
@@ -227,7 +227,8 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       exit_j = static_cast<Constraint>(sc.exit[q]);
     }
   }
-  const Vec3 c = bv.Centroid(p), n = bv.Normal(p);
+  const Vec3& c = sc.centroid[p];
+  const Vec3& n = sc.normal[p];
   // (d_s, index) decides, so the order in which contenders are measured does not matter.
   const auto contend = [&](std::uint16_t i) {
     ++measures;
@@ -249,9 +250,8 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
       const std::size_t q1 = std::min(bv.nb, (sub + 1) * kSubBlock);
       for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
-        const Vec3 cq = bv.Centroid(q);
-        slo = slo.cwiseMin(cq);
-        shi = shi.cwiseMax(cq);
+        slo = slo.cwiseMin(sc.centroid[q]);
+        shi = shi.cwiseMax(sc.centroid[q]);
       }
       sc.sub_culled.clear();
       for (const auto& [lb, i] : sc.culled)
@@ -289,9 +289,11 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   //    which UncoveredReason settles exactly.
   Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
   for (std::size_t p = 0; p < nb; ++p) {
-    const Vec3 c = bv.Centroid(p);
-    lo = lo.cwiseMin(c);
-    hi = hi.cwiseMax(c);
+    const std::size_t t = bv.order[p];
+    sc.centroid[p] = Vec3(bv.tp.cx[t], bv.tp.cy[t], bv.tp.cz[t]);
+    sc.normal[p] = Vec3(bv.tp.nx[t], bv.tp.ny[t], bv.tp.nz[t]);
+    lo = lo.cwiseMin(sc.centroid[p]);
+    hi = hi.cwiseMax(sc.centroid[p]);
   }
   sc.active.clear();
   sc.culled.clear();
@@ -307,7 +309,8 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
 
   // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
   for (std::size_t p = 0; p < nb; ++p) {
-    const Vec3 c = bv.Centroid(p), n = bv.Normal(p);
+    const Vec3& c = sc.centroid[p];
+    const Vec3& n = sc.normal[p];
     std::uint16_t nc = 0;
     bool may_cover = false;
     for (const std::uint16_t i : sc.active) {
@@ -377,26 +380,6 @@ std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, c
   return out;
 }
 
-bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
-                           double segment_margin, double max_abs_coord, Segment& out) {
-  const Vec3 d = target - origin;
-  const double length = d.norm();
-  if (!(length > 0)) return false;
-  const Vec3 dir = d / length;
-  // SPEC §5 self-occlusion margin: relative term and a float32 term for grazing rays.
-  const double cos_theta = std::abs(dir.dot(normal));
-  const double margin = std::max(segment_margin * length,
-                                 32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, 0.05));
-  const double tfar = length - margin;
-  if (!(tfar > 0)) return false;
-  for (int k = 0; k < 3; ++k) {
-    out.org[k] = static_cast<float>(origin[k]);
-    out.dir[k] = static_cast<float>(dir[k]);
-  }
-  out.tfar = static_cast<float>(tfar);
-  return true;
-}
-
 std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
                                         const std::vector<PlacedSensor>& sensors,
                                         const PointResults& results, std::size_t t) {
@@ -428,11 +411,12 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
 
   Evaluation ev;
   PointResults& pr = ev.points;
-  pr.coverage.assign(n_points, 0.0);
-  pr.best.assign(n_points, -1);
-  pr.k.assign(n_points, 0);
-  pr.delta.assign(n_points, 0.0f);
-  pr.reason.assign(n_points, 0);
+  // Uninitialised: step 3 writes every element, on the thread that owns the block.
+  pr.coverage.resize(n_points);
+  pr.best.resize(n_points);
+  pr.k.resize(n_points);
+  pr.delta.resize(n_points);
+  pr.reason.resize(n_points);
 
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
   std::vector<BlockSums> sums(n_blocks);
@@ -514,9 +498,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         sc.segments.clear();
         sc.segment_pair.clear();
         for (std::uint32_t q : sc.request_sorted) {
-          const std::size_t p = q / S, i = q % S, t = order[p0 + p];
-          const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
-          const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+          const std::size_t p = q / S, i = q % S;
+          const Vec3& c = sc.centroid[p];
+          const Vec3& n = sc.normal[p];
           Segment seg;
           if (MakeVisibilitySegment(rt[i].frame.position, c, n, margin, world_.max_abs_coord, seg)) {
             sc.segments.push_back(seg);
@@ -589,12 +573,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       pr.reason[t] = static_cast<std::uint8_t>(reason);
       pr.best[t] = b;
       double cov = 0;
+      float delta = 0;
       if (b >= 0) {
         const std::size_t q = p * S + static_cast<std::size_t>(b);
         cov = sc.g[q];
-        pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
+        delta = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
       }
       pr.coverage[t] = cov;
+      pr.delta[t] = delta;
     }
   };
 
@@ -611,8 +597,23 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   }
 
   // The covering sensors of every point, as CSR in task point order.
-  pr.covered_begin.assign(n_points + 1, 0);
-  for (std::size_t t = 0; t < n_points; ++t) pr.covered_begin[t + 1] = pr.covered_begin[t] + pr.k[t];
+  // Offsets in two parallel passes over blocks of point indices: counts, then offsets from
+  // the prefix of the counts in block order.
+  pr.covered_begin.resize(n_points + 1);
+  std::vector<std::uint32_t> index_block_start(n_blocks + 1, 0);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    const std::size_t t0 = blk * kBlockSize, t1 = std::min(n_points, t0 + kBlockSize);
+    std::uint32_t count = 0;
+    for (std::size_t t = t0; t < t1; ++t) count += pr.k[t];
+    index_block_start[blk + 1] = count;
+  });
+  std::partial_sum(index_block_start.begin(), index_block_start.end(), index_block_start.begin());
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    const std::size_t t0 = blk * kBlockSize, t1 = std::min(n_points, t0 + kBlockSize);
+    std::uint32_t offset = index_block_start[blk];
+    for (std::size_t t = t0; t < t1; ++t) pr.covered_begin[t] = offset, offset += pr.k[t];
+  });
+  pr.covered_begin[n_points] = index_block_start[n_blocks];
   pr.covered_by.resize(pr.covered_begin[n_points]);
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
     BlockSums& bs = sums[blk];

@@ -10,6 +10,7 @@
 #include <optional>
 #include <vector>
 
+#include "engine/buffer.h"
 #include "engine/scene.h"
 #include "engine/task_points.h"
 #include "occlusion/occlusion.h"
@@ -38,19 +39,20 @@ struct PlacedSensor {
 // Converts the scene's sensors (file coordinates) to the local frame of `world`.
 std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, const World& world);
 
+// Every array is written whole by Evaluate (Buffer: no zero-fill before).
 struct PointResults {
-  std::vector<double> coverage;     // max_i C_i (eq. 28, 29)
-  std::vector<std::int32_t> best;   // Voronoi cell (eq. 30), −1 for none
-  std::vector<std::uint16_t> k;     // sensors covering the point
+  Buffer<double> coverage;     // max_i C_i (eq. 28, 29)
+  Buffer<std::int32_t> best;   // Voronoi cell (eq. 30), −1 for none
+  Buffer<std::uint16_t> k;     // sensors covering the point
   // Δ of the best sensor (eq. 27; an integer, exact in float; 0 for none), all the gradient
   // needs of the frozen measure. Γ and Ψ of the best are recomputed where they are written
   // out (BestMeasure), which keeps 12 bytes per task point out of a city-scale run.
-  std::vector<float> delta;
-  std::vector<std::uint8_t> reason;  // Reason
+  Buffer<float> delta;
+  Buffer<std::uint8_t> reason;  // Reason
   // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, as CSR:
   // point t's sensors are covered_by[covered_begin[t] .. covered_begin[t + 1]).
-  std::vector<std::uint32_t> covered_begin;
-  std::vector<std::uint16_t> covered_by;
+  Buffer<std::uint32_t> covered_begin;
+  Buffer<std::uint16_t> covered_by;
   bool CoveredBy(std::size_t t, int sensor) const {
     for (std::uint32_t j = covered_begin[t]; j < covered_begin[t + 1]; ++j)
       if (covered_by[j] == sensor) return true;
@@ -132,7 +134,24 @@ std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
 // SPEC §5: the visibility segment from `origin` to the task point at `target` (normal n),
 // stopped short by max(m L, 32 ε R / max(cos θ, 0.05)). Returns false when the segment is
 // empty after the margin (nothing can lie between).
-bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
-                           double segment_margin, double max_abs_coord, Segment& out);
+inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
+                                  double segment_margin, double max_abs_coord, Segment& out) {
+  const Vec3 d = target - origin;
+  const double length = d.norm();
+  if (!(length > 0)) return false;
+  const Vec3 dir = d / length;
+  // SPEC §5 self-occlusion margin: relative term and a float32 term for grazing rays.
+  const double cos_theta = std::abs(dir.dot(normal));
+  const double margin = std::max(segment_margin * length,
+                                 32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, 0.05));
+  const double tfar = length - margin;
+  if (!(tfar > 0)) return false;
+  for (int k = 0; k < 3; ++k) {
+    out.org[k] = static_cast<float>(origin[k]);
+    out.dir[k] = static_cast<float>(dir[k]);
+  }
+  out.tfar = static_cast<float>(tfar);
+  return true;
+}
 
 }  // namespace flashcov

@@ -311,7 +311,7 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     lg.entries.push_back(label);
     lg.entry_colours.push_back(colour);
   };
-  auto range = [&](const std::vector<double>& value, const std::vector<char>& has) {
+  auto range = [&](const auto& value, const std::vector<char>& has) {
     lg.continuous = true;
     lg.lo = kInf, lg.hi = -kInf;
     for (std::size_t t = 0; t < n; ++t)
