@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "engine/parallel.h"
@@ -42,6 +43,7 @@ struct SensorRuntime {
   // step 1 skips the exponential (∞ without a floor).
   double floor_distance;
   double floor_distance2;  // its square
+  bool psi_per_normal;     // Ψ depends on the normal only (PsiDependsOnNormalOnly)
 };
 
 // The largest half-space term of Γ over the box [lo, hi], made safely smaller than the exact
@@ -95,6 +97,7 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
     const double floor = scene.app.coverage_floor;
     r.floor_distance = floor > 0 ? (1.0 - std::log(floor)) / r.geometry->decay : kInf;
     r.floor_distance2 = r.floor_distance * r.floor_distance;
+    r.psi_per_normal = PsiDependsOnNormalOnly(*r.geometry);
     const SensingRegion& reg = r.geometry->region;
     for (int k = 0; k < kHalfSpaceCount; ++k) {
       // a·(Rᵀ(r − r_s) − O_c) / slack = (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
@@ -176,6 +179,9 @@ struct Scratch {
   std::vector<std::int32_t> best;
   std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
   std::vector<std::uint32_t> request;      // pair index p * S + i
+  std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
+  std::vector<Vec3> psi_normal;            // S: the normal psi_value was computed for
+  std::vector<double> psi_value;           // S
   std::vector<std::uint32_t> request_sorted;
   std::vector<std::uint32_t> bucket;
   std::vector<Segment> segments;
@@ -306,6 +312,8 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       sc.active.push_back(static_cast<std::uint16_t>(i));
   }
   std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
+  sc.psi_normal.assign(S, Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));  // NaN: equal to no normal
+  sc.psi_value.resize(S);
 
   // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
   for (std::size_t p = 0; p < nb; ++p) {
@@ -326,7 +334,15 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
         sc.exit[q] = kExitBounded;
         continue;
       }
-      PointMeasure m = MeasurePoint<double, false>(*rt[i].geometry, rt[i].frame, c, n);
+      // Ψ of boresight mode depends on the normal only: city points share a few normals.
+      double psi;
+      if (rt[i].psi_per_normal && sc.psi_normal[i] == n) {
+        psi = sc.psi_value[i];
+      } else {
+        psi = PointPsi<double>(*rt[i].geometry, rt[i].frame, c, n);
+        sc.psi_normal[i] = n, sc.psi_value[i] = psi;
+      }
+      PointMeasure m = MeasurePointWithPsi<double, false>(*rt[i].geometry, rt[i].frame, c, psi);
       if (m.distance <= rt[i].floor_distance)
         m.coverage = GeometricCoverage<double>(m.distance, rt[i].geometry->decay);
       sc.g[q] = m.coverage;
@@ -477,7 +493,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         reused += hits;
       }
       sc.request.clear();
+      sc.searching.clear();
       for (std::size_t p = 0; p < nb; ++p) {
+        if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
         for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
           const std::size_t q = p * S + sc.cand[p * S + r];
           if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
@@ -527,8 +545,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           for (std::uint32_t q : sc.request_sorted) cached[q] = sc.state[q] == kVisible ? 1 : 2;
 
         sc.request.clear();
-        for (std::size_t p = 0; p < nb; ++p) {
-          if (sc.best[p] >= 0) continue;
+        // Points still looking for their best visible candidate, in increasing p.
+        std::size_t still = 0;
+        for (const std::uint16_t p : sc.searching) {
           std::uint16_t& cur = sc.cursor[p];
           while (cur < sc.ncand[p]) {
             const std::size_t q = p * S + sc.cand[p * S + cur];
@@ -544,7 +563,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             if (sc.state[q] == kPending) break;
             ++cur;  // hidden: the next candidate
           }
+          if (sc.best[p] < 0 && cur < sc.ncand[p]) sc.searching[still++] = p;
         }
+        sc.searching.resize(still);
       }
     } else {
       for (std::size_t p = 0; p < nb; ++p) {

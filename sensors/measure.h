@@ -141,19 +141,39 @@ struct PointMeasureT {
 };
 using PointMeasure = PointMeasureT<double>;
 
+// Ψ of eq. 25 for one sensor and one task point.
+template <class T>
+T PointPsi(const SensorGeometry& g, const SensorFrameT<T>& f, const Vec3& r_t, const Vec3& n_t) {
+  return Psi<T>(CosViewAngle<T>(f, r_t, n_t, g.view_angle, g.two_sided), g.tan_half_acceptable);
+}
+
+// With `view_angle: boresight` Ψ depends on the normal alone, not on the point: callers may
+// reuse it across points with the same normal.
+inline bool PsiDependsOnNormalOnly(const SensorGeometry& g) {
+  return g.view_angle == ViewAngleMode::kBoresight;
+}
+
+// The per-point measure of SPEC §4 given Ψ = PointPsi(g, f, r_t, n_t).
+template <class T, bool kWithCoverage = true>
+PointMeasureT<T> MeasurePointWithPsi(const SensorGeometry& g, const SensorFrameT<T>& f,
+                                     const Vec3& r_t, const T& psi,
+                                     const double* fixed_delta = nullptr) {
+  PointMeasureT<T> m;
+  m.gamma = Gamma<T>(g.region, SensorFromWorld<T>(f, r_t), &m.exit);
+  m.psi = psi;
+  m.delta = fixed_delta ? *fixed_delta : Delta(Value(m.gamma), Value(m.psi));
+  m.distance = DistanceMeasure<T>(m.gamma, m.psi, m.delta);
+  m.coverage = kWithCoverage ? GeometricCoverage<T>(m.distance, g.decay) : T(0.0);
+  return m;
+}
+
 // The per-point measure of SPEC §4 for one sensor and one task point (centroid r_t, unit
 // normal n_t, world frame). With `fixed_delta` (the gradient, SPEC §6) Δ is not recomputed.
 // `kWithCoverage = false` leaves `coverage` at 0: for callers that only compare d_s.
 template <class T, bool kWithCoverage = true>
 PointMeasureT<T> MeasurePoint(const SensorGeometry& g, const SensorFrameT<T>& f, const Vec3& r_t,
                               const Vec3& n_t, const double* fixed_delta = nullptr) {
-  PointMeasureT<T> m;
-  m.gamma = Gamma<T>(g.region, SensorFromWorld<T>(f, r_t), &m.exit);
-  m.psi = Psi<T>(CosViewAngle<T>(f, r_t, n_t, g.view_angle, g.two_sided), g.tan_half_acceptable);
-  m.delta = fixed_delta ? *fixed_delta : Delta(Value(m.gamma), Value(m.psi));
-  m.distance = DistanceMeasure<T>(m.gamma, m.psi, m.delta);
-  m.coverage = kWithCoverage ? GeometricCoverage<T>(m.distance, g.decay) : T(0.0);
-  return m;
+  return MeasurePointWithPsi<T, kWithCoverage>(g, f, r_t, PointPsi<T>(g, f, r_t, n_t), fixed_delta);
 }
 
 // SPEC §5: geometrically covered (Γ ≤ 1 and Ψ ≤ 1); with V = 1 the point is covered.

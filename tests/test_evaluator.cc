@@ -242,7 +242,12 @@ namespace {
 // The evaluator's shortcuts (block culling of sensors, sub-block and per-point bounds in the
 // reason search, early termination of the ray search) against a brute force over every pair,
 // on a scene where most blocks cull most sensors (μ = 1: the floor 1e-12 is hit near Γ ≈ 5).
-TEST(Evaluate, ShortcutsAgreeWithBruteForceOverEveryPair) {
+// Every shortcut of Evaluate (block and point bounds, the floor distance, Ψ shared by points
+// with one normal, the reason search) against every pair measured and cast one by one, for
+// both view-angle modes (Ψ depends on the normal only with `boresight`).
+class EvaluateShortcuts : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   RawMesh m;
   test::AddGrid(m, -200, -200, 200, 200, 0, 100);
   for (double x : {-150.0, -40.0, 30.0, 120.0}) test::AddWallX(m, x, -180, 150, 0, 6);
@@ -253,7 +258,8 @@ TEST(Evaluate, ShortcutsAgreeWithBruteForceOverEveryPair) {
     sensors += "  - {model: box, position: [" + std::to_string(pos[i][0]) + ", " + std::to_string(pos[i][1]) +
                ", 6], rotation_deg: [" + std::to_string(150 + 5 * i) + ", " + std::to_string(-10 + 2 * i) + ", " +
                std::to_string(30 * i) + "]}\n";
-  auto f = Make(sensors, m, "", "  decay: 1.0");
+  auto f = Make(sensors, m, "", std::string("  decay: 1.0\n  view_angle: ") + GetParam());
+  ASSERT_EQ(f->scene.app.view_angle == ViewAngleMode::kRay, std::string(GetParam()) == "ray");
   const Evaluation ev = f->Run();
   const auto& tp = f->world.points;
   const auto placed = PlaceSensors(f->scene.sensors, f->world);
@@ -294,6 +300,8 @@ TEST(Evaluate, ShortcutsAgreeWithBruteForceOverEveryPair) {
     ASSERT_EQ(ev.points.reason[t], static_cast<int>(reason)) << t;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(ViewAngle, EvaluateShortcuts, ::testing::Values("boresight", "ray"));
 
 }  // namespace
 }  // namespace flashcov
