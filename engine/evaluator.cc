@@ -72,7 +72,13 @@ inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const V
 // lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
 // rounding of the squares.
 inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c) {
-  const double g = HalfSpaceBound(s, c, c);
+  // HalfSpaceBound(s, c, c) without the corner selection (the same operations).
+  double g = -kInf;
+  for (int k = 0; k < kHalfSpaceCount; ++k) {
+    const Vec3& w = s.term_w[k];
+    g = std::max(g, s.term_b[k] + w[0] * c[0] + w[1] * c[1] + w[2] * c[2]);
+  }
+  g -= 1e-9 * (1.0 + std::abs(g));
   if (!(g > 1.0)) return 0.0;
   const double delta = std::ceil(g) - 1.0;
   return g * g * (1.0 + delta * delta);
@@ -178,7 +184,7 @@ struct Scratch {
   std::vector<std::uint16_t> ncand, cursor;
   std::vector<std::int32_t> best;
   std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
-  std::vector<std::uint32_t> request;      // pair index p * S + i
+  std::vector<std::uint32_t> request;      // PackRequest(p, i): no division in the rounds
   std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
   std::vector<Vec3> psi_normal;            // S: the normal psi_value was computed for
   std::vector<double> psi_value;           // S
@@ -202,6 +208,14 @@ struct Scratch {
 };
 
 constexpr std::uint8_t kReasonUnknown = 0xFF;
+
+// A ray request of the rounds: sensor i in the high half, block point p in the low half.
+static_assert(kBlockSize <= 0x10000);
+inline std::uint32_t PackRequest(std::size_t p, std::size_t i) {
+  return static_cast<std::uint32_t>(i << 16 | p);
+}
+inline std::size_t RequestPoint(std::uint32_t r) { return r & 0xFFFFu; }
+inline std::size_t RequestSensor(std::uint32_t r) { return r >> 16; }
 // Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
 constexpr std::uint8_t kExitBounded = 0xFE;
 
@@ -497,10 +511,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       for (std::size_t p = 0; p < nb; ++p) {
         if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
         for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
-          const std::size_t q = p * S + sc.cand[p * S + r];
+          const std::size_t i = sc.cand[p * S + r], q = p * S + i;
           if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
-            sc.request.push_back(static_cast<std::uint32_t>(q));
+            sc.request.push_back(PackRequest(p, i));
           }
         }
       }
@@ -509,14 +523,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         first_round = false;
         // Group the round's rays by sensor (coherent origins), points in order within.
         std::fill(sc.bucket.begin(), sc.bucket.end(), 0u);
-        for (std::uint32_t q : sc.request) ++sc.bucket[q % S + 1];
+        for (std::uint32_t r : sc.request) ++sc.bucket[RequestSensor(r) + 1];
         for (std::size_t i = 0; i < S; ++i) sc.bucket[i + 1] += sc.bucket[i];
         sc.request_sorted.resize(sc.request.size());
-        for (std::uint32_t q : sc.request) sc.request_sorted[sc.bucket[q % S]++] = q;
+        for (std::uint32_t r : sc.request) sc.request_sorted[sc.bucket[RequestSensor(r)]++] = r;
         sc.segments.clear();
         sc.segment_pair.clear();
-        for (std::uint32_t q : sc.request_sorted) {
-          const std::size_t p = q / S, i = q % S;
+        for (std::uint32_t r : sc.request_sorted) {
+          const std::size_t p = RequestPoint(r), i = RequestSensor(r), q = p * S + i;
           const Vec3& c = sc.centroid[p];
           const Vec3& n = sc.normal[p];
           Segment seg;
@@ -542,7 +556,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         for (std::size_t s = 0; s < sc.segments.size(); ++s)
           if (sc.occluded[s]) sc.state[sc.segment_pair[s]] = kHidden;
         if (cached)
-          for (std::uint32_t q : sc.request_sorted) cached[q] = sc.state[q] == kVisible ? 1 : 2;
+          for (std::uint32_t r : sc.request_sorted) {
+            const std::size_t q = RequestPoint(r) * S + RequestSensor(r);
+            cached[q] = sc.state[q] == kVisible ? 1 : 2;
+          }
 
         sc.request.clear();
         // Points still looking for their best visible candidate, in increasing p.
@@ -550,14 +567,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         for (const std::uint16_t p : sc.searching) {
           std::uint16_t& cur = sc.cursor[p];
           while (cur < sc.ncand[p]) {
-            const std::size_t q = p * S + sc.cand[p * S + cur];
+            const std::size_t i = sc.cand[p * S + cur], q = p * S + i;
             if (sc.state[q] == kVisible) {
-              sc.best[p] = sc.cand[p * S + cur];
+              sc.best[p] = static_cast<std::int32_t>(i);
               break;
             }
             if (sc.state[q] == kUnknown) {
               sc.state[q] = kPending;
-              sc.request.push_back(static_cast<std::uint32_t>(q));
+              sc.request.push_back(PackRequest(p, i));
               break;
             }
             if (sc.state[q] == kPending) break;
