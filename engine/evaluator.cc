@@ -143,7 +143,7 @@ void ReduceInPointOrder(const World& world, std::size_t n_sensors, Evaluation& e
     bs.per_sensor.assign(3 * n_sensors, 0.0);
     const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
     for (std::size_t t = t0; t < t1; ++t) {
-      const double area = tp.area[t], phi = tp.phi[t], cov = pr.coverage[t];
+      const double area = tp.area[t], phi = tp.Phi(t), cov = pr.coverage[t];
       for (std::uint32_t c = pr.covered_begin[t]; c < pr.covered_begin[t + 1]; ++c)
         bs.per_sensor[3 * pr.covered_by[c]] += area;
       if (pr.best[t] >= 0) {
@@ -735,7 +735,7 @@ std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
       const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
       const auto m = MeasurePoint<T>(scene.geometry[sensors[i].model], frames[i], c, n, &delta);
       // With T = Dual6, ∂C/∂q = −μ C ∂d_s/∂q is carried by AutoDiff through exp (eq. 28, 40).
-      acc[i] += tp.area[t] * tp.phi[t] * m.coverage;
+      acc[i] += tp.area[t] * tp.Phi(t) * m.coverage;
     }
   });
   std::vector<T> sums(S, T(0.0));

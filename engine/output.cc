@@ -84,7 +84,7 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
       const int n = std::snprintf(buf, sizeof buf, ",%.15g", c[k]);
       out.append(buf, static_cast<std::size_t>(n));
     }
-    for (double v : {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.phi[t], ev.points.coverage[t]}) {
+    for (double v : {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.Phi(t), ev.points.coverage[t]}) {
       out += ',';
       AppendG(out, v);
     }

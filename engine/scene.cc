@@ -377,6 +377,7 @@ void ParseSceneSection(const Cursor& c, Scene& scene, const fs::path& base_dir, 
   if (c.Has("relevance")) {
     const Cursor r = c.Get("relevance");
     if (!r.IsSequence()) r.Fail("expected a list of {box, phi}");
+    if (r.size() >= 0xFFFF) r.Fail("at most 65534 boxes, got " + std::to_string(r.size()));
     for (std::size_t i = 0; i < r.size(); ++i) {
       const Cursor e = r.At(i);
       e.AllowOnly({"box", "phi"});

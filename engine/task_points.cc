@@ -192,7 +192,11 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     }
     n_points = static_cast<std::size_t>(total);
   }
-  for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area, &tp.phi}) v->resize(n_points);
+  for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area}) v->resize(n_points);
+  FLASHCOV_CHECK_LT(scene.relevance.size(), std::size_t{0xFFFF});  // the scene parser's limit
+  tp.phi_values.assign(1, 1.0);
+  for (const RelevanceBox& r : scene.relevance) tp.phi_values.push_back(r.phi);
+  if (!scene.relevance.empty()) tp.phi_index.resize(n_points);
   if (split) tp.triangle.resize(n_points), tp.corners.resize(9 * n_points);
   auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c, std::uint32_t tri) {
     const Vec3 cross = (b - a).cross(c - a);
@@ -204,11 +208,13 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     tp.area[i] = norm / 2.0;
     if (split) tp.triangle[i] = tri;
     // eq. 29 relevance: the φ of the last box containing the centroid (file coordinates).
-    double phi = 1.0;
-    const Vec3 file_centroid = centroid + w.origin;
-    for (const RelevanceBox& r : scene.relevance)
-      if (r.box.Contains(file_centroid)) phi = r.phi;
-    tp.phi[i] = phi;
+    if (!scene.relevance.empty()) {
+      std::uint16_t phi = 0;
+      const Vec3 file_centroid = centroid + w.origin;
+      for (std::size_t k = 0; k < scene.relevance.size(); ++k)
+        if (scene.relevance[k].box.Contains(file_centroid)) phi = static_cast<std::uint16_t>(k + 1);
+      tp.phi_index[i] = phi;
+    }
   };
   if (split) w.point_begin.resize(kept + 1);
   if (!split) {

@@ -17,7 +17,10 @@ struct TaskPoints {
   std::vector<double> cx, cy, cz;  // centroid
   std::vector<double> nx, ny, nz;  // unit normal from the winding (right-hand rule)
   std::vector<double> area;        // A_t (m²)
-  std::vector<double> phi;         // relevance φ_t, eq. 29
+  // Relevance φ_t (eq. 29) as an index into phi_values: 0 is the default 1, k + 1 the φ of
+  // scene.relevance[k]. Empty without relevance boxes (every φ_t = 1): 8 bytes per point less.
+  std::vector<std::uint16_t> phi_index;
+  std::vector<double> phi_values{1.0};
   // The kept (BVH) triangle each point lies on; empty without max_edge, where point t lies
   // on triangle t (use World::TriangleOfPoint).
   std::vector<std::uint32_t> triangle;
@@ -31,6 +34,7 @@ struct TaskPoints {
   std::size_t size() const { return area.size(); }
   Vec3 Centroid(std::size_t i) const { return {cx[i], cy[i], cz[i]}; }
   Vec3 Normal(std::size_t i) const { return {nx[i], ny[i], nz[i]}; }
+  double Phi(std::size_t i) const { return phi_index.empty() ? 1.0 : phi_values[phi_index[i]]; }
 };
 
 struct World {

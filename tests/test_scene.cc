@@ -302,7 +302,7 @@ TEST(World, RelevanceLastBoxWins) {
   for (std::size_t i = 0; i < w.points.size(); ++i) {
     const double x = w.points.cx[i] + w.origin.x();
     const double want = x <= 2 ? 0.25 : x <= 5 ? 0.5 : 1.0;
-    EXPECT_EQ(w.points.phi[i], want) << x;
+    EXPECT_EQ(w.points.Phi(i), want) << x;
   }
 }
 
