@@ -30,15 +30,24 @@ Reason ReasonFromConstraint(Constraint c) {
   }
 }
 
+// Supporting planes of the emitter cone used in the bounds (azimuths k · 360° / count): the
+// polygon they form lies within 1/cos(22.5°) of the cone's gauge.
+constexpr int kConeSupportPlanes = 8;
+constexpr int kBoundTerms = kHalfSpaceCount + kConeSupportPlanes;
+
 // A sensor with everything the hot loop needs precomputed.
 struct SensorRuntime {
   const SensorGeometry* geometry;
   SensorFrameT<double> frame;
   Vec3 emitter_origin;  // r_s + R b
   bool has_baseline;
-  // The half-space terms of Γ as affine functions of the world point: w_k · r + b_k.
-  std::array<Vec3, kHalfSpaceCount> term_w;
-  std::array<double, kHalfSpaceCount> term_b;
+  // Lower bounds of Γ as affine functions of the world point, w_k · r + b_k: the six
+  // half-space terms of Γ, then (with an emitter cone) the gauges of kConeSupportPlanes planes
+  // tangent to the cone along its apex, each containing the cone, so that each gauge is at
+  // most Γ's cone term (the gauge of a superset is smaller). Γ ≥ max_k of them.
+  std::array<Vec3, kBoundTerms> term_w;
+  std::array<double, kBoundTerms> term_b;
+  int term_count;
   // Beyond this d_s, exp(−μ d_s) lies below the coverage floor by a factor e or more, so
   // step 1 skips the exponential (∞ without a floor).
   double floor_distance;
@@ -46,11 +55,17 @@ struct SensorRuntime {
   bool psi_per_normal;     // Ψ depends on the normal only (PsiDependsOnNormalOnly)
 };
 
-// The largest half-space term of Γ over the box [lo, hi], made safely smaller than the exact
+// Which bound terms a bound uses: the half-space terms alone (cheaper), or with the cone's.
+enum class Terms { kHalfSpaces, kAll };
+inline int TermCount(const SensorRuntime& s, Terms terms) {
+  return terms == Terms::kAll ? s.term_count : kHalfSpaceCount;
+}
+
+// The largest bound term of Γ over the box [lo, hi], made safely smaller than the exact
 // one: each term is linear in the point, so its minimum lies at a box corner.
-inline double HalfSpaceBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi) {
+inline double HalfSpaceBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi, Terms terms) {
   double g = -kInf;
-  for (int k = 0; k < kHalfSpaceCount; ++k) {
+  for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
     double m = s.term_b[k];
     for (int d = 0; d < 3; ++d) m += w[d] * (w[d] >= 0 ? lo[d] : hi[d]);
@@ -61,8 +76,9 @@ inline double HalfSpaceBound(const SensorRuntime& s, const Vec3& lo, const Vec3&
 }
 
 // A lower bound of d_s over every point of the box [lo, hi] (see step 0 of GeometricBlock).
-inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi) {
-  const double g = HalfSpaceBound(s, lo, hi);
+inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi,
+                                 Terms terms) {
+  const double g = HalfSpaceBound(s, lo, hi, terms);
   if (!(g > 1.0)) return 0.0;  // possibly inside D_E: no bound
   const double delta = std::ceil(g) - 1.0;
   return g * std::sqrt(1.0 + delta * delta);
@@ -71,10 +87,10 @@ inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const V
 // The square of DistanceLowerBound(s, c, c), the bound at the single point c (0 when it may
 // lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
 // rounding of the squares.
-inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c) {
+inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c, Terms terms) {
   // HalfSpaceBound(s, c, c) without the corner selection (the same operations).
   double g = -kInf;
-  for (int k = 0; k < kHalfSpaceCount; ++k) {
+  for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
     g = std::max(g, s.term_b[k] + w[0] * c[0] + w[1] * c[1] + w[2] * c[2]);
   }
@@ -105,10 +121,27 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
     r.floor_distance2 = r.floor_distance * r.floor_distance;
     r.psi_per_normal = PsiDependsOnNormalOnly(*r.geometry);
     const SensingRegion& reg = r.geometry->region;
-    for (int k = 0; k < kHalfSpaceCount; ++k) {
-      // a·(Rᵀ(r − r_s) − O_c) / slack = (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
-      r.term_w[k] = r.frame.world_from_sensor * reg.normal[k] * reg.inv_slack[k];
-      r.term_b[k] = -r.term_w[k].dot(r.frame.position) - reg.normal[k].dot(reg.center) * reg.inv_slack[k];
+    // A gauge term a·(p − O_c) / slack of a sensor-frame point p = Rᵀ(r − r_s), in the world
+    // point r: (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
+    r.term_count = 0;
+    const auto add_term = [&](const Vec3& a, double inv_slack) {
+      Vec3& w = r.term_w[r.term_count];
+      w = r.frame.world_from_sensor * a * inv_slack;
+      r.term_b[r.term_count++] = -w.dot(r.frame.position) - a.dot(reg.center) * inv_slack;
+    };
+    for (int k = 0; k < kHalfSpaceCount; ++k) add_term(reg.normal[k], reg.inv_slack[k]);
+    if (reg.has_cone) {
+      // The cone (x/A)² + (y/E)² ≤ z² (emitter frame, apex at the emitter) lies within every
+      // half-space (x/A) cos φ + (y/E) sin φ − z ≤ 0 (Cauchy-Schwarz); its normal n in the
+      // sensor frame is R_l n, its slack at O_c is −n·o_l > 0 (O_c strictly inside the cone).
+      const double ia = std::sqrt(reg.cone_inv_tan2_az), ie = std::sqrt(reg.cone_inv_tan2_el);
+      for (int k = 0; k < kConeSupportPlanes; ++k) {
+        const double phi = 2.0 * kPi * k / kConeSupportPlanes;
+        const Vec3 n(std::cos(phi) * ia, std::sin(phi) * ie, -1.0);
+        const double slack = -n.dot(reg.center_emitter);
+        FLASHCOV_CHECK(slack > 0);
+        add_term(reg.emitter_from_sensor.transpose() * n, 1.0 / slack);
+      }
     }
     rt.push_back(r);
   }
@@ -275,13 +308,13 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       }
       sc.sub_culled.clear();
       for (const auto& [lb, i] : sc.culled)
-        sc.sub_culled.push_back({std::max(lb, DistanceLowerBound(bv.rt[i], slo, shi)), i});
+        sc.sub_culled.push_back({std::max(lb, DistanceLowerBound(bv.rt[i], slo, shi, Terms::kHalfSpaces)), i});
       std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
     }
     for (const auto& [lb, i] : sc.sub_culled) {
       if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
       // The same bound at the point itself (a box of one point) skips most measures.
-      if (j != S && SquaredPointBound(bv.rt[i], c) > ds_j * ds_j) continue;
+      if (j != S && SquaredPointBound(bv.rt[i], c, Terms::kAll) > ds_j * ds_j) continue;
       contend(i);
     }
   }
@@ -319,7 +352,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   sc.culled.clear();
   sc.sub_block = ~std::size_t{0};
   for (std::size_t i = 0; i < S; ++i) {
-    const double lb = DistanceLowerBound(rt[i], lo, hi);
+    const double lb = DistanceLowerBound(rt[i], lo, hi, Terms::kAll);
     if (CulledByBound(rt[i], lb, floor))
       sc.culled.push_back({lb, static_cast<std::uint16_t>(i)});
     else
@@ -340,7 +373,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       // The bound of step 0 at the point itself: most far pairs are settled by it without
       // their measure. Such a pair is no candidate and outside D_E; its squared bound stays
       // in ds for UncoveredReason, which measures it only if it could be the nearest.
-      const double lb2 = SquaredPointBound(rt[i], c);
+      const double lb2 = SquaredPointBound(rt[i], c, Terms::kHalfSpaces);
       if (lb2 > rt[i].floor_distance2) {
         sc.g[q] = 0;
         sc.gamma[q] = sc.psi[q] = kInf;

@@ -244,8 +244,17 @@ namespace {
 // on a scene where most blocks cull most sensors (μ = 1: the floor 1e-12 is hit near Γ ≈ 5).
 // Every shortcut of Evaluate (block and point bounds, the floor distance, Ψ shared by points
 // with one normal, the reason search) against every pair measured and cast one by one, for
-// both view-angle modes (Ψ depends on the normal only with `boresight`).
-class EvaluateShortcuts : public ::testing::TestWithParam<const char*> {};
+// both view-angle modes (Ψ depends on the normal only with `boresight`) and for no emitter
+// cone, a cone a little wider than the receiver's pyramid, and a narrower, shifted and tilted
+// one (the cone's supporting planes bound Γ).
+struct ShortcutCase {
+  const char* view_angle;
+  const char* emitter;
+};
+void PrintTo(const ShortcutCase& c, std::ostream* os) {
+  *os << c.view_angle << (c.emitter[0] ? ", emitter cone" : ", no cone");
+}
+class EvaluateShortcuts : public ::testing::TestWithParam<ShortcutCase> {};
 
 TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   RawMesh m;
@@ -258,8 +267,10 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
     sensors += "  - {model: box, position: [" + std::to_string(pos[i][0]) + ", " + std::to_string(pos[i][1]) +
                ", 6], rotation_deg: [" + std::to_string(150 + 5 * i) + ", " + std::to_string(-10 + 2 * i) + ", " +
                std::to_string(30 * i) + "]}\n";
-  auto f = Make(sensors, m, "", std::string("  decay: 1.0\n  view_angle: ") + GetParam());
-  ASSERT_EQ(f->scene.app.view_angle == ViewAngleMode::kRay, std::string(GetParam()) == "ray");
+  const ShortcutCase& sc = GetParam();
+  auto f = Make(sensors, m, sc.emitter, std::string("  decay: 1.0\n  view_angle: ") + sc.view_angle);
+  ASSERT_EQ(f->scene.app.view_angle == ViewAngleMode::kRay, std::string(sc.view_angle) == "ray");
+  ASSERT_EQ(f->scene.geometry[0].region.has_cone, std::string(sc.emitter).size() > 0);
   const Evaluation ev = f->Run();
   const auto& tp = f->world.points;
   const auto placed = PlaceSensors(f->scene.sensors, f->world);
@@ -301,7 +312,15 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(ViewAngle, EvaluateShortcuts, ::testing::Values("boresight", "ray"));
+constexpr const char* kWiderCone = "    emitter_divergence_deg: [64, 44]";
+constexpr const char* kShiftedCone =
+    "    emitter_divergence_deg: [50, 30]\n    emitter_baseline: [0.3, 0.1, 0]\n"
+    "    emitter_rotation_deg: [2, -3, 0]";
+INSTANTIATE_TEST_SUITE_P(Cases, EvaluateShortcuts,
+                         ::testing::Values(ShortcutCase{"boresight", ""}, ShortcutCase{"ray", ""},
+                                           ShortcutCase{"boresight", kWiderCone},
+                                           ShortcutCase{"ray", kWiderCone},
+                                           ShortcutCase{"boresight", kShiftedCone}));
 
 }  // namespace
 }  // namespace flashcov
