@@ -16,7 +16,7 @@ namespace flashcov {
 namespace {
 
 constexpr std::size_t kBlockSize = 1024;  // task points per block (fixed: determinism)
-constexpr std::size_t kSubBlock = 32;     // task points per sub-block of the reason search
+constexpr std::size_t kSubBlock = 128;    // task points per sub-block of the reason search
 
 // Per-pair ray state inside a block.
 enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
