@@ -32,6 +32,10 @@ Args::Args(const std::string& command, int argc, char** argv, std::set<std::stri
       if (with_value.count(a)) {
         if (!inline_value) {
           if (i + 1 >= argc) throw UsageError("flashcov " + command + ": " + a + " needs a value");
+          // `--per-point --quiet` must not write a file named --quiet; `--opt=--name` still can.
+          if (std::string(argv[i + 1]).rfind("--", 0) == 0)
+            throw UsageError("flashcov " + command + ": " + a + " needs a value, got the option '" +
+                             argv[i + 1] + "' (write " + a + "=VALUE for a value starting with --)");
           value = argv[++i];
         }
         values_[a] = value;

@@ -185,6 +185,10 @@ TEST(Cli, BadInputExitsTwoWithOneLine) {
                  "garbage.obj", out);
   ExpectBadInput("evaluate " + s.scene.string(), "--out");
   ExpectBadInput("evaluate " + s.scene.string() + " --out " + out.string() + " --bogus", "--bogus");
+  // An option where a value belongs is an error, not a file named after the option.
+  ExpectBadInput("evaluate " + s.scene.string() + " --out " + out.string() + " --per-point --quiet",
+                 "--per-point needs a value");
+  EXPECT_FALSE(fs::exists("--quiet"));
   ExpectBadInput("evaluate " + s.scene.string() + " --out /proc/flashcov_cannot_write", "/proc/flashcov_cannot_write");
   ExpectBadInput("validate " + (s.dir / "nope.yaml").string(), "nope.yaml");
 }
