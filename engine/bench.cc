@@ -86,8 +86,7 @@ struct CandidateCount {
 CandidateCount CountCandidates(const World& world, const Scene& scene,
                                const std::vector<PlacedSensor>& sensors) {
   const TaskPoints& tp = world.points;
-  std::vector<SensorFrameT<double>> frames;
-  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<double>(s.pose));
+  const std::vector<SensorFrameT<double>> frames = SensorFrames(sensors);
   const std::size_t n_blocks = BlockCount(tp.size(), kAnalysisBlock);
   std::vector<std::uint64_t> with(n_blocks, 0);
   ParallelForBlocks(n_blocks, [&](std::size_t b) {

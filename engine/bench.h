@@ -61,7 +61,7 @@ struct BenchResult {
   // Embree's packet and single-ray kernels may disagree on a ray grazing an edge.
   std::uint64_t replay_mismatch_shuffled = 0, replay_mismatch_single = 0;
   std::uint64_t culled_pairs = 0;      // pairs the evaluator settled by its block bound, unmeasured
-  std::uint64_t reason_measures = 0;   // culled pairs measured after all to settle a reason
+  std::uint64_t reason_measures = 0;   // Evaluation::reason_measures
   std::uint64_t naive_segments = 0;    // naive pairs with a non-empty segment (cast)
   std::uint64_t naive_occluded = 0;
   std::uint64_t peak_rss_total_bytes = 0;  // VmHWM at the end, baselines included

@@ -30,8 +30,9 @@ Reason ReasonFromConstraint(Constraint c) {
   }
 }
 
-// Supporting planes of the emitter cone used in the bounds (azimuths k · 360° / count): the
-// polygon they form lies within 1/cos(22.5°) of the cone's gauge.
+// Supporting planes of the emitter cone D_2 (SPEC §3, eq. 14) used in the bounds of Γ
+// (azimuths k · 360° / count): the pyramid they form lies within 1/cos(22.5°) of the cone's
+// gauge (SPEC §4, gauge form of eq. 19-24).
 constexpr int kConeSupportPlanes = 8;
 constexpr int kBoundTerms = kHalfSpaceCount + kConeSupportPlanes;
 
@@ -48,8 +49,8 @@ struct SensorRuntime {
   std::array<Vec3, kBoundTerms> term_w;
   std::array<double, kBoundTerms> term_b;
   int term_count;
-  // Beyond this d_s, exp(−μ d_s) lies below the coverage floor by a factor e or more, so
-  // step 1 skips the exponential (∞ without a floor).
+  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (SPEC §5) by a factor
+  // e or more, so step 1 skips the exponential (∞ without a floor).
   double floor_distance;
   double floor_distance2;  // its square
   bool psi_per_normal;     // Ψ depends on the normal only (PsiDependsOnNormalOnly)
@@ -61,9 +62,9 @@ inline int TermCount(const SensorRuntime& s, Terms terms) {
   return terms == Terms::kAll ? s.term_count : kHalfSpaceCount;
 }
 
-// The largest bound term of Γ over the box [lo, hi], made safely smaller than the exact
-// one: each term is linear in the point, so its minimum lies at a box corner.
-inline double HalfSpaceBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi, Terms terms) {
+// A lower bound of Γ (SPEC §4) over the box [lo, hi]: the largest of the bound terms, each at
+// its minimum over the box (a corner: the terms are affine), made safely smaller still.
+inline double GammaLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi, Terms terms) {
   double g = -kInf;
   for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
@@ -76,9 +77,11 @@ inline double HalfSpaceBound(const SensorRuntime& s, const Vec3& lo, const Vec3&
 }
 
 // A lower bound of d_s over every point of the box [lo, hi] (see step 0 of GeometricBlock).
+// d_s (eq. 26) grows with Γ and Ψ ≥ 0, and Δ ≥ ⌈Γ⌉ − 1 (eq. 27), so with G ≤ Γ:
+// d_s ≥ sqrt(G² + Δ² G²) ≥ G sqrt(1 + (⌈G⌉ − 1)²).
 inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi,
                                  Terms terms) {
-  const double g = HalfSpaceBound(s, lo, hi, terms);
+  const double g = GammaLowerBound(s, lo, hi, terms);
   if (!(g > 1.0)) return 0.0;  // possibly inside D_E: no bound
   const double delta = std::ceil(g) - 1.0;
   return g * std::sqrt(1.0 + delta * delta);
@@ -88,7 +91,7 @@ inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const V
 // lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
 // rounding of the squares.
 inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c, Terms terms) {
-  // HalfSpaceBound(s, c, c) without the corner selection (the same operations).
+  // GammaLowerBound(s, c, c) without the corner selection (the same operations).
   double g = -kInf;
   for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
@@ -152,7 +155,7 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
 struct BlockSums {
   std::vector<std::uint16_t> covered_by;  // the block's covering sensors, point by point
   std::uint64_t rays = 0;
-  std::uint64_t reason_measures = 0;  // culled pairs measured to settle a reason
+  std::uint64_t reason_measures = 0;  // measures made only to find an uncovered point's nearest
 };
 
 // Partial sums of H and the areas over a block of task points in index order.
@@ -262,7 +265,8 @@ struct BlockView {
 
 // SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
 // d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
-// step 1; culled ones are measured only while their bound could still beat the nearest.
+// step 1; those settled by their point bound there, and the culled ones, are measured only
+// while their bound could still beat the nearest.
 Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uint64_t& measures) {
   const std::size_t S = bv.rt.size();
   double ds_j = kInf, gamma_j = 0, psi_j = 0;
@@ -370,9 +374,10 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     bool may_cover = false;
     for (const std::uint16_t i : sc.active) {
       const std::size_t q = p * S + i;
-      // The bound of step 0 at the point itself: most far pairs are settled by it without
-      // their measure. Such a pair is no candidate and outside D_E; its squared bound stays
-      // in ds for UncoveredReason, which measures it only if it could be the nearest.
+      // The bound of step 0 at the point itself (half-space terms: cheaper, and rarely beaten
+      // by the cone's here): most far pairs are settled by it without their measure. Such a
+      // pair is no candidate and outside D_E; its squared bound stays in ds for
+      // UncoveredReason, which measures it only if it could be the nearest.
       const double lb2 = SquaredPointBound(rt[i], c, Terms::kHalfSpaces);
       if (lb2 > rt[i].floor_distance2) {
         sc.g[q] = 0;
@@ -443,14 +448,22 @@ std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, c
   return out;
 }
 
+std::vector<SensorFrameT<double>> SensorFrames(const std::vector<PlacedSensor>& sensors) {
+  std::vector<SensorFrameT<double>> frames;
+  frames.reserve(sensors.size());
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<double>(s.pose));
+  return frames;
+}
+
 std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
                                         const std::vector<PlacedSensor>& sensors,
+                                        const std::vector<SensorFrameT<double>>& frames,
                                         const PointResults& results, std::size_t t) {
   const std::int32_t b = results.best[t];
   if (b < 0) return std::nullopt;
-  const PlacedSensor& s = sensors[static_cast<std::size_t>(b)];
-  return MeasurePoint<double>(scene.geometry[s.model], MakeSensorFrame<double>(s.pose),
-                              world.points.Centroid(t), world.points.Normal(t));
+  const auto i = static_cast<std::size_t>(b);
+  return MeasurePoint<double>(scene.geometry[sensors[i].model], frames[i], world.points.Centroid(t),
+                              world.points.Normal(t));
 }
 
 Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays)
@@ -790,9 +803,8 @@ std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
 }
 
 double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors, const PointResults& frozen) const {
-  std::vector<SensorFrameT<double>> frames;
-  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<double>(s.pose));
-  const std::vector<double> sums = FrozenCellSums<double>(scene_, world_.points, sensors, frames, frozen);
+  const std::vector<double> sums =
+      FrozenCellSums<double>(scene_, world_.points, sensors, SensorFrames(sensors), frozen);
   return std::accumulate(sums.begin(), sums.end(), 0.0);
 }
 

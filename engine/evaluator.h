@@ -44,9 +44,11 @@ struct PointResults {
   Buffer<double> coverage;     // max_i C_i (eq. 28, 29)
   Buffer<std::int32_t> best;   // Voronoi cell (eq. 30), −1 for none
   Buffer<std::uint16_t> k;     // sensors covering the point
-  // Δ of the best sensor (eq. 27; an integer, exact in float; 0 for none), all the gradient
-  // needs of the frozen measure. Γ and Ψ of the best are recomputed where they are written
-  // out (BestMeasure), which keeps 12 bytes per task point out of a city-scale run.
+  // Δ of the best sensor (eq. 27; 0 for none), all the gradient needs of the frozen measure:
+  // an integer, exact in float below 2^24, which any pair with C > 0 meets unless
+  // μ < 3e-12 /m (C > 0 needs μ d_s < 746, and d_s ≥ Δ²). Γ and Ψ of the best are recomputed
+  // where they are written out (BestMeasure), which keeps 12 bytes per task point out of a
+  // city-scale run.
   Buffer<float> delta;
   Buffer<std::uint8_t> reason;  // Reason
   // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, as CSR:
@@ -76,7 +78,9 @@ struct Evaluation {
   std::uint64_t rays_cast = 0;
   std::uint64_t pairs = 0;  // (task point, sensor) pairs: task points × sensors
   std::uint64_t culled_pairs = 0;  // pairs settled by the block bound, never measured
-  std::uint64_t reason_measures = 0;  // culled pairs measured after all, to settle a reason
+  // Exact measures made only to find an uncovered point's nearest sensor (SPEC §5 reason):
+  // pairs culled by the block bound, or skipped by the point bound, that could be the nearest.
+  std::uint64_t reason_measures = 0;
 };
 
 // Visibility of (task point, sensor) pairs kept between evaluations (the optimizer): a
@@ -126,9 +130,14 @@ class Evaluator {
   const RayScene* rays_;
 };
 
-// Γ, Ψ (and the rest) of task point t's best sensor, recomputed; nullopt for none.
+// The frame of every sensor (SPEC §1), in sensor order.
+std::vector<SensorFrameT<double>> SensorFrames(const std::vector<PlacedSensor>& sensors);
+
+// Γ, Ψ (and the rest) of task point t's best sensor, recomputed; nullopt for none. `frames`
+// are SensorFrames(sensors), computed once by the caller.
 std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
                                         const std::vector<PlacedSensor>& sensors,
+                                        const std::vector<SensorFrameT<double>>& frames,
                                         const PointResults& results, std::size_t t);
 
 // SPEC §5: the visibility segment from `origin` to the task point at `target` (normal n),

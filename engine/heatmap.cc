@@ -506,8 +506,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   FLASHCOV_CHECK_LT(q.only_sensor, static_cast<int>(q.sensors.size()));
   FLASHCOV_CHECK_EQ(q.evaluation.points.coverage.size(), q.world.points.size());
   const std::vector<PlacedSensor> placed = PlaceSensors(q.sensors, q.world);
-  std::vector<SensorFrameT<double>> frames;
-  for (const PlacedSensor& s : placed) frames.push_back(MakeSensorFrame<double>(s.pose));
+  const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
   const FieldColours fc = MakeFieldColours(q, placed);
   const draw::Style st{L.ui};
   const int W = L.map_width, H = L.map_height;

@@ -69,6 +69,7 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
                  const Evaluation& ev, const OutputSet::Sink& sink) {
   constexpr std::size_t kChunk = 1 << 20;
   const TaskPoints& tp = world.points;
+  const std::vector<SensorFrameT<double>> frames = SensorFrames(sensors);
   std::string out = "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n";
   out.reserve(kChunk + 4096);
   for (std::size_t t = 0; t < tp.size(); ++t) {
@@ -93,7 +94,7 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
     out += ',';
     out += std::to_string(ev.points.k[t]);
     out += ',';
-    const std::optional<PointMeasure> m = BestMeasure(scene, world, sensors, ev.points, t);
+    const std::optional<PointMeasure> m = BestMeasure(scene, world, sensors, frames, ev.points, t);
     if (m) AppendG(out, m->gamma);
     out += ',';
     if (m) {

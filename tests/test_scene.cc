@@ -176,6 +176,20 @@ TEST(SceneErrors, EachNamesFileAndKey) {
               "sensors[0]", "either");
 }
 
+// The 16-bit indices of the evaluator (sensors) and of the task points' φ (relevance boxes).
+TEST(SceneErrors, TooManySensorsOrRelevanceBoxes) {
+  auto list = [](std::size_t n) {
+    std::string l = "[";
+    for (std::size_t i = 0; i < n; ++i) l += i ? ",0" : "0";
+    return l + "]";
+  };
+  ExpectError(Replace(kBase, "  mesh: ground.obj\n", "  mesh: ground.obj\n  relevance: " + list(65535) + "\n"),
+              "scene.relevance", "at most 65534 boxes, got 65535");
+  std::string many = kBase;
+  many = many.substr(0, many.find("sensors:")) + "sensors: " + list(65535) + "\n";
+  ExpectError(many, "sensors", "more than 65534 sensors");
+}
+
 TEST(SceneErrors, ZeroSensorsAllowedForOptimizeInit) {
   SceneLoadOptions o;
   o.allow_no_sensors = true;
