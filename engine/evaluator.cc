@@ -211,47 +211,51 @@ void ReduceInPointOrder(const World& world, std::size_t n_sensors, Evaluation& e
   }
 }
 
-// Scratch of one thread for one block.
+// Scratch of one thread for one block. A pair (point p, sensor active[a]) of the block lives
+// at q = p × A + a, A = active.size(): only the sensors that survive the block's culling
+// (typically a few of many) take room, so a point's pairs share cache lines.
 struct Scratch {
   std::vector<Vec3> centroid, normal;      // B: the block's task points, gathered once
-  std::vector<double> g, gamma, psi, ds;   // B × S
-  std::vector<std::uint8_t> exit, state;   // B × S
-  std::vector<std::uint16_t> cand;         // B × S candidate sensors, by decreasing C
+  std::vector<double> g, gamma, psi, ds;   // B × A
+  std::vector<std::uint8_t> exit, state;   // B × A
+  std::vector<std::uint16_t> cand;         // B × A candidate slots a, by decreasing C
   std::vector<std::uint16_t> ncand, cursor;
-  std::vector<std::int32_t> best;
+  std::vector<std::int32_t> best;          // B: slot of the best visible candidate, −1 none
   std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
-  std::vector<std::uint32_t> request;      // PackRequest(p, i): no division in the rounds
+  std::vector<std::uint32_t> request;      // PackRequest(p, a): no division in the rounds
   std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
-  std::vector<Vec3> psi_normal;            // S: the normal psi_value was computed for
-  std::vector<double> psi_value;           // S
+  std::vector<Vec3> psi_normal;            // A: the normal psi_value was computed for
+  std::vector<double> psi_value;           // A
   std::vector<std::uint32_t> request_sorted;
   std::vector<std::uint32_t> bucket;
   std::vector<Segment> segments;
   std::vector<std::uint32_t> segment_pair;
   std::vector<std::uint8_t> occluded;
-  std::vector<std::uint16_t> active;                       // sensors measured in this block
+  std::vector<std::uint16_t> active;                       // sensors measured, increasing
   std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
   std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
   std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
-  void Resize(std::size_t b, std::size_t s) {
-    const std::size_t n = b * s;
-    g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
-    exit.resize(n), state.resize(n), cand.resize(n);
+  void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
     ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
-    bucket.resize(s + 1);
+  }
+  void ResizePairs(std::size_t b, std::size_t a) {
+    const std::size_t n = b * a;
+    g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
+    exit.resize(n), state.resize(n), cand.resize(n);
+    bucket.resize(a + 1);
   }
 };
 
 constexpr std::uint8_t kReasonUnknown = 0xFF;
 
-// A ray request of the rounds: sensor i in the high half, block point p in the low half.
+// A ray request of the rounds: active slot a in the high half, block point p in the low half.
 static_assert(kBlockSize <= 0x10000);
-inline std::uint32_t PackRequest(std::size_t p, std::size_t i) {
-  return static_cast<std::uint32_t>(i << 16 | p);
+inline std::uint32_t PackRequest(std::size_t p, std::size_t a) {
+  return static_cast<std::uint32_t>(a << 16 | p);
 }
 inline std::size_t RequestPoint(std::uint32_t r) { return r & 0xFFFFu; }
-inline std::size_t RequestSensor(std::uint32_t r) { return r >> 16; }
+inline std::size_t RequestSlot(std::uint32_t r) { return r >> 16; }
 // Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
 constexpr std::uint8_t kExitBounded = 0xFE;
 
@@ -268,13 +272,13 @@ struct BlockView {
 // step 1; those settled by their point bound there, and the culled ones, are measured only
 // while their bound could still beat the nearest.
 Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uint64_t& measures) {
-  const std::size_t S = bv.rt.size();
+  const std::size_t S = bv.rt.size(), A = sc.active.size();
   double ds_j = kInf, gamma_j = 0, psi_j = 0;
   std::size_t j = S;
   Constraint exit_j = Constraint::kNone;
   bool bounded = false;
-  for (const std::uint16_t i : sc.active) {
-    const std::size_t q = p * S + i;
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::size_t q = p * A + a, i = sc.active[a];
     if (sc.exit[q] == kExitBounded) {
       bounded = true;
       continue;
@@ -294,9 +298,9 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
   };
   if (bounded)
-    for (const std::uint16_t i : sc.active) {
-      const std::size_t q = p * S + i;
-      if (sc.exit[q] == kExitBounded && !(j != S && sc.ds[q] > ds_j * ds_j)) contend(i);
+    for (std::size_t a = 0; a < A; ++a) {
+      const std::size_t q = p * A + a;
+      if (sc.exit[q] == kExitBounded && !(j != S && sc.ds[q] > ds_j * ds_j)) contend(sc.active[a]);
     }
   if (!sc.culled.empty()) {
     // Bounds over the point's sub-block of kSubBlock points: much tighter than the block's,
@@ -336,7 +340,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
                              std::uint64_t& reason_measures) {
   const std::size_t nb = bv.nb, S = bv.rt.size();
   const std::vector<SensorRuntime>& rt = bv.rt;
-  sc.Resize(nb, S);
+  sc.ResizePoints(nb);
 
   // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
   //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
@@ -363,8 +367,10 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       sc.active.push_back(static_cast<std::uint16_t>(i));
   }
   std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
-  sc.psi_normal.assign(S, Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));  // NaN: equal to no normal
-  sc.psi_value.resize(S);
+  const std::size_t A = sc.active.size();
+  sc.ResizePairs(nb, A);
+  sc.psi_normal.assign(A, Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));  // NaN: equal to no normal
+  sc.psi_value.resize(A);
 
   // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
   for (std::size_t p = 0; p < nb; ++p) {
@@ -372,8 +378,9 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     const Vec3& n = sc.normal[p];
     std::uint16_t nc = 0;
     bool may_cover = false;
-    for (const std::uint16_t i : sc.active) {
-      const std::size_t q = p * S + i;
+    std::uint16_t* cb = sc.cand.data() + p * A;
+    for (std::size_t a = 0; a < A; ++a) {
+      const std::size_t q = p * A + a, i = sc.active[a];
       // The bound of step 0 at the point itself (half-space terms: cheaper, and rarely beaten
       // by the cone's here): most far pairs are settled by it without their measure. Such a
       // pair is no candidate and outside D_E; its squared bound stays in ds for
@@ -388,11 +395,11 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       }
       // Ψ of boresight mode depends on the normal only: city points share a few normals.
       double psi;
-      if (rt[i].psi_per_normal && sc.psi_normal[i] == n) {
-        psi = sc.psi_value[i];
+      if (rt[i].psi_per_normal && sc.psi_normal[a] == n) {
+        psi = sc.psi_value[a];
       } else {
         psi = PointPsi<double>(*rt[i].geometry, rt[i].frame, c, n);
-        sc.psi_normal[i] = n, sc.psi_value[i] = psi;
+        sc.psi_normal[a] = n, sc.psi_value[a] = psi;
       }
       PointMeasure m = MeasurePointWithPsi<double, false>(*rt[i].geometry, rt[i].frame, c, psi);
       if (m.distance <= rt[i].floor_distance)
@@ -406,13 +413,11 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       // geometrically covered pair, which always gets its ray.
       const bool covered = GeometricallyCovered(m.gamma, m.psi);
       may_cover |= covered;
-      if ((m.coverage > 0 && m.coverage >= floor) || covered) sc.cand[p * S + nc++] = i;
+      if ((m.coverage > 0 && m.coverage >= floor) || covered) cb[nc++] = static_cast<std::uint16_t>(a);
     }
-    // Only the active sensors' entries are ever read for this block.
-    for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kUnknown;
-    // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index).
-    std::uint16_t* cb = &sc.cand[p * S];
-    const double* gp = &sc.g[p * S];
+    // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index; slots
+    // are in increasing sensor index).
+    const double* gp = sc.g.data() + p * A;
     std::sort(cb, cb + nc, [gp](std::uint16_t a, std::uint16_t b) {
       return gp[a] > gp[b] || (gp[a] == gp[b] && a < b);
     });
@@ -424,6 +429,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     sc.reason[p] = may_cover ? kReasonUnknown
                              : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
   }
+  std::fill(sc.state.begin(), sc.state.end(), kUnknown);
   return static_cast<std::uint64_t>(sc.culled.size()) * nb;
 }
 
@@ -533,21 +539,23 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     bs.reason_measures = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
     culled_pairs += GeometricBlock(bv, floor, sc, bs.reason_measures);
+    const std::size_t A = sc.active.size();
 
     // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
     //    candidate of every point whose best so far was hidden.
     if (occlusion) {
       std::uint8_t* cached = cache ? &cache->state[p0 * S] : nullptr;
       if (cache) {
-        std::uint64_t hits = 0;
-        for (std::size_t i = 0; i < S; ++i) {
-          if (!cache_valid[i]) {
+        for (std::size_t i = 0; i < S; ++i)
+          if (!cache_valid[i])
             for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
-            continue;
-          }
+        std::uint64_t hits = 0;
+        for (std::size_t a = 0; a < A; ++a) {
+          const std::size_t i = sc.active[a];
+          if (!cache_valid[i]) continue;
           for (std::size_t p = 0; p < nb; ++p) {
             const std::uint8_t c = cached[p * S + i];
-            if (c) sc.state[p * S + i] = c == 1 ? kVisible : kHidden, ++hits;
+            if (c) sc.state[p * A + a] = c == 1 ? kVisible : kHidden, ++hits;
           }
         }
         reused += hits;
@@ -557,10 +565,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       for (std::size_t p = 0; p < nb; ++p) {
         if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
         for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
-          const std::size_t i = sc.cand[p * S + r], q = p * S + i;
+          const std::size_t a = sc.cand[p * A + r], q = p * A + a;
           if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
-            sc.request.push_back(PackRequest(p, i));
+            sc.request.push_back(PackRequest(p, a));
           }
         }
       }
@@ -569,14 +577,15 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         first_round = false;
         // Group the round's rays by sensor (coherent origins), points in order within.
         std::fill(sc.bucket.begin(), sc.bucket.end(), 0u);
-        for (std::uint32_t r : sc.request) ++sc.bucket[RequestSensor(r) + 1];
-        for (std::size_t i = 0; i < S; ++i) sc.bucket[i + 1] += sc.bucket[i];
+        for (std::uint32_t r : sc.request) ++sc.bucket[RequestSlot(r) + 1];
+        for (std::size_t a = 0; a < A; ++a) sc.bucket[a + 1] += sc.bucket[a];
         sc.request_sorted.resize(sc.request.size());
-        for (std::uint32_t r : sc.request) sc.request_sorted[sc.bucket[RequestSensor(r)]++] = r;
+        for (std::uint32_t r : sc.request) sc.request_sorted[sc.bucket[RequestSlot(r)]++] = r;
         sc.segments.clear();
         sc.segment_pair.clear();
         for (std::uint32_t r : sc.request_sorted) {
-          const std::size_t p = RequestPoint(r), i = RequestSensor(r), q = p * S + i;
+          const std::size_t p = RequestPoint(r), a = RequestSlot(r), q = p * A + a;
+          const std::size_t i = sc.active[a];
           const Vec3& c = sc.centroid[p];
           const Vec3& n = sc.normal[p];
           Segment seg;
@@ -603,8 +612,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           if (sc.occluded[s]) sc.state[sc.segment_pair[s]] = kHidden;
         if (cached)
           for (std::uint32_t r : sc.request_sorted) {
-            const std::size_t q = RequestPoint(r) * S + RequestSensor(r);
-            cached[q] = sc.state[q] == kVisible ? 1 : 2;
+            const std::size_t p = RequestPoint(r), a = RequestSlot(r);
+            cached[p * S + sc.active[a]] = sc.state[p * A + a] == kVisible ? 1 : 2;
           }
 
         sc.request.clear();
@@ -613,14 +622,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         for (const std::uint16_t p : sc.searching) {
           std::uint16_t& cur = sc.cursor[p];
           while (cur < sc.ncand[p]) {
-            const std::size_t i = sc.cand[p * S + cur], q = p * S + i;
+            const std::size_t a = sc.cand[p * A + cur], q = p * A + a;
             if (sc.state[q] == kVisible) {
-              sc.best[p] = static_cast<std::int32_t>(i);
+              sc.best[p] = static_cast<std::int32_t>(a);
               break;
             }
             if (sc.state[q] == kUnknown) {
               sc.state[q] = kPending;
-              sc.request.push_back(PackRequest(p, i));
+              sc.request.push_back(PackRequest(p, a));
               break;
             }
             if (sc.state[q] == kPending) break;
@@ -631,24 +640,24 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         sc.searching.resize(still);
       }
     } else {
-      for (std::size_t p = 0; p < nb; ++p) {
-        for (const std::uint16_t i : sc.active) sc.state[p * S + i] = kVisible;
-        if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * S];
-      }
+      std::fill(sc.state.begin(), sc.state.end(), kVisible);
+      for (std::size_t p = 0; p < nb; ++p)
+        if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * A];
     }
 
     // 3. Per point results (the sums follow in task point order, after all blocks).
     for (std::size_t p = 0; p < nb; ++p) {
       const std::size_t t = order[p0 + p];
       int k = 0;
-      for (const std::uint16_t i : sc.active) {
-        const std::size_t q = p * S + i;
+      for (std::size_t a = 0; a < A; ++a) {
+        const std::size_t q = p * A + a;
         if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
           ++k;
-          bs.covered_by.push_back(static_cast<std::uint16_t>(i));
+          bs.covered_by.push_back(sc.active[a]);
         }
       }
-      const std::int32_t b = sc.best[p];
+      const std::int32_t slot = sc.best[p];
+      const std::int32_t b = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;
       Reason reason = Reason::kCovered;
       if (k == 0)
         reason = sc.reason[p] != kReasonUnknown ? static_cast<Reason>(sc.reason[p])
@@ -659,7 +668,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       double cov = 0;
       float delta = 0;
       if (b >= 0) {
-        const std::size_t q = p * S + static_cast<std::size_t>(b);
+        const std::size_t q = p * A + static_cast<std::size_t>(slot);
         cov = sc.g[q];
         delta = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
       }
@@ -669,13 +678,22 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   };
 
   if (options.progress) {
-    // Progress in slices, so the callback runs on this thread between parallel slices.
-    const std::size_t slice = std::max<std::size_t>(1, n_blocks / 50);
-    for (std::size_t b0 = 0; b0 < n_blocks; b0 += slice) {
-      const std::size_t b1 = std::min(n_blocks, b0 + slice);
-      ParallelForBlocks(b1 - b0, [&](std::size_t b) { run_block(b0 + b); });
-      options.progress(static_cast<double>(b1) / static_cast<double>(n_blocks));
-    }
+    // One parallel loop (no barrier between slices of it): the thread that completes a
+    // fiftieth of the blocks reports, one report at a time, in increasing fraction.
+    const std::size_t step = std::max<std::size_t>(1, n_blocks / 50);
+    std::atomic<std::size_t> done{0};
+    std::mutex progress_mutex;
+    std::size_t reported = 0;
+    ParallelForBlocks(n_blocks, [&](std::size_t b) {
+      run_block(b);
+      const std::size_t d = ++done;
+      if (d % step != 0 || d == n_blocks) return;
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      if (d <= reported) return;
+      reported = d;
+      options.progress(static_cast<double>(d) / static_cast<double>(n_blocks));
+    });
+    options.progress(1.0);
   } else {
     ParallelForBlocks(n_blocks, run_block);
   }
@@ -724,7 +742,6 @@ double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors
   // the remaining pairs, candidates, and the reason of every point no sensor can cover.
   const TaskPoints& tp = world_.points;
   const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
-  const std::size_t S = sensors.size();
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
   tbb::enumerable_thread_specific<Scratch> scratch_tls;
   std::vector<double> partial(n_blocks, 0.0);
@@ -733,9 +750,10 @@ double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors
     const std::size_t p0 = blk * kBlockSize, nb = std::min(kBlockSize, tp.size() - p0);
     std::uint64_t measures = 0;
     GeometricBlock(BlockView{tp, &tp.order[p0], nb, rt}, scene_.app.coverage_floor, sc, measures);
+    const std::size_t A = sc.active.size();
     double acc = 0;
     for (std::size_t p = 0; p < nb; ++p) {
-      for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) acc += sc.g[p * S + sc.cand[p * S + r]];
+      for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) acc += sc.g[p * A + sc.cand[p * A + r]];
       acc += sc.reason[p];
     }
     partial[blk] = acc;

@@ -98,7 +98,8 @@ struct VisibilityCache {
 struct EvaluateOptions {
   bool occlusion = true;  // false: V = 1 (--no-occlusion)
   VisibilityCache* cache = nullptr;  // optional, see VisibilityCache
-  // Called with the fraction done (0 … 1) from the calling thread's loop; may be empty.
+  // Called with the fraction done (0 … 1), increasing, one call at a time, from whichever
+  // thread completes the work (a worker of the parallel loop, or the caller); may be empty.
   std::function<void(double)> progress;
   // When set, every segment cast is appended here in cast order (the benchmark's replay).
   std::vector<Segment>* record_segments = nullptr;

@@ -1,6 +1,8 @@
 // engine/evaluator: closed-form coverage scenes (SPEC §5-6).
 #include <gtest/gtest.h>
 
+#include <atomic>
+
 #include "engine/evaluator.h"
 #include "engine/scene.h"
 #include "engine/task_points.h"
@@ -231,6 +233,41 @@ TEST(Evaluate, CoverageFloorSkipsRaysButNotCoveredPairs) {
   EXPECT_LE(high.rays_cast, exact.rays_cast);
   EXPECT_EQ(high.covered_area, exact.covered_area);  // covered pairs always get their ray
   EXPECT_NEAR(floor_default.H, exact.H, 1e-12 * 100);
+}
+
+// Progress comes from the workers of one parallel loop: strictly increasing fractions, one
+// call at a time, ending at 1; the results are those of a run without it.
+TEST(Evaluate, ProgressIncreasesToOneWithoutChangingResults) {
+  RawMesh m = Ground();
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+                "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+                m);
+  ASSERT_GT(f->world.points.size(), 50u * 1024u);  // more blocks than reports
+  const Evaluation plain = f->Run();
+  Evaluator ev(f->scene, f->world, f->rays.get());
+  EvaluateOptions o;
+  std::vector<double> fractions;
+  std::atomic<int> inside{0};
+  bool overlapped = false;
+  o.progress = [&](double x) {
+    overlapped |= inside.fetch_add(1) != 0;
+    fractions.push_back(x);
+    inside.fetch_sub(1);
+  };
+  const Evaluation with = ev.Evaluate(PlaceSensors(f->scene.sensors, f->world), o);
+  EXPECT_FALSE(overlapped);
+  ASSERT_GE(fractions.size(), 2u);
+  for (std::size_t k = 1; k < fractions.size(); ++k) EXPECT_LT(fractions[k - 1], fractions[k]);
+  EXPECT_GT(fractions.front(), 0.0);
+  EXPECT_EQ(fractions.back(), 1.0);
+  EXPECT_EQ(with.H, plain.H);
+  EXPECT_EQ(with.rays_cast, plain.rays_cast);
+  for (std::size_t t = 0; t < f->world.points.size(); ++t) {
+    ASSERT_EQ(with.points.coverage[t], plain.points.coverage[t]) << t;
+    ASSERT_EQ(with.points.best[t], plain.points.best[t]) << t;
+    ASSERT_EQ(with.points.reason[t], plain.points.reason[t]) << t;
+  }
 }
 
 }  // namespace
