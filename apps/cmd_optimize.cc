@@ -167,10 +167,12 @@ int Optimize(int argc, char** argv) {
     final_ev = r.final_evaluation;
     have_final = true;
     if (!args.quiet())
-      std::printf("optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays\n",
+      std::printf("optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
+                  "(%llu more pairs found hidden by their last blocker)\n",
                   r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
                   100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
-                  r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast));
+                  r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
+                  static_cast<unsigned long long>(r.confirmed));
   }
   if (!have_final) final_ev = evaluator.Evaluate(PlaceSensors(final_sensors, s->world), {});
   if (!before_ev) before_ev = evaluator.Evaluate(PlaceSensors(before_sensors, s->world), {});

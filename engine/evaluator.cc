@@ -229,8 +229,10 @@ struct Scratch {
   std::vector<std::uint32_t> request_sorted;
   std::vector<std::uint32_t> bucket;
   std::vector<Segment> segments;
-  std::vector<std::uint32_t> segment_pair;
+  std::vector<std::uint32_t> segment_pair;     // the request (PackRequest) a segment is of
+  std::vector<std::uint32_t> segment_origin;   // 0: receiver, kBlockerFromEmitter: emitter
   std::vector<std::uint8_t> occluded;
+  std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
   std::vector<std::uint16_t> active;                       // sensors measured, increasing
   std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
   std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
@@ -493,6 +495,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
 
   Evaluation ev;
   PointResults& pr = ev.points;
+  if (options.recycle) pr = std::move(*options.recycle);
   // Uninitialised: step 3 writes every element, on the thread that owns the block.
   pr.coverage.resize(n_points);
   pr.best.resize(n_points);
@@ -511,6 +514,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     const bool fresh = cache->state.size() != n_points * n_sensors;
     if (fresh) {
       cache->state.assign(n_points * n_sensors, 0);
+      const bool blockers = cache->use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
+                            rays_->triangle_count() < kBlockerFromEmitter;
+      cache->blocker.assign(blockers ? n_points * n_sensors : 0, kNoHit);
       cache->receiver.assign(n_sensors, Vec3::Constant(kInf));
       cache->emitter.assign(n_sensors, Vec3::Constant(kInf));
     }
@@ -524,7 +530,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
     }
     cache->reused = 0;
+    cache->confirmed = 0;
   }
+  const bool blockers = cache && cache->use_blockers && !cache->blocker.empty();
+  // SPEC §5's float32 term (32 ε R) twice over: Embree's watertight test errs by a few ulps of
+  // the coordinates, so a crossing this far inside a blocker is one Embree finds as well.
+  const double blocker_margin = 64.0 * kFloatEpsilon * std::max(world_.max_abs_coord, 1.0);
+  std::atomic<std::uint64_t> confirmed{0};
   std::atomic<std::uint64_t> reused{0};
   std::atomic<std::uint64_t> culled_pairs{0};
   std::mutex record_mutex;
@@ -545,6 +557,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     //    candidate of every point whose best so far was hidden.
     if (occlusion) {
       std::uint8_t* cached = cache ? &cache->state[p0 * S] : nullptr;
+      // A moved sensor's pairs lose their state but keep their blockers, to be re-checked.
+      std::uint32_t* cached_blocker = blockers ? &cache->blocker[p0 * S] : nullptr;
+      std::uint64_t block_confirmed = 0;
       if (cache) {
         for (std::size_t i = 0; i < S; ++i)
           if (!cache_valid[i])
@@ -583,37 +598,64 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         for (std::uint32_t r : sc.request) sc.request_sorted[sc.bucket[RequestSlot(r)]++] = r;
         sc.segments.clear();
         sc.segment_pair.clear();
+        sc.segment_origin.clear();
         for (std::uint32_t r : sc.request_sorted) {
           const std::size_t p = RequestPoint(r), a = RequestSlot(r), q = p * A + a;
           const std::size_t i = sc.active[a];
           const Vec3& c = sc.centroid[p];
           const Vec3& n = sc.normal[p];
-          Segment seg;
-          if (MakeVisibilitySegment(rt[i].frame.position, c, n, margin, world_.max_abs_coord, seg)) {
-            sc.segments.push_back(seg);
-            sc.segment_pair.push_back(q);
+          Segment seg[2];
+          const bool has[2] = {
+              MakeVisibilitySegment(rt[i].frame.position, c, n, margin, world_.max_abs_coord, seg[0]),
+              emitter_rays && rt[i].has_baseline &&
+                  MakeVisibilitySegment(rt[i].emitter_origin, c, n, margin, world_.max_abs_coord, seg[1])};
+          // A triangle that hid this pair before (from an earlier pose) and still crosses the
+          // segment well inside hides it now: no ray needed.
+          const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
+          if (hint != kNoHit) {
+            const int k = hint & kBlockerFromEmitter ? 1 : 0;
+            if (has[k] && rays_->SegmentCrossesWellInside(seg[k], hint & ~kBlockerFromEmitter, blocker_margin)) {
+              sc.state[q] = kHidden;
+              ++block_confirmed;
+              continue;
+            }
           }
-          if (emitter_rays && rt[i].has_baseline &&
-              MakeVisibilitySegment(rt[i].emitter_origin, c, n, margin, world_.max_abs_coord, seg)) {
-            sc.segments.push_back(seg);
-            sc.segment_pair.push_back(q);
+          for (int k = 0; k < 2; ++k) {
+            if (!has[k]) continue;
+            sc.segments.push_back(seg[k]);
+            sc.segment_pair.push_back(r);
+            sc.segment_origin.push_back(k ? kBlockerFromEmitter : 0u);
           }
           sc.state[q] = kVisible;  // until a segment says otherwise
         }
         sc.occluded.resize(sc.segments.size());
-        rays_->Occluded(sc.segments.data(), sc.segments.size(), sc.occluded.data());
+        if (cached_blocker) {
+          sc.blocker.resize(sc.segments.size());
+          rays_->OccludedWithBlockers(sc.segments.data(), sc.segments.size(), sc.occluded.data(),
+                                      sc.blocker.data());
+        } else {
+          rays_->Occluded(sc.segments.data(), sc.segments.size(), sc.occluded.data());
+        }
         bs.rays += sc.segments.size();
         if (options.record_segments) {
           std::lock_guard<std::mutex> lock(record_mutex);
           options.record_segments->insert(options.record_segments->end(), sc.segments.begin(),
                                           sc.segments.end());
         }
-        for (std::size_t s = 0; s < sc.segments.size(); ++s)
-          if (sc.occluded[s]) sc.state[sc.segment_pair[s]] = kHidden;
+        for (std::size_t s = 0; s < sc.segments.size(); ++s) {
+          if (!sc.occluded[s]) continue;
+          const std::uint32_t r = sc.segment_pair[s];
+          sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
+          if (cached_blocker)
+            cached_blocker[RequestPoint(r) * S + sc.active[RequestSlot(r)]] =
+                sc.blocker[s] | sc.segment_origin[s];
+        }
         if (cached)
           for (std::uint32_t r : sc.request_sorted) {
             const std::size_t p = RequestPoint(r), a = RequestSlot(r);
-            cached[p * S + sc.active[a]] = sc.state[p * A + a] == kVisible ? 1 : 2;
+            const bool visible = sc.state[p * A + a] == kVisible;
+            cached[p * S + sc.active[a]] = visible ? 1 : 2;
+            if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
           }
 
         sc.request.clear();
@@ -639,6 +681,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         }
         sc.searching.resize(still);
       }
+      confirmed += block_confirmed;
     } else {
       std::fill(sc.state.begin(), sc.state.end(), kVisible);
       for (std::size_t p = 0; p < nb; ++p)
@@ -729,7 +772,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   });
   for (const BlockSums& bs : sums) ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
   ReduceInPointOrder(world_, n_sensors, ev);
-  if (cache) cache->reused = reused;
+  if (cache) cache->reused = reused, cache->confirmed = confirmed;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;

@@ -93,7 +93,18 @@ struct VisibilityCache {
   // `visibility_refresh_steps` > 1); the next exact evaluation clears it.
   bool reuse_stale = false;
   std::uint64_t reused = 0;  // pairs answered from the cache in the last evaluation
+  // Blockers: for each hidden pair, a triangle that met one of its segments (with
+  // kBlockerFromEmitter set when it was the emitter's), else kNoHit. When a sensor moves, its
+  // pairs lose their state but keep their blocker; a pair whose blocker still crosses its new
+  // segment well inside (RayScene::SegmentCrossesWellInside) is hidden without a ray. That is
+  // exact, not an approximation: the optimizer's small steps leave most blockers in place.
+  // Kept when the cache is created with use_blockers and at most kMaxBlockerPairs pairs.
+  std::vector<std::uint32_t> blocker;
+  bool use_blockers = true;
+  std::uint64_t confirmed = 0;  // pairs hidden by their blocker in the last evaluation
 };
+inline constexpr std::uint32_t kBlockerFromEmitter = 0x80000000u;
+inline constexpr std::size_t kMaxBlockerPairs = std::size_t{1} << 26;  // 256 MiB of blockers
 
 struct EvaluateOptions {
   bool occlusion = true;  // false: V = 1 (--no-occlusion)
@@ -101,6 +112,10 @@ struct EvaluateOptions {
   // Called with the fraction done (0 … 1), increasing, one call at a time, from whichever
   // thread completes the work (a worker of the parallel loop, or the caller); may be empty.
   std::function<void(double)> progress;
+  // When set, Evaluate takes these per-point arrays over (leaving them empty) and writes its
+  // results into their memory: a loop of evaluations (the optimizer) then touches no fresh
+  // pages. The results are the same.
+  PointResults* recycle = nullptr;
   // When set, every segment cast is appended here in cast order (the benchmark's replay).
   std::vector<Segment>* record_segments = nullptr;
 };

@@ -81,6 +81,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   const ControlLaw law = ControlLawFrom(scene.optimize);
   const int steps = static_cast<int>(std::floor(options.duration / law.dt + 1e-9));
   VisibilityCache cache;
+  cache.use_blockers = options.blockers;
   GradientRunResult result;
 
   auto record = [&](double t, const Evaluation& ev, bool exact) {
@@ -119,8 +120,10 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     const bool exact = last || options.visibility_refresh_steps <= 1 ||
                        step % options.visibility_refresh_steps == 0;
     cache.reuse_stale = !exact;
+    eo.recycle = &ev.points;  // the last step's per-point arrays are no longer needed
     ev = evaluator.Evaluate(moved, eo);
     result.rays_cast += ev.rays_cast;
+    result.confirmed += cache.confirmed;
     const double t = step * law.dt;
     record(t, ev, exact);
     if (options.progress) options.progress(t, options.duration, ev.H);
@@ -134,7 +137,10 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
       if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
         if (!exact) {  // the last row is always exact
           cache.reuse_stale = false;
+          eo.recycle = &ev.points;
           ev = evaluator.Evaluate(moved, eo);
+          result.rays_cast += ev.rays_cast;
+          result.confirmed += cache.confirmed;
           result.trajectory.back().H = ev.H;
           result.trajectory.back().H_normalized = ev.H_normalized;
           result.trajectory.back().covered_fraction = ev.covered_fraction;

@@ -45,6 +45,9 @@ struct GradientRunOptions {
   int visibility_refresh_steps = 1;
   std::optional<double> stop_window;
   double stop_rel_tol = 1e-4;
+  // Re-check the triangle that hid a pair at the last pose before casting its ray again
+  // (VisibilityCache::blocker; exact, the same trajectory either way).
+  bool blockers = true;
   // Progress: (t, duration, H), from the calling thread.
   std::function<void(double, double, double)> progress;
 };
@@ -57,6 +60,7 @@ struct GradientRunResult {
   Evaluation final_evaluation;  // exact, of the final poses
   bool stopped_early = false;
   std::uint64_t rays_cast = 0;  // over the whole run
+  std::uint64_t confirmed = 0;  // pairs found hidden by their last blocker, without a ray
 };
 
 // Runs the control law from `sensors` (file frame).

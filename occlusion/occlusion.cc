@@ -2,6 +2,8 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
+#include <cmath>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -19,6 +21,8 @@ constexpr std::size_t kStreamChunk = 256;  // rays per rtcOccluded1M call (stack
 struct RayScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  const float* vertices = nullptr;            // shared with Embree
+  const std::uint32_t* triangles = nullptr;
   mutable std::mutex error_mutex;
   std::string errors;  // recorded by the callback, never thrown across C
 
@@ -40,8 +44,13 @@ RayScene::RayScene(const float* vertices, std::size_t vertex_count, const std::u
   if (!impl_->device) throw std::runtime_error("cannot create the Embree device");
   rtcSetDeviceErrorFunction(impl_->device, &Impl::OnError, impl_.get());
 
+  impl_->vertices = vertices;
+  impl_->triangles = triangles;
   impl_->scene = rtcNewScene(impl_->device);
-  rtcSetSceneFlags(impl_->scene, options.robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE);
+  // The context filter serves OccludedWithBlockers only; a query without one is unchanged.
+  rtcSetSceneFlags(impl_->scene, static_cast<RTCSceneFlags>(
+                                     (options.robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE) |
+                                     RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION));
   const RTCBuildQuality quality = options.quality == BuildQuality::kLow    ? RTC_BUILD_QUALITY_LOW
                                   : options.quality == BuildQuality::kHigh ? RTC_BUILD_QUALITY_HIGH
                                                                            : RTC_BUILD_QUALITY_MEDIUM;
@@ -108,6 +117,90 @@ void RayScene::Occluded(const Segment* segments, std::size_t count, std::uint8_t
     // Embree sets tfar to -inf for an occluded ray.
     for (std::size_t i = 0; i < n; ++i) occluded[start + i] = rays[i].tfar < 0.0f ? 1 : 0;
   }
+}
+
+namespace {
+
+// The context of OccludedWithBlockers: Embree passes the context it was given to the filter,
+// so the filter finds the output array behind it (ray ids index it).
+struct BlockerContext {
+  RTCIntersectContext base;
+  std::uint32_t* blocker;
+};
+
+// Accepts every hit (the answers stay those of Occluded) and records its triangle.
+void RecordBlocker(const RTCFilterFunctionNArguments* args) {
+  auto* context = reinterpret_cast<BlockerContext*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    context->blocker[RTCRayN_id(args->ray, args->N, i)] = RTCHitN_primID(args->hit, args->N, i);
+  }
+}
+
+}  // namespace
+
+void RayScene::OccludedWithBlockers(const Segment* segments, std::size_t count,
+                                    std::uint8_t* occluded, std::uint32_t* blocker) const {
+  BlockerContext context;
+  rtcInitIntersectContext(&context.base);
+  context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  context.base.filter = &RecordBlocker;
+  RTCRay rays[kStreamChunk];
+  for (std::size_t start = 0; start < count; start += kStreamChunk) {
+    const std::size_t n = std::min(kStreamChunk, count - start);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Segment& s = segments[start + i];
+      FillRay(rays[i], s.org, s.dir, s.tfar);
+      rays[i].id = static_cast<unsigned>(i);
+      blocker[start + i] = kNoHit;
+    }
+    context.blocker = blocker + start;
+    rtcOccluded1M(impl_->scene, &context.base, rays, static_cast<unsigned>(n), sizeof(RTCRay));
+    for (std::size_t i = 0; i < n; ++i) {
+      occluded[start + i] = rays[i].tfar < 0.0f ? 1 : 0;
+      if (!occluded[start + i]) blocker[start + i] = kNoHit;
+    }
+  }
+}
+
+bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const {
+  if (prim >= triangle_count_) return false;
+  const std::uint32_t* tri = impl_->triangles + 3 * static_cast<std::size_t>(prim);
+  double v[3][3];
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j) v[k][j] = impl_->vertices[3 * static_cast<std::size_t>(tri[k]) + j];
+  const double o[3] = {s.org[0], s.org[1], s.org[2]};
+  const double d[3] = {s.dir[0], s.dir[1], s.dir[2]};
+  const double e1[3] = {v[1][0] - v[0][0], v[1][1] - v[0][1], v[1][2] - v[0][2]};
+  const double e2[3] = {v[2][0] - v[0][0], v[2][1] - v[0][1], v[2][2] - v[0][2]};
+  const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                       e1[0] * e2[1] - e1[1] * e2[0]};
+  const double nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+  const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+  const double denom = n[0] * d[0] + n[1] * d[1] + n[2] * d[2];
+  // cos² of the incidence angle ≥ 0.05², in squares (no square root); the margin grows as
+  // 1 / cos: m² = margin² / cos².
+  const double cos2 = denom * denom / (nn * dd);
+  if (!(cos2 >= 0.05 * 0.05)) return false;
+  const double m2 = margin * margin / cos2;
+  // The crossing point x = o + u d (u in units of |d|, which is 1 up to float rounding).
+  const double u = (n[0] * (v[0][0] - o[0]) + n[1] * (v[0][1] - o[1]) + n[2] * (v[0][2] - o[2])) / denom;
+  const double t = u * std::sqrt(dd);  // metres along the segment
+  const double m = std::sqrt(m2);
+  if (!(t >= m && t <= static_cast<double>(s.tfar) - m)) return false;
+  const double x[3] = {o[0] + u * d[0], o[1] + u * d[1], o[2] + u * d[2]};
+  // Distance of x from each edge line in the plane, (e × (x − p))·n / (|e| |n|) ≥ m, in squares.
+  for (int k = 0; k < 3; ++k) {
+    const double* p = v[k];
+    const double* q = v[(k + 1) % 3];
+    const double e[3] = {q[0] - p[0], q[1] - p[1], q[2] - p[2]};
+    const double w[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
+    const double c[3] = {e[1] * w[2] - e[2] * w[1], e[2] * w[0] - e[0] * w[2], e[0] * w[1] - e[1] * w[0]};
+    const double inside = c[0] * n[0] + c[1] * n[1] + c[2] * n[2];
+    const double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+    if (!(inside > 0 && inside * inside >= m2 * ee * nn)) return false;
+  }
+  return true;
 }
 
 void RayScene::OccludedSingle(const Segment* segments, std::size_t count,

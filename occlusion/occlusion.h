@@ -55,6 +55,17 @@ class RayScene {
   // occluded[i] = 1 when a triangle meets segment i, else 0. Uses rtcOccluded1M over the
   // batch (callers order it for coherence).
   void Occluded(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
+  // The same answers as Occluded, and for each occluded segment a triangle that meets it
+  // (the first one Embree's traversal found; kNoHit for the others): a witness that
+  // SegmentCrossesWellInside can re-check after the segment moved a little.
+  void OccludedWithBlockers(const Segment* segments, std::size_t count, std::uint8_t* occluded,
+                            std::uint32_t* blocker) const;
+  // Whether segment `s` crosses triangle `prim` at least `margin` (metres, along the segment
+  // and in the triangle's plane) inside the triangle's edges and the segment's ends, at an
+  // angle of incidence whose cosine is at least 0.05 (the margin grows as 1/cos). Computed in
+  // double from the float vertices and segment Embree sees: where it holds, Embree's
+  // watertight test finds the hit too, so the segment is occluded without a traversal.
+  bool SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const;
   // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).
   void OccludedSingle(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
   // First hit of each ray.

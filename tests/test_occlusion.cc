@@ -79,6 +79,78 @@ TEST(RayScene, StreamAndSingleAgreeOnRandomRays) {
   EXPECT_LT(hidden, 4900);
 }
 
+// Blockers: the answers of Occluded, each occluded segment with a triangle that meets it.
+TEST(RayScene, BlockersAreTrianglesTheSegmentsCross) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-10, 10);
+  std::vector<float> v;
+  std::vector<std::uint32_t> t;
+  for (int i = 0; i < 300; ++i) {
+    const float cx = u(rng), cy = u(rng), cz = u(rng);
+    for (int k = 0; k < 3; ++k) v.insert(v.end(), {cx + u(rng) / 3, cy + u(rng) / 3, cz + u(rng) / 3});
+    t.insert(t.end(), {3u * i, 3u * i + 1, 3u * i + 2});
+  }
+  v.push_back(0);
+  RayScene rs(v.data(), 900, t.data(), 300);
+  std::vector<Segment> segs;
+  for (int i = 0; i < 3000; ++i) segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
+  std::vector<std::uint8_t> plain(segs.size()), occ(segs.size());
+  std::vector<std::uint32_t> blocker(segs.size(), 12345);
+  rs.Occluded(segs.data(), segs.size(), plain.data());
+  rs.OccludedWithBlockers(segs.data(), segs.size(), occ.data(), blocker.data());
+  EXPECT_EQ(occ, plain);
+  int hidden = 0, confirmed = 0;
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    if (!occ[i]) {
+      EXPECT_EQ(blocker[i], kNoHit) << i;
+      continue;
+    }
+    ++hidden;
+    ASSERT_LT(blocker[i], 300u) << i;
+    // The blocker meets this segment (one triangle alone: a scene of it occludes the segment).
+    RayScene one(v.data(), 900, &t[3 * blocker[i]], 1);
+    std::uint8_t alone = 0;
+    one.Occluded(&segs[i], 1, &alone);
+    EXPECT_EQ(alone, 1) << i;
+    confirmed += rs.SegmentCrossesWellInside(segs[i], blocker[i], 1e-4);
+  }
+  EXPECT_GT(hidden, 100);
+  EXPECT_GT(confirmed, hidden / 2);  // most crossings are not near an edge
+}
+
+// The wall x = 5 (triangles (5,−5,−5) (5,5,−5) (5,5,5) and (5,−5,−5) (5,5,5) (5,−5,5)).
+TEST(RayScene, SegmentCrossesWellInsideNeedsTheMargins) {
+  Wall w;
+  RayScene rs(w.v.data(), 4, w.t.data(), 2);
+  // Through triangle 0 (y > z) at (5, 2, −2): well inside.
+  EXPECT_TRUE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {10, 2, -2}), 0, 0.01));
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {10, 2, -2}), 1, 0.01));  // the other one
+  // From behind (the test is two-sided, like Embree's occlusion).
+  EXPECT_TRUE(rs.SegmentCrossesWellInside(Seg({10, 2, -2}, {0, 2, -2}), 0, 0.01));
+  // 5 mm from the diagonal y = z: inside by 5 mm / √2 = 3.5 mm, less than a 1 cm margin.
+  EXPECT_TRUE(rs.SegmentCrossesWellInside(Seg({0, 0.005, 0}, {10, 0.005, 0}), 0, 0.001));
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({0, 0.005, 0}, {10, 0.005, 0}), 0, 0.01));
+  // Near the outer edge y = 5.
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({0, 4.995, 0}, {10, 4.995, 0}), 0, 0.01));
+  // Ends before the wall, or within the margin of it.
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {4.9, 2, -2}), 0, 0.01));
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {5.005, 2, -2}), 0, 0.01));
+  EXPECT_TRUE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {5.02, 2, -2}), 0, 0.01));
+  // Starts behind the wall, going away from it.
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({6, 2, -2}, {10, 2, -2}), 0, 0.01));
+  // Grazing: cos θ = 0.01 < 0.05, even through the middle at (5, 2, −2).
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({4, 2 - 0.99995 * 100, -2}, {6, 2 + 0.99995 * 100, -2}), 0, 1e-6));
+  // The margin grows as 1 / cos: at 60° incidence a 2 cm margin needs 4 cm of room.
+  const double c60 = 0.5, s60 = std::sqrt(0.75);
+  const Segment tilted = Seg({5 - 3 * c60, 2 - 3 * s60, -2}, {5 + 3 * c60, 2 + 3 * s60, -2});
+  EXPECT_TRUE(rs.SegmentCrossesWellInside(tilted, 0, 0.02));
+  // (5, 2, −2) lies 4 / √2 = 2.83 m inside the diagonal and 3 m inside y = 5: margins of
+  // 1.3 m (2.6 m after 1 / cos) pass, 1.5 m (3 m) do not.
+  EXPECT_TRUE(rs.SegmentCrossesWellInside(tilted, 0, 1.3));
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(tilted, 0, 1.5));
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(tilted, 7, 0.01));  // no such triangle
+}
+
 TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
   // A point on the wall seen from the front: the segment ends before the wall (SPEC §5 margin).
   Wall w;

@@ -255,6 +255,84 @@ TEST(Optimizer, VisibilityCacheGivesIdenticalResults) {
   (void)a;
 }
 
+// Blockers (VisibilityCache::blocker): sensors creep in small steps, as under the control law,
+// among walls and overhangs; every step with the cache must equal a fresh evaluation, pair by
+// pair, while most hidden pairs are settled by re-checking their last blocker (no ray). With
+// the emitter's rays too (a bistatic model), whose blockers are tagged as the emitter's.
+void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
+  RawMesh m;
+  test::AddGrid(m, -4, -4, 4, 4, 0, 40);
+  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
+  test::AddWallX(m, -1.5, -1, 4, 0, 1.0);
+  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
+  test::AddPlate(m, -3.0, -3.0, -1.0, -0.5, 1.2);
+  const std::string model = "    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.25, -0.1, 0]\n";
+  const std::string app = emitter_rays ? "  occlusion: {enabled: true, emitter: true}\n" : "";
+  auto f = Make(SceneText(model, app,
+                          "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                          "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"
+                          "  - {model: bi, position: [0.1, 1.8, 3.5], rotation_deg: [160, 10, 90]}\n"),
+                m);
+  const Evaluator ev = f->Eval();
+  auto placed = PlaceSensors(f->scene.sensors, f->world);
+  VisibilityCache cache;
+  EvaluateOptions eo;
+  eo.cache = &cache;
+  std::uint64_t confirmed = 0, rays = 0, fresh_rays = 0;
+  for (int step = 0; step < 6; ++step) {
+    const Evaluation a = ev.Evaluate(placed, eo);
+    const Evaluation b = ev.Evaluate(placed, {});
+    ASSERT_EQ(a.H, b.H) << step;
+    ASSERT_EQ(a.covered_area, b.covered_area) << step;
+    EXPECT_EQ(a.points.best, b.points.best) << step;
+    EXPECT_EQ(a.points.k, b.points.k) << step;
+    EXPECT_EQ(a.points.reason, b.points.reason) << step;
+    EXPECT_EQ(a.points.covered_by, b.points.covered_by) << step;
+    if (step > 0) confirmed += cache.confirmed, rays += a.rays_cast, fresh_rays += b.rays_cast;
+    for (std::size_t i = 0; i < placed.size(); ++i) {  // a few millimetres and milliradians
+      placed[i].pose.position += Vec3(0.004, -0.003 * double(i), 0.002);
+      placed[i].pose.euler += Vec3(0.001, -0.002, 0.003 * double(i));
+    }
+  }
+  // Rays cast with the cache and pairs settled by blockers account for the fresh rays
+  // (with emitter rays a fresh hidden pair may take two).
+  EXPECT_GT(confirmed, fresh_rays / (emitter_rays ? 8 : 4));
+  EXPECT_LE(rays + confirmed, fresh_rays);
+  EXPECT_GE(cache.blocker.size(), f->world.points.size() * placed.size());
+}
+
+TEST(Optimizer, BlockersGiveFreshResultsWithFewerRays) { CheckBlockersMatchFreshEvaluations(false); }
+TEST(Optimizer, BlockersOfEmitterRaysGiveFreshResults) { CheckBlockersMatchFreshEvaluations(true); }
+
+// The control law's trajectory is the same with and without blockers, and a step casts fewer
+// rays with them.
+TEST(Optimizer, TrajectoryIsTheSameWithoutBlockers) {
+  RawMesh m;
+  test::AddGrid(m, -4, -4, 4, 4, 0, 30);
+  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
+  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
+  auto f = Make(SceneText("", "", "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
+                m);
+  const Evaluator ev = f->Eval();
+  GradientRunOptions with;
+  with.duration = 1.0;
+  GradientRunOptions without = with;
+  without.blockers = false;
+  const GradientRunResult a = RunGradientOptimizer(ev, f->scene.sensors, with);
+  const GradientRunResult b = RunGradientOptimizer(ev, f->scene.sensors, without);
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  for (std::size_t s = 0; s < a.trajectory.size(); ++s) {
+    EXPECT_EQ(a.trajectory[s].H, b.trajectory[s].H) << s;
+    EXPECT_EQ(a.trajectory[s].covered_fraction, b.trajectory[s].covered_fraction) << s;
+    for (std::size_t i = 0; i < a.trajectory[s].poses.size(); ++i)
+      EXPECT_EQ(a.trajectory[s].poses[i].position, b.trajectory[s].poses[i].position) << s;
+  }
+  EXPECT_GT(a.confirmed, 0u);
+  EXPECT_EQ(b.confirmed, 0u);
+  EXPECT_LT(a.rays_cast, b.rays_cast);
+}
+
 TEST(Greedy, PicksTheKnownOptimumAndNeverLosesCoverage) {
   // Three strips; candidates: one looking at each strip, one looking at the gap between two
   // (covering half of each), and a duplicate of the first. The optimum for 3 sensors covers all
