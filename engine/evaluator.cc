@@ -604,22 +604,32 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           const std::size_t i = sc.active[a];
           const Vec3& c = sc.centroid[p];
           const Vec3& n = sc.normal[p];
+          // A triangle that hid this pair before (from an earlier pose) and still crosses the
+          // segment well inside hides it now: no ray needed.
+          const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
+          if (hint != kNoHit) {
+            const bool from_emitter = hint & kBlockerFromEmitter;
+            if (!from_emitter || (emitter_rays && rt[i].has_baseline)) {
+              const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+              const double length = (c - origin).norm();
+              // The segment stops short of the point by at most the SPEC §5 margin's bound;
+              // the float segment Embree would get lies within 2 ε (R + L) of this one.
+              const double end_gap = margin * length + 32.0 * kFloatEpsilon * world_.max_abs_coord / 0.05;
+              const double rounding =
+                  2.0 * kFloatEpsilon * (std::max(world_.max_abs_coord, origin.cwiseAbs().maxCoeff()) + length);
+              if (rays_->SegmentCrossesWellInside(origin.data(), c.data(), end_gap,
+                                                  hint & ~kBlockerFromEmitter, blocker_margin + rounding)) {
+                sc.state[q] = kHidden;
+                ++block_confirmed;
+                continue;
+              }
+            }
+          }
           Segment seg[2];
           const bool has[2] = {
               MakeVisibilitySegment(rt[i].frame.position, c, n, margin, world_.max_abs_coord, seg[0]),
               emitter_rays && rt[i].has_baseline &&
                   MakeVisibilitySegment(rt[i].emitter_origin, c, n, margin, world_.max_abs_coord, seg[1])};
-          // A triangle that hid this pair before (from an earlier pose) and still crosses the
-          // segment well inside hides it now: no ray needed.
-          const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
-          if (hint != kNoHit) {
-            const int k = hint & kBlockerFromEmitter ? 1 : 0;
-            if (has[k] && rays_->SegmentCrossesWellInside(seg[k], hint & ~kBlockerFromEmitter, blocker_margin)) {
-              sc.state[q] = kHidden;
-              ++block_confirmed;
-              continue;
-            }
-          }
           for (int k = 0; k < 2; ++k) {
             if (!has[k]) continue;
             sc.segments.push_back(seg[k]);

@@ -163,14 +163,15 @@ void RayScene::OccludedWithBlockers(const Segment* segments, std::size_t count,
   }
 }
 
-bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const {
+bool RayScene::SegmentCrossesWellInside(const double from[3], const double to[3], double end_gap,
+                                        std::uint32_t prim, double margin) const {
   if (prim >= triangle_count_) return false;
   const std::uint32_t* tri = impl_->triangles + 3 * static_cast<std::size_t>(prim);
   double v[3][3];
   for (int k = 0; k < 3; ++k)
     for (int j = 0; j < 3; ++j) v[k][j] = impl_->vertices[3 * static_cast<std::size_t>(tri[k]) + j];
-  const double o[3] = {s.org[0], s.org[1], s.org[2]};
-  const double d[3] = {s.dir[0], s.dir[1], s.dir[2]};
+  const double* o = from;
+  const double d[3] = {to[0] - o[0], to[1] - o[1], to[2] - o[2]};  // x(u) = o + u d, u ∈ [0, 1]
   const double e1[3] = {v[1][0] - v[0][0], v[1][1] - v[0][1], v[1][2] - v[0][2]};
   const double e2[3] = {v[2][0] - v[0][0], v[2][1] - v[0][1], v[2][2] - v[0][2]};
   const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
@@ -178,18 +179,19 @@ bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, do
   const double nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
   const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
   const double denom = n[0] * d[0] + n[1] * d[1] + n[2] * d[2];
-  // cos² of the incidence angle ≥ 0.05², in squares (no square root); the margin grows as
-  // 1 / cos: m² = margin² / cos².
-  const double cos2 = denom * denom / (nn * dd);
-  if (!(cos2 >= 0.05 * 0.05)) return false;
-  const double m2 = margin * margin / cos2;
-  // The crossing point x = o + u d (u in units of |d|, which is 1 up to float rounding).
-  const double u = (n[0] * (v[0][0] - o[0]) + n[1] * (v[0][1] - o[1]) + n[2] * (v[0][2] - o[2])) / denom;
-  const double t = u * std::sqrt(dd);  // metres along the segment
-  const double m = std::sqrt(m2);
-  if (!(t >= m && t <= static_cast<double>(s.tfar) - m)) return false;
+  // cos of the incidence angle = |denom| / (|n| |d|) ≥ 0.05, in squares (no root, no division).
+  if (!(denom * denom >= 0.05 * 0.05 * nn * dd)) return false;
+  const double inv = 1.0 / denom;
+  // The crossing point x = o + u d, t = u L metres from `from`; the margin grows as 1 / cos:
+  // m = margin |n| L / |denom|.
+  const double u = (n[0] * (v[0][0] - o[0]) + n[1] * (v[0][1] - o[1]) + n[2] * (v[0][2] - o[2])) * inv;
+  const double length = std::sqrt(dd);
+  const double t = u * length;
+  const double m = margin * std::sqrt(nn) * length * std::abs(inv);
+  if (!(t >= m && t <= length - end_gap - m)) return false;
   const double x[3] = {o[0] + u * d[0], o[1] + u * d[1], o[2] + u * d[2]};
   // Distance of x from each edge line in the plane, (e × (x − p))·n / (|e| |n|) ≥ m, in squares.
+  const double m2_nn = m * m * nn;
   for (int k = 0; k < 3; ++k) {
     const double* p = v[k];
     const double* q = v[(k + 1) % 3];
@@ -198,9 +200,16 @@ bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, do
     const double c[3] = {e[1] * w[2] - e[2] * w[1], e[2] * w[0] - e[0] * w[2], e[0] * w[1] - e[1] * w[0]};
     const double inside = c[0] * n[0] + c[1] * n[1] + c[2] * n[2];
     const double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
-    if (!(inside > 0 && inside * inside >= m2 * ee * nn)) return false;
+    if (!(inside > 0 && inside * inside >= m2_nn * ee)) return false;
   }
   return true;
+}
+
+bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const {
+  const double from[3] = {s.org[0], s.org[1], s.org[2]};
+  const double to[3] = {from[0] + double(s.dir[0]) * s.tfar, from[1] + double(s.dir[1]) * s.tfar,
+                        from[2] + double(s.dir[2]) * s.tfar};
+  return SegmentCrossesWellInside(from, to, 0.0, prim, margin);
 }
 
 void RayScene::OccludedSingle(const Segment* segments, std::size_t count,

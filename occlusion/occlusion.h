@@ -66,6 +66,11 @@ class RayScene {
   // double from the float vertices and segment Embree sees: where it holds, Embree's
   // watertight test finds the hit too, so the segment is occluded without a traversal.
   bool SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const;
+  // The same for the segment from `from` toward `to` (double, world frame of the BVH) that
+  // stops `end_gap` metres or more short of `to`: no float segment needs to be built. The
+  // caller's margin covers the float rounding of the segment Embree would be given.
+  bool SegmentCrossesWellInside(const double from[3], const double to[3], double end_gap,
+                                std::uint32_t prim, double margin) const;
   // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).
   void OccludedSingle(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
   // First hit of each ray.
