@@ -214,11 +214,15 @@ TEST(GenCity, CliWritesMeshSensorsAndALoadableScene) {
 // The bundled benchmark scenes were made by this generator: their sensors match it.
 TEST(GenCity, BundledBenchScenesMatchTheGenerator) {
   const fs::path bench = fs::path(FLASHCOV_SOURCE_DIR) / "data" / "bench";
-  for (const auto& [file, n, k] : {std::tuple{"city1m.yaml", 1000000ull, 7}, std::tuple{"city10m.yaml", 10000000ull, 64}}) {
+  for (const auto& [file, n, k, seed] :
+       {std::tuple{"city1m.yaml", 1000000ull, 7, 1ull}, std::tuple{"city10m.yaml", 10000000ull, 64, 1ull},
+        std::tuple{"city200k.yaml", 200000ull, 7, 2ull}}) {
     CityOptions o;
     o.triangles = n;
+    o.seed = seed;
     PoleOptions po;
     po.count = k;
+    po.seed = seed;
     const std::string text = test::ReadText(bench / file);
     ASSERT_FALSE(text.empty()) << file;
     EXPECT_NE(text.find(PolesYaml(CityPoles(PlanCity(o), po), kBenchModelName)), std::string::npos) << file;

@@ -15,6 +15,8 @@ mkdir -p out/bench
   --out out/bench/city1m.ply --scene data/bench/city1m.yaml
 "$flashcov" gencity --triangles 10000000 --seed 1 --sensor-count 64 \
   --out out/bench/city10m.ply --scene data/bench/city10m.yaml
+"$flashcov" gencity --triangles 200000 --seed 2 --sensor-count 7 \
+  --out out/bench/city200k.ply --scene data/bench/city200k.yaml
 if [ -f "$linz" ]; then
   "$flashcov" gencity --ground-for "$linz" --seed 1 --sensor-count 64 \
     --out out/bench/linz_ground.ply --scene data/bench/linz.yaml
@@ -26,3 +28,5 @@ echo "benchmarks (from $repo):"
 echo "  $flashcov bench data/bench/city1m.yaml --json out/bench/city1m.json"
 echo "  $flashcov bench data/bench/city10m.yaml --json out/bench/city10m.json"
 echo "  $flashcov bench data/bench/linz.yaml --skip-missing --json out/bench/linz.json"
+echo "optimizer step (run.json timings_s.evaluate / 40):"
+echo "  $flashcov optimize data/bench/city200k.yaml --out out/bench/opt200k --duration 4"
