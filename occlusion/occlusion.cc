@@ -102,33 +102,16 @@ inline void FillRay(RTCRay& r, const float* org, const float* dir, float tfar) {
 
 }  // namespace
 
-void RayScene::Occluded(const Segment* segments, std::size_t count, std::uint8_t* occluded) const {
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  RTCRay rays[kStreamChunk];
-  for (std::size_t start = 0; start < count; start += kStreamChunk) {
-    const std::size_t n = std::min(kStreamChunk, count - start);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Segment& s = segments[start + i];
-      FillRay(rays[i], s.org, s.dir, s.tfar);
-    }
-    rtcOccluded1M(impl_->scene, &context, rays, static_cast<unsigned>(n), sizeof(RTCRay));
-    // Embree sets tfar to -inf for an occluded ray.
-    for (std::size_t i = 0; i < n; ++i) occluded[start + i] = rays[i].tfar < 0.0f ? 1 : 0;
-  }
-}
-
 namespace {
 
-// The context of OccludedWithBlockers: Embree passes the context it was given to the filter,
+// The context of a query with blockers: Embree passes the context it was given to the filter,
 // so the filter finds the output array behind it (ray ids index it).
 struct BlockerContext {
   RTCIntersectContext base;
   std::uint32_t* blocker;
 };
 
-// Accepts every hit (the answers stay those of Occluded) and records its triangle.
+// Accepts every hit (the answers stay those of a query without it) and records its triangle.
 void RecordBlocker(const RTCFilterFunctionNArguments* args) {
   auto* context = reinterpret_cast<BlockerContext*>(args->context);
   for (unsigned i = 0; i < args->N; ++i) {
@@ -137,14 +120,14 @@ void RecordBlocker(const RTCFilterFunctionNArguments* args) {
   }
 }
 
-}  // namespace
-
-void RayScene::OccludedWithBlockers(const Segment* segments, std::size_t count,
-                                    std::uint8_t* occluded, std::uint32_t* blocker) const {
+// Occluded and OccludedWithBlockers (`blocker` null for the former): rtcOccluded1M over
+// chunks of kStreamChunk coherent rays.
+void OccludedStream(RTCScene scene, const Segment* segments, std::size_t count,
+                    std::uint8_t* occluded, std::uint32_t* blocker) {
   BlockerContext context;
   rtcInitIntersectContext(&context.base);
   context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  context.base.filter = &RecordBlocker;
+  if (blocker) context.base.filter = &RecordBlocker;
   RTCRay rays[kStreamChunk];
   for (std::size_t start = 0; start < count; start += kStreamChunk) {
     const std::size_t n = std::min(kStreamChunk, count - start);
@@ -152,15 +135,29 @@ void RayScene::OccludedWithBlockers(const Segment* segments, std::size_t count,
       const Segment& s = segments[start + i];
       FillRay(rays[i], s.org, s.dir, s.tfar);
       rays[i].id = static_cast<unsigned>(i);
-      blocker[start + i] = kNoHit;
     }
-    context.blocker = blocker + start;
-    rtcOccluded1M(impl_->scene, &context.base, rays, static_cast<unsigned>(n), sizeof(RTCRay));
+    if (blocker) {
+      std::fill(blocker + start, blocker + start + n, kNoHit);
+      context.blocker = blocker + start;
+    }
+    rtcOccluded1M(scene, &context.base, rays, static_cast<unsigned>(n), sizeof(RTCRay));
+    // Embree sets tfar to -inf for an occluded ray.
     for (std::size_t i = 0; i < n; ++i) {
       occluded[start + i] = rays[i].tfar < 0.0f ? 1 : 0;
-      if (!occluded[start + i]) blocker[start + i] = kNoHit;
+      if (blocker && !occluded[start + i]) blocker[start + i] = kNoHit;
     }
   }
+}
+
+}  // namespace
+
+void RayScene::Occluded(const Segment* segments, std::size_t count, std::uint8_t* occluded) const {
+  OccludedStream(impl_->scene, segments, count, occluded, nullptr);
+}
+
+void RayScene::OccludedWithBlockers(const Segment* segments, std::size_t count,
+                                    std::uint8_t* occluded, std::uint32_t* blocker) const {
+  OccludedStream(impl_->scene, segments, count, occluded, blocker);
 }
 
 bool RayScene::SegmentCrossesWellInside(const double from[3], const double to[3], double end_gap,

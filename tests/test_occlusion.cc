@@ -54,21 +54,30 @@ TEST(RayScene, FirstHitDistanceAndPrimitive) {
   EXPECT_EQ(h.prim, kNoHit);
 }
 
-TEST(RayScene, StreamAndSingleAgreeOnRandomRays) {
-  // A box of random triangles; many random segments through it.
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<float> u(-10, 10);
+// 300 random triangles of size ~20 / `shrink` m in a 20 m box (v, t), and `segments` random
+// segments through the box.
+struct Soup {
   std::vector<float> v;
   std::vector<std::uint32_t> t;
-  for (int i = 0; i < 300; ++i) {
-    const float cx = u(rng), cy = u(rng), cz = u(rng);
-    for (int k = 0; k < 3; ++k) v.insert(v.end(), {cx + u(rng) / 5, cy + u(rng) / 5, cz + u(rng) / 5});
-    t.insert(t.end(), {3u * i, 3u * i + 1, 3u * i + 2});
-  }
-  v.push_back(0);
-  RayScene rs(v.data(), 900, t.data(), 300);
   std::vector<Segment> segs;
-  for (int i = 0; i < 5000; ++i) segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
+  Soup(unsigned seed, float shrink, int segments) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(-10, 10);
+    for (int i = 0; i < 300; ++i) {
+      const float cx = u(rng), cy = u(rng), cz = u(rng);
+      for (int k = 0; k < 3; ++k)
+        v.insert(v.end(), {cx + u(rng) / shrink, cy + u(rng) / shrink, cz + u(rng) / shrink});
+      t.insert(t.end(), {3u * i, 3u * i + 1, 3u * i + 2});
+    }
+    v.push_back(0);
+    for (int i = 0; i < segments; ++i) segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
+  }
+};
+
+TEST(RayScene, StreamAndSingleAgreeOnRandomRays) {
+  const Soup soup(5, 5, 5000);
+  const std::vector<Segment>& segs = soup.segs;
+  RayScene rs(soup.v.data(), 900, soup.t.data(), 300);
   std::vector<std::uint8_t> a(segs.size()), b(segs.size());
   rs.Occluded(segs.data(), segs.size(), a.data());
   rs.OccludedSingle(segs.data(), segs.size(), b.data());
@@ -81,19 +90,11 @@ TEST(RayScene, StreamAndSingleAgreeOnRandomRays) {
 
 // Blockers: the answers of Occluded, each occluded segment with a triangle that meets it.
 TEST(RayScene, BlockersAreTrianglesTheSegmentsCross) {
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> u(-10, 10);
-  std::vector<float> v;
-  std::vector<std::uint32_t> t;
-  for (int i = 0; i < 300; ++i) {
-    const float cx = u(rng), cy = u(rng), cz = u(rng);
-    for (int k = 0; k < 3; ++k) v.insert(v.end(), {cx + u(rng) / 3, cy + u(rng) / 3, cz + u(rng) / 3});
-    t.insert(t.end(), {3u * i, 3u * i + 1, 3u * i + 2});
-  }
-  v.push_back(0);
+  const Soup soup(7, 3, 3000);
+  const std::vector<float>& v = soup.v;
+  const std::vector<std::uint32_t>& t = soup.t;
+  const std::vector<Segment>& segs = soup.segs;
   RayScene rs(v.data(), 900, t.data(), 300);
-  std::vector<Segment> segs;
-  for (int i = 0; i < 3000; ++i) segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
   std::vector<std::uint8_t> plain(segs.size()), occ(segs.size());
   std::vector<std::uint32_t> blocker(segs.size(), 12345);
   rs.Occluded(segs.data(), segs.size(), plain.data());
