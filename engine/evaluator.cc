@@ -1,6 +1,7 @@
 #include "engine/evaluator.h"
 
 #include <tbb/enumerable_thread_specific.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
@@ -533,9 +534,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     cache->confirmed = 0;
   }
   const bool blockers = cache && cache->use_blockers && !cache->blocker.empty();
-  // SPEC §5's float32 term (32 ε R) twice over: Embree's watertight test errs by a few ulps of
-  // the coordinates, so a crossing this far inside a blocker is one Embree finds as well.
-  const double blocker_margin = 64.0 * kFloatEpsilon * std::max(world_.max_abs_coord, 1.0);
   std::atomic<std::uint64_t> confirmed{0};
   std::atomic<std::uint64_t> reused{0};
   std::atomic<std::uint64_t> culled_pairs{0};
@@ -611,14 +609,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             const bool from_emitter = hint & kBlockerFromEmitter;
             if (!from_emitter || (emitter_rays && rt[i].has_baseline)) {
               const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
-              const double length = (c - origin).norm();
-              // The segment stops short of the point by at most the SPEC §5 margin's bound;
-              // the float segment Embree would get lies within 2 ε (R + L) of this one.
-              const double end_gap = margin * length + 32.0 * kFloatEpsilon * world_.max_abs_coord / 0.05;
-              const double rounding =
-                  2.0 * kFloatEpsilon * (std::max(world_.max_abs_coord, origin.cwiseAbs().maxCoeff()) + length);
-              if (rays_->SegmentCrossesWellInside(origin.data(), c.data(), end_gap,
-                                                  hint & ~kBlockerFromEmitter, blocker_margin + rounding)) {
+              const BlockerMargins bm = BlockerRecheckMargins(origin, c, margin, world_.max_abs_coord);
+              if (rays_->SegmentCrossesWellInside(origin.data(), c.data(), bm.end_gap,
+                                                  hint & ~kBlockerFromEmitter, bm.margin)) {
                 sc.state[q] = kHidden;
                 ++block_confirmed;
                 continue;
@@ -744,7 +737,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       std::lock_guard<std::mutex> lock(progress_mutex);
       if (d <= reported) return;
       reported = d;
-      options.progress(static_cast<double>(d) / static_cast<double>(n_blocks));
+      // Isolated: should the callback run parallel work, this thread takes no other block
+      // (whose report would wait on the mutex it holds).
+      tbb::this_task_arena::isolate(
+          [&] { options.progress(static_cast<double>(d) / static_cast<double>(n_blocks)); });
     });
     options.progress(1.0);
   } else {

@@ -4,6 +4,7 @@
 // none), and every geometrically covered pair (for k and the per-sensor covered sets).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -179,6 +180,25 @@ inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const 
   }
   out.tfar = static_cast<float>(tfar);
   return true;
+}
+
+// The margins of a blocker's re-check (RayScene::SegmentCrossesWellInside) for the visibility
+// segment from `origin` to `target` (SPEC §5, as MakeVisibilitySegment makes it with
+// `segment_margin` and R = `max_abs_coord`): the segment stops short of the target by at most
+// end_gap = m L + 32 ε R / 0.05; the float segment Embree gets lies within 2 ε (max(R, |o|) + L)
+// of the double one; and Embree's watertight test (robust mode, flashcov's only one) errs by a
+// few ulps of the coordinates, taken as 64 ε max(R, |o| + L, 1).
+struct BlockerMargins {
+  double end_gap, margin;
+};
+inline BlockerMargins BlockerRecheckMargins(const Vec3& origin, const Vec3& target,
+                                            double segment_margin, double max_abs_coord) {
+  const double length = (target - origin).norm();
+  const double o = origin.cwiseAbs().maxCoeff();
+  const double end_gap = segment_margin * length + 32.0 * kFloatEpsilon * max_abs_coord / 0.05;
+  const double rounding = 2.0 * kFloatEpsilon * (std::max(max_abs_coord, o) + length);
+  const double embree = 64.0 * kFloatEpsilon * std::max({max_abs_coord, o + length, 1.0});
+  return {end_gap, embree + rounding};
 }
 
 }  // namespace flashcov

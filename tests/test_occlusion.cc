@@ -152,6 +152,60 @@ TEST(RayScene, SegmentCrossesWellInsideNeedsTheMargins) {
   EXPECT_FALSE(rs.SegmentCrossesWellInside(tilted, 7, 0.01));  // no such triangle
 }
 
+// A passed blocker re-check (with the evaluator's margins, BlockerRecheckMargins) implies that
+// Embree reports the float segment occluded. Each case builds a triangle around the point x
+// where the segment crosses it, with one edge 0.3–3 times the margin (after 1 / cos) from x,
+// or the target just beyond x, far from the coordinate origin (R = 700 m), sensors 1 m to
+// 10 km away; many cases pass near the threshold, none may disagree with Embree.
+TEST(RayScene, BlockerRecheckImpliesEmbreeOcclusion) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto unit = [&] {
+    Vec3 v;
+    do v = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+    while (v.squaredNorm() > 1 || v.squaredNorm() < 1e-4);
+    return v.normalized();
+  };
+  const double R = 700, segment_margin = 1e-4;
+  int passed = 0, near_edge = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const Vec3 x(600 + 50 * u(rng), -400 - 50 * u(rng), 30 * u(rng));
+    const Vec3 dir = unit();
+    Vec3 n = unit();
+    if (std::abs(n.dot(dir)) < 0.06) continue;
+    const double t0 = std::pow(10.0, 4 * u(rng));  // 1 m … 10 km
+    const bool at_end = u(rng) < 0.3;
+    const Vec3 origin = x - t0 * dir;
+    // The target beyond x: far, or near the end gap.
+    const double g0 = at_end ? 0.0 : 0.5 + 5 * u(rng);
+    const BlockerMargins m0 = BlockerRecheckMargins(origin, x + dir * (g0 + 1), segment_margin, R);
+    const double cos_inc = std::abs(n.dot(dir));
+    const double scaled = m0.margin / cos_inc;
+    const double g = at_end ? m0.end_gap + (0.3 + 3 * u(rng)) * scaled : g0;
+    const Vec3 target = x + g * dir;
+    const BlockerMargins bm = BlockerRecheckMargins(origin, target, segment_margin, R);
+    // The triangle in the plane through x with normal n: edge ab at h from x, c far.
+    const Vec3 e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+    const double h = at_end ? 0.5 : (0.3 + 3 * u(rng)) * scaled;
+    const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1, c = x + (1 + u(rng)) * e2;
+    std::vector<float> v;
+    for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
+    v.push_back(0);
+    const std::uint32_t tri[3] = {0, 1, 2};
+    RayScene rs(v.data(), 3, tri, 1);
+    if (!rs.SegmentCrossesWellInside(origin.data(), target.data(), bm.end_gap, 0, bm.margin)) continue;
+    ++passed;
+    near_edge += !at_end && h < 3 * scaled;
+    Segment seg;
+    ASSERT_TRUE(MakeVisibilitySegment(origin, target, unit(), segment_margin, R, seg)) << trial;
+    std::uint8_t occ = 0;
+    rs.Occluded(&seg, 1, &occ);
+    ASSERT_EQ(occ, 1) << "trial " << trial << ": the re-check passed but Embree sees through";
+  }
+  EXPECT_GT(passed, 2000);
+  EXPECT_GT(near_edge, 1000);
+}
+
 TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
   // A point on the wall seen from the front: the segment ends before the wall (SPEC §5 margin).
   Wall w;
