@@ -231,7 +231,7 @@ struct Scratch {
   std::vector<std::uint32_t> bucket;
   std::vector<Segment> segments;
   std::vector<std::uint32_t> segment_pair;     // the request (PackRequest) a segment is of
-  std::vector<std::uint32_t> segment_origin;   // 0: receiver, kBlockerFromEmitter: emitter
+  std::vector<std::uint32_t> segment_origin;   // with blockers: 0 receiver, kBlockerFromEmitter
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
   std::vector<std::uint16_t> active;                       // sensors measured, increasing
@@ -627,7 +627,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             if (!has[k]) continue;
             sc.segments.push_back(seg[k]);
             sc.segment_pair.push_back(r);
-            sc.segment_origin.push_back(k ? kBlockerFromEmitter : 0u);
+            if (cached_blocker) sc.segment_origin.push_back(k ? kBlockerFromEmitter : 0u);
           }
           sc.state[q] = kVisible;  // until a segment says otherwise
         }
