@@ -2,6 +2,9 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/task_arena.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <atomic>
@@ -229,9 +232,17 @@ struct Scratch {
   std::vector<double> psi_value;           // A
   std::vector<std::uint32_t> request_sorted;
   std::vector<std::uint32_t> bucket;
-  std::vector<Segment> segments;
-  std::vector<std::uint32_t> segment_pair;     // the request (PackRequest) a segment is of
-  std::vector<std::uint32_t> segment_origin;   // with blockers: 0 receiver, kBlockerFromEmitter
+  // A round's segments, written in place (a segment built on the stack and copied in stalls
+  // on the reload of its partly forwarded stores: 15 % of the ray loop).
+  Buffer<Segment> segments;
+  Buffer<std::uint32_t> segment_pair;     // the request (PackRequest) a segment is of
+  Buffer<std::uint32_t> segment_origin;   // with blockers: 0 receiver, kBlockerFromEmitter
+  // One sensor's run of a round: the points and requests that need a ray, their segments
+  // (with an emitter baseline) and MakeVisibilitySegments' answers.
+  Buffer<std::uint16_t> build_point;
+  Buffer<std::uint32_t> build_pair;
+  Buffer<Segment> build_segments;
+  Buffer<std::uint8_t> build_ok;
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
   std::vector<std::uint16_t> active;                       // sensors measured, increasing
@@ -438,6 +449,65 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
 
 }  // namespace
 
+std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
+                                   const std::uint16_t* index, std::size_t count,
+                                   double segment_margin, double max_abs_coord, Segment* out,
+                                   std::uint8_t* ok) {
+  std::size_t j = 0, made = 0;
+#ifdef __SSE2__
+  // Lane l holds segment j + l. Each step is MakeVisibilitySegment's: d = target − origin,
+  // L = sqrt((dx² + dy²) + dz²) (Eigen's order), u = d / L, cos = |(ux nx + uy ny) + uz nz|,
+  // margin = std::max(m L, 32 ε R / std::max(cos, 0.05)), tfar = L − margin. maxpd(a, b) is
+  // (a > b ? a : b), so std::max(x, y) = (x < y ? y : x) is maxpd(y, x), NaN included.
+  const __m128d ox = _mm_set1_pd(origin[0]), oy = _mm_set1_pd(origin[1]), oz = _mm_set1_pd(origin[2]);
+  const __m128d relative = _mm_set1_pd(segment_margin);
+  const __m128d grazing = _mm_set1_pd(32.0 * kFloatEpsilon * max_abs_coord);
+  const __m128d cos_floor = _mm_set1_pd(0.05), zero = _mm_setzero_pd();
+  const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const float fo[3] = {static_cast<float>(origin[0]), static_cast<float>(origin[1]),
+                       static_cast<float>(origin[2])};
+  for (; j + 2 <= count; j += 2) {
+    const double* c0 = targets[index[j]].data();
+    const double* c1 = targets[index[j + 1]].data();
+    const double* n0 = normals[index[j]].data();
+    const double* n1 = normals[index[j + 1]].data();
+    const __m128d dx = _mm_sub_pd(_mm_set_pd(c1[0], c0[0]), ox);
+    const __m128d dy = _mm_sub_pd(_mm_set_pd(c1[1], c0[1]), oy);
+    const __m128d dz = _mm_sub_pd(_mm_set_pd(c1[2], c0[2]), oz);
+    const __m128d length = _mm_sqrt_pd(
+        _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz)));
+    const __m128d ux = _mm_div_pd(dx, length), uy = _mm_div_pd(dy, length), uz = _mm_div_pd(dz, length);
+    const __m128d dot = _mm_add_pd(_mm_add_pd(_mm_mul_pd(ux, _mm_set_pd(n1[0], n0[0])),
+                                              _mm_mul_pd(uy, _mm_set_pd(n1[1], n0[1]))),
+                                   _mm_mul_pd(uz, _mm_set_pd(n1[2], n0[2])));
+    const __m128d cos_theta = _mm_max_pd(cos_floor, _mm_and_pd(dot, abs_mask));
+    const __m128d margin =
+        _mm_max_pd(_mm_div_pd(grazing, cos_theta), _mm_mul_pd(relative, length));
+    const __m128d tfar = _mm_sub_pd(length, margin);
+    const int valid = _mm_movemask_pd(_mm_and_pd(_mm_cmpgt_pd(length, zero), _mm_cmpgt_pd(tfar, zero)));
+    alignas(16) float fx[4], fy[4], fz[4], ft[4];
+    _mm_store_ps(fx, _mm_cvtpd_ps(ux));
+    _mm_store_ps(fy, _mm_cvtpd_ps(uy));
+    _mm_store_ps(fz, _mm_cvtpd_ps(uz));
+    _mm_store_ps(ft, _mm_cvtpd_ps(tfar));
+    for (int l = 0; l < 2; ++l) {
+      Segment& s = out[j + static_cast<std::size_t>(l)];
+      s.org[0] = fo[0], s.org[1] = fo[1], s.org[2] = fo[2];
+      s.dir[0] = fx[l], s.dir[1] = fy[l], s.dir[2] = fz[l];
+      s.tfar = ft[l];
+      ok[j + static_cast<std::size_t>(l)] = static_cast<std::uint8_t>((valid >> l) & 1);
+    }
+    made += static_cast<std::size_t>((valid & 1) + (valid >> 1));
+  }
+#endif
+  for (; j < count; ++j) {
+    ok[j] = MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], segment_margin,
+                                  max_abs_coord, out[j]);
+    made += ok[j];
+  }
+  return made;
+}
+
 const char* ReasonName(Reason r) {
   static const char* const kNames[kReasonCount] = {"covered", "occluded", "view_angle", "too_near",
                                                    "too_far", "outside_fov", "outside_beam"};
@@ -594,43 +664,85 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         for (std::size_t a = 0; a < A; ++a) sc.bucket[a + 1] += sc.bucket[a];
         sc.request_sorted.resize(sc.request.size());
         for (std::uint32_t r : sc.request) sc.request_sorted[sc.bucket[RequestSlot(r)]++] = r;
-        sc.segments.clear();
-        sc.segment_pair.clear();
-        sc.segment_origin.clear();
-        for (std::uint32_t r : sc.request_sorted) {
-          const std::size_t p = RequestPoint(r), a = RequestSlot(r), q = p * A + a;
+        // At most two segments per request; sized first (uninitialised), trimmed after.
+        const std::size_t max_segments = (emitter_rays ? 2 : 1) * sc.request_sorted.size();
+        sc.segments.resize(max_segments);
+        sc.segment_pair.resize(max_segments);
+        if (cached_blocker) sc.segment_origin.resize(max_segments);
+        std::size_t n_segments = 0;
+        // One run of requests per sensor (bucket[a] is now the end of slot a's run).
+        for (std::size_t a = 0, run_begin = 0; a < A; run_begin = sc.bucket[a++]) {
+          const std::size_t run_end = sc.bucket[a];
+          if (run_begin == run_end) continue;
           const std::size_t i = sc.active[a];
-          const Vec3& c = sc.centroid[p];
-          const Vec3& n = sc.normal[p];
-          // A triangle that hid this pair before (from an earlier pose) and still crosses the
-          // segment well inside hides it now: no ray needed.
-          const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
-          if (hint != kNoHit) {
-            const bool from_emitter = hint & kBlockerFromEmitter;
-            if (!from_emitter || (emitter_rays && rt[i].has_baseline)) {
-              const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
-              const BlockerMargins bm = BlockerRecheckMargins(origin, c, margin, world_.max_abs_coord);
-              if (rays_->SegmentCrossesWellInside(origin.data(), c.data(), bm.end_gap,
-                                                  hint & ~kBlockerFromEmitter, bm.margin)) {
-                sc.state[q] = kHidden;
-                ++block_confirmed;
-                continue;
+          sc.build_point.resize(run_end - run_begin);
+          sc.build_pair.resize(run_end - run_begin);
+          std::size_t nbuild = 0;
+          for (std::size_t k = run_begin; k < run_end; ++k) {
+            const std::uint32_t r = sc.request_sorted[k];
+            const std::size_t p = RequestPoint(r), q = p * A + a;
+            // A triangle that hid this pair before (from an earlier pose) and still crosses the
+            // segment well inside hides it now: no ray needed.
+            const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
+            if (hint != kNoHit) {
+              const bool from_emitter = hint & kBlockerFromEmitter;
+              if (!from_emitter || (emitter_rays && rt[i].has_baseline)) {
+                const Vec3& c = sc.centroid[p];
+                const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+                const BlockerMargins bm = BlockerRecheckMargins(origin, c, margin, world_.max_abs_coord);
+                if (rays_->SegmentCrossesWellInside(origin.data(), c.data(), bm.end_gap,
+                                                    hint & ~kBlockerFromEmitter, bm.margin)) {
+                  sc.state[q] = kHidden;
+                  ++block_confirmed;
+                  continue;
+                }
               }
             }
+            sc.build_point[nbuild] = static_cast<std::uint16_t>(p);
+            sc.build_pair[nbuild++] = r;
+            sc.state[q] = kVisible;  // until a segment says otherwise
           }
-          Segment seg[2];
-          const bool has[2] = {
-              MakeVisibilitySegment(rt[i].frame.position, c, n, margin, world_.max_abs_coord, seg[0]),
-              emitter_rays && rt[i].has_baseline &&
-                  MakeVisibilitySegment(rt[i].emitter_origin, c, n, margin, world_.max_abs_coord, seg[1])};
-          for (int k = 0; k < 2; ++k) {
-            if (!has[k]) continue;
-            sc.segments.push_back(seg[k]);
-            sc.segment_pair.push_back(r);
-            if (cached_blocker) sc.segment_origin.push_back(k ? kBlockerFromEmitter : 0u);
+          sc.build_ok.resize(2 * nbuild);
+          const bool two = emitter_rays && rt[i].has_baseline;
+          // Receiver segments in place; with a baseline, both origins' segments go to the side
+          // and are interleaved (receiver, emitter) per request, the order of the rays cast.
+          Segment* receiver = &sc.segments[n_segments];
+          if (two) {
+            sc.build_segments.resize(2 * nbuild);
+            receiver = sc.build_segments.data();
           }
-          sc.state[q] = kVisible;  // until a segment says otherwise
+          const std::size_t made = MakeVisibilitySegments(
+              rt[i].frame.position, sc.centroid.data(), sc.normal.data(), sc.build_point.data(),
+              nbuild, margin, world_.max_abs_coord, receiver, sc.build_ok.data());
+          if (two) {
+            MakeVisibilitySegments(rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(),
+                                   sc.build_point.data(), nbuild, margin, world_.max_abs_coord,
+                                   receiver + nbuild, sc.build_ok.data() + nbuild);
+            for (std::size_t j = 0; j < nbuild; ++j)
+              for (std::size_t k = 0; k < 2; ++k) {
+                if (!sc.build_ok[j + k * nbuild]) continue;
+                sc.segments[n_segments] = receiver[j + k * nbuild];
+                sc.segment_pair[n_segments] = sc.build_pair[j];
+                if (cached_blocker) sc.segment_origin[n_segments] = k ? kBlockerFromEmitter : 0u;
+                ++n_segments;
+              }
+          } else if (made == nbuild) {  // the usual case: every segment in place already
+            std::copy_n(sc.build_pair.data(), nbuild, &sc.segment_pair[n_segments]);
+            if (cached_blocker) std::fill_n(&sc.segment_origin[n_segments], nbuild, 0u);
+            n_segments += nbuild;
+          } else {
+            for (std::size_t j = 0; j < nbuild; ++j) {
+              if (!sc.build_ok[j]) continue;  // (rare) empty segment: the next ones move up
+              if (&sc.segments[n_segments] != receiver + j) sc.segments[n_segments] = receiver[j];
+              sc.segment_pair[n_segments] = sc.build_pair[j];
+              if (cached_blocker) sc.segment_origin[n_segments] = 0;
+              ++n_segments;
+            }
+          }
         }
+        sc.segments.resize(n_segments);
+        sc.segment_pair.resize(n_segments);
+        if (cached_blocker) sc.segment_origin.resize(n_segments);
         sc.occluded.resize(sc.segments.size());
         if (cached_blocker) {
           sc.blocker.resize(sc.segments.size());

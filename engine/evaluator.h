@@ -164,23 +164,38 @@ std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
 // empty after the margin (nothing can lie between).
 inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
                                   double segment_margin, double max_abs_coord, Segment& out) {
-  const Vec3 d = target - origin;
-  const double length = d.norm();
+  // Every operation spelled out, in the order MakeVisibilitySegments' lanes follow (and
+  // Eigen's norm and dot took before: the same bits).
+  const double dx = target[0] - origin[0], dy = target[1] - origin[1], dz = target[2] - origin[2];
+  const double length = std::sqrt((dx * dx + dy * dy) + dz * dz);
   if (!(length > 0)) return false;
-  const Vec3 dir = d / length;
+  const double ux = dx / length, uy = dy / length, uz = dz / length;
   // SPEC §5 self-occlusion margin: relative term and a float32 term for grazing rays.
-  const double cos_theta = std::abs(dir.dot(normal));
+  const double cos_theta = std::abs((ux * normal[0] + uy * normal[1]) + uz * normal[2]);
   const double margin = std::max(segment_margin * length,
                                  32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, 0.05));
   const double tfar = length - margin;
   if (!(tfar > 0)) return false;
-  for (int k = 0; k < 3; ++k) {
-    out.org[k] = static_cast<float>(origin[k]);
-    out.dir[k] = static_cast<float>(dir[k]);
-  }
+  out.org[0] = static_cast<float>(origin[0]);
+  out.org[1] = static_cast<float>(origin[1]);
+  out.org[2] = static_cast<float>(origin[2]);
+  out.dir[0] = static_cast<float>(ux);
+  out.dir[1] = static_cast<float>(uy);
+  out.dir[2] = static_cast<float>(uz);
   out.tfar = static_cast<float>(tfar);
   return true;
 }
+
+// MakeVisibilitySegment from one origin to targets[index[j]] (normal normals[index[j]]) for
+// j < count: out[j] and ok[j] (its return value; out[j] is unspecified where ok[j] = 0).
+// Returns the number of segments made (ok[j] = 1).
+// Two segments at a time in the lanes of SSE2 where the build has it: the same IEEE operations
+// in the same order, so the same bits (a division unit shared by sqrt and the four divisions
+// of a segment bounds the one-at-a-time loop).
+std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
+                                   const std::uint16_t* index, std::size_t count,
+                                   double segment_margin, double max_abs_coord, Segment* out,
+                                   std::uint8_t* ok);
 
 // The margins of a blocker's re-check (RayScene::SegmentCrossesWellInside) for the visibility
 // segment from `origin` to `target` (SPEC §5, as MakeVisibilitySegment makes it with

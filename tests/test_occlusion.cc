@@ -2,6 +2,8 @@
 // if a ray is left at mask 0 (Debian's Embree is built with ray masks).
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <limits>
 #include <random>
 
 #include "engine/evaluator.h"
@@ -220,6 +222,49 @@ TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
   // Grazing: the float term 32 ε R / max(cos θ, 0.05) dominates at a large R.
   ASSERT_TRUE(MakeVisibilitySegment(Vec3(0, 0, 0), Vec3(100, 0, 0), Vec3(0, 0, 1), 1e-4, 3000.0, s));
   EXPECT_NEAR(100 - s.tfar, 32 * kFloatEpsilon * 3000 / 0.05, 1e-3);
+}
+
+TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
+  // MakeVisibilitySegments (two at a time in SSE2 lanes) against MakeVisibilitySegment, byte
+  // for byte, over random targets and the edge cases: a target on the origin (no segment), a
+  // margin longer than the segment, grazing and NaN normals, repeated and unordered indices,
+  // odd counts (the scalar tail), far origins (large R).
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double R = trial % 3 == 0 ? 3.0e5 : 300.0;
+    const double margin = trial % 4 == 0 ? 0.0 : trial % 4 == 1 ? 1e-4 : 0.3;
+    const Vec3 origin(50 * u(rng), 50 * u(rng), 8 + u(rng));
+    const std::size_t n_points = 37;
+    std::vector<Vec3> targets(n_points), normals(n_points);
+    for (std::size_t k = 0; k < n_points; ++k) {
+      targets[k] = Vec3(60 * u(rng), 60 * u(rng), 3 * u(rng));
+      normals[k] = Vec3(u(rng), u(rng), u(rng)).normalized();
+    }
+    targets[0] = origin;                                              // zero length
+    targets[1] = origin + Vec3(1e-9, 0, 0);                           // margin > length at large R
+    normals[2] = (targets[2] - origin).unitOrthogonal();              // grazing: cos θ = 0
+    normals[3] = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+    const std::size_t count = 1 + static_cast<std::size_t>(trial) % 60;  // odd and even
+    std::vector<std::uint16_t> index(count);
+    for (std::size_t j = 0; j < count; ++j)
+      index[j] = static_cast<std::uint16_t>(j < 4 ? (j + trial) % 4 : rng() % n_points);
+    std::vector<Segment> batch(count);
+    std::vector<std::uint8_t> ok(count, 7);
+    const std::size_t made = MakeVisibilitySegments(origin, targets.data(), normals.data(),
+                                                    index.data(), count, margin, R, batch.data(), ok.data());
+    std::size_t expected = 0;
+    for (std::size_t j = 0; j < count; ++j) {
+      Segment one;
+      const bool one_made = MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, one);
+      ASSERT_EQ(ok[j], one_made ? 1 : 0) << "trial " << trial << " j " << j;
+      expected += one_made;
+      if (one_made) {
+        ASSERT_EQ(std::memcmp(&one, &batch[j], sizeof(Segment)), 0) << "trial " << trial << " j " << j;
+      }
+    }
+    EXPECT_EQ(made, expected) << "trial " << trial;
+  }
 }
 
 }  // namespace
