@@ -39,7 +39,9 @@ constexpr const char* kHelp =
     "               rtcOccluded1M, recorded with rtcOccluded1; the fastest is raw_replay_s\n"
     "  naive raw    one segment per (task point, sensor) pair, streamed block by block\n"
     "with the ratios (evaluate - geometric) / raw_replay and naive_raw / evaluate, the rays\n"
-    "saved, the task points by reason and the peak resident memory.\n"
+    "saved, the task points by reason and the peak resident memory. The first ratio also\n"
+    "comes from K back-to-back triples (geometric pass, evaluation, replay), robust to a\n"
+    "shared machine's drift over the run.\n"
     "--json FILE writes CONTRACT's bench JSON (plus documented extras, data/bench/README.md).\n"
     "--skip-missing: when a mesh of the scene does not exist, print 'skipped: data absent'\n"
     "and exit 0 (for the bundled scenes whose data is optional).";
@@ -107,6 +109,12 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
               Millions(Ratio(static_cast<double>(r.naive_segments), r.naive_raw_s)).c_str());
   std::printf("  ratios: (evaluate - geometric) / raw_replay = %.3f, naive_raw / evaluate = %.3f\n",
               Ratio(r.rays_s, r.raw_replay_s), Ratio(r.naive_raw_s, r.evaluate_s));
+  if (!r.paired_ratio_samples.empty()) {
+    const auto [lo, hi] = std::minmax_element(r.paired_ratio_samples.begin(), r.paired_ratio_samples.end());
+    std::printf("          the same from back-to-back triples (geometric, evaluate, replay) = %.3f "
+                "(median of %zu, %.3f-%.3f)\n",
+                r.paired_ratio, r.paired_ratio_samples.size(), *lo, *hi);
+  }
   std::printf("  rays: naive %llu, cast %llu, saved %lld (%.2f %%)\n", u(r.naive_rays),
               u(r.rays_cast),
               static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),

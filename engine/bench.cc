@@ -150,8 +150,9 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
   const int K = options.repeat;
   // Steps for the progress fraction: per repeat open, geometric, evaluate without rays,
-  // evaluate, gradient; then the recording, K × 3 replays, K naive casts and the analysis.
-  const double steps = 5.0 * K + 1 + 3.0 * K + K + 1;
+  // evaluate, gradient; then the recording, K × 3 replays, K paired triples, K naive casts
+  // and the analysis.
+  const double steps = 5.0 * K + 1 + 3.0 * K + K + K + 1;
   double step = 0;
   const auto report = [&](const std::string& stage, double within = 0) {
     if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
@@ -277,9 +278,6 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       r.replay_mismatch_single = std::max(r.replay_mismatch_single, differ);
       step += 1;
     }
-    std::vector<std::uint32_t>().swap(perm);
-    std::vector<Segment>().swap(shuffled);
-    std::vector<Segment>().swap(recorded);
     r.replay_coherent_s = Median(coherent);
     r.replay_shuffled_s = Median(random);
     r.replay_single_s = Median(single);
@@ -297,6 +295,35 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       r.replay_samples = single;
     }
 
+    // Paired triples: the geometric pass, the evaluation (as timed above) and the chosen
+    // replay of the recorded segments, back to back.
+    for (int k = 0; k < K; ++k) {
+      report("paired " + std::to_string(k + 1) + "/" + std::to_string(K));
+      auto t0 = Clock::now();
+      r.geometric_checksum = evaluator.GeometricPassChecksum(sensors);
+      const double geometric = SecondsSince(t0);
+      EvaluateOptions pe;
+      pe.occlusion = scene.app.occlusion_enabled;
+      pe.progress = [&](double) {};  // as the timed evaluation (which reports progress)
+      t0 = Clock::now();
+      const Evaluation paired = evaluator.Evaluate(sensors, pe);
+      const double evaluate = SecondsSince(t0);
+      FLASHCOV_CHECK_EQ(paired.rays_cast, r.rays_cast);
+      double replay = 0;
+      if (r.raw_replay_config == "coherent rtcOccluded1")
+        replay = TimeReplay(recorded, options.replay_chunk, occluded, one);
+      else if (r.raw_replay_config == "shuffled rtcOccluded1M")
+        replay = TimeReplay(shuffled, options.replay_chunk, occluded, stream);
+      else
+        replay = TimeReplay(recorded, options.replay_chunk, occluded, stream);
+      r.paired_ratio_samples.push_back(Ratio(std::max(0.0, evaluate - geometric), replay));
+      step += 1;
+    }
+    r.paired_ratio = Median(r.paired_ratio_samples);
+    std::vector<std::uint32_t>().swap(perm);
+    std::vector<Segment>().swap(shuffled);
+    std::vector<Segment>().swap(recorded);
+
     for (int k = 0; k < K; ++k) {
       report("naive " + std::to_string(k + 1) + "/" + std::to_string(K));
       const auto t0 = Clock::now();
@@ -309,7 +336,7 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     r.naive_raw_s = Median(r.naive_samples);
   } else {
     r.raw_replay_config = "none (occlusion off)";
-    step += 1 + 4.0 * K;
+    step += 1 + 5.0 * K;
   }
 
   report("analysis");
@@ -375,6 +402,9 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("rays_ratio_evaluate_minus_geometric_over_raw_replay")
       .Number(Ratio(r.rays_s, r.raw_replay_s));
   w.Key("ratio_naive_raw_over_evaluate").Number(Ratio(r.naive_raw_s, r.evaluate_s));
+  w.Key("rays_ratio_paired").Number(r.paired_ratio);
+  w.Key("rays_ratio_paired_samples").NumberArray(r.paired_ratio_samples.data(),
+                                                 r.paired_ratio_samples.size());
   w.Key("rays_saved").Int(static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast));
   w.Key("peak_rss_total_bytes").Int(static_cast<long long>(r.peak_rss_total_bytes));
   w.Key("H").Number(r.H);
