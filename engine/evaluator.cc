@@ -2,8 +2,9 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/task_arena.h>
-#ifdef __SSE2__
-#include <emmintrin.h>
+#if defined(__x86_64__) && defined(__GNUC__)
+#define FLASHCOV_X86_SIMD 1
+#include <immintrin.h>
 #endif
 
 #include <algorithm>
@@ -449,28 +450,62 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
 
 }  // namespace
 
-std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
-                                   const std::uint16_t* index, std::size_t count,
-                                   double segment_margin, double max_abs_coord, Segment* out,
-                                   std::uint8_t* ok) {
-  std::size_t j = 0, made = 0;
-#ifdef __SSE2__
-  // Lane l holds segment j + l. Each step is MakeVisibilitySegment's: d = target − origin,
-  // L = sqrt((dx² + dy²) + dz²) (Eigen's order), u = d / L, cos = |(ux nx + uy ny) + uz nz|,
-  // margin = std::max(m L, 32 ε R / std::max(cos, 0.05)), tfar = L − margin. maxpd(a, b) is
-  // (a > b ? a : b), so std::max(x, y) = (x < y ? y : x) is maxpd(y, x), NaN included.
-  const __m128d ox = _mm_set1_pd(origin[0]), oy = _mm_set1_pd(origin[1]), oz = _mm_set1_pd(origin[2]);
-  const __m128d relative = _mm_set1_pd(segment_margin);
-  const __m128d grazing = _mm_set1_pd(32.0 * kFloatEpsilon * max_abs_coord);
+namespace {
+
+// The lanes of one SIMD step hold segments j … j + W − 1. Each lane does MakeVisibilitySegment's
+// operations in its order: d = target − origin, L = sqrt((dx² + dy²) + dz²), u = d / L,
+// cos = |(ux nx + uy ny) + uz nz|, margin = std::max(m L, 32 ε R / std::max(cos, 0.05)),
+// tfar = L − margin (IEEE operations, no fused multiply-add: the same bits). maxpd(a, b) is
+// (a > b ? a : b), so std::max(x, y) = (x < y ? y : x) is maxpd(y, x), NaN included.
+struct SegmentInputs {
+  const Vec3& origin;
+  const Vec3* targets;
+  const Vec3* normals;
+  const std::uint16_t* index;
+  double segment_margin, max_abs_coord;
+};
+
+// Stores W lanes' floats (the directions, tfar) as segments j … j + W − 1 with their flags.
+template <int W>
+std::size_t StoreSegments(const float* fo, const float* fx, const float* fy, const float* fz,
+                          const float* ft, int valid, std::size_t j, Segment* out, std::uint8_t* ok) {
+  for (int l = 0; l < W; ++l) {
+    Segment& s = out[j + static_cast<std::size_t>(l)];
+    s.org[0] = fo[0], s.org[1] = fo[1], s.org[2] = fo[2];
+    s.dir[0] = fx[l], s.dir[1] = fy[l], s.dir[2] = fz[l];
+    s.tfar = ft[l];
+    ok[j + static_cast<std::size_t>(l)] = static_cast<std::uint8_t>((valid >> l) & 1);
+  }
+  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(valid)));
+}
+
+std::size_t SegmentsScalar(const SegmentInputs& in, std::size_t j, std::size_t count,
+                           Segment* out, std::uint8_t* ok) {
+  std::size_t made = 0;
+  for (; j < count; ++j) {
+    ok[j] = MakeVisibilitySegment(in.origin, in.targets[in.index[j]], in.normals[in.index[j]],
+                                  in.segment_margin, in.max_abs_coord, out[j]);
+    made += ok[j];
+  }
+  return made;
+}
+
+#ifdef FLASHCOV_X86_SIMD
+std::size_t SegmentsSse2(const SegmentInputs& in, std::size_t j, std::size_t count, Segment* out,
+                         std::uint8_t* ok) {
+  const Vec3& o = in.origin;
+  const __m128d ox = _mm_set1_pd(o[0]), oy = _mm_set1_pd(o[1]), oz = _mm_set1_pd(o[2]);
+  const __m128d relative = _mm_set1_pd(in.segment_margin);
+  const __m128d grazing = _mm_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
   const __m128d cos_floor = _mm_set1_pd(0.05), zero = _mm_setzero_pd();
   const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
-  const float fo[3] = {static_cast<float>(origin[0]), static_cast<float>(origin[1]),
-                       static_cast<float>(origin[2])};
+  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
+  std::size_t made = 0;
   for (; j + 2 <= count; j += 2) {
-    const double* c0 = targets[index[j]].data();
-    const double* c1 = targets[index[j + 1]].data();
-    const double* n0 = normals[index[j]].data();
-    const double* n1 = normals[index[j + 1]].data();
+    const double* c0 = in.targets[in.index[j]].data();
+    const double* c1 = in.targets[in.index[j + 1]].data();
+    const double* n0 = in.normals[in.index[j]].data();
+    const double* n1 = in.normals[in.index[j + 1]].data();
     const __m128d dx = _mm_sub_pd(_mm_set_pd(c1[0], c0[0]), ox);
     const __m128d dy = _mm_sub_pd(_mm_set_pd(c1[1], c0[1]), oy);
     const __m128d dz = _mm_sub_pd(_mm_set_pd(c1[2], c0[2]), oz);
@@ -481,8 +516,7 @@ std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, cons
                                               _mm_mul_pd(uy, _mm_set_pd(n1[1], n0[1]))),
                                    _mm_mul_pd(uz, _mm_set_pd(n1[2], n0[2])));
     const __m128d cos_theta = _mm_max_pd(cos_floor, _mm_and_pd(dot, abs_mask));
-    const __m128d margin =
-        _mm_max_pd(_mm_div_pd(grazing, cos_theta), _mm_mul_pd(relative, length));
+    const __m128d margin = _mm_max_pd(_mm_div_pd(grazing, cos_theta), _mm_mul_pd(relative, length));
     const __m128d tfar = _mm_sub_pd(length, margin);
     const int valid = _mm_movemask_pd(_mm_and_pd(_mm_cmpgt_pd(length, zero), _mm_cmpgt_pd(tfar, zero)));
     alignas(16) float fx[4], fy[4], fz[4], ft[4];
@@ -490,22 +524,81 @@ std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, cons
     _mm_store_ps(fy, _mm_cvtpd_ps(uy));
     _mm_store_ps(fz, _mm_cvtpd_ps(uz));
     _mm_store_ps(ft, _mm_cvtpd_ps(tfar));
-    for (int l = 0; l < 2; ++l) {
-      Segment& s = out[j + static_cast<std::size_t>(l)];
-      s.org[0] = fo[0], s.org[1] = fo[1], s.org[2] = fo[2];
-      s.dir[0] = fx[l], s.dir[1] = fy[l], s.dir[2] = fz[l];
-      s.tfar = ft[l];
-      ok[j + static_cast<std::size_t>(l)] = static_cast<std::uint8_t>((valid >> l) & 1);
-    }
-    made += static_cast<std::size_t>((valid & 1) + (valid >> 1));
+    made += StoreSegments<2>(fo, fx, fy, fz, ft, valid, j, out, ok);
   }
+  return made + SegmentsScalar(in, j, count, out, ok);
+}
+
+// The same four lanes wide (AVX2 machines; picked at run time).
+__attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in, std::size_t j,
+                                                         std::size_t count, Segment* out,
+                                                         std::uint8_t* ok) {
+  const Vec3& o = in.origin;
+  const __m256d ox = _mm256_set1_pd(o[0]), oy = _mm256_set1_pd(o[1]), oz = _mm256_set1_pd(o[2]);
+  const __m256d relative = _mm256_set1_pd(in.segment_margin);
+  const __m256d grazing = _mm256_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
+  const __m256d cos_floor = _mm256_set1_pd(0.05), zero = _mm256_setzero_pd();
+  const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
+  std::size_t made = 0;
+  for (; j + 4 <= count; j += 4) {
+    const double* c[4];
+    const double* n[4];
+    for (std::size_t l = 0; l < 4; ++l)
+      c[l] = in.targets[in.index[j + l]].data(), n[l] = in.normals[in.index[j + l]].data();
+    // (A lambda would not inherit the target attribute: the lanes are spelled out.)
+    const __m256d dx = _mm256_sub_pd(_mm256_set_pd(c[3][0], c[2][0], c[1][0], c[0][0]), ox);
+    const __m256d dy = _mm256_sub_pd(_mm256_set_pd(c[3][1], c[2][1], c[1][1], c[0][1]), oy);
+    const __m256d dz = _mm256_sub_pd(_mm256_set_pd(c[3][2], c[2][2], c[1][2], c[0][2]), oz);
+    const __m256d nx = _mm256_set_pd(n[3][0], n[2][0], n[1][0], n[0][0]);
+    const __m256d ny = _mm256_set_pd(n[3][1], n[2][1], n[1][1], n[0][1]);
+    const __m256d nz = _mm256_set_pd(n[3][2], n[2][2], n[1][2], n[0][2]);
+    const __m256d length = _mm256_sqrt_pd(_mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz)));
+    const __m256d ux = _mm256_div_pd(dx, length), uy = _mm256_div_pd(dy, length),
+                  uz = _mm256_div_pd(dz, length);
+    const __m256d dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, nx), _mm256_mul_pd(uy, ny)),
+                                      _mm256_mul_pd(uz, nz));
+    const __m256d cos_theta = _mm256_max_pd(cos_floor, _mm256_and_pd(dot, abs_mask));
+    const __m256d margin =
+        _mm256_max_pd(_mm256_div_pd(grazing, cos_theta), _mm256_mul_pd(relative, length));
+    const __m256d tfar = _mm256_sub_pd(length, margin);
+    const int valid = _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(length, zero, _CMP_GT_OQ),
+                                                       _mm256_cmp_pd(tfar, zero, _CMP_GT_OQ)));
+    alignas(16) float fx[4], fy[4], fz[4], ft[4];
+    _mm_store_ps(fx, _mm256_cvtpd_ps(ux));
+    _mm_store_ps(fy, _mm256_cvtpd_ps(uy));
+    _mm_store_ps(fz, _mm256_cvtpd_ps(uz));
+    _mm_store_ps(ft, _mm256_cvtpd_ps(tfar));
+    made += StoreSegments<4>(fo, fx, fy, fz, ft, valid, j, out, ok);
+  }
+  return made + SegmentsSse2(in, j, count, out, ok);
+}
 #endif
-  for (; j < count; ++j) {
-    ok[j] = MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], segment_margin,
-                                  max_abs_coord, out[j]);
-    made += ok[j];
-  }
-  return made;
+
+}  // namespace
+
+SimdLevel BestSimdLevel() {
+#ifdef FLASHCOV_X86_SIMD
+  static const SimdLevel best = __builtin_cpu_supports("avx2") ? SimdLevel::kAvx2 : SimdLevel::kSse2;
+  return best;
+#else
+  return SimdLevel::kScalar;
+#endif
+}
+
+std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
+                                   const std::uint16_t* index, std::size_t count,
+                                   double segment_margin, double max_abs_coord, Segment* out,
+                                   std::uint8_t* ok, SimdLevel level) {
+  const SegmentInputs in{origin, targets, normals, index, segment_margin, max_abs_coord};
+  if (level == SimdLevel::kBest) level = BestSimdLevel();
+  FLASHCOV_CHECK(level <= BestSimdLevel());
+#ifdef FLASHCOV_X86_SIMD
+  if (level == SimdLevel::kAvx2) return SegmentsAvx2(in, 0, count, out, ok);
+  if (level == SimdLevel::kSse2) return SegmentsSse2(in, 0, count, out, ok);
+#endif
+  return SegmentsScalar(in, 0, count, out, ok);
 }
 
 const char* ReasonName(Reason r) {

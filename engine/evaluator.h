@@ -186,16 +186,21 @@ inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const 
   return true;
 }
 
+// The instruction sets MakeVisibilitySegments can use; kBest is the widest this CPU has.
+enum class SimdLevel { kScalar, kSse2, kAvx2, kBest };
+SimdLevel BestSimdLevel();
+
 // MakeVisibilitySegment from one origin to targets[index[j]] (normal normals[index[j]]) for
 // j < count: out[j] and ok[j] (its return value; out[j] is unspecified where ok[j] = 0).
-// Returns the number of segments made (ok[j] = 1).
-// Two segments at a time in the lanes of SSE2 where the build has it: the same IEEE operations
-// in the same order, so the same bits (a division unit shared by sqrt and the four divisions
-// of a segment bounds the one-at-a-time loop).
+// Returns the number of segments made (ok[j] = 1). Two (SSE2) or four (AVX2, picked at run
+// time) segments at a time in SIMD lanes: the same IEEE operations in the same order, so the
+// same bits at every level (a division unit shared by the sqrt and the four divisions of a
+// segment bounds the one-at-a-time loop). `level` below kBest is for tests; it must not
+// exceed BestSimdLevel().
 std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
                                    const std::uint16_t* index, std::size_t count,
                                    double segment_margin, double max_abs_coord, Segment* out,
-                                   std::uint8_t* ok);
+                                   std::uint8_t* ok, SimdLevel level = SimdLevel::kBest);
 
 // The margins of a blocker's re-check (RayScene::SegmentCrossesWellInside) for the visibility
 // segment from `origin` to `target` (SPEC §5, as MakeVisibilitySegment makes it with

@@ -2,6 +2,7 @@
 // if a ray is left at mask 0 (Debian's Embree is built with ray masks).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -225,8 +226,8 @@ TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
 }
 
 TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
-  // MakeVisibilitySegments (two at a time in SSE2 lanes) against MakeVisibilitySegment, byte
-  // for byte, over random targets and the edge cases: a target on the origin (no segment), a
+  // MakeVisibilitySegments at each SIMD level this CPU has (scalar, SSE2 two lanes, AVX2 four)
+  // against MakeVisibilitySegment, byte for byte, over random targets and the edge cases: a target on the origin (no segment), a
   // margin longer than the segment, grazing and NaN normals, repeated and unordered indices,
   // odd counts (the scalar tail), far origins (large R).
   std::mt19937 rng(11);
@@ -249,10 +250,13 @@ TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
     std::vector<std::uint16_t> index(count);
     for (std::size_t j = 0; j < count; ++j)
       index[j] = static_cast<std::uint16_t>(j < 4 ? (j + trial) % 4 : rng() % n_points);
+    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
+    if (level > BestSimdLevel()) continue;
+    SCOPED_TRACE("SIMD level " + std::to_string(static_cast<int>(level)));
     std::vector<Segment> batch(count);
     std::vector<std::uint8_t> ok(count, 7);
-    const std::size_t made = MakeVisibilitySegments(origin, targets.data(), normals.data(),
-                                                    index.data(), count, margin, R, batch.data(), ok.data());
+    const std::size_t made = MakeVisibilitySegments(origin, targets.data(), normals.data(), index.data(),
+                                                    count, margin, R, batch.data(), ok.data(), level);
     std::size_t expected = 0;
     for (std::size_t j = 0; j < count; ++j) {
       Segment one;
@@ -264,7 +268,10 @@ TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
       }
     }
     EXPECT_EQ(made, expected) << "trial " << trial;
+    }
   }
+  std::printf("[ info ] widest SIMD level here: %d (0 scalar, 1 SSE2, 2 AVX2)\n",
+              static_cast<int>(BestSimdLevel()));
 }
 
 }  // namespace
