@@ -740,7 +740,11 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       sc.searching.clear();
       for (std::size_t p = 0; p < nb; ++p) {
         if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
-        for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
+        // A point whose reason step 1 settled has no geometrically covered pair: only its
+        // best candidate is asked for.
+        const std::uint16_t asked = sc.reason[p] != kReasonUnknown ? std::min<std::uint16_t>(sc.ncand[p], 1)
+                                                                 : sc.ncand[p];
+        for (std::uint16_t r = 0; r < asked; ++r) {
           const std::size_t a = sc.cand[p * A + r], q = p * A + a;
           if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
@@ -900,7 +904,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     for (std::size_t p = 0; p < nb; ++p) {
       const std::size_t t = order[p0 + p];
       int k = 0;
-      for (std::size_t a = 0; a < A; ++a) {
+      // Step 1 settled the reason of a point with no geometrically covered pair: k = 0.
+      const std::size_t a_end = sc.reason[p] != kReasonUnknown ? 0 : A;
+      for (std::size_t a = 0; a < a_end; ++a) {
         const std::size_t q = p * A + a;
         if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
           ++k;
