@@ -227,12 +227,11 @@ struct Scratch {
   std::vector<std::uint16_t> ncand, cursor;
   std::vector<std::int32_t> best;          // B: slot of the best visible candidate, −1 none
   std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
-  std::vector<std::uint32_t> request;      // PackRequest(p, a): no division in the rounds
+  Buffer<std::uint16_t> asked;              // A × B: each slot's asked points (a round's requests)
+  std::vector<std::uint32_t> n_asked;      // A
   std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
   std::vector<Vec3> psi_normal;            // A: the normal psi_value was computed for
   std::vector<double> psi_value;           // A
-  std::vector<std::uint32_t> request_sorted;
-  std::vector<std::uint32_t> bucket;
   // A round's segments, written in place (a segment built on the stack and copied in stalls
   // on the reload of its partly forwarded stores: 15 % of the ray loop).
   Buffer<Segment> segments;
@@ -258,7 +257,7 @@ struct Scratch {
     const std::size_t n = b * a;
     g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
     exit.resize(n), state.resize(n), cand.resize(n);
-    bucket.resize(a + 1);
+    n_asked.resize(a);
   }
 };
 
@@ -736,7 +735,15 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         }
         reused += hits;
       }
-      sc.request.clear();
+      // A round's requests, by sensor slot (coherent origins), points in increasing order
+      // within: slot a's points are asked[a nb … a nb + n_asked[a]).
+      sc.asked.resize(A * nb);
+      std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+      std::size_t n_requests = 0;
+      const auto ask = [&](std::size_t p, std::size_t a) {
+        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+        ++n_requests;
+      };
       sc.searching.clear();
       for (std::size_t p = 0; p < nb; ++p) {
         if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
@@ -748,36 +755,31 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           const std::size_t a = sc.cand[p * A + r], q = p * A + a;
           if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
-            sc.request.push_back(PackRequest(p, a));
+            ask(p, a);
           }
         }
       }
       bool first_round = true;
-      while (!sc.request.empty() || first_round) {
+      while (n_requests > 0 || first_round) {
         first_round = false;
-        // Group the round's rays by sensor (coherent origins), points in order within.
-        std::fill(sc.bucket.begin(), sc.bucket.end(), 0u);
-        for (std::uint32_t r : sc.request) ++sc.bucket[RequestSlot(r) + 1];
-        for (std::size_t a = 0; a < A; ++a) sc.bucket[a + 1] += sc.bucket[a];
-        sc.request_sorted.resize(sc.request.size());
-        for (std::uint32_t r : sc.request) sc.request_sorted[sc.bucket[RequestSlot(r)]++] = r;
         // At most two segments per request; sized first (uninitialised), trimmed after.
-        const std::size_t max_segments = (emitter_rays ? 2 : 1) * sc.request_sorted.size();
+        const std::size_t max_segments = (emitter_rays ? 2 : 1) * n_requests;
         sc.segments.resize(max_segments);
         sc.segment_pair.resize(max_segments);
         if (cached_blocker) sc.segment_origin.resize(max_segments);
         std::size_t n_segments = 0;
-        // One run of requests per sensor (bucket[a] is now the end of slot a's run).
-        for (std::size_t a = 0, run_begin = 0; a < A; run_begin = sc.bucket[a++]) {
-          const std::size_t run_end = sc.bucket[a];
-          if (run_begin == run_end) continue;
+        // One run of requests per sensor slot.
+        for (std::size_t a = 0; a < A; ++a) {
+          const std::uint16_t* run = &sc.asked[a * nb];
+          const std::size_t run_length = sc.n_asked[a];
+          if (run_length == 0) continue;
           const std::size_t i = sc.active[a];
-          sc.build_point.resize(run_end - run_begin);
-          sc.build_pair.resize(run_end - run_begin);
+          sc.build_point.resize(run_length);
+          sc.build_pair.resize(run_length);
           std::size_t nbuild = 0;
-          for (std::size_t k = run_begin; k < run_end; ++k) {
-            const std::uint32_t r = sc.request_sorted[k];
-            const std::size_t p = RequestPoint(r), q = p * A + a;
+          for (std::size_t k = 0; k < run_length; ++k) {
+            const std::size_t p = run[k], q = p * A + a;
+            const std::uint32_t r = PackRequest(p, a);
             // A triangle that hid this pair before (from an earlier pose) and still crosses the
             // segment well inside hides it now: no ray needed.
             const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
@@ -863,14 +865,16 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                 sc.blocker[s] | sc.segment_origin[s];
         }
         if (cached)
-          for (std::uint32_t r : sc.request_sorted) {
-            const std::size_t p = RequestPoint(r), a = RequestSlot(r);
-            const bool visible = sc.state[p * A + a] == kVisible;
-            cached[p * S + sc.active[a]] = visible ? 1 : 2;
-            if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
-          }
+          for (std::size_t a = 0; a < A; ++a)
+            for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
+              const std::size_t p = sc.asked[a * nb + k];
+              const bool visible = sc.state[p * A + a] == kVisible;
+              cached[p * S + sc.active[a]] = visible ? 1 : 2;
+              if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
+            }
 
-        sc.request.clear();
+        std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+        n_requests = 0;
         // Points still looking for their best visible candidate, in increasing p.
         std::size_t still = 0;
         for (const std::uint16_t p : sc.searching) {
@@ -883,7 +887,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             }
             if (sc.state[q] == kUnknown) {
               sc.state[q] = kPending;
-              sc.request.push_back(PackRequest(p, a));
+              ask(p, a);
               break;
             }
             if (sc.state[q] == kPending) break;
