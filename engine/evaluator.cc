@@ -316,7 +316,10 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       const std::size_t q = p * A + a;
       if (sc.exit[q] == kExitBounded && !(j != S && sc.ds[q] > ds_j * ds_j)) contend(sc.active[a]);
     }
-  if (!sc.culled.empty()) {
+  // culled is sorted by its block bound: when even the least beats no contender, none of
+  // the culled sensors can be the nearest (their sub-block bounds are larger still), and the
+  // sub-block bounds are not needed.
+  if (!sc.culled.empty() && !(j != S && sc.culled.front().first > ds_j)) {
     // Bounds over the point's sub-block of kSubBlock points: much tighter than the block's,
     // so that few culled sensors need their exact measure.
     const std::size_t sub = p / kSubBlock;
