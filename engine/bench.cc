@@ -239,9 +239,11 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     EvaluateOptions eo;
     eo.occlusion = scene.app.occlusion_enabled;
     eo.record_segments = &recorded;
-    const Evaluation again = evaluator.Evaluate(sensors, eo);
-    FLASHCOV_CHECK_EQ(recorded.size(), again.rays_cast);
-    FLASHCOV_CHECK_EQ(again.rays_cast, r.rays_cast);
+    {
+      const Evaluation again = evaluator.Evaluate(sensors, eo);
+      FLASHCOV_CHECK_EQ(recorded.size(), again.rays_cast);
+      FLASHCOV_CHECK_EQ(again.rays_cast, r.rays_cast);
+    }  // one evaluation in memory at a time (the paired ones below)
     step += 1;
 
     // The shuffled copy through a permutation, so that answers can be compared segment by
@@ -256,6 +258,8 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     std::vector<double> coherent, random, single;
     const auto stream = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.Occluded(s, n, o); };
     const auto one = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.OccludedSingle(s, n, o); };
+    // The replay configuration chosen as raw_replay_s, for the paired triples.
+    enum class Replay { kCoherent, kShuffled, kSingle } chosen = Replay::kCoherent;
     for (int k = 0; k < K; ++k) {
       const std::string of = " " + std::to_string(k + 1) + "/" + std::to_string(K);
       report("replay coherent" + of);
@@ -288,11 +292,13 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       r.raw_replay_s = r.replay_shuffled_s;
       r.raw_replay_config = "shuffled rtcOccluded1M";
       r.replay_samples = random;
+      chosen = Replay::kShuffled;
     }
     if (r.replay_single_s < r.raw_replay_s) {
       r.raw_replay_s = r.replay_single_s;
       r.raw_replay_config = "coherent rtcOccluded1";
       r.replay_samples = single;
+      chosen = Replay::kSingle;
     }
 
     // Paired triples: the geometric pass, the evaluation (as timed above) and the chosen
@@ -300,19 +306,23 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     for (int k = 0; k < K; ++k) {
       report("paired " + std::to_string(k + 1) + "/" + std::to_string(K));
       auto t0 = Clock::now();
-      r.geometric_checksum = evaluator.GeometricPassChecksum(sensors);
+      const double checksum = evaluator.GeometricPassChecksum(sensors);
       const double geometric = SecondsSince(t0);
+      FLASHCOV_CHECK_EQ(checksum, r.geometric_checksum);
       EvaluateOptions pe;
       pe.occlusion = scene.app.occlusion_enabled;
       pe.progress = [&](double) {};  // as the timed evaluation (which reports progress)
-      t0 = Clock::now();
-      const Evaluation paired = evaluator.Evaluate(sensors, pe);
-      const double evaluate = SecondsSince(t0);
-      FLASHCOV_CHECK_EQ(paired.rays_cast, r.rays_cast);
+      double evaluate = 0;
+      {
+        t0 = Clock::now();
+        const Evaluation paired = evaluator.Evaluate(sensors, pe);
+        evaluate = SecondsSince(t0);
+        FLASHCOV_CHECK_EQ(paired.rays_cast, r.rays_cast);
+      }  // freed before the replay, as in the repeats
       double replay = 0;
-      if (r.raw_replay_config == "coherent rtcOccluded1")
+      if (chosen == Replay::kSingle)
         replay = TimeReplay(recorded, options.replay_chunk, occluded, one);
-      else if (r.raw_replay_config == "shuffled rtcOccluded1M")
+      else if (chosen == Replay::kShuffled)
         replay = TimeReplay(shuffled, options.replay_chunk, occluded, stream);
       else
         replay = TimeReplay(recorded, options.replay_chunk, occluded, stream);

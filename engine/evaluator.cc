@@ -263,7 +263,8 @@ struct Scratch {
 
 constexpr std::uint8_t kReasonUnknown = 0xFF;
 
-// A ray request of the rounds: active slot a in the high half, block point p in the low half.
+// The pair a segment is of (Scratch::segment_pair): active slot a in the high half, block
+// point p in the low half.
 static_assert(kBlockSize <= 0x10000);
 inline std::uint32_t PackRequest(std::size_t p, std::size_t a) {
   return static_cast<std::uint32_t>(a << 16 | p);
@@ -752,9 +753,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
         // A point whose reason step 1 settled has no geometrically covered pair: only its
         // best candidate is asked for.
-        const std::uint16_t asked = sc.reason[p] != kReasonUnknown ? std::min<std::uint16_t>(sc.ncand[p], 1)
-                                                                 : sc.ncand[p];
-        for (std::uint16_t r = 0; r < asked; ++r) {
+        const std::uint16_t n_first =
+            sc.reason[p] != kReasonUnknown ? std::min<std::uint16_t>(sc.ncand[p], 1) : sc.ncand[p];
+        for (std::uint16_t r = 0; r < n_first; ++r) {
           const std::size_t a = sc.cand[p * A + r], q = p * A + a;
           if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;

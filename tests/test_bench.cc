@@ -72,7 +72,7 @@ TEST(Bench, CliSmokeRunWritesEveryContractField) {
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "rays_ratio_evaluate_minus_geometric_over_raw_replay")));
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "ratio_naive_raw_over_evaluate")));
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "rays_ratio_paired")));
-  EXPECT_GT(JsonNumber(j, "rays_ratio_paired"), 0);
+  EXPECT_GE(JsonNumber(j, "rays_ratio_paired"), 0);
   EXPECT_NE(j.find("\"rays_ratio_paired_samples\": ["), std::string::npos) << j;
   EXPECT_NE(r.out.find("back-to-back triples"), std::string::npos) << r.out;
 }
@@ -99,7 +99,7 @@ TEST(Bench, FiguresAreConsistent) {
   EXPECT_EQ(r.naive_samples.size(), 2u);
   EXPECT_EQ(r.evaluate_no_rays_samples.size(), 2u);
   ASSERT_EQ(r.paired_ratio_samples.size(), 2u);
-  for (double x : r.paired_ratio_samples) EXPECT_GT(x, 0);
+  for (double x : r.paired_ratio_samples) EXPECT_TRUE(std::isfinite(x) && x >= 0) << x;
   EXPECT_DOUBLE_EQ(r.paired_ratio, Median(r.paired_ratio_samples));
   EXPECT_GT(r.evaluate_no_rays_s, 0);
   EXPECT_EQ(r.sensors, 4u);

@@ -225,13 +225,36 @@ TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
   EXPECT_NEAR(100 - s.tfar, 32 * kFloatEpsilon * 3000 / 0.05, 1e-3);
 }
 
+// The segment as MakeVisibilitySegment made it with Eigen before its operations were spelled
+// out (the bits every output since depends on).
+bool EigenVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
+                            double segment_margin, double max_abs_coord, Segment& out) {
+  const Vec3 d = target - origin;
+  const double length = d.norm();
+  if (!(length > 0)) return false;
+  const Vec3 dir = d / length;
+  const double cos_theta = std::abs(dir.dot(normal));
+  const double margin = std::max(segment_margin * length,
+                                 32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, 0.05));
+  const double tfar = length - margin;
+  if (!(tfar > 0)) return false;
+  for (int k = 0; k < 3; ++k) {
+    out.org[k] = static_cast<float>(origin[k]);
+    out.dir[k] = static_cast<float>(dir[k]);
+  }
+  out.tfar = static_cast<float>(tfar);
+  return true;
+}
+
 TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
   // MakeVisibilitySegments at each SIMD level this CPU has (scalar, SSE2 two lanes, AVX2 four)
-  // against MakeVisibilitySegment, byte for byte, over random targets and the edge cases: a target on the origin (no segment), a
-  // margin longer than the segment, grazing and NaN normals, repeated and unordered indices,
-  // odd counts (the scalar tail), far origins (large R).
+  // against MakeVisibilitySegment and its former Eigen form, byte for byte, over random
+  // targets and the edge cases: a target on the origin (no segment), a margin longer than the
+  // segment, grazing and NaN normals, repeated and unordered indices, every count modulo 4
+  // (the tails), far origins (large R). Nothing is written past `count`.
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
+  constexpr std::size_t kGuard = 5;
   for (int trial = 0; trial < 200; ++trial) {
     const double R = trial % 3 == 0 ? 3.0e5 : 300.0;
     const double margin = trial % 4 == 0 ? 0.0 : trial % 4 == 1 ? 1e-4 : 0.3;
@@ -242,32 +265,41 @@ TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
       targets[k] = Vec3(60 * u(rng), 60 * u(rng), 3 * u(rng));
       normals[k] = Vec3(u(rng), u(rng), u(rng)).normalized();
     }
-    targets[0] = origin;                                              // zero length
-    targets[1] = origin + Vec3(1e-9, 0, 0);                           // margin > length at large R
-    normals[2] = (targets[2] - origin).unitOrthogonal();              // grazing: cos θ = 0
+    targets[0] = origin;                                  // zero length
+    targets[1] = origin + Vec3(1e-9, 0, 0);               // margin > length at large R
+    normals[2] = (targets[2] - origin).unitOrthogonal();  // grazing: cos θ = 0
     normals[3] = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
-    const std::size_t count = 1 + static_cast<std::size_t>(trial) % 60;  // odd and even
+    const std::size_t count = 1 + static_cast<std::size_t>(trial) % 60;
     std::vector<std::uint16_t> index(count);
     for (std::size_t j = 0; j < count; ++j)
-      index[j] = static_cast<std::uint16_t>(j < 4 ? (j + trial) % 4 : rng() % n_points);
+      index[j] = static_cast<std::uint16_t>(j < 4 ? (j + static_cast<std::size_t>(trial)) % 4 : rng() % n_points);
     for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
-    if (level > BestSimdLevel()) continue;
-    SCOPED_TRACE("SIMD level " + std::to_string(static_cast<int>(level)));
-    std::vector<Segment> batch(count);
-    std::vector<std::uint8_t> ok(count, 7);
-    const std::size_t made = MakeVisibilitySegments(origin, targets.data(), normals.data(), index.data(),
-                                                    count, margin, R, batch.data(), ok.data(), level);
-    std::size_t expected = 0;
-    for (std::size_t j = 0; j < count; ++j) {
-      Segment one;
-      const bool one_made = MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, one);
-      ASSERT_EQ(ok[j], one_made ? 1 : 0) << "trial " << trial << " j " << j;
-      expected += one_made;
-      if (one_made) {
-        ASSERT_EQ(std::memcmp(&one, &batch[j], sizeof(Segment)), 0) << "trial " << trial << " j " << j;
+      if (level > BestSimdLevel()) continue;
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
+                   std::to_string(static_cast<int>(level)));
+      std::vector<Segment> batch(count + kGuard);
+      std::vector<std::uint8_t> ok(count + kGuard, 0xAB);
+      std::memset(batch.data(), 0xAB, batch.size() * sizeof(Segment));
+      const std::size_t made = MakeVisibilitySegments(origin, targets.data(), normals.data(), index.data(),
+                                                      count, margin, R, batch.data(), ok.data(), level);
+      std::size_t expected = 0;
+      for (std::size_t j = 0; j < count; ++j) {
+        Segment one, eigen;
+        const bool one_made = MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, one);
+        ASSERT_EQ(EigenVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, eigen), one_made);
+        ASSERT_EQ(ok[j], one_made ? 1 : 0) << "j " << j;
+        expected += one_made;
+        if (one_made) {
+          ASSERT_EQ(std::memcmp(&one, &eigen, sizeof(Segment)), 0) << "j " << j;
+          ASSERT_EQ(std::memcmp(&one, &batch[j], sizeof(Segment)), 0) << "j " << j;
+        }
       }
-    }
-    EXPECT_EQ(made, expected) << "trial " << trial;
+      EXPECT_EQ(made, expected);
+      for (std::size_t j = count; j < count + kGuard; ++j) {
+        EXPECT_EQ(ok[j], 0xAB) << "written past count at " << j;
+        const auto* bytes = reinterpret_cast<const unsigned char*>(&batch[j]);
+        for (std::size_t b = 0; b < sizeof(Segment); ++b) ASSERT_EQ(bytes[b], 0xAB) << "written past count at " << j;
+      }
     }
   }
   std::printf("[ info ] widest SIMD level here: %d (0 scalar, 1 SSE2, 2 AVX2)\n",
