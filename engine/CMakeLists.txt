@@ -1,6 +1,7 @@
 # flashcov::engine — scene, task points, evaluator, gradient, optimizer, outputs.
 add_library(flashcov_engine
   atomic_file.cc
+  buffer.cc
   mesh_io.cc
   scene.cc
   task_points.cc

@@ -1,8 +1,10 @@
-// Buffer<T>: a std::vector whose resize() leaves new elements of a trivial type uninitialised.
+// Buffer<T>: a std::vector whose resize() leaves new elements of a trivial type uninitialised,
+// big ones in huge pages where the kernel has them.
 // A city-scale result array is then first touched by the parallel loop that writes every
 // element (its pages fault in on the threads that use them), not zero-filled by one thread.
 #pragma once
 
+#include <cstddef>
 #include <memory>
 #include <new>
 #include <type_traits>
@@ -10,6 +12,14 @@
 #include <vector>
 
 namespace flashcov {
+
+// Big buffers (≥ kHugeBufferBytes) are mapped on their own, 2 MiB aligned, with the kernel
+// asked for transparent huge pages (madvise; no effect where THP is off): a city-scale result
+// array then faults in 2 MiB at a time, not 4 KiB (on 10 M points, 59 k faults cost 0.4 s).
+// The mapping ends where the array ends, so no huge page reaches past it (no extra RSS).
+inline constexpr std::size_t kHugeBufferBytes = std::size_t{8} << 20;
+void* AllocateHugeBuffer(std::size_t bytes);  // throws std::bad_alloc
+void FreeHugeBuffer(void* p, std::size_t bytes) noexcept;
 
 template <class T>
 class UninitAllocator : public std::allocator<T> {
@@ -21,6 +31,16 @@ class UninitAllocator : public std::allocator<T> {
   UninitAllocator() noexcept = default;
   template <class U>
   UninitAllocator(const UninitAllocator<U>&) noexcept {}
+
+  T* allocate(std::size_t n) {
+    if (n > ~std::size_t{0} / sizeof(T)) throw std::bad_array_new_length();
+    if (n * sizeof(T) >= kHugeBufferBytes) return static_cast<T*>(AllocateHugeBuffer(n * sizeof(T)));
+    return std::allocator<T>::allocate(n);
+  }
+  void deallocate(T* p, std::size_t n) noexcept {
+    if (n * sizeof(T) >= kHugeBufferBytes) return FreeHugeBuffer(p, n * sizeof(T));
+    std::allocator<T>::deallocate(p, n);
+  }
 
   // Value-less construction is default-initialisation: nothing for a trivial type.
   template <class U>
