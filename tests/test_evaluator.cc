@@ -361,3 +361,34 @@ INSTANTIATE_TEST_SUITE_P(Cases, EvaluateShortcuts,
 
 }  // namespace
 }  // namespace flashcov
+
+namespace flashcov {
+namespace {
+
+TEST(Buffer, BigBuffersAreHugePageAlignedAndBehaveAsVectors) {
+  // Below kHugeBufferBytes the standard allocator; from it on a mapping of its own, 2 MiB
+  // aligned (for transparent huge pages). Either way a vector: contents survive growth,
+  // copies and moves.
+  Buffer<std::uint32_t> small(1000);
+  for (std::uint32_t i = 0; i < small.size(); ++i) small[i] = i * 3;
+  const std::size_t n = kHugeBufferBytes / sizeof(double) + 12345;  // past the threshold
+  Buffer<double> big(n);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(big.data()) % (std::size_t{2} << 20), 0u);
+  for (std::size_t i = 0; i < n; ++i) big[i] = 0.5 * static_cast<double>(i);
+  big.resize(2 * n);  // reallocates: copies into a new mapping
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(big.data()) % (std::size_t{2} << 20), 0u);
+  for (std::size_t i = 0; i < n; i += 997) ASSERT_EQ(big[i], 0.5 * static_cast<double>(i)) << i;
+  big[2 * n - 1] = -1;  // the last element of the mapping is writable
+  Buffer<double> copy = big;
+  EXPECT_EQ(copy[n - 1], 0.5 * static_cast<double>(n - 1));
+  EXPECT_EQ(copy[2 * n - 1], -1);
+  Buffer<double> moved = std::move(copy);
+  EXPECT_EQ(moved[12345], 0.5 * 12345);
+  moved.resize(10);
+  moved.shrink_to_fit();  // back to the standard allocator
+  EXPECT_EQ(moved[9], 4.5);
+  for (std::uint32_t i = 0; i < small.size(); ++i) ASSERT_EQ(small[i], i * 3);
+}
+
+}  // namespace
+}  // namespace flashcov
