@@ -41,4 +41,16 @@ void FreeHugeBuffer(void* p, std::size_t bytes) noexcept {
   if (p) munmap(p, RoundUp(bytes, PageSize()));
 }
 
+void AdviseHugePages(const void* data, std::size_t bytes) noexcept {
+#ifdef MADV_HUGEPAGE
+  const auto start = reinterpret_cast<std::uintptr_t>(data);
+  const std::uintptr_t begin = RoundUp(start, kHugePage);
+  const std::uintptr_t end = (start + bytes) / kHugePage * kHugePage;
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+  (void)data;
+  (void)bytes;
+#endif
+}
+
 }  // namespace flashcov

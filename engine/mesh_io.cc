@@ -10,6 +10,8 @@
 // vertices, a malformed number, a truncated file, zero triangles) are errors here.
 #include "engine/mesh_io.h"
 
+#include "engine/buffer.h"
+
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -43,29 +45,6 @@ constexpr std::uint64_t kMaxVertices = std::numeric_limits<std::uint32_t>::max()
 constexpr bool kHostIsLittleEndian = std::endian::native == std::endian::little;
 // Error messages quote at most this many characters of an offending token.
 constexpr std::size_t kMaxQuotedChars = 40;
-
-// Large buffers (the file, the vertex and index arrays of a 10 M-triangle mesh) are touched
-// once, front to back, and first touch dominates their cost: one page fault per 4 KiB. Asking
-// for transparent huge pages makes that one fault per 2 MiB (on the project's VMs, reading a
-// 250 MB mesh went from about 2.5 s to under 1 s). Only a hint: harmless where unsupported.
-void AdviseHugePages(const void* data, std::size_t bytes) {
-#ifdef MADV_HUGEPAGE
-  constexpr std::uintptr_t kHugePage = std::uintptr_t{2} << 20;
-  const auto start = reinterpret_cast<std::uintptr_t>(data);
-  const std::uintptr_t begin = (start + kHugePage - 1) & ~(kHugePage - 1);
-  const std::uintptr_t end = (start + bytes) & ~(kHugePage - 1);
-  if (end > begin) ::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
-#else
-  (void)data;
-  (void)bytes;
-#endif
-}
-
-template <class T>
-void ReserveLarge(std::vector<T>& v, std::size_t n) {
-  v.reserve(n);
-  AdviseHugePages(v.data(), v.capacity() * sizeof(T));
-}
 
 inline bool IsSpace(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';

@@ -5,6 +5,7 @@
 
 #include <tbb/parallel_sort.h>
 
+#include "engine/buffer.h"
 #include "engine/parallel.h"
 #include "sensors/error.h"
 
@@ -81,8 +82,8 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     for (const RawMesh& m : meshes) total_vertices += m.VertexCount(), total_indices += m.triangles.size();
     if (total_vertices > 0xFFFFFFF0ull)
       throw InputError(names.empty() ? scene.FileName() : names[0], "", "too many vertices (more than 2^32)");
-    pos.reserve(3 * total_vertices);
-    tris.reserve(total_indices);
+    ReserveLarge(pos, 3 * total_vertices);
+    ReserveLarge(tris, total_indices);
     for (RawMesh& m : meshes) {
       const auto base = static_cast<std::uint32_t>(pos.size() / 3);
       mesh_first_triangle.push_back(tris.size() / 3);
@@ -110,7 +111,9 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
 
   // 2. Degenerate triangles: a non-finite coordinate or zero area in double (SPEC §5).
   auto vertex = [&](std::uint32_t i) { return Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]); };
-  std::vector<char> keep(w.input_triangles, 1);
+  std::vector<char> keep;
+  ReserveLarge(keep, w.input_triangles);
+  keep.assign(w.input_triangles, 1);
   Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
   for (std::size_t t = 0; t < w.input_triangles; ++t) {
     const Vec3 a = vertex(tris[3 * t]), b = vertex(tris[3 * t + 1]), c = vertex(tris[3 * t + 2]);
@@ -149,9 +152,12 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   w.bounds_max = hi - w.origin;
 
   // 4. Compact the vertices used by kept triangles, in first-use order.
-  std::vector<std::uint32_t> remap(pos.size() / 3, 0xFFFFFFFFu);
+  std::vector<std::uint32_t> remap;
+  ReserveLarge(remap, pos.size() / 3);
+  remap.assign(pos.size() / 3, 0xFFFFFFFFu);
+  ReserveLarge(w.triangles, 3 * kept);
   w.triangles.resize(3 * kept);
-  w.vertices.reserve(pos.size());
+  ReserveLarge(w.vertices, pos.size());
   std::size_t out = 0;
   for (std::size_t t = 0; t < w.input_triangles; ++t) {
     if (!keep[t]) continue;
@@ -168,6 +174,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   std::vector<std::uint32_t>().swap(tris);
   std::vector<std::uint32_t>().swap(remap);
   std::vector<char>().swap(keep);
+  ReserveLarge(w.vertices_f, w.vertices.size() + 1);
   w.vertices_f.resize(w.vertices.size() + 1);
   for (std::size_t i = 0; i < w.vertices.size(); ++i) {
     w.vertices_f[i] = static_cast<float>(w.vertices[i]);
@@ -192,7 +199,10 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     }
     n_points = static_cast<std::size_t>(total);
   }
-  for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area}) v->resize(n_points);
+  for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area}) {
+    ReserveLarge(*v, n_points);
+    v->resize(n_points);
+  }
   FLASHCOV_CHECK_LT(scene.relevance.size(), std::size_t{0xFFFF});  // the scene parser's limit
   tp.phi_values.assign(1, 1.0);
   for (const RelevanceBox& r : scene.relevance) tp.phi_values.push_back(r.phi);
@@ -260,7 +270,9 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
   };
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
   const std::size_t n = tp.size();
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
+  ReserveLarge(keyed, n);
+  keyed.resize(n);
   constexpr std::size_t kChunk = 1 << 14;
   ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
     const std::size_t t1 = std::min(n, (blk + 1) * kChunk);
@@ -276,7 +288,9 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
   });
   // Keys are unique (the index breaks ties), so the parallel sort's result is deterministic.
   tbb::parallel_sort(keyed.begin(), keyed.end());
-  std::vector<std::uint32_t> order(n);
+  std::vector<std::uint32_t> order;
+  ReserveLarge(order, n);
+  order.resize(n);
   for (std::size_t t = 0; t < n; ++t) order[t] = keyed[t].second;
   return order;
 }
