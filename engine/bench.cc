@@ -301,6 +301,11 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       chosen = Replay::kSingle;
     }
 
+    // The permutation and the shuffled copy only serve the shuffled replay: released unless
+    // it is the chosen one (less memory resident during the triples).
+    std::vector<std::uint32_t>().swap(perm);
+    if (chosen != Replay::kShuffled) std::vector<Segment>().swap(shuffled);
+
     // Paired triples: the geometric pass, the evaluation (as timed above) and the chosen
     // replay of the recorded segments, back to back.
     for (int k = 0; k < K; ++k) {
@@ -330,7 +335,6 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       step += 1;
     }
     r.paired_ratio = Median(r.paired_ratio_samples);
-    std::vector<std::uint32_t>().swap(perm);
     std::vector<Segment>().swap(shuffled);
     std::vector<Segment>().swap(recorded);
 
