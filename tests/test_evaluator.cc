@@ -359,12 +359,6 @@ INSTANTIATE_TEST_SUITE_P(Cases, EvaluateShortcuts,
                                            ShortcutCase{"ray", kWiderCone},
                                            ShortcutCase{"boresight", kShiftedCone}));
 
-}  // namespace
-}  // namespace flashcov
-
-namespace flashcov {
-namespace {
-
 TEST(Buffer, BigBuffersAreHugePageAlignedAndBehaveAsVectors) {
   // Below kHugeBufferBytes the standard allocator; from it on a mapping of its own, 2 MiB
   // aligned (for transparent huge pages). Either way a vector: contents survive growth,
