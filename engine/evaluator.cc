@@ -158,7 +158,6 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
 
 // What a (spatial) block hands back besides the per-point results.
 struct BlockSums {
-  std::vector<std::uint16_t> covered_by;  // the block's covering sensors, point by point
   std::uint64_t rays = 0;
   std::uint64_t reason_measures = 0;  // measures made only to find an uncovered point's nearest
 };
@@ -171,11 +170,16 @@ struct PointOrderSums {
   std::vector<double> per_sensor;  // 3 per sensor: covered, cell area, cell H
 };
 
-// The sums of report.json from the per-point results, over blocks of task points in index
+// The covering sensors of every point as CSR in task point order, and the sums of
+// report.json from the per-point results, in one pass over blocks of task points in index
 // order, reduced in block order: bit-identical for any thread count and evaluation order.
-void ReduceInPointOrder(const World& world, std::size_t n_sensors, Evaluation& ev) {
+// On entry, a point t with k > 0 has its sensors at staged[covered_begin[t] ...) (k of them,
+// increasing), and block b of point indices starts at covered_by[block_start[b]].
+void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
+                        const std::vector<std::uint16_t>& staged,
+                        const std::vector<std::uint32_t>& block_start, Evaluation& ev) {
   const TaskPoints& tp = world.points;
-  const PointResults& pr = ev.points;
+  PointResults& pr = ev.points;
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
   std::vector<PointOrderSums> sums(n_blocks);
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
@@ -183,10 +187,19 @@ void ReduceInPointOrder(const World& world, std::size_t n_sensors, Evaluation& e
     bs.k_hist.assign(n_sensors + 1, 0.0);
     bs.per_sensor.assign(3 * n_sensors, 0.0);
     const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
+    std::uint32_t offset = block_start[blk];
     for (std::size_t t = t0; t < t1; ++t) {
       const double area = tp.area[t], phi = tp.Phi(t), cov = pr.coverage[t];
-      for (std::uint32_t c = pr.covered_begin[t]; c < pr.covered_begin[t + 1]; ++c)
-        bs.per_sensor[3 * pr.covered_by[c]] += area;
+      const std::uint32_t k = pr.k[t];
+      if (k > 0) {
+        const std::uint16_t* from = &staged[pr.covered_begin[t]];
+        for (std::uint32_t c = 0; c < k; ++c) {
+          pr.covered_by[offset + c] = from[c];
+          bs.per_sensor[3 * from[c]] += area;
+        }
+      }
+      pr.covered_begin[t] = offset;
+      offset += k;
       if (pr.best[t] >= 0) {
         bs.per_sensor[3 * pr.best[t] + 1] += area;
         bs.per_sensor[3 * pr.best[t] + 2] += area * phi * cov;
@@ -245,6 +258,10 @@ struct Scratch {
   Buffer<std::uint8_t> build_ok;
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
+  // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
+  // each such point its task point index and where its sensors start in covered_by.
+  std::vector<std::uint16_t> covered_by;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> covered_points;
   std::vector<std::uint16_t> active;                       // sensors measured, increasing
   std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
   std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
@@ -673,6 +690,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
   std::vector<BlockSums> sums(n_blocks);
   tbb::enumerable_thread_specific<Scratch> scratch_tls;
+  // The covering sensors: step 3 stages each block's lists (in whatever order the blocks
+  // finish) and leaves in covered_begin[t] where point t's list starts, for points with
+  // k > 0; it counts k over blocks of point indices (integers: the same in any order).
+  // CoveredSetsAndSums lays them out as CSR.
+  pr.covered_begin.resize(n_points + 1);
+  std::vector<std::uint16_t> staged;
+  std::mutex staged_mutex;
+  std::vector<std::atomic<std::uint64_t>> index_block_k(n_blocks);
 
   // The visibility cache: a sensor's entries stay valid while its ray origins stay put.
   VisibilityCache* cache = occlusion ? options.cache : nullptr;
@@ -711,7 +736,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     const std::size_t nb = std::min(kBlockSize, n_points - p0);
     const std::size_t S = n_sensors;
     BlockSums& bs = sums[blk];
-    bs.covered_by.clear();
     bs.reason_measures = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
     culled_pairs += GeometricBlock(bv, floor, sc, bs.reason_measures);
@@ -909,6 +933,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     }
 
     // 3. Per point results (the sums follow in task point order, after all blocks).
+    sc.covered_by.clear();
+    sc.covered_points.clear();
     for (std::size_t p = 0; p < nb; ++p) {
       const std::size_t t = order[p0 + p];
       int k = 0;
@@ -918,8 +944,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         const std::size_t q = p * A + a;
         if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
           ++k;
-          bs.covered_by.push_back(sc.active[a]);
+          sc.covered_by.push_back(sc.active[a]);
         }
+      }
+      if (k > 0) {
+        sc.covered_points.push_back({static_cast<std::uint32_t>(t),
+                                     static_cast<std::uint32_t>(sc.covered_by.size() - k)});
+        index_block_k[t / kBlockSize].fetch_add(static_cast<std::uint64_t>(k), std::memory_order_relaxed);
       }
       const std::int32_t slot = sc.best[p];
       const std::int32_t b = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;
@@ -939,6 +970,17 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
       pr.coverage[t] = cov;
       pr.delta[t] = delta;
+    }
+    if (!sc.covered_by.empty()) {
+      std::size_t base;
+      {
+        std::lock_guard<std::mutex> lock(staged_mutex);
+        base = staged.size();
+        staged.insert(staged.end(), sc.covered_by.begin(), sc.covered_by.end());
+      }
+      FLASHCOV_CHECK_LE(base + sc.covered_by.size(), std::size_t{0xFFFFFFFFu});
+      for (const auto& [t, local] : sc.covered_points)
+        pr.covered_begin[t] = static_cast<std::uint32_t>(base + local);
     }
   };
 
@@ -966,37 +1008,19 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     ParallelForBlocks(n_blocks, run_block);
   }
 
-  // The covering sensors of every point, as CSR in task point order.
-  // Offsets in two parallel passes over blocks of point indices: counts, then offsets from
-  // the prefix of the counts in block order.
-  pr.covered_begin.resize(n_points + 1);
+  // Where each block of point indices starts in covered_by: the prefix of the counts.
   std::vector<std::uint32_t> index_block_start(n_blocks + 1, 0);
-  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    const std::size_t t0 = blk * kBlockSize, t1 = std::min(n_points, t0 + kBlockSize);
-    std::uint32_t count = 0;
-    for (std::size_t t = t0; t < t1; ++t) count += pr.k[t];
-    index_block_start[blk + 1] = count;
-  });
-  std::partial_sum(index_block_start.begin(), index_block_start.end(), index_block_start.begin());
-  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    const std::size_t t0 = blk * kBlockSize, t1 = std::min(n_points, t0 + kBlockSize);
-    std::uint32_t offset = index_block_start[blk];
-    for (std::size_t t = t0; t < t1; ++t) pr.covered_begin[t] = offset, offset += pr.k[t];
-  });
-  pr.covered_begin[n_points] = index_block_start[n_blocks];
-  pr.covered_by.resize(pr.covered_begin[n_points]);
-  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    BlockSums& bs = sums[blk];
-    std::size_t j = 0;
-    const std::size_t p0 = blk * kBlockSize, p1 = std::min(n_points, p0 + kBlockSize);
-    for (std::size_t p = p0; p < p1; ++p) {
-      const std::size_t t = order[p];
-      for (std::uint32_t c = pr.covered_begin[t]; c < pr.covered_begin[t + 1]; ++c) pr.covered_by[c] = bs.covered_by[j++];
-    }
-    std::vector<std::uint16_t>().swap(bs.covered_by);
-  });
+  std::uint64_t n_covered = 0;
+  for (std::size_t b = 0; b < n_blocks; ++b) {
+    index_block_start[b] = static_cast<std::uint32_t>(n_covered);
+    n_covered += index_block_k[b].load(std::memory_order_relaxed);
+  }
+  FLASHCOV_CHECK_EQ(n_covered, static_cast<std::uint64_t>(staged.size()));
+  index_block_start[n_blocks] = static_cast<std::uint32_t>(n_covered);
+  pr.covered_begin[n_points] = static_cast<std::uint32_t>(n_covered);
+  pr.covered_by.resize(n_covered);
   for (const BlockSums& bs : sums) ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
-  ReduceInPointOrder(world_, n_sensors, ev);
+  CoveredSetsAndSums(world_, n_sensors, staged, index_block_start, ev);
   if (cache) cache->reused = reused, cache->confirmed = confirmed;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
