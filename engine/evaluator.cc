@@ -20,8 +20,9 @@ namespace flashcov {
 
 namespace {
 
-constexpr std::size_t kBlockSize = 1024;  // task points per block (fixed: determinism)
+constexpr std::size_t kBlockSize = kSumBlockSize;  // task points per block (fixed: determinism)
 constexpr std::size_t kSubBlock = 128;    // task points per sub-block of the reason search
+constexpr std::size_t kResultPrefetch = 16;  // step 3: points ahead whose result lines are fetched
 
 // Per-pair ray state inside a block.
 enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
@@ -164,10 +165,24 @@ struct BlockSums {
 
 // Partial sums of H and the areas over a block of task points in index order.
 struct PointOrderSums {
-  double H = 0, total = 0, weighted = 0, covered = 0;
+  double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;  // k0: area with k = 0
   std::array<double, kReasonCount> reasons{};
-  std::vector<double> k_hist;      // n + 1
-  std::vector<double> per_sensor;  // 3 per sensor: covered, cell area, cell H
+  // The sums of the histogram for k ≥ 1 and of the sensors that the block's points added to
+  // (SumSlots), as (slot, sum), in the order of their first term; the others are +0.
+  std::vector<std::pair<std::uint32_t, double>> slots;
+};
+
+// The slots of PointOrderSums::slots: 3 per sensor (covered area, cell area, cell H), then
+// the histogram's k ≥ 1 at 3 n + k − 1. A thread's block sums them densely, marking the slots
+// it touches, and hands back those alone: a block of a city-scale run touches a few sensors.
+struct SumSlots {
+  std::vector<double> sum;
+  std::vector<std::uint8_t> touched;
+  std::vector<std::uint32_t> order;
+  void Add(std::uint32_t slot, double x) {
+    if (!touched[slot]) touched[slot] = 1, order.push_back(slot);
+    sum[slot] += x;
+  }
 };
 
 // The covering sensors of every point as CSR in task point order, and the sums of
@@ -182,35 +197,63 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
   PointResults& pr = ev.points;
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
   std::vector<PointOrderSums> sums(n_blocks);
+  const std::size_t n_slots = 4 * n_sensors;
+  const auto hist_slot = [&](std::uint32_t k) { return static_cast<std::uint32_t>(3 * n_sensors + k - 1); };
+  tbb::enumerable_thread_specific<SumSlots> slots_tls([&] {
+    return SumSlots{std::vector<double>(n_slots, 0.0), std::vector<std::uint8_t>(n_slots, 0), {}};
+  });
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
     PointOrderSums& bs = sums[blk];
-    bs.k_hist.assign(n_sensors + 1, 0.0);
-    bs.per_sensor.assign(3 * n_sensors, 0.0);
+    SumSlots& slots = slots_tls.local();
+    // The sums every point adds to live in locals (registers: no chain of stores and reloads
+    // through memory the arrays' doubles might alias), each fed the same terms in the same
+    // order. A point adds its area to the sum of its reason and +0 to the six others, which
+    // leaves them as they are (they start at +0 and only grow: no −0 to turn into +0), so
+    // that the reason needs no indexed store.
+    double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;
+    std::array<double, kReasonCount> reasons{};
     const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
     std::uint32_t offset = block_start[blk];
     for (std::size_t t = t0; t < t1; ++t) {
-      const double area = tp.area[t], phi = tp.Phi(t), cov = pr.coverage[t];
-      const std::uint32_t k = pr.k[t];
+      const double area = tp.area[t], phi = tp.Phi(t);
+      // Only covered points have k > 0 (no uncovered reason is kCovered): the k of the rest
+      // is not read.
+      const std::uint8_t reason = pr.reason[t];
+      const std::uint32_t k = reason == static_cast<std::uint8_t>(Reason::kCovered) ? pr.k[t] : 0u;
       if (k > 0) {
         const std::uint16_t* from = &staged[pr.covered_begin[t]];
         for (std::uint32_t c = 0; c < k; ++c) {
           pr.covered_by[offset + c] = from[c];
-          bs.per_sensor[3 * from[c]] += area;
+          slots.Add(3u * from[c], area);
         }
+        covered += area;
+        slots.Add(hist_slot(k), area);
+      } else {
+        k0 += area;
       }
       pr.covered_begin[t] = offset;
       offset += k;
-      if (pr.best[t] >= 0) {
-        bs.per_sensor[3 * pr.best[t] + 1] += area;
-        bs.per_sensor[3 * pr.best[t] + 2] += area * phi * cov;
+      // A point without a best sensor has C = 0, and its A φ C = +0 (A, φ finite and ≥ 0)
+      // would leave every sum as it is: its coverage is not read.
+      const std::int32_t best = pr.best[t];
+      if (best >= 0) {
+        const double cov = pr.coverage[t];
+        slots.Add(3u * static_cast<std::uint32_t>(best) + 1, area);
+        slots.Add(3u * static_cast<std::uint32_t>(best) + 2, area * phi * cov);
+        H += area * phi * cov;  // eq. 29/31
       }
-      bs.H += area * phi * cov;  // eq. 29/31
-      bs.total += area;
-      bs.weighted += area * phi;
-      if (pr.k[t] > 0) bs.covered += area;
-      bs.k_hist[pr.k[t]] += area;
-      bs.reasons[pr.reason[t]] += area;
+      total += area;
+      weighted += area * phi;
+      for (int r = 0; r < kReasonCount; ++r) reasons[r] += r == reason ? area : 0.0;
     }
+    bs.H = H, bs.total = total, bs.weighted = weighted, bs.covered = covered, bs.k0 = k0;
+    bs.reasons = reasons;
+    bs.slots.clear();
+    for (const std::uint32_t slot : slots.order) {
+      bs.slots.push_back({slot, slots.sum[slot]});
+      slots.sum[slot] = 0, slots.touched[slot] = 0;
+    }
+    slots.order.clear();
   });
   ev.k_histogram.assign(n_sensors + 1, 0.0);
   ev.sensors.assign(n_sensors, SensorSummary{});
@@ -220,11 +263,15 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     ev.weighted_area += bs.weighted;
     ev.covered_area += bs.covered;
     for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
-    for (std::size_t k = 0; k <= n_sensors; ++k) ev.k_histogram[k] += bs.k_hist[k];
-    for (std::size_t i = 0; i < n_sensors; ++i) {
-      ev.sensors[i].covered_area += bs.per_sensor[3 * i];
-      ev.sensors[i].cell_area += bs.per_sensor[3 * i + 1];
-      ev.sensors[i].cell_H += bs.per_sensor[3 * i + 2];
+    ev.k_histogram[0] += bs.k0;
+    // A slot the block did not touch would add +0: the sum stays as it is.
+    for (const auto& [slot, sum] : bs.slots) {
+      if (slot >= 3 * n_sensors) {
+        ev.k_histogram[slot - 3 * n_sensors + 1] += sum;
+        continue;
+      }
+      SensorSummary& ss = ev.sensors[slot / 3];
+      (slot % 3 == 0 ? ss.covered_area : slot % 3 == 1 ? ss.cell_area : ss.cell_H) += sum;
     }
   }
 }
@@ -937,6 +984,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     sc.covered_points.clear();
     for (std::size_t p = 0; p < nb; ++p) {
       const std::size_t t = order[p0 + p];
+      if (p + kResultPrefetch < nb) {
+        const std::size_t ahead = order[p0 + p + kResultPrefetch];
+        __builtin_prefetch(&pr.coverage[ahead], 1);
+        __builtin_prefetch(&pr.best[ahead], 1);
+        __builtin_prefetch(&pr.k[ahead], 1);
+        __builtin_prefetch(&pr.delta[ahead], 1);
+        __builtin_prefetch(&pr.reason[ahead], 1);
+      }
       int k = 0;
       // Step 1 settled the reason of a point with no geometrically covered pair: k = 0.
       const std::size_t a_end = sc.reason[p] != kReasonUnknown ? 0 : A;

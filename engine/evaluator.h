@@ -18,6 +18,11 @@
 
 namespace flashcov {
 
+// Evaluate's sums of report.json (H, the areas, the k histogram, the per-sensor sums) are each
+// taken over blocks of this many task points in index order, point by point, and the block
+// sums are added in block order: the same bits for any thread count (the tests pin this).
+inline constexpr std::size_t kSumBlockSize = 1024;
+
 // SPEC §5 "Reason", in report order.
 enum class Reason : std::uint8_t {
   kCovered = 0,

@@ -42,9 +42,11 @@ struct Fixture : test::SceneFixture {
 };
 
 std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
-                              const std::string& emitter = "", const std::string& occlusion = "") {
+                              const std::string& emitter = "", const std::string& occlusion = "",
+                              const std::string& scene_keys = "") {
   auto f = std::make_unique<Fixture>();
   std::string t = Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "OCCLUSION", occlusion);
+  t = Sub(t, "  origin: [0, 0, 0]\n", "  origin: [0, 0, 0]\n" + scene_keys);
   f->Build(t, mesh);
   return f;
 }
@@ -305,7 +307,9 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
                ", 6], rotation_deg: [" + std::to_string(150 + 5 * i) + ", " + std::to_string(-10 + 2 * i) + ", " +
                std::to_string(30 * i) + "]}\n";
   const ShortcutCase& sc = GetParam();
-  auto f = Make(sensors, m, sc.emitter, std::string("  decay: 1.0\n  view_angle: ") + sc.view_angle);
+  // A relevance box over part of the city: φ < 1 there (the weighted sums).
+  auto f = Make(sensors, m, sc.emitter, std::string("  decay: 1.0\n  view_angle: ") + sc.view_angle,
+                "  relevance:\n    - {box: [[-100, -120, -1], [60, 80, 10]], phi: 0.3}\n");
   ASSERT_EQ(f->scene.app.view_angle == ViewAngleMode::kRay, std::string(sc.view_angle) == "ray");
   ASSERT_EQ(f->scene.geometry[0].region.has_cone, std::string(sc.emitter).size() > 0);
   const Evaluation ev = f->Run();
@@ -313,9 +317,38 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   const auto placed = PlaceSensors(f->scene.sensors, f->world);
   const double floor = f->scene.app.coverage_floor;
   EXPECT_GT(ev.culled_pairs, ev.pairs / 2) << "the scene must exercise the culling";
+  ASSERT_GT(tp.size(), 4 * kSumBlockSize);
+  // The sums of report.json from the brute force's results, in the order kSumBlockSize
+  // documents: per block of task points, point by point in index order (every point adds its
+  // A φ C, 0 or not), then the blocks in order. They must match bit for bit.
+  const std::size_t S = placed.size();
+  struct Sums {
+    double H = 0, total = 0, weighted = 0, covered = 0;
+    std::vector<double> k_hist, reasons, covered_area, cell_area, cell_H;
+  };
+  const auto make_sums = [&] {
+    Sums s;
+    s.k_hist.assign(S + 1, 0.0), s.reasons.assign(kReasonCount, 0.0);
+    s.covered_area.assign(S, 0.0), s.cell_area.assign(S, 0.0), s.cell_H.assign(S, 0.0);
+    return s;
+  };
+  Sums all = make_sums(), block = make_sums();
+  const auto add_block = [&] {
+    all.H += block.H, all.total += block.total, all.weighted += block.weighted, all.covered += block.covered;
+    for (std::size_t k = 0; k <= S; ++k) all.k_hist[k] += block.k_hist[k];
+    for (int r = 0; r < kReasonCount; ++r) all.reasons[r] += block.reasons[r];
+    for (std::size_t i = 0; i < S; ++i) {
+      all.covered_area[i] += block.covered_area[i];
+      all.cell_area[i] += block.cell_area[i];
+      all.cell_H[i] += block.cell_H[i];
+    }
+    block = make_sums();
+  };
+  bool phi_below_one = false;
   for (std::size_t t = 0; t < tp.size(); ++t) {
     double best_c = 0, ds_min = kInf;
     int best = -1, k = 0, nearest = -1;
+    std::vector<std::uint16_t> covering;
     PointMeasure near_m{};
     for (std::size_t i = 0; i < placed.size(); ++i) {
       const auto frame = MakeSensorFrame<double>(placed[i].pose);
@@ -329,7 +362,7 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
                                 f->world.max_abs_coord, seg))
         f->rays->Occluded(&seg, 1, &occ);
       if (occ) continue;
-      if (covered) ++k;
+      if (covered) ++k, covering.push_back(static_cast<std::uint16_t>(i));
       if (pm.coverage > best_c) best_c = pm.coverage, best = static_cast<int>(i);
     }
     ASSERT_EQ(ev.points.best[t], best) << t;
@@ -346,6 +379,34 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
       else reason = Reason::kOutsideFov;
     }
     ASSERT_EQ(ev.points.reason[t], static_cast<int>(reason)) << t;
+    const std::vector<std::uint16_t> listed(&ev.points.covered_by[ev.points.covered_begin[t]],
+                                            &ev.points.covered_by[ev.points.covered_begin[t + 1]]);
+    ASSERT_EQ(listed, covering) << t;
+    const double area = tp.area[t], phi = tp.Phi(t);
+    phi_below_one |= phi < 1;
+    block.H += area * phi * best_c;
+    block.total += area;
+    block.weighted += area * phi;
+    if (k > 0) block.covered += area;
+    block.k_hist[k] += area;
+    block.reasons[static_cast<int>(reason)] += area;
+    for (const std::uint16_t i : covering) block.covered_area[i] += area;
+    if (best >= 0) block.cell_area[best] += area, block.cell_H[best] += area * phi * best_c;
+    if ((t + 1) % kSumBlockSize == 0 || t + 1 == tp.size()) add_block();
+  }
+  EXPECT_TRUE(phi_below_one);
+  EXPECT_EQ(ev.points.covered_begin[tp.size()], ev.points.covered_by.size());
+  EXPECT_EQ(ev.H, all.H);
+  EXPECT_EQ(ev.total_area, all.total);
+  EXPECT_EQ(ev.weighted_area, all.weighted);
+  EXPECT_EQ(ev.covered_area, all.covered);
+  EXPECT_GT(ev.covered_area, 0.0);
+  EXPECT_EQ(ev.k_histogram, all.k_hist);
+  for (int r = 0; r < kReasonCount; ++r) EXPECT_EQ(ev.area_by_reason[r], all.reasons[r]) << r;
+  for (std::size_t i = 0; i < S; ++i) {
+    EXPECT_EQ(ev.sensors[i].covered_area, all.covered_area[i]) << i;
+    EXPECT_EQ(ev.sensors[i].cell_area, all.cell_area[i]) << i;
+    EXPECT_EQ(ev.sensors[i].cell_H, all.cell_H[i]) << i;
   }
 }
 
