@@ -55,12 +55,20 @@ struct SensorRuntime {
   std::array<Vec3, kBoundTerms> term_w;
   std::array<double, kBoundTerms> term_b;
   int term_count;
+  // The same terms by coordinate, for SquaredPointBound's SIMD lanes: the half-space terms in
+  // lanes 0-5, two lanes that never win (b = −∞, w = 0) in 6-7, the cone's in 8-15 (or more
+  // that never win).
+  static constexpr int kLanes = 16, kHalfSpaceLanes = 8;
+  std::array<double, kLanes> lane_b, lane_wx, lane_wy, lane_wz;
   // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (SPEC §5) by a factor
   // e or more, so step 1 skips the exponential (∞ without a floor).
   double floor_distance;
   double floor_distance2;  // its square
   bool psi_per_normal;     // Ψ depends on the normal only (PsiDependsOnNormalOnly)
 };
+
+static_assert(kHalfSpaceCount <= SensorRuntime::kHalfSpaceLanes &&
+              kConeSupportPlanes <= SensorRuntime::kLanes - SensorRuntime::kHalfSpaceLanes);
 
 // Which bound terms a bound uses: the half-space terms alone (cheaper), or with the cone's.
 enum class Terms { kHalfSpaces, kAll };
@@ -93,16 +101,41 @@ inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const V
   return g * std::sqrt(1.0 + delta * delta);
 }
 
-// The square of DistanceLowerBound(s, c, c), the bound at the single point c (0 when it may
-// lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
-// rounding of the squares.
-inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c, Terms terms) {
-  // GammaLowerBound(s, c, c) without the corner selection (the same operations).
+// The largest bound term at the point c: max_k ((b_k + w_k0 c0) + w_k1 c1) + w_k2 c2, every
+// term in the same IEEE operations as GammaLowerBound's (no fused multiply-add), so the same
+// bits whatever the lanes (max is exact, and the terms are finite: no NaN to order).
+inline double MaxTermAtPoint(const SensorRuntime& s, const Vec3& c, Terms terms) {
+#ifdef FLASHCOV_X86_SIMD
+  const int lanes = terms == Terms::kAll && s.term_count > kHalfSpaceCount
+                        ? SensorRuntime::kLanes
+                        : SensorRuntime::kHalfSpaceLanes;
+  const __m128d cx = _mm_set1_pd(c[0]), cy = _mm_set1_pd(c[1]), cz = _mm_set1_pd(c[2]);
+  const auto term = [&](int k) {
+    const __m128d bx = _mm_add_pd(_mm_loadu_pd(&s.lane_b[k]), _mm_mul_pd(_mm_loadu_pd(&s.lane_wx[k]), cx));
+    const __m128d by = _mm_add_pd(bx, _mm_mul_pd(_mm_loadu_pd(&s.lane_wy[k]), cy));
+    return _mm_add_pd(by, _mm_mul_pd(_mm_loadu_pd(&s.lane_wz[k]), cz));
+  };
+  // Two lanes a step, four steps at a time apart from the sequential chain of maxima.
+  __m128d g = _mm_max_pd(_mm_max_pd(term(0), term(2)), _mm_max_pd(term(4), term(6)));
+  if (lanes == SensorRuntime::kLanes)
+    g = _mm_max_pd(g, _mm_max_pd(_mm_max_pd(term(8), term(10)), _mm_max_pd(term(12), term(14))));
+  return std::max(_mm_cvtsd_f64(g), _mm_cvtsd_f64(_mm_unpackhi_pd(g, g)));
+#else
   double g = -kInf;
   for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
     g = std::max(g, s.term_b[k] + w[0] * c[0] + w[1] * c[1] + w[2] * c[2]);
   }
+  return g;
+#endif
+}
+
+// The square of DistanceLowerBound(s, c, c), the bound at the single point c (0 when it may
+// lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
+// rounding of the squares.
+inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c, Terms terms) {
+  // GammaLowerBound(s, c, c) without the corner selection (the same operations).
+  double g = MaxTermAtPoint(s, c, terms);
   g -= 1e-9 * (1.0 + std::abs(g));
   if (!(g > 1.0)) return 0.0;
   const double delta = std::ceil(g) - 1.0;
@@ -151,6 +184,13 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
         FLASHCOV_CHECK(slack > 0);
         add_term(reg.emitter_from_sensor.transpose() * n, 1.0 / slack);
       }
+    }
+    r.lane_b.fill(-kInf);
+    r.lane_wx.fill(0.0), r.lane_wy.fill(0.0), r.lane_wz.fill(0.0);
+    for (int k = 0; k < r.term_count; ++k) {
+      const int lane = k < kHalfSpaceCount ? k : k - kHalfSpaceCount + SensorRuntime::kHalfSpaceLanes;
+      r.lane_b[lane] = r.term_b[k];
+      r.lane_wx[lane] = r.term_w[k][0], r.lane_wy[lane] = r.term_w[k][1], r.lane_wz[lane] = r.term_w[k][2];
     }
     rt.push_back(r);
   }
@@ -403,8 +443,12 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
     }
     for (const auto& [lb, i] : sc.sub_culled) {
       if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
-      // The same bound at the point itself (a box of one point) skips most measures.
-      if (j != S && SquaredPointBound(bv.rt[i], c, Terms::kAll) > ds_j * ds_j) continue;
+      // The same bound at the point itself (a box of one point) skips most measures. The
+      // half-space terms alone (half the lanes) mostly suffice; the bound grows with the terms
+      // it takes, so trying them first decides the same.
+      if (j != S && (SquaredPointBound(bv.rt[i], c, Terms::kHalfSpaces) > ds_j * ds_j ||
+                     SquaredPointBound(bv.rt[i], c, Terms::kAll) > ds_j * ds_j))
+        continue;
       contend(i);
     }
   }
