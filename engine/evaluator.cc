@@ -887,12 +887,52 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         sc.segment_pair.resize(max_segments);
         if (cached_blocker) sc.segment_origin.resize(max_segments);
         std::size_t n_segments = 0;
+        // A round starts plain: one segment per request, in the order of the slots' runs, so
+        // that a segment's request is known from its place and the states are set from the
+        // answers. A blocker to re-check, an emitter baseline (two segments a request) or an
+        // empty segment makes it paired from there on: every segment carries its request
+        // (segment_pair), the states of its requests set first to visible.
+        bool paired = cached_blocker != nullptr;
+        const auto pair_up = [&](std::size_t a_end) {  // the plain slots a < a_end, paired
+          std::size_t j = 0;
+          for (std::size_t b = 0; b < a_end; ++b)
+            for (std::size_t k = 0; k < sc.n_asked[b]; ++k) {
+              const std::size_t p = sc.asked[b * nb + k];
+              sc.segment_pair[j++] = PackRequest(p, b);
+              sc.state[p * A + b] = kVisible;
+            }
+          paired = true;
+        };
         // One run of requests per sensor slot.
         for (std::size_t a = 0; a < A; ++a) {
           const std::uint16_t* run = &sc.asked[a * nb];
           const std::size_t run_length = sc.n_asked[a];
           if (run_length == 0) continue;
           const std::size_t i = sc.active[a];
+          const bool two = emitter_rays && rt[i].has_baseline;
+          if (!paired && !two) {
+            // The run's points are the segments' targets as they are, built in place.
+            sc.build_ok.resize(run_length);
+            Segment* built = &sc.segments[n_segments];
+            const std::size_t made = MakeVisibilitySegments(
+                rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, run_length, margin,
+                world_.max_abs_coord, built, sc.build_ok.data());
+            if (made == run_length) {
+              n_segments += run_length;
+              continue;
+            }
+            // (rare) an empty segment: its request is visible, and the next ones move up.
+            pair_up(a);
+            for (std::size_t k = 0; k < run_length; ++k) {
+              const std::size_t p = run[k];
+              sc.state[p * A + a] = kVisible;
+              if (!sc.build_ok[k]) continue;
+              if (&sc.segments[n_segments] != built + k) sc.segments[n_segments] = built[k];
+              sc.segment_pair[n_segments++] = PackRequest(p, a);
+            }
+            continue;
+          }
+          if (!paired) pair_up(a);
           sc.build_point.resize(run_length);
           sc.build_pair.resize(run_length);
           std::size_t nbuild = 0;
@@ -921,7 +961,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             sc.state[q] = kVisible;  // until a segment says otherwise
           }
           sc.build_ok.resize(2 * nbuild);
-          const bool two = emitter_rays && rt[i].has_baseline;
           // Receiver segments in place; with a baseline, both origins' segments go to the side
           // and are interleaved (receiver, emitter) per request, the order of the rays cast.
           Segment* receiver = &sc.segments[n_segments];
@@ -975,13 +1014,22 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           options.record_segments->insert(options.record_segments->end(), sc.segments.begin(),
                                           sc.segments.end());
         }
-        for (std::size_t s = 0; s < sc.segments.size(); ++s) {
-          if (!sc.occluded[s]) continue;
-          const std::uint32_t r = sc.segment_pair[s];
-          sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
-          if (cached_blocker)
-            cached_blocker[RequestPoint(r) * S + sc.active[RequestSlot(r)]] =
-                sc.blocker[s] | sc.segment_origin[s];
+        if (paired) {
+          for (std::size_t s = 0; s < sc.segments.size(); ++s) {
+            if (!sc.occluded[s]) continue;
+            const std::uint32_t r = sc.segment_pair[s];
+            sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
+            if (cached_blocker)
+              cached_blocker[RequestPoint(r) * S + sc.active[RequestSlot(r)]] =
+                  sc.blocker[s] | sc.segment_origin[s];
+          }
+        } else {
+          // Segment s is the s-th request of the runs.
+          static_assert(kHidden == kVisible + 1);
+          std::size_t s = 0;
+          for (std::size_t a = 0; a < A; ++a)
+            for (std::size_t k = 0; k < sc.n_asked[a]; ++k, ++s)
+              sc.state[sc.asked[a * nb + k] * A + a] = static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
         }
         if (cached)
           for (std::size_t a = 0; a < A; ++a)
