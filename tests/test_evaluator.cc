@@ -295,6 +295,71 @@ void PrintTo(const ShortcutCase& c, std::ostream* os) {
 }
 class EvaluateShortcuts : public ::testing::TestWithParam<ShortcutCase> {};
 
+// What Evaluate must find for one task point (SPEC §5), from every pair measured and every
+// needed segment cast one by one, without any of Evaluate's shortcuts.
+struct Expected {
+  int best = -1;
+  double coverage = 0;
+  std::vector<std::uint16_t> covering;  // increasing
+  Reason reason = Reason::kCovered;
+  bool best_segment_empty = false;  // the best sensor's segment was empty (visible, no ray)
+};
+std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments = nullptr) {
+  const auto& tp = f.world.points;
+  const auto placed = PlaceSensors(f.scene.sensors, f.world);
+  const double floor = f.scene.app.coverage_floor;
+  std::vector<Expected> out(tp.size());
+  if (empty_segments) *empty_segments = 0;
+  for (std::size_t t = 0; t < tp.size(); ++t) {
+    Expected& e = out[t];
+    double ds_min = kInf;
+    int nearest = -1;
+    PointMeasure near_m{};
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+      const auto frame = MakeSensorFrame<double>(placed[i].pose);
+      const PointMeasure pm = MeasurePoint<double>(f.scene.geometry[placed[i].model], frame, tp.Centroid(t), tp.Normal(t));
+      if (nearest < 0 || pm.distance < ds_min) nearest = static_cast<int>(i), ds_min = pm.distance, near_m = pm;
+      const bool covered = GeometricallyCovered(pm.gamma, pm.psi);
+      if (!covered && !(pm.coverage > 0 && pm.coverage >= floor)) continue;
+      Segment seg;
+      std::uint8_t occ = 0;
+      const bool empty = !MakeVisibilitySegment(frame.position, tp.Centroid(t), tp.Normal(t),
+                                                f.scene.app.segment_margin, f.world.max_abs_coord, seg);
+      if (!empty) f.rays->Occluded(&seg, 1, &occ);  // else nothing can lie between: visible
+      if (empty && empty_segments) ++*empty_segments;
+      if (occ) continue;
+      if (covered) e.covering.push_back(static_cast<std::uint16_t>(i));
+      if (pm.coverage > e.coverage)
+        e.coverage = pm.coverage, e.best = static_cast<int>(i), e.best_segment_empty = empty;
+    }
+    if (e.covering.empty()) {
+      if (!std::isfinite(ds_min)) e.reason = Reason::kViewAngle;
+      else if (near_m.gamma <= 1 && near_m.psi <= 1) e.reason = Reason::kOccluded;
+      else if (near_m.gamma <= 1) e.reason = Reason::kViewAngle;
+      else if (near_m.exit == Constraint::kNear) e.reason = Reason::kTooNear;
+      else if (near_m.exit == Constraint::kFar) e.reason = Reason::kTooFar;
+      else if (near_m.exit == Constraint::kCone) e.reason = Reason::kOutsideBeam;
+      else e.reason = Reason::kOutsideFov;
+    }
+  }
+  return out;
+}
+
+// Evaluate's per-point results against the brute force's, point by point.
+void ExpectPointsMatch(const Evaluation& ev, const std::vector<Expected>& expected) {
+  for (std::size_t t = 0; t < expected.size(); ++t) {
+    const Expected& e = expected[t];
+    ASSERT_EQ(ev.points.best[t], e.best) << t;
+    ASSERT_EQ(ev.points.coverage[t], e.coverage) << t;
+    ASSERT_EQ(ev.points.k[t], e.covering.size()) << t;
+    ASSERT_EQ(ev.points.reason[t], static_cast<int>(e.reason)) << t;
+    const std::vector<std::uint16_t> listed(&ev.points.covered_by[ev.points.covered_begin[t]],
+                                            &ev.points.covered_by[ev.points.covered_begin[t + 1]]);
+    ASSERT_EQ(listed, e.covering) << t;
+  }
+  EXPECT_EQ(ev.points.covered_begin[expected.size()], ev.points.covered_by.size());
+}
+
 TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   RawMesh m;
   test::AddGrid(m, -200, -200, 200, 200, 0, 100);
@@ -314,14 +379,14 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   ASSERT_EQ(f->scene.geometry[0].region.has_cone, std::string(sc.emitter).size() > 0);
   const Evaluation ev = f->Run();
   const auto& tp = f->world.points;
-  const auto placed = PlaceSensors(f->scene.sensors, f->world);
-  const double floor = f->scene.app.coverage_floor;
   EXPECT_GT(ev.culled_pairs, ev.pairs / 2) << "the scene must exercise the culling";
   ASSERT_GT(tp.size(), 4 * kSumBlockSize);
+  const std::vector<Expected> expected = BruteForce(*f);
+  ExpectPointsMatch(ev, expected);
   // The sums of report.json from the brute force's results, in the order kSumBlockSize
   // documents: per block of task points, point by point in index order (every point adds its
   // A φ C, 0 or not), then the blocks in order. They must match bit for bit.
-  const std::size_t S = placed.size();
+  const std::size_t S = f->scene.sensors.size();
   struct Sums {
     double H = 0, total = 0, weighted = 0, covered = 0;
     std::vector<double> k_hist, reasons, covered_area, cell_area, cell_H;
@@ -346,56 +411,20 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   };
   bool phi_below_one = false;
   for (std::size_t t = 0; t < tp.size(); ++t) {
-    double best_c = 0, ds_min = kInf;
-    int best = -1, k = 0, nearest = -1;
-    std::vector<std::uint16_t> covering;
-    PointMeasure near_m{};
-    for (std::size_t i = 0; i < placed.size(); ++i) {
-      const auto frame = MakeSensorFrame<double>(placed[i].pose);
-      const PointMeasure pm = MeasurePoint<double>(f->scene.geometry[0], frame, tp.Centroid(t), tp.Normal(t));
-      if (nearest < 0 || pm.distance < ds_min) nearest = static_cast<int>(i), ds_min = pm.distance, near_m = pm;
-      const bool covered = GeometricallyCovered(pm.gamma, pm.psi);
-      if (!covered && !(pm.coverage > 0 && pm.coverage >= floor)) continue;
-      Segment seg;
-      std::uint8_t occ = 0;
-      if (MakeVisibilitySegment(frame.position, tp.Centroid(t), tp.Normal(t), f->scene.app.segment_margin,
-                                f->world.max_abs_coord, seg))
-        f->rays->Occluded(&seg, 1, &occ);
-      if (occ) continue;
-      if (covered) ++k, covering.push_back(static_cast<std::uint16_t>(i));
-      if (pm.coverage > best_c) best_c = pm.coverage, best = static_cast<int>(i);
-    }
-    ASSERT_EQ(ev.points.best[t], best) << t;
-    ASSERT_EQ(ev.points.coverage[t], best_c) << t;
-    ASSERT_EQ(ev.points.k[t], k) << t;
-    Reason reason = Reason::kCovered;
-    if (k == 0) {
-      if (!std::isfinite(ds_min)) reason = Reason::kViewAngle;
-      else if (near_m.gamma <= 1 && near_m.psi <= 1) reason = Reason::kOccluded;
-      else if (near_m.gamma <= 1) reason = Reason::kViewAngle;
-      else if (near_m.exit == Constraint::kNear) reason = Reason::kTooNear;
-      else if (near_m.exit == Constraint::kFar) reason = Reason::kTooFar;
-      else if (near_m.exit == Constraint::kCone) reason = Reason::kOutsideBeam;
-      else reason = Reason::kOutsideFov;
-    }
-    ASSERT_EQ(ev.points.reason[t], static_cast<int>(reason)) << t;
-    const std::vector<std::uint16_t> listed(&ev.points.covered_by[ev.points.covered_begin[t]],
-                                            &ev.points.covered_by[ev.points.covered_begin[t + 1]]);
-    ASSERT_EQ(listed, covering) << t;
+    const Expected& e = expected[t];
     const double area = tp.area[t], phi = tp.Phi(t);
     phi_below_one |= phi < 1;
-    block.H += area * phi * best_c;
+    block.H += area * phi * e.coverage;
     block.total += area;
     block.weighted += area * phi;
-    if (k > 0) block.covered += area;
-    block.k_hist[k] += area;
-    block.reasons[static_cast<int>(reason)] += area;
-    for (const std::uint16_t i : covering) block.covered_area[i] += area;
-    if (best >= 0) block.cell_area[best] += area, block.cell_H[best] += area * phi * best_c;
+    if (!e.covering.empty()) block.covered += area;
+    block.k_hist[e.covering.size()] += area;
+    block.reasons[static_cast<int>(e.reason)] += area;
+    for (const std::uint16_t i : e.covering) block.covered_area[i] += area;
+    if (e.best >= 0) block.cell_area[e.best] += area, block.cell_H[e.best] += area * phi * e.coverage;
     if ((t + 1) % kSumBlockSize == 0 || t + 1 == tp.size()) add_block();
   }
   EXPECT_TRUE(phi_below_one);
-  EXPECT_EQ(ev.points.covered_begin[tp.size()], ev.points.covered_by.size());
   EXPECT_EQ(ev.H, all.H);
   EXPECT_EQ(ev.total_area, all.total);
   EXPECT_EQ(ev.weighted_area, all.weighted);
@@ -408,6 +437,56 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
     EXPECT_EQ(ev.sensors[i].cell_area, all.cell_area[i]) << i;
     EXPECT_EQ(ev.sensors[i].cell_H, all.cell_H[i]) << i;
   }
+}
+
+// SPEC §5: a segment the margin leaves empty has nothing between its ends: visible without a
+// ray. A triangle 40 km out makes the float32 term of the margin 32 ε R / 0.05 ≈ 3 m, so a
+// sensor 0.1 m above the ground looking along it (cos θ < 0.07) has empty segments to the
+// candidates within about 3 m, and rays to those beyond, stopped 3 m short: a low wall at
+// x = 4 hides the ground beyond x ≈ 7.
+// A downward sensor before it in slot order, beside its footprint, has segments that are
+// never empty; with all points in one block, a round starts plain and turns paired at the
+// grazing sensor's run.
+TEST(Evaluate, EmptySegmentsAreVisibleWithoutARay) {
+  RawMesh m;
+  test::AddGrid(m, -10, -10, 10, 10, 0, 20);
+  test::AddWallX(m, 4.0, -3, 3, 0, 0.08);
+  const auto base = static_cast<std::uint32_t>(m.VertexCount());
+  m.positions.insert(m.positions.end(), {40000, 0, 0, 40000.5, 0, 0, 40000, 0.5, 0});
+  m.triangles.insert(m.triangles.end(), {base, base + 1, base + 2});
+  auto f = Make("  - {model: box, position: [-7, 0, 5], rotation_deg: [180, 0, 0]}\n"
+                "  - {model: box, position: [0, 0, 0.1], rotation_deg: [0, 90, 0]}\n",
+                m);
+  ASSERT_GT(f->world.max_abs_coord, 39999.0);
+  ASSERT_LE(f->world.points.size(), kSumBlockSize);
+  std::size_t empty = 0;
+  const std::vector<Expected> expected = BruteForce(*f, &empty);
+  EXPECT_GT(empty, 20u);
+  const Evaluation ev = f->Run();
+  ExpectPointsMatch(ev, expected);
+  // Sensor 1 is the best at some points behind an empty segment and at some behind a ray;
+  // sensor 0 at some; the wall hides some of sensor 1's candidates.
+  std::size_t best0 = 0, best1_empty = 0, best1_ray = 0, hidden = 0;
+  for (const Expected& e : expected) {
+    best0 += e.best == 0;
+    best1_empty += e.best == 1 && e.best_segment_empty;
+    best1_ray += e.best == 1 && !e.best_segment_empty;
+  }
+  for (std::size_t t = 0; t < expected.size(); ++t) {
+    const auto placed = PlaceSensors(f->scene.sensors, f->world);
+    const auto frame = MakeSensorFrame<double>(placed[1].pose);
+    Segment seg;
+    std::uint8_t occ = 0;
+    if (MakeVisibilitySegment(frame.position, f->world.points.Centroid(t), f->world.points.Normal(t),
+                              f->scene.app.segment_margin, f->world.max_abs_coord, seg))
+      f->rays->Occluded(&seg, 1, &occ);
+    hidden += occ && f->world.points.cx[t] > 4.0;
+  }
+  EXPECT_GT(best0, 0u);
+  EXPECT_GT(best1_empty, 0u);
+  EXPECT_GT(best1_ray, 0u);
+  EXPECT_GT(hidden, 0u);
+  EXPECT_GT(ev.rays_cast, 0u);
 }
 
 constexpr const char* kWiderCone = "    emitter_divergence_deg: [64, 44]";
