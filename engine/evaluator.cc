@@ -22,7 +22,7 @@ namespace {
 
 constexpr std::size_t kBlockSize = kSumBlockSize;  // task points per block (fixed: determinism)
 constexpr std::size_t kSubBlock = 128;    // task points per sub-block of the reason search
-constexpr std::size_t kResultPrefetch = 16;  // step 3: points ahead whose result lines are fetched
+constexpr std::size_t kResultPrefetch = 16;  // points ahead whose scattered lines are fetched
 
 // Per-pair ray state inside a block.
 enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
@@ -477,6 +477,11 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
   for (std::size_t p = 0; p < nb; ++p) {
     const std::size_t t = bv.order[p];
+    if (p + kResultPrefetch < nb) {  // the lines of a point ahead (the order jumps between runs)
+      const std::size_t ahead = bv.order[p + kResultPrefetch];
+      for (const std::vector<double>* v : {&bv.tp.cx, &bv.tp.cy, &bv.tp.cz, &bv.tp.nx, &bv.tp.ny, &bv.tp.nz})
+        __builtin_prefetch(v->data() + ahead);
+    }
     sc.centroid[p] = Vec3(bv.tp.cx[t], bv.tp.cy[t], bv.tp.cz[t]);
     sc.normal[p] = Vec3(bv.tp.nx[t], bv.tp.ny[t], bv.tp.nz[t]);
     lo = lo.cwiseMin(sc.centroid[p]);
