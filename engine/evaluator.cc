@@ -1047,25 +1047,40 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
 
         std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
         n_requests = 0;
-        // Points still looking for their best visible candidate, in increasing p.
+        // Points still looking for their best visible candidate, in increasing p. (The
+        // arrays through locals: the byte stores below could alias the vectors' own fields.)
         std::size_t still = 0;
-        for (const std::uint16_t p : sc.searching) {
-          std::uint16_t& cur = sc.cursor[p];
-          while (cur < sc.ncand[p]) {
-            const std::size_t a = sc.cand[p * A + cur], q = p * A + a;
-            if (sc.state[q] == kVisible) {
+        const std::uint16_t* const cand = sc.cand.data();
+        const std::uint16_t* const ncand = sc.ncand.data();
+        std::uint16_t* const cursor = sc.cursor.data();
+        std::uint8_t* const state = sc.state.data();
+        std::uint16_t* const asked = sc.asked.data();
+        std::uint32_t* const n_asked = sc.n_asked.data();
+        std::uint16_t* const searching = sc.searching.data();
+        const std::size_t n_searching = sc.searching.size();
+        for (std::size_t j = 0; j < n_searching; ++j) {
+          const std::size_t p = searching[j];
+          const std::uint16_t* const pc = cand + p * A;
+          std::uint8_t* const ps = state + p * A;
+          const std::size_t nc = ncand[p];
+          std::size_t cur = cursor[p];
+          bool open = true;
+          for (; cur < nc; ++cur) {
+            const std::size_t a = pc[cur];
+            const std::uint8_t st = ps[a];
+            if (st == kHidden) continue;  // the next candidate
+            if (st == kVisible) {
               sc.best[p] = static_cast<std::int32_t>(a);
-              break;
+              open = false;
+            } else if (st == kUnknown) {
+              ps[a] = kPending;
+              asked[a * nb + n_asked[a]++] = static_cast<std::uint16_t>(p);
+              ++n_requests;
             }
-            if (sc.state[q] == kUnknown) {
-              sc.state[q] = kPending;
-              ask(p, a);
-              break;
-            }
-            if (sc.state[q] == kPending) break;
-            ++cur;  // hidden: the next candidate
+            break;
           }
-          if (sc.best[p] < 0 && cur < sc.ncand[p]) sc.searching[still++] = p;
+          cursor[p] = static_cast<std::uint16_t>(cur);
+          if (open && cur < nc) searching[still++] = static_cast<std::uint16_t>(p);
         }
         sc.searching.resize(still);
       }
