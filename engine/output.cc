@@ -1,9 +1,11 @@
 #include "engine/output.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstring>
 
 #include "engine/json.h"
+#include "engine/parallel.h"
 
 namespace flashcov {
 
@@ -49,11 +51,53 @@ std::string ReportJson(const Scene& scene, const World& world, const std::vector
 
 namespace {
 
-// %.9g-style formatting without locale: 9+ significant digits (CONTRACT).
-void AppendG(std::string& out, double x) {
+// printf("%.<digits>g", x) in the C locale, as std::to_chars defines it (the same bytes; no
+// locale, no format parsing: several times faster).
+void AppendG(std::string& out, double x, int digits = 10) {
   char buf[40];
-  const int n = std::snprintf(buf, sizeof buf, "%.10g", x);
-  out.append(buf, static_cast<std::size_t>(n));
+  const auto r = std::to_chars(buf, buf + sizeof buf, x, std::chars_format::general, digits);
+  out.append(buf, r.ptr);
+}
+
+void AppendInt(std::string& out, long long x) {
+  char buf[24];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  out.append(buf, r.ptr);
+}
+
+// One row of the per-point CSV (CONTRACT.md): index, centroid (file coordinates, 15
+// significant digits: a city's millimetres), normal, area, φ, coverage (10 digits), best
+// sensor, k, Γ and Ψ of the best (empty for none), reason.
+void AppendPointRow(std::string& out, const Scene& scene, const World& world,
+                    const std::vector<PlacedSensor>& sensors,
+                    const std::vector<SensorFrameT<double>>& frames, const Evaluation& ev,
+                    std::size_t t) {
+  const TaskPoints& tp = world.points;
+  AppendInt(out, static_cast<long long>(t));
+  const Vec3 c = world.ToFile(tp.Centroid(t));
+  for (int k = 0; k < 3; ++k) {
+    out += ',';
+    AppendG(out, c[k], 15);
+  }
+  for (double v : {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.Phi(t), ev.points.coverage[t]}) {
+    out += ',';
+    AppendG(out, v);
+  }
+  out += ',';
+  AppendInt(out, ev.points.best[t]);
+  out += ',';
+  AppendInt(out, ev.points.k[t]);
+  out += ',';
+  const std::optional<PointMeasure> m = BestMeasure(scene, world, sensors, frames, ev.points, t);
+  if (m) AppendG(out, m->gamma);
+  out += ',';
+  if (m) {
+    if (std::isfinite(m->psi)) AppendG(out, m->psi);
+    else out += "inf";
+  }
+  out += ',';
+  out += ReasonName(static_cast<Reason>(ev.points.reason[t]));
+  out += '\n';
 }
 
 }  // namespace
@@ -67,45 +111,23 @@ std::string PerPointCsv(const Scene& scene, const World& world, const std::vecto
 
 void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
                  const Evaluation& ev, const OutputSet::Sink& sink) {
-  constexpr std::size_t kChunk = 1 << 20;
-  const TaskPoints& tp = world.points;
+  // Rows are formatted in parallel, kRows to a piece, and handed to the sink in order, a
+  // batch of kPieces at a time (about 20 MB in flight): the same bytes for any thread count.
+  constexpr std::size_t kRows = 8192, kPieces = 32;
+  const std::size_t n = world.points.size();
   const std::vector<SensorFrameT<double>> frames = SensorFrames(sensors);
-  std::string out = "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n";
-  out.reserve(kChunk + 4096);
-  for (std::size_t t = 0; t < tp.size(); ++t) {
-    if (out.size() >= kChunk) {
-      sink(out);
+  sink("index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n");
+  std::vector<std::string> pieces(kPieces);
+  for (std::size_t first = 0; first < n; first += kRows * kPieces) {
+    const std::size_t count = std::min(kPieces, BlockCount(n - first, kRows));
+    ParallelForBlocks(count, [&](std::size_t b) {
+      std::string& out = pieces[b];
       out.clear();
-    }
-    out += std::to_string(t);
-    const Vec3 c = world.ToFile(tp.Centroid(t));
-    // Centroids at city coordinates need more digits than 10 to keep millimetres.
-    for (int k = 0; k < 3; ++k) {
-      char buf[40];
-      const int n = std::snprintf(buf, sizeof buf, ",%.15g", c[k]);
-      out.append(buf, static_cast<std::size_t>(n));
-    }
-    for (double v : {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.Phi(t), ev.points.coverage[t]}) {
-      out += ',';
-      AppendG(out, v);
-    }
-    out += ',';
-    out += std::to_string(ev.points.best[t]);
-    out += ',';
-    out += std::to_string(ev.points.k[t]);
-    out += ',';
-    const std::optional<PointMeasure> m = BestMeasure(scene, world, sensors, frames, ev.points, t);
-    if (m) AppendG(out, m->gamma);
-    out += ',';
-    if (m) {
-      if (std::isfinite(m->psi)) AppendG(out, m->psi);
-      else out += "inf";
-    }
-    out += ',';
-    out += ReasonName(static_cast<Reason>(ev.points.reason[t]));
-    out += '\n';
+      const std::size_t t0 = first + b * kRows, t1 = std::min(n, t0 + kRows);
+      for (std::size_t t = t0; t < t1; ++t) AppendPointRow(out, scene, world, sensors, frames, ev, t);
+    });
+    for (std::size_t b = 0; b < count; ++b) sink(pieces[b]);
   }
-  sink(out);
 }
 
 void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
