@@ -311,15 +311,15 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     lg.entries.push_back(label);
     lg.entry_colours.push_back(colour);
   };
-  auto range = [&](const auto& value, const std::vector<char>& has) {
+  // A continuous field: its range and colours over the points `each` visits, in increasing
+  // index (each(f) calls f(t, value) for them).
+  auto range = [&](const auto& each) {
     lg.continuous = true;
     lg.lo = kInf, lg.hi = -kInf;
-    for (std::size_t t = 0; t < n; ++t)
-      if (has[t]) lg.lo = std::min(lg.lo, value[t]), lg.hi = std::max(lg.hi, value[t]);
+    each([&](std::size_t, double v) { lg.lo = std::min(lg.lo, v), lg.hi = std::max(lg.hi, v); });
     lg.has_range = lg.lo <= lg.hi;
     if (!lg.has_range) lg.lo = lg.hi = 0;
-    for (std::size_t t = 0; t < n; ++t)
-      if (has[t]) fc.point[t] = draw::Bgr3(CoverageFieldColour(value[t], lg.lo, lg.hi));
+    each([&](std::size_t t, double v) { fc.point[t] = draw::Bgr3(CoverageFieldColour(v, lg.lo, lg.hi)); });
     SetContinuousTicks(lg);
   };
 
@@ -328,28 +328,29 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     const int i = q.only_sensor;
     const SensorFrameT<double> frame = MakeSensorFrame<double>(placed[i].pose);
     const SensorGeometry& g = q.scene.geometry[placed[i].model];
-    std::vector<double> c(n, 0.0);
-    std::vector<char> has(n, 0);
-    for (std::size_t t = 0; t < n; ++t) {
-      if (!pr.CoveredBy(t, i)) continue;
-      c[t] = MeasurePoint<double>(g, frame, tp.Centroid(t), tp.Normal(t)).coverage;
-      has[t] = 1;
-    }
+    // The points it covers (a city's few), with their C.
+    std::vector<std::pair<std::size_t, double>> own;
+    for (std::size_t t = 0; t < n; ++t)
+      if (pr.k[t] > 0 && pr.CoveredBy(t, i))
+        own.push_back({t, MeasurePoint<double>(g, frame, tp.Centroid(t), tp.Normal(t)).coverage});
     lg.heading = Printf("C of sensor %d where it covers", i);
-    range(c, has);
+    range([&](const auto& f) {
+      for (const auto& [t, c] : own) f(t, c);
+    });
     entry(Printf("not covered by sensor %d", i), kNoSensorColour);
     return fc;
   }
 
   switch (q.field) {
     case HeatmapField::kCoverage: {
-      std::vector<char> has(n);
-      for (std::size_t t = 0; t < n; ++t) has[t] = pr.best[t] >= 0;
       lg.heading = "max C = exp(-mu d_s)";
-      range(pr.coverage, has);
+      range([&](const auto& f) {
+        for (std::size_t t = 0; t < n; ++t)
+          if (pr.best[t] >= 0) f(t, pr.coverage[t]);
+      });
       double none = 0;
       for (std::size_t t = 0; t < n; ++t)
-        if (!has[t]) none += tp.area[t];
+        if (pr.best[t] < 0) none += tp.area[t];
       entry("no sensor sees it  " + Percent(none, total), kNoSensorColour);
       break;
     }
