@@ -2,8 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdio>
+#include <sstream>
 
 #include "engine/evaluator.h"
+#include "engine/output.h"
+#include "engine/parallel.h"
 #include "engine/scene.h"
 #include "engine/task_points.h"
 #include "test_util.h"
@@ -498,6 +502,72 @@ INSTANTIATE_TEST_SUITE_P(Cases, EvaluateShortcuts,
                                            ShortcutCase{"boresight", kWiderCone},
                                            ShortcutCase{"ray", kWiderCone},
                                            ShortcutCase{"boresight", kShiftedCone}));
+
+// The per-point CSV is formatted in parallel pieces of rows, handed out in order, with
+// std::to_chars: the same bytes for any thread count, and each number as printf's %.15g
+// (centroids) or %.10g (the rest) writes it. 320 k points: several batches of pieces.
+TEST(PerPointCsv, SameBytesForAnyThreadCountAndPrintfDigits) {
+  RawMesh m;
+  test::AddGrid(m, -20, -20, 20, 20, 0, 400);
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  auto f = Make("  - {model: box, position: [0.3, 0.1, 5], rotation_deg: [175, 3, 10]}\n"
+                "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+                m);
+  const std::size_t n = f->world.points.size();
+  ASSERT_GT(n, 300000u);
+  const Evaluation ev = f->Run();
+  const auto placed = PlaceSensors(f->scene.sensors, f->world);
+  std::string one, two;
+  {
+    ThreadLimit limit(1);
+    one = PerPointCsv(f->scene, f->world, placed, ev);
+  }
+  {
+    ThreadLimit limit(2);
+    two = PerPointCsv(f->scene, f->world, placed, ev);
+  }
+  ASSERT_TRUE(one == two);
+  const auto printf_g = [](const char* format, double x) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, format, x);
+    return std::string(buf);
+  };
+  const auto frames = SensorFrames(placed);
+  std::istringstream in(one);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason");
+  std::size_t rows = 0, with_best = 0;
+  while (std::getline(in, line)) {
+    const std::size_t t = rows++;
+    if (t % 997 != 0 && ev.points.best[t] < 0) continue;  // every row with a best, and a sample
+    std::vector<std::string> field;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) field.push_back(x);
+    if (line.back() == ',') field.push_back("");
+    ASSERT_EQ(field.size(), 15u) << line;
+    EXPECT_EQ(field[0], std::to_string(t));
+    const Vec3 c = f->world.ToFile(f->world.points.Centroid(t));
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(field[1 + k], printf_g("%.15g", c[k])) << line;
+    const auto& tp = f->world.points;
+    const double rest[] = {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.Phi(t), ev.points.coverage[t]};
+    for (int k = 0; k < 6; ++k) EXPECT_EQ(field[4 + k], printf_g("%.10g", rest[k])) << line;
+    EXPECT_EQ(field[10], std::to_string(ev.points.best[t]));
+    EXPECT_EQ(field[11], std::to_string(ev.points.k[t]));
+    const auto best = BestMeasure(f->scene, f->world, placed, frames, ev.points, t);
+    if (best) {
+      ++with_best;
+      EXPECT_EQ(field[12], printf_g("%.10g", best->gamma)) << line;
+      EXPECT_EQ(field[13], std::isfinite(best->psi) ? printf_g("%.10g", best->psi) : "inf") << line;
+    } else {
+      EXPECT_EQ(field[12], "");
+      EXPECT_EQ(field[13], "");
+    }
+    EXPECT_EQ(field[14], ReasonName(static_cast<Reason>(ev.points.reason[t])));
+  }
+  EXPECT_EQ(rows, n);
+  EXPECT_GT(with_best, 1000u);
+}
 
 TEST(Buffer, BigBuffersAreHugePageAlignedAndBehaveAsVectors) {
   // Below kHugeBufferBytes the standard allocator; from it on a mapping of its own, 2 MiB
