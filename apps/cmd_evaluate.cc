@@ -11,6 +11,7 @@
 #include "engine/heatmap.h"
 #include "engine/output.h"
 #include "engine/parallel.h"
+#include "engine/parallel.h"
 #include "engine/sensor_mesh.h"
 #include "engine/session.h"
 #include "sensors/error.h"
@@ -99,9 +100,17 @@ int Evaluate(int argc, char** argv) {
   request.title = std::filesystem::path(scene_file).filename().string();
   request.hits = &hits;
   out.Add("heatmap.png", RenderHeatmapPng(request));
-  for (std::size_t i = 0; i < s->scene.sensors.size(); ++i) {
-    request.only_sensor = static_cast<int>(i);
-    out.Add("sensor_" + std::to_string(i) + ".png", RenderHeatmapPng(request));
+  // The per-sensor maps side by side (a map's PNG encoding is serial), added in order: the
+  // same bytes for any thread count.
+  std::vector<std::string> sensor_png(s->scene.sensors.size());
+  ParallelForBlocks(sensor_png.size(), [&](std::size_t i) {
+    HeatmapRequest one = request;
+    one.only_sensor = static_cast<int>(i);
+    sensor_png[i] = RenderHeatmapPng(one);
+  });
+  for (std::size_t i = 0; i < sensor_png.size(); ++i) {
+    out.Add("sensor_" + std::to_string(i) + ".png", sensor_png[i]);
+    std::string().swap(sensor_png[i]);
   }
   const double images_s = SecondsSince(t_images);
   if (args.Has("--per-point"))
