@@ -115,7 +115,7 @@ inline double MaxTermAtPoint(const SensorRuntime& s, const Vec3& c, Terms terms)
     const __m128d by = _mm_add_pd(bx, _mm_mul_pd(_mm_loadu_pd(&s.lane_wy[k]), cy));
     return _mm_add_pd(by, _mm_mul_pd(_mm_loadu_pd(&s.lane_wz[k]), cz));
   };
-  // Two lanes a step, four steps at a time apart from the sequential chain of maxima.
+  // Two terms an instruction, their maxima taken as a tree rather than a chain.
   __m128d g = _mm_max_pd(_mm_max_pd(term(0), term(2)), _mm_max_pd(term(4), term(6)));
   if (lanes == SensorRuntime::kLanes)
     g = _mm_max_pd(g, _mm_max_pd(_mm_max_pd(term(8), term(10)), _mm_max_pd(term(12), term(14))));
