@@ -1,4 +1,6 @@
 // flashcov evaluate.
+#include <tbb/task_arena.h>
+
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -10,7 +12,6 @@
 #include "engine/atomic_file.h"
 #include "engine/heatmap.h"
 #include "engine/output.h"
-#include "engine/parallel.h"
 #include "engine/parallel.h"
 #include "engine/sensor_mesh.h"
 #include "engine/session.h"
@@ -101,12 +102,13 @@ int Evaluate(int argc, char** argv) {
   request.hits = &hits;
   out.Add("heatmap.png", RenderHeatmapPng(request));
   // The per-sensor maps side by side (a map's PNG encoding is serial), added in order: the
-  // same bytes for any thread count.
+  // same bytes for any thread count. Isolated: a thread waiting inside one map's parallel
+  // loops takes no other map, so at most one map per thread is in memory.
   std::vector<std::string> sensor_png(s->scene.sensors.size());
   ParallelForBlocks(sensor_png.size(), [&](std::size_t i) {
     HeatmapRequest one = request;
     one.only_sensor = static_cast<int>(i);
-    sensor_png[i] = RenderHeatmapPng(one);
+    tbb::this_task_arena::isolate([&] { sensor_png[i] = RenderHeatmapPng(one); });
   });
   for (std::size_t i = 0; i < sensor_png.size(); ++i) {
     out.Add("sensor_" + std::to_string(i) + ".png", sensor_png[i]);

@@ -503,6 +503,48 @@ INSTANTIATE_TEST_SUITE_P(Cases, EvaluateShortcuts,
                                            ShortcutCase{"ray", kWiderCone},
                                            ShortcutCase{"boresight", kShiftedCone}));
 
+// Rounds run plain (segment s answers request s) without a cache or with one that keeps no
+// blockers, and paired (every segment carries its request) from the start with blockers. A
+// sensor with an emitter baseline (two segments a request) after one without pairs a plain
+// round midway. All three must find the same.
+TEST(Evaluate, PlainAndPairedRoundsAgree) {
+  RawMesh m = Ground();
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  test::AddWallX(m, -1.5, -2, 3, 0, 1);
+  const std::string bistatic =
+      "  bistatic:\n    receiver_fov_deg: [60, 40]\n    pixels: [64, 32]\n    pulse_width_ns: 10\n"
+      "    nominal_range: 8\n    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.6, 0.2, 0]";
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+                "  - {model: bistatic, position: [1.5, 0.5, 5], rotation_deg: [175, 0, 0]}\n"
+                "  - {model: box, position: [-2.5, 1, 5], rotation_deg: [180, 5, 0]}",
+                m, bistatic, "  occlusion: {emitter: true}");
+  ASSERT_TRUE(f->scene.app.occlusion_emitter);
+  ASSERT_GT(f->scene.models[1].emitter_baseline.norm(), 0.0);
+  Evaluator evaluator(f->scene, f->world, f->rays.get());
+  const auto placed = PlaceSensors(f->scene.sensors, f->world);
+  const Evaluation plain = evaluator.Evaluate(placed, {});
+  EXPECT_GT(plain.points.covered_by.size(), 1000u);
+  std::size_t hidden = 0;
+  for (std::size_t t = 0; t < f->world.points.size(); ++t)
+    hidden += plain.points.reason[t] == static_cast<std::uint8_t>(Reason::kOccluded);
+  EXPECT_GT(hidden, 100u);
+  for (const bool blockers : {false, true}) {
+    VisibilityCache cache;
+    cache.use_blockers = blockers;
+    EvaluateOptions o;
+    o.cache = &cache;
+    const Evaluation e = evaluator.Evaluate(placed, o);
+    EXPECT_EQ(cache.blocker.empty(), !blockers);
+    EXPECT_EQ(e.rays_cast, plain.rays_cast) << blockers;
+    EXPECT_EQ(e.H, plain.H) << blockers;
+    EXPECT_TRUE(e.points.coverage == plain.points.coverage) << blockers;
+    EXPECT_TRUE(e.points.best == plain.points.best) << blockers;
+    EXPECT_TRUE(e.points.k == plain.points.k) << blockers;
+    EXPECT_TRUE(e.points.reason == plain.points.reason) << blockers;
+    EXPECT_TRUE(e.points.covered_by == plain.points.covered_by) << blockers;
+  }
+}
+
 // The per-point CSV is formatted in parallel pieces of rows, handed out in order, with
 // std::to_chars: the same bytes for any thread count, and each number as printf's %.15g
 // (centroids) or %.10g (the rest) writes it. 320 k points: several batches of pieces.
