@@ -48,7 +48,8 @@ class UninitAllocator : public std::allocator<T> {
 
   T* allocate(std::size_t n) {
     if (n > ~std::size_t{0} / sizeof(T)) throw std::bad_array_new_length();
-    if (n * sizeof(T) >= kHugeBufferBytes) return static_cast<T*>(AllocateHugeBuffer(n * sizeof(T)));
+    if (n * sizeof(T) >= kHugeBufferBytes)
+      return static_cast<T*>(AllocateHugeBuffer(n * sizeof(T)));
     return std::allocator<T>::allocate(n);
   }
   void deallocate(T* p, std::size_t n) noexcept {

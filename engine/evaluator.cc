@@ -111,7 +111,8 @@ inline double MaxTermAtPoint(const SensorRuntime& s, const Vec3& c, Terms terms)
                         : SensorRuntime::kHalfSpaceLanes;
   const __m128d cx = _mm_set1_pd(c[0]), cy = _mm_set1_pd(c[1]), cz = _mm_set1_pd(c[2]);
   const auto term = [&](int k) {
-    const __m128d bx = _mm_add_pd(_mm_loadu_pd(&s.lane_b[k]), _mm_mul_pd(_mm_loadu_pd(&s.lane_wx[k]), cx));
+    const __m128d bx =
+        _mm_add_pd(_mm_loadu_pd(&s.lane_b[k]), _mm_mul_pd(_mm_loadu_pd(&s.lane_wx[k]), cx));
     const __m128d by = _mm_add_pd(bx, _mm_mul_pd(_mm_loadu_pd(&s.lane_wy[k]), cy));
     return _mm_add_pd(by, _mm_mul_pd(_mm_loadu_pd(&s.lane_wz[k]), cz));
   };
@@ -188,9 +189,12 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
     r.lane_b.fill(-kInf);
     r.lane_wx.fill(0.0), r.lane_wy.fill(0.0), r.lane_wz.fill(0.0);
     for (int k = 0; k < r.term_count; ++k) {
-      const int lane = k < kHalfSpaceCount ? k : k - kHalfSpaceCount + SensorRuntime::kHalfSpaceLanes;
+      const int lane =
+          k < kHalfSpaceCount ? k : k - kHalfSpaceCount + SensorRuntime::kHalfSpaceLanes;
       r.lane_b[lane] = r.term_b[k];
-      r.lane_wx[lane] = r.term_w[k][0], r.lane_wy[lane] = r.term_w[k][1], r.lane_wz[lane] = r.term_w[k][2];
+      r.lane_wx[lane] = r.term_w[k][0];
+      r.lane_wy[lane] = r.term_w[k][1];
+      r.lane_wz[lane] = r.term_w[k][2];
     }
     rt.push_back(r);
   }
@@ -238,7 +242,9 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
   std::vector<PointOrderSums> sums(n_blocks);
   const std::size_t n_slots = 4 * n_sensors;
-  const auto hist_slot = [&](std::uint32_t k) { return static_cast<std::uint32_t>(3 * n_sensors + k - 1); };
+  const auto hist_slot = [&](std::uint32_t k) {
+    return static_cast<std::uint32_t>(3 * n_sensors + k - 1);
+  };
   tbb::enumerable_thread_specific<SumSlots> slots_tls([&] {
     return SumSlots{std::vector<double>(n_slots, 0.0), std::vector<std::uint8_t>(n_slots, 0), {}};
   });
@@ -327,7 +333,7 @@ struct Scratch {
   std::vector<std::uint16_t> ncand, cursor;
   std::vector<std::int32_t> best;          // B: slot of the best visible candidate, −1 none
   std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
-  Buffer<std::uint16_t> asked;              // A × B: each slot's asked points (a round's requests)
+  Buffer<std::uint16_t> asked;             // A × B: each slot's asked points (a round's requests)
   std::vector<std::uint32_t> n_asked;      // A
   std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
   std::vector<Vec3> psi_normal;            // A: the normal psi_value was computed for
@@ -479,7 +485,8 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     const std::size_t t = bv.order[p];
     if (p + kResultPrefetch < nb) {  // the lines of a point ahead (the order jumps between runs)
       const std::size_t ahead = bv.order[p + kResultPrefetch];
-      for (const std::vector<double>* v : {&bv.tp.cx, &bv.tp.cy, &bv.tp.cz, &bv.tp.nx, &bv.tp.ny, &bv.tp.nz})
+      for (const std::vector<double>* v :
+           {&bv.tp.cx, &bv.tp.cy, &bv.tp.cz, &bv.tp.nx, &bv.tp.ny, &bv.tp.nz})
         __builtin_prefetch(v->data() + ahead);
     }
     sc.centroid[p] = Vec3(bv.tp.cx[t], bv.tp.cy[t], bv.tp.cz[t]);
@@ -584,7 +591,8 @@ struct SegmentInputs {
 // Stores W lanes' floats (the directions, tfar) as segments j … j + W − 1 with their flags.
 template <int W>
 std::size_t StoreSegments(const float* fo, const float* fx, const float* fy, const float* fz,
-                          const float* ft, int valid, std::size_t j, Segment* out, std::uint8_t* ok) {
+                          const float* ft, int valid, std::size_t j, Segment* out,
+                          std::uint8_t* ok) {
   for (int l = 0; l < W; ++l) {
     Segment& s = out[j + static_cast<std::size_t>(l)];
     s.org[0] = fo[0], s.org[1] = fo[1], s.org[2] = fo[2];
@@ -595,8 +603,8 @@ std::size_t StoreSegments(const float* fo, const float* fx, const float* fy, con
   return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(valid)));
 }
 
-std::size_t SegmentsScalar(const SegmentInputs& in, std::size_t j, std::size_t count,
-                           Segment* out, std::uint8_t* ok) {
+std::size_t SegmentsScalar(const SegmentInputs& in, std::size_t j, std::size_t count, Segment* out,
+                           std::uint8_t* ok) {
   std::size_t made = 0;
   for (; j < count; ++j) {
     ok[j] = MakeVisibilitySegment(in.origin, in.targets[in.index[j]], in.normals[in.index[j]],
@@ -615,7 +623,8 @@ std::size_t SegmentsSse2(const SegmentInputs& in, std::size_t j, std::size_t cou
   const __m128d grazing = _mm_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
   const __m128d cos_floor = _mm_set1_pd(0.05), zero = _mm_setzero_pd();
   const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
-  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
+  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]),
+                       static_cast<float>(o[2])};
   std::size_t made = 0;
   for (; j + 2 <= count; j += 2) {
     const double* c0 = in.targets[in.index[j]].data();
@@ -655,7 +664,8 @@ __attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in
   const __m256d grazing = _mm256_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
   const __m256d cos_floor = _mm256_set1_pd(0.05), zero = _mm256_setzero_pd();
   const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
-  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]), static_cast<float>(o[2])};
+  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]),
+                       static_cast<float>(o[2])};
   std::size_t made = 0;
   for (; j + 4 <= count; j += 4) {
     const double* c[4];
@@ -696,7 +706,8 @@ __attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in
 
 SimdLevel BestSimdLevel() {
 #ifdef FLASHCOV_X86_SIMD
-  static const SimdLevel best = __builtin_cpu_supports("avx2") ? SimdLevel::kAvx2 : SimdLevel::kSse2;
+  static const SimdLevel best =
+      __builtin_cpu_supports("avx2") ? SimdLevel::kAvx2 : SimdLevel::kSse2;
   return best;
 #else
   return SimdLevel::kScalar;
@@ -1034,7 +1045,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           std::size_t s = 0;
           for (std::size_t a = 0; a < A; ++a)
             for (std::size_t k = 0; k < sc.n_asked[a]; ++k, ++s)
-              sc.state[sc.asked[a * nb + k] * A + a] = static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
+              sc.state[sc.asked[a * nb + k] * A + a] =
+                  static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
         }
         if (cached)
           for (std::size_t a = 0; a < A; ++a)
@@ -1115,9 +1127,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         }
       }
       if (k > 0) {
-        sc.covered_points.push_back({static_cast<std::uint32_t>(t),
-                                     static_cast<std::uint32_t>(sc.covered_by.size() - k)});
-        index_block_k[t / kBlockSize].fetch_add(static_cast<std::uint64_t>(k), std::memory_order_relaxed);
+        sc.covered_points.push_back(
+            {static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(sc.covered_by.size() - k)});
+        index_block_k[t / kBlockSize].fetch_add(static_cast<std::uint64_t>(k),
+                                                std::memory_order_relaxed);
       }
       const std::int32_t slot = sc.best[p];
       const std::int32_t b = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;

@@ -196,12 +196,12 @@ enum class SimdLevel { kScalar, kSse2, kAvx2, kBest };
 SimdLevel BestSimdLevel();
 
 // MakeVisibilitySegment (SPEC §5 visibility segment and margin) from one origin to
-// targets[index[j]] (normal normals[index[j]]) for j < count: out[j] and ok[j] (its return value; out[j] is unspecified where ok[j] = 0).
-// Returns the number of segments made (ok[j] = 1). Two (SSE2) or four (AVX2, picked at run
-// time) segments at a time in SIMD lanes: the same IEEE operations in the same order, so the
-// same bits at every level; the lanes share the square root and the four divisions of a
-// segment, which bound the one-at-a-time loop. `level` below kBest is for tests; it must not
-// exceed BestSimdLevel().
+// targets[index[j]] (normal normals[index[j]]) for j < count: out[j] and ok[j] (its return value;
+// out[j] is unspecified where ok[j] = 0). Returns the number of segments made (ok[j] = 1). Two
+// (SSE2) or four (AVX2, picked at run time) segments at a time in SIMD lanes: the same IEEE
+// operations in the same order, so the same bits at every level; the lanes share the square root
+// and the four divisions of a segment, which bound the one-at-a-time loop. `level` below kBest is
+// for tests; it must not exceed BestSimdLevel().
 std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
                                    const std::uint16_t* index, std::size_t count,
                                    double segment_margin, double max_abs_coord, Segment* out,

@@ -319,7 +319,9 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     each([&](std::size_t, double v) { lg.lo = std::min(lg.lo, v), lg.hi = std::max(lg.hi, v); });
     lg.has_range = lg.lo <= lg.hi;
     if (!lg.has_range) lg.lo = lg.hi = 0;
-    each([&](std::size_t t, double v) { fc.point[t] = draw::Bgr3(CoverageFieldColour(v, lg.lo, lg.hi)); });
+    each([&](std::size_t t, double v) {
+      fc.point[t] = draw::Bgr3(CoverageFieldColour(v, lg.lo, lg.hi));
+    });
     SetContinuousTicks(lg);
   };
 

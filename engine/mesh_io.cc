@@ -10,8 +10,6 @@
 // vertices, a malformed number, a truncated file, zero triangles) are errors here.
 #include "engine/mesh_io.h"
 
-#include "engine/buffer.h"
-
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -27,12 +25,13 @@
 #include <cerrno>
 #include <charconv>
 #include <cstring>
-#include <memory>
 #include <limits>
+#include <memory>
 #include <system_error>
 #include <utility>
 
 #include "engine/atomic_file.h"
+#include "engine/buffer.h"
 #include "sensors/error.h"
 
 namespace flashcov {

@@ -92,8 +92,10 @@ void AppendPointRow(std::string& out, const Scene& scene, const World& world,
   if (m) AppendG(out, m->gamma);
   out += ',';
   if (m) {
-    if (std::isfinite(m->psi)) AppendG(out, m->psi);
-    else out += "inf";
+    if (std::isfinite(m->psi))
+      AppendG(out, m->psi);
+    else
+      out += "inf";
   }
   out += ',';
   out += ReasonName(static_cast<Reason>(ev.points.reason[t]));
@@ -124,7 +126,8 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
       std::string& out = pieces[b];
       out.clear();
       const std::size_t t0 = first + b * kRows, t1 = std::min(n, t0 + kRows);
-      for (std::size_t t = t0; t < t1; ++t) AppendPointRow(out, scene, world, sensors, frames, ev, t);
+      for (std::size_t t = t0; t < t1; ++t)
+        AppendPointRow(out, scene, world, sensors, frames, ev, t);
     });
     for (std::size_t b = 0; b < count; ++b) sink(pieces[b]);
   }

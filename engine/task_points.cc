@@ -1,9 +1,9 @@
 #include "engine/task_points.h"
 
+#include <tbb/parallel_sort.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <tbb/parallel_sort.h>
 
 #include "engine/buffer.h"
 #include "engine/parallel.h"

@@ -321,14 +321,17 @@ std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments =
     PointMeasure near_m{};
     for (std::size_t i = 0; i < placed.size(); ++i) {
       const auto frame = MakeSensorFrame<double>(placed[i].pose);
-      const PointMeasure pm = MeasurePoint<double>(f.scene.geometry[placed[i].model], frame, tp.Centroid(t), tp.Normal(t));
-      if (nearest < 0 || pm.distance < ds_min) nearest = static_cast<int>(i), ds_min = pm.distance, near_m = pm;
+      const PointMeasure pm = MeasurePoint<double>(f.scene.geometry[placed[i].model], frame,
+                                                   tp.Centroid(t), tp.Normal(t));
+      if (nearest < 0 || pm.distance < ds_min)
+        nearest = static_cast<int>(i), ds_min = pm.distance, near_m = pm;
       const bool covered = GeometricallyCovered(pm.gamma, pm.psi);
       if (!covered && !(pm.coverage > 0 && pm.coverage >= floor)) continue;
       Segment seg;
       std::uint8_t occ = 0;
-      const bool empty = !MakeVisibilitySegment(frame.position, tp.Centroid(t), tp.Normal(t),
-                                                f.scene.app.segment_margin, f.world.max_abs_coord, seg);
+      const bool empty =
+          !MakeVisibilitySegment(frame.position, tp.Centroid(t), tp.Normal(t),
+                                 f.scene.app.segment_margin, f.world.max_abs_coord, seg);
       if (!empty) f.rays->Occluded(&seg, 1, &occ);  // else nothing can lie between: visible
       if (empty && empty_segments) ++*empty_segments;
       if (occ) continue;
@@ -337,13 +340,20 @@ std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments =
         e.coverage = pm.coverage, e.best = static_cast<int>(i), e.best_segment_empty = empty;
     }
     if (e.covering.empty()) {
-      if (!std::isfinite(ds_min)) e.reason = Reason::kViewAngle;
-      else if (near_m.gamma <= 1 && near_m.psi <= 1) e.reason = Reason::kOccluded;
-      else if (near_m.gamma <= 1) e.reason = Reason::kViewAngle;
-      else if (near_m.exit == Constraint::kNear) e.reason = Reason::kTooNear;
-      else if (near_m.exit == Constraint::kFar) e.reason = Reason::kTooFar;
-      else if (near_m.exit == Constraint::kCone) e.reason = Reason::kOutsideBeam;
-      else e.reason = Reason::kOutsideFov;
+      if (!std::isfinite(ds_min))
+        e.reason = Reason::kViewAngle;
+      else if (near_m.gamma <= 1 && near_m.psi <= 1)
+        e.reason = Reason::kOccluded;
+      else if (near_m.gamma <= 1)
+        e.reason = Reason::kViewAngle;
+      else if (near_m.exit == Constraint::kNear)
+        e.reason = Reason::kTooNear;
+      else if (near_m.exit == Constraint::kFar)
+        e.reason = Reason::kTooFar;
+      else if (near_m.exit == Constraint::kCone)
+        e.reason = Reason::kOutsideBeam;
+      else
+        e.reason = Reason::kOutsideFov;
     }
   }
   return out;
@@ -403,7 +413,8 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   };
   Sums all = make_sums(), block = make_sums();
   const auto add_block = [&] {
-    all.H += block.H, all.total += block.total, all.weighted += block.weighted, all.covered += block.covered;
+    all.H += block.H, all.total += block.total;
+    all.weighted += block.weighted, all.covered += block.covered;
     for (std::size_t k = 0; k <= S; ++k) all.k_hist[k] += block.k_hist[k];
     for (int r = 0; r < kReasonCount; ++r) all.reasons[r] += block.reasons[r];
     for (std::size_t i = 0; i < S; ++i) {
@@ -425,7 +436,8 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
     block.k_hist[e.covering.size()] += area;
     block.reasons[static_cast<int>(e.reason)] += area;
     for (const std::uint16_t i : e.covering) block.covered_area[i] += area;
-    if (e.best >= 0) block.cell_area[e.best] += area, block.cell_H[e.best] += area * phi * e.coverage;
+    if (e.best >= 0)
+      block.cell_area[e.best] += area, block.cell_H[e.best] += area * phi * e.coverage;
     if ((t + 1) % kSumBlockSize == 0 || t + 1 == tp.size()) add_block();
   }
   EXPECT_TRUE(phi_below_one);
@@ -458,9 +470,10 @@ TEST(Evaluate, EmptySegmentsAreVisibleWithoutARay) {
   const auto base = static_cast<std::uint32_t>(m.VertexCount());
   m.positions.insert(m.positions.end(), {40000, 0, 0, 40000.5, 0, 0, 40000, 0.5, 0});
   m.triangles.insert(m.triangles.end(), {base, base + 1, base + 2});
-  auto f = Make("  - {model: box, position: [-7, 0, 5], rotation_deg: [180, 0, 0]}\n"
-                "  - {model: box, position: [0, 0, 0.1], rotation_deg: [0, 90, 0]}\n",
-                m);
+  auto f = Make(
+      "  - {model: box, position: [-7, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [0, 0, 0.1], rotation_deg: [0, 90, 0]}\n",
+      m);
   ASSERT_GT(f->world.max_abs_coord, 39999.0);
   ASSERT_LE(f->world.points.size(), kSumBlockSize);
   std::size_t empty = 0;
@@ -481,8 +494,9 @@ TEST(Evaluate, EmptySegmentsAreVisibleWithoutARay) {
     const auto frame = MakeSensorFrame<double>(placed[1].pose);
     Segment seg;
     std::uint8_t occ = 0;
-    if (MakeVisibilitySegment(frame.position, f->world.points.Centroid(t), f->world.points.Normal(t),
-                              f->scene.app.segment_margin, f->world.max_abs_coord, seg))
+    if (MakeVisibilitySegment(frame.position, f->world.points.Centroid(t),
+                              f->world.points.Normal(t), f->scene.app.segment_margin,
+                              f->world.max_abs_coord, seg))
       f->rays->Occluded(&seg, 1, &occ);
     hidden += occ && f->world.points.cx[t] > 4.0;
   }
@@ -513,11 +527,13 @@ TEST(Evaluate, PlainAndPairedRoundsAgree) {
   test::AddWallX(m, -1.5, -2, 3, 0, 1);
   const std::string bistatic =
       "  bistatic:\n    receiver_fov_deg: [60, 40]\n    pixels: [64, 32]\n    pulse_width_ns: 10\n"
-      "    nominal_range: 8\n    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.6, 0.2, 0]";
-  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
-                "  - {model: bistatic, position: [1.5, 0.5, 5], rotation_deg: [175, 0, 0]}\n"
-                "  - {model: box, position: [-2.5, 1, 5], rotation_deg: [180, 5, 0]}",
-                m, bistatic, "  occlusion: {emitter: true}");
+      "    nominal_range: 8\n    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.6, "
+      "0.2, 0]";
+  auto f = Make(
+      "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: bistatic, position: [1.5, 0.5, 5], rotation_deg: [175, 0, 0]}\n"
+      "  - {model: box, position: [-2.5, 1, 5], rotation_deg: [180, 5, 0]}",
+      m, bistatic, "  occlusion: {emitter: true}");
   ASSERT_TRUE(f->scene.app.occlusion_emitter);
   ASSERT_GT(f->scene.models[1].emitter_baseline.norm(), 0.0);
   Evaluator evaluator(f->scene, f->world, f->rays.get());
@@ -552,9 +568,10 @@ TEST(PerPointCsv, SameBytesForAnyThreadCountAndPrintfDigits) {
   RawMesh m;
   test::AddGrid(m, -20, -20, 20, 20, 0, 400);
   test::AddWallX(m, 1.0, -6, 6, 0, 2);
-  auto f = Make("  - {model: box, position: [0.3, 0.1, 5], rotation_deg: [175, 3, 10]}\n"
-                "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
-                m);
+  auto f = Make(
+      "  - {model: box, position: [0.3, 0.1, 5], rotation_deg: [175, 3, 10]}\n"
+      "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+      m);
   const std::size_t n = f->world.points.size();
   ASSERT_GT(n, 300000u);
   const Evaluation ev = f->Run();
@@ -592,7 +609,8 @@ TEST(PerPointCsv, SameBytesForAnyThreadCountAndPrintfDigits) {
     const Vec3 c = f->world.ToFile(f->world.points.Centroid(t));
     for (int k = 0; k < 3; ++k) EXPECT_EQ(field[1 + k], printf_g("%.15g", c[k])) << line;
     const auto& tp = f->world.points;
-    const double rest[] = {tp.nx[t], tp.ny[t], tp.nz[t], tp.area[t], tp.Phi(t), ev.points.coverage[t]};
+    const double rest[] = {tp.nx[t],   tp.ny[t],  tp.nz[t],
+                           tp.area[t], tp.Phi(t), ev.points.coverage[t]};
     for (int k = 0; k < 6; ++k) EXPECT_EQ(field[4 + k], printf_g("%.10g", rest[k])) << line;
     EXPECT_EQ(field[10], std::to_string(ev.points.best[t]));
     EXPECT_EQ(field[11], std::to_string(ev.points.k[t]));

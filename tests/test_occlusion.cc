@@ -272,7 +272,8 @@ TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
     const std::size_t count = 1 + static_cast<std::size_t>(trial) % 60;
     std::vector<std::uint16_t> index(count);
     for (std::size_t j = 0; j < count; ++j)
-      index[j] = static_cast<std::uint16_t>(j < 4 ? (j + static_cast<std::size_t>(trial)) % 4 : rng() % n_points);
+      index[j] = static_cast<std::uint16_t>(j < 4 ? (j + static_cast<std::size_t>(trial)) % 4
+                                                  : rng() % n_points);
     for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
       if (level > BestSimdLevel()) continue;
       SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
@@ -280,13 +281,17 @@ TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
       std::vector<Segment> batch(count + kGuard);
       std::vector<std::uint8_t> ok(count + kGuard, 0xAB);
       std::memset(batch.data(), 0xAB, batch.size() * sizeof(Segment));
-      const std::size_t made = MakeVisibilitySegments(origin, targets.data(), normals.data(), index.data(),
-                                                      count, margin, R, batch.data(), ok.data(), level);
+      const std::size_t made =
+          MakeVisibilitySegments(origin, targets.data(), normals.data(), index.data(), count,
+                                 margin, R, batch.data(), ok.data(), level);
       std::size_t expected = 0;
       for (std::size_t j = 0; j < count; ++j) {
         Segment one, eigen;
-        const bool one_made = MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, one);
-        ASSERT_EQ(EigenVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, eigen), one_made);
+        const bool one_made =
+            MakeVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, one);
+        ASSERT_EQ(
+            EigenVisibilitySegment(origin, targets[index[j]], normals[index[j]], margin, R, eigen),
+            one_made);
         ASSERT_EQ(ok[j], one_made ? 1 : 0) << "j " << j;
         expected += one_made;
         if (one_made) {
@@ -298,7 +303,8 @@ TEST(VisibilitySegment, BatchedBuildIsBitIdenticalToOneAtATime) {
       for (std::size_t j = count; j < count + kGuard; ++j) {
         EXPECT_EQ(ok[j], 0xAB) << "written past count at " << j;
         const auto* bytes = reinterpret_cast<const unsigned char*>(&batch[j]);
-        for (std::size_t b = 0; b < sizeof(Segment); ++b) ASSERT_EQ(bytes[b], 0xAB) << "written past count at " << j;
+        for (std::size_t b = 0; b < sizeof(Segment); ++b)
+          ASSERT_EQ(bytes[b], 0xAB) << "written past count at " << j;
       }
     }
   }
