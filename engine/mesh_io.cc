@@ -869,12 +869,21 @@ class FileDescriptor {
   int fd_;
 };
 
-// The bytes of a file, in a buffer that is not zero-filled first (a 250 MB mesh would
-// otherwise touch every fresh page twice: fill, then read).
+struct Unmap {
+  std::size_t bytes;
+  void operator()(const char* p) const noexcept { ::munmap(const_cast<char*>(p), bytes); }
+};
+
+// The bytes of a file. A regular file is mapped read-only, its pages those of the page cache:
+// nothing to zero or copy (a 250 MB mesh read into fresh memory costs 0.1-0.5 s more). A file
+// truncated by someone else while it is parsed would fault (SIGBUS), as with any mapped input.
+// Anything else (a pipe, a file whose size fstat does not know) is read into a buffer that is
+// not zero-filled first.
 struct FileBytes {
+  std::unique_ptr<const char, Unmap> mapped{nullptr, Unmap{0}};
   std::unique_ptr<char[]> data;
   std::size_t size = 0;
-  std::string_view view() const { return {data.get(), size}; }
+  std::string_view view() const { return {mapped ? mapped.get() : data.get(), size}; }
 };
 
 FileBytes ReadWholeFile(const fs::path& path) {
@@ -887,6 +896,16 @@ FileBytes ReadWholeFile(const fs::path& path) {
   struct stat st {};
   if (::fstat(fd.get(), &st) != 0) throw cannot_open(errno);
   if (S_ISDIR(st.st_mode)) throw cannot_open(EISDIR);
+  if (S_ISREG(st.st_mode) && st.st_size > 0) {
+    const auto size = static_cast<std::size_t>(st.st_size);
+    void* p = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd.get(), 0);
+    if (p != MAP_FAILED) {
+      FileBytes bytes;
+      bytes.mapped = {static_cast<const char*>(p), Unmap{size}};
+      bytes.size = size;
+      return bytes;
+    }  // else read it below
+  }
 
   constexpr std::size_t kMinChunk = 1 << 16;
   std::size_t capacity = st.st_size > 0 ? static_cast<std::size_t>(st.st_size) + 1 : kMinChunk;

@@ -93,15 +93,22 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
       RawMesh().triangles.swap(m.triangles);
     }
   }
-  for (std::size_t v = 0; v < pos.size(); v += 3) {
-    double x = pos[v] * scene.scale, y = pos[v + 1] * scene.scale, z = pos[v + 2] * scene.scale;
-    if (scene.up_axis == UpAxis::kY) {
-      const double y_up = y;
-      y = -z;
-      z = y_up;
+  // The passes over every vertex or triangle below run in chunks on all threads; what they
+  // reduce (counts, min, max, the first offending triangle) is the same in any order.
+  constexpr std::size_t kChunk = 1 << 14;
+  const std::size_t n_vertices = pos.size() / 3;
+  ParallelForBlocks(BlockCount(n_vertices, kChunk), [&](std::size_t blk) {
+    for (std::size_t i = blk * kChunk, i1 = std::min(n_vertices, i + kChunk); i < i1; ++i) {
+      const std::size_t v = 3 * i;
+      double x = pos[v] * scene.scale, y = pos[v + 1] * scene.scale, z = pos[v + 2] * scene.scale;
+      if (scene.up_axis == UpAxis::kY) {
+        const double y_up = y;
+        y = -z;
+        z = y_up;
+      }
+      pos[v] = x, pos[v + 1] = y, pos[v + 2] = z;
     }
-    pos[v] = x, pos[v + 1] = y, pos[v + 2] = z;
-  }
+  });
   w.input_triangles = tris.size() / 3;
   auto mesh_of = [&](std::size_t t) {
     std::size_t mi = 0;
@@ -113,26 +120,52 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   auto vertex = [&](std::uint32_t i) { return Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]); };
   std::vector<char> keep;
   ReserveLarge(keep, w.input_triangles);
-  keep.assign(w.input_triangles, 1);
-  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-  for (std::size_t t = 0; t < w.input_triangles; ++t) {
-    const Vec3 a = vertex(tris[3 * t]), b = vertex(tris[3 * t + 1]), c = vertex(tris[3 * t + 2]);
-    if (!a.allFinite() || !b.allFinite() || !c.allFinite() || ZeroAreaInDouble(a, b, c)) {
-      keep[t] = 0;
-      ++w.skipped_triangles;
-      continue;
-    }
-    for (const Vec3* v : {&a, &b, &c}) {
-      if (v->cwiseAbs().maxCoeff() > kMaxCoordinate) {
-        const std::size_t mi = mesh_of(t);
-        throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
-                         "coordinate (" + Num(v->x()) + ", " + Num(v->y()) + ", " + Num(v->z()) +
-                             ") lies more than 1e7 m from the origin (check scene.scale)");
+  keep.resize(w.input_triangles);
+  // Per chunk: the triangles skipped, the box of the kept ones' vertices, and the first kept
+  // triangle with a vertex too far out (the error names the first in the file).
+  constexpr std::size_t kNone = ~std::size_t{0};
+  struct Chunk {
+    std::size_t skipped = 0;
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    std::size_t too_far = kNone;
+  };
+  std::vector<Chunk> chunks(BlockCount(w.input_triangles, kChunk));
+  ParallelForBlocks(chunks.size(), [&](std::size_t blk) {
+    Chunk& ch = chunks[blk];
+    for (std::size_t t = blk * kChunk, t1 = std::min(w.input_triangles, t + kChunk); t < t1; ++t) {
+      const Vec3 a = vertex(tris[3 * t]), b = vertex(tris[3 * t + 1]), c = vertex(tris[3 * t + 2]);
+      keep[t] = a.allFinite() && b.allFinite() && c.allFinite() && !ZeroAreaInDouble(a, b, c);
+      if (!keep[t]) {
+        ++ch.skipped;
+        continue;
       }
-      lo = lo.cwiseMin(*v);
-      hi = hi.cwiseMax(*v);
+      for (const Vec3* v : {&a, &b, &c}) {
+        if (v->cwiseAbs().maxCoeff() > kMaxCoordinate) {
+          ch.too_far = t;
+          return;  // the rest of the chunk does not matter
+        }
+        ch.lo = ch.lo.cwiseMin(*v);
+        ch.hi = ch.hi.cwiseMax(*v);
+      }
     }
+  });
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  for (const Chunk& ch : chunks) {
+    if (ch.too_far != kNone) {
+      const std::size_t t = ch.too_far, mi = mesh_of(t);
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 v = vertex(tris[3 * t + k]);
+        if (v.cwiseAbs().maxCoeff() > kMaxCoordinate)
+          throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
+                           "coordinate (" + Num(v.x()) + ", " + Num(v.y()) + ", " + Num(v.z()) +
+                               ") lies more than 1e7 m from the origin (check scene.scale)");
+      }
+    }
+    w.skipped_triangles += ch.skipped;
+    lo = lo.cwiseMin(ch.lo);
+    hi = hi.cwiseMax(ch.hi);
   }
+  std::vector<Chunk>().swap(chunks);
   const std::size_t kept = w.input_triangles - w.skipped_triangles;
   if (kept == 0)
     throw InputError(names.empty() ? scene.FileName() : names[0], "scene.mesh",
@@ -176,10 +209,16 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   std::vector<char>().swap(keep);
   ReserveLarge(w.vertices_f, w.vertices.size() + 1);
   w.vertices_f.resize(w.vertices.size() + 1);
-  for (std::size_t i = 0; i < w.vertices.size(); ++i) {
-    w.vertices_f[i] = static_cast<float>(w.vertices[i]);
-    w.max_abs_coord = std::max(w.max_abs_coord, std::abs(w.vertices[i]));
-  }
+  std::vector<double> chunk_max(BlockCount(w.vertices.size(), kChunk), 0.0);
+  ParallelForBlocks(chunk_max.size(), [&](std::size_t blk) {
+    double m = 0;
+    for (std::size_t i = blk * kChunk, i1 = std::min(w.vertices.size(), i + kChunk); i < i1; ++i) {
+      w.vertices_f[i] = static_cast<float>(w.vertices[i]);
+      m = std::max(m, std::abs(w.vertices[i]));
+    }
+    chunk_max[blk] = m;
+  });
+  for (const double m : chunk_max) w.max_abs_coord = std::max(w.max_abs_coord, m);
   w.vertices_f.back() = 0.0f;  // Embree reads 16 bytes at the last vertex
 
   // 5. Task points: centroid, unit normal, area per kept triangle or subdivision leaf.
@@ -228,7 +267,6 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   };
   if (split) w.point_begin.resize(kept + 1);
   if (!split) {
-    constexpr std::size_t kChunk = 1 << 14;
     ParallelForBlocks(BlockCount(kept, kChunk), [&](std::size_t blk) {
       const std::size_t t1 = std::min(kept, (blk + 1) * kChunk);
       for (std::size_t t = blk * kChunk; t < t1; ++t) {

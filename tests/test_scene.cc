@@ -306,6 +306,52 @@ TEST(World, FarCoordinatesAreAnError) {
   EXPECT_THROW(BuildWorld(MeshScene(), {m}, {"m.obj"}), InputError);
 }
 
+// BuildWorld checks and bounds the triangles in chunks of 16384 on all threads: the counts,
+// the box and the error must be those of one pass in file order.
+TEST(World, ChecksOverManyChunksAreThoseOfOnePass) {
+  RawMesh m;
+  test::AddGrid(m, 0, 0, 10, 10, 0, 150);  // 45 000 triangles: three chunks
+  const auto vertex = [&](double x, double y, double z) {
+    m.positions.insert(m.positions.end(), {x, y, z});
+    return static_cast<std::uint32_t>(m.VertexCount() - 1);
+  };
+  const std::uint32_t far_out = vertex(-100, -200, 3);  // only in a skipped triangle
+  const std::uint32_t corner = vertex(50, 60, 7);       // only in a kept one, in the last chunk
+  const auto set = [&](std::size_t t, std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+    m.triangles[3 * t] = a, m.triangles[3 * t + 1] = b, m.triangles[3 * t + 2] = c;
+  };
+  set(7, 0, 0, 1);  // repeated vertex: zero area
+  set(20000, 5, 5, 9);
+  set(30000, far_out, far_out, 3);
+  set(40000, 11, 12, 12);
+  set(44000, 0, 1, corner);
+  {
+    const World w = BuildWorld(MeshScene(), {m}, {"m.obj"});
+    EXPECT_EQ(w.skipped_triangles, 4u);
+    EXPECT_EQ(w.points.size(), 45000u - 4u);
+    EXPECT_EQ(w.bounds_min + w.origin, Vec3(0, 0, 0));
+    EXPECT_EQ(w.bounds_max + w.origin, Vec3(50, 60, 7));
+    double max_abs = 0;
+    for (const double v : w.vertices) max_abs = std::max(max_abs, std::abs(v));
+    EXPECT_EQ(w.max_abs_coord, max_abs);
+    for (std::size_t i = 0; i < w.vertices.size(); ++i)
+      ASSERT_EQ(w.vertices_f[i], static_cast<float>(w.vertices[i])) << i;
+  }
+  // A vertex 1e7 m out in triangles of the second and third chunk: the error names the
+  // first; a zero-area triangle with one before them is skipped, not an error.
+  const std::uint32_t too_far = vertex(2e7, 1e6, 0);
+  set(100, too_far, too_far, 2);
+  set(35000, 0, 150, too_far);
+  set(20001, 3, too_far, 150);
+  try {
+    BuildWorld(MeshScene(), {m}, {"m.obj"});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key(), "triangle 20001");
+    EXPECT_NE(e.reason().find("(2e+07, 1e+06, 0)"), std::string::npos) << e.reason();
+  }
+}
+
 TEST(World, RelevanceLastBoxWins) {
   RawMesh m;
   test::AddGrid(m, 0, 0, 10, 10, 0, 10);
