@@ -1,5 +1,6 @@
 // Tests for engine/mesh_io: the OBJ and PLY readers, the assimp fallback, the PLY writer.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "engine/mesh_io.h"
@@ -683,6 +685,32 @@ TEST(ReadMeshFile, DispatchesOnCaseInsensitiveExtension) {
   const std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   EXPECT_EQ(ReadMeshFile(dir.Write("a.OBJ", obj)).TriangleCount(), 1u);
   EXPECT_EQ(ReadMeshFile(dir.Write("b.Ply", SimpleBinaryPly(false))).TriangleCount(), 4u);
+}
+
+// A regular file is mapped; anything else is read: a pipe gives the same mesh, bytes and
+// all, whether it arrives at once or in pieces (the buffer grows from 64 KiB).
+TEST(ReadMeshFile, MappedFileAndPipeGiveTheSameMesh) {
+  const TempDir dir;
+  std::string obj;
+  for (int i = 0; i < 4000; ++i) {  // 100+ KiB: more than one read of the pipe
+    const std::string x = std::to_string(i) + ".125";
+    obj += "v " + x + " 0 0\nv " + x + " 1 0\nv " + x + " 0 1\n";
+    obj += "f " + std::to_string(3 * i + 1) + " " + std::to_string(3 * i + 2) + " " +
+           std::to_string(3 * i + 3) + "\n";
+  }
+  const RawMesh mapped = ReadMeshFile(dir.Write("m.obj", obj));
+  ASSERT_EQ(mapped.TriangleCount(), 4000u);
+  const fs::path fifo = dir.path() / "p.obj";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] {
+    std::ofstream out(fifo, std::ios::binary);
+    for (std::size_t at = 0; at < obj.size(); at += 7000) out << obj.substr(at, 7000) << std::flush;
+  });
+  const RawMesh piped = ReadMeshFile(fifo);
+  writer.join();
+  EXPECT_EQ(piped.positions, mapped.positions);
+  EXPECT_EQ(piped.triangles, mapped.triangles);
+  EXPECT_EQ(mapped.positions[3 * 3 * 3999], 3999.125);
 }
 
 TEST(ReadMeshFile, MissingAndEmptyFiles) {
