@@ -485,7 +485,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     const std::size_t t = bv.order[p];
     if (p + kResultPrefetch < nb) {  // the lines of a point ahead (the order jumps between runs)
       const std::size_t ahead = bv.order[p + kResultPrefetch];
-      for (const std::vector<double>* v :
+      for (const Buffer<double>* v :
            {&bv.tp.cx, &bv.tp.cy, &bv.tp.cz, &bv.tp.nx, &bv.tp.ny, &bv.tp.nz})
         __builtin_prefetch(v->data() + ahead);
     }

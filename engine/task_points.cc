@@ -308,9 +308,8 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
   };
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
   const std::size_t n = tp.size();
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
-  ReserveLarge(keyed, n);
-  keyed.resize(n);
+  FLASHCOV_CHECK_LE(n, std::size_t{0xFFFFFFFFu});
+  Buffer<std::uint64_t> keys(n);  // written whole below (no zero-fill first)
   constexpr std::size_t kChunk = 1 << 14;
   ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
     const std::size_t t1 = std::min(n, (blk + 1) * kChunk);
@@ -321,15 +320,54 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
         const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
         key |= spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
       }
-      keyed[t] = {key, static_cast<std::uint32_t>(t)};
+      keys[t] = key;
     }
   });
-  // Keys are unique (the index breaks ties), so the parallel sort's result is deterministic.
-  tbb::parallel_sort(keyed.begin(), keyed.end());
+  // The order sorts the pairs (key, index), which are unique: one result, whatever the sort.
+  // The points go to buckets by the key's top bits (a counting pass and a scatter over
+  // ranges of the indices, index order kept within a bucket), then each bucket is sorted on
+  // its own; a bucket is small, and in cache, where a sort of all the pairs is neither.
+  constexpr int kBucketBits = 12;
+  constexpr std::size_t kBuckets = std::size_t{1} << kBucketBits;
+  constexpr int kShift = 63 - kBucketBits;  // the keys have 63 bits
+  constexpr std::size_t kRanges = 16;
+  const auto range_begin = [n](std::size_t r) { return r * n / kRanges; };
+  std::vector<std::size_t> slot(kRanges * kBuckets, 0);  // counts, then where each range writes
+  ParallelForBlocks(kRanges, [&](std::size_t r) {
+    std::size_t* count = &slot[r * kBuckets];
+    for (std::size_t t = range_begin(r); t < range_begin(r + 1); ++t) ++count[keys[t] >> kShift];
+  });
+  std::vector<std::size_t> bucket_begin(kBuckets + 1);
+  std::size_t at = 0;
+  for (std::size_t b = 0; b < kBuckets; ++b) {
+    bucket_begin[b] = at;
+    for (std::size_t r = 0; r < kRanges; ++r) {
+      const std::size_t c = slot[r * kBuckets + b];
+      slot[r * kBuckets + b] = at;
+      at += c;
+    }
+  }
+  bucket_begin[kBuckets] = at;
   std::vector<std::uint32_t> order;
   ReserveLarge(order, n);
   order.resize(n);
-  for (std::size_t t = 0; t < n; ++t) order[t] = keyed[t].second;
+  ParallelForBlocks(kRanges, [&](std::size_t r) {
+    std::size_t* next = &slot[r * kBuckets];
+    for (std::size_t t = range_begin(r); t < range_begin(r + 1); ++t)
+      order[next[keys[t] >> kShift]++] = static_cast<std::uint32_t>(t);
+  });
+  ParallelForBlocks(kBuckets, [&](std::size_t b) {
+    const std::size_t b0 = bucket_begin[b], b1 = bucket_begin[b + 1];
+    if (b1 - b0 < 2) return;
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(b1 - b0);
+    for (std::size_t j = b0; j < b1; ++j) pairs[j - b0] = {keys[order[j]], order[j]};
+    // (A scene whose points crowd into one bucket sorts it on all threads.)
+    if (pairs.size() > (std::size_t{1} << 20))
+      tbb::parallel_sort(pairs.begin(), pairs.end());
+    else
+      std::sort(pairs.begin(), pairs.end());
+    for (std::size_t j = b0; j < b1; ++j) order[j] = pairs[j - b0].second;
+  });
   return order;
 }
 

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/buffer.h"
 #include "engine/mesh_io.h"
 #include "engine/scene.h"
 
@@ -14,9 +15,9 @@ namespace flashcov {
 // Task points (SPEC §5, paper Section III-B): one per kept triangle, or one per leaf of the
 // max_edge subdivision. Local (re-centred) coordinates, double precision.
 struct TaskPoints {
-  std::vector<double> cx, cy, cz;  // centroid
-  std::vector<double> nx, ny, nz;  // unit normal from the winding (right-hand rule)
-  std::vector<double> area;        // A_t (m²)
+  Buffer<double> cx, cy, cz;  // centroid
+  Buffer<double> nx, ny, nz;  // unit normal from the winding (right-hand rule)
+  Buffer<double> area;        // A_t (m²)
   // Relevance φ_t (eq. 29) as an index into phi_values: 0 is the default 1, k + 1 the φ of
   // scene.relevance[k]. Empty without relevance boxes (every φ_t = 1): 8 bytes per point less.
   std::vector<std::uint16_t> phi_index;

@@ -1,6 +1,7 @@
 // The scene file (CONTRACT "Scene file") and mesh loading into task points (SPEC §5).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -350,6 +351,55 @@ TEST(World, ChecksOverManyChunksAreThoseOfOnePass) {
     EXPECT_EQ(e.key(), "triangle 20001");
     EXPECT_NE(e.reason().find("(2e+07, 1e+06, 0)"), std::string::npos) << e.reason();
   }
+}
+
+// SpatialOrder against a sort of all (Morton key, index) pairs, the key built bit by bit:
+// clustered points (uneven buckets), exact duplicates (ties by index), points outside the
+// box (clamped), and a scene crowded into one bucket.
+TEST(SpatialOrder, EqualsOneSortOfKeyAndIndex) {
+  const auto reference = [](const TaskPoints& tp, const Vec3& lo, const Vec3& hi) {
+    const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(tp.size());
+    for (std::size_t t = 0; t < tp.size(); ++t) {
+      const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
+      std::uint64_t q[3], key = 0;
+      for (int d = 0; d < 3; ++d)
+        q[d] = static_cast<std::uint64_t>(std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0) * 2097151.0);
+      for (int bit = 0; bit < 21; ++bit)
+        for (int d = 0; d < 3; ++d) key |= ((q[d] >> bit) & 1) << (3 * bit + d);
+      pairs[t] = {key, static_cast<std::uint32_t>(t)};
+    }
+    std::sort(pairs.begin(), pairs.end());
+    std::vector<std::uint32_t> order;
+    for (const auto& p : pairs) order.push_back(p.second);
+    return order;
+  };
+  const auto add = [](TaskPoints& tp, double x, double y, double z) {
+    tp.cx.push_back(x), tp.cy.push_back(y), tp.cz.push_back(z), tp.area.push_back(1);
+  };
+  TaskPoints tp;
+  std::uint64_t state = 12345;
+  const auto uniform = [&state] {  // [0, 1)
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1p-53;
+  };
+  for (int i = 0; i < 300000; ++i) {
+    const double r = uniform();
+    if (r < 0.5)  // a dense cluster on the "ground"
+      add(tp, 10 + uniform(), 20 + uniform(), 0.01 * uniform());
+    else if (r < 0.6)  // exact duplicates of an earlier point
+      add(tp, tp.cx[i / 2], tp.cy[i / 2], tp.cz[i / 2]);
+    else
+      add(tp, 1000 * uniform(), 800 * uniform(), 50 * uniform() - 2);  // some below lo.z
+  }
+  const Vec3 lo(0, 0, 0), hi(1000, 800, 48);
+  EXPECT_EQ(SpatialOrder(tp, lo, hi), reference(tp, lo, hi));
+
+  TaskPoints crowded;  // every key equal: one bucket, sorted on all threads; the index order
+  for (int i = 0; i < (1 << 20) + 5; ++i) add(crowded, 1, 2, 3);
+  const std::vector<std::uint32_t> order = SpatialOrder(crowded, lo, hi);
+  ASSERT_EQ(order.size(), crowded.size());
+  for (std::size_t t = 0; t < order.size(); ++t) ASSERT_EQ(order[t], t);
 }
 
 TEST(World, RelevanceLastBoxWins) {
