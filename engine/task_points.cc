@@ -282,6 +282,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
       leaves.clear();
       SubdivideTriangle(w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
                         w.LocalVertex(w.triangles[3 * t + 2]), scene.max_edge, leaves);
+      FLASHCOV_CHECK_LE(i + leaves.size() / 9, n_points);
       for (std::size_t l = 0; l < leaves.size(); l += 9, ++i) {
         set_point(i, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
                   Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
@@ -289,6 +290,9 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
         std::copy(leaves.begin() + l, leaves.begin() + l + 9, tp.corners.begin() + 9 * i);
       }
     }
+    // Every point was written (the arrays are not zero-filled first): the subdivision made
+    // exactly the leaves SubdivisionLeafCount counted.
+    FLASHCOV_CHECK_EQ(i, n_points);
   }
   if (split) w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
   tp.order = SpatialOrder(tp, w.bounds_min, w.bounds_max);
@@ -361,7 +365,9 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
     if (b1 - b0 < 2) return;
     std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(b1 - b0);
     for (std::size_t j = b0; j < b1; ++j) pairs[j - b0] = {keys[order[j]], order[j]};
-    // (A scene whose points crowd into one bucket sorts it on all threads.)
+    // (A scene whose points crowd into one bucket, such as a city with one stray vertex far
+    // out, sorts it on all threads, as all pairs were before; its pairs then take 16 bytes
+    // a point beside the keys, 28 in all against the 20 of one sort of all pairs.)
     if (pairs.size() > (std::size_t{1} << 20))
       tbb::parallel_sort(pairs.begin(), pairs.end());
     else

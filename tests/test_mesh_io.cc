@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <csignal>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -702,12 +703,24 @@ TEST(ReadMeshFile, MappedFileAndPipeGiveTheSameMesh) {
   ASSERT_EQ(mapped.TriangleCount(), 4000u);
   const fs::path fifo = dir.path() / "p.obj";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  // A reader that stops early must fail the test, not kill it: no SIGPIPE, and the writer
+  // is joined whatever the reader does.
+  const auto old_sigpipe = std::signal(SIGPIPE, SIG_IGN);
   std::thread writer([&] {
     std::ofstream out(fifo, std::ios::binary);
-    for (std::size_t at = 0; at < obj.size(); at += 7000) out << obj.substr(at, 7000) << std::flush;
+    for (std::size_t at = 0; at < obj.size() && out; at += 7000)
+      out << obj.substr(at, 7000) << std::flush;
   });
-  const RawMesh piped = ReadMeshFile(fifo);
+  RawMesh piped;
+  std::string error;
+  try {
+    piped = ReadMeshFile(fifo);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
   writer.join();
+  std::signal(SIGPIPE, old_sigpipe);
+  ASSERT_EQ(error, "");
   EXPECT_EQ(piped.positions, mapped.positions);
   EXPECT_EQ(piped.triangles, mapped.triangles);
   EXPECT_EQ(mapped.positions[3 * 3 * 3999], 3999.125);

@@ -340,10 +340,11 @@ TEST(World, ChecksOverManyChunksAreThoseOfOnePass) {
   }
   // A vertex 1e7 m out in triangles of the second and third chunk: the error names the
   // first; a zero-area triangle with one before them is skipped, not an error.
-  const std::uint32_t too_far = vertex(2e7, 1e6, 0);
+  const std::uint32_t too_far = vertex(2e7, 1e6, 0), further = vertex(3e7, 2e6, 0);
   set(100, too_far, too_far, 2);
   set(35000, 0, 150, too_far);
-  set(20001, 3, too_far, 150);
+  set(25000, 0, 150, further);  // the same chunk as 20001, later
+  set(20001, 3, too_far, further);  // the error names its first far vertex, b
   try {
     BuildWorld(MeshScene(), {m}, {"m.obj"});
     ADD_FAILURE() << "no error";
