@@ -20,6 +20,9 @@ double LongestEdge(const Vec3& a, const Vec3& b, const Vec3& c) {
   return std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
 }
 
+// Vertices, triangles or points per task of BuildWorld's and SpatialOrder's parallel passes.
+constexpr std::size_t kChunk = 1 << 14;
+
 std::string Num(double x) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.6g", x);
@@ -95,7 +98,6 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   }
   // The passes over every vertex or triangle below run in chunks on all threads; what they
   // reduce (counts, min, max, the first offending triangle) is the same in any order.
-  constexpr std::size_t kChunk = 1 << 14;
   const std::size_t n_vertices = pos.size() / 3;
   ParallelForBlocks(BlockCount(n_vertices, kChunk), [&](std::size_t blk) {
     for (std::size_t i = blk * kChunk, i1 = std::min(n_vertices, i + kChunk); i < i1; ++i) {
@@ -127,7 +129,8 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   struct Chunk {
     std::size_t skipped = 0;
     Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-    std::size_t too_far = kNone;
+    std::size_t too_far = kNone;  // triangle
+    int too_far_vertex = 0;       // its first vertex beyond kMaxCoordinate (0, 1, 2)
   };
   std::vector<Chunk> chunks(BlockCount(w.input_triangles, kChunk));
   ParallelForBlocks(chunks.size(), [&](std::size_t blk) {
@@ -139,13 +142,14 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
         ++ch.skipped;
         continue;
       }
-      for (const Vec3* v : {&a, &b, &c}) {
-        if (v->cwiseAbs().maxCoeff() > kMaxCoordinate) {
-          ch.too_far = t;
+      const Vec3* corners[3] = {&a, &b, &c};
+      for (int k = 0; k < 3; ++k) {
+        if (corners[k]->cwiseAbs().maxCoeff() > kMaxCoordinate) {
+          ch.too_far = t, ch.too_far_vertex = k;
           return;  // the rest of the chunk does not matter
         }
-        ch.lo = ch.lo.cwiseMin(*v);
-        ch.hi = ch.hi.cwiseMax(*v);
+        ch.lo = ch.lo.cwiseMin(*corners[k]);
+        ch.hi = ch.hi.cwiseMax(*corners[k]);
       }
     }
   });
@@ -153,13 +157,10 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   for (const Chunk& ch : chunks) {
     if (ch.too_far != kNone) {
       const std::size_t t = ch.too_far, mi = mesh_of(t);
-      for (int k = 0; k < 3; ++k) {
-        const Vec3 v = vertex(tris[3 * t + k]);
-        if (v.cwiseAbs().maxCoeff() > kMaxCoordinate)
-          throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
-                           "coordinate (" + Num(v.x()) + ", " + Num(v.y()) + ", " + Num(v.z()) +
-                               ") lies more than 1e7 m from the origin (check scene.scale)");
-      }
+      const Vec3 v = vertex(tris[3 * t + static_cast<std::size_t>(ch.too_far_vertex)]);
+      throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
+                       "coordinate (" + Num(v.x()) + ", " + Num(v.y()) + ", " + Num(v.z()) +
+                           ") lies more than 1e7 m from the origin (check scene.scale)");
     }
     w.skipped_triangles += ch.skipped;
     lo = lo.cwiseMin(ch.lo);
@@ -207,8 +208,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   std::vector<std::uint32_t>().swap(tris);
   std::vector<std::uint32_t>().swap(remap);
   std::vector<char>().swap(keep);
-  ReserveLarge(w.vertices_f, w.vertices.size() + 1);
-  w.vertices_f.resize(w.vertices.size() + 1);
+  w.vertices_f.resize(w.vertices.size() + 1);  // written whole below (no zero-fill first)
   std::vector<double> chunk_max(BlockCount(w.vertices.size(), kChunk), 0.0);
   ParallelForBlocks(chunk_max.size(), [&](std::size_t blk) {
     double m = 0;
@@ -314,7 +314,6 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
   const std::size_t n = tp.size();
   FLASHCOV_CHECK_LE(n, std::size_t{0xFFFFFFFFu});
   Buffer<std::uint64_t> keys(n);  // written whole below (no zero-fill first)
-  constexpr std::size_t kChunk = 1 << 14;
   ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
     const std::size_t t1 = std::min(n, (blk + 1) * kChunk);
     for (std::size_t t = blk * kChunk; t < t1; ++t) {

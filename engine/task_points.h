@@ -41,7 +41,7 @@ struct TaskPoints {
 struct World {
   Vec3 origin = Vec3::Zero();            // file coordinates of the local frame's origin
   std::vector<double> vertices;          // local coordinates, double (x, y, z per vertex)
-  std::vector<float> vertices_f;         // the same as float32, for the BVH
+  Buffer<float> vertices_f;              // the same as float32, for the BVH
   std::vector<std::uint32_t> triangles;  // kept triangles (3 indices each), BVH primitives
   // First task point of each kept triangle (+ end); empty without max_edge, where triangle t
   // holds point t alone (use World::PointsOfTriangle).
