@@ -64,7 +64,6 @@ struct SensorRuntime {
   // e or more, so step 1 skips the exponential (∞ without a floor).
   double floor_distance;
   double floor_distance2;  // its square
-  bool psi_per_normal;     // Ψ depends on the normal only (PsiDependsOnNormalOnly)
 };
 
 static_assert(kHalfSpaceCount <= SensorRuntime::kHalfSpaceLanes &&
@@ -131,16 +130,21 @@ inline double MaxTermAtPoint(const SensorRuntime& s, const Vec3& c, Terms terms)
 #endif
 }
 
+// The rest of SquaredPointBound once the largest term g is known (every SIMD level of
+// SquaredPointBounds ends in the same operations).
+inline double SquaredBoundFromMaxTerm(double g) {
+  g -= 1e-9 * (1.0 + std::abs(g));
+  if (!(g > 1.0)) return 0.0;
+  const double delta = std::ceil(g) - 1.0;
+  return g * g * (1.0 + delta * delta);
+}
+
 // The square of DistanceLowerBound(s, c, c), the bound at the single point c (0 when it may
 // lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
 // rounding of the squares.
 inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c, Terms terms) {
   // GammaLowerBound(s, c, c) without the corner selection (the same operations).
-  double g = MaxTermAtPoint(s, c, terms);
-  g -= 1e-9 * (1.0 + std::abs(g));
-  if (!(g > 1.0)) return 0.0;
-  const double delta = std::ceil(g) - 1.0;
-  return g * g * (1.0 + delta * delta);
+  return SquaredBoundFromMaxTerm(MaxTermAtPoint(s, c, terms));
 }
 
 // The culling rule of Evaluate's step 0: with d_s ≥ `bound` everywhere in a box, the sensor's
@@ -162,7 +166,6 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
     const double floor = scene.app.coverage_floor;
     r.floor_distance = floor > 0 ? (1.0 - std::log(floor)) / r.geometry->decay : kInf;
     r.floor_distance2 = r.floor_distance * r.floor_distance;
-    r.psi_per_normal = PsiDependsOnNormalOnly(*r.geometry);
     const SensingRegion& reg = r.geometry->region;
     // A gauge term a·(p − O_c) / slack of a sensor-frame point p = Rᵀ(r − r_s), in the world
     // point r: (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
@@ -327,6 +330,8 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
 // (typically a few of many) take room, so a point's pairs share cache lines.
 struct Scratch {
   std::vector<Vec3> centroid, normal;      // B: the block's task points, gathered once
+  std::vector<double> px, py, pz;          // B: the centroids again, by coordinate
+  std::vector<std::uint16_t> measured;     // B: one sensor's points to measure in step 1
   std::vector<double> g, gamma, psi, ds;   // B × A
   std::vector<std::uint8_t> exit, state;   // B × A
   std::vector<std::uint16_t> cand;         // B × A candidate slots a, by decreasing C
@@ -336,8 +341,6 @@ struct Scratch {
   Buffer<std::uint16_t> asked;             // A × B: each slot's asked points (a round's requests)
   std::vector<std::uint32_t> n_asked;      // A
   std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
-  std::vector<Vec3> psi_normal;            // A: the normal psi_value was computed for
-  std::vector<double> psi_value;           // A
   // A round's segments, written in place (a segment built on the stack and copied in stalls
   // on the reload of its partly forwarded stores: 15 % of the ray loop).
   Buffer<Segment> segments;
@@ -361,6 +364,7 @@ struct Scratch {
   std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
   void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
+    px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
     ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
   }
   void ResizePairs(std::size_t b, std::size_t a) {
@@ -490,6 +494,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
         __builtin_prefetch(v->data() + ahead);
     }
     sc.centroid[p] = Vec3(bv.tp.cx[t], bv.tp.cy[t], bv.tp.cz[t]);
+    sc.px[p] = bv.tp.cx[t], sc.py[p] = bv.tp.cy[t], sc.pz[p] = bv.tp.cz[t];
     sc.normal[p] = Vec3(bv.tp.nx[t], bv.tp.ny[t], bv.tp.nz[t]);
     lo = lo.cwiseMin(sc.centroid[p]);
     hi = hi.cwiseMax(sc.centroid[p]);
@@ -507,58 +512,63 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
   const std::size_t A = sc.active.size();
   sc.ResizePairs(nb, A);
-  sc.psi_normal.assign(A, Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));  // NaN: equal to no normal
-  sc.psi_value.resize(A);
 
-  // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4).
+  // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4), one
+  //    sensor at a time over the block's points, in SIMD lanes. First the bound of step 0 at
+  //    each point itself (half-space terms: cheaper, and rarely beaten by the cone's here),
+  //    into ds: most far pairs are settled by it without their measure. Such a pair is no
+  //    candidate and outside D_E; its squared bound stays in ds for UncoveredReason, which
+  //    measures it only if it could be the nearest. The others get their measure.
+  for (std::size_t a = 0; a < A; ++a) {
+    const SensorRuntime& s = rt[sc.active[a]];
+    SquaredPointBounds(s.lane_b.data(), s.lane_wx.data(), s.lane_wy.data(), s.lane_wz.data(),
+                       sc.px.data(), sc.py.data(), sc.pz.data(), nb, sc.ds.data() + a, A);
+    std::size_t n_measured = 0;
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t q = p * A + a;
+      if (sc.ds[q] > s.floor_distance2) {
+        sc.g[q] = 0;
+        sc.gamma[q] = sc.psi[q] = kInf;
+        sc.exit[q] = kExitBounded;
+      } else {
+        sc.measured[n_measured++] = static_cast<std::uint16_t>(p);
+      }
+    }
+    MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(), sc.measured.data(),
+                  n_measured,
+                  PointMeasureArrays{sc.gamma.data() + a, sc.psi.data() + a, sc.ds.data() + a,
+                                     sc.exit.data() + a, A});
+  }
+  //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
   for (std::size_t p = 0; p < nb; ++p) {
-    const Vec3& c = sc.centroid[p];
-    const Vec3& n = sc.normal[p];
     std::uint16_t nc = 0;
     bool may_cover = false;
     std::uint16_t* cb = sc.cand.data() + p * A;
     for (std::size_t a = 0; a < A; ++a) {
-      const std::size_t q = p * A + a, i = sc.active[a];
-      // The bound of step 0 at the point itself (half-space terms: cheaper, and rarely beaten
-      // by the cone's here): most far pairs are settled by it without their measure. Such a
-      // pair is no candidate and outside D_E; its squared bound stays in ds for
-      // UncoveredReason, which measures it only if it could be the nearest.
-      const double lb2 = SquaredPointBound(rt[i], c, Terms::kHalfSpaces);
-      if (lb2 > rt[i].floor_distance2) {
-        sc.g[q] = 0;
-        sc.gamma[q] = sc.psi[q] = kInf;
-        sc.ds[q] = lb2;
-        sc.exit[q] = kExitBounded;
-        continue;
-      }
-      // Ψ of boresight mode depends on the normal only: city points share a few normals.
-      double psi;
-      if (rt[i].psi_per_normal && sc.psi_normal[a] == n) {
-        psi = sc.psi_value[a];
-      } else {
-        psi = PointPsi<double>(*rt[i].geometry, rt[i].frame, c, n);
-        sc.psi_normal[a] = n, sc.psi_value[a] = psi;
-      }
-      PointMeasure m = MeasurePointWithPsi<double, false>(*rt[i].geometry, rt[i].frame, c, psi);
-      if (m.distance <= rt[i].floor_distance)
-        m.coverage = GeometricCoverage<double>(m.distance, rt[i].geometry->decay);
-      sc.g[q] = m.coverage;
-      sc.gamma[q] = m.gamma;
-      sc.psi[q] = m.psi;
-      sc.ds[q] = m.distance;
-      sc.exit[q] = static_cast<std::uint8_t>(m.exit);
+      const std::size_t q = p * A + a;
+      if (sc.exit[q] == kExitBounded) continue;
+      const SensorRuntime& s = rt[sc.active[a]];
+      const double coverage = sc.ds[q] <= s.floor_distance
+                                  ? GeometricCoverage<double>(sc.ds[q], s.geometry->decay)
+                                  : 0.0;
+      sc.g[q] = coverage;
       // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
       // geometrically covered pair, which always gets its ray.
-      const bool covered = GeometricallyCovered(m.gamma, m.psi);
+      const bool covered = GeometricallyCovered(sc.gamma[q], sc.psi[q]);
       may_cover |= covered;
-      if ((m.coverage > 0 && m.coverage >= floor) || covered) cb[nc++] = static_cast<std::uint16_t>(a);
+      if ((coverage > 0 && coverage >= floor) || covered) cb[nc++] = static_cast<std::uint16_t>(a);
     }
     // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index; slots
-    // are in increasing sensor index).
+    // are in increasing sensor index). A strict total order: one result whatever the sort;
+    // insertion, since a point has a few candidates.
     const double* gp = sc.g.data() + p * A;
-    std::sort(cb, cb + nc, [gp](std::uint16_t a, std::uint16_t b) {
-      return gp[a] > gp[b] || (gp[a] == gp[b] && a < b);
-    });
+    for (std::uint16_t r = 1; r < nc; ++r) {
+      const std::uint16_t a = cb[r];
+      std::uint16_t w = r;
+      for (; w > 0 && (gp[a] > gp[cb[w - 1]] || (gp[a] == gp[cb[w - 1]] && a < cb[w - 1])); --w)
+        cb[w] = cb[w - 1];
+      cb[w] = a;
+    }
     sc.ncand[p] = nc;
     sc.cursor[p] = 0;
     sc.best[p] = -1;
@@ -726,6 +736,244 @@ std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, cons
   if (level == SimdLevel::kSse2) return SegmentsSse2(in, 0, count, out, ok);
 #endif
   return SegmentsScalar(in, 0, count, out, ok);
+}
+
+namespace {
+
+void BoundsScalar(const double* b, const double* wx, const double* wy, const double* wz,
+                  const double* x, const double* y, const double* z, std::size_t j, std::size_t n,
+                  double* out, std::size_t stride) {
+  for (; j < n; ++j) {
+    double g = -kInf;
+    for (int k = 0; k < kHalfSpaceCount; ++k)
+      g = std::max(g, ((b[k] + wx[k] * x[j]) + wy[k] * y[j]) + wz[k] * z[j]);
+    out[j * stride] = SquaredBoundFromMaxTerm(g);
+  }
+}
+
+#ifdef FLASHCOV_X86_SIMD
+void BoundsSse2(const double* b, const double* wx, const double* wy, const double* wz,
+                const double* x, const double* y, const double* z, std::size_t j, std::size_t n,
+                double* out, std::size_t stride) {
+  for (; j + 2 <= n; j += 2) {
+    const __m128d px = _mm_loadu_pd(x + j), py = _mm_loadu_pd(y + j), pz = _mm_loadu_pd(z + j);
+    __m128d g = _mm_set1_pd(-kInf);
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      const __m128d t = _mm_add_pd(_mm_set1_pd(b[k]), _mm_mul_pd(_mm_set1_pd(wx[k]), px));
+      const __m128d u = _mm_add_pd(t, _mm_mul_pd(_mm_set1_pd(wy[k]), py));
+      g = _mm_max_pd(g, _mm_add_pd(u, _mm_mul_pd(_mm_set1_pd(wz[k]), pz)));
+    }
+    out[j * stride] = SquaredBoundFromMaxTerm(_mm_cvtsd_f64(g));
+    out[(j + 1) * stride] = SquaredBoundFromMaxTerm(_mm_cvtsd_f64(_mm_unpackhi_pd(g, g)));
+  }
+  BoundsScalar(b, wx, wy, wz, x, y, z, j, n, out, stride);
+}
+
+__attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* wx,
+                                                const double* wy, const double* wz,
+                                                const double* x, const double* y,
+                                                const double* z, std::size_t n, double* out,
+                                                std::size_t stride) {
+  const __m256d one = _mm256_set1_pd(1.0), rel = _mm256_set1_pd(1e-9);
+  const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  std::size_t j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const __m256d px = _mm256_loadu_pd(x + j), py = _mm256_loadu_pd(y + j),
+                  pz = _mm256_loadu_pd(z + j);
+    __m256d g = _mm256_set1_pd(-kInf);
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      const __m256d t =
+          _mm256_add_pd(_mm256_set1_pd(b[k]), _mm256_mul_pd(_mm256_set1_pd(wx[k]), px));
+      const __m256d u = _mm256_add_pd(t, _mm256_mul_pd(_mm256_set1_pd(wy[k]), py));
+      g = _mm256_max_pd(g, _mm256_add_pd(u, _mm256_mul_pd(_mm256_set1_pd(wz[k]), pz)));
+    }
+    // SquaredBoundFromMaxTerm in lanes: the comparison's mask zeroes !(g > 1), NaN included.
+    g = _mm256_sub_pd(g, _mm256_mul_pd(rel, _mm256_add_pd(one, _mm256_and_pd(g, abs_mask))));
+    const __m256d inside = _mm256_cmp_pd(g, one, _CMP_GT_OQ);
+    const __m256d delta = _mm256_sub_pd(_mm256_round_pd(g, _MM_FROUND_TO_POS_INF), one);
+    const __m256d sq = _mm256_mul_pd(_mm256_mul_pd(g, g),
+                                     _mm256_add_pd(one, _mm256_mul_pd(delta, delta)));
+    alignas(32) double r[4];
+    _mm256_store_pd(r, _mm256_and_pd(sq, inside));
+    for (std::size_t l = 0; l < 4; ++l) out[(j + l) * stride] = r[l];
+  }
+  // Clean upper halves before the SSE2 code that follows (g++ 12 left them dirty here, and on
+  // Intel cores every later SSE2 instruction then pays for merging them: the pass ran 50 %
+  // slower).
+  _mm256_zeroupper();
+  BoundsSse2(b, wx, wy, wz, x, y, z, j, n, out, stride);
+}
+#endif
+
+// MeasurePoint<double, false> one point at a time. Ψ of boresight mode depends on the normal
+// only, and city points share a few normals: it is reused while the normal repeats.
+void MeasureScalar(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
+                   const Vec3* normals, const std::uint16_t* index, std::size_t j,
+                   std::size_t count, const PointMeasureArrays& out) {
+  const bool per_normal = PsiDependsOnNormalOnly(g);
+  Vec3 last = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());  // equal to no normal
+  double psi = 0;
+  for (; j < count; ++j) {
+    const std::size_t p = index[j], q = p * out.stride;
+    if (!per_normal || !(normals[p] == last)) {
+      psi = PointPsi<double>(g, f, centroids[p], normals[p]);
+      last = normals[p];
+    }
+    const PointMeasure m = MeasurePointWithPsi<double, false>(g, f, centroids[p], psi);
+    out.gamma[q] = m.gamma, out.psi[q] = m.psi, out.distance[q] = m.distance;
+    out.exit[q] = static_cast<std::uint8_t>(m.exit);
+  }
+}
+
+#ifdef FLASHCOV_X86_SIMD
+// (Lambdas would not inherit the target attribute: helpers.)
+__attribute__((target("avx2"))) inline __m256d Bc(double v) { return _mm256_set1_pd(v); }
+// Coordinate d of the four lanes' vectors.
+__attribute__((target("avx2"))) inline __m256d Lanes(const Vec3* const* v, int d) {
+  return _mm256_set_pd((*v[3])[d], (*v[2])[d], (*v[1])[d], (*v[0])[d]);
+}
+// Row i of R_lᵀ D (Eigen's 3 × 3 product: ((a + b) + c) in rows 0 and 1, (a + (b + c)) in 2).
+__attribute__((target("avx2"))) inline __m256d EmitterRow(const Mat3& m, int i, const __m256d* d) {
+  const __m256d a = _mm256_mul_pd(Bc(m(i, 0)), d[0]), b = _mm256_mul_pd(Bc(m(i, 1)), d[1]),
+                e = _mm256_mul_pd(Bc(m(i, 2)), d[2]);
+  return i < 2 ? _mm256_add_pd(_mm256_add_pd(a, b), e) : _mm256_add_pd(a, _mm256_add_pd(b, e));
+}
+
+// MeasurePoint<double, false> four points at a time (boresight mode): each lane does the scalar
+// code's operations in its order (sensors/measure.h, sensors/region.h); a branch of the scalar
+// code is a blend of both sides, a comparison as there (_OQ: false on NaN, as C++'s).
+__attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
+                                                        const SensorFrameT<double>& f,
+                                                        const Vec3* centroids, const Vec3* normals,
+                                                        const std::uint16_t* index,
+                                                        std::size_t count,
+                                                        const PointMeasureArrays& out) {
+  const SensingRegion& r = g.region;
+  const Mat3& rot = f.world_from_sensor;
+  const __m256d zero = _mm256_setzero_pd(), one = Bc(1.0), inf = Bc(kInf);
+  const __m256d sign = Bc(-0.0), abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const __m256d pos0 = Bc(f.position[0]), pos1 = Bc(f.position[1]), pos2 = Bc(f.position[2]);
+  const __m256d oc0 = Bc(r.center[0]), oc1 = Bc(r.center[1]), oc2 = Bc(r.center[2]);
+  const __m256d bs0 = Bc(f.boresight[0]), bs1 = Bc(f.boresight[1]), bs2 = Bc(f.boresight[2]);
+  const __m256d tan_half = Bc(g.tan_half_acceptable);
+  const Mat3& em = r.emitter_from_sensor;
+  const Vec3& o = r.center_emitter;
+  const __m256d iaz = Bc(r.cone_inv_tan2_az), iel = Bc(r.cone_inv_tan2_el);
+  const __m256d four_a = Bc(4.0 * r.cone_at_center), minus_two_a = Bc(-2.0 * r.cone_at_center);
+  const __m256d two = Bc(2.0);
+  std::size_t j = 0;
+  for (; j + 4 <= count; j += 4) {
+    const Vec3* c[4];
+    const Vec3* n[4];
+    for (std::size_t l = 0; l < 4; ++l) c[l] = &centroids[index[j + l]], n[l] = &normals[index[j + l]];
+    // eq. 9: p_s = Rᵀ (r_t − r_s), row i = (R0i v0 + R1i v1) + R2i v2; D = p_s − O_c.
+    const __m256d v0 = _mm256_sub_pd(Lanes(c, 0), pos0), v1 = _mm256_sub_pd(Lanes(c, 1), pos1),
+                  v2 = _mm256_sub_pd(Lanes(c, 2), pos2);
+    __m256d d[3];
+    for (int i = 0; i < 3; ++i) {
+      const __m256d ps = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(Bc(rot(0, i)), v0), _mm256_mul_pd(Bc(rot(1, i)), v1)),
+          _mm256_mul_pd(Bc(rot(2, i)), v2));
+      d[i] = _mm256_sub_pd(ps, i == 0 ? oc0 : i == 1 ? oc1 : oc2);
+    }
+    // Γ (eq. 19-24, gauge form): the first largest half-space term, then the cone's root.
+    __m256d best = Bc(-kInf), arg = Bc(static_cast<double>(Constraint::kNone));
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      const Vec3& a = r.normal[k];
+      const __m256d dot = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(Bc(a[0]), d[0]), _mm256_mul_pd(Bc(a[1]), d[1])),
+          _mm256_mul_pd(Bc(a[2]), d[2]));
+      const __m256d term = _mm256_mul_pd(dot, Bc(r.inv_slack[k]));
+      const __m256d better = _mm256_cmp_pd(term, best, _CMP_GT_OQ);
+      best = _mm256_blendv_pd(best, term, better);
+      arg = _mm256_blendv_pd(arg, Bc(k), better);
+    }
+    if (r.has_cone) {
+      const __m256d l0 = EmitterRow(em, 0, d), l1 = EmitterRow(em, 1, d), l2 = EmitterRow(em, 2, d);
+      const __m256d q = _mm256_sub_pd(
+          _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l0, l0), iaz),
+                        _mm256_mul_pd(_mm256_mul_pd(l1, l1), iel)),
+          _mm256_mul_pd(l2, l2));
+      const __m256d b = _mm256_mul_pd(
+          two, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(Bc(o[0]), l0), iaz),
+                                           _mm256_mul_pd(_mm256_mul_pd(Bc(o[1]), l1), iel)),
+                             _mm256_mul_pd(Bc(o[2]), l2)));
+      const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(four_a, q));
+      const __m256d sq = _mm256_sqrt_pd(disc);
+      const __m256d u = _mm256_blendv_pd(_mm256_div_pd(_mm256_mul_pd(two, q), _mm256_sub_pd(sq, b)),
+                                         _mm256_div_pd(_mm256_add_pd(b, sq), minus_two_a),
+                                         _mm256_cmp_pd(b, zero, _CMP_GE_OQ));
+      const __m256d take =
+          _mm256_and_pd(_mm256_cmp_pd(disc, zero, _CMP_GE_OQ),
+                        _mm256_and_pd(_mm256_cmp_pd(u, zero, _CMP_GT_OQ), _mm256_cmp_pd(u, best, _CMP_GT_OQ)));
+      best = _mm256_blendv_pd(best, u, take);
+      arg = _mm256_blendv_pd(arg, Bc(static_cast<double>(Constraint::kCone)), take);
+    }
+    const __m256d gamma = _mm256_and_pd(best, _mm256_cmp_pd(best, zero, _CMP_GT_OQ));
+    // eq. 10 (boresight), two-sided |·|, clamped; eq. 25.
+    __m256d cv = _mm256_xor_pd(
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(bs0, Lanes(n, 0)), _mm256_mul_pd(bs1, Lanes(n, 1))),
+                      _mm256_mul_pd(bs2, Lanes(n, 2))),
+        sign);
+    if (g.two_sided) cv = _mm256_blendv_pd(cv, _mm256_xor_pd(cv, sign), _mm256_cmp_pd(cv, zero, _CMP_LT_OQ));
+    cv = _mm256_blendv_pd(cv, one, _mm256_cmp_pd(cv, one, _CMP_GT_OQ));
+    cv = _mm256_blendv_pd(cv, _mm256_xor_pd(one, sign), _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LT_OQ));
+    __m256d psi = _mm256_div_pd(
+        _mm256_sqrt_pd(_mm256_div_pd(_mm256_sub_pd(one, cv), _mm256_add_pd(one, cv))), tan_half);
+    psi = _mm256_blendv_pd(psi, inf, _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LE_OQ));
+    psi = _mm256_blendv_pd(psi, zero, _mm256_cmp_pd(cv, one, _CMP_GE_OQ));
+    // eq. 27: Δ = max(0, ⌈max(Γ, Ψ)⌉ − 1), std::max(x, y) being maxpd(y, x).
+    const __m256d delta = _mm256_max_pd(
+        _mm256_sub_pd(_mm256_round_pd(_mm256_max_pd(psi, gamma), _MM_FROUND_TO_POS_INF), one),
+        zero);
+    // eq. 26, ∞ unless Ψ and Δ are finite.
+    const __m256d sum = _mm256_add_pd(gamma, psi);
+    const __m256d ds = _mm256_sqrt_pd(_mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(gamma, gamma), _mm256_mul_pd(psi, psi)),
+        _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(delta, delta), sum), sum)));
+    const __m256d finite = _mm256_and_pd(_mm256_cmp_pd(_mm256_and_pd(psi, abs_mask), inf, _CMP_LT_OQ),
+                                         _mm256_cmp_pd(_mm256_and_pd(delta, abs_mask), inf, _CMP_LT_OQ));
+    alignas(32) double gs[4], ps[4], dss[4], as[4];
+    _mm256_store_pd(gs, gamma);
+    _mm256_store_pd(ps, psi);
+    _mm256_store_pd(dss, _mm256_blendv_pd(inf, ds, finite));
+    _mm256_store_pd(as, arg);
+    for (std::size_t l = 0; l < 4; ++l) {
+      const std::size_t q = index[j + l] * out.stride;
+      out.gamma[q] = gs[l], out.psi[q] = ps[l], out.distance[q] = dss[l];
+      out.exit[q] = static_cast<std::uint8_t>(as[l]);
+    }
+  }
+  _mm256_zeroupper();  // before the SSE2 code that follows (see BoundsAvx2)
+  return j;
+}
+#endif
+
+}  // namespace
+
+void MeasurePoints(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
+                   const Vec3* normals, const std::uint16_t* index, std::size_t count,
+                   const PointMeasureArrays& out, SimdLevel level) {
+  if (level == SimdLevel::kBest) level = BestSimdLevel();
+  FLASHCOV_CHECK(level <= BestSimdLevel());
+  std::size_t j = 0;
+#ifdef FLASHCOV_X86_SIMD
+  if (level == SimdLevel::kAvx2 && g.view_angle == ViewAngleMode::kBoresight)
+    j = MeasureAvx2(g, f, centroids, normals, index, count, out);
+#endif
+  MeasureScalar(g, f, centroids, normals, index, j, count, out);
+}
+
+void SquaredPointBounds(const double* b, const double* wx, const double* wy, const double* wz,
+                        const double* x, const double* y, const double* z, std::size_t n,
+                        double* out, std::size_t stride, SimdLevel level) {
+  if (level == SimdLevel::kBest) level = BestSimdLevel();
+  FLASHCOV_CHECK(level <= BestSimdLevel());
+#ifdef FLASHCOV_X86_SIMD
+  if (level == SimdLevel::kAvx2) return BoundsAvx2(b, wx, wy, wz, x, y, z, n, out, stride);
+  if (level == SimdLevel::kSse2) return BoundsSse2(b, wx, wy, wz, x, y, z, 0, n, out, stride);
+#endif
+  BoundsScalar(b, wx, wy, wz, x, y, z, 0, n, out, stride);
 }
 
 const char* ReasonName(Reason r) {

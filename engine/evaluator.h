@@ -195,6 +195,39 @@ inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const 
 enum class SimdLevel { kScalar, kSse2, kAvx2, kBest };
 SimdLevel BestSimdLevel();
 
+// The point bound of the evaluator's step 1 (engine/evaluator.cc, SquaredPointBound over the
+// half-space terms): with the six half-space terms of Γ (SPEC §4, gauge form of eq. 19-24) as
+// affine functions b_k + w_k·r of the world point r, in b[k], wx[k], wy[k], wz[k] for
+// k < kHalfSpaceCount (only those are read), G = max_k ((b_k + wx_k x) + wy_k y) + wz_k z made
+// smaller by 1e-9 (1 + |G|), and out[j · stride] = G² (1 + (⌈G⌉ − 1)²) for the point
+// (x[j], y[j], z[j]) when G > 1, else 0: the square of a lower bound of d_s (eq. 26). Every
+// term in the same IEEE operations at every level (no fused multiply-add; max and ⌈⌉ exact),
+// so the same bits: two (SSE2) or four (AVX2) points at a time. `level` below kBest is for
+// tests; it must not exceed BestSimdLevel().
+void SquaredPointBounds(const double* b, const double* wx, const double* wy, const double* wz,
+                        const double* x, const double* y, const double* z, std::size_t n,
+                        double* out, std::size_t stride, SimdLevel level = SimdLevel::kBest);
+
+// Where MeasurePoints writes the measure of point index[j]: at index[j] · stride.
+struct PointMeasureArrays {
+  double* gamma;         // Γ, eq. 24
+  double* psi;           // Ψ, eq. 25
+  double* distance;      // d_s, eq. 26
+  std::uint8_t* exit;    // the Constraint where the ray from O_c leaves D_E
+  std::size_t stride;
+};
+
+// MeasurePoint<double, false> (SPEC §4: Γ, Ψ, Δ, d_s; no coverage) of one sensor at the task
+// points centroids[index[j]], normals[index[j]] for j < count. With `view_angle: boresight`
+// and AVX2 (picked at run time) four points at a time in SIMD lanes, every operation in the
+// order of the scalar code's (Eigen's product Rᵀ v row by row as ((a + b) + c), R_lᵀ D as
+// ((a + b) + c) in its first two rows and (a + (b + c)) in its third, as g++ compiles Eigen 3.4
+// for x86-64; test_measure checks it), so the same bits; the scalar code otherwise. `level`
+// below kBest is for tests; it must not exceed BestSimdLevel().
+void MeasurePoints(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
+                   const Vec3* normals, const std::uint16_t* index, std::size_t count,
+                   const PointMeasureArrays& out, SimdLevel level = SimdLevel::kBest);
+
 // MakeVisibilitySegment (SPEC §5 visibility segment and margin) from one origin to
 // targets[index[j]] (normal normals[index[j]]) for j < count: out[j] and ok[j] (its return value;
 // out[j] is unspecified where ok[j] = 0). Returns the number of segments made (ok[j] = 1). Two

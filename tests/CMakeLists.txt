@@ -7,6 +7,7 @@ set(FLASHCOV_TEST_SOURCES
   test_scene.cc
   test_occlusion.cc
   test_evaluator.cc
+  test_kernels.cc
   test_cli.cc
   test_gencity.cc
   test_bench.cc

@@ -1,0 +1,175 @@
+// engine/evaluator's SIMD kernels of the geometric pass (SPEC §4): every level gives the bits
+// of the scalar code it replaces.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "engine/evaluator.h"
+#include "sensors/measure.h"
+
+namespace flashcov {
+namespace {
+
+constexpr std::size_t kGuard = 5;  // slots past the last point that must stay untouched
+constexpr double kUntouched = -12345.678;
+
+bool SameBits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof(double)) == 0;
+}
+
+// A bi-static model with a baseline and a toe-in (every constraint of D_E can be active), or
+// the same without its emitter cone.
+SensorGeometry Geometry(bool cone, bool two_sided, ViewAngleMode mode) {
+  SensorModel m;
+  m.name = "bi";
+  m.receiver_fov_azimuth = DegToRad(60);
+  m.receiver_fov_elevation = DegToRad(40);
+  if (cone)
+    m.emitter_divergence = std::array<double, 2>{2 * std::atan(1.2 * std::tan(DegToRad(30))),
+                                                 2 * std::atan(1.2 * std::tan(DegToRad(20)))};
+  m.emitter_baseline = Vec3(0.05, -0.03, 0.02);
+  m.emitter_rotation = Vec3(DegToRad(1), DegToRad(-1.5), DegToRad(2));
+  m.width_px = 64;
+  m.height_px = 32;
+  m.pulse_width_s = 10e-9;
+  m.nominal_range = 8;
+  Application app;
+  app.acceptable_view_angle = DegToRad(60);
+  app.two_sided = two_sided;
+  app.view_angle = mode;
+  const SensorGeometry g = MakeSensorGeometry(m, DeriveRanges(m, app), app);
+  EXPECT_EQ(g.region.has_cone, cone);
+  return g;
+}
+
+TEST(MeasurePoints, EveryLevelGivesTheScalarMeasureBitForBit) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::size_t compared = 0, cone_exits = 0, at_center = 0, inside = 0, psi_zero = 0, psi_inf = 0;
+  for (int trial = 0; trial < 240; ++trial) {
+    const bool cone = trial % 2 == 0, two_sided = trial % 3 == 0;
+    const ViewAngleMode mode = trial % 5 == 4 ? ViewAngleMode::kRay : ViewAngleMode::kBoresight;
+    const SensorGeometry g = Geometry(cone, two_sided, mode);
+    const Pose pose{Vec3(30 * u(rng), 30 * u(rng), 5 + 3 * u(rng)),
+                    Vec3(kPi + 0.6 * u(rng), 0.6 * u(rng), kPi * u(rng))};
+    const SensorFrameT<double> f = MakeSensorFrame<double>(pose);
+    const std::size_t n_points = 70;
+    std::vector<Vec3> centroids(n_points), normals(n_points);
+    for (std::size_t k = 0; k < n_points; ++k) {
+      // Points in the sensor frame from inside D_E to far outside it, behind the sensor too.
+      const double reach = k % 3 == 0 ? 4 : k % 3 == 1 ? 12 : 200;
+      const Vec3 ps(reach * u(rng), reach * u(rng), reach * u(rng) + (k % 2 ? 5 : 0));
+      centroids[k] = f.position + f.world_from_sensor * ps;
+      // Runs of repeated normals (the scalar code reuses Ψ across them), and ones at the view
+      // angle's extremes: facing the sensor (cos θ = 1, Ψ = 0) and facing away (Ψ = ∞).
+      normals[k] = k % 7 == 1   ? Vec3(-f.boresight)
+                   : k % 7 == 2 ? Vec3(f.boresight)
+                   : k % 4 == 3 ? normals[k - 1]
+                                : Vec3(u(rng), u(rng), u(rng) + 1.5).normalized();
+    }
+    centroids[0] = f.position + f.world_from_sensor * g.region.center;  // p = O_c: Γ = 0
+    const std::size_t count = static_cast<std::size_t>(trial) % 66;
+    std::vector<std::uint16_t> index(count);
+    for (std::size_t j = 0; j < count; ++j)
+      index[j] = static_cast<std::uint16_t>(j < 3 ? j : rng() % n_points);
+    // One slot of each measured point per `stride`, as the evaluator's pair arrays.
+    const std::size_t stride = 1 + static_cast<std::size_t>(trial) % 4;
+    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
+      if (level > BestSimdLevel()) continue;
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
+                   std::to_string(static_cast<int>(level)));
+      const std::size_t slots = (n_points + kGuard) * stride;
+      std::vector<double> gamma(slots, kUntouched), psi(slots, kUntouched), ds(slots, kUntouched);
+      std::vector<std::uint8_t> exit(slots, 0xAB);
+      MeasurePoints(g, f, centroids.data(), normals.data(), index.data(), count,
+                    PointMeasureArrays{gamma.data(), psi.data(), ds.data(), exit.data(), stride},
+                    level);
+      std::vector<bool> measured(n_points, false);
+      for (std::size_t j = 0; j < count; ++j) {
+        const std::size_t p = index[j], q = p * stride;
+        measured[p] = true;
+        const PointMeasure m = MeasurePoint<double, false>(g, f, centroids[p], normals[p]);
+        ASSERT_TRUE(SameBits(gamma[q], m.gamma))
+            << "point " << p << ": " << gamma[q] << " vs " << m.gamma;
+        ASSERT_TRUE(SameBits(psi[q], m.psi)) << "point " << p << ": " << psi[q] << " vs " << m.psi;
+        ASSERT_TRUE(SameBits(ds[q], m.distance))
+            << "point " << p << ": " << ds[q] << " vs " << m.distance;
+        ASSERT_EQ(exit[q], static_cast<std::uint8_t>(m.exit)) << "point " << p;
+        ++compared;
+        cone_exits += m.exit == Constraint::kCone;
+        at_center += m.gamma == 0;
+        inside += m.gamma <= 1;
+        psi_zero += m.psi == 0;
+        psi_inf += m.psi == kInf;
+      }
+      for (std::size_t q = 0; q < slots; ++q) {
+        if (q % stride == 0 && q / stride < n_points && measured[q / stride]) continue;
+        ASSERT_TRUE(SameBits(gamma[q], kUntouched) && SameBits(psi[q], kUntouched) &&
+                    SameBits(ds[q], kUntouched) && exit[q] == 0xAB)
+            << "slot " << q << " written, not a measured point's";
+      }
+    }
+  }
+  // The cases the lanes' blends stand for all came up.
+  EXPECT_GT(compared, 10000u);
+  EXPECT_GT(cone_exits, 100u);
+  EXPECT_GT(at_center, 0u);  // every term ≤ 0 (the frames' rounding moves most off O_c)
+  EXPECT_GT(inside, 1000u);
+  EXPECT_GT(psi_zero, 100u);
+  EXPECT_GT(psi_inf, 100u);
+}
+
+TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::size_t positive = 0, zero = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    // Six affine terms, as a sensor's half-space terms of Γ in world coordinates; lanes 6-7
+    // hold NaN, which must not be read.
+    double b[8], wx[8], wy[8], wz[8];
+    for (int k = 0; k < 8; ++k) {
+      const bool read = k < kHalfSpaceCount;
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      b[k] = read ? 3 * u(rng) : nan;
+      wx[k] = read ? 0.2 * u(rng) : nan;
+      wy[k] = read ? 0.2 * u(rng) : nan;
+      wz[k] = read ? 0.2 * u(rng) : nan;
+    }
+    const std::size_t n = static_cast<std::size_t>(trial) % 41, stride = 1 + trial % 5;
+    std::vector<double> x(n), y(n), z(n);
+    for (std::size_t j = 0; j < n; ++j) {
+      const double reach = j % 2 ? 5 : 80;
+      x[j] = reach * u(rng), y[j] = reach * u(rng), z[j] = reach * u(rng);
+    }
+    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
+      if (level > BestSimdLevel()) continue;
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
+                   std::to_string(static_cast<int>(level)));
+      std::vector<double> out((n + kGuard) * stride, kUntouched);
+      SquaredPointBounds(b, wx, wy, wz, x.data(), y.data(), z.data(), n, out.data(), stride, level);
+      for (std::size_t q = 0; q < out.size(); ++q) {
+        if (q % stride != 0 || q / stride >= n) {
+          ASSERT_TRUE(SameBits(out[q], kUntouched)) << "slot " << q << " written";
+          continue;
+        }
+        const std::size_t j = q / stride;
+        double g = -kInf;
+        for (int k = 0; k < kHalfSpaceCount; ++k)
+          g = std::max(g, ((b[k] + wx[k] * x[j]) + wy[k] * y[j]) + wz[k] * z[j]);
+        g -= 1e-9 * (1.0 + std::abs(g));
+        const double delta = std::ceil(g) - 1.0;
+        const double expected = g > 1.0 ? g * g * (1.0 + delta * delta) : 0.0;
+        ASSERT_TRUE(SameBits(out[q], expected))
+            << "point " << j << ": " << out[q] << " vs " << expected;
+        (expected > 0 ? positive : zero) += 1;
+      }
+    }
+  }
+  EXPECT_GT(positive, 1000u);  // both sides of G > 1 came up
+  EXPECT_GT(zero, 200u);
+}
+
+}  // namespace
+}  // namespace flashcov
