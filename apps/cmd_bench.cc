@@ -81,6 +81,8 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
   std::printf("bench %s\n", scene.c_str());
   std::printf("  %llu triangles, %llu task points, %llu sensors, %d threads, %d repeats (medians)\n",
               u(r.triangles), u(r.task_points), u(r.sensors), r.threads, r.repeat);
+  std::printf("  machine: %s, %d logical CPUs, SIMD %s\n", r.cpu_model.c_str(), r.logical_cpus,
+              r.simd.c_str());
   std::printf("  %-12s %12s  %s\n", "load", Seconds(r.load_s).c_str(),
               "fresh session per repeat: scene parse + mesh read + task points");
   std::printf("  %-12s %12s  %s\n", "bvh", Seconds(r.bvh_s).c_str(), "Embree BVH build");

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <numeric>
 #include <string>
+#include <thread>
 
 #include "engine/evaluator.h"
 #include "engine/gencity.h"
@@ -140,6 +141,20 @@ std::uint64_t PeakRssBytes() {
   return static_cast<std::uint64_t>(usage.ru_maxrss) * 1024;  // kilobytes on Linux
 }
 
+std::string CpuModel() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("model name", 0) != 0) continue;  // "model name\t: Intel(R) Xeon(R) …"
+    const std::size_t colon = line.find(':');
+    if (colon == std::string::npos) break;
+    const std::size_t first = line.find_first_not_of(" \t", colon + 1);
+    if (first == std::string::npos) break;
+    return line.substr(first, line.find_last_not_of(" \t\r") + 1 - first);
+  }
+  return "unknown";
+}
+
 int ActiveThreads() {
   return static_cast<int>(
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
@@ -161,6 +176,11 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   BenchResult r;
   r.repeat = K;
   r.threads = ActiveThreads();
+  r.cpu_model = CpuModel();
+  r.logical_cpus = static_cast<int>(std::thread::hardware_concurrency());
+  r.simd = BestSimdLevel() == SimdLevel::kAvx2   ? "avx2"
+           : BestSimdLevel() == SimdLevel::kSse2 ? "sse2"
+                                                 : "scalar";
   SessionOptions so;
   so.threads = options.threads;
   std::unique_ptr<Session> session;
@@ -420,6 +440,11 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("rays_ratio_paired_samples").NumberArray(r.paired_ratio_samples.data(),
                                                  r.paired_ratio_samples.size());
   w.Key("rays_saved").Int(static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast));
+  w.Key("machine").BeginObject();
+  w.Key("cpu").String(r.cpu_model);
+  w.Key("logical_cpus").Int(r.logical_cpus);
+  w.Key("simd").String(r.simd);
+  w.EndObject();
   w.Key("peak_rss_total_bytes").Int(static_cast<long long>(r.peak_rss_total_bytes));
   w.Key("H").Number(r.H);
   w.Key("covered_fraction").Number(r.covered_fraction);

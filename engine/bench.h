@@ -79,6 +79,12 @@ struct BenchResult {
   std::vector<double> load_samples, bvh_samples, geometric_samples, evaluate_samples,
       gradient_samples, evaluate_no_rays_samples, replay_samples, naive_samples;
   double geometric_checksum = 0;
+  // The machine the figures came from (they are absolute, and machines differ 3-4×): the
+  // CPU model (/proc/cpuinfo; "unknown" elsewhere), the logical CPUs, and the widest SIMD
+  // level the evaluator's kernels use.
+  std::string cpu_model;
+  int logical_cpus = 0;
+  std::string simd;
 };
 
 // Runs the benchmark on a scene file. Throws InputError on bad input.
@@ -89,6 +95,9 @@ std::string BenchJson(const BenchResult& r, const std::string& scene);
 
 // Peak resident set size of this process so far (VmHWM; getrusage as a fallback), bytes.
 std::uint64_t PeakRssBytes();
+
+// The CPU model of this machine ("model name" of /proc/cpuinfo), or "unknown".
+std::string CpuModel();
 
 // The number of threads parallel loops may use now.
 int ActiveThreads();

@@ -73,6 +73,12 @@ TEST(Bench, CliSmokeRunWritesEveryContractField) {
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "ratio_naive_raw_over_evaluate")));
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "rays_ratio_paired")));
   EXPECT_GE(JsonNumber(j, "rays_ratio_paired"), 0);
+  // The machine the figures came from.
+  EXPECT_GE(JsonNumber(j, "logical_cpus"), 1);
+  EXPECT_NE(j.find("\"machine\": {"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"cpu\": \"" + CpuModel() + "\""), std::string::npos) << j;
+  EXPECT_NE(CpuModel(), "");
+  EXPECT_NE(j.find("\"simd\": \""), std::string::npos) << j;
   EXPECT_NE(j.find("\"rays_ratio_paired_samples\": ["), std::string::npos) << j;
   EXPECT_NE(r.out.find("back-to-back triples"), std::string::npos) << r.out;
 }
