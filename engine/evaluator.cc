@@ -82,7 +82,9 @@ inline double GammaLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3
   for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
     double m = s.term_b[k];
-    for (int d = 0; d < 3; ++d) m += w[d] * (w[d] >= 0 ? lo[d] : hi[d]);
+    // w lo ≤ w hi exactly when w ≥ 0 (lo ≤ hi; rounding is monotone): the minimum is the
+    // corner's product, taken without a branch.
+    for (int d = 0; d < 3; ++d) m += std::min(w[d] * lo[d], w[d] * hi[d]);
     g = std::max(g, m);
   }
   // Rounding: the bound is computed differently from Γ itself; keep it safely below.
@@ -362,9 +364,17 @@ struct Scratch {
   std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
   std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
   std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
+  // In a block without active sensors: the measure of sub_culled's first sensor at every
+  // point of sub-block first_sub (by block point), made at once.
+  std::vector<double> first_gamma, first_psi, first_ds;
+  std::vector<std::uint8_t> first_exit;
+  std::vector<std::uint16_t> sub_points;
+  std::size_t first_sub = ~std::size_t{0};
   void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
     px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
+    first_gamma.resize(b), first_psi.resize(b), first_ds.resize(b), first_exit.resize(b);
+    sub_points.resize(b);
     ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
   }
   void ResizePairs(std::size_t b, std::size_t a) {
@@ -395,6 +405,24 @@ struct BlockView {
   std::size_t nb;              // points in the block
   const std::vector<SensorRuntime>& rt;
 };
+
+// The culled sensors of the block by their bound over sub-block `sub` of kSubBlock points
+// (sc.sub_culled, sorted by bound, then index): much tighter than the block's, so that few
+// culled sensors need their exact measure in UncoveredReason.
+void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
+  sc.sub_block = sub;
+  Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
+  const std::size_t q1 = std::min(bv.nb, (sub + 1) * kSubBlock);
+  for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
+    slo = slo.cwiseMin(sc.centroid[q]);
+    shi = shi.cwiseMax(sc.centroid[q]);
+  }
+  sc.sub_culled.clear();
+  for (const auto& [lb, i] : sc.culled)
+    sc.sub_culled.push_back(
+        {std::max(lb, DistanceLowerBound(bv.rt[i], slo, shi, Terms::kHalfSpaces)), i});
+  std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+}
 
 // SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
 // d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
@@ -435,23 +463,20 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
   // the culled sensors can be the nearest (their sub-block bounds are larger still), and the
   // sub-block bounds are not needed.
   if (!sc.culled.empty() && !(j != S && sc.culled.front().first > ds_j)) {
-    // Bounds over the point's sub-block of kSubBlock points: much tighter than the block's,
-    // so that few culled sensors need their exact measure.
     const std::size_t sub = p / kSubBlock;
-    if (sub != sc.sub_block) {
-      sc.sub_block = sub;
-      Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
-      const std::size_t q1 = std::min(bv.nb, (sub + 1) * kSubBlock);
-      for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
-        slo = slo.cwiseMin(sc.centroid[q]);
-        shi = shi.cwiseMax(sc.centroid[q]);
-      }
-      sc.sub_culled.clear();
-      for (const auto& [lb, i] : sc.culled)
-        sc.sub_culled.push_back({std::max(lb, DistanceLowerBound(bv.rt[i], slo, shi, Terms::kHalfSpaces)), i});
-      std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+    if (sub != sc.sub_block) PrepareSubBlock(bv, sub, sc);
+    auto next = sc.sub_culled.cbegin();
+    if (sc.first_sub == sub) {
+      // No active sensor: the first culled sensor is the first contender, measured already
+      // (the same measure: MeasurePoints gives MeasurePoint's bits).
+      FLASHCOV_CHECK(A == 0 && j == S);
+      ++measures;
+      j = next->second, ds_j = sc.first_ds[p], gamma_j = sc.first_gamma[p];
+      psi_j = sc.first_psi[p], exit_j = static_cast<Constraint>(sc.first_exit[p]);
+      ++next;
     }
-    for (const auto& [lb, i] : sc.sub_culled) {
+    for (; next != sc.sub_culled.cend(); ++next) {
+      const auto& [lb, i] = *next;
       if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
       // The same bound at the point itself (a box of one point) skips most measures. The
       // half-space terms alone (half the lanes) mostly suffice; the bound grows with the terms
@@ -501,7 +526,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   }
   sc.active.clear();
   sc.culled.clear();
-  sc.sub_block = ~std::size_t{0};
+  sc.sub_block = sc.first_sub = ~std::size_t{0};
   for (std::size_t i = 0; i < S; ++i) {
     const double lb = DistanceLowerBound(rt[i], lo, hi, Terms::kAll);
     if (CulledByBound(rt[i], lb, floor))
@@ -541,6 +566,20 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   }
   //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
   for (std::size_t p = 0; p < nb; ++p) {
+    if (A == 0 && !sc.culled.empty() && p % kSubBlock == 0) {
+      // No sensor is active (a block far from all, as most of a city's roofs): every point's
+      // reason starts with the measure of the same sensor, the sub-block's first by bound.
+      // Made here for the whole sub-block, in SIMD lanes.
+      const std::size_t sub = p / kSubBlock, n = std::min(nb, p + kSubBlock) - p;
+      PrepareSubBlock(bv, sub, sc);
+      const SensorRuntime& s = rt[sc.sub_culled.front().second];
+      for (std::size_t k = 0; k < n; ++k) sc.sub_points[k] = static_cast<std::uint16_t>(p + k);
+      MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(),
+                    sc.sub_points.data(), n,
+                    PointMeasureArrays{sc.first_gamma.data(), sc.first_psi.data(),
+                                       sc.first_ds.data(), sc.first_exit.data(), 1});
+      sc.first_sub = sub;
+    }
     std::uint16_t nc = 0;
     bool may_cover = false;
     std::uint16_t* cb = sc.cand.data() + p * A;
@@ -900,9 +939,11 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
                              _mm256_mul_pd(Bc(o[2]), l2)));
       const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(four_a, q));
       const __m256d sq = _mm256_sqrt_pd(disc);
-      const __m256d u = _mm256_blendv_pd(_mm256_div_pd(_mm256_mul_pd(two, q), _mm256_sub_pd(sq, b)),
-                                         _mm256_div_pd(_mm256_add_pd(b, sq), minus_two_a),
-                                         _mm256_cmp_pd(b, zero, _CMP_GE_OQ));
+      // One division of the chosen operands (IEEE division: the same quotient).
+      const __m256d b_nonneg = _mm256_cmp_pd(b, zero, _CMP_GE_OQ);
+      const __m256d u = _mm256_div_pd(
+          _mm256_blendv_pd(_mm256_mul_pd(two, q), _mm256_add_pd(b, sq), b_nonneg),
+          _mm256_blendv_pd(_mm256_sub_pd(sq, b), minus_two_a, b_nonneg));
       const __m256d take =
           _mm256_and_pd(_mm256_cmp_pd(disc, zero, _CMP_GE_OQ),
                         _mm256_and_pd(_mm256_cmp_pd(u, zero, _CMP_GT_OQ), _mm256_cmp_pd(u, best, _CMP_GT_OQ)));
