@@ -207,6 +207,7 @@ TEST(SceneErrors, MissingMeshFile) {
     EXPECT_EQ(e.key().substr(0, 10), "scene.mesh");
     EXPECT_NE(std::string(e.what()).find("ground.obj"), std::string::npos);
   }
+  fs::remove_all(dir);
 }
 
 // ---- World building (SPEC §5) ------------------------------------------------------------
@@ -266,6 +267,7 @@ TEST(World, YUpObjFileAndMeshList) {
       quad_area += w.points.area[i];
     }
   EXPECT_NEAR(quad_area, 100.0, 1e-9);
+  fs::remove_all(dir);
 }
 
 TEST(World, MaxEdgeSubdivisionCounts) {
