@@ -82,8 +82,9 @@ inline double GammaLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3
   for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
     const Vec3& w = s.term_w[k];
     double m = s.term_b[k];
-    // w lo ≤ w hi exactly when w ≥ 0 (lo ≤ hi; rounding is monotone): the minimum is the
-    // corner's product, taken without a branch.
+    // With lo ≤ hi, w lo ≤ w hi when w ≥ 0 and w lo ≥ w hi when w ≤ 0 (rounding is
+    // monotone): the minimum is the lower corner's product, taken without a branch (equal
+    // products may differ in the sign of a zero, which the sum and the final max lose).
     for (int d = 0; d < 3; ++d) m += std::min(w[d] * lo[d], w[d] * hi[d]);
     g = std::max(g, m);
   }
@@ -800,7 +801,8 @@ void BoundsSse2(const double* b, const double* wx, const double* wy, const doubl
     for (int k = 0; k < kHalfSpaceCount; ++k) {
       const __m128d t = _mm_add_pd(_mm_set1_pd(b[k]), _mm_mul_pd(_mm_set1_pd(wx[k]), px));
       const __m128d u = _mm_add_pd(t, _mm_mul_pd(_mm_set1_pd(wy[k]), py));
-      g = _mm_max_pd(g, _mm_add_pd(u, _mm_mul_pd(_mm_set1_pd(wz[k]), pz)));
+      // maxpd(t, g) is (t > g ? t : g), std::max(g, t) exactly, NaN included.
+      g = _mm_max_pd(_mm_add_pd(u, _mm_mul_pd(_mm_set1_pd(wz[k]), pz)), g);
     }
     out[j * stride] = SquaredBoundFromMaxTerm(_mm_cvtsd_f64(g));
     out[(j + 1) * stride] = SquaredBoundFromMaxTerm(_mm_cvtsd_f64(_mm_unpackhi_pd(g, g)));
@@ -824,7 +826,7 @@ __attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* w
       const __m256d t =
           _mm256_add_pd(_mm256_set1_pd(b[k]), _mm256_mul_pd(_mm256_set1_pd(wx[k]), px));
       const __m256d u = _mm256_add_pd(t, _mm256_mul_pd(_mm256_set1_pd(wy[k]), py));
-      g = _mm256_max_pd(g, _mm256_add_pd(u, _mm256_mul_pd(_mm256_set1_pd(wz[k]), pz)));
+      g = _mm256_max_pd(_mm256_add_pd(u, _mm256_mul_pd(_mm256_set1_pd(wz[k]), pz)), g);
     }
     // SquaredBoundFromMaxTerm in lanes: the comparison's mask zeroes !(g > 1), NaN included.
     g = _mm256_sub_pd(g, _mm256_mul_pd(rel, _mm256_add_pd(one, _mm256_and_pd(g, abs_mask))));

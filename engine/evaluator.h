@@ -201,9 +201,9 @@ SimdLevel BestSimdLevel();
 // k < kHalfSpaceCount (only those are read), G = max_k ((b_k + wx_k x) + wy_k y) + wz_k z made
 // smaller by 1e-9 (1 + |G|), and out[j · stride] = G² (1 + (⌈G⌉ − 1)²) for the point
 // (x[j], y[j], z[j]) when G > 1, else 0: the square of a lower bound of d_s (eq. 26). Every
-// term in the same IEEE operations at every level (no fused multiply-add; max and ⌈⌉ exact),
-// so the same bits: two (SSE2) or four (AVX2) points at a time. `level` below kBest is for
-// tests; it must not exceed BestSimdLevel().
+// term in the same IEEE operations at every level (no fused multiply-add; ⌈⌉ exact; the max
+// as std::max(G, term), which skips a NaN term), so the same bits: two (SSE2) or four (AVX2)
+// points at a time. `level` below kBest is for tests; it must not exceed BestSimdLevel().
 void SquaredPointBounds(const double* b, const double* wx, const double* wy, const double* wz,
                         const double* x, const double* y, const double* z, std::size_t n,
                         double* out, std::size_t stride, SimdLevel level = SimdLevel::kBest);
@@ -222,7 +222,7 @@ struct PointMeasureArrays {
 // and AVX2 (picked at run time) four points at a time in SIMD lanes, every operation in the
 // order of the scalar code's (Eigen's product Rᵀ v row by row as ((a + b) + c), R_lᵀ D as
 // ((a + b) + c) in its first two rows and (a + (b + c)) in its third, as g++ compiles Eigen 3.4
-// for x86-64; test_measure checks it), so the same bits; the scalar code otherwise. `level`
+// for x86-64; tests/test_kernels.cc checks it), so the same bits; the scalar code otherwise. `level`
 // below kBest is for tests; it must not exceed BestSimdLevel().
 void MeasurePoints(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
                    const Vec3* normals, const std::uint16_t* index, std::size_t count,

@@ -2,6 +2,7 @@
 // of the scalar code it replaces.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -143,6 +144,10 @@ TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
       const double reach = j % 2 ? 5 : 80;
       x[j] = reach * u(rng), y[j] = reach * u(rng), z[j] = reach * u(rng);
     }
+    // A NaN coordinate makes terms NaN, which the max skips (std::max(g, NaN) is g).
+    if (n > 6) x[trial % 6] = std::numeric_limits<double>::quiet_NaN();
+    // One NaN term among finite ones (the last term in some trials), skipped the same way.
+    if (trial % 7 == 0) b[trial % kHalfSpaceCount] = std::numeric_limits<double>::quiet_NaN();
     for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
       if (level > BestSimdLevel()) continue;
       SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
@@ -169,6 +174,8 @@ TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
   }
   EXPECT_GT(positive, 1000u);  // both sides of G > 1 came up
   EXPECT_GT(zero, 200u);
+  std::printf("[ info ] widest SIMD level here: %d (0 scalar, 1 SSE2, 2 AVX2)\n",
+              static_cast<int>(BestSimdLevel()));
 }
 
 }  // namespace
