@@ -334,7 +334,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
 struct Scratch {
   std::vector<Vec3> centroid, normal;      // B: the block's task points, gathered once
   std::vector<double> px, py, pz;          // B: the centroids again, by coordinate
-  std::vector<std::uint16_t> measured;     // B: one sensor's points to measure in step 1
+  std::vector<std::uint16_t> measured;     // B: the points one call of MeasurePoints takes
   std::vector<double> g, gamma, psi, ds;   // B × A
   std::vector<std::uint8_t> exit, state;   // B × A
   std::vector<std::uint16_t> cand;         // B × A candidate slots a, by decreasing C
@@ -369,13 +369,11 @@ struct Scratch {
   // point of sub-block first_sub (by block point), made at once.
   std::vector<double> first_gamma, first_psi, first_ds;
   std::vector<std::uint8_t> first_exit;
-  std::vector<std::uint16_t> sub_points;
   std::size_t first_sub = ~std::size_t{0};
   void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
     px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
     first_gamma.resize(b), first_psi.resize(b), first_ds.resize(b), first_exit.resize(b);
-    sub_points.resize(b);
     ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
   }
   void ResizePairs(std::size_t b, std::size_t a) {
@@ -574,9 +572,9 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       const std::size_t sub = p / kSubBlock, n = std::min(nb, p + kSubBlock) - p;
       PrepareSubBlock(bv, sub, sc);
       const SensorRuntime& s = rt[sc.sub_culled.front().second];
-      for (std::size_t k = 0; k < n; ++k) sc.sub_points[k] = static_cast<std::uint16_t>(p + k);
+      for (std::size_t k = 0; k < n; ++k) sc.measured[k] = static_cast<std::uint16_t>(p + k);
       MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(),
-                    sc.sub_points.data(), n,
+                    sc.measured.data(), n,
                     PointMeasureArrays{sc.first_gamma.data(), sc.first_psi.data(),
                                        sc.first_ds.data(), sc.first_exit.data(), 1});
       sc.first_sub = sub;

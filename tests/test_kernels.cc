@@ -9,6 +9,7 @@
 
 #include "engine/evaluator.h"
 #include "sensors/measure.h"
+#include "test_util.h"
 
 namespace flashcov {
 namespace {
@@ -20,22 +21,11 @@ bool SameBits(double a, double b) {
   return std::memcmp(&a, &b, sizeof(double)) == 0;
 }
 
-// A bi-static model with a baseline and a toe-in (every constraint of D_E can be active), or
-// the same without its emitter cone.
+// The bi-static model (every constraint of D_E can be active), or the same without its
+// emitter cone.
 SensorGeometry Geometry(bool cone, bool two_sided, ViewAngleMode mode) {
-  SensorModel m;
-  m.name = "bi";
-  m.receiver_fov_azimuth = DegToRad(60);
-  m.receiver_fov_elevation = DegToRad(40);
-  if (cone)
-    m.emitter_divergence = std::array<double, 2>{2 * std::atan(1.2 * std::tan(DegToRad(30))),
-                                                 2 * std::atan(1.2 * std::tan(DegToRad(20)))};
-  m.emitter_baseline = Vec3(0.05, -0.03, 0.02);
-  m.emitter_rotation = Vec3(DegToRad(1), DegToRad(-1.5), DegToRad(2));
-  m.width_px = 64;
-  m.height_px = 32;
-  m.pulse_width_s = 10e-9;
-  m.nominal_range = 8;
+  SensorModel m = test::BistaticModel();
+  if (!cone) m.emitter_divergence.reset();
   Application app;
   app.acceptable_view_angle = DegToRad(60);
   app.two_sided = two_sided;

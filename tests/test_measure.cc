@@ -6,28 +6,10 @@
 
 #include "sensors/measure.h"
 #include "sensors/region.h"
+#include "test_util.h"
 
 namespace flashcov {
 namespace {
-
-// A bi-static model with a baseline and a toe-in: every constraint of D_E can be active.
-SensorModel Bistatic() {
-  SensorModel m;
-  m.name = "bi";
-  m.receiver_fov_azimuth = DegToRad(60);
-  m.receiver_fov_elevation = DegToRad(40);
-  // The elliptic cone is 1.2 times wider than the pyramid along both axes: the pyramid's faces
-  // bound D_E near their middles, the cone near the pyramid's edges.
-  m.emitter_divergence = std::array<double, 2>{2 * std::atan(1.2 * std::tan(DegToRad(30))),
-                                               2 * std::atan(1.2 * std::tan(DegToRad(20)))};
-  m.emitter_baseline = Vec3(0.05, -0.03, 0.02);
-  m.emitter_rotation = Vec3(DegToRad(1), DegToRad(-1.5), DegToRad(2));  // toe-in
-  m.width_px = 64;
-  m.height_px = 32;
-  m.pulse_width_s = 10e-9;  // R_c ≈ 1.5 m
-  m.nominal_range = 8;
-  return m;
-}
 
 SensingRegion RegionOf(const SensorModel& m) {
   Application a;
@@ -36,7 +18,7 @@ SensingRegion RegionOf(const SensorModel& m) {
 }
 
 TEST(Gamma, HandComputedWithoutCone) {
-  SensorModel m = Bistatic();
+  SensorModel m = test::BistaticModel();
   m.emitter_divergence.reset();
   const SensingRegion r = RegionOf(m);
   const double zmin = r.z_min, zmax = r.z_max, zc = (zmin + zmax) / 2;
@@ -60,7 +42,7 @@ TEST(Gamma, HandComputedWithoutCone) {
 
 TEST(Gamma, HandComputedCone) {
   // Mono-static cone narrower than the pyramid: the cone's side at depth z_c has Γ = 1.
-  SensorModel m = Bistatic();
+  SensorModel m = test::BistaticModel();
   m.emitter_baseline = Vec3::Zero();
   m.emitter_rotation = Vec3::Zero();
   m.emitter_divergence = std::array<double, 2>{DegToRad(40), DegToRad(20)};
@@ -78,7 +60,7 @@ TEST(Gamma, HandComputedCone) {
 // boundary point where the ray from O_c leaves, Γ = 1, the membership tests of eq. 13-18 flip,
 // Γ is linear along the ray, and the gauge and exact-exit forms agree.
 TEST(Gamma, OneOnEveryFaceOfBistaticRegion) {
-  const SensingRegion r = RegionOf(Bistatic());
+  const SensingRegion r = RegionOf(test::BistaticModel());
   ASSERT_TRUE(CenterStrictlyInside(r));
   std::mt19937 rng(7);
   std::normal_distribution<double> nd;
@@ -103,7 +85,7 @@ TEST(Gamma, OneOnEveryFaceOfBistaticRegion) {
 }
 
 TEST(Gamma, GaugeMatchesExitFormEverywhere) {
-  const SensingRegion r = RegionOf(Bistatic());
+  const SensingRegion r = RegionOf(test::BistaticModel());
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-12, 12);
   for (int i = 0; i < 2000; ++i) {
@@ -195,7 +177,7 @@ TEST(ViewAngle, BoresightRayAndTwoSided) {
 
 TEST(MeasurePoint, AutoDiffMatchesCentralDifferences) {
   SensorGeometry g;
-  g.region = RegionOf(Bistatic());
+  g.region = RegionOf(test::BistaticModel());
   g.tan_half_acceptable = std::tan(DegToRad(35));
   g.decay = 0.3;
   const Pose p0{Vec3(0.2, -0.3, 5.5), Vec3(kPi - 0.1, 0.05, 0.2)};

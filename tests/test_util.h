@@ -41,6 +41,25 @@ inline std::string ReadText(const fs::path& p) {
   return ss.str();
 }
 
+// A bi-static model with a baseline and a toe-in: every constraint of D_E can be active.
+inline SensorModel BistaticModel() {
+  SensorModel m;
+  m.name = "bi";
+  m.receiver_fov_azimuth = DegToRad(60);
+  m.receiver_fov_elevation = DegToRad(40);
+  // The elliptic cone is 1.2 times wider than the pyramid along both axes: the pyramid's faces
+  // bound D_E near their middles, the cone near the pyramid's edges.
+  m.emitter_divergence = std::array<double, 2>{2 * std::atan(1.2 * std::tan(DegToRad(30))),
+                                               2 * std::atan(1.2 * std::tan(DegToRad(20)))};
+  m.emitter_baseline = Vec3(0.05, -0.03, 0.02);
+  m.emitter_rotation = Vec3(DegToRad(1), DegToRad(-1.5), DegToRad(2));  // toe-in
+  m.width_px = 64;
+  m.height_px = 32;
+  m.pulse_width_s = 10e-9;  // R_c ≈ 1.5 m
+  m.nominal_range = 8;
+  return m;
+}
+
 // A square grid in the plane z = `z` from (x0, y0) to (x1, y1), n × n cells, 2 triangles per cell,
 // normals +Z (counter-clockwise seen from above).
 inline void AddGrid(RawMesh& m, double x0, double y0, double x1, double y1, double z, int n) {
