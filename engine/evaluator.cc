@@ -355,6 +355,9 @@ struct Scratch {
   Buffer<std::uint32_t> build_pair;
   Buffer<Segment> build_segments;
   Buffer<std::uint8_t> build_ok;
+  // With blockers: the run's re-checks of known blockers, made together before its segments.
+  Buffer<BlockerQuery> checks;
+  Buffer<std::uint8_t> check_crosses;
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
   // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
@@ -1238,28 +1241,46 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             continue;
           }
           if (!paired) pair_up(a);
+          // A triangle that hid a pair before (from an earlier pose) and still crosses its
+          // segment well inside hides it now: no ray needed. The run's re-checks go together.
+          const auto recheck = [&](std::uint32_t hint) {
+            return hint != kNoHit &&
+                   (!(hint & kBlockerFromEmitter) || (emitter_rays && rt[i].has_baseline));
+          };
+          if (cached_blocker) {
+            sc.checks.resize(run_length);
+            std::size_t n_checks = 0;
+            for (std::size_t k = 0; k < run_length; ++k) {
+              const std::size_t p = run[k];
+              const std::uint32_t hint = cached_blocker[p * S + i];
+              if (!recheck(hint)) continue;
+              const Vec3& c = sc.centroid[p];
+              const Vec3& origin =
+                  hint & kBlockerFromEmitter ? rt[i].emitter_origin : rt[i].frame.position;
+              const BlockerMargins bm =
+                  BlockerRecheckMargins(origin, c, margin, world_.max_abs_coord);
+              BlockerQuery& check = sc.checks[n_checks++];
+              std::copy_n(origin.data(), 3, check.from);
+              std::copy_n(c.data(), 3, check.to);
+              check.end_gap = bm.end_gap;
+              check.margin = bm.margin;
+              check.prim = hint & ~kBlockerFromEmitter;
+            }
+            sc.check_crosses.resize(n_checks);
+            rays_->SegmentsCrossWellInside(sc.checks.data(), n_checks, sc.check_crosses.data());
+          }
           sc.build_point.resize(run_length);
           sc.build_pair.resize(run_length);
           std::size_t nbuild = 0;
+          std::size_t next_check = 0;
           for (std::size_t k = 0; k < run_length; ++k) {
             const std::size_t p = run[k], q = p * A + a;
             const std::uint32_t r = PackRequest(p, a);
-            // A triangle that hid this pair before (from an earlier pose) and still crosses the
-            // segment well inside hides it now: no ray needed.
-            const std::uint32_t hint = cached_blocker ? cached_blocker[p * S + i] : kNoHit;
-            if (hint != kNoHit) {
-              const bool from_emitter = hint & kBlockerFromEmitter;
-              if (!from_emitter || (emitter_rays && rt[i].has_baseline)) {
-                const Vec3& c = sc.centroid[p];
-                const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
-                const BlockerMargins bm = BlockerRecheckMargins(origin, c, margin, world_.max_abs_coord);
-                if (rays_->SegmentCrossesWellInside(origin.data(), c.data(), bm.end_gap,
-                                                    hint & ~kBlockerFromEmitter, bm.margin)) {
-                  sc.state[q] = kHidden;
-                  ++block_confirmed;
-                  continue;
-                }
-              }
+            if (cached_blocker && recheck(cached_blocker[p * S + i]) &&
+                sc.check_crosses[next_check++]) {
+              sc.state[q] = kHidden;
+              ++block_confirmed;
+              continue;
             }
             sc.build_point[nbuild] = static_cast<std::uint16_t>(p);
             sc.build_pair[nbuild++] = r;

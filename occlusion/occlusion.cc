@@ -1,6 +1,10 @@
 #include "occlusion/occlusion.h"
 
 #include <embree3/rtcore.h>
+#if defined(__x86_64__) && defined(__GNUC__)
+#define FLASHCOV_X86_SIMD 1
+#include <immintrin.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -200,6 +204,116 @@ bool RayScene::SegmentCrossesWellInside(const double from[3], const double to[3]
     if (!(inside > 0 && inside * inside >= m2_nn * ee)) return false;
   }
   return true;
+}
+
+namespace {
+
+#ifdef FLASHCOV_X86_SIMD
+#define FLASHCOV_AVX2 __attribute__((target("avx2"))) inline
+FLASHCOV_AVX2 __m256d ld(const double* a) { return _mm256_load_pd(a); }
+FLASHCOV_AVX2 __m256d sub(__m256d a, __m256d b) { return _mm256_sub_pd(a, b); }
+FLASHCOV_AVX2 __m256d mul(__m256d a, __m256d b) { return _mm256_mul_pd(a, b); }
+FLASHCOV_AVX2 __m256d add(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
+// ((a0 b0 + a1 b1) + a2 b2), the scalar code's order.
+FLASHCOV_AVX2 __m256d dot(const __m256d* a, const __m256d* b) {
+  return add(add(mul(a[0], b[0]), mul(a[1], b[1])), mul(a[2], b[2]));
+}
+FLASHCOV_AVX2 void cross(const __m256d* a, const __m256d* b, __m256d* c) {
+  c[0] = sub(mul(a[1], b[2]), mul(a[2], b[1]));
+  c[1] = sub(mul(a[2], b[0]), mul(a[0], b[2]));
+  c[2] = sub(mul(a[0], b[1]), mul(a[1], b[0]));
+}
+#undef FLASHCOV_AVX2
+
+// SegmentCrossesWellInside for queries [0, count) four at a time, returning how many it did
+// (a multiple of four): every lane computes the whole test, the early returns of the scalar
+// code become masks, and each operation is the scalar one (no contraction: -ffp-contract=off
+// and explicit intrinsics), so the answers are its bits.
+__attribute__((target("avx2"))) std::size_t CrossWellInsideAvx2(
+    const float* vertices, const std::uint32_t* triangles, std::size_t triangle_count,
+    const BlockerQuery* q, std::size_t count, std::uint8_t* crosses) {
+  std::size_t j = 0;
+  for (; j + 4 <= count; j += 4) {
+    alignas(32) double v[3][3][4];  // vertex, coordinate, lane
+    alignas(32) double o[3][4], to[3][4], gap[4], margin[4];
+    int known = 0;  // lanes whose triangle exists
+    for (int l = 0; l < 4; ++l) {
+      const BlockerQuery& b = q[j + l];
+      const bool ok = b.prim < triangle_count;
+      known |= ok << l;
+      for (int k = 0; k < 3; ++k) {
+        const float* p = ok ? vertices + 3 * static_cast<std::size_t>(
+                                             triangles[3 * static_cast<std::size_t>(b.prim) + k])
+                            : nullptr;
+        for (int c = 0; c < 3; ++c) v[k][c][l] = p ? p[c] : 0.0;
+      }
+      for (int c = 0; c < 3; ++c) o[c][l] = b.from[c], to[c][l] = b.to[c];
+      gap[l] = b.end_gap;
+      margin[l] = b.margin;
+    }
+    __m256d vv[3][3], oo[3], d[3], e1[3], e2[3], n[3];
+    for (int k = 0; k < 3; ++k)
+      for (int c = 0; c < 3; ++c) vv[k][c] = ld(v[k][c]);
+    for (int c = 0; c < 3; ++c) {
+      oo[c] = ld(o[c]);
+      d[c] = sub(ld(to[c]), oo[c]);
+      e1[c] = sub(vv[1][c], vv[0][c]);
+      e2[c] = sub(vv[2][c], vv[0][c]);
+    }
+    cross(e1, e2, n);
+    const __m256d nn = dot(n, n), dd = dot(d, d), denom = dot(n, d);
+    constexpr double kCos2 = 0.05 * 0.05;
+    __m256d ok = _mm256_cmp_pd(mul(denom, denom), mul(mul(_mm256_set1_pd(kCos2), nn), dd),
+                               _CMP_GE_OQ);
+    const __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), denom);
+    __m256d ov[3];
+    for (int c = 0; c < 3; ++c) ov[c] = sub(vv[0][c], oo[c]);
+    const __m256d u = mul(dot(n, ov), inv);
+    const __m256d length = _mm256_sqrt_pd(dd);
+    const __m256d t = mul(u, length);
+    const __m256d abs_inv = _mm256_andnot_pd(_mm256_set1_pd(-0.0), inv);
+    const __m256d m = mul(mul(mul(ld(margin), _mm256_sqrt_pd(nn)), length), abs_inv);
+    ok = _mm256_and_pd(ok, _mm256_cmp_pd(t, m, _CMP_GE_OQ));
+    ok = _mm256_and_pd(ok, _mm256_cmp_pd(t, sub(sub(length, ld(gap)), m), _CMP_LE_OQ));
+    __m256d x[3];
+    for (int c = 0; c < 3; ++c) x[c] = add(oo[c], mul(u, d[c]));
+    const __m256d m2_nn = mul(mul(m, m), nn);
+    for (int k = 0; k < 3; ++k) {
+      __m256d e[3], w[3], c[3];
+      for (int i = 0; i < 3; ++i) {
+        e[i] = sub(vv[(k + 1) % 3][i], vv[k][i]);
+        w[i] = sub(x[i], vv[k][i]);
+      }
+      cross(e, w, c);
+      const __m256d inside = dot(c, n), ee = dot(e, e);
+      ok = _mm256_and_pd(ok, _mm256_cmp_pd(inside, _mm256_setzero_pd(), _CMP_GT_OQ));
+      ok = _mm256_and_pd(ok, _mm256_cmp_pd(mul(inside, inside), mul(m2_nn, ee), _CMP_GE_OQ));
+    }
+    const int mask = _mm256_movemask_pd(ok) & known;
+    for (int l = 0; l < 4; ++l) crosses[j + l] = static_cast<std::uint8_t>((mask >> l) & 1);
+  }
+  _mm256_zeroupper();  // the SSE code after this must not pay for dirty upper halves
+  return j;
+}
+#endif
+
+}  // namespace
+
+void RayScene::SegmentsCrossWellInside(const BlockerQuery* queries, std::size_t count,
+                                       std::uint8_t* crosses, bool lanes) const {
+  std::size_t j = 0;
+#ifdef FLASHCOV_X86_SIMD
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (lanes && avx2)
+    j = CrossWellInsideAvx2(impl_->vertices, impl_->triangles, triangle_count_, queries, count,
+                            crosses);
+#else
+  (void)lanes;
+#endif
+  for (; j < count; ++j) {
+    const BlockerQuery& b = queries[j];
+    crosses[j] = SegmentCrossesWellInside(b.from, b.to, b.end_gap, b.prim, b.margin) ? 1 : 0;
+  }
 }
 
 bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const {

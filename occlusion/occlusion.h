@@ -41,6 +41,16 @@ struct Hit {
   float ng[3] = {0, 0, 0};       // geometric normal (unnormalised, from the winding)
 };
 
+// One re-check of a known blocker (RayScene::SegmentsCrossWellInside): the segment from
+// `from` toward `to` that stops `end_gap` metres short of it, against triangle `prim`.
+struct BlockerQuery {
+  double from[3];
+  double to[3];
+  double end_gap;
+  double margin;
+  std::uint32_t prim;
+};
+
 class RayScene {
  public:
   // Builds a BVH over `triangle_count` triangles. The buffers are shared, not copied: they
@@ -71,6 +81,11 @@ class RayScene {
   // caller's margin covers the float rounding of the segment Embree would be given.
   bool SegmentCrossesWellInside(const double from[3], const double to[3], double end_gap,
                                 std::uint32_t prim, double margin) const;
+  // SegmentCrossesWellInside(q.from, q.to, q.end_gap, q.prim, q.margin) of each query, into
+  // crosses[k] (1 or 0): the same IEEE operations in the same order, four queries at a time
+  // in AVX2 lanes where the CPU has them (`lanes` false: one at a time, for tests).
+  void SegmentsCrossWellInside(const BlockerQuery* queries, std::size_t count,
+                               std::uint8_t* crosses, bool lanes = true) const;
   // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).
   void OccludedSingle(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
   // First hit of each ray.
