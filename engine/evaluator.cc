@@ -368,15 +368,21 @@ struct Scratch {
   std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
   std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
   std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
-  // In a block without active sensors: the measure of sub_culled's first sensor at every
-  // point of sub-block first_sub (by block point), made at once.
-  std::vector<double> first_gamma, first_psi, first_ds;
-  std::vector<std::uint8_t> first_exit;
-  std::size_t first_sub = ~std::size_t{0};
+  // ReasonsWithoutActive, by block point: the nearest sensor so far and its measure, the
+  // points still searching, the measure of the contenders of one sensor, one sensor's bounds.
+  std::vector<double> near_gamma, near_psi, near_ds;
+  std::vector<std::uint8_t> near_exit;
+  std::vector<std::uint16_t> near_sensor, open;
+  std::vector<double> try_gamma, try_psi, try_ds;
+  std::vector<std::uint8_t> try_exit;
+  std::vector<double> sub_bound2;  // kSubBlock
   void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
     px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
-    first_gamma.resize(b), first_psi.resize(b), first_ds.resize(b), first_exit.resize(b);
+    near_gamma.resize(b), near_psi.resize(b), near_ds.resize(b), near_exit.resize(b);
+    near_sensor.resize(b), open.resize(b);
+    try_gamma.resize(b), try_psi.resize(b), try_ds.resize(b), try_exit.resize(b);
+    sub_bound2.resize(kSubBlock);
     ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
   }
   void ResizePairs(std::size_t b, std::size_t a) {
@@ -426,6 +432,15 @@ void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
   std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
 }
 
+// The reason of an uncovered point whose nearest sensor by d_s is j (S: none) with this measure.
+Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
+                       Constraint exit_j) {
+  if (j == S || !std::isfinite(ds_j)) return Reason::kViewAngle;
+  if (gamma_j <= 1 && psi_j <= 1) return Reason::kOccluded;
+  if (gamma_j <= 1) return Reason::kViewAngle;
+  return ReasonFromConstraint(exit_j);
+}
+
 // SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
 // d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
 // step 1; those settled by their point bound there, and the culled ones, are measured only
@@ -467,18 +482,7 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
   if (!sc.culled.empty() && !(j != S && sc.culled.front().first > ds_j)) {
     const std::size_t sub = p / kSubBlock;
     if (sub != sc.sub_block) PrepareSubBlock(bv, sub, sc);
-    auto next = sc.sub_culled.cbegin();
-    if (sc.first_sub == sub) {
-      // No active sensor: the first culled sensor is the first contender, measured already
-      // (the same measure: MeasurePoints gives MeasurePoint's bits).
-      FLASHCOV_CHECK(A == 0 && j == S);
-      ++measures;
-      j = next->second, ds_j = sc.first_ds[p], gamma_j = sc.first_gamma[p];
-      psi_j = sc.first_psi[p], exit_j = static_cast<Constraint>(sc.first_exit[p]);
-      ++next;
-    }
-    for (; next != sc.sub_culled.cend(); ++next) {
-      const auto& [lb, i] = *next;
+    for (const auto& [lb, i] : sc.sub_culled) {
       if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
       // The same bound at the point itself (a box of one point) skips most measures. The
       // half-space terms alone (half the lanes) mostly suffice; the bound grows with the terms
@@ -489,10 +493,102 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       contend(i);
     }
   }
-  if (j == S || !std::isfinite(ds_j)) return Reason::kViewAngle;
-  if (gamma_j <= 1 && psi_j <= 1) return Reason::kOccluded;
-  if (gamma_j <= 1) return Reason::kViewAngle;
-  return ReasonFromConstraint(exit_j);
+  return ReasonOfNearest(j, S, ds_j, gamma_j, psi_j, exit_j);
+}
+
+// UncoveredReason of every point of sub-block `sub` in a block without active sensors (most
+// of a city's roofs), into sc.reason: the same search, made one contender at a time over the
+// sub-block's points instead of one point at a time, so that the bounds and measures go in
+// SIMD lanes. Each point meets the contenders in the same order (sub_culled's) and leaves the
+// search where UncoveredReason breaks; the bounds and measures are the same bits (SPEC §5:
+// the nearest sensor by (d_s, index) decides, visibility ignored).
+void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
+                          std::uint64_t& measures) {
+  const std::size_t S = bv.rt.size();
+  const std::size_t p0 = sub * kSubBlock, n = std::min(bv.nb, p0 + kSubBlock) - p0;
+  PrepareSubBlock(bv, sub, sc);
+  // Every point's first contender is the sub-block's first sensor by bound.
+  std::size_t n_open = n;
+  for (std::size_t k = 0; k < n; ++k) sc.open[k] = static_cast<std::uint16_t>(p0 + k);
+  const auto measure = [&](const SensorRuntime& s, const std::uint16_t* points, std::size_t count,
+                           bool first) {
+    measures += count;
+    MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(), points, count,
+                  first ? PointMeasureArrays{sc.near_gamma.data(), sc.near_psi.data(),
+                                             sc.near_ds.data(), sc.near_exit.data(), 1}
+                        : PointMeasureArrays{sc.try_gamma.data(), sc.try_psi.data(),
+                                             sc.try_ds.data(), sc.try_exit.data(), 1});
+  };
+  const std::uint16_t first = sc.sub_culled.front().second;
+  measure(bv.rt[first], sc.open.data(), n, true);
+  std::fill_n(&sc.near_sensor[p0], n, first);
+  for (std::size_t next = 1; next < sc.sub_culled.size() && n_open > 0; ++next) {
+    const auto& [lb, i] = sc.sub_culled[next];
+    const SensorRuntime& s = bv.rt[i];
+    // Sorted by bound: a point whose nearest beats this one's bound is done.
+    std::size_t still = 0;
+    for (std::size_t k = 0; k < n_open; ++k)
+      if (!(lb > sc.near_ds[sc.open[k]])) sc.open[still++] = sc.open[k];
+    n_open = still;
+    if (n_open == 0) break;
+    // The half-space bound at each point, in lanes over the sub-block when many are open
+    // (SquaredPointBounds gives SquaredPointBound's bits), then the cone's where it is not
+    // enough; the rest are measured.
+    const bool lanes = 4 * n_open >= n;
+    if (lanes)
+      SquaredPointBounds(s.lane_b.data(), s.lane_wx.data(), s.lane_wy.data(), s.lane_wz.data(),
+                         &sc.px[p0], &sc.py[p0], &sc.pz[p0], n, sc.sub_bound2.data(), 1);
+    std::size_t n_try = 0;
+    for (std::size_t k = 0; k < n_open; ++k) {
+      const std::size_t p = sc.open[k];
+      const double d2 = sc.near_ds[p] * sc.near_ds[p];
+      const double half = lanes ? sc.sub_bound2[p - p0]
+                                : SquaredPointBound(s, sc.centroid[p], Terms::kHalfSpaces);
+      if (half > d2 || SquaredPointBound(s, sc.centroid[p], Terms::kAll) > d2) continue;
+      sc.measured[n_try++] = static_cast<std::uint16_t>(p);
+    }
+    measure(s, sc.measured.data(), n_try, false);
+    for (std::size_t k = 0; k < n_try; ++k) {
+      const std::size_t p = sc.measured[k];
+      if (sc.try_ds[p] < sc.near_ds[p] || (sc.try_ds[p] == sc.near_ds[p] && i < sc.near_sensor[p])) {
+        sc.near_sensor[p] = i, sc.near_ds[p] = sc.try_ds[p];
+        sc.near_gamma[p] = sc.try_gamma[p], sc.near_psi[p] = sc.try_psi[p];
+        sc.near_exit[p] = sc.try_exit[p];
+      }
+    }
+  }
+  for (std::size_t p = p0; p < p0 + n; ++p)
+    sc.reason[p] = static_cast<std::uint8_t>(
+        ReasonOfNearest(sc.near_sensor[p], S, sc.near_ds[p], sc.near_gamma[p], sc.near_psi[p],
+                        static_cast<Constraint>(sc.near_exit[p])));
+}
+
+// Sorts a point's candidate slots cb[0 .. nc), given in increasing order, by decreasing C
+// (g[a]), ties to the lower slot: a strict total order, since C is never NaN. With a few
+// candidates, each one's place is the count of those before it, compared without a branch
+// (an earlier slot goes first on a tie, a later one only when larger); insertion otherwise.
+void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc) {
+  constexpr std::uint16_t kRanked = 32;
+  if (nc <= kRanked) {
+    double key[kRanked];
+    std::uint16_t slot[kRanked];
+    for (std::uint16_t r = 0; r < nc; ++r) key[r] = g[cb[r]], slot[r] = cb[r];
+    for (std::uint16_t r = 0; r < nc; ++r) {
+      const double k = key[r];
+      unsigned place = 0;
+      for (std::uint16_t e = 0; e < r; ++e) place += key[e] >= k;
+      for (std::uint16_t e = r + 1; e < nc; ++e) place += key[e] > k;
+      cb[place] = slot[r];
+    }
+    return;
+  }
+  for (std::uint16_t r = 1; r < nc; ++r) {
+    const std::uint16_t a = cb[r];
+    std::uint16_t w = r;
+    for (; w > 0 && (g[a] > g[cb[w - 1]] || (g[a] == g[cb[w - 1]] && a < cb[w - 1])); --w)
+      cb[w] = cb[w - 1];
+    cb[w] = a;
+  }
 }
 
 // Steps 0 and 1 of Evaluate for one block (the benchmark's geometric pass runs exactly this).
@@ -528,7 +624,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   }
   sc.active.clear();
   sc.culled.clear();
-  sc.sub_block = sc.first_sub = ~std::size_t{0};
+  sc.sub_block = ~std::size_t{0};
   for (std::size_t i = 0; i < S; ++i) {
     const double lb = DistanceLowerBound(rt[i], lo, hi, Terms::kAll);
     if (CulledByBound(rt[i], lb, floor))
@@ -568,20 +664,10 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   }
   //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
   for (std::size_t p = 0; p < nb; ++p) {
-    if (A == 0 && !sc.culled.empty() && p % kSubBlock == 0) {
-      // No sensor is active (a block far from all, as most of a city's roofs): every point's
-      // reason starts with the measure of the same sensor, the sub-block's first by bound.
-      // Made here for the whole sub-block, in SIMD lanes.
-      const std::size_t sub = p / kSubBlock, n = std::min(nb, p + kSubBlock) - p;
-      PrepareSubBlock(bv, sub, sc);
-      const SensorRuntime& s = rt[sc.sub_culled.front().second];
-      for (std::size_t k = 0; k < n; ++k) sc.measured[k] = static_cast<std::uint16_t>(p + k);
-      MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(),
-                    sc.measured.data(), n,
-                    PointMeasureArrays{sc.first_gamma.data(), sc.first_psi.data(),
-                                       sc.first_ds.data(), sc.first_exit.data(), 1});
-      sc.first_sub = sub;
-    }
+    // No sensor is active (a block far from all): the reasons, a sub-block at a time.
+    const bool without_active = A == 0 && !sc.culled.empty();
+    if (without_active && p % kSubBlock == 0)
+      ReasonsWithoutActive(bv, p / kSubBlock, sc, reason_measures);
     std::uint16_t nc = 0;
     bool may_cover = false;
     std::uint16_t* cb = sc.cand.data() + p * A;
@@ -600,23 +686,16 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
       if ((coverage > 0 && coverage >= floor) || covered) cb[nc++] = static_cast<std::uint16_t>(a);
     }
     // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index; slots
-    // are in increasing sensor index). A strict total order: one result whatever the sort;
-    // insertion, since a point has a few candidates.
-    const double* gp = sc.g.data() + p * A;
-    for (std::uint16_t r = 1; r < nc; ++r) {
-      const std::uint16_t a = cb[r];
-      std::uint16_t w = r;
-      for (; w > 0 && (gp[a] > gp[cb[w - 1]] || (gp[a] == gp[cb[w - 1]] && a < cb[w - 1])); --w)
-        cb[w] = cb[w - 1];
-      cb[w] = a;
-    }
+    // are in increasing sensor index). A strict total order: one result whatever the sort.
+    SortCandidates(sc.g.data() + p * A, cb, nc);
     sc.ncand[p] = nc;
     sc.cursor[p] = 0;
     sc.best[p] = -1;
     // A point no sensor covers geometrically has k = 0 whatever the rays say (culled sensors
     // have Γ > 1 on the whole block): its reason is geometric and settled here.
-    sc.reason[p] = may_cover ? kReasonUnknown
-                             : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
+    if (!without_active)
+      sc.reason[p] = may_cover ? kReasonUnknown
+                               : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
   }
   std::fill(sc.state.begin(), sc.state.end(), kUnknown);
   return static_cast<std::uint64_t>(sc.culled.size()) * nb;
