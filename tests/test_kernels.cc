@@ -2,10 +2,13 @@
 // of the scalar code it replaces.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "engine/evaluator.h"
 #include "sensors/measure.h"
@@ -166,6 +169,29 @@ TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
   EXPECT_GT(zero, 200u);
   std::printf("[ info ] widest SIMD level here: %d (0 scalar, 1 SSE2, 2 AVX2)\n",
               static_cast<int>(BestSimdLevel()));
+}
+
+// The counting sort and the insertion (above 32 candidates) give std::sort's order by
+// (decreasing C, increasing slot), ties included: C drawn from a few values, and zeros (a
+// geometrically covered pair below the floor).
+TEST(SortCandidates, DecreasingCoverageTiesToTheLowerSlot) {
+  std::mt19937 rng(5);
+  std::vector<double> g(80);
+  for (int trial = 0; trial < 3000; ++trial) {
+    const std::uint16_t A = static_cast<std::uint16_t>(1 + rng() % 80);
+    const int distinct = 1 + static_cast<int>(rng() % 6);
+    for (std::uint16_t a = 0; a < A; ++a)
+      g[a] = rng() % 7 == 0 ? 0.0 : std::exp(-0.1 * static_cast<double>(rng() % distinct));
+    std::vector<std::uint16_t> cb;
+    for (std::uint16_t a = 0; a < A; ++a)
+      if (rng() % 3) cb.push_back(a);  // the candidates among the slots, in increasing order
+    std::vector<std::uint16_t> expected = cb;
+    std::sort(expected.begin(), expected.end(), [&](std::uint16_t x, std::uint16_t y) {
+      return g[x] > g[y] || (g[x] == g[y] && x < y);
+    });
+    SortCandidates(g.data(), cb.data(), static_cast<std::uint16_t>(cb.size()));
+    ASSERT_EQ(cb, expected) << "trial " << trial << ", " << expected.size() << " candidates";
+  }
 }
 
 }  // namespace
