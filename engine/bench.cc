@@ -1,6 +1,7 @@
 #include "engine/bench.h"
 
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -110,6 +111,71 @@ CandidateCount CountCandidates(const World& world, const Scene& scene,
   return c;
 }
 
+// The machine reference (BenchResult::reference_ns_per_pair): for every task point and sensor,
+// whether the point lies inside the four planes of the sensor's receiver pyramid (eq. 13:
+// |p_x| ≤ tan(θ_a / 2) p_z, |p_y| ≤ tan(θ_e / 2) p_z with p = Rᵀ (x − r_s)), as four affine
+// tests w · x + b ≤ 0 in the world frame, over blocks of kReferenceBlock points (in L1) ×
+// every sensor, on all threads. Fixed code that shares nothing with the evaluator, so that its
+// time measures the machine, not flashcov. Returns the pairs inside.
+constexpr std::size_t kReferenceBlock = 1024;
+
+struct ReferencePlanes {
+  double w[4][3];
+  double b[4];
+};
+
+// The points j < n inside the four planes, in AVX2 lanes where the CPU has them (as the
+// evaluator's kernels): the constants in registers and no branch, a loop the compiler
+// vectorises.
+__attribute__((target_clones("avx2", "default"))) std::uint64_t CountInside(
+    const ReferencePlanes& pl, const double* x, const double* y, const double* z,
+    std::size_t n) {
+  const double b0 = pl.b[0], b1 = pl.b[1], b2 = pl.b[2], b3 = pl.b[3];
+  const double a0 = pl.w[0][0], a1 = pl.w[0][1], a2 = pl.w[0][2];
+  const double c0 = pl.w[1][0], c1 = pl.w[1][1], c2 = pl.w[1][2];
+  const double d0 = pl.w[2][0], d1 = pl.w[2][1], d2 = pl.w[2][2];
+  const double e0 = pl.w[3][0], e1 = pl.w[3][1], e2 = pl.w[3][2];
+  double in = 0;  // a count (exact in a double)
+  for (std::size_t j = 0; j < n; ++j) {
+    const double px = x[j], py = y[j], pz = z[j];
+    const double f0 = ((b0 + a0 * px) + a1 * py) + a2 * pz;
+    const double f1 = ((b1 + c0 * px) + c1 * py) + c2 * pz;
+    const double f2 = ((b2 + d0 * px) + d1 * py) + d2 * pz;
+    const double f3 = ((b3 + e0 * px) + e1 * py) + e2 * pz;
+    in += std::max(std::max(f0, f1), std::max(f2, f3)) <= 0 ? 1.0 : 0.0;
+  }
+  return static_cast<std::uint64_t>(in);
+}
+
+std::uint64_t ReferenceMembership(const TaskPoints& tp, const Scene& scene,
+                                  const std::vector<PlacedSensor>& sensors) {
+  std::vector<ReferencePlanes> planes(sensors.size());
+  const std::vector<SensorFrameT<double>> frames = SensorFrames(sensors);
+  for (std::size_t i = 0; i < sensors.size(); ++i) {
+    const SensorModel& m = scene.models[static_cast<std::size_t>(sensors[i].model)];
+    const double ta = std::tan(m.receiver_fov_azimuth / 2), te = std::tan(m.receiver_fov_elevation / 2);
+    const Mat3& r = frames[i].world_from_sensor;
+    const Vec3 w[4] = {r.col(0) - ta * r.col(2), -r.col(0) - ta * r.col(2),
+                       r.col(1) - te * r.col(2), -r.col(1) - te * r.col(2)};
+    for (int k = 0; k < 4; ++k) {
+      for (int d = 0; d < 3; ++d) planes[i].w[k][d] = w[k][d];
+      planes[i].b[k] = -w[k].dot(frames[i].position);
+    }
+  }
+  const std::size_t n_blocks = BlockCount(tp.size(), kReferenceBlock);
+  std::vector<std::uint64_t> inside(n_blocks, 0);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    const std::size_t p0 = blk * kReferenceBlock, n = std::min(tp.size() - p0, kReferenceBlock);
+    const double* x = &tp.cx[p0];
+    const double* y = &tp.cy[p0];
+    const double* z = &tp.cz[p0];
+    std::uint64_t count = 0;
+    for (const ReferencePlanes& pl : planes) count += CountInside(pl, x, y, z, n);
+    inside[blk] = count;
+  });
+  return std::accumulate(inside.begin(), inside.end(), std::uint64_t{0});
+}
+
 // A deterministic Fisher-Yates shuffle (splitmix64, no standard distribution).
 void Shuffle(std::vector<std::uint32_t>& v, std::uint64_t seed) {
   SplitMix64 rng(seed);
@@ -177,7 +243,9 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.repeat = K;
   r.threads = ActiveThreads();
   r.cpu_model = CpuModel();
+  // hardware_concurrency() may be 0 ("not computable"); the online CPUs then.
   r.logical_cpus = static_cast<int>(std::thread::hardware_concurrency());
+  if (r.logical_cpus <= 0) r.logical_cpus = static_cast<int>(std::max(0L, sysconf(_SC_NPROCESSORS_ONLN)));
   r.simd = BestSimdLevel() == SimdLevel::kAvx2   ? "avx2"
            : BestSimdLevel() == SimdLevel::kSse2 ? "sse2"
                                                  : "scalar";
@@ -373,6 +441,16 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     step += 1 + 5.0 * K;
   }
 
+  // The machine reference, K times after a warm-up (its first pass pages the points in).
+  r.reference_inside = ReferenceMembership(world.points, scene, sensors);
+  for (int k = 0; k < K; ++k) {
+    const auto t0 = Clock::now();
+    FLASHCOV_CHECK_EQ(ReferenceMembership(world.points, scene, sensors), r.reference_inside);
+    r.reference_samples.push_back(SecondsSince(t0));
+  }
+  r.reference_ns_per_pair =
+      Ratio(Median(r.reference_samples) * 1e9, static_cast<double>(r.naive_rays));
+
   report("analysis");
   const CandidateCount cc = CountCandidates(world, scene, sensors);
   r.points_with_candidate = cc.with;
@@ -445,6 +523,9 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("logical_cpus").Int(r.logical_cpus);
   w.Key("simd").String(r.simd);
   w.EndObject();
+  w.Key("reference_ns_per_pair").Number(r.reference_ns_per_pair);
+  w.Key("geometric_over_reference").Number(Ratio(r.geometric_ns_per_pair, r.reference_ns_per_pair));
+  w.Key("reference_inside").Int(static_cast<long long>(r.reference_inside));
   w.Key("peak_rss_total_bytes").Int(static_cast<long long>(r.peak_rss_total_bytes));
   w.Key("H").Number(r.H);
   w.Key("covered_fraction").Number(r.covered_fraction);
@@ -466,6 +547,7 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   samples("evaluate_no_rays", r.evaluate_no_rays_samples);
   samples("raw_replay", r.replay_samples);
   samples("naive_raw", r.naive_samples);
+  samples("reference", r.reference_samples);
   w.EndObject();
   w.EndObject();
   return w.str();

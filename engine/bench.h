@@ -85,6 +85,12 @@ struct BenchResult {
   std::string cpu_model;
   int logical_cpus = 0;
   std::string simd;
+  // A reference kernel timed in the same run (bench.cc, ReferenceMembership): whether each
+  // (task point, sensor) pair lies in the sensor's receiver pyramid, cache-blocked, on all
+  // threads. Its ns per pair measure the machine; geometric_ns_per_pair over it, much less so.
+  double reference_ns_per_pair = 0;
+  std::uint64_t reference_inside = 0;  // pairs inside (a check that the work was done)
+  std::vector<double> reference_samples;
 };
 
 // Runs the benchmark on a scene file. Throws InputError on bad input.

@@ -7,6 +7,8 @@
 
 #include "engine/bench.h"
 #include "engine/gencity.h"
+#include "engine/session.h"
+#include "sensors/region.h"
 #include "test_util.h"
 
 namespace flashcov {
@@ -72,6 +74,10 @@ TEST(Bench, CliSmokeRunWritesEveryContractField) {
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "rays_ratio_evaluate_minus_geometric_over_raw_replay")));
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "ratio_naive_raw_over_evaluate")));
   EXPECT_TRUE(std::isfinite(JsonNumber(j, "rays_ratio_paired")));
+  EXPECT_GT(JsonNumber(j, "reference_ns_per_pair"), 0);
+  EXPECT_GT(JsonNumber(j, "geometric_over_reference"), 0);
+  EXPECT_TRUE(std::isfinite(JsonNumber(j, "geometric_over_reference")));
+  EXPECT_NE(r.out.find("reference:"), std::string::npos) << r.out;
   EXPECT_GE(JsonNumber(j, "rays_ratio_paired"), 0);
   // The machine the figures came from.
   EXPECT_GE(JsonNumber(j, "logical_cpus"), 1);
@@ -124,6 +130,24 @@ TEST(Bench, FiguresAreConsistent) {
   // A point with no candidate sensor gets no ray; each other point at least one.
   EXPECT_GE(r.rays_cast, r.points_with_candidate);
   EXPECT_GT(r.H, 0);
+  // The machine reference did its work: its count of the pairs inside the receiver pyramids
+  // is InReceiverPyramid's (eq. 13, in the sensor frame) over every pair.
+  {
+    const auto session = OpenSession(city.scene, SessionOptions{});
+    const std::vector<PlacedSensor> placed = PlaceSensors(session->scene.sensors, session->world);
+    const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
+    const TaskPoints& tp = session->world.points;
+    std::uint64_t inside = 0;
+    for (std::size_t i = 0; i < placed.size(); ++i)
+      for (std::size_t t = 0; t < tp.size(); ++t)
+        inside += InReceiverPyramid(session->scene.geometry[placed[i].model].region,
+                                    frames[i].world_from_sensor.transpose() *
+                                        (tp.Centroid(t) - frames[i].position));
+    EXPECT_EQ(r.reference_inside, inside);
+    EXPECT_GT(inside, 0u);
+  }
+  EXPECT_EQ(r.reference_samples.size(), 2u);
+  EXPECT_GT(r.reference_ns_per_pair, 0);
   EXPECT_EQ(Median({3.0, 1.0, 2.0}), 2.0);
   EXPECT_EQ(Median({4.0, 1.0}), 2.5);
 }
