@@ -417,18 +417,28 @@ struct BlockView {
 // The culled sensors of the block by their bound over sub-block `sub` of kSubBlock points
 // (sc.sub_culled, sorted by bound, then index): much tighter than the block's, so that few
 // culled sensors need their exact measure in UncoveredReason.
-void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
-  sc.sub_block = sub;
-  Vec3 slo = Vec3::Constant(kInf), shi = Vec3::Constant(-kInf);
+struct SubBlockBox {
+  Vec3 lo, hi;
+};
+SubBlockBox SubBlockBounds(const BlockView& bv, std::size_t sub, const Scratch& sc) {
+  SubBlockBox box{Vec3::Constant(kInf), Vec3::Constant(-kInf)};
   const std::size_t q1 = std::min(bv.nb, (sub + 1) * kSubBlock);
   for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
-    slo = slo.cwiseMin(sc.centroid[q]);
-    shi = shi.cwiseMax(sc.centroid[q]);
+    box.lo = box.lo.cwiseMin(sc.centroid[q]);
+    box.hi = box.hi.cwiseMax(sc.centroid[q]);
   }
+  return box;
+}
+// Culled sensor i's bound over the sub-block: its block bound lb, or the tighter one.
+double SubBlockBound(const BlockView& bv, const SubBlockBox& box, double lb, std::size_t i) {
+  return std::max(lb, DistanceLowerBound(bv.rt[i], box.lo, box.hi, Terms::kHalfSpaces));
+}
+
+void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
+  sc.sub_block = sub;
+  const SubBlockBox box = SubBlockBounds(bv, sub, sc);
   sc.sub_culled.clear();
-  for (const auto& [lb, i] : sc.culled)
-    sc.sub_culled.push_back(
-        {std::max(lb, DistanceLowerBound(bv.rt[i], slo, shi, Terms::kHalfSpaces)), i});
+  for (const auto& [lb, i] : sc.culled) sc.sub_culled.push_back({SubBlockBound(bv, box, lb, i), i});
   std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
 }
 
@@ -506,7 +516,27 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
                           std::uint64_t& measures) {
   const std::size_t S = bv.rt.size();
   const std::size_t p0 = sub * kSubBlock, n = std::min(bv.nb, p0 + kSubBlock) - p0;
-  PrepareSubBlock(bv, sub, sc);
+  // sub_culled, but only as far as any point's search can reach. A sensor's sub-block bound is
+  // at least its block bound, by which culled is sorted: the first contender (least sub-block
+  // bound, then index) is among the sensors up to the first whose block bound exceeds the
+  // least sub-block bound so far, and no point's search passes a sensor whose bound exceeds
+  // the largest d_s of the first contender (a point's nearest d_s only decreases, and its
+  // search ends at the first bound above it). The rest are never computed.
+  const SubBlockBox box = SubBlockBounds(bv, sub, sc);
+  sc.sub_block = ~std::size_t{0};  // sub_culled is cut short: not UncoveredReason's
+  sc.sub_culled.clear();
+  std::size_t next_culled = 0;
+  // The culled sensors whose block bound is at most `limit` (tightened to the least sub-block
+  // bound so far if `least`), in culled's order, into sub_culled, sorted after.
+  const auto take_culled_up_to = [&](double limit, bool least) {
+    for (; next_culled < sc.culled.size() && !(sc.culled[next_culled].first > limit); ++next_culled) {
+      const auto& [lb, i] = sc.culled[next_culled];
+      sc.sub_culled.push_back({SubBlockBound(bv, box, lb, i), i});
+      if (least) limit = std::min(limit, sc.sub_culled.back().first);
+    }
+    std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+  };
+  take_culled_up_to(kInf, true);
   // Every point's first contender is the sub-block's first sensor by bound.
   std::size_t n_open = n;
   for (std::size_t k = 0; k < n; ++k) sc.open[k] = static_cast<std::uint16_t>(p0 + k);
@@ -522,6 +552,10 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
   const std::uint16_t first = sc.sub_culled.front().second;
   measure(bv.rt[first], sc.open.data(), n, true);
   std::fill_n(&sc.near_sensor[p0], n, first);
+  double reach = 0;  // the largest d_s of the first contender (∞ past a NaN)
+  for (std::size_t p = p0; p < p0 + n; ++p)
+    reach = std::isnan(sc.near_ds[p]) ? kInf : std::max(reach, sc.near_ds[p]);
+  take_culled_up_to(reach, false);  // the first contender stays first: its bound is the least
   for (std::size_t next = 1; next < sc.sub_culled.size() && n_open > 0; ++next) {
     const auto& [lb, i] = sc.sub_culled[next];
     const SensorRuntime& s = bv.rt[i];
@@ -1071,24 +1105,10 @@ void SquaredPointBounds(const double* b, const double* wx, const double* wy, con
   BoundsScalar(b, wx, wy, wz, x, y, z, 0, n, out, stride);
 }
 
-// Each candidate's place is the count of those that go before it: an earlier slot on a tie or
-// a larger C, a later one only with a larger C (the insertion's unpredictable branches cost
-// 7 % of the 10 M geometric pass).
+// By insertion: a point has a few candidates, mostly. (Counting each one's place instead,
+// without a branch, in AVX2 lanes, took as long on the 10 M scene, where a point has up to 64:
+// 8-9 % of the geometric pass either way.)
 void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc) {
-  constexpr std::uint16_t kRanked = 32;
-  if (nc <= kRanked) {
-    double key[kRanked];
-    std::uint16_t slot[kRanked];
-    for (std::uint16_t r = 0; r < nc; ++r) key[r] = g[cb[r]], slot[r] = cb[r];
-    for (std::uint16_t r = 0; r < nc; ++r) {
-      const double k = key[r];
-      unsigned place = 0;
-      for (std::uint16_t e = 0; e < r; ++e) place += key[e] >= k;
-      for (std::uint16_t e = r + 1; e < nc; ++e) place += key[e] > k;
-      cb[place] = slot[r];
-    }
-    return;
-  }
   for (std::uint16_t r = 1; r < nc; ++r) {
     const std::uint16_t a = cb[r];
     std::uint16_t w = r;

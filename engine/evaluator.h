@@ -210,7 +210,7 @@ void SquaredPointBounds(const double* b, const double* wx, const double* wy, con
 
 // Sorts a point's candidate slots cb[0 .. nc), given in increasing order, by decreasing C
 // (g[slot], never NaN), ties to the lower slot (eq. 30): a strict total order, so one result
-// whatever the method. Up to 32 candidates each one's place is counted without a branch.
+// whatever the method.
 void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc);
 
 // Where MeasurePoints writes the measure of point index[j]: at index[j] · stride.

@@ -171,14 +171,14 @@ TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
               static_cast<int>(BestSimdLevel()));
 }
 
-// The counting sort and the insertion (above 32 candidates) give std::sort's order by
+// SortCandidates gives std::sort's order by
 // (decreasing C, increasing slot), ties included: C drawn from a few values, and zeros (a
 // geometrically covered pair below the floor).
 TEST(SortCandidates, DecreasingCoverageTiesToTheLowerSlot) {
   std::mt19937 rng(5);
-  std::vector<double> g(80);
+  std::vector<double> g(100);
   for (int trial = 0; trial < 3000; ++trial) {
-    const std::uint16_t A = static_cast<std::uint16_t>(1 + rng() % 80);
+    const std::uint16_t A = static_cast<std::uint16_t>(1 + rng() % 100);
     const int distinct = 1 + static_cast<int>(rng() % 6);
     for (std::uint16_t a = 0; a < A; ++a)
       g[a] = rng() % 7 == 0 ? 0.0 : std::exp(-0.1 * static_cast<double>(rng() % distinct));
