@@ -612,7 +612,8 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
   //    whose bound puts every point outside D_E and below the coverage floor needs neither
   //    the measure nor a ray; it can only matter for the reason of an uncovered point,
-  //    which UncoveredReason settles exactly.
+  //    which UncoveredReason (ReasonsWithoutActive in a block without active sensors)
+  //    settles exactly.
   Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
   for (std::size_t p = 0; p < nb; ++p) {
     const std::size_t t = bv.order[p];
@@ -698,7 +699,8 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     sc.cursor[p] = 0;
     sc.best[p] = -1;
     // A point no sensor covers geometrically has k = 0 whatever the rays say (culled sensors
-    // have Γ > 1 on the whole block): its reason is geometric and settled here.
+    // have Γ > 1 on the whole block): its reason is geometric and settled here (or above,
+    // by ReasonsWithoutActive, for the sub-block).
     if (!without_active)
       sc.reason[p] = may_cover ? kReasonUnknown
                                : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));

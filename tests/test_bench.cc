@@ -143,8 +143,10 @@ TEST(Bench, FiguresAreConsistent) {
         inside += InReceiverPyramid(session->scene.geometry[placed[i].model].region,
                                     frames[i].world_from_sensor.transpose() *
                                         (tp.Centroid(t) - frames[i].position));
-    EXPECT_EQ(r.reference_inside, inside);
-    EXPECT_GT(inside, 0u);
+    // The world-frame planes round differently from Rᵀ (x − r_s): a point within rounding of
+    // a face may count on either side (none does in this scene; a few would be allowed).
+    EXPECT_NEAR(static_cast<double>(r.reference_inside), static_cast<double>(inside), 2.0);
+    EXPECT_GT(inside, 50u);
   }
   EXPECT_EQ(r.reference_samples.size(), 2u);
   EXPECT_GT(r.reference_ns_per_pair, 0);

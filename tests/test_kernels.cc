@@ -171,9 +171,8 @@ TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
               static_cast<int>(BestSimdLevel()));
 }
 
-// SortCandidates gives std::sort's order by
-// (decreasing C, increasing slot), ties included: C drawn from a few values, and zeros (a
-// geometrically covered pair below the floor).
+// SortCandidates gives std::sort's order by (decreasing C, increasing slot), ties included:
+// C drawn from a few values, and zeros (a geometrically covered pair below the floor).
 TEST(SortCandidates, DecreasingCoverageTiesToTheLowerSlot) {
   std::mt19937 rng(5);
   std::vector<double> g(100);
