@@ -19,6 +19,15 @@ struct Wall {
   std::vector<std::uint32_t> t = {0, 1, 2, 0, 2, 3};
 };
 
+// A random direction, uniform on the sphere (rejection from the cube).
+Vec3 RandomUnit(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Vec3 v;
+  do v = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+  while (v.squaredNorm() > 1 || v.squaredNorm() < 1e-4);
+  return v.normalized();
+}
+
 Segment Seg(Vec3 from, Vec3 to) {
   Segment s;
   const Vec3 d = to - from;
@@ -163,12 +172,7 @@ TEST(RayScene, SegmentCrossesWellInsideNeedsTheMargins) {
 TEST(RayScene, BlockerRecheckImpliesEmbreeOcclusion) {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(0, 1);
-  const auto unit = [&] {
-    Vec3 v;
-    do v = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
-    while (v.squaredNorm() > 1 || v.squaredNorm() < 1e-4);
-    return v.normalized();
-  };
+  const auto unit = [&] { return RandomUnit(rng); };
   const double R = 700, segment_margin = 1e-4;
   int passed = 0, near_edge = 0;
   for (int trial = 0; trial < 20000; ++trial) {
@@ -217,12 +221,7 @@ TEST(RayScene, BlockerRecheckImpliesEmbreeOcclusion) {
 TEST(RayScene, BatchedBlockerRecheckIsTheOneAtATimeAnswer) {
   std::mt19937 rng(12);
   std::uniform_real_distribution<double> u(0, 1);
-  const auto unit = [&] {
-    Vec3 v;
-    do v = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
-    while (v.squaredNorm() > 1 || v.squaredNorm() < 1e-4);
-    return v.normalized();
-  };
+  const auto unit = [&] { return RandomUnit(rng); };
   const double R = 700, segment_margin = 1e-4;
   std::vector<float> v;
   std::vector<std::uint32_t> t;
