@@ -152,8 +152,8 @@ std::uint64_t ReferenceMembership(const TaskPoints& tp, const Scene& scene,
   std::vector<ReferencePlanes> planes(sensors.size());
   const std::vector<SensorFrameT<double>> frames = SensorFrames(sensors);
   for (std::size_t i = 0; i < sensors.size(); ++i) {
-    const SensorModel& m = scene.models[static_cast<std::size_t>(sensors[i].model)];
-    const double ta = std::tan(m.receiver_fov_azimuth / 2), te = std::tan(m.receiver_fov_elevation / 2);
+    const SensingRegion& region = scene.geometry[static_cast<std::size_t>(sensors[i].model)].region;
+    const double ta = region.tan_half_az, te = region.tan_half_el;
     const Mat3& r = frames[i].world_from_sensor;
     const Vec3 w[4] = {r.col(0) - ta * r.col(2), -r.col(0) - ta * r.col(2),
                        r.col(1) - te * r.col(2), -r.col(1) - te * r.col(2)};

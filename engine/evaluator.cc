@@ -414,9 +414,7 @@ struct BlockView {
   const std::vector<SensorRuntime>& rt;
 };
 
-// The culled sensors of the block by their bound over sub-block `sub` of kSubBlock points
-// (sc.sub_culled, sorted by bound, then index): much tighter than the block's, so that few
-// culled sensors need their exact measure in UncoveredReason.
+// The bounding box of sub-block `sub` (kSubBlock points) of the block.
 struct SubBlockBox {
   Vec3 lo, hi;
 };
@@ -434,6 +432,9 @@ double SubBlockBound(const BlockView& bv, const SubBlockBox& box, double lb, std
   return std::max(lb, DistanceLowerBound(bv.rt[i], box.lo, box.hi, Terms::kHalfSpaces));
 }
 
+// The culled sensors of the block by their bound over sub-block `sub` (sc.sub_culled, sorted
+// by bound, then index): much tighter than the block's, so that few culled sensors need their
+// exact measure in UncoveredReason.
 void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
   sc.sub_block = sub;
   const SubBlockBox box = SubBlockBounds(bv, sub, sc);
@@ -670,9 +671,9 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
                                      sc.exit.data() + a, A});
   }
   //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
+  //    No sensor is active (a block far from all): the reasons, a sub-block at a time.
+  const bool without_active = A == 0 && !sc.culled.empty();
   for (std::size_t p = 0; p < nb; ++p) {
-    // No sensor is active (a block far from all): the reasons, a sub-block at a time.
-    const bool without_active = A == 0 && !sc.culled.empty();
     if (without_active && p % kSubBlock == 0)
       ReasonsWithoutActive(bv, p / kSubBlock, sc, reason_measures);
     std::uint16_t nc = 0;
