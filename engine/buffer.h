@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstring>
 #include <memory>
 #include <new>
 #include <type_traits>
@@ -70,5 +71,18 @@ class UninitAllocator : public std::allocator<T> {
 
 template <class T>
 using Buffer = std::vector<T, UninitAllocator<T>>;
+
+// v resized to n elements of zero bytes (v's old contents dropped). A big buffer freshly
+// mapped (v had less room) is the kernel's zero pages already, and is left untouched: its
+// pages fault in only where a later write lands, so a writer that skips zeros (Evaluate's
+// step 3) touches a fraction of it. Anything else is cleared front to back.
+template <class T>
+void ResizeZeroed(Buffer<T>& v, std::size_t n) {
+  static_assert(std::is_trivial_v<T>);
+  v.clear();
+  const bool fresh_mapping = v.capacity() < n && n * sizeof(T) >= kHugeBufferBytes;
+  v.resize(n);
+  if (!fresh_mapping && n > 0) std::memset(static_cast<void*>(v.data()), 0, n * sizeof(T));
+}
 
 }  // namespace flashcov

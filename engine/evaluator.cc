@@ -794,49 +794,75 @@ std::size_t SegmentsSse2(const SegmentInputs& in, std::size_t j, std::size_t cou
 }
 
 // The same four lanes wide (AVX2 machines; picked at run time).
+static_assert(sizeof(Segment) == 28 && offsetof(Segment, dir) == 12 &&
+                  offsetof(Segment, tfar) == 24,
+              "SegmentsAvx2 stores a segment as seven consecutive floats");
+
+struct SegmentConstantsAvx2 {
+  __m256d ox, oy, oz, relative, grazing, cos_floor, zero, abs_mask;
+  __m128 org;  // the origin's floats, then a 0
+};
+
+// Segments j … j + 3 into out and ok; returns how many are valid. (A lambda would not
+// inherit the target attribute: the lanes are spelled out.)
+__attribute__((target("avx2"), always_inline)) inline std::size_t SegmentLanesAvx2(
+    const SegmentInputs& in, const SegmentConstantsAvx2& k, std::size_t j, Segment* out,
+    std::uint8_t* ok) {
+  const double* c[4];
+  const double* n[4];
+  for (std::size_t l = 0; l < 4; ++l)
+    c[l] = in.targets[in.index[j + l]].data(), n[l] = in.normals[in.index[j + l]].data();
+  const __m256d dx = _mm256_sub_pd(_mm256_set_pd(c[3][0], c[2][0], c[1][0], c[0][0]), k.ox);
+  const __m256d dy = _mm256_sub_pd(_mm256_set_pd(c[3][1], c[2][1], c[1][1], c[0][1]), k.oy);
+  const __m256d dz = _mm256_sub_pd(_mm256_set_pd(c[3][2], c[2][2], c[1][2], c[0][2]), k.oz);
+  const __m256d nx = _mm256_set_pd(n[3][0], n[2][0], n[1][0], n[0][0]);
+  const __m256d ny = _mm256_set_pd(n[3][1], n[2][1], n[1][1], n[0][1]);
+  const __m256d nz = _mm256_set_pd(n[3][2], n[2][2], n[1][2], n[0][2]);
+  const __m256d length = _mm256_sqrt_pd(_mm256_add_pd(
+      _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz)));
+  const __m256d ux = _mm256_div_pd(dx, length), uy = _mm256_div_pd(dy, length),
+                uz = _mm256_div_pd(dz, length);
+  const __m256d dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, nx), _mm256_mul_pd(uy, ny)),
+                                    _mm256_mul_pd(uz, nz));
+  const __m256d cos_theta = _mm256_max_pd(k.cos_floor, _mm256_and_pd(dot, k.abs_mask));
+  const __m256d margin =
+      _mm256_max_pd(_mm256_div_pd(k.grazing, cos_theta), _mm256_mul_pd(k.relative, length));
+  const __m256d tfar = _mm256_sub_pd(length, margin);
+  const int valid = _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(length, k.zero, _CMP_GT_OQ),
+                                                     _mm256_cmp_pd(tfar, k.zero, _CMP_GT_OQ)));
+  // Lane l's (dir, tfar) as one row of four floats (the same conversions), stored over bytes
+  // 12-27 of its segment after the origin's row over bytes 0-15: two stores a segment.
+  __m128 r0 = _mm256_cvtpd_ps(ux), r1 = _mm256_cvtpd_ps(uy), r2 = _mm256_cvtpd_ps(uz),
+         r3 = _mm256_cvtpd_ps(tfar);
+  _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+  float* s = reinterpret_cast<float*>(out + j);
+  _mm_storeu_ps(s, k.org), _mm_storeu_ps(s + 3, r0);
+  _mm_storeu_ps(s + 7, k.org), _mm_storeu_ps(s + 10, r1);
+  _mm_storeu_ps(s + 14, k.org), _mm_storeu_ps(s + 17, r2);
+  _mm_storeu_ps(s + 21, k.org), _mm_storeu_ps(s + 24, r3);
+  for (int l = 0; l < 4; ++l) ok[j + static_cast<std::size_t>(l)] = (valid >> l) & 1;
+  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(valid)));
+}
+
 __attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in, std::size_t j,
                                                          std::size_t count, Segment* out,
                                                          std::uint8_t* ok) {
   const Vec3& o = in.origin;
-  const __m256d ox = _mm256_set1_pd(o[0]), oy = _mm256_set1_pd(o[1]), oz = _mm256_set1_pd(o[2]);
-  const __m256d relative = _mm256_set1_pd(in.segment_margin);
-  const __m256d grazing = _mm256_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
-  const __m256d cos_floor = _mm256_set1_pd(0.05), zero = _mm256_setzero_pd();
-  const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
-  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]),
-                       static_cast<float>(o[2])};
+  const SegmentConstantsAvx2 k{_mm256_set1_pd(o[0]),
+                               _mm256_set1_pd(o[1]),
+                               _mm256_set1_pd(o[2]),
+                               _mm256_set1_pd(in.segment_margin),
+                               _mm256_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord),
+                               _mm256_set1_pd(0.05),
+                               _mm256_setzero_pd(),
+                               _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll)),
+                               _mm_setr_ps(static_cast<float>(o[0]), static_cast<float>(o[1]),
+                                           static_cast<float>(o[2]), 0.0f)};
   std::size_t made = 0;
-  for (; j + 4 <= count; j += 4) {
-    const double* c[4];
-    const double* n[4];
-    for (std::size_t l = 0; l < 4; ++l)
-      c[l] = in.targets[in.index[j + l]].data(), n[l] = in.normals[in.index[j + l]].data();
-    // (A lambda would not inherit the target attribute: the lanes are spelled out.)
-    const __m256d dx = _mm256_sub_pd(_mm256_set_pd(c[3][0], c[2][0], c[1][0], c[0][0]), ox);
-    const __m256d dy = _mm256_sub_pd(_mm256_set_pd(c[3][1], c[2][1], c[1][1], c[0][1]), oy);
-    const __m256d dz = _mm256_sub_pd(_mm256_set_pd(c[3][2], c[2][2], c[1][2], c[0][2]), oz);
-    const __m256d nx = _mm256_set_pd(n[3][0], n[2][0], n[1][0], n[0][0]);
-    const __m256d ny = _mm256_set_pd(n[3][1], n[2][1], n[1][1], n[0][1]);
-    const __m256d nz = _mm256_set_pd(n[3][2], n[2][2], n[1][2], n[0][2]);
-    const __m256d length = _mm256_sqrt_pd(_mm256_add_pd(
-        _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz)));
-    const __m256d ux = _mm256_div_pd(dx, length), uy = _mm256_div_pd(dy, length),
-                  uz = _mm256_div_pd(dz, length);
-    const __m256d dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, nx), _mm256_mul_pd(uy, ny)),
-                                      _mm256_mul_pd(uz, nz));
-    const __m256d cos_theta = _mm256_max_pd(cos_floor, _mm256_and_pd(dot, abs_mask));
-    const __m256d margin =
-        _mm256_max_pd(_mm256_div_pd(grazing, cos_theta), _mm256_mul_pd(relative, length));
-    const __m256d tfar = _mm256_sub_pd(length, margin);
-    const int valid = _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(length, zero, _CMP_GT_OQ),
-                                                       _mm256_cmp_pd(tfar, zero, _CMP_GT_OQ)));
-    alignas(16) float fx[4], fy[4], fz[4], ft[4];
-    _mm_store_ps(fx, _mm256_cvtpd_ps(ux));
-    _mm_store_ps(fy, _mm256_cvtpd_ps(uy));
-    _mm_store_ps(fz, _mm256_cvtpd_ps(uz));
-    _mm_store_ps(ft, _mm256_cvtpd_ps(tfar));
-    made += StoreSegments<4>(fo, fx, fy, fz, ft, valid, j, out, ok);
-  }
+  // Eight at a time: two independent chains of divisions in flight.
+  for (; j + 8 <= count; j += 8)
+    made += SegmentLanesAvx2(in, k, j, out, ok) + SegmentLanesAvx2(in, k, j + 4, out, ok);
+  for (; j + 4 <= count; j += 4) made += SegmentLanesAvx2(in, k, j, out, ok);
   return made + SegmentsSse2(in, j, count, out, ok);
 }
 #endif
@@ -1180,11 +1206,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   Evaluation ev;
   PointResults& pr = ev.points;
   if (options.recycle) pr = std::move(*options.recycle);
-  // Uninitialised: step 3 writes every element, on the thread that owns the block.
-  pr.coverage.resize(n_points);
+  // Uninitialised: step 3 writes every element, on the thread that owns the block. Except
+  // zeros in coverage, k and delta (most points of a city: no sensor reaches them), which
+  // start as zeros: step 3's scattered writes were its cost.
+  ResizeZeroed(pr.coverage, n_points);
   pr.best.resize(n_points);
-  pr.k.resize(n_points);
-  pr.delta.resize(n_points);
+  ResizeZeroed(pr.k, n_points);
+  ResizeZeroed(pr.delta, n_points);
   pr.reason.resize(n_points);
 
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
@@ -1521,10 +1549,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       const std::size_t t = order[p0 + p];
       if (p + kResultPrefetch < nb) {
         const std::size_t ahead = order[p0 + p + kResultPrefetch];
-        __builtin_prefetch(&pr.coverage[ahead], 1);
         __builtin_prefetch(&pr.best[ahead], 1);
-        __builtin_prefetch(&pr.k[ahead], 1);
-        __builtin_prefetch(&pr.delta[ahead], 1);
         __builtin_prefetch(&pr.reason[ahead], 1);
       }
       int k = 0;
@@ -1549,18 +1574,15 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       if (k == 0)
         reason = sc.reason[p] != kReasonUnknown ? static_cast<Reason>(sc.reason[p])
                                                 : UncoveredReason(bv, p, sc, bs.reason_measures);
-      pr.k[t] = static_cast<std::uint16_t>(k);
       pr.reason[t] = static_cast<std::uint8_t>(reason);
       pr.best[t] = b;
-      double cov = 0;
-      float delta = 0;
+      // Zeros are there already (k = 0; without a best sensor C = 0 and Δ = 0).
+      if (k > 0) pr.k[t] = static_cast<std::uint16_t>(k);
       if (b >= 0) {
         const std::size_t q = p * A + static_cast<std::size_t>(slot);
-        cov = sc.g[q];
-        delta = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
+        pr.coverage[t] = sc.g[q];
+        pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
       }
-      pr.coverage[t] = cov;
-      pr.delta[t] = delta;
     }
     if (!sc.covered_by.empty()) {
       std::size_t base;

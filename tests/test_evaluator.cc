@@ -276,6 +276,51 @@ TEST(Evaluate, ProgressIncreasesToOneWithoutChangingResults) {
   }
 }
 
+TEST(Evaluate, RecycledResultsAreRewrittenEverywhere) {
+  // EvaluateOptions::recycle hands over an earlier evaluation's arrays; step 3 writes only
+  // the non-zero coverage, k and Δ, so every point the earlier poses covered and these do
+  // not must come out as a fresh evaluation's (zeros, not the old values).
+  RawMesh m = Ground();
+  test::AddWallX(m, 1.0, -6, 6, 0, 2);
+  auto f = Make(
+      "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+      m);
+  Evaluator ev(f->scene, f->world, f->rays.get());
+  std::vector<PlacedSensor> before = PlaceSensors(f->scene.sensors, f->world);
+  std::vector<PlacedSensor> after = before;
+  after[0].pose.euler = Vec3::Zero();  // the first sensor looks up, at nothing
+  after[1].pose.position += Vec3(0, 0, 1.5);
+  Evaluation earlier = ev.Evaluate(before, EvaluateOptions{});
+  const Evaluation fresh = ev.Evaluate(after, EvaluateOptions{});
+  EvaluateOptions o;
+  o.recycle = &earlier.points;
+  const Evaluation recycled = ev.Evaluate(after, o);
+  const PointResults &a = recycled.points, &b = fresh.points;
+  for (std::size_t t = 0; t < f->world.points.size(); ++t) {
+    ASSERT_EQ(std::memcmp(&a.coverage[t], &b.coverage[t], sizeof(double)), 0) << t;
+    ASSERT_EQ(std::memcmp(&a.delta[t], &b.delta[t], sizeof(float)), 0) << t;
+    ASSERT_EQ(a.best[t], b.best[t]) << t;
+    ASSERT_EQ(a.k[t], b.k[t]) << t;
+    ASSERT_EQ(a.reason[t], b.reason[t]) << t;
+  }
+  EXPECT_TRUE(a.covered_begin == b.covered_begin);
+  EXPECT_TRUE(a.covered_by == b.covered_by);
+  EXPECT_EQ(recycled.H, fresh.H);
+  // The case the test is for: coverage, k and Δ non-zero before and zero after (the earlier
+  // arrays were moved into `recycled`: evaluated again to count them).
+  const Evaluation again = ev.Evaluate(before, EvaluateOptions{});
+  std::size_t lost_coverage = 0, lost_k = 0, lost_delta = 0;
+  for (std::size_t t = 0; t < f->world.points.size(); ++t) {
+    lost_coverage += again.points.coverage[t] != 0 && b.coverage[t] == 0;
+    lost_k += again.points.k[t] != 0 && b.k[t] == 0;
+    lost_delta += again.points.delta[t] != 0 && b.delta[t] == 0;
+  }
+  EXPECT_GT(lost_coverage, 1000u);
+  EXPECT_GT(lost_k, 1000u);
+  EXPECT_GT(lost_delta, 1000u);
+}
+
 }  // namespace
 }  // namespace flashcov
 
@@ -652,6 +697,46 @@ TEST(Buffer, BigBuffersAreHugePageAlignedAndBehaveAsVectors) {
   moved.shrink_to_fit();  // back to the standard allocator
   EXPECT_EQ(moved[9], 4.5);
   for (std::uint32_t i = 0; i < small.size(); ++i) ASSERT_EQ(small[i], i * 3);
+}
+
+}  // namespace
+}  // namespace flashcov
+
+namespace flashcov {
+namespace {
+
+TEST(Buffer, ResizeZeroedGivesZerosWhateverWasThere) {
+  // Evaluate's step 3 writes only the non-zero coverage, k and Δ: the rest must read as +0
+  // whether the buffer is new (small: the standard allocator, which does not clear; big: a
+  // fresh mapping, cleared by the kernel) or recycled from an earlier evaluation.
+  const auto all_plus_zero = [](const Buffer<double>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (std::signbit(v[i]) || v[i] != 0) return false;
+    return true;
+  };
+  const std::size_t big_n = kHugeBufferBytes / sizeof(double) + 777;
+  for (const std::size_t n : {std::size_t{1}, std::size_t{1000}, big_n}) {
+    SCOPED_TRACE("n " + std::to_string(n));
+    Buffer<double> v;
+    ResizeZeroed(v, n);
+    ASSERT_EQ(v.size(), n);
+    EXPECT_TRUE(all_plus_zero(v));
+    std::fill(v.begin(), v.end(), -1.5);  // recycled: an earlier evaluation's values
+    ResizeZeroed(v, n);
+    EXPECT_TRUE(all_plus_zero(v));
+    std::fill(v.begin(), v.end(), -0.0);
+    ResizeZeroed(v, n / 2 + 1);  // shrinking keeps the room: cleared by hand
+    EXPECT_EQ(v.size(), n / 2 + 1);
+    EXPECT_TRUE(all_plus_zero(v));
+    v.back() = 7;
+    ResizeZeroed(v, 2 * n);  // growing: a new allocation, zeros throughout
+    EXPECT_EQ(v.size(), 2 * n);
+    EXPECT_TRUE(all_plus_zero(v));
+  }
+  Buffer<std::uint16_t> small(3000, 0xABCD);
+  small.clear();
+  ResizeZeroed(small, 2000);  // in the room of the old contents
+  for (const std::uint16_t x : small) ASSERT_EQ(x, 0);
 }
 
 }  // namespace
