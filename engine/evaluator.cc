@@ -1206,9 +1206,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   Evaluation ev;
   PointResults& pr = ev.points;
   if (options.recycle) pr = std::move(*options.recycle);
-  // Uninitialised: step 3 writes every element, on the thread that owns the block. Except
-  // zeros in coverage, k and delta (most points of a city: no sensor reaches them), which
-  // start as zeros: step 3's scattered writes were its cost.
+  // best and reason uninitialised: step 3 writes every element, on the thread that owns the
+  // block. coverage, k and delta start as zeros, and step 3 writes only their non-zero values
+  // (most points of a city have none: no sensor reaches them): its scattered writes were its
+  // cost.
   ResizeZeroed(pr.coverage, n_points);
   pr.best.resize(n_points);
   ResizeZeroed(pr.k, n_points);
