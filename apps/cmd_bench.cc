@@ -83,9 +83,10 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
               u(r.triangles), u(r.task_points), u(r.sensors), r.threads, r.repeat);
   std::printf("  machine: %s, %d logical CPUs, SIMD %s\n", r.cpu_model.c_str(), r.logical_cpus,
               r.simd.c_str());
-  std::printf("  reference: %.3f ns/pair (receiver-pyramid membership of every pair, cache-blocked);"
-              " geometric pass %.1fx that\n",
-              r.reference_ns_per_pair, Ratio(r.geometric_ns_per_pair, r.reference_ns_per_pair));
+  std::printf(
+      "  reference: %.3f ns/pair (receiver-pyramid membership of every pair, cache-blocked);"
+      " geometric pass %.1fx that\n",
+      r.reference_ns_per_pair, Ratio(r.geometric_ns_per_pair, r.reference_ns_per_pair));
   std::printf("  %-12s %12s  %s\n", "load", Seconds(r.load_s).c_str(),
               "fresh session per repeat: scene parse + mesh read + task points");
   std::printf("  %-12s %12s  %s\n", "bvh", Seconds(r.bvh_s).c_str(), "Embree BVH build");

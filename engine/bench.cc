@@ -245,7 +245,8 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.cpu_model = CpuModel();
   // hardware_concurrency() may be 0 ("not computable"); the online CPUs then.
   r.logical_cpus = static_cast<int>(std::thread::hardware_concurrency());
-  if (r.logical_cpus <= 0) r.logical_cpus = static_cast<int>(std::max(0L, sysconf(_SC_NPROCESSORS_ONLN)));
+  if (r.logical_cpus <= 0)
+    r.logical_cpus = static_cast<int>(std::max(0L, sysconf(_SC_NPROCESSORS_ONLN)));
   r.simd = BestSimdLevel() == SimdLevel::kAvx2   ? "avx2"
            : BestSimdLevel() == SimdLevel::kSse2 ? "sse2"
                                                  : "scalar";

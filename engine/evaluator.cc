@@ -452,6 +452,12 @@ Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j
   return ReasonFromConstraint(exit_j);
 }
 
+// SPEC §5 "Reason": sensor i at distance d is nearer than sensor j at d_j (j = S: none yet)
+// by (d_s, index), ties to the lower index.
+inline bool NearerThan(double d, std::size_t i, double d_j, std::size_t j, std::size_t S) {
+  return j == S || d < d_j || (d == d_j && i < j);
+}
+
 // SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
 // d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
 // step 1; those settled by their point bound there, and the culled ones, are measured only
@@ -468,7 +474,7 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
       bounded = true;
       continue;
     }
-    if (j == S || sc.ds[q] < ds_j) {
+    if (NearerThan(sc.ds[q], i, ds_j, j, S)) {
       j = i, ds_j = sc.ds[q], gamma_j = sc.gamma[q], psi_j = sc.psi[q];
       exit_j = static_cast<Constraint>(sc.exit[q]);
     }
@@ -479,7 +485,7 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
   const auto contend = [&](std::uint16_t i) {
     ++measures;
     const PointMeasure m = MeasurePoint<double, false>(*bv.rt[i].geometry, bv.rt[i].frame, c, n);
-    if (j == S || m.distance < ds_j || (m.distance == ds_j && i < j))
+    if (NearerThan(m.distance, i, ds_j, j, S))
       j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
   };
   if (bounded)
@@ -530,7 +536,8 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
   // The culled sensors whose block bound is at most `limit` (tightened to the least sub-block
   // bound so far if `least`), in culled's order, into sub_culled, sorted after.
   const auto take_culled_up_to = [&](double limit, bool least) {
-    for (; next_culled < sc.culled.size() && !(sc.culled[next_culled].first > limit); ++next_culled) {
+    for (; next_culled < sc.culled.size() && !(sc.culled[next_culled].first > limit);
+         ++next_culled) {
       const auto& [lb, i] = sc.culled[next_culled];
       sc.sub_culled.push_back({SubBlockBound(bv, box, lb, i), i});
       if (least) limit = std::min(limit, sc.sub_culled.back().first);
@@ -585,7 +592,7 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
     measure(s, sc.measured.data(), n_try, false);
     for (std::size_t k = 0; k < n_try; ++k) {
       const std::size_t p = sc.measured[k];
-      if (sc.try_ds[p] < sc.near_ds[p] || (sc.try_ds[p] == sc.near_ds[p] && i < sc.near_sensor[p])) {
+      if (NearerThan(sc.try_ds[p], i, sc.near_ds[p], sc.near_sensor[p], S)) {
         sc.near_sensor[p] = i, sc.near_ds[p] = sc.try_ds[p];
         sc.near_gamma[p] = sc.try_gamma[p], sc.near_psi[p] = sc.try_psi[p];
         sc.near_exit[p] = sc.try_exit[p];
@@ -703,8 +710,9 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     // have Γ > 1 on the whole block): its reason is geometric and settled here (or above,
     // by ReasonsWithoutActive, for the sub-block).
     if (!without_active)
-      sc.reason[p] = may_cover ? kReasonUnknown
-                               : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
+      sc.reason[p] = may_cover
+                         ? kReasonUnknown
+                         : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
   }
   std::fill(sc.state.begin(), sc.state.end(), kUnknown);
   return static_cast<std::uint64_t>(sc.culled.size()) * nb;
