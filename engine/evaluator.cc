@@ -443,21 +443,6 @@ void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
   std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
 }
 
-// The reason of an uncovered point whose nearest sensor by d_s is j (S: none) with this measure.
-Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
-                       Constraint exit_j) {
-  if (j == S || !std::isfinite(ds_j)) return Reason::kViewAngle;
-  if (gamma_j <= 1 && psi_j <= 1) return Reason::kOccluded;
-  if (gamma_j <= 1) return Reason::kViewAngle;
-  return ReasonFromConstraint(exit_j);
-}
-
-// SPEC §5 "Reason": sensor i at distance d is nearer than sensor j at d_j (j = S: none yet)
-// by (d_s, index), ties to the lower index.
-inline bool NearerThan(double d, std::size_t i, double d_j, std::size_t j, std::size_t S) {
-  return j == S || d < d_j || (d == d_j && i < j);
-}
-
 // SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
 // d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
 // step 1; those settled by their point bound there, and the culled ones, are measured only
@@ -1153,6 +1138,14 @@ void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc) {
       cb[w] = cb[w - 1];
     cb[w] = a;
   }
+}
+
+Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
+                       Constraint exit_j) {
+  if (j == S || !std::isfinite(ds_j)) return Reason::kViewAngle;
+  if (gamma_j <= 1 && psi_j <= 1) return Reason::kOccluded;
+  if (gamma_j <= 1) return Reason::kViewAngle;
+  return ReasonFromConstraint(exit_j);
 }
 
 const char* ReasonName(Reason r) {

@@ -15,6 +15,7 @@
 #include "engine/scene.h"
 #include "engine/task_points.h"
 #include "occlusion/occlusion.h"
+#include "sensors/region.h"
 
 namespace flashcov {
 
@@ -212,6 +213,16 @@ void SquaredPointBounds(const double* b, const double* wx, const double* wy, con
 // (g[slot], never NaN), ties to the lower slot (eq. 30): a strict total order, so one result
 // whatever the method.
 void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc);
+
+// SPEC §5 "Reason", the rule of the reason search: sensor i at d_s = d is nearer than sensor j
+// at d_j (j = S: none yet) by (d_s, index), ties to the lower index.
+inline bool NearerThan(double d, std::size_t i, double d_j, std::size_t j, std::size_t S) {
+  return j == S || d < d_j || (d == d_j && i < j);
+}
+// SPEC §5 "Reason" of an uncovered point whose nearest sensor is j (S: none) with this d_s,
+// Γ, Ψ and exit constraint.
+Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
+                       Constraint exit_j);
 
 // Where MeasurePoints writes the measure of point index[j]: at index[j] · stride.
 struct PointMeasureArrays {

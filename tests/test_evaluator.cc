@@ -1,7 +1,9 @@
 // engine/evaluator: closed-form coverage scenes (SPEC §5-6).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -204,6 +206,49 @@ TEST(Evaluate, IdenticalSensorsTieToTheLowerIndex) {
     EXPECT_EQ(ev.points.CoveredBy(i, 0), ev.points.k[i] == 2);
     EXPECT_EQ(ev.points.CoveredBy(i, 1), ev.points.k[i] == 2);
   }
+}
+
+// The rule of the reason search itself (SPEC §5): nearest by d_s, exact ties to the lower
+// index, whatever order the contenders are met in. No scene here puts two sensors at the
+// same d_s with different reasons, so the tie is pinned at the rule.
+TEST(Reason, NearestByDistanceThenLowerIndex) {
+  constexpr std::size_t S = 4;  // j = S: no nearest yet
+  EXPECT_TRUE(NearerThan(kInf, 3, 0.0, S, S));
+  EXPECT_TRUE(NearerThan(1.0, 3, 2.0, 0, S));   // nearer, whatever the index
+  EXPECT_FALSE(NearerThan(2.0, 0, 1.0, 3, S));  // farther, whatever the index
+  EXPECT_TRUE(NearerThan(2.0, 1, 2.0, 3, S));   // a tie goes to the lower index
+  EXPECT_FALSE(NearerThan(2.0, 3, 2.0, 1, S));
+  EXPECT_FALSE(NearerThan(2.0, 2, 2.0, 2, S));  // strict: not nearer than itself
+  EXPECT_TRUE(NearerThan(kInf, 0, kInf, 2, S));
+  EXPECT_FALSE(NearerThan(kInf, 2, kInf, 0, S));
+  // Every order of meeting six sensors, three of them tied at the least d_s, ends at the
+  // lowest index of the three.
+  const std::vector<double> ds = {3.0, 1.5, 2.0, 1.5, kInf, 1.5};
+  std::vector<std::size_t> order = {0, 1, 2, 3, 4, 5};
+  int orders = 0;
+  do {
+    std::size_t j = ds.size();
+    for (const std::size_t i : order)
+      if (NearerThan(ds[i], i, j == ds.size() ? 0.0 : ds[j], j, ds.size())) j = i;
+    ASSERT_EQ(j, 1u) << "order " << orders;
+    ++orders;
+  } while (std::next_permutation(order.begin(), order.end()));
+  EXPECT_EQ(orders, 720);
+}
+
+TEST(Reason, OfTheNearestSensor) {
+  constexpr std::size_t S = 3;
+  const double above = std::nextafter(1.0, 2.0);
+  EXPECT_EQ(ReasonOfNearest(S, S, 1.0, 0.5, 0.5, Constraint::kNone), Reason::kViewAngle);
+  EXPECT_EQ(ReasonOfNearest(0, S, kInf, 0.5, kInf, Constraint::kNone), Reason::kViewAngle);
+  EXPECT_EQ(ReasonOfNearest(0, S, 1.4, 1.0, 1.0, Constraint::kNone), Reason::kOccluded);
+  EXPECT_EQ(ReasonOfNearest(0, S, 1.4, 1.0, above, Constraint::kNone), Reason::kViewAngle);
+  EXPECT_EQ(ReasonOfNearest(0, S, 1.4, above, 0.5, Constraint::kNear), Reason::kTooNear);
+  EXPECT_EQ(ReasonOfNearest(0, S, 1.4, above, 0.5, Constraint::kFar), Reason::kTooFar);
+  EXPECT_EQ(ReasonOfNearest(0, S, 1.4, above, 0.5, Constraint::kCone), Reason::kOutsideBeam);
+  for (const Constraint c :
+       {Constraint::kFovPosX, Constraint::kFovNegX, Constraint::kFovPosY, Constraint::kFovNegY})
+    EXPECT_EQ(ReasonOfNearest(0, S, 1.4, above, 2.0, c), Reason::kOutsideFov);
 }
 
 TEST(Evaluate, ViewAngleReasonAndTwoSided) {
