@@ -344,6 +344,8 @@ struct Scratch {
   Buffer<std::uint16_t> asked;             // A × B: each slot's asked points (a round's requests)
   std::vector<std::uint32_t> n_asked;      // A
   std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
+  std::vector<std::uint16_t> asked_at;     // B: a point's place in its slot's run of requests
+  std::vector<std::uint32_t> run_start;    // A: a slot's first segment in a plain round
   // A round's segments, written in place (a segment built on the stack and copied in stalls
   // on the reload of its partly forwarded stores: 15 % of the ray loop).
   Buffer<Segment> segments;
@@ -383,13 +385,13 @@ struct Scratch {
     near_sensor.resize(b), open.resize(b);
     try_gamma.resize(b), try_psi.resize(b), try_ds.resize(b), try_exit.resize(b);
     sub_bound2.resize(kSubBlock);
-    ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b);
+    ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b), asked_at.resize(b);
   }
   void ResizePairs(std::size_t b, std::size_t a) {
     const std::size_t n = b * a;
     g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
     exit.resize(n), state.resize(n), cand.resize(n);
-    n_asked.resize(a);
+    n_asked.resize(a), run_start.resize(a);
   }
 };
 
@@ -1318,6 +1320,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         }
       }
       bool first_round = true;
+      bool asked_by_search = false;  // this round's requests come from the search, one a point
       while (n_requests > 0 || first_round) {
         first_round = false;
         // At most two segments per request; sized first (uninitialised), trimmed after.
@@ -1480,9 +1483,18 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
               cached_blocker[RequestPoint(r) * S + sc.active[RequestSlot(r)]] =
                   sc.blocker[s] | sc.segment_origin[s];
           }
-        } else {
+        }
+        // Where the search below made this round's requests (one per point: its cursor's
+        // candidate) and no cache is written from the states, the search reads each point's
+        // answer itself, at segment run_start[a] + asked_at[p]: one pass instead of two. The
+        // requests, segments and their order are unchanged.
+        static_assert(kHidden == kVisible + 1);
+        const bool answers_in_search = !paired && !cached && asked_by_search;
+        if (answers_in_search) {
+          std::uint32_t start = 0;
+          for (std::size_t a = 0; a < A; ++a) sc.run_start[a] = start, start += sc.n_asked[a];
+        } else if (!paired) {
           // Segment s is the s-th request of the runs.
-          static_assert(kHidden == kVisible + 1);
           std::size_t s = 0;
           for (std::size_t a = 0; a < A; ++a)
             for (std::size_t k = 0; k < sc.n_asked[a]; ++k, ++s)
@@ -1510,6 +1522,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         std::uint16_t* const asked = sc.asked.data();
         std::uint32_t* const n_asked = sc.n_asked.data();
         std::uint16_t* const searching = sc.searching.data();
+        std::uint16_t* const asked_at = sc.asked_at.data();
+        const std::uint32_t* const run_start = sc.run_start.data();
+        const std::uint8_t* const occluded = sc.occluded.data();
         const std::size_t n_searching = sc.searching.size();
         for (std::size_t j = 0; j < n_searching; ++j) {
           const std::size_t p = searching[j];
@@ -1517,6 +1532,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           std::uint8_t* const ps = state + p * A;
           const std::size_t nc = ncand[p];
           std::size_t cur = cursor[p];
+          if (answers_in_search) {
+            const std::size_t a = pc[cur];
+            ps[a] = static_cast<std::uint8_t>(kVisible + occluded[run_start[a] + asked_at[p]]);
+          }
           bool open = true;
           for (; cur < nc; ++cur) {
             const std::size_t a = pc[cur];
@@ -1527,6 +1546,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
               open = false;
             } else if (st == kUnknown) {
               ps[a] = kPending;
+              asked_at[p] = static_cast<std::uint16_t>(n_asked[a]);
               asked[a * nb + n_asked[a]++] = static_cast<std::uint16_t>(p);
               ++n_requests;
             }
@@ -1536,6 +1556,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           if (open && cur < nc) searching[still++] = static_cast<std::uint16_t>(p);
         }
         sc.searching.resize(still);
+        asked_by_search = true;
       }
       confirmed += block_confirmed;
     } else {
