@@ -651,6 +651,46 @@ TEST(Evaluate, PlainAndPairedRoundsAgree) {
   }
 }
 
+// Far-field points (outside every D_E, C above the floor) behind walls: each point's search
+// goes from its best-C sensor, hidden, to the next, round after round, with requests from
+// many sensors in one round, whose answers are read back by the search (run_start[a] +
+// asked_at[p]). Evaluate must find what the brute force finds.
+TEST(Evaluate, SearchThroughHiddenCandidatesMatchesBruteForce) {
+  RawMesh m;
+  test::AddGrid(m, -30, -30, 30, 30, 0, 60);
+  for (const double x : {-18.0, -6.0, 6.0, 18.0}) test::AddWallX(m, x, -25, 25, 0, 3);
+  const double pos[][2] = {{-24, -10}, {-12, 12}, {-10, -20}, {0, 5},
+                           {2, -15},   {12, 20},  {14, -4},   {25, 8}};
+  std::string sensors;
+  for (const auto& p : pos)
+    sensors += "  - {model: box, position: [" + std::to_string(p[0]) + ", " +
+               std::to_string(p[1]) + ", 4], rotation_deg: [180, 0, 0]}\n";
+  auto f = Make(sensors, m);
+  const Evaluation ev = f->Run();
+  const std::vector<Expected> expected = BruteForce(*f);
+  ExpectPointsMatch(ev, expected);
+  // The scene exercises the search: many points end at a sensor other than their best-C one,
+  // and those sensors are several (requests from several slots in one round).
+  const auto placed = PlaceSensors(f->scene.sensors, f->world);
+  const auto& tp = f->world.points;
+  std::size_t later = 0;
+  std::vector<bool> best_later(placed.size(), false);
+  for (std::size_t t = 0; t < tp.size(); ++t) {
+    if (expected[t].best < 0) continue;
+    double top = -1;
+    int top_i = -1;
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+      const PointMeasure pm = MeasurePoint<double>(f->scene.geometry[placed[i].model],
+                                                   MakeSensorFrame<double>(placed[i].pose),
+                                                   tp.Centroid(t), tp.Normal(t));
+      if (pm.coverage > top) top = pm.coverage, top_i = static_cast<int>(i);
+    }
+    if (expected[t].best != top_i) ++later, best_later[expected[t].best] = true;
+  }
+  EXPECT_GT(later, 500u);
+  EXPECT_GE(std::count(best_later.begin(), best_later.end(), true), 4);
+}
+
 // The per-point CSV is formatted in parallel pieces of rows, handed out in order, with
 // std::to_chars: the same bytes for any thread count, and each number as printf's %.15g
 // (centroids) or %.10g (the rest) writes it. 320 k points: several batches of pieces.
