@@ -358,8 +358,11 @@ struct Scratch {
   Buffer<Segment> build_segments;
   Buffer<std::uint8_t> build_ok;
   // With blockers: the run's re-checks of known blockers, made together before its segments.
-  Buffer<BlockerQuery> checks;
-  Buffer<std::uint8_t> check_crosses;
+  // The block points, triangles and run places of one origin's re-checks, their answers,
+  // and the answers by place in the run.
+  Buffer<std::uint16_t> check_point, check_place;
+  Buffer<std::uint32_t> check_prim;
+  Buffer<std::uint8_t> check_crosses, crosses_at;
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
   // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
@@ -1382,36 +1385,44 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                    (!(hint & kBlockerFromEmitter) || (emitter_rays && rt[i].has_baseline));
           };
           if (cached_blocker) {
-            sc.checks.resize(run_length);
-            std::size_t n_checks = 0;
-            for (std::size_t k = 0; k < run_length; ++k) {
-              const std::size_t p = run[k];
-              const std::uint32_t hint = cached_blocker[p * S + i];
-              if (!recheck(hint)) continue;
-              const Vec3& c = sc.centroid[p];
-              const Vec3& origin =
-                  hint & kBlockerFromEmitter ? rt[i].emitter_origin : rt[i].frame.position;
-              const BlockerMargins bm =
-                  BlockerRecheckMargins(origin, c, margin, world_.max_abs_coord);
-              BlockerQuery& check = sc.checks[n_checks++];
-              std::copy_n(origin.data(), 3, check.from);
-              std::copy_n(c.data(), 3, check.to);
-              check.end_gap = bm.end_gap;
-              check.margin = bm.margin;
-              check.prim = hint & ~kBlockerFromEmitter;
+            // By origin: the receiver's re-checks as one run, then (with a baseline) the
+            // emitter's; their answers land at their places k in the run of requests.
+            sc.check_point.resize(run_length);
+            sc.check_prim.resize(run_length);
+            sc.check_place.resize(run_length);
+            sc.check_crosses.resize(run_length);
+            sc.crosses_at.resize(run_length);
+            for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
+              std::size_t n_checks = 0;
+              for (std::size_t k = 0; k < run_length; ++k) {
+                const std::uint32_t hint = cached_blocker[run[k] * S + i];
+                if (hint == kNoHit || ((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0))
+                  continue;
+                sc.check_point[n_checks] = run[k];
+                sc.check_prim[n_checks] = hint & ~kBlockerFromEmitter;
+                sc.check_place[n_checks++] = static_cast<std::uint16_t>(k);
+              }
+              if (n_checks == 0) continue;
+              const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+              BlockerRun check_run;
+              std::copy_n(origin.data(), 3, check_run.from);
+              static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
+              check_run.targets = sc.centroid.data()->data();
+              check_run.segment_margin = margin;
+              check_run.max_abs_coord = world_.max_abs_coord;
+              rays_->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
+                                             n_checks, sc.check_crosses.data());
+              for (std::size_t c = 0; c < n_checks; ++c)
+                sc.crosses_at[sc.check_place[c]] = sc.check_crosses[c];
             }
-            sc.check_crosses.resize(n_checks);
-            rays_->SegmentsCrossWellInside(sc.checks.data(), n_checks, sc.check_crosses.data());
           }
           sc.build_point.resize(run_length);
           sc.build_pair.resize(run_length);
           std::size_t nbuild = 0;
-          std::size_t next_check = 0;
           for (std::size_t k = 0; k < run_length; ++k) {
             const std::size_t p = run[k], q = p * A + a;
             const std::uint32_t r = PackRequest(p, a);
-            if (cached_blocker && recheck(cached_blocker[p * S + i]) &&
-                sc.check_crosses[next_check++]) {
+            if (cached_blocker && recheck(cached_blocker[p * S + i]) && sc.crosses_at[k]) {
               sc.state[q] = kHidden;
               ++block_confirmed;
               continue;

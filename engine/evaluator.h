@@ -261,18 +261,21 @@ std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, cons
 // `segment_margin` and R = `max_abs_coord`): the segment stops short of the target by at most
 // end_gap = m L + 32 ε R / 0.05; the float segment Embree gets lies within 2 ε (max(R, |o|) + L)
 // of the double one; and Embree's watertight test (robust mode, flashcov's only one) errs by a
-// few ulps of the coordinates, taken as 64 ε max(R, |o| + L, 1).
+// few ulps of the coordinates, taken as 64 ε max(R, |o| + L, 1). The operations are
+// BlockerMarginsOf's (occlusion/occlusion.h), which the evaluator's re-checks make in SIMD
+// lanes from a run's origin (RayScene::SegmentsCrossWellInside(BlockerRun)).
 struct BlockerMargins {
   double end_gap, margin;
 };
 inline BlockerMargins BlockerRecheckMargins(const Vec3& origin, const Vec3& target,
                                             double segment_margin, double max_abs_coord) {
-  const double length = (target - origin).norm();
-  const double o = origin.cwiseAbs().maxCoeff();
-  const double end_gap = segment_margin * length + 32.0 * kFloatEpsilon * max_abs_coord / 0.05;
-  const double rounding = 2.0 * kFloatEpsilon * (std::max(max_abs_coord, o) + length);
-  const double embree = 64.0 * kFloatEpsilon * std::max({max_abs_coord, o + length, 1.0});
-  return {end_gap, embree + rounding};
+  const double dx = target[0] - origin[0], dy = target[1] - origin[1], dz = target[2] - origin[2];
+  const double length = std::sqrt((dx * dx + dy * dy) + dz * dz);
+  const double o = std::max({std::abs(origin[0]), std::abs(origin[1]), std::abs(origin[2])});
+  BlockerMargins m;
+  BlockerMarginsOf(length, o, segment_margin, BlockerGapConstant(max_abs_coord), max_abs_coord,
+                   m.end_gap, m.margin);
+  return m;
 }
 
 }  // namespace flashcov

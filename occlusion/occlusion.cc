@@ -225,10 +225,82 @@ FLASHCOV_AVX2 void cross(const __m256d* a, const __m256d* b, __m256d* c) {
 }
 #undef FLASHCOV_AVX2
 
+// The margins of a run's lanes (BlockerMarginsOf), broadcast.
+struct RunLanes {
+  __m256d segment_margin, gap_constant, max_abs_coord, o, one, c2, c64;
+};
+
+// SegmentCrossesWellInside of four lanes: triangle vertices vv (vertex, coordinate), origins
+// oo and targets tt; the margins given in gap and margin, or with `run` computed from each
+// lane's length as BlockerMarginsOf does. Every early return of the scalar code becomes a
+// mask, and each operation is the scalar one (no contraction: -ffp-contract=off and explicit
+// intrinsics), so the answers are its bits. Returns the lanes' answers as a 4-bit mask.
+__attribute__((target("avx2"))) inline int CrossLanes(const __m256d (&vv)[3][3],
+                                                      const __m256d (&oo)[3],
+                                                      const __m256d (&tt)[3], __m256d gap,
+                                                      __m256d margin, const RunLanes* run) {
+  __m256d d[3], e1[3], e2[3], n[3];
+  for (int c = 0; c < 3; ++c) {
+    d[c] = sub(tt[c], oo[c]);
+    e1[c] = sub(vv[1][c], vv[0][c]);
+    e2[c] = sub(vv[2][c], vv[0][c]);
+  }
+  cross(e1, e2, n);
+  const __m256d nn = dot(n, n), dd = dot(d, d), denom = dot(n, d);
+  constexpr double kCos2 = 0.05 * 0.05;
+  __m256d ok =
+      _mm256_cmp_pd(mul(denom, denom), mul(mul(_mm256_set1_pd(kCos2), nn), dd), _CMP_GE_OQ);
+  const __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), denom);
+  __m256d ov[3];
+  for (int c = 0; c < 3; ++c) ov[c] = sub(vv[0][c], oo[c]);
+  const __m256d u = mul(dot(n, ov), inv);
+  const __m256d length = _mm256_sqrt_pd(dd);
+  if (run) {  // BlockerMarginsOf, operation for operation (max of non-NaN values: the same)
+    gap = add(mul(run->segment_margin, length), run->gap_constant);
+    const __m256d rounding = mul(run->c2, add(_mm256_max_pd(run->max_abs_coord, run->o), length));
+    const __m256d largest =
+        _mm256_max_pd(_mm256_max_pd(run->max_abs_coord, add(run->o, length)), run->one);
+    margin = add(mul(run->c64, largest), rounding);
+  }
+  const __m256d t = mul(u, length);
+  const __m256d abs_inv = _mm256_andnot_pd(_mm256_set1_pd(-0.0), inv);
+  const __m256d m = mul(mul(mul(margin, _mm256_sqrt_pd(nn)), length), abs_inv);
+  ok = _mm256_and_pd(ok, _mm256_cmp_pd(t, m, _CMP_GE_OQ));
+  ok = _mm256_and_pd(ok, _mm256_cmp_pd(t, sub(sub(length, gap), m), _CMP_LE_OQ));
+  __m256d x[3];
+  for (int c = 0; c < 3; ++c) x[c] = add(oo[c], mul(u, d[c]));
+  const __m256d m2_nn = mul(mul(m, m), nn);
+  for (int k = 0; k < 3; ++k) {
+    __m256d e[3], w[3], c[3];
+    for (int i = 0; i < 3; ++i) {
+      e[i] = sub(vv[(k + 1) % 3][i], vv[k][i]);
+      w[i] = sub(x[i], vv[k][i]);
+    }
+    cross(e, w, c);
+    const __m256d inside = dot(c, n), ee = dot(e, e);
+    ok = _mm256_and_pd(ok, _mm256_cmp_pd(inside, _mm256_setzero_pd(), _CMP_GT_OQ));
+    ok = _mm256_and_pd(ok, _mm256_cmp_pd(mul(inside, inside), mul(m2_nn, ee), _CMP_GE_OQ));
+  }
+  return _mm256_movemask_pd(ok);
+}
+
+// Lane l's triangle `prim` into v[vertex][coordinate][l] (zeros when there is no such
+// triangle); returns whether it exists.
+inline bool LoadTriangle(const float* vertices, const std::uint32_t* triangles,
+                         std::size_t triangle_count, std::uint32_t prim, double (&v)[3][3][4],
+                         int l) {
+  const bool ok = prim < triangle_count;
+  for (int k = 0; k < 3; ++k) {
+    const float* p = ok ? vertices + 3 * static_cast<std::size_t>(
+                                             triangles[3 * static_cast<std::size_t>(prim) + k])
+                        : nullptr;
+    for (int c = 0; c < 3; ++c) v[k][c][l] = p ? p[c] : 0.0;
+  }
+  return ok;
+}
+
 // SegmentCrossesWellInside for queries [0, count) four at a time, returning how many it did
-// (a multiple of four): every lane computes the whole test, the early returns of the scalar
-// code become masks, and each operation is the scalar one (no contraction: -ffp-contract=off
-// and explicit intrinsics), so the answers are its bits.
+// (a multiple of four).
 __attribute__((target("avx2"))) std::size_t CrossWellInsideAvx2(
     const float* vertices, const std::uint32_t* triangles, std::size_t triangle_count,
     const BlockerQuery* q, std::size_t count, std::uint8_t* crosses) {
@@ -239,60 +311,55 @@ __attribute__((target("avx2"))) std::size_t CrossWellInsideAvx2(
     int known = 0;  // lanes whose triangle exists
     for (int l = 0; l < 4; ++l) {
       const BlockerQuery& b = q[j + l];
-      const bool ok = b.prim < triangle_count;
-      known |= ok << l;
-      for (int k = 0; k < 3; ++k) {
-        const float* p = ok ? vertices + 3 * static_cast<std::size_t>(
-                                             triangles[3 * static_cast<std::size_t>(b.prim) + k])
-                            : nullptr;
-        for (int c = 0; c < 3; ++c) v[k][c][l] = p ? p[c] : 0.0;
-      }
+      known |= LoadTriangle(vertices, triangles, triangle_count, b.prim, v, l) << l;
       for (int c = 0; c < 3; ++c) o[c][l] = b.from[c], to[c][l] = b.to[c];
       gap[l] = b.end_gap;
       margin[l] = b.margin;
     }
-    __m256d vv[3][3], oo[3], d[3], e1[3], e2[3], n[3];
+    __m256d vv[3][3], oo[3], tt[3];
     for (int k = 0; k < 3; ++k)
       for (int c = 0; c < 3; ++c) vv[k][c] = ld(v[k][c]);
-    for (int c = 0; c < 3; ++c) {
-      oo[c] = ld(o[c]);
-      d[c] = sub(ld(to[c]), oo[c]);
-      e1[c] = sub(vv[1][c], vv[0][c]);
-      e2[c] = sub(vv[2][c], vv[0][c]);
-    }
-    cross(e1, e2, n);
-    const __m256d nn = dot(n, n), dd = dot(d, d), denom = dot(n, d);
-    constexpr double kCos2 = 0.05 * 0.05;
-    __m256d ok = _mm256_cmp_pd(mul(denom, denom), mul(mul(_mm256_set1_pd(kCos2), nn), dd),
-                               _CMP_GE_OQ);
-    const __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), denom);
-    __m256d ov[3];
-    for (int c = 0; c < 3; ++c) ov[c] = sub(vv[0][c], oo[c]);
-    const __m256d u = mul(dot(n, ov), inv);
-    const __m256d length = _mm256_sqrt_pd(dd);
-    const __m256d t = mul(u, length);
-    const __m256d abs_inv = _mm256_andnot_pd(_mm256_set1_pd(-0.0), inv);
-    const __m256d m = mul(mul(mul(ld(margin), _mm256_sqrt_pd(nn)), length), abs_inv);
-    ok = _mm256_and_pd(ok, _mm256_cmp_pd(t, m, _CMP_GE_OQ));
-    ok = _mm256_and_pd(ok, _mm256_cmp_pd(t, sub(sub(length, ld(gap)), m), _CMP_LE_OQ));
-    __m256d x[3];
-    for (int c = 0; c < 3; ++c) x[c] = add(oo[c], mul(u, d[c]));
-    const __m256d m2_nn = mul(mul(m, m), nn);
-    for (int k = 0; k < 3; ++k) {
-      __m256d e[3], w[3], c[3];
-      for (int i = 0; i < 3; ++i) {
-        e[i] = sub(vv[(k + 1) % 3][i], vv[k][i]);
-        w[i] = sub(x[i], vv[k][i]);
-      }
-      cross(e, w, c);
-      const __m256d inside = dot(c, n), ee = dot(e, e);
-      ok = _mm256_and_pd(ok, _mm256_cmp_pd(inside, _mm256_setzero_pd(), _CMP_GT_OQ));
-      ok = _mm256_and_pd(ok, _mm256_cmp_pd(mul(inside, inside), mul(m2_nn, ee), _CMP_GE_OQ));
-    }
-    const int mask = _mm256_movemask_pd(ok) & known;
+    for (int c = 0; c < 3; ++c) oo[c] = ld(o[c]), tt[c] = ld(to[c]);
+    const int mask = CrossLanes(vv, oo, tt, ld(gap), ld(margin), nullptr) & known;
     for (int l = 0; l < 4; ++l) crosses[j + l] = static_cast<std::uint8_t>((mask >> l) & 1);
   }
   _mm256_zeroupper();  // the SSE code after this must not pay for dirty upper halves
+  return j;
+}
+
+// The same for a run of re-checks from one origin, the margins computed in the lanes.
+__attribute__((target("avx2"))) std::size_t CrossWellInsideRunAvx2(
+    const float* vertices, const std::uint32_t* triangles, std::size_t triangle_count,
+    const BlockerRun& run, double o, const std::uint16_t* index, const std::uint32_t* prims,
+    std::size_t count, std::uint8_t* crosses) {
+  const RunLanes lanes{_mm256_set1_pd(run.segment_margin),
+                       _mm256_set1_pd(BlockerGapConstant(run.max_abs_coord)),
+                       _mm256_set1_pd(run.max_abs_coord),
+                       _mm256_set1_pd(o),
+                       _mm256_set1_pd(1.0),
+                       _mm256_set1_pd(2.0 * kBlockerEpsilon),
+                       _mm256_set1_pd(64.0 * kBlockerEpsilon)};
+  __m256d oo[3];
+  for (int c = 0; c < 3; ++c) oo[c] = _mm256_set1_pd(run.from[c]);
+  std::size_t j = 0;
+  for (; j + 4 <= count; j += 4) {
+    alignas(32) double v[3][3][4];  // vertex, coordinate, lane
+    alignas(32) double to[3][4];
+    int known = 0;  // lanes whose triangle exists
+    for (int l = 0; l < 4; ++l) {
+      known |= LoadTriangle(vertices, triangles, triangle_count, prims[j + l], v, l) << l;
+      const double* target = run.targets + 3 * static_cast<std::size_t>(index[j + l]);
+      for (int c = 0; c < 3; ++c) to[c][l] = target[c];
+    }
+    __m256d vv[3][3], tt[3];
+    for (int k = 0; k < 3; ++k)
+      for (int c = 0; c < 3; ++c) vv[k][c] = ld(v[k][c]);
+    for (int c = 0; c < 3; ++c) tt[c] = ld(to[c]);
+    const int mask =
+        CrossLanes(vv, oo, tt, _mm256_setzero_pd(), _mm256_setzero_pd(), &lanes) & known;
+    for (int l = 0; l < 4; ++l) crosses[j + l] = static_cast<std::uint8_t>((mask >> l) & 1);
+  }
+  _mm256_zeroupper();
   return j;
 }
 #endif
@@ -313,6 +380,31 @@ void RayScene::SegmentsCrossWellInside(const BlockerQuery* queries, std::size_t 
   for (; j < count; ++j) {
     const BlockerQuery& b = queries[j];
     crosses[j] = SegmentCrossesWellInside(b.from, b.to, b.end_gap, b.prim, b.margin) ? 1 : 0;
+  }
+}
+
+void RayScene::SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_t* index,
+                                       const std::uint32_t* prims, std::size_t count,
+                                       std::uint8_t* crosses, bool lanes) const {
+  const double o = std::max({std::abs(run.from[0]), std::abs(run.from[1]), std::abs(run.from[2])});
+  std::size_t j = 0;
+#ifdef FLASHCOV_X86_SIMD
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (lanes && avx2)
+    j = CrossWellInsideRunAvx2(impl_->vertices, impl_->triangles, triangle_count_, run, o, index,
+                               prims, count, crosses);
+#else
+  (void)lanes;
+#endif
+  const double gap_constant = BlockerGapConstant(run.max_abs_coord);
+  for (; j < count; ++j) {
+    const double* to = run.targets + 3 * static_cast<std::size_t>(index[j]);
+    const double d[3] = {to[0] - run.from[0], to[1] - run.from[1], to[2] - run.from[2]};
+    const double length = std::sqrt((d[0] * d[0] + d[1] * d[1]) + d[2] * d[2]);
+    double end_gap, margin;
+    BlockerMarginsOf(length, o, run.segment_margin, gap_constant, run.max_abs_coord, end_gap,
+                     margin);
+    crosses[j] = SegmentCrossesWellInside(run.from, to, end_gap, prims[j], margin) ? 1 : 0;
   }
 }
 

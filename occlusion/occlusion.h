@@ -3,6 +3,7 @@
 // decides how batches are spread over threads. Every call is thread-safe.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -51,6 +52,35 @@ struct BlockerQuery {
   std::uint32_t prim;
 };
 
+// The margins of a blocker's re-check (the engine's BlockerRecheckMargins states why) for a
+// segment of length L from an origin whose largest |coordinate| is o, in scenes whose largest
+// |coordinate| is R: end_gap = m L + g (g = BlockerGapConstant(R), m the SPEC §5 segment margin),
+// and margin = 64 ε max(R, o + L, 1) + 2 ε (max(R, o) + L), ε = 2^-23. Spelled out once here; the
+// lanes of RayScene::SegmentsCrossWellInside(BlockerRun) make the same operations.
+inline constexpr double kBlockerEpsilon = 1.0 / (1 << 23);
+inline double BlockerGapConstant(double max_abs_coord) {
+  return 32.0 * kBlockerEpsilon * max_abs_coord / 0.05;
+}
+inline void BlockerMarginsOf(double length, double o, double segment_margin, double gap_constant,
+                             double max_abs_coord, double& end_gap, double& margin) {
+  end_gap = segment_margin * length + gap_constant;
+  const double rounding =
+      2.0 * kBlockerEpsilon * ((max_abs_coord < o ? o : max_abs_coord) + length);
+  const double reach = o + length;
+  const double largest = std::max(std::max(max_abs_coord, reach), 1.0);
+  margin = 64.0 * kBlockerEpsilon * largest + rounding;
+}
+
+// Re-checks of known blockers from one origin (one sensor's run of requests): query k is the
+// segment from `from` toward the target targets[3 index[k] .. 3 index[k] + 3) against
+// triangle prims[k], with BlockerMarginsOf's margins of its length.
+struct BlockerRun {
+  double from[3] = {0, 0, 0};
+  const double* targets = nullptr;
+  double segment_margin = 0;
+  double max_abs_coord = 0;
+};
+
 class RayScene {
  public:
   // Builds a BVH over `triangle_count` triangles. The buffers are shared, not copied: they
@@ -86,6 +116,13 @@ class RayScene {
   // in AVX2 lanes where the CPU has them (`lanes` false: one at a time, for tests).
   void SegmentsCrossWellInside(const BlockerQuery* queries, std::size_t count,
                                std::uint8_t* crosses, bool lanes = true) const;
+  // The same for a run of re-checks from one origin: crosses[k] is
+  // SegmentCrossesWellInside(run.from, target k, end_gap, prims[k], margin) with the margins of
+  // BlockerMarginsOf, computed in the lanes (AVX2) from the length they find anyway: no query
+  // is built.
+  void SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_t* index,
+                               const std::uint32_t* prims, std::size_t count, std::uint8_t* crosses,
+                               bool lanes = true) const;
   // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).
   void OccludedSingle(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
   // First hit of each ray.

@@ -2,6 +2,7 @@
 // if a ray is left at mask 0 (Debian's Embree is built with ray masks).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -286,6 +287,98 @@ TEST(RayScene, BatchedBlockerRecheckIsTheOneAtATimeAnswer) {
   // Both answers are common, so a lane that always says yes or no fails.
   EXPECT_GT(crosses, queries.size() / 5);
   EXPECT_LT(crosses, queries.size() * 4 / 5);
+}
+
+// A run of re-checks from one origin (the evaluator's: the margins computed in the lanes from
+// each segment's length) answers what a query with BlockerRecheckMargins' margins answers:
+// runs from origins 1 m to 10 km from their targets, the triangles near the thresholds the
+// margins set (an edge, the end gap), either winding, both lanes and one at a time, and the
+// degenerate queries (no triangle, a target at the origin, a NaN target) among them.
+TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto unit = [&] { return RandomUnit(rng); };
+  const double R = 700, segment_margin = 1e-4;
+  std::vector<float> v;
+  std::vector<std::uint32_t> t;
+  const auto add_triangle = [&](const Vec3& a, const Vec3& b, const Vec3& c) {
+    const auto first = static_cast<std::uint32_t>(v.size() / 3);
+    for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
+    t.insert(t.end(), {first, first + 1, first + 2});
+    return static_cast<std::uint32_t>(t.size() / 3 - 1);
+  };
+  struct Run {
+    Vec3 origin;
+    std::vector<Vec3> targets;
+    std::vector<std::uint32_t> prims;
+  };
+  std::vector<Run> runs;
+  for (int r = 0; r < 12; ++r) {
+    Run run;
+    const Vec3 centre(600 + 50 * u(rng), -400 - 50 * u(rng), 30 * u(rng));
+    run.origin = centre - std::pow(10.0, 4 * u(rng)) * unit();
+    for (int trial = 0; trial < 500; ++trial) {
+      const Vec3 x = centre + 20 * Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5);
+      const Vec3 dir = (x - run.origin).normalized(), n = unit();
+      const bool at_end = u(rng) < 0.3;
+      const BlockerMargins m0 = BlockerRecheckMargins(run.origin, x + dir, segment_margin, R);
+      const double scaled = m0.margin / std::max(std::abs(n.dot(dir)), 0.01);
+      const double g = at_end ? m0.end_gap + (3 * u(rng) - 0.5) * scaled : 0.5 + 5 * u(rng);
+      const Vec3 e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+      const double h = at_end ? 0.5 : (3 * u(rng) - 0.5) * scaled;
+      const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1,
+                 c = x + (1 + u(rng)) * e2;
+      run.targets.push_back(x + g * dir);
+      run.prims.push_back(u(rng) < 0.5 ? add_triangle(a, b, c) : add_triangle(b, a, c));
+      switch (trial % 17) {  // a degenerate query now and then, in varying lanes
+        case 2:
+          run.targets.push_back(x + g * dir), run.prims.push_back(1u << 30);
+          break;
+        case 9:
+          run.targets.push_back(run.origin), run.prims.push_back(run.prims.back());
+          break;
+        case 13:
+          run.targets.push_back(Vec3(x.x(), std::nan(""), x.z()));
+          run.prims.push_back(run.prims.back());
+          break;
+        default:
+          break;
+      }
+    }
+    runs.push_back(std::move(run));
+  }
+  v.push_back(0);
+  RayScene rs(v.data(), v.size() / 3, t.data(), t.size() / 3);
+  std::size_t crosses = 0, total = 0;
+  for (const Run& run : runs) {
+    BlockerRun br;
+    std::copy_n(run.origin.data(), 3, br.from);
+    br.targets = run.targets.data()->data();
+    br.segment_margin = segment_margin;
+    br.max_abs_coord = R;
+    // Every target once, in a shuffled order: the index picks the target.
+    std::vector<std::uint16_t> index(run.targets.size());
+    for (std::size_t k = 0; k < index.size(); ++k) index[k] = static_cast<std::uint16_t>(k);
+    std::shuffle(index.begin(), index.end(), rng);
+    std::vector<std::uint32_t> prims(index.size());
+    for (std::size_t k = 0; k < index.size(); ++k) prims[k] = run.prims[index[k]];
+    std::vector<std::uint8_t> lanes(index.size(), 7), single(index.size(), 7);
+    rs.SegmentsCrossWellInside(br, index.data(), prims.data(), index.size(), lanes.data());
+    rs.SegmentsCrossWellInside(br, index.data(), prims.data(), index.size(), single.data(),
+                               /*lanes=*/false);
+    for (std::size_t k = 0; k < index.size(); ++k) {
+      const Vec3& to = run.targets[index[k]];
+      const BlockerMargins bm = BlockerRecheckMargins(run.origin, to, segment_margin, R);
+      const bool expected = rs.SegmentCrossesWellInside(run.origin.data(), to.data(), bm.end_gap,
+                                                        prims[k], bm.margin);
+      ASSERT_EQ(single[k], expected ? 1 : 0) << "query " << k;
+      ASSERT_EQ(lanes[k], expected ? 1 : 0) << "query " << k << " (lane " << k % 4 << ")";
+      crosses += expected;
+      ++total;
+    }
+  }
+  EXPECT_GT(crosses, total / 5);
+  EXPECT_LT(crosses, total * 4 / 5);
 }
 
 TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
