@@ -1260,6 +1260,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     cache->confirmed = 0;
   }
   const bool blockers = cache && cache->use_blockers && !cache->blocker.empty();
+  const bool none_valid =
+      std::none_of(cache_valid.begin(), cache_valid.end(), [](char v) { return v; });
   std::atomic<std::uint64_t> confirmed{0};
   std::atomic<std::uint64_t> reused{0};
   std::atomic<std::uint64_t> culled_pairs{0};
@@ -1284,9 +1286,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       std::uint32_t* cached_blocker = blockers ? &cache->blocker[p0 * S] : nullptr;
       std::uint64_t block_confirmed = 0;
       if (cache) {
-        for (std::size_t i = 0; i < S; ++i)
-          if (!cache_valid[i])
-            for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
+        if (none_valid) {  // the optimizer's usual step: every sensor moved
+          std::fill_n(cached, nb * S, std::uint8_t{0});
+        } else {
+          for (std::size_t i = 0; i < S; ++i)
+            if (!cache_valid[i])
+              for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
+        }
         std::uint64_t hits = 0;
         for (std::size_t a = 0; a < A; ++a) {
           const std::size_t i = sc.active[a];
@@ -1379,19 +1385,17 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           }
           if (!paired) pair_up(a);
           // A triangle that hid a pair before (from an earlier pose) and still crosses its
-          // segment well inside hides it now: no ray needed. The run's re-checks go together.
-          const auto recheck = [&](std::uint32_t hint) {
-            return hint != kNoHit &&
-                   (!(hint & kBlockerFromEmitter) || (emitter_rays && rt[i].has_baseline));
-          };
+          // segment well inside hides it now: no ray needed. The run's re-checks go together,
+          // by origin: the receiver's as one run, then (with a baseline: an emitter blocker
+          // is re-checked only then) the emitter's; their answers land at their places k in
+          // the run of requests, 0 where there is nothing to re-check.
           if (cached_blocker) {
-            // By origin: the receiver's re-checks as one run, then (with a baseline) the
-            // emitter's; their answers land at their places k in the run of requests.
             sc.check_point.resize(run_length);
             sc.check_prim.resize(run_length);
             sc.check_place.resize(run_length);
             sc.check_crosses.resize(run_length);
             sc.crosses_at.resize(run_length);
+            std::fill_n(sc.crosses_at.data(), run_length, std::uint8_t{0});
             for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
               std::size_t n_checks = 0;
               for (std::size_t k = 0; k < run_length; ++k) {
@@ -1422,7 +1426,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           for (std::size_t k = 0; k < run_length; ++k) {
             const std::size_t p = run[k], q = p * A + a;
             const std::uint32_t r = PackRequest(p, a);
-            if (cached_blocker && recheck(cached_blocker[p * S + i]) && sc.crosses_at[k]) {
+            if (cached_blocker && sc.crosses_at[k]) {
               sc.state[q] = kHidden;
               ++block_confirmed;
               continue;
