@@ -215,7 +215,9 @@ void SquaredPointBounds(const double* b, const double* wx, const double* wy, con
 void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc);
 
 // SPEC §5 "Reason", the rule of the reason search: sensor i at d_s = d is nearer than sensor j
-// at d_j (j = S: none yet) by (d_s, index), ties to the lower index.
+// at d_j (j = S: none yet) by (d_s, index), ties to the lower index. A NaN could not be ordered
+// (met first, it would stay the nearest), but d_s is never NaN: ∞ where Ψ or Δ is not finite,
+// and Γ is never NaN (MeasurePoints.DistanceIsNeverNaN pins it at every SIMD level).
 inline bool NearerThan(double d, std::size_t i, double d_j, std::size_t j, std::size_t S) {
   return j == S || d < d_j || (d == d_j && i < j);
 }

@@ -115,6 +115,58 @@ TEST(MeasurePoints, EveryLevelGivesTheScalarMeasureBitForBit) {
   EXPECT_GT(psi_inf, 100u);
 }
 
+// The reason search (NearerThan, SPEC §5 "Reason") orders sensors by d_s and cannot order a
+// NaN: one met first would stay the nearest. d_s is never NaN, whatever the point: Γ maps a
+// NaN gauge term to 0 (no term exceeds −∞), a NaN or infinite Ψ gives d_s = ∞, and an
+// infinite Γ gives Δ = ∞ and d_s = ∞. Points at the sensor and at O_c, at infinity, at a NaN
+// coordinate, 1e300 m away, with zero, NaN and ±boresight normals, in both view-angle modes,
+// at every SIMD level, which also gives the scalar code's bits here.
+TEST(MeasurePoints, DistanceIsNeverNaN) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::size_t infinite = 0, finite = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    const bool cone = trial % 2 == 0, two_sided = trial % 3 == 0;
+    const ViewAngleMode mode = trial % 4 >= 2 ? ViewAngleMode::kRay : ViewAngleMode::kBoresight;
+    const SensorGeometry g = Geometry(cone, two_sided, mode);
+    const Pose pose{Vec3(3, -2, 6), Vec3(kPi + 0.1 * trial, 0.05 * trial, 0.3 * trial)};
+    const SensorFrameT<double> f = MakeSensorFrame<double>(pose);
+    const Vec3 at_center = f.position + f.world_from_sensor * g.region.center;
+    const std::vector<Vec3> points = {
+        f.position, at_center, f.position + 1e-300 * f.boresight, Vec3(kInf, 0, 0),
+        Vec3(-kInf, kInf, 1), Vec3(nan, 0, 0), Vec3(1e300, -1e300, 1e300),
+        f.position + 10 * f.boresight, f.position - 10 * f.boresight, Vec3(0, 0, 0)};
+    const std::vector<Vec3> normals = {Vec3(0, 0, 1), Vec3(0, 0, 0), Vec3(nan, 0, 1),
+                                       Vec3(f.boresight), Vec3(-f.boresight),
+                                       Vec3(kInf, 0, 0)};
+    std::vector<Vec3> centroids, point_normals;
+    for (const Vec3& c : points)
+      for (const Vec3& n : normals) centroids.push_back(c), point_normals.push_back(n);
+    std::vector<std::uint16_t> index(centroids.size());
+    for (std::size_t j = 0; j < index.size(); ++j) index[j] = static_cast<std::uint16_t>(j);
+    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
+      if (level > BestSimdLevel()) continue;
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
+                   std::to_string(static_cast<int>(level)));
+      const std::size_t n = centroids.size();
+      std::vector<double> gamma(n), psi(n), ds(n);
+      std::vector<std::uint8_t> exit(n);
+      MeasurePoints(g, f, centroids.data(), point_normals.data(), index.data(), n,
+                    PointMeasureArrays{gamma.data(), psi.data(), ds.data(), exit.data(), 1}, level);
+      for (std::size_t j = 0; j < n; ++j) {
+        const PointMeasure m = MeasurePoint<double, false>(g, f, centroids[j], point_normals[j]);
+        ASSERT_FALSE(std::isnan(m.distance)) << "point " << j;
+        ASSERT_FALSE(std::isnan(m.gamma)) << "point " << j;
+        ASSERT_TRUE(SameBits(ds[j], m.distance)) << "point " << j << ": " << ds[j] << " vs "
+                                                 << m.distance;
+        ASSERT_TRUE(SameBits(gamma[j], m.gamma)) << "point " << j;
+        (std::isinf(m.distance) ? infinite : finite) += 1;
+      }
+    }
+  }
+  EXPECT_GT(infinite, 100u);  // both outcomes came up
+  EXPECT_GT(finite, 100u);
+}
+
 TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
