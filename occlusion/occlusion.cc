@@ -327,7 +327,25 @@ __attribute__((target("avx2"))) std::size_t CrossWellInsideAvx2(
   return j;
 }
 
-// The same for a run of re-checks from one origin, the margins computed in the lanes.
+// Four lanes' rows (x, y, z, w) as the coordinates x, y, z of the four lanes (a 4 × 4
+// transpose without its w row).
+__attribute__((target("avx2"))) inline void TransposeRows(__m256d r0, __m256d r1, __m256d r2,
+                                                          __m256d r3, __m256d (&out)[3]) {
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 w0 w1
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 w2 w3
+  out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+}
+
+// The same for a run of re-checks from one origin, the margins computed in the lanes. The
+// lanes' vertices and targets are loaded as rows and transposed in registers (storing them
+// lane by lane and loading them whole stalled on every load: the stores do not forward).
+// A vertex row reads four floats, the fourth the next vertex's x or, after the last vertex,
+// the padding the constructor requires; the conversions to double are exact, so the bits are
+// those of the scalar code.
 __attribute__((target("avx2"))) std::size_t CrossWellInsideRunAvx2(
     const float* vertices, const std::uint32_t* triangles, std::size_t triangle_count,
     const BlockerRun& run, double o, const std::uint16_t* index, const std::uint32_t* prims,
@@ -339,22 +357,34 @@ __attribute__((target("avx2"))) std::size_t CrossWellInsideRunAvx2(
                        _mm256_set1_pd(1.0),
                        _mm256_set1_pd(2.0 * kBlockerEpsilon),
                        _mm256_set1_pd(64.0 * kBlockerEpsilon)};
+  static constexpr float kNoVertex[4] = {0, 0, 0, 0};
+  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);  // a target's three doubles
   __m256d oo[3];
   for (int c = 0; c < 3; ++c) oo[c] = _mm256_set1_pd(run.from[c]);
   std::size_t j = 0;
   for (; j + 4 <= count; j += 4) {
-    alignas(32) double v[3][3][4];  // vertex, coordinate, lane
-    alignas(32) double to[3][4];
+    const float* corner[4][3];
     int known = 0;  // lanes whose triangle exists
     for (int l = 0; l < 4; ++l) {
-      known |= LoadTriangle(vertices, triangles, triangle_count, prims[j + l], v, l) << l;
-      const double* target = run.targets + 3 * static_cast<std::size_t>(index[j + l]);
-      for (int c = 0; c < 3; ++c) to[c][l] = target[c];
+      const std::uint32_t prim = prims[j + l];
+      const bool ok = prim < triangle_count;
+      known |= ok << l;
+      for (int k = 0; k < 3; ++k)
+        corner[l][k] = ok ? vertices + 3 * static_cast<std::size_t>(
+                                               triangles[3 * static_cast<std::size_t>(prim) + k])
+                          : kNoVertex;
     }
     __m256d vv[3][3], tt[3];
     for (int k = 0; k < 3; ++k)
-      for (int c = 0; c < 3; ++c) vv[k][c] = ld(v[k][c]);
-    for (int c = 0; c < 3; ++c) tt[c] = ld(to[c]);
+      TransposeRows(_mm256_cvtps_pd(_mm_loadu_ps(corner[0][k])),
+                    _mm256_cvtps_pd(_mm_loadu_ps(corner[1][k])),
+                    _mm256_cvtps_pd(_mm_loadu_ps(corner[2][k])),
+                    _mm256_cvtps_pd(_mm_loadu_ps(corner[3][k])), vv[k]);
+    const double* target[4];
+    for (int l = 0; l < 4; ++l)
+      target[l] = run.targets + 3 * static_cast<std::size_t>(index[j + l]);
+    TransposeRows(_mm256_maskload_pd(target[0], xyz), _mm256_maskload_pd(target[1], xyz),
+                  _mm256_maskload_pd(target[2], xyz), _mm256_maskload_pd(target[3], xyz), tt);
     const int mask =
         CrossLanes(vv, oo, tt, _mm256_setzero_pd(), _mm256_setzero_pd(), &lanes) & known;
     for (int l = 0; l < 4; ++l) crosses[j + l] = static_cast<std::uint8_t>((mask >> l) & 1);
