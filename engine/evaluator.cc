@@ -982,9 +982,21 @@ void MeasureScalar(const SensorGeometry& g, const SensorFrameT<double>& f, const
 #ifdef FLASHCOV_X86_SIMD
 // (Lambdas would not inherit the target attribute: helpers.)
 __attribute__((target("avx2"))) inline __m256d Bc(double v) { return _mm256_set1_pd(v); }
-// Coordinate d of the four lanes' vectors.
-__attribute__((target("avx2"))) inline __m256d Lanes(const Vec3* const* v, int d) {
-  return _mm256_set_pd((*v[3])[d], (*v[2])[d], (*v[1])[d], (*v[0])[d]);
+// The coordinates x, y, z of four lanes' vectors, each loaded as a row (a masked load of its
+// three doubles: none is read past a vector) and transposed in registers.
+__attribute__((target("avx2"))) inline void LanesOf(const Vec3* const* v, __m256d (&out)[3]) {
+  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
+  const __m256d r0 = _mm256_maskload_pd(v[0]->data(), xyz),
+                r1 = _mm256_maskload_pd(v[1]->data(), xyz),
+                r2 = _mm256_maskload_pd(v[2]->data(), xyz),
+                r3 = _mm256_maskload_pd(v[3]->data(), xyz);
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 0 0
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 0 0
+  out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
 }
 // Row i of R_lᵀ D (Eigen's 3 × 3 product: ((a + b) + c) in rows 0 and 1, (a + (b + c)) in 2).
 __attribute__((target("avx2"))) inline __m256d EmitterRow(const Mat3& m, int i, const __m256d* d) {
@@ -1021,8 +1033,11 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
     const Vec3* n[4];
     for (std::size_t l = 0; l < 4; ++l) c[l] = &centroids[index[j + l]], n[l] = &normals[index[j + l]];
     // eq. 9: p_s = Rᵀ (r_t − r_s), row i = (R0i v0 + R1i v1) + R2i v2; D = p_s − O_c.
-    const __m256d v0 = _mm256_sub_pd(Lanes(c, 0), pos0), v1 = _mm256_sub_pd(Lanes(c, 1), pos1),
-                  v2 = _mm256_sub_pd(Lanes(c, 2), pos2);
+    __m256d cl[3], nl[3];
+    LanesOf(c, cl);
+    LanesOf(n, nl);
+    const __m256d v0 = _mm256_sub_pd(cl[0], pos0), v1 = _mm256_sub_pd(cl[1], pos1),
+                  v2 = _mm256_sub_pd(cl[2], pos2);
     __m256d d[3];
     for (int i = 0; i < 3; ++i) {
       const __m256d ps = _mm256_add_pd(
@@ -1068,8 +1083,8 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
     const __m256d gamma = _mm256_and_pd(best, _mm256_cmp_pd(best, zero, _CMP_GT_OQ));
     // eq. 10 (boresight), two-sided |·|, clamped; eq. 25.
     __m256d cv = _mm256_xor_pd(
-        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(bs0, Lanes(n, 0)), _mm256_mul_pd(bs1, Lanes(n, 1))),
-                      _mm256_mul_pd(bs2, Lanes(n, 2))),
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(bs0, nl[0]), _mm256_mul_pd(bs1, nl[1])),
+                      _mm256_mul_pd(bs2, nl[2])),
         sign);
     if (g.two_sided) cv = _mm256_blendv_pd(cv, _mm256_xor_pd(cv, sign), _mm256_cmp_pd(cv, zero, _CMP_LT_OQ));
     cv = _mm256_blendv_pd(cv, one, _mm256_cmp_pd(cv, one, _CMP_GT_OQ));
