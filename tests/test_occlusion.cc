@@ -29,6 +29,22 @@ Vec3 RandomUnit(std::mt19937& rng) {
   return v.normalized();
 }
 
+// Triangles added one at a time (their own three vertices each), for a RayScene of them.
+struct TriangleSoup {
+  std::vector<float> v;  // 3 floats a vertex, and the padding RayScene reads after the last
+  std::vector<std::uint32_t> t;
+  std::uint32_t Add(const Vec3& a, const Vec3& b, const Vec3& c) {
+    const auto first = static_cast<std::uint32_t>(v.size() / 3);
+    for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
+    t.insert(t.end(), {first, first + 1, first + 2});
+    return static_cast<std::uint32_t>(t.size() / 3 - 1);
+  }
+  RayScene Scene() {
+    v.push_back(0);
+    return RayScene(v.data(), (v.size() - 1) / 3, t.data(), t.size() / 3);
+  }
+};
+
 Segment Seg(Vec3 from, Vec3 to) {
   Segment s;
   const Vec3 d = to - from;
@@ -224,15 +240,8 @@ TEST(RayScene, BatchedBlockerRecheckIsTheOneAtATimeAnswer) {
   std::uniform_real_distribution<double> u(0, 1);
   const auto unit = [&] { return RandomUnit(rng); };
   const double R = 700, segment_margin = 1e-4;
-  std::vector<float> v;
-  std::vector<std::uint32_t> t;
+  TriangleSoup soup;
   std::vector<BlockerQuery> queries;
-  const auto add_triangle = [&](const Vec3& a, const Vec3& b, const Vec3& c) {
-    const auto first = static_cast<std::uint32_t>(v.size() / 3);
-    for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
-    t.insert(t.end(), {first, first + 1, first + 2});
-    return static_cast<std::uint32_t>(t.size() / 3 - 1);
-  };
   const auto add_query = [&](const Vec3& from, const Vec3& to, std::uint32_t prim) {
     const BlockerMargins bm = BlockerRecheckMargins(from, to, segment_margin, R);
     BlockerQuery q;
@@ -257,13 +266,13 @@ TEST(RayScene, BatchedBlockerRecheckIsTheOneAtATimeAnswer) {
     const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1,
                c = x + (1 + u(rng)) * e2;
     // Either winding; the segment either way round (a hit from behind counts too).
-    const std::uint32_t prim = u(rng) < 0.5 ? add_triangle(a, b, c) : add_triangle(b, a, c);
+    const std::uint32_t prim = u(rng) < 0.5 ? soup.Add(a, b, c) : soup.Add(b, a, c);
     if (u(rng) < 0.5)
       add_query(origin, target, prim);
     else
       add_query(target + 2 * g * dir, x - dir * (0.3 + u(rng)), prim);
     switch (trial % 13) {  // a degenerate query now and then, in varying lanes
-      case 0: add_query(origin, target, add_triangle(a, a, c)); break;             // no area
+      case 0: add_query(origin, target, soup.Add(a, a, c)); break;                 // no area
       case 3: add_query(x - e1, x + e1, prim); break;                                // in the plane
       case 5: add_query(x, x, prim); break;                                          // no length
       case 7: add_query(origin, Vec3(std::nan(""), x.y(), x.z()), prim); break;      // NaN
@@ -271,8 +280,7 @@ TEST(RayScene, BatchedBlockerRecheckIsTheOneAtATimeAnswer) {
       default: break;
     }
   }
-  v.push_back(0);
-  RayScene rs(v.data(), v.size() / 3, t.data(), t.size() / 3);
+  const RayScene rs = soup.Scene();
   std::vector<std::uint8_t> lanes(queries.size(), 7), single(queries.size(), 7);
   rs.SegmentsCrossWellInside(queries.data(), queries.size(), lanes.data());
   rs.SegmentsCrossWellInside(queries.data(), queries.size(), single.data(), /*lanes=*/false);
@@ -299,14 +307,7 @@ TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
   std::uniform_real_distribution<double> u(0, 1);
   const auto unit = [&] { return RandomUnit(rng); };
   const double R = 700, segment_margin = 1e-4;
-  std::vector<float> v;
-  std::vector<std::uint32_t> t;
-  const auto add_triangle = [&](const Vec3& a, const Vec3& b, const Vec3& c) {
-    const auto first = static_cast<std::uint32_t>(v.size() / 3);
-    for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
-    t.insert(t.end(), {first, first + 1, first + 2});
-    return static_cast<std::uint32_t>(t.size() / 3 - 1);
-  };
+  TriangleSoup soup;
   struct Run {
     Vec3 origin;
     std::vector<Vec3> targets;
@@ -329,7 +330,7 @@ TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
       const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1,
                  c = x + (1 + u(rng)) * e2;
       run.targets.push_back(x + g * dir);
-      run.prims.push_back(u(rng) < 0.5 ? add_triangle(a, b, c) : add_triangle(b, a, c));
+      run.prims.push_back(u(rng) < 0.5 ? soup.Add(a, b, c) : soup.Add(b, a, c));
       switch (trial % 17) {  // a degenerate query now and then, in varying lanes
         case 2:
           run.targets.push_back(x + g * dir), run.prims.push_back(1u << 30);
@@ -347,8 +348,7 @@ TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
     }
     runs.push_back(std::move(run));
   }
-  v.push_back(0);
-  RayScene rs(v.data(), v.size() / 3, t.data(), t.size() / 3);
+  const RayScene rs = soup.Scene();
   std::size_t crosses = 0, total = 0;
   for (const Run& run : runs) {
     BlockerRun br;
