@@ -801,21 +801,37 @@ struct SegmentConstantsAvx2 {
   __m128 org;  // the origin's floats, then a 0
 };
 
+// The coordinates x, y, z of four lanes' vectors, each loaded as a row (a masked load of its
+// three doubles: none is read past a vector) and transposed in registers.
+__attribute__((target("avx2"))) inline void LanesOf(const Vec3* const* v, __m256d (&out)[3]) {
+  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
+  const __m256d r0 = _mm256_maskload_pd(v[0]->data(), xyz),
+                r1 = _mm256_maskload_pd(v[1]->data(), xyz),
+                r2 = _mm256_maskload_pd(v[2]->data(), xyz),
+                r3 = _mm256_maskload_pd(v[3]->data(), xyz);
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 0 0
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 0 0
+  out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+}
 // Segments j … j + 3 into out and ok; returns how many are valid. (A lambda would not
 // inherit the target attribute: the lanes are spelled out.)
 __attribute__((target("avx2"), always_inline)) inline std::size_t SegmentLanesAvx2(
     const SegmentInputs& in, const SegmentConstantsAvx2& k, std::size_t j, Segment* out,
     std::uint8_t* ok) {
-  const double* c[4];
-  const double* n[4];
+  const Vec3* c[4];
+  const Vec3* n[4];
   for (std::size_t l = 0; l < 4; ++l)
-    c[l] = in.targets[in.index[j + l]].data(), n[l] = in.normals[in.index[j + l]].data();
-  const __m256d dx = _mm256_sub_pd(_mm256_set_pd(c[3][0], c[2][0], c[1][0], c[0][0]), k.ox);
-  const __m256d dy = _mm256_sub_pd(_mm256_set_pd(c[3][1], c[2][1], c[1][1], c[0][1]), k.oy);
-  const __m256d dz = _mm256_sub_pd(_mm256_set_pd(c[3][2], c[2][2], c[1][2], c[0][2]), k.oz);
-  const __m256d nx = _mm256_set_pd(n[3][0], n[2][0], n[1][0], n[0][0]);
-  const __m256d ny = _mm256_set_pd(n[3][1], n[2][1], n[1][1], n[0][1]);
-  const __m256d nz = _mm256_set_pd(n[3][2], n[2][2], n[1][2], n[0][2]);
+    c[l] = &in.targets[in.index[j + l]], n[l] = &in.normals[in.index[j + l]];
+  __m256d cl[3], nl[3];
+  LanesOf(c, cl);
+  LanesOf(n, nl);
+  const __m256d dx = _mm256_sub_pd(cl[0], k.ox), dy = _mm256_sub_pd(cl[1], k.oy),
+                dz = _mm256_sub_pd(cl[2], k.oz);
+  const __m256d nx = nl[0], ny = nl[1], nz = nl[2];
   const __m256d length = _mm256_sqrt_pd(_mm256_add_pd(
       _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz)));
   const __m256d ux = _mm256_div_pd(dx, length), uy = _mm256_div_pd(dy, length),
@@ -982,22 +998,6 @@ void MeasureScalar(const SensorGeometry& g, const SensorFrameT<double>& f, const
 #ifdef FLASHCOV_X86_SIMD
 // (Lambdas would not inherit the target attribute: helpers.)
 __attribute__((target("avx2"))) inline __m256d Bc(double v) { return _mm256_set1_pd(v); }
-// The coordinates x, y, z of four lanes' vectors, each loaded as a row (a masked load of its
-// three doubles: none is read past a vector) and transposed in registers.
-__attribute__((target("avx2"))) inline void LanesOf(const Vec3* const* v, __m256d (&out)[3]) {
-  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
-  const __m256d r0 = _mm256_maskload_pd(v[0]->data(), xyz),
-                r1 = _mm256_maskload_pd(v[1]->data(), xyz),
-                r2 = _mm256_maskload_pd(v[2]->data(), xyz),
-                r3 = _mm256_maskload_pd(v[3]->data(), xyz);
-  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
-  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 0 0
-  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
-  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 0 0
-  out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
-  out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
-  out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
-}
 // Row i of R_lᵀ D (Eigen's 3 × 3 product: ((a + b) + c) in rows 0 and 1, (a + (b + c)) in 2).
 __attribute__((target("avx2"))) inline __m256d EmitterRow(const Mat3& m, int i, const __m256d* d) {
   const __m256d a = _mm256_mul_pd(Bc(m(i, 0)), d[0]), b = _mm256_mul_pd(Bc(m(i, 1)), d[1]),
