@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 
 constexpr const char* kHelp =
     "usage: flashcov bench SCENE.yaml [--repeat K] [--json FILE] [--skip-missing]\n"
-    "                      [--threads N] [--quiet]\n"
+    "                      [--optimizer-steps N] [--threads N] [--quiet]\n"
     "Times the coverage evaluation of the scene's sensors and two raw-Embree baselines, and\n"
     "prints a table of medians over K repeats (default 3):\n"
     "  load, bvh    a fresh session per repeat: scene parse + mesh read + task points; BVH build\n"
@@ -42,6 +42,9 @@ constexpr const char* kHelp =
     "saved, the task points by reason and the peak resident memory. The first ratio also\n"
     "comes from K back-to-back triples (geometric pass, evaluation, replay), robust to a\n"
     "shared machine's drift over the run.\n"
+    "--optimizer-steps N also runs `optimize`'s control law from the scene's sensors for N\n"
+    "steps, K times, and prints the time per step as `optimize` reports it (its first\n"
+    "evaluation included) and over the evaluation's.\n"
     "--json FILE writes CONTRACT's bench JSON (plus documented extras, data/bench/README.md).\n"
     "--skip-missing: when a mesh of the scene does not exist, print 'skipped: data absent'\n"
     "and exit 0 (for the bundled scenes whose data is optional).";
@@ -121,6 +124,12 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
                 "(median of %zu, %.3f-%.3f)\n",
                 r.paired_ratio, r.paired_ratio_samples.size(), *lo, *hi);
   }
+  if (r.optimizer_steps > 0)
+    std::printf(
+        "  %-12s %12s  per step of %d (median of %zu runs, %llu rays a run); %.3f x the "
+        "evaluation\n",
+        "optimizer", Seconds(r.optimizer_step_s).c_str(), r.optimizer_steps,
+        r.optimizer_step_samples.size(), u(r.optimizer_rays), r.optimizer_step_over_evaluate);
   std::printf("  rays: naive %llu, cast %llu, saved %lld (%.2f %%)\n", u(r.naive_rays),
               u(r.rays_cast),
               static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),
@@ -139,7 +148,7 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
 }  // namespace
 
 int Bench(int argc, char** argv) {
-  Args args("bench", argc, argv, {"--repeat", "--json"}, {"--skip-missing"});
+  Args args("bench", argc, argv, {"--repeat", "--json", "--optimizer-steps"}, {"--skip-missing"});
   if (args.help()) {
     std::puts(kHelp);
     return 0;
@@ -150,6 +159,12 @@ int Bench(int argc, char** argv) {
     const long long k = args.Integer("--repeat");
     if (k < 1 || k > 1000) throw UsageError("flashcov bench: --repeat must be in [1, 1000]");
     bo.repeat = static_cast<int>(k);
+  }
+  if (args.Has("--optimizer-steps")) {
+    const long long n = args.Integer("--optimizer-steps");
+    if (n < 1 || n > 100000)
+      throw UsageError("flashcov bench: --optimizer-steps must be in [1, 100000]");
+    bo.optimizer_steps = static_cast<int>(n);
   }
   if (args.Has("--skip-missing")) {
     const std::vector<fs::path> missing = MissingMeshes(scene_file);

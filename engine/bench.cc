@@ -15,6 +15,7 @@
 #include "engine/evaluator.h"
 #include "engine/gencity.h"
 #include "engine/json.h"
+#include "engine/optimizer.h"
 #include "engine/parallel.h"
 #include "engine/session.h"
 #include "sensors/error.h"
@@ -231,9 +232,9 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
   const int K = options.repeat;
   // Steps for the progress fraction: per repeat open, geometric, evaluate without rays,
-  // evaluate, gradient; then the recording, K × 3 replays, K paired triples, K naive casts
-  // and the analysis.
-  const double steps = 5.0 * K + 1 + 3.0 * K + K + K + 1;
+  // evaluate, gradient; then the recording, K × 3 replays, K paired triples, K naive casts,
+  // K optimizer runs when asked for, and the analysis.
+  const double steps = 5.0 * K + 1 + 3.0 * K + K + K + (options.optimizer_steps > 0 ? K : 0) + 1;
   double step = 0;
   const auto report = [&](const std::string& stage, double within = 0) {
     if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
@@ -452,6 +453,29 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.reference_ns_per_pair =
       Ratio(Median(r.reference_samples) * 1e9, static_cast<double>(r.naive_rays));
 
+  // The optimizer's steps, as `optimize` runs them (engine/optimizer.h).
+  if (options.optimizer_steps > 0) {
+    r.optimizer_steps = options.optimizer_steps;
+    const Evaluator evaluator = session->MakeEvaluator();
+    GradientRunOptions go;
+    go.duration = options.optimizer_steps * ControlLawFrom(scene.optimize).dt;
+    go.visibility_refresh_steps = scene.optimize.visibility_refresh_steps;
+    for (int k = 0; k < K; ++k) {
+      report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(K));
+      go.progress = [&](double t, double duration, double) {
+        report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(K), t / duration);
+      };
+      const auto t0 = Clock::now();
+      const GradientRunResult run = RunGradientOptimizer(evaluator, scene.sensors, go);
+      r.optimizer_step_samples.push_back(SecondsSince(t0) / options.optimizer_steps);
+      FLASHCOV_CHECK_EQ(run.trajectory.size(),
+                        static_cast<std::size_t>(options.optimizer_steps) + 1);
+      r.optimizer_rays = run.rays_cast;
+      step += 1;
+    }
+    r.optimizer_step_s = Median(r.optimizer_step_samples);
+  }
+
   report("analysis");
   const CandidateCount cc = CountCandidates(world, scene, sensors);
   r.points_with_candidate = cc.with;
@@ -470,6 +494,7 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.rays_per_s = Ratio(static_cast<double>(r.rays_cast), r.rays_s);
   r.task_points_per_s = Ratio(static_cast<double>(r.task_points), r.evaluate_s);
   r.bytes_per_triangle = Ratio(static_cast<double>(r.peak_rss_bytes), static_cast<double>(r.triangles));
+  r.optimizer_step_over_evaluate = Ratio(r.optimizer_step_s, r.evaluate_s);
   r.peak_rss_total_bytes = PeakRssBytes();
   return r;
 }
@@ -527,6 +552,10 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("reference_ns_per_pair").Number(r.reference_ns_per_pair);
   w.Key("geometric_over_reference").Number(Ratio(r.geometric_ns_per_pair, r.reference_ns_per_pair));
   w.Key("reference_inside").Int(static_cast<long long>(r.reference_inside));
+  w.Key("optimizer_steps").Int(r.optimizer_steps);
+  w.Key("optimizer_step_s").Number(r.optimizer_step_s);
+  w.Key("optimizer_step_over_evaluate").Number(r.optimizer_step_over_evaluate);
+  w.Key("optimizer_rays").Int(static_cast<long long>(r.optimizer_rays));
   w.Key("peak_rss_total_bytes").Int(static_cast<long long>(r.peak_rss_total_bytes));
   w.Key("H").Number(r.H);
   w.Key("covered_fraction").Number(r.covered_fraction);
@@ -549,6 +578,7 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   samples("raw_replay", r.replay_samples);
   samples("naive_raw", r.naive_samples);
   samples("reference", r.reference_samples);
+  samples("optimizer_step", r.optimizer_step_samples);
   w.EndObject();
   w.EndObject();
   return w.str();

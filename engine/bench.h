@@ -11,8 +11,9 @@
 // Each repeat opens a fresh session (scene parse, mesh read, task points: load_s; BVH build:
 // bvh_s), then times the geometric pass, the evaluation without rays (an extra), the
 // evaluation and the gradient on it. The replays
-// and the naive cast run on the last repeat's session, `repeat` times each. Every figure is a
-// median over the repeats; rays_s is median(evaluate_s) − median(geometric_s).
+// and the naive cast run on the last repeat's session, `repeat` times each, and so do the
+// optimizer's steps when asked for. Every figure is a median over the repeats; rays_s is
+// median(evaluate_s) − median(geometric_s).
 #pragma once
 
 #include <cstdint>
@@ -29,6 +30,9 @@ struct BenchOptions {
   std::size_t replay_chunk = 4096;   // segments per parallel task in the replays
   std::size_t naive_chunk = 4096;    // about this many naive segments per parallel task
   std::uint64_t shuffle_seed = 1;    // the shuffled replay's permutation
+  // > 0: also run the gradient optimizer (SPEC §7, `optimize`'s control law from the scene's
+  // sensors, with blockers) for this many steps, `repeat` times, on the last session.
+  int optimizer_steps = 0;
   // Called from the calling thread with a stage name and the overall fraction done (0 … 1).
   std::function<void(const std::string& stage, double fraction)> progress;
 };
@@ -91,6 +95,15 @@ struct BenchResult {
   double reference_ns_per_pair = 0;
   std::uint64_t reference_inside = 0;  // pairs inside (a check that the work was done)
   std::vector<double> reference_samples;
+  // With optimizer_steps > 0: the optimizer's run (its first evaluation, which fills the
+  // visibility cache, and its steps: gradient, Euler step, frozen H, evaluation) per step, as
+  // `optimize` reports it (timings_s.evaluate / steps); median and samples; the same over
+  // evaluate_s, which the machine's speed cancels from; and the rays of one run.
+  int optimizer_steps = 0;
+  double optimizer_step_s = 0;
+  std::vector<double> optimizer_step_samples;
+  double optimizer_step_over_evaluate = 0;
+  std::uint64_t optimizer_rays = 0;
 };
 
 // Runs the benchmark on a scene file. Throws InputError on bad input.

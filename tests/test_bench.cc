@@ -7,6 +7,7 @@
 
 #include "engine/bench.h"
 #include "engine/gencity.h"
+#include "engine/optimizer.h"
 #include "engine/session.h"
 #include "sensors/region.h"
 #include "test_util.h"
@@ -152,6 +153,54 @@ TEST(Bench, FiguresAreConsistent) {
   EXPECT_GT(r.reference_ns_per_pair, 0);
   EXPECT_EQ(Median({3.0, 1.0, 2.0}), 2.0);
   EXPECT_EQ(Median({4.0, 1.0}), 2.5);
+}
+
+// --optimizer-steps runs `optimize`'s gradient run itself: the same rays as
+// RunGradientOptimizer over as many steps from the scene's sensors, per-step times from every
+// run, their ratio to the evaluation; without it, none of that; a count below 1 is a usage
+// error (exit 2).
+TEST(Bench, OptimizerStepsAreTheOptimizersRun) {
+  SmallCity city(3);
+  BenchOptions o;
+  o.repeat = 2;
+  o.optimizer_steps = 3;
+  const BenchResult r = RunBench(city.scene, o);
+  EXPECT_EQ(r.optimizer_steps, 3);
+  ASSERT_EQ(r.optimizer_step_samples.size(), 2u);
+  for (double x : r.optimizer_step_samples) EXPECT_TRUE(std::isfinite(x) && x > 0) << x;
+  EXPECT_DOUBLE_EQ(r.optimizer_step_s, Median(r.optimizer_step_samples));
+  EXPECT_DOUBLE_EQ(r.optimizer_step_over_evaluate, r.optimizer_step_s / r.evaluate_s);
+  {
+    const auto session = OpenSession(city.scene, SessionOptions{});
+    const Evaluator evaluator = session->MakeEvaluator();
+    GradientRunOptions go;
+    go.duration = 3 * session->scene.optimize.dt;
+    const GradientRunResult run = RunGradientOptimizer(evaluator, session->scene.sensors, go);
+    ASSERT_EQ(run.trajectory.size(), 4u);
+    EXPECT_EQ(r.optimizer_rays, run.rays_cast);
+    EXPECT_GT(run.rays_cast, r.rays_cast);  // the first evaluation's rays, and more
+  }
+  o.optimizer_steps = 0;
+  o.repeat = 1;
+  const BenchResult none = RunBench(city.scene, o);
+  EXPECT_EQ(none.optimizer_steps, 0);
+  EXPECT_TRUE(none.optimizer_step_samples.empty());
+  EXPECT_EQ(none.optimizer_step_s, 0);
+
+  const fs::path json = city.dir / "bench.json";
+  const auto cli = test::RunCli("bench " + city.scene.string() +
+                                " --repeat 1 --optimizer-steps 2 --quiet --json " + json.string());
+  ASSERT_EQ(cli.status, 0) << cli.err;
+  EXPECT_NE(cli.out.find("per step of 2"), std::string::npos) << cli.out;
+  const std::string j = test::ReadText(json);
+  EXPECT_EQ(JsonNumber(j, "optimizer_steps"), 2);
+  EXPECT_GT(JsonNumber(j, "optimizer_step_s"), 0);
+  EXPECT_GT(JsonNumber(j, "optimizer_step_over_evaluate"), 0);
+  EXPECT_GT(JsonNumber(j, "optimizer_rays"), 0);
+  EXPECT_NE(j.find("\"optimizer_step\": ["), std::string::npos) << j;
+  const auto bad = test::RunCli("bench " + city.scene.string() + " --optimizer-steps 0 --quiet");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("--optimizer-steps"), std::string::npos) << bad.err;
 }
 
 TEST(Bench, SkipMissingData) {

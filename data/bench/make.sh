@@ -29,4 +29,5 @@ echo "  $flashcov bench data/bench/city1m.yaml --json out/bench/city1m.json"
 echo "  $flashcov bench data/bench/city10m.yaml --json out/bench/city10m.json"
 echo "  $flashcov bench data/bench/linz.yaml --skip-missing --json out/bench/linz.json"
 echo "optimizer step (run.json timings_s.evaluate / 40):"
-echo "  $flashcov optimize data/bench/city200k.yaml --out out/bench/opt200k --duration 4"
+echo "  $flashcov optimize data/bench/city200k.yaml --out out/bench/opt200k --duration 4
+echo "  $flashcov bench data/bench/city200k.yaml --optimizer-steps 40""
