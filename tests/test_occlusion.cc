@@ -29,17 +29,22 @@ Vec3 RandomUnit(std::mt19937& rng) {
   return v.normalized();
 }
 
-// Triangles added one at a time (their own three vertices each), for a RayScene of them.
+// Triangles added one at a time (their own three vertices each), for one RayScene of them
+// (which shares the buffers: nothing may be added after).
 struct TriangleSoup {
   std::vector<float> v;  // 3 floats a vertex, and the padding RayScene reads after the last
   std::vector<std::uint32_t> t;
+  bool sealed = false;
   std::uint32_t Add(const Vec3& a, const Vec3& b, const Vec3& c) {
+    EXPECT_FALSE(sealed) << "a triangle added after the RayScene was built";
     const auto first = static_cast<std::uint32_t>(v.size() / 3);
     for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
     t.insert(t.end(), {first, first + 1, first + 2});
     return static_cast<std::uint32_t>(t.size() / 3 - 1);
   }
   RayScene Scene() {
+    EXPECT_FALSE(sealed) << "one RayScene per soup";
+    sealed = true;
     v.push_back(0);
     return RayScene(v.data(), (v.size() - 1) / 3, t.data(), t.size() / 3);
   }
