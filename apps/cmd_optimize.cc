@@ -174,8 +174,10 @@ int Optimize(int argc, char** argv) {
                   r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
                   static_cast<unsigned long long>(r.confirmed));
   }
-  if (!have_final) final_ev = evaluator.Evaluate(PlaceSensors(final_sensors, s->world), {});
-  if (!before_ev) before_ev = evaluator.Evaluate(PlaceSensors(before_sensors, s->world), {});
+  EvaluateOptions eo;
+  eo.occlusion = s->scene.app.occlusion_enabled;  // as evaluate (and the optimizers) do
+  if (!have_final) final_ev = evaluator.Evaluate(PlaceSensors(final_sensors, s->world), eo);
+  if (!before_ev) before_ev = evaluator.Evaluate(PlaceSensors(before_sensors, s->world), eo);
   const double optimize_s = SecondsSince(t0);
 
   // before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.

@@ -96,6 +96,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   };
 
   EvaluateOptions eo;
+  eo.occlusion = scene.app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
   eo.cache = &cache;
   Evaluation ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
   result.rays_cast += ev.rays_cast;
@@ -161,9 +162,11 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
                        double target, int max_sensors, const std::function<void(int, double)>& progress) {
   const World& world = evaluator.world();
   const TaskPoints& tp = world.points;
+  EvaluateOptions eo;
+  eo.occlusion = evaluator.scene().app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
   // One evaluation of every candidate gives each candidate's covered set (V, Γ ≤ 1, Ψ ≤ 1
   // depend on that pair only).
-  const Evaluation all = evaluator.Evaluate(PlaceSensors(candidates, world), {});
+  const Evaluation all = evaluator.Evaluate(PlaceSensors(candidates, world), eo);
   const std::size_t n = candidates.size();
   std::vector<std::vector<std::uint32_t>> covers(n);
   for (std::size_t t = 0; t < tp.size(); ++t)
@@ -202,7 +205,7 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
     result.picks.push_back(c);
     chosen.push_back(candidates[static_cast<std::size_t>(c)]);
     // H and the covered fraction of the chosen set, evaluated exactly.
-    const Evaluation ev = evaluator.Evaluate(PlaceSensors(chosen, world), {});
+    const Evaluation ev = evaluator.Evaluate(PlaceSensors(chosen, world), eo);
     GreedyRow row;
     row.count = static_cast<int>(chosen.size());
     row.covered_fraction = ev.covered_fraction;

@@ -306,6 +306,44 @@ TEST(Optimizer, BlockersOfEmitterRaysGiveFreshResults) { CheckBlockersMatchFresh
 
 // The control law's trajectory is the same with and without blockers, and a step casts fewer
 // rays with them.
+// `occlusion: {enabled: false}` (V = 1) holds for the optimizers as for `evaluate`: no ray is
+// cast, and every H they report is the one without occlusion, which a wall here lowers.
+TEST(Optimizer, OcclusionOffMeansNoRays) {
+  RawMesh m;
+  test::AddGrid(m, -4, -4, 4, 4, 0, 30);
+  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
+  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
+  const std::string sensors =
+      "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+      "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n";
+  auto f = Make(SceneText("", "  occlusion: {enabled: false}\n", sensors), m);
+  ASSERT_FALSE(f->scene.app.occlusion_enabled);
+  const Evaluator ev = f->Eval();
+  EvaluateOptions off;
+  off.occlusion = false;
+  const auto H_off = [&](const std::vector<SensorSpec>& s) {
+    return ev.Evaluate(PlaceSensors(s, f->world), off).H;
+  };
+  // The wall and the plate hide part of the floor: occlusion would change H.
+  ASSERT_LT(ev.Evaluate(PlaceSensors(f->scene.sensors, f->world), {}).H, H_off(f->scene.sensors));
+
+  GradientRunOptions go;
+  go.duration = 0.3;
+  const GradientRunResult r = RunGradientOptimizer(ev, f->scene.sensors, go);
+  EXPECT_EQ(r.rays_cast, 0u);
+  EXPECT_EQ(r.initial_evaluation.H, H_off(f->scene.sensors));
+  EXPECT_EQ(r.final_evaluation.H, H_off(r.final_sensors));
+  EXPECT_EQ(r.final_evaluation.rays_cast, 0u);
+
+  const GreedyResult g = RunGreedy(ev, f->scene.sensors, 1.0, 2);
+  ASSERT_FALSE(g.rows.empty());
+  std::vector<SensorSpec> chosen;
+  for (std::size_t k = 0; k < g.rows.size(); ++k) {
+    chosen.push_back(f->scene.sensors[static_cast<std::size_t>(g.picks[k])]);
+    EXPECT_EQ(g.rows[k].H, H_off(chosen)) << k;
+  }
+}
+
 TEST(Optimizer, TrajectoryIsTheSameWithoutBlockers) {
   RawMesh m;
   test::AddGrid(m, -4, -4, 4, 4, 0, 30);
