@@ -210,7 +210,6 @@ namespace {
 
 #ifdef FLASHCOV_X86_SIMD
 #define FLASHCOV_AVX2 __attribute__((target("avx2"))) inline
-FLASHCOV_AVX2 __m256d ld(const double* a) { return _mm256_load_pd(a); }
 FLASHCOV_AVX2 __m256d sub(__m256d a, __m256d b) { return _mm256_sub_pd(a, b); }
 FLASHCOV_AVX2 __m256d mul(__m256d a, __m256d b) { return _mm256_mul_pd(a, b); }
 FLASHCOV_AVX2 __m256d add(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
@@ -231,14 +230,13 @@ struct RunLanes {
 };
 
 // SegmentCrossesWellInside of four lanes: triangle vertices vv (vertex, coordinate), origins
-// oo and targets tt; the margins given in gap and margin, or with `run` computed from each
-// lane's length as BlockerMarginsOf does. Every early return of the scalar code becomes a
-// mask, and each operation is the scalar one (no contraction: -ffp-contract=off and explicit
-// intrinsics), so the answers are its bits. Returns the lanes' answers as a 4-bit mask.
+// oo and targets tt, the margins computed from each lane's length as BlockerMarginsOf does.
+// Every early return of the scalar code becomes a mask, and each operation is the scalar one
+// (no contraction: -ffp-contract=off and explicit intrinsics), so the answers are its bits.
+// Returns the lanes' answers as a 4-bit mask.
 __attribute__((target("avx2"))) inline int CrossLanes(const __m256d (&vv)[3][3],
                                                       const __m256d (&oo)[3],
-                                                      const __m256d (&tt)[3], __m256d gap,
-                                                      __m256d margin, const RunLanes* run) {
+                                                      const __m256d (&tt)[3], const RunLanes& run) {
   __m256d d[3], e1[3], e2[3], n[3];
   for (int c = 0; c < 3; ++c) {
     d[c] = sub(tt[c], oo[c]);
@@ -255,13 +253,13 @@ __attribute__((target("avx2"))) inline int CrossLanes(const __m256d (&vv)[3][3],
   for (int c = 0; c < 3; ++c) ov[c] = sub(vv[0][c], oo[c]);
   const __m256d u = mul(dot(n, ov), inv);
   const __m256d length = _mm256_sqrt_pd(dd);
-  if (run) {  // BlockerMarginsOf, operation for operation (max of non-NaN values: the same)
-    gap = add(mul(run->segment_margin, length), run->gap_constant);
-    const __m256d rounding = mul(run->c2, add(_mm256_max_pd(run->max_abs_coord, run->o), length));
-    const __m256d largest =
-        _mm256_max_pd(_mm256_max_pd(run->max_abs_coord, add(run->o, length)), run->one);
-    margin = add(mul(run->c64, largest), rounding);
-  }
+  // BlockerMarginsOf, operation for operation (the max of non-NaN values is the same; with a
+  // NaN length both give a NaN margin, and the answer no).
+  const __m256d gap = add(mul(run.segment_margin, length), run.gap_constant);
+  const __m256d rounding = mul(run.c2, add(_mm256_max_pd(run.max_abs_coord, run.o), length));
+  const __m256d largest =
+      _mm256_max_pd(_mm256_max_pd(run.max_abs_coord, add(run.o, length)), run.one);
+  const __m256d margin = add(mul(run.c64, largest), rounding);
   const __m256d t = mul(u, length);
   const __m256d abs_inv = _mm256_andnot_pd(_mm256_set1_pd(-0.0), inv);
   const __m256d m = mul(mul(mul(margin, _mm256_sqrt_pd(nn)), length), abs_inv);
@@ -284,49 +282,6 @@ __attribute__((target("avx2"))) inline int CrossLanes(const __m256d (&vv)[3][3],
   return _mm256_movemask_pd(ok);
 }
 
-// Lane l's triangle `prim` into v[vertex][coordinate][l] (zeros when there is no such
-// triangle); returns whether it exists.
-inline bool LoadTriangle(const float* vertices, const std::uint32_t* triangles,
-                         std::size_t triangle_count, std::uint32_t prim, double (&v)[3][3][4],
-                         int l) {
-  const bool ok = prim < triangle_count;
-  for (int k = 0; k < 3; ++k) {
-    const float* p = ok ? vertices + 3 * static_cast<std::size_t>(
-                                             triangles[3 * static_cast<std::size_t>(prim) + k])
-                        : nullptr;
-    for (int c = 0; c < 3; ++c) v[k][c][l] = p ? p[c] : 0.0;
-  }
-  return ok;
-}
-
-// SegmentCrossesWellInside for queries [0, count) four at a time, returning how many it did
-// (a multiple of four).
-__attribute__((target("avx2"))) std::size_t CrossWellInsideAvx2(
-    const float* vertices, const std::uint32_t* triangles, std::size_t triangle_count,
-    const BlockerQuery* q, std::size_t count, std::uint8_t* crosses) {
-  std::size_t j = 0;
-  for (; j + 4 <= count; j += 4) {
-    alignas(32) double v[3][3][4];  // vertex, coordinate, lane
-    alignas(32) double o[3][4], to[3][4], gap[4], margin[4];
-    int known = 0;  // lanes whose triangle exists
-    for (int l = 0; l < 4; ++l) {
-      const BlockerQuery& b = q[j + l];
-      known |= LoadTriangle(vertices, triangles, triangle_count, b.prim, v, l) << l;
-      for (int c = 0; c < 3; ++c) o[c][l] = b.from[c], to[c][l] = b.to[c];
-      gap[l] = b.end_gap;
-      margin[l] = b.margin;
-    }
-    __m256d vv[3][3], oo[3], tt[3];
-    for (int k = 0; k < 3; ++k)
-      for (int c = 0; c < 3; ++c) vv[k][c] = ld(v[k][c]);
-    for (int c = 0; c < 3; ++c) oo[c] = ld(o[c]), tt[c] = ld(to[c]);
-    const int mask = CrossLanes(vv, oo, tt, ld(gap), ld(margin), nullptr) & known;
-    for (int l = 0; l < 4; ++l) crosses[j + l] = static_cast<std::uint8_t>((mask >> l) & 1);
-  }
-  _mm256_zeroupper();  // the SSE code after this must not pay for dirty upper halves
-  return j;
-}
-
 // Four lanes' rows (x, y, z, w) as the coordinates x, y, z of the four lanes (a 4 × 4
 // transpose without its w row).
 __attribute__((target("avx2"))) inline void TransposeRows(__m256d r0, __m256d r1, __m256d r2,
@@ -340,9 +295,11 @@ __attribute__((target("avx2"))) inline void TransposeRows(__m256d r0, __m256d r1
   out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
 }
 
-// The same for a run of re-checks from one origin, the margins computed in the lanes. The
-// lanes' vertices and targets are loaded as rows and transposed in registers (storing them
-// lane by lane and loading them whole stalled on every load: the stores do not forward).
+// SegmentCrossesWellInside for a run of re-checks from one origin, queries [0, count) four at
+// a time, returning how many it did (a multiple of four); the margins are computed in the
+// lanes. The lanes' vertices and targets are loaded as rows and transposed in registers
+// (storing them lane by lane and loading them whole stalled on every load: the stores do not
+// forward).
 // A vertex row reads four floats, the fourth the next vertex's x or, after the last vertex,
 // the padding the constructor requires; the conversions to double are exact, so the bits are
 // those of the scalar code.
@@ -385,8 +342,7 @@ __attribute__((target("avx2"))) std::size_t CrossWellInsideRunAvx2(
       target[l] = run.targets + 3 * static_cast<std::size_t>(index[j + l]);
     TransposeRows(_mm256_maskload_pd(target[0], xyz), _mm256_maskload_pd(target[1], xyz),
                   _mm256_maskload_pd(target[2], xyz), _mm256_maskload_pd(target[3], xyz), tt);
-    const int mask =
-        CrossLanes(vv, oo, tt, _mm256_setzero_pd(), _mm256_setzero_pd(), &lanes) & known;
+    const int mask = CrossLanes(vv, oo, tt, lanes) & known;
     for (int l = 0; l < 4; ++l) crosses[j + l] = static_cast<std::uint8_t>((mask >> l) & 1);
   }
   _mm256_zeroupper();
@@ -395,23 +351,6 @@ __attribute__((target("avx2"))) std::size_t CrossWellInsideRunAvx2(
 #endif
 
 }  // namespace
-
-void RayScene::SegmentsCrossWellInside(const BlockerQuery* queries, std::size_t count,
-                                       std::uint8_t* crosses, bool lanes) const {
-  std::size_t j = 0;
-#ifdef FLASHCOV_X86_SIMD
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (lanes && avx2)
-    j = CrossWellInsideAvx2(impl_->vertices, impl_->triangles, triangle_count_, queries, count,
-                            crosses);
-#else
-  (void)lanes;
-#endif
-  for (; j < count; ++j) {
-    const BlockerQuery& b = queries[j];
-    crosses[j] = SegmentCrossesWellInside(b.from, b.to, b.end_gap, b.prim, b.margin) ? 1 : 0;
-  }
-}
 
 void RayScene::SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_t* index,
                                        const std::uint32_t* prims, std::size_t count,

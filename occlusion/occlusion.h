@@ -42,16 +42,6 @@ struct Hit {
   float ng[3] = {0, 0, 0};       // geometric normal (unnormalised, from the winding)
 };
 
-// One re-check of a known blocker (RayScene::SegmentsCrossWellInside): the segment from
-// `from` toward `to` that stops `end_gap` metres short of it, against triangle `prim`.
-struct BlockerQuery {
-  double from[3];
-  double to[3];
-  double end_gap;
-  double margin;
-  std::uint32_t prim;
-};
-
 // The margins of a blocker's re-check (the engine's BlockerRecheckMargins states why) for a
 // segment of length L from an origin whose largest |coordinate| is o, in scenes whose largest
 // |coordinate| is R: end_gap = m L + g (g = BlockerGapConstant(R), m the SPEC §5 segment margin),
@@ -111,15 +101,11 @@ class RayScene {
   // caller's margin covers the float rounding of the segment Embree would be given.
   bool SegmentCrossesWellInside(const double from[3], const double to[3], double end_gap,
                                 std::uint32_t prim, double margin) const;
-  // SegmentCrossesWellInside(q.from, q.to, q.end_gap, q.prim, q.margin) of each query, into
-  // crosses[k] (1 or 0): the same IEEE operations in the same order, four queries at a time
-  // in AVX2 lanes where the CPU has them (`lanes` false: one at a time, for tests).
-  void SegmentsCrossWellInside(const BlockerQuery* queries, std::size_t count,
-                               std::uint8_t* crosses, bool lanes = true) const;
-  // The same for a run of re-checks from one origin: crosses[k] is
+  // A run of re-checks from one origin: crosses[k] (1 or 0) is
   // SegmentCrossesWellInside(run.from, target k, end_gap, prims[k], margin) with the margins of
-  // BlockerMarginsOf, computed in the lanes (AVX2) from the length they find anyway: no query
-  // is built.
+  // BlockerMarginsOf, in the same IEEE operations in the same order, four queries at a time in
+  // AVX2 lanes where the CPU has them (`lanes` false: one at a time, for tests), which make
+  // the margins from the length they find anyway.
   void SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_t* index,
                                const std::uint32_t* prims, std::size_t count, std::uint8_t* crosses,
                                bool lanes = true) const;

@@ -235,78 +235,13 @@ TEST(RayScene, BlockerRecheckImpliesEmbreeOcclusion) {
   EXPECT_GT(near_edge, 1000);
 }
 
-// The batched re-check (four lanes with AVX2) answers what the one-at-a-time re-check
-// answers, query by query: the cases of the test above, most of them near a threshold (an
-// edge, the end gap, the entry margin), in one scene, and the degenerate ones (a triangle of
-// no area, a segment in the triangle's plane, of no length, with NaN coordinates, a triangle
-// that does not exist) spread among them so that they share lanes with ordinary queries.
-TEST(RayScene, BatchedBlockerRecheckIsTheOneAtATimeAnswer) {
-  std::mt19937 rng(12);
-  std::uniform_real_distribution<double> u(0, 1);
-  const auto unit = [&] { return RandomUnit(rng); };
-  const double R = 700, segment_margin = 1e-4;
-  TriangleSoup soup;
-  std::vector<BlockerQuery> queries;
-  const auto add_query = [&](const Vec3& from, const Vec3& to, std::uint32_t prim) {
-    const BlockerMargins bm = BlockerRecheckMargins(from, to, segment_margin, R);
-    BlockerQuery q;
-    for (int k = 0; k < 3; ++k) q.from[k] = from[k], q.to[k] = to[k];
-    q.end_gap = bm.end_gap;
-    q.margin = bm.margin;
-    q.prim = prim;
-    queries.push_back(q);
-  };
-  for (int trial = 0; trial < 6000; ++trial) {
-    const Vec3 x(600 + 50 * u(rng), -400 - 50 * u(rng), 30 * u(rng));
-    const Vec3 dir = unit(), n = unit();
-    const double t0 = std::pow(10.0, 4 * u(rng));
-    const bool at_end = u(rng) < 0.3;
-    const Vec3 origin = x - t0 * dir;
-    const BlockerMargins m0 = BlockerRecheckMargins(origin, x + dir, segment_margin, R);
-    const double scaled = m0.margin / std::max(std::abs(n.dot(dir)), 0.01);
-    const double g = at_end ? m0.end_gap + (3 * u(rng) - 0.5) * scaled : 0.5 + 5 * u(rng);
-    const Vec3 target = x + g * dir;
-    const Vec3 e1 = n.unitOrthogonal(), e2 = n.cross(e1);
-    const double h = at_end ? 0.5 : (3 * u(rng) - 0.5) * scaled;
-    const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1,
-               c = x + (1 + u(rng)) * e2;
-    // Either winding; the segment either way round (a hit from behind counts too).
-    const std::uint32_t prim = u(rng) < 0.5 ? soup.Add(a, b, c) : soup.Add(b, a, c);
-    if (u(rng) < 0.5)
-      add_query(origin, target, prim);
-    else
-      add_query(target + 2 * g * dir, x - dir * (0.3 + u(rng)), prim);
-    switch (trial % 13) {  // a degenerate query now and then, in varying lanes
-      case 0: add_query(origin, target, soup.Add(a, a, c)); break;                 // no area
-      case 3: add_query(x - e1, x + e1, prim); break;                                // in the plane
-      case 5: add_query(x, x, prim); break;                                          // no length
-      case 7: add_query(origin, Vec3(std::nan(""), x.y(), x.z()), prim); break;      // NaN
-      case 11: add_query(origin, target, 1u << 30); break;                           // no triangle
-      default: break;
-    }
-  }
-  const RayScene rs = soup.Scene();
-  std::vector<std::uint8_t> lanes(queries.size(), 7), single(queries.size(), 7);
-  rs.SegmentsCrossWellInside(queries.data(), queries.size(), lanes.data());
-  rs.SegmentsCrossWellInside(queries.data(), queries.size(), single.data(), /*lanes=*/false);
-  std::size_t crosses = 0;
-  for (std::size_t k = 0; k < queries.size(); ++k) {
-    const BlockerQuery& q = queries[k];
-    const bool expected = rs.SegmentCrossesWellInside(q.from, q.to, q.end_gap, q.prim, q.margin);
-    ASSERT_EQ(single[k], expected ? 1 : 0) << "query " << k;
-    ASSERT_EQ(lanes[k], expected ? 1 : 0) << "query " << k << " (lane " << k % 4 << ")";
-    crosses += expected;
-  }
-  // Both answers are common, so a lane that always says yes or no fails.
-  EXPECT_GT(crosses, queries.size() / 5);
-  EXPECT_LT(crosses, queries.size() * 4 / 5);
-}
-
 // A run of re-checks from one origin (the evaluator's: the margins computed in the lanes from
-// each segment's length) answers what a query with BlockerRecheckMargins' margins answers:
-// runs from origins 1 m to 10 km from their targets, the triangles near the thresholds the
-// margins set (an edge, the end gap), either winding, both lanes and one at a time, and the
-// degenerate queries (no triangle, a target at the origin, a NaN target) among them.
+// each segment's length) answers what one re-check with BlockerRecheckMargins' margins
+// answers: runs from origins 1 m to 10 km from their targets, the triangles near the
+// thresholds the margins set (an edge, the end gap), either winding, both lanes and one at a
+// time, and the degenerate queries (no triangle, a triangle of no area, a segment in the
+// triangle's plane, a target at the origin, a NaN target) among them, sharing lanes with
+// ordinary ones.
 TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
   std::mt19937 rng(13);
   std::uniform_real_distribution<double> u(0, 1);
@@ -346,6 +281,13 @@ TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
         case 13:
           run.targets.push_back(Vec3(x.x(), std::nan(""), x.z()));
           run.prims.push_back(run.prims.back());
+          break;
+        case 5:  // a triangle of no area on the segment
+          run.targets.push_back(x + g * dir), run.prims.push_back(soup.Add(a, a, x));
+          break;
+        case 11:  // the segment in the triangle's plane, through it
+          run.targets.push_back(x + g * dir);
+          run.prims.push_back(soup.Add(x - dir + e1, x - dir - e1, x + 0.5 * g * dir));
           break;
         default:
           break;
