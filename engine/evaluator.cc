@@ -357,12 +357,11 @@ struct Scratch {
   Buffer<std::uint32_t> build_pair;
   Buffer<Segment> build_segments;
   Buffer<std::uint8_t> build_ok;
-  // With blockers: the run's re-checks of known blockers, made together before its segments.
-  // The block points, triangles and run places of one origin's re-checks, their answers,
-  // and the answers by place in the run.
-  Buffer<std::uint16_t> check_point, check_place;
+  // With blockers: one origin's re-checks of known blockers, made before the rounds: the block
+  // points, their triangles and the answers.
+  Buffer<std::uint16_t> check_point;
   Buffer<std::uint32_t> check_prim;
-  Buffer<std::uint8_t> check_crosses, crosses_at;
+  Buffer<std::uint8_t> check_crosses;
   std::vector<std::uint8_t> occluded;
   std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
   // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
@@ -1319,6 +1318,58 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         }
         reused += hits;
       }
+      // A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
+      // still crosses the pair's new segment well inside hides it): every candidate with a
+      // blocker and no state, by sensor slot, points in increasing order, the receiver's
+      // blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
+      // hidden before the search starts, which then asks rays only of pairs that need one: a
+      // point's k-th ray goes in the k-th round whatever blockers hid the candidates before
+      // it, so the rounds (and the batches Embree gets) do not depend on how a hidden pair
+      // was found hidden.
+      if (cached_blocker) {
+        sc.asked.resize(A * nb);
+        std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+        for (std::size_t p = 0; p < nb; ++p)
+          for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
+            const std::size_t a = sc.cand[p * A + r];
+            if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
+              sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+          }
+        for (std::size_t a = 0; a < A; ++a) {
+          const std::uint16_t* run = &sc.asked[a * nb];
+          const std::size_t run_length = sc.n_asked[a];
+          if (run_length == 0) continue;
+          const std::size_t i = sc.active[a];
+          const bool two = emitter_rays && rt[i].has_baseline;
+          sc.check_point.resize(run_length);
+          sc.check_prim.resize(run_length);
+          sc.check_crosses.resize(run_length);
+          for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
+            std::size_t n_checks = 0;
+            for (std::size_t k = 0; k < run_length; ++k) {
+              const std::uint32_t hint = cached_blocker[run[k] * S + i];
+              if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
+              sc.check_point[n_checks] = run[k];
+              sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
+            }
+            if (n_checks == 0) continue;
+            const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+            BlockerRun check_run;
+            std::copy_n(origin.data(), 3, check_run.from);
+            static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
+            check_run.targets = sc.centroid.data()->data();
+            check_run.segment_margin = margin;
+            check_run.max_abs_coord = world_.max_abs_coord;
+            rays_->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
+                                           n_checks, sc.check_crosses.data());
+            for (std::size_t c = 0; c < n_checks; ++c)
+              if (sc.check_crosses[c]) {
+                sc.state[sc.check_point[c] * A + a] = kHidden;
+                ++block_confirmed;
+              }
+          }
+        }
+      }
       // A round's requests, by sensor slot (coherent origins), points in increasing order
       // within: slot a's points are asked[a nb … a nb + n_asked[a]).
       sc.asked.resize(A * nb);
@@ -1331,16 +1382,18 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       sc.searching.clear();
       for (std::size_t p = 0; p < nb; ++p) {
         if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
-        // A point whose reason step 1 settled has no geometrically covered pair: only its
-        // best candidate is asked for.
-        const std::uint16_t n_first =
-            sc.reason[p] != kReasonUnknown ? std::min<std::uint16_t>(sc.ncand[p], 1) : sc.ncand[p];
-        for (std::uint16_t r = 0; r < n_first; ++r) {
+        // The first candidate not known to be hidden, and (for k) every geometrically covered
+        // one. A point whose reason step 1 settled has no geometrically covered pair.
+        const bool may_cover = sc.reason[p] == kReasonUnknown;
+        bool first = true;
+        for (std::uint16_t r = 0; r < sc.ncand[p] && (first || may_cover); ++r) {
           const std::size_t a = sc.cand[p * A + r], q = p * A + a;
-          if ((r == 0 || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
+          if (sc.state[q] == kHidden) continue;
+          if ((first || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
             ask(p, a);
           }
+          first = false;
         }
       }
       bool first_round = true;
@@ -1399,53 +1452,12 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             continue;
           }
           if (!paired) pair_up(a);
-          // A triangle that hid a pair before (from an earlier pose) and still crosses its
-          // segment well inside hides it now: no ray needed. The run's re-checks go together,
-          // by origin: the receiver's as one run, then (with a baseline: an emitter blocker
-          // is re-checked only then) the emitter's; their answers land at their places k in
-          // the run of requests, 0 where there is nothing to re-check.
-          if (cached_blocker) {
-            sc.check_point.resize(run_length);
-            sc.check_prim.resize(run_length);
-            sc.check_place.resize(run_length);
-            sc.check_crosses.resize(run_length);
-            sc.crosses_at.resize(run_length);
-            std::fill_n(sc.crosses_at.data(), run_length, std::uint8_t{0});
-            for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
-              std::size_t n_checks = 0;
-              for (std::size_t k = 0; k < run_length; ++k) {
-                const std::uint32_t hint = cached_blocker[run[k] * S + i];
-                if (hint == kNoHit || ((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0))
-                  continue;
-                sc.check_point[n_checks] = run[k];
-                sc.check_prim[n_checks] = hint & ~kBlockerFromEmitter;
-                sc.check_place[n_checks++] = static_cast<std::uint16_t>(k);
-              }
-              if (n_checks == 0) continue;
-              const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
-              BlockerRun check_run;
-              std::copy_n(origin.data(), 3, check_run.from);
-              static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
-              check_run.targets = sc.centroid.data()->data();
-              check_run.segment_margin = margin;
-              check_run.max_abs_coord = world_.max_abs_coord;
-              rays_->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
-                                             n_checks, sc.check_crosses.data());
-              for (std::size_t c = 0; c < n_checks; ++c)
-                sc.crosses_at[sc.check_place[c]] = sc.check_crosses[c];
-            }
-          }
           sc.build_point.resize(run_length);
           sc.build_pair.resize(run_length);
           std::size_t nbuild = 0;
           for (std::size_t k = 0; k < run_length; ++k) {
             const std::size_t p = run[k], q = p * A + a;
             const std::uint32_t r = PackRequest(p, a);
-            if (cached_blocker && sc.crosses_at[k]) {
-              sc.state[q] = kHidden;
-              ++block_confirmed;
-              continue;
-            }
             sc.build_point[nbuild] = static_cast<std::uint16_t>(p);
             sc.build_pair[nbuild++] = r;
             sc.state[q] = kVisible;  // until a segment says otherwise

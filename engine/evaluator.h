@@ -110,7 +110,10 @@ struct VisibilityCache {
   // Kept when the cache is created with use_blockers and at most kMaxBlockerPairs pairs.
   std::vector<std::uint32_t> blocker;
   bool use_blockers = true;
-  std::uint64_t confirmed = 0;  // pairs hidden by their blocker in the last evaluation
+  // Candidate pairs hidden by their blocker's re-check in the last evaluation. Every candidate
+  // with a blocker and no state is re-checked before any ray, also those the search then does
+  // not reach, so that a point's rays go in the same rounds however its hidden pairs were found.
+  std::uint64_t confirmed = 0;
 };
 inline constexpr std::uint32_t kBlockerFromEmitter = 0x80000000u;
 inline constexpr std::size_t kMaxBlockerPairs = std::size_t{1} << 26;  // 256 MiB of blockers

@@ -294,10 +294,12 @@ void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
       placed[i].pose.euler += Vec3(0.001, -0.002, 0.003 * double(i));
     }
   }
-  // Rays cast with the cache and pairs settled by blockers account for the fresh rays
+  // Pairs settled by blockers save rays. Every candidate with a blocker is re-checked before
+  // the search, also those it does not reach, so confirmations may outnumber the rays saved
   // (with emitter rays a fresh hidden pair may take two).
   EXPECT_GT(confirmed, fresh_rays / (emitter_rays ? 8 : 4));
-  EXPECT_LE(rays + confirmed, fresh_rays);
+  EXPECT_LE(rays + fresh_rays / (emitter_rays ? 8 : 4), fresh_rays)
+      << rays << " " << confirmed << " " << fresh_rays;
   EXPECT_GE(cache.blocker.size(), f->world.points.size() * placed.size());
 }
 
