@@ -398,6 +398,7 @@ struct Scratch {
 };
 
 constexpr std::uint8_t kReasonUnknown = 0xFF;
+static_assert(kReasonNotSearched != kReasonUnknown && kReasonNotSearched >= kReasonCount);
 
 // The pair a segment is of (Scratch::segment_pair): active slot a in the high half, block
 // point p in the low half.
@@ -597,8 +598,8 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
 // Steps 0 and 1 of Evaluate for one block (the benchmark's geometric pass runs exactly this).
 // Leaves in `sc` the active and culled sensors, the measure of every active pair, each point's
 // candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
-// the pairs culled.
-std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
+// the pairs culled. Without `reasons`, the reason of such a point is kReasonNotSearched.
+std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Scratch& sc,
                              std::uint64_t& reason_measures) {
   const std::size_t nb = bv.nb, S = bv.rt.size();
   const std::vector<SensorRuntime>& rt = bv.rt;
@@ -668,7 +669,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
   }
   //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
   //    No sensor is active (a block far from all): the reasons, a sub-block at a time.
-  const bool without_active = A == 0 && !sc.culled.empty();
+  const bool without_active = reasons && A == 0 && !sc.culled.empty();
   for (std::size_t p = 0; p < nb; ++p) {
     if (without_active && p % kSubBlock == 0)
       ReasonsWithoutActive(bv, p / kSubBlock, sc, reason_measures);
@@ -699,9 +700,9 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, Scratch& sc,
     // have Γ > 1 on the whole block): its reason is geometric and settled here (or above,
     // by ReasonsWithoutActive, for the sub-block).
     if (!without_active)
-      sc.reason[p] = may_cover
-                         ? kReasonUnknown
-                         : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
+      sc.reason[p] = may_cover  ? kReasonUnknown
+                     : !reasons ? kReasonNotSearched
+                                : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
   }
   std::fill(sc.state.begin(), sc.state.end(), kUnknown);
   return static_cast<std::uint64_t>(sc.culled.size()) * nb;
@@ -1289,7 +1290,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     BlockSums& bs = sums[blk];
     bs.reason_measures = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
-    culled_pairs += GeometricBlock(bv, floor, sc, bs.reason_measures);
+    culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
     const std::size_t A = sc.active.size();
 
     // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
@@ -1635,11 +1636,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       }
       const std::int32_t slot = sc.best[p];
       const std::int32_t b = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;
-      Reason reason = Reason::kCovered;
+      std::uint8_t reason = static_cast<std::uint8_t>(Reason::kCovered);
       if (k == 0)
-        reason = sc.reason[p] != kReasonUnknown ? static_cast<Reason>(sc.reason[p])
-                                                : UncoveredReason(bv, p, sc, bs.reason_measures);
-      pr.reason[t] = static_cast<std::uint8_t>(reason);
+        reason = sc.reason[p] != kReasonUnknown ? sc.reason[p]
+                 : !options.reasons
+                     ? kReasonNotSearched
+                     : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, bs.reason_measures));
+      pr.reason[t] = reason;
       pr.best[t] = b;
       // Zeros are there already (k = 0; without a best sensor C = 0 and Δ = 0).
       if (k > 0) pr.k[t] = static_cast<std::uint16_t>(k);
@@ -1719,7 +1722,8 @@ double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors
     Scratch& sc = scratch_tls.local();
     const std::size_t p0 = blk * kBlockSize, nb = std::min(kBlockSize, tp.size() - p0);
     std::uint64_t measures = 0;
-    GeometricBlock(BlockView{tp, &tp.order[p0], nb, rt}, scene_.app.coverage_floor, sc, measures);
+    GeometricBlock(BlockView{tp, &tp.order[p0], nb, rt}, scene_.app.coverage_floor, true, sc,
+                   measures);
     const std::size_t A = sc.active.size();
     double acc = 0;
     for (std::size_t p = 0; p < nb; ++p) {

@@ -35,6 +35,9 @@ enum class Reason : std::uint8_t {
   kOutsideBeam,
 };
 inline constexpr int kReasonCount = 7;
+// PointResults::reason of an uncovered point where the evaluation did not search reasons
+// (EvaluateOptions::reasons false).
+inline constexpr std::uint8_t kReasonNotSearched = 0xFE;
 const char* ReasonName(Reason r);
 
 // A sensor as the evaluator sees it: its model and its pose in the local (re-centred) frame.
@@ -57,7 +60,7 @@ struct PointResults {
   // where they are written out (BestMeasure), which keeps 12 bytes per task point out of a
   // city-scale run.
   Buffer<float> delta;
-  Buffer<std::uint8_t> reason;  // Reason
+  Buffer<std::uint8_t> reason;  // Reason (or kReasonNotSearched)
   // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, as CSR:
   // point t's sensors are covered_by[covered_begin[t] .. covered_begin[t + 1]).
   Buffer<std::uint32_t> covered_begin;
@@ -130,6 +133,11 @@ struct EvaluateOptions {
   PointResults* recycle = nullptr;
   // When set, every segment cast is appended here in cast order (the benchmark's replay).
   std::vector<Segment>* record_segments = nullptr;
+  // False: the SPEC §5 reason of an uncovered point is not searched (the optimizer's steps
+  // between its first and last evaluations, whose reasons nothing reads): it is
+  // kReasonNotSearched, area_by_reason holds only the covered area, and reason_measures is 0;
+  // every other result (rays included) is the same.
+  bool reasons = true;
 };
 
 class Evaluator {

@@ -122,6 +122,8 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
                        step % options.visibility_refresh_steps == 0;
     cache.reuse_stale = !exact;
     eo.recycle = &ev.points;  // the last step's per-point arrays are no longer needed
+    // Reasons only where they are read: the last evaluation (an early stop makes its own).
+    eo.reasons = last;
     ev = evaluator.Evaluate(moved, eo);
     result.rays_cast += ev.rays_cast;
     result.confirmed += cache.confirmed;
@@ -136,7 +138,16 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
       for (const TrajectoryRow& r : result.trajectory)
         if (r.t <= t0 + 1e-9) past = &r;
       if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
-        if (!exact) {  // the last row is always exact
+        eo.reasons = true;
+        if (exact && !last) {
+          // The step's evaluation without reasons, again with them: the same poses, so the
+          // cache answers every pair its search asks (no ray), and the results are the same.
+          // Its rays are the step's.
+          const std::uint64_t rays = ev.rays_cast;
+          eo.recycle = &ev.points;
+          ev = evaluator.Evaluate(moved, eo);
+          ev.rays_cast = rays;
+        } else if (!exact) {  // the last row is always exact
           cache.reuse_stale = false;
           eo.recycle = &ev.points;
           ev = evaluator.Evaluate(moved, eo);

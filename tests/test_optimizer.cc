@@ -373,6 +373,83 @@ TEST(Optimizer, TrajectoryIsTheSameWithoutBlockers) {
   EXPECT_LT(a.rays_cast, b.rays_cast);
 }
 
+// The scene of the blocker tests, with two sensors.
+std::unique_ptr<Fixture> WallsAndPlates(const std::string& app_extra = "") {
+  RawMesh m;
+  test::AddGrid(m, -4, -4, 4, 4, 0, 30);
+  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
+  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
+  return Make(SceneText("", app_extra,
+                        "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                        "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
+              m);
+}
+
+// EvaluateOptions::reasons false: every result but the reasons of uncovered points is the
+// full evaluation's, rays included; those reasons are kReasonNotSearched.
+TEST(Evaluator, WithoutReasonsTheRestIsTheSame) {
+  auto f = WallsAndPlates();
+  const Evaluator ev = f->Eval();
+  const std::vector<PlacedSensor> placed = PlaceSensors(f->scene.sensors, f->world);
+  EvaluateOptions lean;
+  lean.reasons = false;
+  const Evaluation a = ev.Evaluate(placed, {});
+  const Evaluation b = ev.Evaluate(placed, lean);
+  EXPECT_EQ(a.H, b.H);
+  EXPECT_EQ(a.covered_area, b.covered_area);
+  EXPECT_EQ(a.k_histogram, b.k_histogram);
+  EXPECT_EQ(a.rays_cast, b.rays_cast);
+  EXPECT_EQ(a.points.coverage, b.points.coverage);
+  EXPECT_EQ(a.points.best, b.points.best);
+  EXPECT_EQ(a.points.k, b.points.k);
+  EXPECT_EQ(a.points.delta, b.points.delta);
+  EXPECT_EQ(a.points.covered_by, b.points.covered_by);
+  ASSERT_EQ(a.sensors.size(), b.sensors.size());
+  for (std::size_t i = 0; i < a.sensors.size(); ++i) {
+    EXPECT_EQ(a.sensors[i].cell_H, b.sensors[i].cell_H);
+    EXPECT_EQ(a.sensors[i].covered_area, b.sensors[i].covered_area);
+  }
+  std::size_t uncovered = 0, searched = 0;
+  for (std::size_t t = 0; t < a.points.reason.size(); ++t) {
+    if (a.points.reason[t] == static_cast<std::uint8_t>(Reason::kCovered)) {
+      EXPECT_EQ(b.points.reason[t], a.points.reason[t]) << t;
+    } else {
+      ++uncovered;
+      EXPECT_EQ(b.points.reason[t], kReasonNotSearched) << t;
+    }
+  }
+  for (int r = 0; r < kReasonCount; ++r) {
+    const bool covered = r == static_cast<int>(Reason::kCovered);
+    EXPECT_EQ(b.area_by_reason[r], covered ? a.area_by_reason[r] : 0.0) << r;
+    searched += a.area_by_reason[r] > 0 && !covered;
+  }
+  EXPECT_GT(uncovered, a.points.reason.size() / 10);
+  EXPECT_GE(searched, 2u);  // occluded and at least one geometric reason
+  EXPECT_EQ(b.reason_measures, 0u);
+}
+
+// The optimizer's steps search no reasons but its last evaluation does, also when it stops
+// early on an exact step: the final evaluation is the full one of the final poses.
+TEST(Optimizer, FinalEvaluationHasReasonsAfterAnEarlyStop) {
+  auto f = WallsAndPlates();
+  const Evaluator ev = f->Eval();
+  for (const bool early : {false, true}) {
+    GradientRunOptions o;
+    o.duration = 2.0;
+    if (early) o.stop_window = 0.3, o.stop_rel_tol = 1.0;  // stops at t = 0.3
+    const GradientRunResult r = RunGradientOptimizer(ev, f->scene.sensors, o);
+    ASSERT_EQ(r.stopped_early, early);
+    ASSERT_EQ(r.trajectory.size(), early ? 4u : 21u);
+    const Evaluation fresh = ev.Evaluate(PlaceSensors(r.final_sensors, f->world), {});
+    EXPECT_EQ(r.final_evaluation.H, fresh.H) << early;
+    EXPECT_EQ(r.trajectory.back().H, fresh.H) << early;
+    EXPECT_EQ(r.final_evaluation.points.reason, fresh.points.reason) << early;
+    for (int k = 0; k < kReasonCount; ++k)
+      EXPECT_EQ(r.final_evaluation.area_by_reason[k], fresh.area_by_reason[k]) << early << k;
+    EXPECT_GT(r.final_evaluation.rays_cast, 0u) << early;  // the step's rays, not the re-run's
+  }
+}
+
 TEST(Greedy, PicksTheKnownOptimumAndNeverLosesCoverage) {
   // Three strips; candidates: one looking at each strip, one looking at the gap between two
   // (covering half of each), and a duplicate of the first. The optimum for 3 sensors covers all
