@@ -1,5 +1,6 @@
 #include "occlusion/occlusion.h"
 
+#include <Eigen/Dense>
 #include <embree3/rtcore.h>
 #if defined(__x86_64__) && defined(__GNUC__)
 #define FLASHCOV_X86_SIMD 1
@@ -375,6 +376,61 @@ void RayScene::SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_
                      margin);
     crosses[j] = SegmentCrossesWellInside(run.from, to, end_gap, prims[j], margin) ? 1 : 0;
   }
+}
+
+// For an origin o' within ρ ≤ cap of o, target p, triangle T (unit normal n̂ of e1 × e2 and
+// h(x) = n̂·(x − v0)): with L' = |p − o'| and cos' = |n̂·(p − o')| / L', the re-check's
+// crossing lies t' = |h(o')| / cos' from o' and L' − t' = |h(p)| / cos' from p when o' and p
+// lie on opposite sides of T's plane, and its margin is m' = margin' / cos'. Its conditions:
+//   cos' ≥ 0.05:           |h(p)| + |h(o')| ≥ 0.05 L'            (|n̂·(p − o')| = |h(p)| + |h(o')|)
+//   t' ≥ m':               |h(o')| ≥ margin'
+//   t' ≤ L' − gap' − m':   |h(p)| ≥ gap' cos' + margin', implied by |h(p)| ≥ gap' + margin'
+//   inside edge k by m':   σ_k(o') ≥ margin' L' / r_k
+// where σ_k is the signed distance to the plane through p and edge k (positive on T's side;
+// along the line from p it grows linearly, so the crossing's in-plane distance to the edge is
+// σ_k(o') r_k / (L' cos'), r_k = the distance from p to edge k's line). Every distance to a
+// plane changes by at most ρ, L' ≤ L + cap and |o'|∞ ≤ |o|∞ + cap, so margin' ≤ M and gap' ≤
+// G, the margins at length L + cap from |o|∞ + cap. ρ is the least of cap and what each
+// condition leaves with 2 M for margin' and 0.051 for 0.05.
+double RayScene::BlockerCertificate(const double from[3], const double to[3], std::uint32_t prim,
+                                    double segment_margin, double max_abs_coord,
+                                    double cap) const {
+  if (prim >= triangle_count_ || !(cap > 0)) return 0;
+  const std::uint32_t* tri = impl_->triangles + 3 * static_cast<std::size_t>(prim);
+  Eigen::Vector3d v[3];
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j) v[k][j] = impl_->vertices[3 * static_cast<std::size_t>(tri[k]) + j];
+  const Eigen::Vector3d o(from[0], from[1], from[2]), p(to[0], to[1], to[2]);
+  const Eigen::Vector3d normal = (v[1] - v[0]).cross(v[2] - v[0]);
+  const double nn = normal.norm();
+  if (!(nn > 0)) return 0;
+  const Eigen::Vector3d nh = normal / nn;
+  const double hp = nh.dot(p - v[0]), ho = nh.dot(o - v[0]);
+  if (!(hp != 0) || !(hp > 0 ? ho < 0 : ho > 0)) return 0;  // the plane between them
+  const double length = (p - o).norm();
+  const double o_inf = o.cwiseAbs().maxCoeff();
+  double gap, margin;
+  BlockerMarginsOf(length + cap, o_inf + cap, segment_margin, BlockerGapConstant(max_abs_coord),
+                   max_abs_coord, gap, margin);
+  if (!(std::abs(hp) >= gap + 2 * margin)) return 0;
+  double rho = cap;
+  rho = std::min(rho, std::abs(ho) - 2 * margin);
+  rho = std::min(rho, (std::abs(hp) + std::abs(ho) - 0.051 * length) / 1.051);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d& a = v[k];
+    const Eigen::Vector3d& b = v[(k + 1) % 3];
+    const Eigen::Vector3d& c = v[(k + 2) % 3];
+    Eigen::Vector3d side = (a - p).cross(b - p);  // the plane through p and edge k
+    const double side_norm = side.norm();
+    const double edge = (b - a).norm();
+    if (!(side_norm > 0) || !(edge > 0)) return 0;
+    side /= side_norm;
+    if (side.dot(c - p) < 0) side = -side;  // positive on T's side
+    const double r = (b - a).cross(p - a).norm() / edge;
+    if (!(r > 0)) return 0;
+    rho = std::min(rho, side.dot(o - p) - 2 * margin * (length + cap) / r);
+  }
+  return rho > 0 ? rho : 0;  // NaN: none
 }
 
 bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, double margin) const {

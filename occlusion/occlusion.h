@@ -109,6 +109,16 @@ class RayScene {
   void SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_t* index,
                                const std::uint32_t* prims, std::size_t count, std::uint8_t* crosses,
                                bool lanes = true) const;
+  // A certificate for a blocker that moving origins keep: the radius ρ (0 for none) of a ball
+  // of origins around `from` from each of which the segment toward `to` crosses triangle `prim`
+  // well inside as the re-check (SegmentCrossesWellInside with BlockerMarginsOf's margins, the
+  // SPEC §5 segment margin `segment_margin` and R = `max_abs_coord`) requires, at most `cap`.
+  // Each condition of the re-check is a bound on the distance of the origin o' to a fixed plane
+  // (T's, and the three through `to` and an edge of T), which moves by at most |o' − o|; they
+  // are met with twice the margins of a segment up to `cap` longer, whose excess outweighs the
+  // re-check's double rounding by orders of magnitude. Derivation in occlusion.cc.
+  double BlockerCertificate(const double from[3], const double to[3], std::uint32_t prim,
+                            double segment_margin, double max_abs_coord, double cap) const;
   // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).
   void OccludedSingle(const Segment* segments, std::size_t count, std::uint8_t* occluded) const;
   // First hit of each ray.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -326,6 +327,121 @@ TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
   }
   EXPECT_GT(crosses, total / 5);
   EXPECT_LT(crosses, total * 4 / 5);
+}
+
+// The re-check of the blocker `prim` from `origin` toward `to`, one at a time and in lanes
+// (a run of one query), with the margins the evaluator gives it.
+bool Recheck(const RayScene& rs, const Vec3& origin, const Vec3& to, std::uint32_t prim,
+             double segment_margin, double R) {
+  const BlockerMargins bm = BlockerRecheckMargins(origin, to, segment_margin, R);
+  const bool one = rs.SegmentCrossesWellInside(origin.data(), to.data(), bm.end_gap, prim,
+                                               bm.margin);
+  BlockerRun br;
+  std::copy_n(origin.data(), 3, br.from);
+  br.targets = to.data();
+  br.segment_margin = segment_margin;
+  br.max_abs_coord = R;
+  const std::uint16_t index[4] = {0, 0, 0, 0};
+  const std::uint32_t prims[4] = {prim, prim, prim, prim};
+  std::uint8_t lanes[4] = {7, 7, 7, 7};
+  rs.SegmentsCrossWellInside(br, index, prims, 4, lanes);
+  for (std::uint8_t l : lanes) EXPECT_EQ(l, one ? 1 : 0);
+  return one;
+}
+
+// A closed-form certificate: a 20 m triangle in z = 0, the target 1 m below it, the origin
+// 5 m above and far to the side, so that the segment crosses 0.167 m inside the edge y = −10.
+// The plane through the target and that edge, 1/√101 m from the origin, binds (the other
+// conditions leave metres): ρ = 1/√101 − 2 M (L + cap) / r, with r = √101 the target's
+// distance to the edge and M the re-check's margin for a segment cap longer. Just past that
+// plane the crossing is outside the edge, and the re-check fails.
+TEST(RayScene, BlockerCertificateOfAKnownCrossing) {
+  TriangleSoup soup;
+  const std::uint32_t prim = soup.Add({-10, -10, 0}, {10, -10, 0}, {0, 10, 0});
+  const RayScene rs = soup.Scene();
+  const double R = 100, segment_margin = 1e-4, cap = 1.0;
+  const Vec3 o(0, -59, 5), p(0, 0, -1);
+  const double rho = rs.BlockerCertificate(o.data(), p.data(), prim, segment_margin, R, cap);
+  const double L = (p - o).norm();
+  double gap, M;
+  BlockerMarginsOf(L + cap, 59 + cap, segment_margin, BlockerGapConstant(R), R, gap, M);
+  const double plane = 1 / std::sqrt(101.0);
+  EXPECT_NEAR(rho, plane - 2 * M * (L + cap) / std::sqrt(101.0), 1e-9);
+  EXPECT_GT(rho, 0.8 * plane);
+  const Vec3 out = -Vec3(0, 1, 10).normalized();  // out of that plane, away from T's side
+  EXPECT_TRUE(Recheck(rs, o + rho * out, p, prim, segment_margin, R));
+  EXPECT_FALSE(Recheck(rs, o + (plane + 1e-3) * out, p, prim, segment_margin, R));
+  // Capped; none when the origin is on the target's side, or the target is on the triangle.
+  EXPECT_EQ(rs.BlockerCertificate(o.data(), p.data(), prim, segment_margin, R, 0.05), 0.05);
+  const Vec3 same_side(0, -59, -2), on_plane(0, 0, 0);
+  EXPECT_EQ(rs.BlockerCertificate(same_side.data(), p.data(), prim, segment_margin, R, cap), 0);
+  EXPECT_EQ(rs.BlockerCertificate(o.data(), on_plane.data(), prim, segment_margin, R, cap), 0);
+  EXPECT_EQ(rs.BlockerCertificate(o.data(), p.data(), 1u << 30, segment_margin, R, cap), 0);
+}
+
+// Random crossings at every distance, near every boundary of the re-check (edges, the target's
+// end gap, grazing incidence): from every origin within the certificate's radius (on its
+// sphere, in random directions and toward each plane it is bounded by) the re-check passes.
+TEST(RayScene, BlockerCertificateKeepsTheRecheck) {
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double R = 900, segment_margin = 1e-4;
+  TriangleSoup soup;
+  struct Query {
+    Vec3 origin, target;
+    std::uint32_t prim;
+    std::array<Vec3, 3> v;
+  };
+  std::vector<Query> queries;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const Vec3 centre(500 + 100 * u(rng), -300 + 100 * u(rng), 40 * u(rng));
+    const Vec3 n = RandomUnit(rng), e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+    const double size = std::pow(10.0, 2 * u(rng) - 1);  // 0.1 to 10 m
+    const Vec3 a = centre + size * (-e1 - e2), b = centre + size * (e1 - e2),
+               c = centre + size * (0.2 * e1 + e2);
+    // A crossing point anywhere in the triangle (or a little outside), at any incidence.
+    double sb = 1.1 * u(rng) - 0.05, sc = 1.1 * u(rng) - 0.05;
+    if (sb + sc > 1.05) sb = 1.05 - sb, sc = 1.05 - sc;
+    const Vec3 x = a + sb * (b - a) + sc * (c - a);
+    Vec3 dir = RandomUnit(rng);
+    if (dir.dot(n) < 0) dir = -dir;
+    const double far = std::pow(10.0, 0.3 + 2.2 * u(rng));    // 2 m to 300 m
+    const double behind = std::pow(10.0, -3 + 3.5 * u(rng));  // 1 mm to 3 m
+    const bool flip = u(rng) < 0.5;
+    Query q{x - far * dir, x + behind * dir, flip ? soup.Add(b, a, c) : soup.Add(a, b, c), {a, b, c}};
+    queries.push_back(q);
+  }
+  const RayScene rs = soup.Scene();
+  int certified = 0, checked = 0;
+  for (const Query& q : queries) {
+    const double rho = rs.BlockerCertificate(q.origin.data(), q.target.data(), q.prim,
+                                             segment_margin, R, 1.0);
+    ASSERT_GE(rho, 0);
+    ASSERT_LE(rho, 1.0);
+    if (rho == 0) continue;
+    ++certified;
+    ASSERT_TRUE(Recheck(rs, q.origin, q.target, q.prim, segment_margin, R));
+    // Random directions, toward the triangle's plane, and out of the planes through the
+    // target and each edge (the directions that shrink the distances the certificate bounds).
+    std::vector<Vec3> moves;
+    for (int k = 0; k < 8; ++k) moves.push_back(rho * RandomUnit(rng));
+    const Vec3 n = (q.v[1] - q.v[0]).cross(q.v[2] - q.v[0]).normalized();
+    moves.push_back(rho * (n.dot(q.target - q.origin) > 0 ? n : Vec3(-n)));
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 &va = q.v[k], &vb = q.v[(k + 1) % 3], &vc = q.v[(k + 2) % 3];
+      Vec3 side = (va - q.target).cross(vb - q.target).normalized();
+      if (side.dot(vc - q.target) > 0) side = -side;  // out of T's side
+      moves.push_back(rho * side);
+    }
+    for (const Vec3& m : moves) {
+      ASSERT_TRUE(Recheck(rs, q.origin + m, q.target, q.prim, segment_margin, R))
+          << "rho " << rho << " move " << m.transpose();
+      ++checked;
+    }
+  }
+  EXPECT_GT(certified, 600);
+  EXPECT_LT(certified, 2900);  // near the boundaries, none
+  EXPECT_GT(checked, 7000);
 }
 
 TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
