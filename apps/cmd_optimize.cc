@@ -168,11 +168,13 @@ int Optimize(int argc, char** argv) {
     have_final = true;
     if (!args.quiet())
       std::printf("optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
-                  "(%llu more pairs found hidden by their last blocker)\n",
+                  "(%llu more pairs found hidden by their last blocker, %llu more by its "
+                  "certificate)\n",
                   r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
                   100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
                   r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
-                  static_cast<unsigned long long>(r.confirmed));
+                  static_cast<unsigned long long>(r.confirmed),
+                  static_cast<unsigned long long>(r.certified));
   }
   EvaluateOptions eo;
   eo.occlusion = s->scene.app.occlusion_enabled;  // as evaluate (and the optimizers) do

@@ -27,6 +27,15 @@ constexpr std::size_t kResultPrefetch = 16;  // points ahead whose scattered lin
 // Per-pair ray state inside a block.
 enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
 
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+// A float at most x, for the double x rounded to nearest from a sum: at most the exact sum.
+float FloatBelow(double x) {
+  const double lo = std::nextafter(x, -kInf);
+  float f = static_cast<float>(lo);
+  if (static_cast<double>(f) > lo) f = std::nextafter(f, -kInfF);
+  return f;
+}
+
 Reason ReasonFromConstraint(Constraint c) {
   switch (c) {
     case Constraint::kNear: return Reason::kTooNear;
@@ -410,6 +419,21 @@ inline std::size_t RequestPoint(std::uint32_t r) { return r & 0xFFFFu; }
 inline std::size_t RequestSlot(std::uint32_t r) { return r >> 16; }
 // Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
 constexpr std::uint8_t kExitBounded = 0xFE;
+// Scratch::exit of an active pair hidden by its blocker's certificate (no measure; only
+// without reasons, see EvaluateOptions::certificates).
+constexpr std::uint8_t kExitCertified = 0xFD;
+
+// What GeometricBlock needs of the certificates (EvaluateOptions::certificates): the cache's
+// rows of the block's points (block place p at p × S), and per sensor the path lengths of its
+// origins and whether its origins are the ones the cache recorded (else none is read).
+struct BlockCertificates {
+  const float* expiry;
+  const std::uint32_t* blocker;
+  std::size_t S;
+  const double* receiver_path;
+  const double* emitter_path;
+  const char* usable;
+};
 
 // One block of task points as the steps of Evaluate see it: points order[0 .. nb).
 struct BlockView {
@@ -600,7 +624,9 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
 // candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
 // the pairs culled. Without `reasons`, the reason of such a point is kReasonNotSearched.
 std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Scratch& sc,
-                             std::uint64_t& reason_measures) {
+                             std::uint64_t& reason_measures,
+                             const BlockCertificates* cert = nullptr,
+                             std::uint64_t* certified = nullptr) {
   const std::size_t nb = bv.nb, S = bv.rt.size();
   const std::vector<SensorRuntime>& rt = bv.rt;
   sc.ResizePoints(nb);
@@ -646,21 +672,37 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
   //    each point itself (half-space terms: cheaper, and rarely beaten by the cone's here),
   //    into ds: most far pairs are settled by it without their measure. Such a pair is no
   //    candidate and outside D_E; its squared bound stays in ds for UncoveredReason, which
-  //    measures it only if it could be the nearest. The others get their measure.
+  //    measures it only if it could be the nearest. The others get their measure, but for
+  //    those hidden by their blocker's certificate (no candidate, never covering).
   for (std::size_t a = 0; a < A; ++a) {
-    const SensorRuntime& s = rt[sc.active[a]];
+    const std::size_t i = sc.active[a];
+    const SensorRuntime& s = rt[i];
     SquaredPointBounds(s.lane_b.data(), s.lane_wx.data(), s.lane_wy.data(), s.lane_wz.data(),
                        sc.px.data(), sc.py.data(), sc.pz.data(), nb, sc.ds.data() + a, A);
     std::size_t n_measured = 0;
+    const bool certifiable = cert && cert->usable[i];
+    const double receiver_path = certifiable ? cert->receiver_path[i] : 0;
+    const double emitter_path = certifiable ? cert->emitter_path[i] : 0;
     for (std::size_t p = 0; p < nb; ++p) {
       const std::size_t q = p * A + a;
       if (sc.ds[q] > s.floor_distance2) {
         sc.g[q] = 0;
         sc.gamma[q] = sc.psi[q] = kInf;
         sc.exit[q] = kExitBounded;
-      } else {
-        sc.measured[n_measured++] = static_cast<std::uint16_t>(p);
+        continue;
       }
+      if (certifiable) {
+        const std::uint32_t hint = cert->blocker[p * cert->S + i];
+        const double path = hint & kBlockerFromEmitter ? emitter_path : receiver_path;
+        if (hint != kNoHit && path < cert->expiry[p * cert->S + i]) {
+          sc.g[q] = 0;
+          sc.gamma[q] = sc.psi[q] = kInf;
+          sc.exit[q] = kExitCertified;
+          ++*certified;
+          continue;
+        }
+      }
+      sc.measured[n_measured++] = static_cast<std::uint16_t>(p);
     }
     MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(), sc.measured.data(),
                   n_measured,
@@ -678,7 +720,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
     std::uint16_t* cb = sc.cand.data() + p * A;
     for (std::size_t a = 0; a < A; ++a) {
       const std::size_t q = p * A + a;
-      if (sc.exit[q] == kExitBounded) continue;
+      if (sc.exit[q] == kExitBounded || sc.exit[q] == kExitCertified) continue;
       const SensorRuntime& s = rt[sc.active[a]];
       const double coverage = sc.ds[q] <= s.floor_distance
                                   ? GeometricCoverage<double>(sc.ds[q], s.geometry->decay)
@@ -1251,7 +1293,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
 
   // The visibility cache: a sensor's entries stay valid while its ray origins stay put.
   VisibilityCache* cache = occlusion ? options.cache : nullptr;
-  std::vector<char> cache_valid(n_sensors, 0);
+  std::vector<char> cache_valid(n_sensors, 0), exact_origin(n_sensors, 0);
   if (cache) {
     const bool fresh = cache->state.size() != n_points * n_sensors;
     if (fresh) {
@@ -1259,24 +1301,44 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       const bool blockers = cache->use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
                             rays_->triangle_count() < kBlockerFromEmitter;
       cache->blocker.assign(blockers ? n_points * n_sensors : 0, kNoHit);
+      cache->expiry.assign(blockers ? n_points * n_sensors : 0, -kInfF);
       cache->receiver.assign(n_sensors, Vec3::Constant(kInf));
       cache->emitter.assign(n_sensors, Vec3::Constant(kInf));
+      cache->receiver_path.assign(n_sensors, 0.0);
+      cache->emitter_path.assign(n_sensors, 0.0);
     }
+    // A path's length grows by at least the distance between the origins recorded: the norm
+    // enlarged past its rounding, the sum rounded up.
+    const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
+      path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
+    };
     for (std::size_t i = 0; i < n_sensors; ++i) {
       const bool same = cache->receiver[i] == rt[i].frame.position &&
                         (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
       cache_valid[i] = !fresh && (same || cache->reuse_stale);
       if (!cache_valid[i]) {
+        if (!fresh) {
+          walk(cache->receiver_path[i], cache->receiver[i], rt[i].frame.position);
+          walk(cache->emitter_path[i], cache->emitter[i], rt[i].emitter_origin);
+        }
         cache->receiver[i] = rt[i].frame.position;
         cache->emitter[i] = rt[i].emitter_origin;
       }
+      // Certificates are made and read only from the origins the cache recorded.
+      exact_origin[i] = cache->receiver[i] == rt[i].frame.position &&
+                        (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
     }
     cache->reused = 0;
     cache->confirmed = 0;
+    cache->certified = 0;
   }
   const bool blockers = cache && cache->use_blockers && !cache->blocker.empty();
   const bool none_valid =
       std::none_of(cache_valid.begin(), cache_valid.end(), [](char v) { return v; });
+  const bool certify = blockers && options.certificates;
+  FLASHCOV_CHECK(!(certify && options.reasons));  // the reason search needs every measure
+  float* const expiry = blockers ? cache->expiry.data() : nullptr;
+  std::atomic<std::uint64_t> certified{0};
   std::atomic<std::uint64_t> confirmed{0};
   std::atomic<std::uint64_t> reused{0};
   std::atomic<std::uint64_t> culled_pairs{0};
@@ -1290,7 +1352,18 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     BlockSums& bs = sums[blk];
     bs.reason_measures = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
-    culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
+    std::uint64_t block_certified = 0;
+    if (certify) {
+      const BlockCertificates bc{&cache->expiry[p0 * S],        &cache->blocker[p0 * S],
+                                 S,
+                                 cache->receiver_path.data(),   cache->emitter_path.data(),
+                                 exact_origin.data()};
+      culled_pairs += GeometricBlock(bv, floor, false, sc, bs.reason_measures, &bc,
+                                     &block_certified);
+      certified += block_certified;
+    } else {
+      culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
+    }
     const std::size_t A = sc.active.size();
 
     // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
@@ -1363,11 +1436,19 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             check_run.max_abs_coord = world_.max_abs_coord;
             rays_->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
                                            n_checks, sc.check_crosses.data());
-            for (std::size_t c = 0; c < n_checks; ++c)
-              if (sc.check_crosses[c]) {
-                sc.state[sc.check_point[c] * A + a] = kHidden;
-                ++block_confirmed;
+            const double path = from_emitter ? cache->emitter_path[i] : cache->receiver_path[i];
+            for (std::size_t c = 0; c < n_checks; ++c) {
+              if (!sc.check_crosses[c]) continue;
+              const std::size_t p = sc.check_point[c];
+              sc.state[p * A + a] = kHidden;
+              ++block_confirmed;
+              if (certify && exact_origin[i]) {
+                const double rho = rays_->BlockerCertificate(
+                    check_run.from, sc.centroid[p].data(), sc.check_prim[c], margin,
+                    world_.max_abs_coord, kCertificateCap);
+                expiry[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
               }
+            }
           }
         }
       }
@@ -1522,9 +1603,14 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             if (!sc.occluded[s]) continue;
             const std::uint32_t r = sc.segment_pair[s];
             sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
-            if (cached_blocker)
-              cached_blocker[RequestPoint(r) * S + sc.active[RequestSlot(r)]] =
-                  sc.blocker[s] | sc.segment_origin[s];
+            if (cached_blocker) {
+              const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
+              cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
+              // A new blocker has no certificate yet. (A certificate that ran out stays out,
+              // as paths only grow; this keeps one from outliving its blocker where a stale
+              // step found a new one from an origin the cache did not record.)
+              expiry[p0 * S + pair] = -kInfF;
+            }
           }
         }
         // Where the search below made this round's requests (one per point: its cursor's
@@ -1702,7 +1788,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   pr.covered_by.resize(n_covered);
   for (const BlockSums& bs : sums) ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
   CoveredSetsAndSums(world_, n_sensors, staged, index_block_start, ev);
-  if (cache) cache->reused = reused, cache->confirmed = confirmed;
+  if (cache) cache->reused = reused, cache->confirmed = confirmed, cache->certified = certified;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;

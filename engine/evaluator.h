@@ -113,6 +113,16 @@ struct VisibilityCache {
   // Kept when the cache is created with use_blockers and at most kMaxBlockerPairs pairs.
   std::vector<std::uint32_t> blocker;
   bool use_blockers = true;
+  // Certificates (EvaluateOptions::certificates): for a pair whose blocker's re-check passed,
+  // the length of its blocker origin's path (receiver_path, emitter_path) up to which the
+  // blocker still hides it (RayScene::BlockerCertificate's ρ added to the path when it was
+  // made; −∞ for none). An origin that travelled a path of length ℓ is within ℓ of where it
+  // was, so while the path is shorter the re-check would pass. Reset with every new blocker.
+  std::vector<float> expiry;  // per pair, with blocker
+  // Per sensor, the length of the path of its receiver (emitter) origin over the evaluations
+  // that recorded it (at least the sum of the distances between the origins recorded).
+  std::vector<double> receiver_path, emitter_path;
+  std::uint64_t certified = 0;  // pairs found hidden by their certificate in the last evaluation
   // Candidate pairs hidden by their blocker's re-check in the last evaluation. Every candidate
   // with a blocker and no state is re-checked before any ray, also those the search then does
   // not reach, so that a point's rays go in the same rounds however its hidden pairs were found.
@@ -120,6 +130,9 @@ struct VisibilityCache {
 };
 inline constexpr std::uint32_t kBlockerFromEmitter = 0x80000000u;
 inline constexpr std::size_t kMaxBlockerPairs = std::size_t{1} << 26;  // 256 MiB of blockers
+// RayScene::BlockerCertificate's cap: a metre lasts 200 optimizer steps at the default top speed
+// (0.05 m/s, Δt = 0.1 s), and widens the margins it assumes by a metre's worth of length.
+inline constexpr double kCertificateCap = 1.0;
 
 struct EvaluateOptions {
   bool occlusion = true;  // false: V = 1 (--no-occlusion)
@@ -138,6 +151,14 @@ struct EvaluateOptions {
   // kReasonNotSearched, area_by_reason holds only the covered area, and reason_measures is 0;
   // every other result (rays included) is the same.
   bool reasons = true;
+  // With a cache keeping blockers and `reasons` false: a pair of a moved sensor whose blocker's
+  // certificate covers its origin's path since (VisibilityCache::expiry) is hidden without its
+  // measure or re-check, whether or not it is a candidate, and re-checks that pass make
+  // certificates. Hidden pairs are never a point's best and never count in k, and the re-check
+  // of every candidate with a blocker comes before the search, so each point asks the same rays
+  // in the same rounds: every result is the same, rays included; only VisibilityCache::confirmed
+  // then counts none of the certified pairs.
+  bool certificates = false;
 };
 
 class Evaluator {

@@ -123,10 +123,13 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     cache.reuse_stale = !exact;
     eo.recycle = &ev.points;  // the last step's per-point arrays are no longer needed
     // Reasons only where they are read: the last evaluation (an early stop makes its own).
+    // Without them, pairs whose blocker's certificate holds need neither measure nor re-check.
     eo.reasons = last;
+    eo.certificates = !last;
     ev = evaluator.Evaluate(moved, eo);
     result.rays_cast += ev.rays_cast;
     result.confirmed += cache.confirmed;
+    result.certified += cache.certified;
     const double t = step * law.dt;
     record(t, ev, exact);
     if (options.progress) options.progress(t, options.duration, ev.H);
@@ -139,6 +142,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
         if (r.t <= t0 + 1e-9) past = &r;
       if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
         eo.reasons = true;
+        eo.certificates = false;
         if (exact && !last) {
           // The step's evaluation without reasons, again with them: the same poses, so the
           // cache answers every pair its search asks (no ray), and the results are the same.

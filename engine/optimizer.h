@@ -60,7 +60,8 @@ struct GradientRunResult {
   Evaluation final_evaluation;  // exact, of the final poses
   bool stopped_early = false;
   std::uint64_t rays_cast = 0;  // over the whole run
-  std::uint64_t confirmed = 0;  // pairs found hidden by their last blocker, without a ray
+  std::uint64_t confirmed = 0;  // pairs found hidden by their last blocker's re-check, without a ray
+  std::uint64_t certified = 0;  // pairs found hidden by their blocker's certificate (no re-check)
 };
 
 // Runs the control law from `sensors` (file frame).

@@ -303,6 +303,69 @@ void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
   EXPECT_GE(cache.blocker.size(), f->world.points.size() * placed.size());
 }
 
+// Certificates (EvaluateOptions::certificates): sensors creep among walls and overhangs for 40
+// steps of 1 to 3 cm, far enough for the certificates near edges to run out. Every step with
+// them must equal a fresh evaluation, and cast the same rays and record the same blockers as the
+// same steps without them (the rounds do not depend on how a hidden pair was found hidden).
+// With `stale`, two steps in three reuse the last exact step's visibility (the optimizer's
+// visibility_refresh_steps: 3), where certificates must be neither made nor read, nor survive a
+// blocker found from an origin the cache did not record.
+void CheckCertificatesChangeNothing(bool emitter_rays, bool stale = false) {
+  RawMesh m;
+  test::AddGrid(m, -4, -4, 4, 4, 0, 40);
+  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
+  test::AddWallX(m, -1.5, -1, 4, 0, 1.0);
+  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
+  test::AddPlate(m, -3.0, -3.0, -1.0, -0.5, 1.2);
+  const std::string model = "    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.25, -0.1, 0]\n";
+  const std::string app = emitter_rays ? "  occlusion: {enabled: true, emitter: true}\n" : "";
+  auto f = Make(SceneText(model, app,
+                          "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                          "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"
+                          "  - {model: bi, position: [0.1, 1.8, 3.5], rotation_deg: [160, 10, 90]}\n"),
+                m);
+  const Evaluator ev = f->Eval();
+  auto placed = PlaceSensors(f->scene.sensors, f->world);
+  VisibilityCache with_cache, without_cache;
+  EvaluateOptions with, without;
+  with.cache = &with_cache, without.cache = &without_cache;
+  with.reasons = without.reasons = false;
+  with.certificates = true;
+  std::uint64_t certified = 0, confirmed = 0, rays = 0;
+  for (int step = 0; step < 40; ++step) {
+    with_cache.reuse_stale = without_cache.reuse_stale = stale && step % 3 != 0;
+    const Evaluation a = ev.Evaluate(placed, with);
+    const Evaluation b = ev.Evaluate(placed, without);
+    const Evaluation fresh = with_cache.reuse_stale ? b : ev.Evaluate(placed, {});
+    ASSERT_EQ(a.H, fresh.H) << step;
+    ASSERT_EQ(a.covered_area, fresh.covered_area) << step;
+    ASSERT_EQ(a.points.coverage, fresh.points.coverage) << step;
+    ASSERT_EQ(a.points.best, fresh.points.best) << step;
+    ASSERT_EQ(a.points.k, fresh.points.k) << step;
+    ASSERT_EQ(a.points.delta, fresh.points.delta) << step;
+    ASSERT_EQ(a.points.covered_by, fresh.points.covered_by) << step;
+    ASSERT_EQ(a.rays_cast, b.rays_cast) << step;
+    ASSERT_EQ(with_cache.blocker, without_cache.blocker) << step;
+    ASSERT_EQ(with_cache.state, without_cache.state) << step;
+    certified += with_cache.certified, confirmed += with_cache.confirmed, rays += a.rays_cast;
+    for (std::size_t i = 0; i < placed.size(); ++i) {
+      placed[i].pose.position += Vec3(0.01, -0.01 * double(i), 0.004 * double(2 - i));
+      placed[i].pose.euler += Vec3(0.002, -0.003, 0.004 * double(i));
+    }
+  }
+  // Most hidden pairs are certified (with stale steps, on the exact steps alone).
+  EXPECT_GT(certified, stale ? confirmed / 8 : 2 * confirmed);
+  EXPECT_GT(confirmed, 0u);  // re-checks of new blockers, and of certificates that ran out
+  EXPECT_GT(rays, 0u);
+}
+
+TEST(Optimizer, CertificatesChangeNothing) { CheckCertificatesChangeNothing(false); }
+TEST(Optimizer, CertificatesOfEmitterBlockersChangeNothing) { CheckCertificatesChangeNothing(true); }
+TEST(Optimizer, CertificatesChangeNothingWithStaleSteps) {
+  CheckCertificatesChangeNothing(false, true);
+  CheckCertificatesChangeNothing(true, true);
+}
+
 TEST(Optimizer, BlockersGiveFreshResultsWithFewerRays) { CheckBlockersMatchFreshEvaluations(false); }
 TEST(Optimizer, BlockersOfEmitterRaysGiveFreshResults) { CheckBlockersMatchFreshEvaluations(true); }
 
