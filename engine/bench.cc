@@ -316,7 +316,10 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.H = ev.H;
   r.covered_fraction = ev.covered_fraction;
   r.points_by_reason.assign(kReasonCount, 0);
-  for (std::uint8_t reason : ev.points.reason) ++r.points_by_reason[reason];
+  for (std::uint8_t reason : ev.points.reason) {
+    FLASHCOV_CHECK_LT(reason, kReasonCount);  // an evaluation with reasons
+    ++r.points_by_reason[reason];
+  }
 
   if (session->rays) {
     const RayScene& rays = *session->rays;

@@ -25,7 +25,9 @@ constexpr std::size_t kSubBlock = 128;    // task points per sub-block of the re
 constexpr std::size_t kResultPrefetch = 16;  // points ahead whose scattered lines are fetched
 
 // Per-pair ray state inside a block.
-enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3 };
+// kConfirmed: hidden by its blocker's re-check before the rounds (the cache stores it as hidden
+// only where the search reaches it, as it stores the pairs it asks).
+enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3, kConfirmed = 4 };
 
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 // A float at most x, for the double x rounded to nearest from a sum: at most the exact sum.
@@ -1213,6 +1215,8 @@ Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j
 const char* ReasonName(Reason r) {
   static const char* const kNames[kReasonCount] = {"covered", "occluded", "view_angle", "too_near",
                                                    "too_far", "outside_fov", "outside_beam"};
+  // Only an evaluation without reasons holds kReasonNotSearched; nothing writes those out.
+  FLASHCOV_CHECK_LT(static_cast<int>(r), kReasonCount);
   return kNames[static_cast<int>(r)];
 }
 
@@ -1440,7 +1444,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             for (std::size_t c = 0; c < n_checks; ++c) {
               if (!sc.check_crosses[c]) continue;
               const std::size_t p = sc.check_point[c];
-              sc.state[p * A + a] = kHidden;
+              sc.state[p * A + a] = kConfirmed;
               ++block_confirmed;
               if (certify && exact_origin[i]) {
                 const double rho = rays_->BlockerCertificate(
@@ -1470,7 +1474,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         bool first = true;
         for (std::uint16_t r = 0; r < sc.ncand[p] && (first || may_cover); ++r) {
           const std::size_t a = sc.cand[p * A + r], q = p * A + a;
-          if (sc.state[q] == kHidden) continue;
+          if (sc.state[q] == kHidden || sc.state[q] == kConfirmed) continue;
           if ((first || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
             sc.state[q] = kPending;
             ask(p, a);
@@ -1669,7 +1673,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           for (; cur < nc; ++cur) {
             const std::size_t a = pc[cur];
             const std::uint8_t st = ps[a];
-            if (st == kHidden) continue;  // the next candidate
+            if (st == kHidden || st == kConfirmed) continue;  // the next candidate
             if (st == kVisible) {
               sc.best[p] = static_cast<std::int32_t>(a);
               open = false;
@@ -1687,6 +1691,20 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         sc.searching.resize(still);
         asked_by_search = true;
       }
+      // The cache stores the confirmed pairs the search reached, as it stores those it asked
+      // (a stale step reuses them): a point's candidates up to its best visible one (all of
+      // them without one), and with a geometrically covered pair every covered one (round 1).
+      if (cached && block_confirmed > 0)
+        for (std::size_t p = 0; p < nb; ++p) {
+          const std::size_t nc = sc.ncand[p];
+          const bool may_cover = sc.reason[p] == kReasonUnknown;
+          for (std::size_t r = 0; r < nc; ++r) {
+            const std::size_t a = sc.cand[p * A + r], q = p * A + a;
+            if (sc.state[q] != kConfirmed) continue;
+            if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
+              cached[p * S + sc.active[a]] = 2;
+          }
+        }
       confirmed += block_confirmed;
     } else {
       std::fill(sc.state.begin(), sc.state.end(), kVisible);

@@ -400,7 +400,10 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     }
     case HeatmapField::kReason: {
       lg.heading = "why (not) covered";
-      for (std::size_t t = 0; t < n; ++t) fc.point[t] = draw::Bgr3(kReasonPalette[pr.reason[t]]);
+      for (std::size_t t = 0; t < n; ++t) {
+        FLASHCOV_CHECK_LT(pr.reason[t], kReasonCount);  // an evaluation with reasons
+        fc.point[t] = draw::Bgr3(kReasonPalette[pr.reason[t]]);
+      }
       for (int r = 0; r < kReasonCount; ++r)
         entry(std::string(ReasonHint(static_cast<Reason>(r))) + "  " +
                   Percent(ev.area_by_reason[r], total),

@@ -125,7 +125,9 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     // Reasons only where they are read: the last evaluation (an early stop makes its own).
     // Without them, pairs whose blocker's certificate holds need neither measure nor re-check.
     eo.reasons = last;
-    eo.certificates = !last;
+    // (Certificates leave the cache's state of the pairs they settle unknown, where a re-check
+    // stores them hidden: the same to an exact step, not to a stale one.)
+    eo.certificates = !last && options.visibility_refresh_steps <= 1;
     ev = evaluator.Evaluate(moved, eo);
     result.rays_cast += ev.rays_cast;
     result.confirmed += cache.confirmed;
@@ -150,6 +152,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
           const std::uint64_t rays = ev.rays_cast;
           eo.recycle = &ev.points;
           ev = evaluator.Evaluate(moved, eo);
+          FLASHCOV_CHECK_EQ(ev.rays_cast, std::uint64_t{0});  // the step's search, answered
           ev.rays_cast = rays;
         } else if (!exact) {  // the last row is always exact
           cache.reuse_stale = false;

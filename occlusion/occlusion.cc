@@ -414,8 +414,9 @@ double RayScene::BlockerCertificate(const double from[3], const double to[3], st
                    max_abs_coord, gap, margin);
   if (!(std::abs(hp) >= gap + 2 * margin)) return 0;
   double rho = cap;
-  rho = std::min(rho, std::abs(ho) - 2 * margin);
-  rho = std::min(rho, (std::abs(hp) + std::abs(ho) - 0.051 * length) / 1.051);
+  const auto at_most = [&rho](double x) { rho = x >= rho ? rho : x; };  // a NaN x: NaN
+  at_most(std::abs(ho) - 2 * margin);
+  at_most((std::abs(hp) + std::abs(ho) - 0.051 * length) / 1.051);
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d& a = v[k];
     const Eigen::Vector3d& b = v[(k + 1) % 3];
@@ -428,7 +429,7 @@ double RayScene::BlockerCertificate(const double from[3], const double to[3], st
     if (side.dot(c - p) < 0) side = -side;  // positive on T's side
     const double r = (b - a).cross(p - a).norm() / edge;
     if (!(r > 0)) return 0;
-    rho = std::min(rho, side.dot(o - p) - 2 * margin * (length + cap) / r);
+    at_most(side.dot(o - p) - 2 * margin * (length + cap) / r);
   }
   return rho > 0 ? rho : 0;  // NaN: none
 }

@@ -255,11 +255,9 @@ TEST(Optimizer, VisibilityCacheGivesIdenticalResults) {
   (void)a;
 }
 
-// Blockers (VisibilityCache::blocker): sensors creep in small steps, as under the control law,
-// among walls and overhangs; every step with the cache must equal a fresh evaluation, pair by
-// pair, while most hidden pairs are settled by re-checking their last blocker (no ray). With
-// the emitter's rays too (a bistatic model), whose blockers are tagged as the emitter's.
-void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
+// Walls and overhangs over a ground grid, and three bistatic sensors above them (with the
+// emitter's rays too when `emitter_rays`): the scene of the blocker tests.
+std::unique_ptr<Fixture> CreepScene(bool emitter_rays) {
   RawMesh m;
   test::AddGrid(m, -4, -4, 4, 4, 0, 40);
   test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
@@ -273,6 +271,23 @@ void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
                           "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"
                           "  - {model: bi, position: [0.1, 1.8, 3.5], rotation_deg: [160, 10, 90]}\n"),
                 m);
+  return f;
+}
+
+// One creeping step of the blocker tests: a few millimetres to centimetres and milliradians.
+void Creep(std::vector<PlacedSensor>& placed, double scale) {
+  for (std::size_t i = 0; i < placed.size(); ++i) {
+    placed[i].pose.position += scale * Vec3(0.004, -0.003 * double(i), 0.002 * double(2 - i));
+    placed[i].pose.euler += scale * Vec3(0.001, -0.0015, 0.002 * double(i));
+  }
+}
+
+// Blockers (VisibilityCache::blocker): sensors creep in small steps, as under the control law,
+// among walls and overhangs; every step with the cache must equal a fresh evaluation, pair by
+// pair, while most hidden pairs are settled by re-checking their last blocker (no ray). With
+// the emitter's rays too (a bistatic model), whose blockers are tagged as the emitter's.
+void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
+  auto f = CreepScene(emitter_rays);
   const Evaluator ev = f->Eval();
   auto placed = PlaceSensors(f->scene.sensors, f->world);
   VisibilityCache cache;
@@ -306,24 +321,11 @@ void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
 // Certificates (EvaluateOptions::certificates): sensors creep among walls and overhangs for 40
 // steps of 1 to 3 cm, far enough for the certificates near edges to run out. Every step with
 // them must equal a fresh evaluation, and cast the same rays and record the same blockers as the
-// same steps without them (the rounds do not depend on how a hidden pair was found hidden).
-// With `stale`, two steps in three reuse the last exact step's visibility (the optimizer's
-// visibility_refresh_steps: 3), where certificates must be neither made nor read, nor survive a
-// blocker found from an origin the cache did not record.
-void CheckCertificatesChangeNothing(bool emitter_rays, bool stale = false) {
-  RawMesh m;
-  test::AddGrid(m, -4, -4, 4, 4, 0, 40);
-  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
-  test::AddWallX(m, -1.5, -1, 4, 0, 1.0);
-  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
-  test::AddPlate(m, -3.0, -3.0, -1.0, -0.5, 1.2);
-  const std::string model = "    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.25, -0.1, 0]\n";
-  const std::string app = emitter_rays ? "  occlusion: {enabled: true, emitter: true}\n" : "";
-  auto f = Make(SceneText(model, app,
-                          "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
-                          "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"
-                          "  - {model: bi, position: [0.1, 1.8, 3.5], rotation_deg: [160, 10, 90]}\n"),
-                m);
+// same steps without them (the rounds do not depend on how a hidden pair was found hidden). The
+// cached states are the same but where a certified pair is left unknown and the re-checks
+// store it hidden (the search reached it).
+void CheckCertificatesChangeNothing(bool emitter_rays) {
+  auto f = CreepScene(emitter_rays);
   const Evaluator ev = f->Eval();
   auto placed = PlaceSensors(f->scene.sensors, f->world);
   VisibilityCache with_cache, without_cache;
@@ -331,12 +333,11 @@ void CheckCertificatesChangeNothing(bool emitter_rays, bool stale = false) {
   with.cache = &with_cache, without.cache = &without_cache;
   with.reasons = without.reasons = false;
   with.certificates = true;
-  std::uint64_t certified = 0, confirmed = 0, rays = 0;
+  std::uint64_t certified = 0, confirmed = 0, rays = 0, left_unknown = 0;
   for (int step = 0; step < 40; ++step) {
-    with_cache.reuse_stale = without_cache.reuse_stale = stale && step % 3 != 0;
     const Evaluation a = ev.Evaluate(placed, with);
     const Evaluation b = ev.Evaluate(placed, without);
-    const Evaluation fresh = with_cache.reuse_stale ? b : ev.Evaluate(placed, {});
+    const Evaluation fresh = ev.Evaluate(placed, {});
     ASSERT_EQ(a.H, fresh.H) << step;
     ASSERT_EQ(a.covered_area, fresh.covered_area) << step;
     ASSERT_EQ(a.points.coverage, fresh.points.coverage) << step;
@@ -346,25 +347,69 @@ void CheckCertificatesChangeNothing(bool emitter_rays, bool stale = false) {
     ASSERT_EQ(a.points.covered_by, fresh.points.covered_by) << step;
     ASSERT_EQ(a.rays_cast, b.rays_cast) << step;
     ASSERT_EQ(with_cache.blocker, without_cache.blocker) << step;
-    ASSERT_EQ(with_cache.state, without_cache.state) << step;
-    certified += with_cache.certified, confirmed += with_cache.confirmed, rays += a.rays_cast;
-    for (std::size_t i = 0; i < placed.size(); ++i) {
-      placed[i].pose.position += Vec3(0.01, -0.01 * double(i), 0.004 * double(2 - i));
-      placed[i].pose.euler += Vec3(0.002, -0.003, 0.004 * double(i));
+    for (std::size_t k = 0; k < with_cache.state.size(); ++k) {
+      if (with_cache.state[k] == without_cache.state[k]) continue;
+      ASSERT_EQ(with_cache.state[k], 0) << step << " " << k;
+      ASSERT_EQ(without_cache.state[k], 2) << step << " " << k;
+      ++left_unknown;
     }
+    certified += with_cache.certified, confirmed += with_cache.confirmed, rays += a.rays_cast;
+    Creep(placed, 2.5);
   }
-  // Most hidden pairs are certified (with stale steps, on the exact steps alone).
-  EXPECT_GT(certified, stale ? confirmed / 8 : 2 * confirmed);
+  // Most hidden pairs are certified.
+  EXPECT_GT(certified, 2 * confirmed);
   EXPECT_GT(confirmed, 0u);  // re-checks of new blockers, and of certificates that ran out
   EXPECT_GT(rays, 0u);
+  EXPECT_GT(left_unknown, 0u);
 }
 
 TEST(Optimizer, CertificatesChangeNothing) { CheckCertificatesChangeNothing(false); }
 TEST(Optimizer, CertificatesOfEmitterBlockersChangeNothing) { CheckCertificatesChangeNothing(true); }
-TEST(Optimizer, CertificatesChangeNothingWithStaleSteps) {
-  CheckCertificatesChangeNothing(false, true);
-  CheckCertificatesChangeNothing(true, true);
+
+// Stale steps (visibility_refresh_steps > 1: two steps in three reuse the last exact step's
+// visibility): blockers change nothing there either, as a cache without them answers each pair
+// a stale step asks from the visibility it stored. With certificates too, the exact steps are
+// fresh evaluations (certificates are neither made nor read at origins the cache did not
+// record); the stale steps may differ, as certified pairs are stored unknown (the optimizer
+// uses certificates only when every step is exact).
+void CheckStaleSteps(bool emitter_rays) {
+  auto f = CreepScene(emitter_rays);
+  const Evaluator ev = f->Eval();
+  auto placed = PlaceSensors(f->scene.sensors, f->world);
+  VisibilityCache blockers, plain, certified;
+  plain.use_blockers = false;
+  EvaluateOptions with_blockers, without_blockers, with_certificates;
+  with_blockers.cache = &blockers, without_blockers.cache = &plain;
+  with_certificates.cache = &certified;
+  with_certificates.reasons = false, with_certificates.certificates = true;
+  std::uint64_t n_certified = 0;
+  for (int step = 0; step < 40; ++step) {
+    const bool stale = step % 3 != 0;
+    blockers.reuse_stale = plain.reuse_stale = certified.reuse_stale = stale;
+    const Evaluation a = ev.Evaluate(placed, with_blockers);
+    const Evaluation b = ev.Evaluate(placed, without_blockers);
+    const Evaluation c = ev.Evaluate(placed, with_certificates);
+    n_certified += certified.certified;
+    ASSERT_EQ(a.H, b.H) << step;
+    ASSERT_EQ(a.points.best, b.points.best) << step;
+    ASSERT_EQ(a.points.k, b.points.k) << step;
+    ASSERT_EQ(a.points.covered_by, b.points.covered_by) << step;
+    ASSERT_EQ(blockers.state, plain.state) << step;
+    if (!stale) {
+      const Evaluation fresh = ev.Evaluate(placed, {});
+      ASSERT_EQ(a.H, fresh.H) << step;
+      ASSERT_EQ(c.H, fresh.H) << step;
+      ASSERT_EQ(c.points.best, fresh.points.best) << step;
+      ASSERT_EQ(c.points.k, fresh.points.k) << step;
+      ASSERT_EQ(c.points.covered_by, fresh.points.covered_by) << step;
+    }
+    Creep(placed, 2.5);
+  }
+  EXPECT_GT(n_certified, 0u);
 }
+
+TEST(Optimizer, StaleStepsAreTheSameWithBlockers) { CheckStaleSteps(false); }
+TEST(Optimizer, StaleStepsAreTheSameWithEmitterBlockers) { CheckStaleSteps(true); }
 
 TEST(Optimizer, BlockersGiveFreshResultsWithFewerRays) { CheckBlockersMatchFreshEvaluations(false); }
 TEST(Optimizer, BlockersOfEmitterRaysGiveFreshResults) { CheckBlockersMatchFreshEvaluations(true); }
