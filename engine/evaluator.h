@@ -157,7 +157,9 @@ struct EvaluateOptions {
   // certificates. Hidden pairs are never a point's best and never count in k, and the re-check
   // of every candidate with a blocker comes before the search, so each point asks the same rays
   // in the same rounds: every result is the same, rays included; only VisibilityCache::confirmed
-  // then counts none of the certified pairs.
+  // then counts none of the certified pairs. The cache's state of a certified pair stays
+  // unknown where a re-check would store it hidden: the same to a later exact evaluation, not
+  // to a stale one (reuse_stale), so callers with stale steps go without (the optimizer does).
   bool certificates = false;
 };
 
