@@ -255,6 +255,17 @@ TEST(Optimizer, VisibilityCacheGivesIdenticalResults) {
   (void)a;
 }
 
+// Two evaluations of the same poses give the same results, point by point (reasons apart).
+void ExpectSameResults(const Evaluation& a, const Evaluation& b, int step) {
+  EXPECT_EQ(a.H, b.H) << step;
+  EXPECT_EQ(a.covered_area, b.covered_area) << step;
+  EXPECT_EQ(a.points.coverage, b.points.coverage) << step;
+  EXPECT_EQ(a.points.best, b.points.best) << step;
+  EXPECT_EQ(a.points.k, b.points.k) << step;
+  EXPECT_EQ(a.points.delta, b.points.delta) << step;
+  EXPECT_EQ(a.points.covered_by, b.points.covered_by) << step;
+}
+
 // Walls and overhangs over a ground grid, and three bistatic sensors above them (with the
 // emitter's rays too when `emitter_rays`): the scene of the blocker tests.
 std::unique_ptr<Fixture> CreepScene(bool emitter_rays) {
@@ -297,12 +308,9 @@ void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
   for (int step = 0; step < 6; ++step) {
     const Evaluation a = ev.Evaluate(placed, eo);
     const Evaluation b = ev.Evaluate(placed, {});
-    ASSERT_EQ(a.H, b.H) << step;
-    ASSERT_EQ(a.covered_area, b.covered_area) << step;
-    EXPECT_EQ(a.points.best, b.points.best) << step;
-    EXPECT_EQ(a.points.k, b.points.k) << step;
+    ExpectSameResults(a, b, step);
     EXPECT_EQ(a.points.reason, b.points.reason) << step;
-    EXPECT_EQ(a.points.covered_by, b.points.covered_by) << step;
+    if (::testing::Test::HasFailure()) return;
     if (step > 0) confirmed += cache.confirmed, rays += a.rays_cast, fresh_rays += b.rays_cast;
     for (std::size_t i = 0; i < placed.size(); ++i) {  // a few millimetres and milliradians
       placed[i].pose.position += Vec3(0.004, -0.003 * double(i), 0.002);
@@ -338,13 +346,8 @@ void CheckCertificatesChangeNothing(bool emitter_rays) {
     const Evaluation a = ev.Evaluate(placed, with);
     const Evaluation b = ev.Evaluate(placed, without);
     const Evaluation fresh = ev.Evaluate(placed, {});
-    ASSERT_EQ(a.H, fresh.H) << step;
-    ASSERT_EQ(a.covered_area, fresh.covered_area) << step;
-    ASSERT_EQ(a.points.coverage, fresh.points.coverage) << step;
-    ASSERT_EQ(a.points.best, fresh.points.best) << step;
-    ASSERT_EQ(a.points.k, fresh.points.k) << step;
-    ASSERT_EQ(a.points.delta, fresh.points.delta) << step;
-    ASSERT_EQ(a.points.covered_by, fresh.points.covered_by) << step;
+    ExpectSameResults(a, fresh, step);
+    ASSERT_FALSE(::testing::Test::HasFailure());
     ASSERT_EQ(a.rays_cast, b.rays_cast) << step;
     ASSERT_EQ(with_cache.blocker, without_cache.blocker) << step;
     for (std::size_t k = 0; k < with_cache.state.size(); ++k) {
@@ -390,19 +393,14 @@ void CheckStaleSteps(bool emitter_rays) {
     const Evaluation b = ev.Evaluate(placed, without_blockers);
     const Evaluation c = ev.Evaluate(placed, with_certificates);
     n_certified += certified.certified;
-    ASSERT_EQ(a.H, b.H) << step;
-    ASSERT_EQ(a.points.best, b.points.best) << step;
-    ASSERT_EQ(a.points.k, b.points.k) << step;
-    ASSERT_EQ(a.points.covered_by, b.points.covered_by) << step;
-    ASSERT_EQ(blockers.state, plain.state) << step;
+    ExpectSameResults(a, b, step);
+    EXPECT_EQ(blockers.state, plain.state) << step;
     if (!stale) {
       const Evaluation fresh = ev.Evaluate(placed, {});
-      ASSERT_EQ(a.H, fresh.H) << step;
-      ASSERT_EQ(c.H, fresh.H) << step;
-      ASSERT_EQ(c.points.best, fresh.points.best) << step;
-      ASSERT_EQ(c.points.k, fresh.points.k) << step;
-      ASSERT_EQ(c.points.covered_by, fresh.points.covered_by) << step;
+      ExpectSameResults(a, fresh, step);
+      ExpectSameResults(c, fresh, step);
     }
+    ASSERT_FALSE(::testing::Test::HasFailure());
     Creep(placed, 2.5);
   }
   EXPECT_GT(n_certified, 0u);
