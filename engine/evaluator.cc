@@ -362,9 +362,8 @@ struct Scratch {
   Buffer<Segment> segments;
   Buffer<std::uint32_t> segment_pair;     // the request (PackRequest) a segment is of
   Buffer<std::uint32_t> segment_origin;   // with blockers: 0 receiver, kBlockerFromEmitter
-  // One sensor's run of a round: the points and requests that need a ray, their segments
-  // (with an emitter baseline) and MakeVisibilitySegments' answers.
-  Buffer<std::uint16_t> build_point;
+  // One sensor's run of a round: its requests, their segments (with an emitter baseline) and
+  // MakeVisibilitySegments' answers.
   Buffer<std::uint32_t> build_pair;
   Buffer<Segment> build_segments;
   Buffer<std::uint8_t> build_ok;
@@ -435,6 +434,7 @@ struct BlockCertificates {
   const double* receiver_path;
   const double* emitter_path;
   const char* usable;
+  std::uint64_t certified = 0;  // out: the pairs GeometricBlock found certified
 };
 
 // One block of task points as the steps of Evaluate see it: points order[0 .. nb).
@@ -626,9 +626,7 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
 // candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
 // the pairs culled. Without `reasons`, the reason of such a point is kReasonNotSearched.
 std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Scratch& sc,
-                             std::uint64_t& reason_measures,
-                             const BlockCertificates* cert = nullptr,
-                             std::uint64_t* certified = nullptr) {
+                             std::uint64_t& reason_measures, BlockCertificates* cert = nullptr) {
   const std::size_t nb = bv.nb, S = bv.rt.size();
   const std::vector<SensorRuntime>& rt = bv.rt;
   sc.ResizePoints(nb);
@@ -700,7 +698,7 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
           sc.g[q] = 0;
           sc.gamma[q] = sc.psi[q] = kInf;
           sc.exit[q] = kExitCertified;
-          ++*certified;
+          ++cert->certified;
           continue;
         }
       }
@@ -1356,15 +1354,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     BlockSums& bs = sums[blk];
     bs.reason_measures = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
-    std::uint64_t block_certified = 0;
     if (certify) {
-      const BlockCertificates bc{&cache->expiry[p0 * S],        &cache->blocker[p0 * S],
-                                 S,
-                                 cache->receiver_path.data(),   cache->emitter_path.data(),
-                                 exact_origin.data()};
-      culled_pairs += GeometricBlock(bv, floor, false, sc, bs.reason_measures, &bc,
-                                     &block_certified);
-      certified += block_certified;
+      BlockCertificates bc{&cache->expiry[p0 * S],      &cache->blocker[p0 * S],
+                           S,
+                           cache->receiver_path.data(), cache->emitter_path.data(),
+                           exact_origin.data()};
+      culled_pairs += GeometricBlock(bv, floor, false, sc, bs.reason_measures, &bc);
+      certified += bc.certified;
     } else {
       culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
     }
@@ -1538,15 +1534,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             continue;
           }
           if (!paired) pair_up(a);
-          sc.build_point.resize(run_length);
-          sc.build_pair.resize(run_length);
-          std::size_t nbuild = 0;
-          for (std::size_t k = 0; k < run_length; ++k) {
-            const std::size_t p = run[k], q = p * A + a;
-            const std::uint32_t r = PackRequest(p, a);
-            sc.build_point[nbuild] = static_cast<std::uint16_t>(p);
-            sc.build_pair[nbuild++] = r;
-            sc.state[q] = kVisible;  // until a segment says otherwise
+          // Every request of the run needs its ray (known blockers were re-checked before the
+          // rounds): the run's points are the segments' targets.
+          const std::size_t nbuild = run_length;
+          sc.build_pair.resize(nbuild);
+          for (std::size_t k = 0; k < nbuild; ++k) {
+            sc.build_pair[k] = PackRequest(run[k], a);
+            sc.state[run[k] * A + a] = kVisible;  // until a segment says otherwise
           }
           sc.build_ok.resize(2 * nbuild);
           // Receiver segments in place; with a baseline, both origins' segments go to the side
@@ -1557,11 +1551,11 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             receiver = sc.build_segments.data();
           }
           const std::size_t made = MakeVisibilitySegments(
-              rt[i].frame.position, sc.centroid.data(), sc.normal.data(), sc.build_point.data(),
-              nbuild, margin, world_.max_abs_coord, receiver, sc.build_ok.data());
+              rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, nbuild, margin,
+              world_.max_abs_coord, receiver, sc.build_ok.data());
           if (two) {
             MakeVisibilitySegments(rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(),
-                                   sc.build_point.data(), nbuild, margin, world_.max_abs_coord,
+                                   run, nbuild, margin, world_.max_abs_coord,
                                    receiver + nbuild, sc.build_ok.data() + nbuild);
             for (std::size_t j = 0; j < nbuild; ++j)
               for (std::size_t k = 0; k < 2; ++k) {
