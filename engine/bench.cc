@@ -232,9 +232,10 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
   const int K = options.repeat;
   // Steps for the progress fraction: per repeat open, geometric, evaluate without rays,
-  // evaluate, gradient; then the recording, K × 3 replays, K paired triples, K naive casts,
-  // K optimizer runs when asked for, and the analysis.
-  const double steps = 5.0 * K + 1 + 3.0 * K + K + K + (options.optimizer_steps > 0 ? K : 0) + 1;
+  // evaluate, gradient; then the recording, K × 3 replays, max(K, kMinPairedTriples) paired
+  // triples, K naive casts, K optimizer runs when asked for, and the analysis.
+  const double steps = 5.0 * K + 1 + 3.0 * K + std::max(K, kMinPairedTriples) + K +
+                       (options.optimizer_steps > 0 ? K : 0) + 1;
   double step = 0;
   const auto report = [&](const std::string& stage, double within = 0) {
     if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
@@ -400,9 +401,11 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     if (chosen != Replay::kShuffled) std::vector<Segment>().swap(shuffled);
 
     // Paired triples: the geometric pass, the evaluation (as timed above) and the chosen
-    // replay of the recorded segments, back to back.
-    for (int k = 0; k < K; ++k) {
-      report("paired " + std::to_string(k + 1) + "/" + std::to_string(K));
+    // replay of the recorded segments, back to back; at least kMinPairedTriples of them, as
+    // their median is the figure to quote on a drifting machine.
+    const int P = std::max(K, kMinPairedTriples);
+    for (int k = 0; k < P; ++k) {
+      report("paired " + std::to_string(k + 1) + "/" + std::to_string(P));
       auto t0 = Clock::now();
       const double checksum = evaluator.GeometricPassChecksum(sensors);
       const double geometric = SecondsSince(t0);
@@ -425,6 +428,9 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       else
         replay = TimeReplay(recorded, options.replay_chunk, occluded, stream);
       r.paired_ratio_samples.push_back(Ratio(std::max(0.0, evaluate - geometric), replay));
+      r.paired_geometric_samples.push_back(geometric);
+      r.paired_evaluate_samples.push_back(evaluate);
+      r.paired_replay_samples.push_back(replay);
       step += 1;
     }
     r.paired_ratio = Median(r.paired_ratio_samples);
@@ -582,6 +588,9 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   samples("naive_raw", r.naive_samples);
   samples("reference", r.reference_samples);
   samples("optimizer_step", r.optimizer_step_samples);
+  samples("paired_geometric", r.paired_geometric_samples);
+  samples("paired_evaluate", r.paired_evaluate_samples);
+  samples("paired_replay", r.paired_replay_samples);
   w.EndObject();
   w.EndObject();
   return w.str();

@@ -24,6 +24,9 @@
 
 namespace flashcov {
 
+// The fewest paired triples a bench run times (more with --repeat K > 5).
+constexpr int kMinPairedTriples = 5;
+
 struct BenchOptions {
   int repeat = 3;                    // ≥ 1
   int threads = 0;                   // BVH build threads (0 = all); the caller holds the ThreadLimit
@@ -70,7 +73,7 @@ struct BenchResult {
   std::uint64_t naive_occluded = 0;
   std::uint64_t peak_rss_total_bytes = 0;  // VmHWM at the end, baselines included
   // The ray-efficiency ratio from back-to-back triples (geometric pass, evaluation, the chosen
-  // replay configuration; K of them after the replays): each ratio's three timings lie within
+  // replay configuration; max(K, kMinPairedTriples) of them after the replays): each ratio's three timings lie within
   // a second, so the drift of a shared machine over a run cancels; median and samples.
   double paired_ratio = 0;
   std::vector<double> paired_ratio_samples;
@@ -82,6 +85,9 @@ struct BenchResult {
   // Per-repeat samples, in repeat order.
   std::vector<double> load_samples, bvh_samples, geometric_samples, evaluate_samples,
       gradient_samples, evaluate_no_rays_samples, replay_samples, naive_samples;
+  // The three timings of each paired triple, in triple order (paired_ratio_samples[k] is
+  // (evaluate − geometric) / replay of the k-th).
+  std::vector<double> paired_geometric_samples, paired_evaluate_samples, paired_replay_samples;
   double geometric_checksum = 0;
   // The machine the figures came from (they are absolute, and machines differ 3-4×): the
   // CPU model (/proc/cpuinfo; "unknown" elsewhere), the logical CPUs, and the widest SIMD

@@ -1652,6 +1652,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
         std::uint16_t* const asked_at = sc.asked_at.data();
         const std::uint32_t* const run_start = sc.run_start.data();
         const std::uint8_t* const occluded = sc.occluded.data();
+        const std::uint8_t* const settled = sc.reason.data();
+        std::int32_t* const best = sc.best.data();
         const std::size_t n_searching = sc.searching.size();
         for (std::size_t j = 0; j < n_searching; ++j) {
           const std::size_t p = searching[j];
@@ -1659,6 +1661,28 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
           std::uint8_t* const ps = state + p * A;
           const std::size_t nc = ncand[p];
           std::size_t cur = cursor[p];
+          if (answers_in_search && settled[p] != kReasonUnknown) {
+            // A point without a geometrically covered pair (its reason settled in step 1) had
+            // only its cursor's candidate asked in each round, and without a cache nothing
+            // else gave a state: every candidate after the cursor is unknown. Nothing reads
+            // such a point's states after the rounds (step 3 reads those of points whose
+            // reason is open; a paired round sets its requests' states itself), so the walk
+            // skips them: the answer decides, and a hidden candidate's successor is asked.
+            const std::size_t a = pc[cur];
+            if (!occluded[run_start[a] + asked_at[p]]) {
+              best[p] = static_cast<std::int32_t>(a);
+              continue;
+            }
+            if (++cur < nc) {
+              const std::size_t next = pc[cur];
+              asked_at[p] = static_cast<std::uint16_t>(n_asked[next]);
+              asked[next * nb + n_asked[next]++] = static_cast<std::uint16_t>(p);
+              ++n_requests;
+              searching[still++] = static_cast<std::uint16_t>(p);
+            }
+            cursor[p] = static_cast<std::uint16_t>(cur);
+            continue;
+          }
           if (answers_in_search) {
             const std::size_t a = pc[cur];
             ps[a] = static_cast<std::uint8_t>(kVisible + occluded[run_start[a] + asked_at[p]]);
@@ -1669,7 +1693,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
             const std::uint8_t st = ps[a];
             if (st == kHidden || st == kConfirmed) continue;  // the next candidate
             if (st == kVisible) {
-              sc.best[p] = static_cast<std::int32_t>(a);
+              best[p] = static_cast<std::int32_t>(a);
               open = false;
             } else if (st == kUnknown) {
               ps[a] = kPending;

@@ -111,8 +111,20 @@ TEST(Bench, FiguresAreConsistent) {
   EXPECT_EQ(r.load_samples.size(), 2u);
   EXPECT_EQ(r.naive_samples.size(), 2u);
   EXPECT_EQ(r.evaluate_no_rays_samples.size(), 2u);
-  ASSERT_EQ(r.paired_ratio_samples.size(), 2u);
-  for (double x : r.paired_ratio_samples) EXPECT_TRUE(std::isfinite(x) && x >= 0) << x;
+  // At least kMinPairedTriples triples, each with its three timings.
+  ASSERT_EQ(r.paired_ratio_samples.size(), static_cast<std::size_t>(kMinPairedTriples));
+  ASSERT_EQ(r.paired_geometric_samples.size(), r.paired_ratio_samples.size());
+  ASSERT_EQ(r.paired_evaluate_samples.size(), r.paired_ratio_samples.size());
+  ASSERT_EQ(r.paired_replay_samples.size(), r.paired_ratio_samples.size());
+  for (std::size_t k = 0; k < r.paired_ratio_samples.size(); ++k) {
+    const double x = r.paired_ratio_samples[k];
+    EXPECT_TRUE(std::isfinite(x) && x >= 0) << x;
+    const double g = r.paired_geometric_samples[k], e = r.paired_evaluate_samples[k],
+                 p = r.paired_replay_samples[k];
+    EXPECT_GT(e, 0);
+    EXPECT_GT(p, 0);
+    EXPECT_DOUBLE_EQ(x, std::max(0.0, e - g) / p);
+  }
   EXPECT_DOUBLE_EQ(r.paired_ratio, Median(r.paired_ratio_samples));
   EXPECT_GT(r.evaluate_no_rays_s, 0);
   EXPECT_EQ(r.sensors, 4u);
