@@ -294,7 +294,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
       } else {
         k0 += area;
       }
-      pr.covered_begin[t] = offset;
+      if (k > 0) pr.covered_begin[t] = offset;  // where k = 0 it stays 0
       offset += k;
       // A point without a best sensor has C = 0, and its A φ C = +0 (A, φ finite and ≥ 0)
       // would leave every sum as it is: its coverage is not read.
@@ -1287,8 +1287,11 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   // The covering sensors: step 3 stages each block's lists (in whatever order the blocks
   // finish) and leaves in covered_begin[t] where point t's list starts, for points with
   // k > 0; it counts k over blocks of point indices (integers: the same in any order).
-  // CoveredSetsAndSums lays them out as CSR.
-  pr.covered_begin.resize(n_points + 1);
+  // CoveredSetsAndSums lays them out in point order. covered_begin starts as zeros and is
+  // written only where k > 0, like coverage (a city's covered points are few: on 10 M
+  // points, writing all of it cost a tenth of the replay's time, most of it the kernel
+  // zeroing 40 MB of fresh pages).
+  ResizeZeroed(pr.covered_begin, n_points);
   std::vector<std::uint16_t> staged;
   std::mutex staged_mutex;
   std::vector<std::atomic<std::uint64_t>> index_block_k(n_blocks);
@@ -1820,7 +1823,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   }
   FLASHCOV_CHECK_EQ(n_covered, static_cast<std::uint64_t>(staged.size()));
   index_block_start[n_blocks] = static_cast<std::uint32_t>(n_covered);
-  pr.covered_begin[n_points] = static_cast<std::uint32_t>(n_covered);
   pr.covered_by.resize(n_covered);
   for (const BlockSums& bs : sums) ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
   CoveredSetsAndSums(world_, n_sensors, staged, index_block_start, ev);

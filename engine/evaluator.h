@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "engine/buffer.h"
@@ -61,13 +62,19 @@ struct PointResults {
   // city-scale run.
   Buffer<float> delta;
   Buffer<std::uint8_t> reason;  // Reason (or kReasonNotSearched)
-  // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, as CSR:
-  // point t's sensors are covered_by[covered_begin[t] .. covered_begin[t + 1]).
+  // The sensors covering each point (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, the points'
+  // lists one after another in point order: point t's k[t] sensors are
+  // covered_by[covered_begin[t] .. covered_begin[t] + k[t]) (covered_begin[t] = 0 where
+  // k[t] = 0). Use Covering(t) or CoveredBy(t, i).
   Buffer<std::uint32_t> covered_begin;
   Buffer<std::uint16_t> covered_by;
+  std::span<const std::uint16_t> Covering(std::size_t t) const {
+    if (k[t] == 0) return {};
+    return {covered_by.data() + covered_begin[t], k[t]};
+  }
   bool CoveredBy(std::size_t t, int sensor) const {
-    for (std::uint32_t j = covered_begin[t]; j < covered_begin[t + 1]; ++j)
-      if (covered_by[j] == sensor) return true;
+    for (const std::uint16_t i : Covering(t))
+      if (i == sensor) return true;
     return false;
   }
 };

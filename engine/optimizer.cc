@@ -188,8 +188,7 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
   const std::size_t n = candidates.size();
   std::vector<std::vector<std::uint32_t>> covers(n);
   for (std::size_t t = 0; t < tp.size(); ++t)
-    for (std::uint32_t j = all.points.covered_begin[t]; j < all.points.covered_begin[t + 1]; ++j)
-      covers[all.points.covered_by[j]].push_back(static_cast<std::uint32_t>(t));
+    for (const std::uint16_t i : all.points.Covering(t)) covers[i].push_back(static_cast<std::uint32_t>(t));
   auto gain_of = [&](std::size_t c, const std::vector<char>& covered) {
     double g = 0;
     for (std::uint32_t t : covers[c])

@@ -451,17 +451,22 @@ std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments =
 
 // Evaluate's per-point results against the brute force's, point by point.
 void ExpectPointsMatch(const Evaluation& ev, const std::vector<Expected>& expected) {
+  std::uint32_t listed_so_far = 0;
   for (std::size_t t = 0; t < expected.size(); ++t) {
     const Expected& e = expected[t];
     ASSERT_EQ(ev.points.best[t], e.best) << t;
     ASSERT_EQ(ev.points.coverage[t], e.coverage) << t;
     ASSERT_EQ(ev.points.k[t], e.covering.size()) << t;
     ASSERT_EQ(ev.points.reason[t], static_cast<int>(e.reason)) << t;
-    const std::vector<std::uint16_t> listed(&ev.points.covered_by[ev.points.covered_begin[t]],
-                                            &ev.points.covered_by[ev.points.covered_begin[t + 1]]);
+    const std::span<const std::uint16_t> covering = ev.points.Covering(t);
+    const std::vector<std::uint16_t> listed(covering.begin(), covering.end());
     ASSERT_EQ(listed, e.covering) << t;
+    // The lists lie one after another in point order, and points without one have begin 0.
+    ASSERT_EQ(ev.points.covered_begin[t], e.covering.empty() ? 0u : listed_so_far) << t;
+    listed_so_far += static_cast<std::uint32_t>(e.covering.size());
   }
-  EXPECT_EQ(ev.points.covered_begin[expected.size()], ev.points.covered_by.size());
+  EXPECT_EQ(ev.points.covered_begin.size(), expected.size());
+  EXPECT_EQ(listed_so_far, ev.points.covered_by.size());
 }
 
 TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
