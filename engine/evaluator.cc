@@ -298,7 +298,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
       offset += k;
       // A point without a best sensor has C = 0, and its A φ C = +0 (A, φ finite and ≥ 0)
       // would leave every sum as it is: its coverage is not read.
-      const std::int32_t best = pr.best[t];
+      const std::int32_t best = pr.Best(t);
       if (best >= 0) {
         const double cov = pr.coverage[t];
         slots.Add(3u * static_cast<std::uint32_t>(best) + 1, area);
@@ -1242,7 +1242,7 @@ std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
                                         const std::vector<PlacedSensor>& sensors,
                                         const std::vector<SensorFrameT<double>>& frames,
                                         const PointResults& results, std::size_t t) {
-  const std::int32_t b = results.best[t];
+  const std::int32_t b = results.Best(t);
   if (b < 0) return std::nullopt;
   const auto i = static_cast<std::size_t>(b);
   return MeasurePoint<double>(scene.geometry[sensors[i].model], frames[i], world.points.Centroid(t),
@@ -1271,12 +1271,12 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   Evaluation ev;
   PointResults& pr = ev.points;
   if (options.recycle) pr = std::move(*options.recycle);
-  // best and reason uninitialised: step 3 writes every element, on the thread that owns the
-  // block. coverage, k and delta start as zeros, and step 3 writes only their non-zero values
+  // reason uninitialised: step 3 writes every element, on the thread that owns the block.
+  // coverage, cell, k and delta start as zeros, and step 3 writes only their non-zero values
   // (most points of a city have none: no sensor reaches them): its scattered writes were its
-  // cost.
+  // cost, and a fresh page written is one the kernel zeroes first.
   ResizeZeroed(pr.coverage, n_points);
-  pr.best.resize(n_points);
+  ResizeZeroed(pr.cell, n_points);
   ResizeZeroed(pr.k, n_points);
   ResizeZeroed(pr.delta, n_points);
   pr.reason.resize(n_points);
@@ -1740,7 +1740,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       const std::size_t t = order[p0 + p];
       if (p + kResultPrefetch < nb) {
         const std::size_t ahead = order[p0 + p + kResultPrefetch];
-        __builtin_prefetch(&pr.best[ahead], 1);
         __builtin_prefetch(&pr.reason[ahead], 1);
       }
       int k = 0;
@@ -1768,11 +1767,11 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                      ? kReasonNotSearched
                      : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, bs.reason_measures));
       pr.reason[t] = reason;
-      pr.best[t] = b;
-      // Zeros are there already (k = 0; without a best sensor C = 0 and Δ = 0).
+      // Zeros are there already (k = 0; without a best sensor no cell, C = 0 and Δ = 0).
       if (k > 0) pr.k[t] = static_cast<std::uint16_t>(k);
       if (b >= 0) {
         const std::size_t q = p * A + static_cast<std::size_t>(slot);
+        pr.cell[t] = static_cast<std::uint16_t>(b + 1);
         pr.coverage[t] = sc.g[q];
         pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
       }
@@ -1889,7 +1888,7 @@ std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
     acc.assign(S, T(0.0));
     const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
     for (std::size_t t = p0; t < p1; ++t) {
-      const std::int32_t i = frozen.best[t];
+      const std::int32_t i = frozen.Best(t);
       if (i < 0) continue;
       // Δ of the owner at the frozen configuration (the paper's split into V_i¹ and V_i²).
       const double delta = frozen.delta[t];

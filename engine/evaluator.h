@@ -53,7 +53,10 @@ std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, c
 // Every array is written whole by Evaluate (Buffer: no zero-fill before).
 struct PointResults {
   Buffer<double> coverage;     // max_i C_i (eq. 28, 29)
-  Buffer<std::int32_t> best;   // Voronoi cell (eq. 30), −1 for none
+  // The Voronoi cell (eq. 30) plus one, 0 for none (the sensors number under 65535): zeros
+  // where no sensor has C > 0, most of a city, which Evaluate leaves unwritten. Read it
+  // through Best(t).
+  Buffer<std::uint16_t> cell;
   Buffer<std::uint16_t> k;     // sensors covering the point
   // Δ of the best sensor (eq. 27; 0 for none), all the gradient needs of the frozen measure:
   // an integer, exact in float below 2^24, which any pair with C > 0 meets unless
@@ -68,6 +71,8 @@ struct PointResults {
   // k[t] = 0). Use Covering(t) or CoveredBy(t, i).
   Buffer<std::uint32_t> covered_begin;
   Buffer<std::uint16_t> covered_by;
+  // The best sensor of point t (eq. 30), −1 for none.
+  int Best(std::size_t t) const { return static_cast<int>(cell[t]) - 1; }
   std::span<const std::uint16_t> Covering(std::size_t t) const {
     if (k[t] == 0) return {};
     return {covered_by.data() + covered_begin[t], k[t]};

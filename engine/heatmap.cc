@@ -348,11 +348,11 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
       lg.heading = "max C = exp(-mu d_s)";
       range([&](const auto& f) {
         for (std::size_t t = 0; t < n; ++t)
-          if (pr.best[t] >= 0) f(t, pr.coverage[t]);
+          if (pr.Best(t) >= 0) f(t, pr.coverage[t]);
       });
       double none = 0;
       for (std::size_t t = 0; t < n; ++t)
-        if (pr.best[t] < 0) none += tp.area[t];
+        if (pr.Best(t) < 0) none += tp.area[t];
       entry("no sensor sees it  " + Percent(none, total), kNoSensorColour);
       break;
     }
@@ -389,7 +389,7 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
       lg.heading = "Voronoi cell (best sensor)";
       double none = total;
       for (std::size_t t = 0; t < n; ++t)
-        if (pr.best[t] >= 0) fc.point[t] = draw::Bgr3(Pastel(SensorColour(pr.best[t])));
+        if (pr.Best(t) >= 0) fc.point[t] = draw::Bgr3(Pastel(SensorColour(pr.Best(t))));
       for (std::size_t i = 0; i < placed.size(); ++i) {
         entry(Printf("sensor %zu  ", i) + Percent(ev.sensors[i].cell_area, total),
               Pastel(SensorColour(i)));

@@ -84,7 +84,7 @@ void AppendPointRow(std::string& out, const Scene& scene, const World& world,
     AppendG(out, v);
   }
   out += ',';
-  AppendInt(out, ev.points.best[t]);
+  AppendInt(out, ev.points.Best(t));
   out += ',';
   AppendInt(out, ev.points.k[t]);
   out += ',';
@@ -156,7 +156,7 @@ void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink
   const std::size_t n = tp.size();
   double lo = kInf, hi = -kInf;
   for (std::size_t t = 0; t < n; ++t)
-    if (ev.points.best[t] >= 0) lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
+    if (ev.points.Best(t) >= 0) lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
   const std::string head =
       "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: file coordinates, "
       "one face per task point\nelement vertex " +
@@ -185,7 +185,7 @@ void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink
       for (std::size_t t = t0; t < t1; ++t) {
         const float cov = static_cast<float>(ev.points.coverage[t]);
         const std::uint16_t k = ev.points.k[t];
-        const std::int32_t best = ev.points.best[t];
+        const std::int32_t best = ev.points.Best(t);
         if (pass == 1) {
           const unsigned char three = 3;
           put(dst, &three, 1);
@@ -207,8 +207,8 @@ void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink
           for (int c = 0; c < 3; ++c) corner[c] = world.LocalVertex(world.triangles[3 * tri + c]);
         }
         unsigned char rgb[3] = {150, 150, 150};
-        if (ev.points.best[t] >= 0 && ev.points.k[t] > 0) CoverageColour(ev.points.coverage[t], lo, hi, rgb);
-        else if (ev.points.best[t] >= 0) rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
+        if (ev.points.Best(t) >= 0 && ev.points.k[t] > 0) CoverageColour(ev.points.coverage[t], lo, hi, rgb);
+        else if (ev.points.Best(t) >= 0) rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
         for (int c = 0; c < 3; ++c) {
           const Vec3 p = world.ToFile(corner[c]);
           put(dst, p.data(), 24);

@@ -176,10 +176,10 @@ TEST(Evaluate, CellsSplitWhereDistancesAreEqual) {
     const double d1 = MeasurePoint<double>(f->scene.geometry[0], f1, p.Centroid(i), p.Normal(i)).distance;
     // eq. 30: the smaller d_s owns the point; exact ties (where the elevation faces bound Γ for
     // both sensors) go to the lower index.
-    EXPECT_EQ(ev.points.best[i], d0 <= d1 ? 0 : 1) << p.cx[i] << " " << p.cy[i];
+    EXPECT_EQ(ev.points.Best(i), d0 <= d1 ? 0 : 1) << p.cx[i] << " " << p.cy[i];
     // Near the x axis the azimuth faces bound Γ: the cells meet at x = 1.
     if (std::abs(p.cy[i]) < 0.3 && std::abs(p.cx[i] - 1) > 1e-9 && std::abs(p.cx[i] - 1) < 1.5) {
-      EXPECT_EQ(ev.points.best[i], p.cx[i] < 1 ? 0 : 1) << p.cx[i];
+      EXPECT_EQ(ev.points.Best(i), p.cx[i] < 1 ? 0 : 1) << p.cx[i];
       ++split_checked;
     }
   }
@@ -196,7 +196,7 @@ TEST(Evaluate, IdenticalSensorsTieToTheLowerIndex) {
                 Ground());
   const Evaluation ev = f->Run();
   for (std::size_t i = 0; i < f->world.points.size(); ++i)
-    EXPECT_NE(ev.points.best[i], 1);
+    EXPECT_NE(ev.points.Best(i), 1);
   EXPECT_EQ(ev.sensors[1].cell_area, 0.0);
   EXPECT_NEAR(ev.sensors[0].cell_area, 100.0, 1e-9);
   EXPECT_EQ(ev.sensors[0].covered_area, ev.sensors[1].covered_area);
@@ -316,7 +316,7 @@ TEST(Evaluate, ProgressIncreasesToOneWithoutChangingResults) {
   EXPECT_EQ(with.rays_cast, plain.rays_cast);
   for (std::size_t t = 0; t < f->world.points.size(); ++t) {
     ASSERT_EQ(with.points.coverage[t], plain.points.coverage[t]) << t;
-    ASSERT_EQ(with.points.best[t], plain.points.best[t]) << t;
+    ASSERT_EQ(with.points.Best(t), plain.points.Best(t)) << t;
     ASSERT_EQ(with.points.reason[t], plain.points.reason[t]) << t;
   }
 }
@@ -345,7 +345,7 @@ TEST(Evaluate, RecycledResultsAreRewrittenEverywhere) {
   for (std::size_t t = 0; t < f->world.points.size(); ++t) {
     ASSERT_EQ(std::memcmp(&a.coverage[t], &b.coverage[t], sizeof(double)), 0) << t;
     ASSERT_EQ(std::memcmp(&a.delta[t], &b.delta[t], sizeof(float)), 0) << t;
-    ASSERT_EQ(a.best[t], b.best[t]) << t;
+    ASSERT_EQ(a.Best(t), b.Best(t)) << t;
     ASSERT_EQ(a.k[t], b.k[t]) << t;
     ASSERT_EQ(a.reason[t], b.reason[t]) << t;
   }
@@ -454,7 +454,7 @@ void ExpectPointsMatch(const Evaluation& ev, const std::vector<Expected>& expect
   std::uint32_t listed_so_far = 0;
   for (std::size_t t = 0; t < expected.size(); ++t) {
     const Expected& e = expected[t];
-    ASSERT_EQ(ev.points.best[t], e.best) << t;
+    ASSERT_EQ(ev.points.Best(t), e.best) << t;
     ASSERT_EQ(ev.points.coverage[t], e.coverage) << t;
     ASSERT_EQ(ev.points.k[t], e.covering.size()) << t;
     ASSERT_EQ(ev.points.reason[t], static_cast<int>(e.reason)) << t;
@@ -649,7 +649,7 @@ TEST(Evaluate, PlainAndPairedRoundsAgree) {
     EXPECT_EQ(e.rays_cast, plain.rays_cast) << blockers;
     EXPECT_EQ(e.H, plain.H) << blockers;
     EXPECT_TRUE(e.points.coverage == plain.points.coverage) << blockers;
-    EXPECT_TRUE(e.points.best == plain.points.best) << blockers;
+    EXPECT_TRUE(e.points.cell == plain.points.cell) << blockers;
     EXPECT_TRUE(e.points.k == plain.points.k) << blockers;
     EXPECT_TRUE(e.points.reason == plain.points.reason) << blockers;
     EXPECT_TRUE(e.points.covered_by == plain.points.covered_by) << blockers;
@@ -734,7 +734,7 @@ TEST(PerPointCsv, SameBytesForAnyThreadCountAndPrintfDigits) {
   std::size_t rows = 0, with_best = 0;
   while (std::getline(in, line)) {
     const std::size_t t = rows++;
-    if (t % 997 != 0 && ev.points.best[t] < 0) continue;  // every row with a best, and a sample
+    if (t % 997 != 0 && ev.points.Best(t) < 0) continue;  // every row with a best, and a sample
     std::vector<std::string> field;
     std::stringstream ss(line);
     for (std::string x; std::getline(ss, x, ',');) field.push_back(x);
@@ -747,7 +747,7 @@ TEST(PerPointCsv, SameBytesForAnyThreadCountAndPrintfDigits) {
     const double rest[] = {tp.nx[t],   tp.ny[t],  tp.nz[t],
                            tp.area[t], tp.Phi(t), ev.points.coverage[t]};
     for (int k = 0; k < 6; ++k) EXPECT_EQ(field[4 + k], printf_g("%.10g", rest[k])) << line;
-    EXPECT_EQ(field[10], std::to_string(ev.points.best[t]));
+    EXPECT_EQ(field[10], std::to_string(ev.points.Best(t)));
     EXPECT_EQ(field[11], std::to_string(ev.points.k[t]));
     const auto best = BestMeasure(f->scene, f->world, placed, frames, ev.points, t);
     if (best) {

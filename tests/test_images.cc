@@ -238,7 +238,7 @@ TEST(Heatmap, ColourBarEndsAreTheDataRange) {
   const HeatmapImage hm = RenderHeatmap(f->Request(HeatmapField::kCoverage));
   double lo = kInf, hi = -kInf;
   for (std::size_t t = 0; t < f->world.points.size(); ++t)
-    if (f->ev.points.best[t] >= 0)
+    if (f->ev.points.Best(t) >= 0)
       lo = std::min(lo, f->ev.points.coverage[t]), hi = std::max(hi, f->ev.points.coverage[t]);
   ASSERT_TRUE(hm.legend.continuous);
   ASSERT_TRUE(hm.legend.has_range);

@@ -245,7 +245,7 @@ TEST(Optimizer, VisibilityCacheGivesIdenticalResults) {
   EXPECT_GT(cache.reused, 0u);
   EXPECT_LT(b.rays_cast, b_fresh.rays_cast);
   EXPECT_EQ(b.H, b_fresh.H);
-  EXPECT_EQ(b.points.best, b_fresh.points.best);
+  EXPECT_EQ(b.points.cell, b_fresh.points.cell);
   EXPECT_EQ(b.points.k, b_fresh.points.k);
   placed[1].pose.position.x() += 0.2;  // sensor 1 moved: its rays are recast
   const Evaluation c = ev.Evaluate(placed, eo);
@@ -260,7 +260,7 @@ void ExpectSameResults(const Evaluation& a, const Evaluation& b, int step) {
   EXPECT_EQ(a.H, b.H) << step;
   EXPECT_EQ(a.covered_area, b.covered_area) << step;
   EXPECT_EQ(a.points.coverage, b.points.coverage) << step;
-  EXPECT_EQ(a.points.best, b.points.best) << step;
+  EXPECT_EQ(a.points.cell, b.points.cell) << step;
   EXPECT_EQ(a.points.k, b.points.k) << step;
   EXPECT_EQ(a.points.delta, b.points.delta) << step;
   EXPECT_EQ(a.points.covered_by, b.points.covered_by) << step;
@@ -506,7 +506,7 @@ TEST(Evaluator, WithoutReasonsTheRestIsTheSame) {
   EXPECT_EQ(a.k_histogram, b.k_histogram);
   EXPECT_EQ(a.rays_cast, b.rays_cast);
   EXPECT_EQ(a.points.coverage, b.points.coverage);
-  EXPECT_EQ(a.points.best, b.points.best);
+  EXPECT_EQ(a.points.cell, b.points.cell);
   EXPECT_EQ(a.points.k, b.points.k);
   EXPECT_EQ(a.points.delta, b.points.delta);
   EXPECT_EQ(a.points.covered_by, b.points.covered_by);
