@@ -73,8 +73,9 @@ struct BenchResult {
   std::uint64_t naive_occluded = 0;
   std::uint64_t peak_rss_total_bytes = 0;  // VmHWM at the end, baselines included
   // The ray-efficiency ratio from back-to-back triples (geometric pass, evaluation, the chosen
-  // replay configuration; max(K, kMinPairedTriples) of them after the replays): each ratio's three timings lie within
-  // a second, so the drift of a shared machine over a run cancels; median and samples.
+  // replay configuration; max(K, kMinPairedTriples) of them after the replays): each ratio's
+  // three timings lie within a second, so the drift of a shared machine over a run cancels;
+  // median and samples.
   double paired_ratio = 0;
   std::vector<double> paired_ratio_samples;
   double H = 0, covered_fraction = 0;      // of the evaluation, for a sanity check

@@ -50,7 +50,8 @@ struct PlacedSensor {
 // Converts the scene's sensors (file coordinates) to the local frame of `world`.
 std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, const World& world);
 
-// Every array is written whole by Evaluate (Buffer: no zero-fill before).
+// Evaluate writes reason and covered_by whole; coverage, cell, k, delta and covered_begin
+// start as zeros and are written where they are not (Buffer: no zero-fill of its own).
 struct PointResults {
   Buffer<double> coverage;     // max_i C_i (eq. 28, 29)
   // The Voronoi cell (eq. 30) plus one, 0 for none (the sensors number under 65535): zeros
