@@ -134,6 +134,12 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
               u(r.rays_cast),
               static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),
               100.0 * (1.0 - Ratio(static_cast<double>(r.rays_cast), static_cast<double>(r.naive_rays))));
+  std::printf(
+      "  work avoided: %llu pairs below the coverage floor (%llu of them culled by block "
+      "bounds), %llu candidates after a point's first visible one (early termination); "
+      "%llu pairs asked\n",
+      u(r.naive_rays - r.candidate_pairs), u(r.culled_pairs),
+      u(r.candidate_pairs - r.requested_pairs), u(r.requested_pairs));
   std::printf("  task points: %llu with a candidate sensor, %llu without (no ray); by reason:",
               u(r.points_with_candidate), u(r.points_without_candidate));
   for (int i = 0; i < kReasonCount; ++i)

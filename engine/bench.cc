@@ -312,6 +312,8 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.rays_cast = ev.rays_cast;
   r.pairs = ev.pairs;
   r.culled_pairs = ev.culled_pairs;
+  r.candidate_pairs = ev.candidate_pairs;
+  r.requested_pairs = ev.requested_pairs;
   r.reason_measures = ev.reason_measures;
   r.naive_rays = r.task_points * r.sensors;
   r.H = ev.H;
@@ -553,6 +555,11 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("rays_ratio_paired_samples").NumberArray(r.paired_ratio_samples.data(),
                                                  r.paired_ratio_samples.size());
   w.Key("rays_saved").Int(static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast));
+  w.Key("candidate_pairs").Int(static_cast<long long>(r.candidate_pairs));
+  w.Key("requested_pairs").Int(static_cast<long long>(r.requested_pairs));
+  w.Key("pairs_below_floor").Int(static_cast<long long>(r.naive_rays - r.candidate_pairs));
+  w.Key("pairs_after_first_visible")
+      .Int(static_cast<long long>(r.candidate_pairs - r.requested_pairs));
   w.Key("machine").BeginObject();
   w.Key("cpu").String(r.cpu_model);
   w.Key("logical_cpus").Int(r.logical_cpus);

@@ -68,6 +68,10 @@ struct BenchResult {
   // Embree's packet and single-ray kernels may disagree on a ray grazing an edge.
   std::uint64_t replay_mismatch_shuffled = 0, replay_mismatch_single = 0;
   std::uint64_t culled_pairs = 0;      // pairs the evaluator settled by its block bound, unmeasured
+  // Evaluation::candidate_pairs and requested_pairs: naive_rays − candidate_pairs pairs get no
+  // ray by the coverage floor (culled_pairs among them), candidate_pairs − requested_pairs by
+  // early termination.
+  std::uint64_t candidate_pairs = 0, requested_pairs = 0;
   std::uint64_t reason_measures = 0;   // Evaluation::reason_measures
   std::uint64_t naive_segments = 0;    // naive pairs with a non-empty segment (cast)
   std::uint64_t naive_occluded = 0;

@@ -222,6 +222,8 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<Pla
 struct BlockSums {
   std::uint64_t rays = 0;
   std::uint64_t reason_measures = 0;  // measures made only to find an uncovered point's nearest
+  std::uint64_t candidates = 0;       // pairs worth a ray (Evaluation::candidate_pairs)
+  std::uint64_t requests = 0;         // pairs asked for their visibility (requested_pairs)
 };
 
 // Partial sums of H and the areas over a block of task points in index order.
@@ -1356,6 +1358,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     const std::size_t S = n_sensors;
     BlockSums& bs = sums[blk];
     bs.reason_measures = 0;
+    bs.candidates = 0;
+    bs.requests = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
     if (certify) {
       BlockCertificates bc{&cache->expiry[p0 * S],      &cache->blocker[p0 * S],
@@ -1368,6 +1372,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
     }
     const std::size_t A = sc.active.size();
+    for (std::size_t p = 0; p < nb; ++p) bs.candidates += sc.ncand[p];
 
     // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
     //    candidate of every point whose best so far was hidden.
@@ -1485,6 +1490,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       bool asked_by_search = false;  // this round's requests come from the search, one a point
       while (n_requests > 0 || first_round) {
         first_round = false;
+        bs.requests += n_requests;
         // At most two segments per request; sized first (uninitialised), trimmed after.
         const std::size_t max_segments = (emitter_rays ? 2 : 1) * n_requests;
         sc.segments.resize(max_segments);
@@ -1823,7 +1829,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   FLASHCOV_CHECK_EQ(n_covered, static_cast<std::uint64_t>(staged.size()));
   index_block_start[n_blocks] = static_cast<std::uint32_t>(n_covered);
   pr.covered_by.resize(n_covered);
-  for (const BlockSums& bs : sums) ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
+  for (const BlockSums& bs : sums) {
+    ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
+    ev.candidate_pairs += bs.candidates, ev.requested_pairs += bs.requests;
+  }
   CoveredSetsAndSums(world_, n_sensors, staged, index_block_start, ev);
   if (cache) cache->reused = reused, cache->confirmed = confirmed, cache->certified = certified;
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;

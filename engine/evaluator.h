@@ -101,6 +101,16 @@ struct Evaluation {
   std::uint64_t rays_cast = 0;
   std::uint64_t pairs = 0;  // (task point, sensor) pairs: task points × sensors
   std::uint64_t culled_pairs = 0;  // pairs settled by the block bound, never measured
+  // The work a ray pass avoids against one ray per pair (SPEC §5): candidate_pairs are the
+  // pairs worth a ray (C ≥ coverage_floor, or geometrically covered; the rest, culled pairs
+  // included, are settled by the floor without one), requested_pairs those whose visibility
+  // the evaluation asked for: every geometrically covered pair and each point's candidates in
+  // decreasing C up to its first visible one (early termination skips the rest). With
+  // occlusion off none are asked. A request is one ray, two with an emitter baseline, none
+  // where its segment is empty; with a visibility cache, a pair the cache or its blocker
+  // settles is not asked.
+  std::uint64_t candidate_pairs = 0;
+  std::uint64_t requested_pairs = 0;
   // Exact measures made only to find an uncovered point's nearest sensor (SPEC §5 reason):
   // pairs culled by the block bound, or skipped by the point bound, that could be the nearest.
   std::uint64_t reason_measures = 0;

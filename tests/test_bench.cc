@@ -65,6 +65,15 @@ TEST(Bench, CliSmokeRunWritesEveryContractField) {
   EXPECT_EQ(JsonNumber(j, "pairs"), JsonNumber(j, "naive_rays"));
   EXPECT_GT(JsonNumber(j, "rays_cast"), 0);
   EXPECT_LT(JsonNumber(j, "rays_cast"), JsonNumber(j, "naive_rays"));
+  // The work avoided adds up: naive = below the floor + after the first visible + asked.
+  EXPECT_EQ(JsonNumber(j, "pairs_below_floor") + JsonNumber(j, "pairs_after_first_visible") +
+                JsonNumber(j, "requested_pairs"),
+            JsonNumber(j, "naive_rays"));
+  EXPECT_EQ(JsonNumber(j, "candidate_pairs"),
+            JsonNumber(j, "naive_rays") - JsonNumber(j, "pairs_below_floor"));
+  EXPECT_GE(JsonNumber(j, "pairs_below_floor"), JsonNumber(j, "culled_pairs"));
+  EXPECT_GE(JsonNumber(j, "requested_pairs"), JsonNumber(j, "rays_cast"));  // no emitter rays
+  EXPECT_NE(r.out.find("work avoided:"), std::string::npos) << r.out;
   EXPECT_GT(JsonNumber(j, "peak_rss_bytes"), 1e6);
   EXPECT_NEAR(JsonNumber(j, "triangles"), 20000, 200);
   // The ratios the README quotes are finite.

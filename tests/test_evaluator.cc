@@ -397,6 +397,10 @@ struct Expected {
   std::vector<std::uint16_t> covering;  // increasing
   Reason reason = Reason::kCovered;
   bool best_segment_empty = false;  // the best sensor's segment was empty (visible, no ray)
+  // SPEC §5's work: pairs worth a ray (C ≥ floor or geometrically covered), and those the rule
+  // asks about: every covered one, and the candidates in decreasing C (ties to the lower
+  // index) up to the first visible one.
+  std::size_t candidates = 0, requested = 0;
 };
 std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments = nullptr) {
   const auto& tp = f.world.points;
@@ -409,6 +413,12 @@ std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments =
     double ds_min = kInf;
     int nearest = -1;
     PointMeasure near_m{};
+    struct Candidate {
+      double value;
+      std::size_t index;
+      bool covered, visible;
+    };
+    std::vector<Candidate> candidates;
     for (std::size_t i = 0; i < placed.size(); ++i) {
       const auto frame = MakeSensorFrame<double>(placed[i].pose);
       const PointMeasure pm = MeasurePoint<double>(f.scene.geometry[placed[i].model], frame,
@@ -424,10 +434,20 @@ std::vector<Expected> BruteForce(const Fixture& f, std::size_t* empty_segments =
                                  f.scene.app.segment_margin, f.world.max_abs_coord, seg);
       if (!empty) f.rays->Occluded(&seg, 1, &occ);  // else nothing can lie between: visible
       if (empty && empty_segments) ++*empty_segments;
+      candidates.push_back({pm.coverage, i, covered, !occ});
       if (occ) continue;
       if (covered) e.covering.push_back(static_cast<std::uint16_t>(i));
       if (pm.coverage > e.coverage)
         e.coverage = pm.coverage, e.best = static_cast<int>(i), e.best_segment_empty = empty;
+    }
+    std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+      return a.value != b.value ? a.value > b.value : a.index < b.index;
+    });
+    e.candidates = candidates.size();
+    bool open = true;  // no visible candidate met yet, in the order of decreasing C
+    for (const Candidate& c : candidates) {
+      e.requested += open || c.covered;
+      open = open && !c.visible;
     }
     if (e.covering.empty()) {
       if (!std::isfinite(ds_min))
@@ -469,6 +489,19 @@ void ExpectPointsMatch(const Evaluation& ev, const std::vector<Expected>& expect
   EXPECT_EQ(listed_so_far, ev.points.covered_by.size());
 }
 
+// The work avoided against one ray per pair, as SPEC §5 rules it pair by pair: the pairs worth
+// a ray, and those asked (every covered one, and the candidates up to the first visible).
+// Returns the brute force's (candidates, requested).
+std::pair<std::size_t, std::size_t> ExpectWorkMatches(const Evaluation& ev,
+                                                      const std::vector<Expected>& expected) {
+  std::size_t candidates = 0, requested = 0;
+  for (const Expected& e : expected) candidates += e.candidates, requested += e.requested;
+  EXPECT_EQ(ev.candidate_pairs, candidates);
+  EXPECT_EQ(ev.requested_pairs, requested);
+  EXPECT_LE(ev.rays_cast, requested);  // one ray a request here, none for an empty segment
+  return {candidates, requested};
+}
+
 TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   RawMesh m;
   test::AddGrid(m, -200, -200, 200, 200, 0, 100);
@@ -492,6 +525,8 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   ASSERT_GT(tp.size(), 4 * kSumBlockSize);
   const std::vector<Expected> expected = BruteForce(*f);
   ExpectPointsMatch(ev, expected);
+  const std::size_t candidates = ExpectWorkMatches(ev, expected).first;
+  EXPECT_LT(candidates, ev.pairs - ev.culled_pairs) << "the floor settles pairs beyond the culled";
   // The sums of report.json from the brute force's results, in the order kSumBlockSize
   // documents: per block of task points, point by point in index order (every point adds its
   // A φ C, 0 or not), then the blocks in order. They must match bit for bit.
@@ -674,6 +709,8 @@ TEST(Evaluate, SearchThroughHiddenCandidatesMatchesBruteForce) {
   const Evaluation ev = f->Run();
   const std::vector<Expected> expected = BruteForce(*f);
   ExpectPointsMatch(ev, expected);
+  const auto [candidates, requested] = ExpectWorkMatches(ev, expected);
+  EXPECT_LT(requested, candidates * 9 / 10) << "early termination must save rays here";
   // The scene exercises the search: many points end at a sensor other than their best-C one,
   // and those sensors are several (requests from several slots in one round).
   const auto placed = PlaceSensors(f->scene.sensors, f->world);
