@@ -1358,8 +1358,6 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     const std::size_t S = n_sensors;
     BlockSums& bs = sums[blk];
     bs.reason_measures = 0;
-    bs.candidates = 0;
-    bs.requests = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
     if (certify) {
       BlockCertificates bc{&cache->expiry[p0 * S],      &cache->blocker[p0 * S],

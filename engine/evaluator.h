@@ -51,7 +51,8 @@ struct PlacedSensor {
 std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, const World& world);
 
 // Evaluate writes reason and covered_by whole; coverage, cell, k, delta and covered_begin
-// start as zeros and are written where they are not (Buffer: no zero-fill of its own).
+// start as zeros and are written only where their value is not 0 (Buffer: no zero-fill of
+// its own).
 struct PointResults {
   Buffer<double> coverage;     // max_i C_i (eq. 28, 29)
   // The Voronoi cell (eq. 30) plus one, 0 for none (the sensors number under 65535): zeros
@@ -108,7 +109,7 @@ struct Evaluation {
   // decreasing C up to its first visible one (early termination skips the rest). With
   // occlusion off none are asked. A request is one ray, two with an emitter baseline, none
   // where its segment is empty; with a visibility cache, a pair the cache or its blocker
-  // settles is not asked.
+  // settles is not asked, and one its blocker's certificate settles is no candidate either.
   std::uint64_t candidate_pairs = 0;
   std::uint64_t requested_pairs = 0;
   // Exact measures made only to find an uncovered point's nearest sensor (SPEC §5 reason):
