@@ -1,6 +1,8 @@
 # flashcov::engine — scene, task points, evaluator, gradient, optimizer, outputs.
 add_library(flashcov_engine
   atomic_file.cc
+  cancel.cc
+  limits.cc
   buffer.cc
   mesh_io.cc
   scene.cc

@@ -1,0 +1,45 @@
+// Cancellation: SIGINT and SIGTERM (and, through the Python module, Ctrl-C) ask a run to
+// stop. Long work calls ThrowIfCancelled() at its checkpoints (each evaluation block, each ray
+// round, each output file); the exception unwinds to the front end, whose output set removes
+// its staging folder, and the process exits 128 + the signal (130 for SIGINT, 143 for SIGTERM).
+//
+// This is the one piece of process-wide state in the engine: a signal handler can only set a
+// flag, and every thread must see it.
+#pragma once
+
+#include <exception>
+
+namespace flashcov {
+
+class Cancelled : public std::exception {
+ public:
+  explicit Cancelled(int signal) : signal_(signal) {}
+  const char* what() const noexcept override { return "cancelled"; }
+  int signal() const { return signal_; }  // the signal that asked for it (0: a caller's request)
+
+ private:
+  int signal_;
+};
+
+// Asks every checkpoint to throw Cancelled(signal). Async-signal-safe.
+void RequestCancel(int signal) noexcept;
+// Clears a request (a Python session that caught Cancelled and goes on).
+void ClearCancel() noexcept;
+bool CancelRequested() noexcept;
+// Throws Cancelled when a request is pending.
+void ThrowIfCancelled();
+
+// Installs handlers for SIGINT and SIGTERM that call RequestCancel.
+void InstallCancelSignalHandlers();
+
+// Fault injection for the tests of the output guarantees: FLASHCOV_FAIL_AT=write:K makes the
+// K-th output file (1-based) fail before it is written, FLASHCOV_FAIL_AT=block:K the K-th
+// evaluation block; both raise an InjectedFault, which the app reports as exit 1.
+class InjectedFault : public std::exception {
+ public:
+  const char* what() const noexcept override { return "injected fault (FLASHCOV_FAIL_AT)"; }
+};
+// Counts one event of `kind` ("write", "block") and throws InjectedFault at the chosen one.
+void FaultPoint(const char* kind);
+
+}  // namespace flashcov
