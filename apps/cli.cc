@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "engine/sha256.h"
 
 namespace flashcov::cli {
 
@@ -35,7 +39,8 @@ Args::Args(const std::string& command, int argc, char** argv, std::set<std::stri
           // `--per-point --quiet` must not write a file named --quiet; `--opt=--name` still can.
           if (std::string(argv[i + 1]).rfind("--", 0) == 0)
             throw UsageError("flashcov " + command + ": " + a + " needs a value, got the option '" +
-                             argv[i + 1] + "' (write " + a + "=VALUE for a value starting with --)");
+                             argv[i + 1] + "' (write " + a +
+                             "=VALUE for a value starting with --)");
           value = argv[++i];
         }
         values_[a] = value;
@@ -51,7 +56,8 @@ Args::Args(const std::string& command, int argc, char** argv, std::set<std::stri
   }
   if (Has("--threads")) {
     const long long t = Integer("--threads");
-    if (t < 1 || t > 1024) throw UsageError("flashcov " + command + ": --threads must be in [1, 1024]");
+    if (t < 1 || t > 1024)
+      throw UsageError("flashcov " + command + ": --threads must be in [1, 1024]");
     threads_ = static_cast<int>(t);
   }
 }
@@ -89,7 +95,9 @@ std::string Args::One(const char* what) const {
 Progress::Progress(std::string label, bool quiet)
     : label_(std::move(label)), enabled_(!quiet && ::isatty(2)) {}
 
-Progress::~Progress() { Done(); }
+Progress::~Progress() {
+  Done();
+}
 
 void Progress::Update(double fraction, const std::string& extra) {
   if (!enabled_) return;
@@ -111,6 +119,35 @@ void Progress::Done() {
     std::fprintf(stderr, "\n");
     open_ = false;
   }
+}
+
+OutputPlan PlanOutputs(const std::string& command, const std::filesystem::path& out_dir,
+                       const Scene& scene) {
+  OutputPlan plan;
+  plan.command = command;
+  plan.dir = out_dir;
+  plan.inputs.push_back(scene.file);
+  for (const auto& m : scene.meshes) plan.inputs.push_back(m);
+  if (scene.optimize.candidates) plan.inputs.push_back(*scene.optimize.candidates);
+  return plan;
+}
+
+std::string FileSha256(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return Sha256Hex(ss.str());
+}
+
+namespace {
+const char* g_step = "starting";
+}  // namespace
+
+void SetStep(const char* step) {
+  g_step = step;
+}
+const char* CurrentStep() {
+  return g_step;
 }
 
 }  // namespace flashcov::cli

@@ -10,6 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "engine/atomic_file.h"
+#include "engine/scene.h"
+
 namespace flashcov::cli {
 
 class UsageError : public std::runtime_error {
@@ -60,5 +63,17 @@ class Progress {
   int last_permille_ = -1;
   bool open_ = false;
 };
+
+// The output plan of `command` into `out_dir`: the run's inputs (the scene file, its meshes
+// and candidates file) filled in; the caller adds the file names and external outputs.
+OutputPlan PlanOutputs(const std::string& command, const std::filesystem::path& out_dir,
+                       const Scene& scene);
+
+// The SHA-256 of a file's bytes (the manifest's and run.json's scene_sha256).
+std::string FileSha256(const std::filesystem::path& file);
+
+// What the run is doing, for the message of an out-of-memory failure ("while evaluating").
+void SetStep(const char* step);
+const char* CurrentStep();
 
 }  // namespace flashcov::cli

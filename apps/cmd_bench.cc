@@ -77,13 +77,16 @@ std::string Millions(double x) {
   return buf;
 }
 
-double Ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
+double Ratio(double a, double b) {
+  return b > 0 ? a / b : 0.0;
+}
 
 void PrintTable(const BenchResult& r, const std::string& scene) {
   const auto u = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
   std::printf("bench %s\n", scene.c_str());
-  std::printf("  %llu triangles, %llu task points, %llu sensors, %d threads, %d repeats (medians)\n",
-              u(r.triangles), u(r.task_points), u(r.sensors), r.threads, r.repeat);
+  std::printf(
+      "  %llu triangles, %llu task points, %llu sensors, %d threads, %d repeats (medians)\n",
+      u(r.triangles), u(r.task_points), u(r.sensors), r.threads, r.repeat);
   std::printf("  machine: %s, %d logical CPUs, SIMD %s\n", r.cpu_model.c_str(), r.logical_cpus,
               r.simd.c_str());
   std::printf(
@@ -93,9 +96,11 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
   std::printf("  %-12s %12s  %s\n", "load", Seconds(r.load_s).c_str(),
               "fresh session per repeat: scene parse + mesh read + task points");
   std::printf("  %-12s %12s  %s\n", "bvh", Seconds(r.bvh_s).c_str(), "Embree BVH build");
-  std::printf("  %-12s %12s  %llu pairs (%llu culled by block bounds), %.2f ns/pair (wall clock, all threads)\n",
-              "geometric", Seconds(r.geometric_s).c_str(), u(r.pairs), u(r.culled_pairs),
-              r.geometric_ns_per_pair);
+  std::printf(
+      "  %-12s %12s  %llu pairs (%llu culled by block bounds), %.2f ns/pair (wall clock, all "
+      "threads)\n",
+      "geometric", Seconds(r.geometric_s).c_str(), u(r.pairs), u(r.culled_pairs),
+      r.geometric_ns_per_pair);
   std::printf("  %-12s %12s  evaluate - geometric: %llu rays, %s rays/s\n", "rays",
               Seconds(r.rays_s).c_str(), u(r.rays_cast), Millions(r.rays_per_s).c_str());
   std::printf("  %-12s %12s  %s task points/s\n", "evaluate", Seconds(r.evaluate_s).c_str(),
@@ -119,10 +124,12 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
   std::printf("  ratios: (evaluate - geometric) / raw_replay = %.3f, naive_raw / evaluate = %.3f\n",
               Ratio(r.rays_s, r.raw_replay_s), Ratio(r.naive_raw_s, r.evaluate_s));
   if (!r.paired_ratio_samples.empty()) {
-    const auto [lo, hi] = std::minmax_element(r.paired_ratio_samples.begin(), r.paired_ratio_samples.end());
-    std::printf("          the same from back-to-back triples (geometric, evaluate, replay) = %.3f "
-                "(median of %zu, %.3f-%.3f)\n",
-                r.paired_ratio, r.paired_ratio_samples.size(), *lo, *hi);
+    const auto [lo, hi] =
+        std::minmax_element(r.paired_ratio_samples.begin(), r.paired_ratio_samples.end());
+    std::printf(
+        "          the same from back-to-back triples (geometric, evaluate, replay) = %.3f "
+        "(median of %zu, %.3f-%.3f)\n",
+        r.paired_ratio, r.paired_ratio_samples.size(), *lo, *hi);
   }
   if (r.optimizer_steps > 0)
     std::printf(
@@ -130,10 +137,10 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
         "evaluation\n",
         "optimizer", Seconds(r.optimizer_step_s).c_str(), r.optimizer_steps,
         r.optimizer_step_samples.size(), u(r.optimizer_rays), r.optimizer_step_over_evaluate);
-  std::printf("  rays: naive %llu, cast %llu, saved %lld (%.2f %%)\n", u(r.naive_rays),
-              u(r.rays_cast),
-              static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),
-              100.0 * (1.0 - Ratio(static_cast<double>(r.rays_cast), static_cast<double>(r.naive_rays))));
+  std::printf(
+      "  rays: naive %llu, cast %llu, saved %lld (%.2f %%)\n", u(r.naive_rays), u(r.rays_cast),
+      static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),
+      100.0 * (1.0 - Ratio(static_cast<double>(r.rays_cast), static_cast<double>(r.naive_rays))));
   std::printf(
       "  work avoided: %llu pairs below the coverage floor (%llu of them culled by block "
       "bounds), %llu candidates after a point's first visible one (early termination); "
@@ -189,7 +196,9 @@ int Bench(int argc, char** argv) {
   ThreadLimit limit(args.threads());
   bo.threads = args.threads();
   Progress progress("bench", args.quiet());
-  bo.progress = [&](const std::string& stage, double f) { progress.Update(f, stage + "          "); };
+  bo.progress = [&](const std::string& stage, double f) {
+    progress.Update(f, stage + "          ");
+  };
   const BenchResult r = RunBench(scene_file, bo);
   progress.Done();
   PrintTable(r, scene_file.string());

@@ -51,6 +51,13 @@ int Depth(int argc, char** argv) {
                      "sensor " + std::to_string(index) + " does not exist: the scene has " +
                          std::to_string(count) + " sensor(s), indices 0 to " +
                          std::to_string(count - 1));
+  const std::string stem = "depth_" + std::to_string(index);
+  // A manifest per sensor: the images of depth --sensor 0 and --sensor 1 live side by side.
+  OutputPlan plan = PlanOutputs(stem, out_dir, scene);
+  plan.names = {stem + ".png", stem + ".json", stem + "_preview.png"};
+  CheckOutputPlan(plan);
+  OutputSet out(plan);
+  SetStep("loading the meshes and building the BVH");
   SessionOptions so;
   so.threads = args.threads();
   so.need_rays = true;
@@ -60,16 +67,15 @@ int Depth(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   const int sensor = static_cast<int>(index);
   const DepthImage image = RenderDepth(s->scene, s->world, *s->rays, sensor);
-  const std::string stem = "depth_" + std::to_string(sensor);
+  SetStep("rendering the depth image");
   const std::string title = std::filesystem::path(scene_file).filename().string();
   const std::string png = DepthPng(image), json = DepthJson(s->scene, image),
                     preview = DepthPreviewPng(s->scene, image, title);
-  EnsureWritableDir(out_dir);
-  OutputSet out(out_dir);
+  SetStep("writing the outputs");
   out.Add(stem + ".png", png);
   out.Add(stem + ".json", json);
   out.Add(stem + "_preview.png", preview);
-  out.Commit();
+  out.Commit(FileSha256(scene_file));
 
   if (!args.quiet()) {
     int returns = 0;
@@ -79,7 +85,8 @@ int Depth(int argc, char** argv) {
     std::printf("depth image of sensor %d (%s): %d x %d px, %d x %d rays per px, %d px return",
                 sensor, s->scene.sensors[sensor].model.c_str(), image.width, image.height,
                 image.samples_per_pixel, image.samples_per_pixel, returns);
-    if (returns > 0) std::printf(" (quantized range %.4g .. %.4g m, R_c = %.4g m)", lo, hi, image.R_c);
+    if (returns > 0)
+      std::printf(" (quantized range %.4g .. %.4g m, R_c = %.4g m)", lo, hi, image.R_c);
     std::printf(" in %.3f s (load %.3f s, BVH %.3f s).\noutputs in %s\n", SecondsSince(t0),
                 s->load_s, s->bvh_s, std::filesystem::absolute(out_dir).c_str());
   }

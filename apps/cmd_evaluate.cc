@@ -31,7 +31,7 @@ constexpr const char* kHelp =
     "field of output.heatmap.field or --heatmap-field: coverage, covered, k, sensor or reason)\n"
     "and DIR/sensor_<i>.png (what sensor i covers); --per-point writes one CSV row per task\n"
     "point; --gradient adds dH/dq of each sensor to report.json. Nothing is written when any\n"
-    "step fails.";
+    "step fails: the folder keeps its old set (README, \"Outputs\").";
 
 }  // namespace
 
@@ -52,22 +52,30 @@ int Evaluate(int argc, char** argv) {
   // The images cast first-hit rays, so the BVH is built even with --no-occlusion (which only
   // sets V = 1 in the evaluation below).
   so.need_rays = true;
-  std::unique_ptr<Session> s;
-  {
-    Scene scene = LoadScene(scene_file, so.load);
-    if (args.Has("--heatmap-field")) {
-      const std::string f = args.Get("--heatmap-field");
-      const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
-      if (!field)
-        throw UsageError("flashcov evaluate: --heatmap-field expects coverage, covered, k, sensor or reason");
-      scene.heatmap.field = *field;
-    }
-    s = OpenSession(std::move(scene), so);
+  Scene scene = LoadScene(scene_file, so.load);
+  if (args.Has("--heatmap-field")) {
+    const std::string f = args.Get("--heatmap-field");
+    const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
+    if (!field)
+      throw UsageError(
+          "flashcov evaluate: --heatmap-field expects coverage, covered, k, sensor or reason");
+    scene.heatmap.field = *field;
   }
+  // Every output path is checked, and the folder locked, before any work.
+  OutputPlan plan = PlanOutputs("evaluate", out_dir, scene);
+  plan.names = {"report.json", "coverage.ply", "sensors.ply", "heatmap.png"};
+  for (std::size_t i = 0; i < scene.sensors.size(); ++i)
+    plan.names.push_back("sensor_" + std::to_string(i) + ".png");
+  plan.names.push_back("run.json");
+  if (args.Has("--per-point"))
+    plan.external.push_back(std::filesystem::absolute(args.Get("--per-point")));
+  CheckOutputPlan(plan);
+  OutputSet out(plan);
+  SetStep("loading the meshes and building the BVH");
+  std::unique_ptr<Session> s = OpenSession(std::move(scene), so);
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   // A too-large map is an input error before any work (not an out-of-memory at the end).
   (void)ComputeHeatmapLayout(s->scene, s->world);
-  EnsureWritableDir(out_dir);
 
   const Evaluator evaluator = s->MakeEvaluator();
   const std::vector<PlacedSensor> placed = PlaceSensors(s->scene.sensors, s->world);
@@ -75,6 +83,7 @@ int Evaluate(int argc, char** argv) {
   eo.occlusion = s->scene.app.occlusion_enabled && !args.Has("--no-occlusion");
   Progress progress("evaluate", args.quiet());
   eo.progress = [&](double f) { progress.Update(f); };
+  SetStep("evaluating");
   auto t0 = std::chrono::steady_clock::now();
   const Evaluation ev = evaluator.Evaluate(placed, eo);
   const double evaluate_s = SecondsSince(t0);
@@ -88,10 +97,11 @@ int Evaluate(int argc, char** argv) {
     gradient_s = SecondsSince(t0);
   }
 
+  SetStep("writing the outputs");
   t0 = std::chrono::steady_clock::now();
-  OutputSet out(out_dir);
   out.Add("report.json", ReportJson(s->scene, s->world, s->scene.sensors, ev, gradient));
-  out.AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) { CoveragePly(s->world, ev, sink); });
+  out.AddStreamed("coverage.ply",
+                  [&](const OutputSet::Sink& sink) { CoveragePly(s->world, ev, sink); });
   out.Add("sensors.ply", SensorsPly(s->scene, s->scene.sensors));
   // Maps: one set of first hits for all of them.
   const auto t_images = std::chrono::steady_clock::now();
@@ -116,11 +126,12 @@ int Evaluate(int argc, char** argv) {
   }
   const double images_s = SecondsSince(t_images);
   if (args.Has("--per-point"))
-    out.AddStreamed(std::filesystem::absolute(args.Get("--per-point")),
-                    [&](const OutputSet::Sink& sink) { PerPointCsv(s->scene, s->world, placed, ev, sink); });
+    out.AddStreamed(plan.external[0], [&](const OutputSet::Sink& sink) {
+      PerPointCsv(s->scene, s->world, placed, ev, sink);
+    });
   RunTimings timings{s->load_s, s->bvh_s, evaluate_s, gradient_s, SecondsSince(t0), images_s};
   out.Add("run.json", RunJson(args, scene_file, s->scene, timings));
-  out.Commit();
+  out.Commit(FileSha256(scene_file));
 
   if (!args.quiet()) {
     std::printf(

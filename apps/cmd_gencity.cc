@@ -93,7 +93,8 @@ int GenCity(int argc, char** argv) {
   }
   if (args.Has("--sensor-count")) {
     const long long k = args.Integer("--sensor-count");
-    if (k < 1 || k > 65534) throw UsageError("flashcov gencity: --sensor-count must be in [1, 65534]");
+    if (k < 1 || k > 65534)
+      throw UsageError("flashcov gencity: --sensor-count must be in [1, 65534]");
     poles_options.count = static_cast<int>(k);
   }
   const bool want_poles = args.Has("--sensors") || args.Has("--scene");
@@ -110,9 +111,11 @@ int GenCity(int argc, char** argv) {
   std::string summary;
   if (!ground_mode) {
     const long long n = args.Integer("--triangles");
-    if (n < static_cast<long long>(kMinCityTriangles) || n > static_cast<long long>(kMaxCityTriangles))
-      throw UsageError("flashcov gencity: --triangles must be in [" + std::to_string(kMinCityTriangles) +
-                       ", " + std::to_string(kMaxCityTriangles) + "]");
+    if (n < static_cast<long long>(kMinCityTriangles) ||
+        n > static_cast<long long>(kMaxCityTriangles))
+      throw UsageError("flashcov gencity: --triangles must be in [" +
+                       std::to_string(kMinCityTriangles) + ", " +
+                       std::to_string(kMaxCityTriangles) + "]");
     CityOptions co;
     co.triangles = static_cast<std::uint64_t>(n);
     co.seed = poles_options.seed;
@@ -128,9 +131,9 @@ int GenCity(int argc, char** argv) {
                   "%zu x %zu cells (%zu triangles), %d x %d blocks, %.0f m x %.0f m",
                   mesh.TriangleCount(), n,
                   100.0 * (static_cast<double>(mesh.TriangleCount()) / static_cast<double>(n) - 1),
-                  city.buildings, city.BuildingTriangles(), city.ground_cells_x, city.ground_cells_y,
-                  2 * city.ground_cells_x * city.ground_cells_y, city.layout.blocks_per_side,
-                  city.layout.blocks_per_side, side, side);
+                  city.buildings, city.BuildingTriangles(), city.ground_cells_x,
+                  city.ground_cells_y, 2 * city.ground_cells_x * city.ground_cells_y,
+                  city.layout.blocks_per_side, city.layout.blocks_per_side, side, side);
     summary = buf;
     scene_meshes.push_back(out);
     comment.push_back("A benchmark city: flashcov gencity --triangles " + std::to_string(n) +
@@ -140,7 +143,8 @@ int GenCity(int argc, char** argv) {
     GroundOptions go;
     if (args.Has("--ground-cell")) {
       go.cell_m = args.Number("--ground-cell");
-      if (!(go.cell_m >= 0.1)) throw UsageError("flashcov gencity: --ground-cell must be at least 0.1 m");
+      if (!(go.cell_m >= 0.1))
+        throw UsageError("flashcov gencity: --ground-cell must be at least 0.1 m");
     }
     const fs::path buildings_file = args.Get("--ground-for");
     progress.Update(0.05, "reading");
@@ -151,7 +155,8 @@ int GenCity(int argc, char** argv) {
         std::ceil((terrain.extent().max_x - terrain.extent().min_x) / go.cell_m));
     const std::size_t cells_y = static_cast<std::size_t>(
         std::ceil((terrain.extent().max_y - terrain.extent().min_y) / go.cell_m));
-    if (2.0 * static_cast<double>(cells_x) * static_cast<double>(cells_y) > static_cast<double>(kMaxCityTriangles))
+    if (2.0 * static_cast<double>(cells_x) * static_cast<double>(cells_y) >
+        static_cast<double>(kMaxCityTriangles))
       throw UsageError("flashcov gencity: --ground-cell is too small for this mesh");
     mesh = GroundMesh(terrain, go);
     if (want_poles) {
@@ -166,7 +171,8 @@ int GenCity(int argc, char** argv) {
     }
     double z_lo = mesh.positions[2], z_hi = mesh.positions[2];
     for (std::size_t v = 0; v < mesh.VertexCount(); ++v)
-      z_lo = std::min(z_lo, mesh.positions[3 * v + 2]), z_hi = std::max(z_hi, mesh.positions[3 * v + 2]);
+      z_lo = std::min(z_lo, mesh.positions[3 * v + 2]),
+      z_hi = std::max(z_hi, mesh.positions[3 * v + 2]);
     char buf[256];
     std::snprintf(buf, sizeof buf,
                   "ground of %zu triangles (%zu x %zu cells) for %zu building triangles, "
@@ -185,10 +191,12 @@ int GenCity(int argc, char** argv) {
   progress.Update(0.7, "writing");
   const auto t1 = std::chrono::steady_clock::now();
   WritePlyBinary(out, mesh);
-  if (args.Has("--sensors")) WriteFileAtomic(args.Get("--sensors"), PolesYaml(poles, kBenchModelName));
+  if (args.Has("--sensors"))
+    WriteFileAtomic(args.Get("--sensors"), PolesYaml(poles, kBenchModelName));
   if (args.Has("--scene")) {
     comment.push_back("Regenerate with data/bench/make.sh; bench with flashcov bench THIS_FILE.");
-    WriteFileAtomic(args.Get("--scene"), BenchSceneYaml(args.Get("--scene"), scene_meshes, poles, comment));
+    WriteFileAtomic(args.Get("--scene"),
+                    BenchSceneYaml(args.Get("--scene"), scene_meshes, poles, comment));
   }
   const double write_s = SecondsSince(t1);
   progress.Done();

@@ -1,5 +1,6 @@
 // flashcov optimize: the gradient control law (SPEC §7) or greedy selection from candidates.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "apps/cli.h"
@@ -8,6 +9,7 @@
 #include "engine/atomic_file.h"
 #include "engine/heatmap.h"
 #include "engine/json.h"
+#include "engine/limits.h"
 #include "engine/optimizer.h"
 #include "engine/output.h"
 #include "engine/parallel.h"
@@ -53,9 +55,25 @@ std::string TrajectoryCsv(const std::vector<TrajectoryRow>& rows, std::size_t n_
 std::string GreedyCsv(const GreedyResult& g) {
   std::string out = "count,covered_fraction,H,added\n";
   for (const GreedyRow& r : g.rows)
-    out += std::to_string(r.count) + "," + FormatNumber(r.covered_fraction) + "," + FormatNumber(r.H) +
-           "," + std::to_string(r.added) + "\n";
+    out += std::to_string(r.count) + "," + FormatNumber(r.covered_fraction) + "," +
+           FormatNumber(r.H) + "," + std::to_string(r.added) + "\n";
   return out;
+}
+
+// The control law's step count, duration / dt, within kMaxSteps and the memory its
+// trajectory (rows in memory and as CSV text) takes.
+void CheckSteps(const std::string& scene_file, const Args& args, double duration, double dt,
+                std::size_t sensors) {
+  const std::string key = args.Has("--duration") ? "--duration" : "optimize.duration";
+  const double steps = std::floor(duration / dt + 1e-9);
+  char what[160];
+  std::snprintf(what, sizeof what, "duration %.6g s with dt %.6g s is %.6g steps", duration, dt,
+                steps);
+  if (!(steps <= kMaxSteps))
+    throw InputError(scene_file, key,
+                     std::string(what) + ", more than the limit of " + FormatNumber(kMaxSteps));
+  const double row_bytes = 64 + static_cast<double>(sensors) * 6 * (8 + 24);
+  RequireMemory(scene_file, key, what, (steps + 1) * row_bytes);
 }
 
 }  // namespace
@@ -69,7 +87,8 @@ int Optimize(int argc, char** argv) {
   if (!args.Has("--out")) throw UsageError("flashcov optimize: --out DIR is required");
   const std::string method = args.Maybe("--method").value_or("gradient");
   if (method != "gradient" && method != "greedy")
-    throw UsageError("flashcov optimize: --method expects gradient or greedy, got '" + method + "'");
+    throw UsageError("flashcov optimize: --method expects gradient or greedy, got '" + method +
+                     "'");
   const std::filesystem::path out_dir = args.Get("--out");
   const std::string scene_file = args.One("scene file");
   ThreadLimit limit(args.threads());
@@ -87,9 +106,13 @@ int Optimize(int argc, char** argv) {
   // Where the sensors come from (CONTRACT: no sensors only with random_init or candidates).
   std::vector<SensorSpec> candidates;
   if (method == "greedy") {
-    if (opt.candidates) candidates = LoadCandidates(*opt.candidates, scene);
-    else if (opt.candidate_grid) candidates = GridCandidates(*opt.candidate_grid, scene);
-    else throw InputError(scene_file, "optimize.candidates", "greedy needs optimize.candidates or optimize.candidate_grid");
+    if (opt.candidates)
+      candidates = LoadCandidates(*opt.candidates, scene);
+    else if (opt.candidate_grid)
+      candidates = GridCandidates(*opt.candidate_grid, scene);
+    else
+      throw InputError(scene_file, "optimize.candidates",
+                       "greedy needs optimize.candidates or optimize.candidate_grid");
     if (candidates.size() >= 65535)
       throw InputError(scene_file, "optimize.candidates", "more than 65534 candidates");
   } else if (opt.random_init) {
@@ -97,13 +120,22 @@ int Optimize(int argc, char** argv) {
   }
   if (method == "gradient" && scene.sensors.empty())
     throw InputError(scene_file, "sensors", "the scene has no sensors and no optimize.random_init");
+  if (method == "gradient" || opt.refine)
+    CheckSteps(scene_file, args, duration, opt.dt,
+               std::max(scene.sensors.size(), candidates.size()));
 
+  // Every output path is checked, and the folder locked, before any work.
+  OutputPlan plan = PlanOutputs("optimize", out_dir, scene);
+  plan.names = {"greedy.csv", "trajectory.csv", "history.png", "before.png",
+                "after.png",  "optimized.yaml", "report.json", "run.json"};
+  CheckOutputPlan(plan);
+  OutputSet out(plan);
+  SetStep("loading the meshes and building the BVH");
   auto t0 = std::chrono::steady_clock::now();
   std::unique_ptr<Session> s = OpenSession(scene, so);
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
-  EnsureWritableDir(out_dir);
   const Evaluator evaluator = s->MakeEvaluator();
-  OutputSet out(out_dir);
+  SetStep("optimizing");
 
   (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails before the work
   std::vector<SensorSpec> start = s->scene.sensors;
@@ -120,19 +152,21 @@ int Optimize(int argc, char** argv) {
   if (method == "greedy") {
     Progress progress("greedy", args.quiet());
     const int max_sensors = opt.max_sensors.value_or(static_cast<int>(candidates.size()));
-    const GreedyResult g = RunGreedy(evaluator, candidates, opt.target_covered_fraction, max_sensors,
-                                     [&](int n, double f) {
-                                       progress.Update(static_cast<double>(n) / max_sensors,
-                                                       std::to_string(n) + " sensors, covered " +
-                                                           std::to_string(100 * f).substr(0, 5) + "%");
-                                     });
+    const GreedyResult g = RunGreedy(
+        evaluator, candidates, opt.target_covered_fraction, max_sensors, [&](int n, double f) {
+          progress.Update(static_cast<double>(n) / max_sensors,
+                          std::to_string(n) + " sensors, covered " +
+                              std::to_string(100 * f).substr(0, 5) + "%");
+        });
     progress.Done();
     out.Add("greedy.csv", GreedyCsv(g));
     final_sensors.clear();
     for (int c : g.picks) final_sensors.push_back(candidates[static_cast<std::size_t>(c)]);
     if (!args.quiet()) {
       std::printf("greedy: %zu sensors picked", final_sensors.size());
-      if (!g.rows.empty()) std::printf(", covered %.2f%%, H = %.6g", 100 * g.rows.back().covered_fraction, g.rows.back().H);
+      if (!g.rows.empty())
+        std::printf(", covered %.2f%%, H = %.6g", 100 * g.rows.back().covered_fraction,
+                    g.rows.back().H);
       std::printf("\n");
     }
     start = final_sensors;
@@ -158,7 +192,8 @@ int Optimize(int argc, char** argv) {
     for (const TrajectoryRow& row : r.trajectory) {
       ts.push_back(row.t), hs.push_back(row.H), cs.push_back(row.covered_fraction);
     }
-    out.Add("history.png", HistoryPng(ts, hs, cs, s->scene.file.filename().string() + ": optimization"));
+    out.Add("history.png",
+            HistoryPng(ts, hs, cs, s->scene.file.filename().string() + ": optimization"));
     before_ev = r.initial_evaluation;
     paths.assign(start.size(), {});
     for (const TrajectoryRow& row : r.trajectory)
@@ -167,14 +202,16 @@ int Optimize(int argc, char** argv) {
     final_ev = r.final_evaluation;
     have_final = true;
     if (!args.quiet())
-      std::printf("optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
-                  "(%llu more pairs found hidden by their last blocker, %llu more by its "
-                  "certificate)\n",
-                  r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
-                  100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
-                  r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
-                  static_cast<unsigned long long>(r.confirmed),
-                  static_cast<unsigned long long>(r.certified));
+      std::printf(
+          "optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
+          "(%llu more pairs found hidden by their last blocker, %llu more by its "
+          "certificate)\n",
+          r.trajectory.front().H, r.trajectory.back().H,
+          100 * r.trajectory.front().covered_fraction, 100 * r.trajectory.back().covered_fraction,
+          r.trajectory.size() - 1, r.stopped_early ? " (stopped early)" : "",
+          static_cast<unsigned long long>(r.rays_cast),
+          static_cast<unsigned long long>(r.confirmed),
+          static_cast<unsigned long long>(r.certified));
   }
   EvaluateOptions eo;
   eo.occlusion = s->scene.app.occlusion_enabled;  // as evaluate (and the optimizers) do
@@ -182,6 +219,7 @@ int Optimize(int argc, char** argv) {
   if (!before_ev) before_ev = evaluator.Evaluate(PlaceSensors(before_sensors, s->world), eo);
   const double optimize_s = SecondsSince(t0);
 
+  SetStep("writing the outputs");
   // before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.
   const MapHits hits = ComputeMapHits(s->scene, s->world, *s->rays);
   {
@@ -206,7 +244,7 @@ int Optimize(int argc, char** argv) {
   RunTimings timings{s->load_s, s->bvh_s, optimize_s, 0, 0};
   timings.write = SecondsSince(t0);
   out.Add("run.json", RunJson(args, scene_file, final_scene, timings));
-  out.Commit();
+  out.Commit(FileSha256(scene_file));
   if (!args.quiet())
     std::printf("final: H = %.6g, covered %.2f%% with %zu sensors\noutputs in %s\n", final_ev.H,
                 100 * final_ev.covered_fraction, final_sensors.size(),

@@ -1,14 +1,18 @@
 // flashcov: ray-traced coverage of flash LiDAR sensor networks.
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <new>
 #include <string>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "engine/cancel.h"
+#include "engine/limits.h"
 #include "sensors/error.h"
 
 namespace {
@@ -25,7 +29,9 @@ constexpr const char* kUsage =
     "  depth SCENE.yaml --sensor I --out DIR   synthetic depth image of one sensor\n"
     "  gencity --triangles N --seed S --out FILE.ply   a procedural benchmark city\n"
     "\n"
-    "every command takes --help, --threads N and --quiet.\n";
+    "every command takes --help, --threads N, --quiet and --memory-limit GiB.\n"
+    "exit status: 0 done, 1 internal error, 2 bad usage or input (one line on stderr),\n"
+    "130 / 143 stopped by SIGINT / SIGTERM (the output folder keeps its old files).\n";
 
 struct Command {
   const char* name;
@@ -33,12 +39,9 @@ struct Command {
 };
 
 constexpr Command kCommands[] = {
-    {"validate", flashcov::cli::Validate},
-    {"model", flashcov::cli::Model},
-    {"evaluate", flashcov::cli::Evaluate},
-    {"optimize", flashcov::cli::Optimize},
-    {"bench", flashcov::cli::Bench},
-    {"gencity", flashcov::cli::GenCity},
+    {"validate", flashcov::cli::Validate}, {"model", flashcov::cli::Model},
+    {"evaluate", flashcov::cli::Evaluate}, {"optimize", flashcov::cli::Optimize},
+    {"bench", flashcov::cli::Bench},       {"gencity", flashcov::cli::GenCity},
     {"depth", flashcov::cli::Depth},
 };
 
@@ -55,16 +58,111 @@ void EnableHugePagesOnce(char** argv) {
   ::unsetenv("GLIBC_TUNABLES");  // exec failed: carry on as we are
 }
 
+// The size of the allocation that failed, for the out-of-memory message. Global operator new
+// is replaced to record it (not in sanitizer builds, whose runtime provides its own).
+#if defined(__SANITIZE_ADDRESS__)
+#define FLASHCOV_RECORD_ALLOCATIONS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define FLASHCOV_RECORD_ALLOCATIONS 0
+#endif
+#endif
+#ifndef FLASHCOV_RECORD_ALLOCATIONS
+#define FLASHCOV_RECORD_ALLOCATIONS 1
+#endif
+
+namespace {
+std::size_t g_failed_allocation = 0;
+}  // namespace
+
+#if FLASHCOV_RECORD_ALLOCATIONS
+void* operator new(std::size_t n) {
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  g_failed_allocation = n;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  return ::operator new(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#endif
+
+namespace {
+
+int OutOfMemory() {
+  std::string size;
+  if (g_failed_allocation > 0)
+    size = ": an allocation of " + flashcov::FormatBytes(static_cast<double>(g_failed_allocation)) +
+           " failed";
+  std::fprintf(stderr, "error: out of memory while %s%s (memory limit %s; see --memory-limit)\n",
+               flashcov::cli::CurrentStep(), size.c_str(),
+               flashcov::FormatBytes(flashcov::MemoryBudget()).c_str());
+  return 1;
+}
+
+// --memory-limit GiB, taken out of argv by every command (the budget of engine/limits.h).
+void TakeMemoryLimit(int& argc, char** argv) {
+  for (int i = 2; i < argc; ++i) {
+    std::string a = argv[i], value;
+    int used = 1;
+    if (a.rfind("--memory-limit=", 0) == 0) {
+      value = a.substr(std::strlen("--memory-limit="));
+    } else if (a == "--memory-limit") {
+      if (i + 1 >= argc)
+        throw flashcov::cli::UsageError("flashcov: --memory-limit needs a value (GiB)");
+      value = argv[i + 1];
+      used = 2;
+    } else {
+      continue;
+    }
+    char* end = nullptr;
+    const double gib = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end != '\0' || !(gib > 0) || gib > 1e6)
+      throw flashcov::cli::UsageError(
+          "flashcov: --memory-limit expects a size in GiB in (0, 1e6], got '" +
+          value.substr(0, 40) + "'");
+    flashcov::SetMemoryBudget(gib * 1024.0 * 1024.0 * 1024.0);
+    for (int j = i; j + used <= argc; ++j) argv[j] = argv[j + used];
+    argc -= used;
+    --i;
+  }
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   EnableHugePagesOnce(argv);
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
   }
+  flashcov::InstallCancelSignalHandlers();
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) != 0) continue;
     try {
-      return c.run(argc - 2, argv + 2);
+      TakeMemoryLimit(argc, argv);
+      const int status = c.run(argc - 2, argv + 2);
+      flashcov::ThrowIfCancelled();  // validate, model: no output to keep, the signal decides
+      return status;
+    } catch (const flashcov::Cancelled& e) {
+      const int sig = e.signal() > 0 ? e.signal() : SIGINT;
+      std::fprintf(stderr,
+                   "flashcov: stopped by %s; nothing was written, the output folder is as it was\n",
+                   sig == SIGTERM  ? "SIGTERM"
+                   : sig == SIGINT ? "SIGINT"
+                                   : "a signal");
+      return 128 + sig;
     } catch (const flashcov::cli::UsageError& e) {
       std::fprintf(stderr, "%s\n", e.what());
       return 2;
@@ -72,7 +170,11 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", e.what());
       return 2;
     } catch (const std::bad_alloc&) {
-      std::fprintf(stderr, "error: out of memory\n");
+      return OutOfMemory();
+    } catch (const std::length_error&) {
+      return OutOfMemory();
+    } catch (const flashcov::InjectedFault& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
       return 1;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "internal error: %s\n", e.what());

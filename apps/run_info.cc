@@ -16,15 +16,12 @@ namespace flashcov::cli {
 
 std::string RunJson(const Args& args, const std::string& scene_file, const Scene& scene,
                     const RunTimings& t) {
-  std::ifstream in(scene_file, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
   JsonWriter w;
   w.BeginObject();
   w.Key("version").String(FLASHCOV_VERSION);
   w.Key("command").String(args.command_line());
   w.Key("scene").String(scene_file);
-  w.Key("scene_sha256").String(Sha256Hex(ss.str()));
+  w.Key("scene_sha256").String(FileSha256(scene_file));
   w.Key("threads").Int(static_cast<long long>(
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
   w.Key("timings_s").BeginObject();

@@ -13,6 +13,7 @@
 #include <limits>
 #include <numeric>
 
+#include "engine/cancel.h"
 #include "engine/parallel.h"
 #include "sensors/error.h"
 
@@ -21,8 +22,8 @@ namespace flashcov {
 namespace {
 
 constexpr std::size_t kBlockSize = kSumBlockSize;  // task points per block (fixed: determinism)
-constexpr std::size_t kSubBlock = 128;    // task points per sub-block of the reason search
-constexpr std::size_t kResultPrefetch = 16;  // points ahead whose scattered lines are fetched
+constexpr std::size_t kSubBlock = 128;             // task points per sub-block of the reason search
+constexpr std::size_t kResultPrefetch = 16;        // points ahead whose scattered lines are fetched
 
 // Per-pair ray state inside a block.
 // kConfirmed: hidden by its blocker's re-check before the rounds (the cache stores it as hidden
@@ -40,10 +41,14 @@ float FloatBelow(double x) {
 
 Reason ReasonFromConstraint(Constraint c) {
   switch (c) {
-    case Constraint::kNear: return Reason::kTooNear;
-    case Constraint::kFar: return Reason::kTooFar;
-    case Constraint::kCone: return Reason::kOutsideBeam;
-    default: return Reason::kOutsideFov;
+    case Constraint::kNear:
+      return Reason::kTooNear;
+    case Constraint::kFar:
+      return Reason::kTooFar;
+    case Constraint::kCone:
+      return Reason::kOutsideBeam;
+    default:
+      return Reason::kOutsideFov;
   }
 }
 
@@ -167,7 +172,8 @@ bool CulledByBound(const SensorRuntime& s, double bound, double floor) {
   return floor > 0 && bound > 0 && GeometricCoverage<double>(bound, s.geometry->decay) < floor;
 }
 
-std::vector<SensorRuntime> MakeRuntime(const Scene& scene, const std::vector<PlacedSensor>& sensors) {
+std::vector<SensorRuntime> MakeRuntime(const Scene& scene,
+                                       const std::vector<PlacedSensor>& sensors) {
   std::vector<SensorRuntime> rt;
   rt.reserve(sensors.size());
   for (const PlacedSensor& s : sensors) {
@@ -345,25 +351,25 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
 // at q = p × A + a, A = active.size(): only the sensors that survive the block's culling
 // (typically a few of many) take room, so a point's pairs share cache lines.
 struct Scratch {
-  std::vector<Vec3> centroid, normal;      // B: the block's task points, gathered once
-  std::vector<double> px, py, pz;          // B: the centroids again, by coordinate
-  std::vector<std::uint16_t> measured;     // B: the points one call of MeasurePoints takes
-  std::vector<double> g, gamma, psi, ds;   // B × A
-  std::vector<std::uint8_t> exit, state;   // B × A
-  std::vector<std::uint16_t> cand;         // B × A candidate slots a, by decreasing C
+  std::vector<Vec3> centroid, normal;     // B: the block's task points, gathered once
+  std::vector<double> px, py, pz;         // B: the centroids again, by coordinate
+  std::vector<std::uint16_t> measured;    // B: the points one call of MeasurePoints takes
+  std::vector<double> g, gamma, psi, ds;  // B × A
+  std::vector<std::uint8_t> exit, state;  // B × A
+  std::vector<std::uint16_t> cand;        // B × A candidate slots a, by decreasing C
   std::vector<std::uint16_t> ncand, cursor;
-  std::vector<std::int32_t> best;          // B: slot of the best visible candidate, −1 none
-  std::vector<std::uint8_t> reason;        // B: Reason, or kReasonUnknown until settled
-  Buffer<std::uint16_t> asked;             // A × B: each slot's asked points (a round's requests)
-  std::vector<std::uint32_t> n_asked;      // A
-  std::vector<std::uint16_t> searching;    // points whose best visible candidate is open
-  std::vector<std::uint16_t> asked_at;     // B: a point's place in its slot's run of requests
-  std::vector<std::uint32_t> run_start;    // A: a slot's first segment in a plain round
+  std::vector<std::int32_t> best;        // B: slot of the best visible candidate, −1 none
+  std::vector<std::uint8_t> reason;      // B: Reason, or kReasonUnknown until settled
+  Buffer<std::uint16_t> asked;           // A × B: each slot's asked points (a round's requests)
+  std::vector<std::uint32_t> n_asked;    // A
+  std::vector<std::uint16_t> searching;  // points whose best visible candidate is open
+  std::vector<std::uint16_t> asked_at;   // B: a point's place in its slot's run of requests
+  std::vector<std::uint32_t> run_start;  // A: a slot's first segment in a plain round
   // A round's segments, written in place (a segment built on the stack and copied in stalls
   // on the reload of its partly forwarded stores: 15 % of the ray loop).
   Buffer<Segment> segments;
-  Buffer<std::uint32_t> segment_pair;     // the request (PackRequest) a segment is of
-  Buffer<std::uint32_t> segment_origin;   // with blockers: 0 receiver, kBlockerFromEmitter
+  Buffer<std::uint32_t> segment_pair;    // the request (PackRequest) a segment is of
+  Buffer<std::uint32_t> segment_origin;  // with blockers: 0 receiver, kBlockerFromEmitter
   // One sensor's run of a round: its requests, their segments (with an emitter baseline) and
   // MakeVisibilitySegments' answers.
   Buffer<std::uint32_t> build_pair;
@@ -375,13 +381,13 @@ struct Scratch {
   Buffer<std::uint32_t> check_prim;
   Buffer<std::uint8_t> check_crosses;
   std::vector<std::uint8_t> occluded;
-  std::vector<std::uint32_t> blocker;          // per segment, with VisibilityCache::blocker
+  std::vector<std::uint32_t> blocker;  // per segment, with VisibilityCache::blocker
   // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
   // each such point its task point index and where its sensors start in covered_by.
   std::vector<std::uint16_t> covered_by;
   std::vector<std::pair<std::uint32_t, std::uint32_t>> covered_points;
-  std::vector<std::uint16_t> active;                       // sensors measured, increasing
-  std::vector<std::pair<double, std::uint16_t>> culled;    // (d_s lower bound, sensor)
+  std::vector<std::uint16_t> active;                         // sensors measured, increasing
+  std::vector<std::pair<double, std::uint16_t>> culled;      // (d_s lower bound, sensor)
   std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
   std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
   // ReasonsWithoutActive, by block point: the nearest sensor so far and its measure, the
@@ -418,8 +424,12 @@ static_assert(kBlockSize <= 0x10000);
 inline std::uint32_t PackRequest(std::size_t p, std::size_t a) {
   return static_cast<std::uint32_t>(a << 16 | p);
 }
-inline std::size_t RequestPoint(std::uint32_t r) { return r & 0xFFFFu; }
-inline std::size_t RequestSlot(std::uint32_t r) { return r >> 16; }
+inline std::size_t RequestPoint(std::uint32_t r) {
+  return r & 0xFFFFu;
+}
+inline std::size_t RequestSlot(std::uint32_t r) {
+  return r >> 16;
+}
 // Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
 constexpr std::uint8_t kExitBounded = 0xFE;
 // Scratch::exit of an active pair hidden by its blocker's certificate (no measure; only
@@ -602,8 +612,8 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
     for (std::size_t k = 0; k < n_open; ++k) {
       const std::size_t p = sc.open[k];
       const double d2 = sc.near_ds[p] * sc.near_ds[p];
-      const double half = lanes ? sc.sub_bound2[p - p0]
-                                : SquaredPointBound(s, sc.centroid[p], Terms::kHalfSpaces);
+      const double half =
+          lanes ? sc.sub_bound2[p - p0] : SquaredPointBound(s, sc.centroid[p], Terms::kHalfSpaces);
       if (half > d2 || SquaredPointBound(s, sc.centroid[p], Terms::kAll) > d2) continue;
       sc.measured[n_try++] = static_cast<std::uint16_t>(p);
     }
@@ -744,9 +754,10 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
     // have Γ > 1 on the whole block): its reason is geometric and settled here (or above,
     // by ReasonsWithoutActive, for the sub-block).
     if (!without_active)
-      sc.reason[p] = may_cover  ? kReasonUnknown
-                     : !reasons ? kReasonNotSearched
-                                : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
+      sc.reason[p] = may_cover ? kReasonUnknown
+                     : !reasons
+                         ? kReasonNotSearched
+                         : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
   }
   std::fill(sc.state.begin(), sc.state.end(), kUnknown);
   return static_cast<std::uint64_t>(sc.culled.size()) * nb;
@@ -817,14 +828,16 @@ std::size_t SegmentsSse2(const SegmentInputs& in, std::size_t j, std::size_t cou
     const __m128d dz = _mm_sub_pd(_mm_set_pd(c1[2], c0[2]), oz);
     const __m128d length = _mm_sqrt_pd(
         _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz)));
-    const __m128d ux = _mm_div_pd(dx, length), uy = _mm_div_pd(dy, length), uz = _mm_div_pd(dz, length);
+    const __m128d ux = _mm_div_pd(dx, length), uy = _mm_div_pd(dy, length),
+                  uz = _mm_div_pd(dz, length);
     const __m128d dot = _mm_add_pd(_mm_add_pd(_mm_mul_pd(ux, _mm_set_pd(n1[0], n0[0])),
                                               _mm_mul_pd(uy, _mm_set_pd(n1[1], n0[1]))),
                                    _mm_mul_pd(uz, _mm_set_pd(n1[2], n0[2])));
     const __m128d cos_theta = _mm_max_pd(cos_floor, _mm_and_pd(dot, abs_mask));
     const __m128d margin = _mm_max_pd(_mm_div_pd(grazing, cos_theta), _mm_mul_pd(relative, length));
     const __m128d tfar = _mm_sub_pd(length, margin);
-    const int valid = _mm_movemask_pd(_mm_and_pd(_mm_cmpgt_pd(length, zero), _mm_cmpgt_pd(tfar, zero)));
+    const int valid =
+        _mm_movemask_pd(_mm_and_pd(_mm_cmpgt_pd(length, zero), _mm_cmpgt_pd(tfar, zero)));
     alignas(16) float fx[4], fy[4], fz[4], ft[4];
     _mm_store_ps(fx, _mm_cvtpd_ps(ux));
     _mm_store_ps(fy, _mm_cvtpd_ps(uy));
@@ -983,9 +996,8 @@ void BoundsSse2(const double* b, const double* wx, const double* wy, const doubl
   BoundsScalar(b, wx, wy, wz, x, y, z, j, n, out, stride);
 }
 
-__attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* wx,
-                                                const double* wy, const double* wz,
-                                                const double* x, const double* y,
+__attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* wx, const double* wy,
+                                                const double* wz, const double* x, const double* y,
                                                 const double* z, std::size_t n, double* out,
                                                 std::size_t stride) {
   const __m256d one = _mm256_set1_pd(1.0), rel = _mm256_set1_pd(1e-9);
@@ -1005,8 +1017,8 @@ __attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* w
     g = _mm256_sub_pd(g, _mm256_mul_pd(rel, _mm256_add_pd(one, _mm256_and_pd(g, abs_mask))));
     const __m256d inside = _mm256_cmp_pd(g, one, _CMP_GT_OQ);
     const __m256d delta = _mm256_sub_pd(_mm256_round_pd(g, _MM_FROUND_TO_POS_INF), one);
-    const __m256d sq = _mm256_mul_pd(_mm256_mul_pd(g, g),
-                                     _mm256_add_pd(one, _mm256_mul_pd(delta, delta)));
+    const __m256d sq =
+        _mm256_mul_pd(_mm256_mul_pd(g, g), _mm256_add_pd(one, _mm256_mul_pd(delta, delta)));
     alignas(32) double r[4];
     _mm256_store_pd(r, _mm256_and_pd(sq, inside));
     for (std::size_t l = 0; l < 4; ++l) out[(j + l) * stride] = r[l];
@@ -1041,7 +1053,9 @@ void MeasureScalar(const SensorGeometry& g, const SensorFrameT<double>& f, const
 
 #ifdef FLASHCOV_X86_SIMD
 // (Lambdas would not inherit the target attribute: helpers.)
-__attribute__((target("avx2"))) inline __m256d Bc(double v) { return _mm256_set1_pd(v); }
+__attribute__((target("avx2"))) inline __m256d Bc(double v) {
+  return _mm256_set1_pd(v);
+}
 // Row i of R_lᵀ D (Eigen's 3 × 3 product: ((a + b) + c) in rows 0 and 1, (a + (b + c)) in 2).
 __attribute__((target("avx2"))) inline __m256d EmitterRow(const Mat3& m, int i, const __m256d* d) {
   const __m256d a = _mm256_mul_pd(Bc(m(i, 0)), d[0]), b = _mm256_mul_pd(Bc(m(i, 1)), d[1]),
@@ -1061,7 +1075,8 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
   const SensingRegion& r = g.region;
   const Mat3& rot = f.world_from_sensor;
   const __m256d zero = _mm256_setzero_pd(), one = Bc(1.0), inf = Bc(kInf);
-  const __m256d sign = Bc(-0.0), abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const __m256d sign = Bc(-0.0),
+                abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
   const __m256d pos0 = Bc(f.position[0]), pos1 = Bc(f.position[1]), pos2 = Bc(f.position[2]);
   const __m256d oc0 = Bc(r.center[0]), oc1 = Bc(r.center[1]), oc2 = Bc(r.center[2]);
   const __m256d bs0 = Bc(f.boresight[0]), bs1 = Bc(f.boresight[1]), bs2 = Bc(f.boresight[2]);
@@ -1075,7 +1090,8 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
   for (; j + 4 <= count; j += 4) {
     const Vec3* c[4];
     const Vec3* n[4];
-    for (std::size_t l = 0; l < 4; ++l) c[l] = &centroids[index[j + l]], n[l] = &normals[index[j + l]];
+    for (std::size_t l = 0; l < 4; ++l)
+      c[l] = &centroids[index[j + l]], n[l] = &normals[index[j + l]];
     // eq. 9: p_s = Rᵀ (r_t − r_s), row i = (R0i v0 + R1i v1) + R2i v2; D = p_s − O_c.
     __m256d cl[3], nl[3];
     LanesOf(c, cl);
@@ -1093,9 +1109,9 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
     __m256d best = Bc(-kInf), arg = Bc(static_cast<double>(Constraint::kNone));
     for (int k = 0; k < kHalfSpaceCount; ++k) {
       const Vec3& a = r.normal[k];
-      const __m256d dot = _mm256_add_pd(
-          _mm256_add_pd(_mm256_mul_pd(Bc(a[0]), d[0]), _mm256_mul_pd(Bc(a[1]), d[1])),
-          _mm256_mul_pd(Bc(a[2]), d[2]));
+      const __m256d dot =
+          _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Bc(a[0]), d[0]), _mm256_mul_pd(Bc(a[1]), d[1])),
+                        _mm256_mul_pd(Bc(a[2]), d[2]));
       const __m256d term = _mm256_mul_pd(dot, Bc(r.inv_slack[k]));
       const __m256d better = _mm256_cmp_pd(term, best, _CMP_GT_OQ);
       best = _mm256_blendv_pd(best, term, better);
@@ -1103,10 +1119,9 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
     }
     if (r.has_cone) {
       const __m256d l0 = EmitterRow(em, 0, d), l1 = EmitterRow(em, 1, d), l2 = EmitterRow(em, 2, d);
-      const __m256d q = _mm256_sub_pd(
-          _mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l0, l0), iaz),
-                        _mm256_mul_pd(_mm256_mul_pd(l1, l1), iel)),
-          _mm256_mul_pd(l2, l2));
+      const __m256d q = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l0, l0), iaz),
+                                                    _mm256_mul_pd(_mm256_mul_pd(l1, l1), iel)),
+                                      _mm256_mul_pd(l2, l2));
       const __m256d b = _mm256_mul_pd(
           two, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(Bc(o[0]), l0), iaz),
                                            _mm256_mul_pd(_mm256_mul_pd(Bc(o[1]), l1), iel)),
@@ -1115,12 +1130,12 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
       const __m256d sq = _mm256_sqrt_pd(disc);
       // One division of the chosen operands (IEEE division: the same quotient).
       const __m256d b_nonneg = _mm256_cmp_pd(b, zero, _CMP_GE_OQ);
-      const __m256d u = _mm256_div_pd(
-          _mm256_blendv_pd(_mm256_mul_pd(two, q), _mm256_add_pd(b, sq), b_nonneg),
-          _mm256_blendv_pd(_mm256_sub_pd(sq, b), minus_two_a, b_nonneg));
-      const __m256d take =
-          _mm256_and_pd(_mm256_cmp_pd(disc, zero, _CMP_GE_OQ),
-                        _mm256_and_pd(_mm256_cmp_pd(u, zero, _CMP_GT_OQ), _mm256_cmp_pd(u, best, _CMP_GT_OQ)));
+      const __m256d u =
+          _mm256_div_pd(_mm256_blendv_pd(_mm256_mul_pd(two, q), _mm256_add_pd(b, sq), b_nonneg),
+                        _mm256_blendv_pd(_mm256_sub_pd(sq, b), minus_two_a, b_nonneg));
+      const __m256d take = _mm256_and_pd(
+          _mm256_cmp_pd(disc, zero, _CMP_GE_OQ),
+          _mm256_and_pd(_mm256_cmp_pd(u, zero, _CMP_GT_OQ), _mm256_cmp_pd(u, best, _CMP_GT_OQ)));
       best = _mm256_blendv_pd(best, u, take);
       arg = _mm256_blendv_pd(arg, Bc(static_cast<double>(Constraint::kCone)), take);
     }
@@ -1130,9 +1145,11 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
         _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(bs0, nl[0]), _mm256_mul_pd(bs1, nl[1])),
                       _mm256_mul_pd(bs2, nl[2])),
         sign);
-    if (g.two_sided) cv = _mm256_blendv_pd(cv, _mm256_xor_pd(cv, sign), _mm256_cmp_pd(cv, zero, _CMP_LT_OQ));
+    if (g.two_sided)
+      cv = _mm256_blendv_pd(cv, _mm256_xor_pd(cv, sign), _mm256_cmp_pd(cv, zero, _CMP_LT_OQ));
     cv = _mm256_blendv_pd(cv, one, _mm256_cmp_pd(cv, one, _CMP_GT_OQ));
-    cv = _mm256_blendv_pd(cv, _mm256_xor_pd(one, sign), _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LT_OQ));
+    cv = _mm256_blendv_pd(cv, _mm256_xor_pd(one, sign),
+                          _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LT_OQ));
     __m256d psi = _mm256_div_pd(
         _mm256_sqrt_pd(_mm256_div_pd(_mm256_sub_pd(one, cv), _mm256_add_pd(one, cv))), tan_half);
     psi = _mm256_blendv_pd(psi, inf, _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LE_OQ));
@@ -1143,11 +1160,12 @@ __attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
         zero);
     // eq. 26, ∞ unless Ψ and Δ are finite.
     const __m256d sum = _mm256_add_pd(gamma, psi);
-    const __m256d ds = _mm256_sqrt_pd(_mm256_add_pd(
-        _mm256_add_pd(_mm256_mul_pd(gamma, gamma), _mm256_mul_pd(psi, psi)),
-        _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(delta, delta), sum), sum)));
-    const __m256d finite = _mm256_and_pd(_mm256_cmp_pd(_mm256_and_pd(psi, abs_mask), inf, _CMP_LT_OQ),
-                                         _mm256_cmp_pd(_mm256_and_pd(delta, abs_mask), inf, _CMP_LT_OQ));
+    const __m256d ds = _mm256_sqrt_pd(
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(gamma, gamma), _mm256_mul_pd(psi, psi)),
+                      _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(delta, delta), sum), sum)));
+    const __m256d finite =
+        _mm256_and_pd(_mm256_cmp_pd(_mm256_and_pd(psi, abs_mask), inf, _CMP_LT_OQ),
+                      _mm256_cmp_pd(_mm256_and_pd(delta, abs_mask), inf, _CMP_LT_OQ));
     alignas(32) double gs[4], ps[4], dss[4], as[4];
     _mm256_store_pd(gs, gamma);
     _mm256_store_pd(ps, psi);
@@ -1213,8 +1231,8 @@ Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j
 }
 
 const char* ReasonName(Reason r) {
-  static const char* const kNames[kReasonCount] = {"covered", "occluded", "view_angle", "too_near",
-                                                   "too_far", "outside_fov", "outside_beam"};
+  static const char* const kNames[kReasonCount] = {
+      "covered", "occluded", "view_angle", "too_near", "too_far", "outside_fov", "outside_beam"};
   // Only an evaluation without reasons holds kReasonNotSearched; nothing writes those out.
   FLASHCOV_CHECK_LT(static_cast<int>(r), kReasonCount);
   return kNames[static_cast<int>(r)];
@@ -1352,6 +1370,8 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   std::mutex record_mutex;
 
   auto run_block = [&](std::size_t blk) {
+    ThrowIfCancelled();  // engine/cancel.h: a signal stops the run between blocks
+    FaultPoint("block");
     Scratch& sc = scratch_tls.local();
     const std::size_t p0 = blk * kBlockSize;
     const std::size_t nb = std::min(kBlockSize, n_points - p0);
@@ -1360,10 +1380,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     bs.reason_measures = 0;
     const BlockView bv{tp, &order[p0], nb, rt};
     if (certify) {
-      BlockCertificates bc{&cache->expiry[p0 * S],      &cache->blocker[p0 * S],
-                           S,
-                           cache->receiver_path.data(), cache->emitter_path.data(),
-                           exact_origin.data()};
+      BlockCertificates bc{
+          &cache->expiry[p0 * S],      &cache->blocker[p0 * S],    S,
+          cache->receiver_path.data(), cache->emitter_path.data(), exact_origin.data()};
       culled_pairs += GeometricBlock(bv, floor, false, sc, bs.reason_measures, &bc);
       certified += bc.certified;
     } else {
@@ -1449,9 +1468,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
               sc.state[p * A + a] = kConfirmed;
               ++block_confirmed;
               if (certify && exact_origin[i]) {
-                const double rho = rays_->BlockerCertificate(
-                    check_run.from, sc.centroid[p].data(), sc.check_prim[c], margin,
-                    world_.max_abs_coord, kCertificateCap);
+                const double rho = rays_->BlockerCertificate(check_run.from, sc.centroid[p].data(),
+                                                             sc.check_prim[c], margin,
+                                                             world_.max_abs_coord, kCertificateCap);
                 expiry[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
               }
             }
@@ -1487,6 +1506,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
       bool first_round = true;
       bool asked_by_search = false;  // this round's requests come from the search, one a point
       while (n_requests > 0 || first_round) {
+        ThrowIfCancelled();
         first_round = false;
         bs.requests += n_requests;
         // At most two segments per request; sized first (uninitialised), trimmed after.
@@ -1561,9 +1581,9 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
               rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, nbuild, margin,
               world_.max_abs_coord, receiver, sc.build_ok.data());
           if (two) {
-            MakeVisibilitySegments(rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(),
-                                   run, nbuild, margin, world_.max_abs_coord,
-                                   receiver + nbuild, sc.build_ok.data() + nbuild);
+            MakeVisibilitySegments(rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(), run,
+                                   nbuild, margin, world_.max_abs_coord, receiver + nbuild,
+                                   sc.build_ok.data() + nbuild);
             for (std::size_t j = 0; j < nbuild; ++j)
               for (std::size_t k = 0; k < 2; ++k) {
                 if (!sc.build_ok[j + k * nbuild]) continue;
@@ -1886,7 +1906,8 @@ namespace {
 template <class T>
 std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
                               const std::vector<PlacedSensor>& sensors,
-                              const std::vector<SensorFrameT<T>>& frames, const PointResults& frozen) {
+                              const std::vector<SensorFrameT<T>>& frames,
+                              const PointResults& frozen) {
   const std::size_t S = sensors.size();
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
   std::vector<std::vector<T>> partial(n_blocks);
@@ -1924,7 +1945,8 @@ std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
   return grad;
 }
 
-double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors, const PointResults& frozen) const {
+double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors,
+                          const PointResults& frozen) const {
   const std::vector<double> sums =
       FrozenCellSums<double>(scene_, world_.points, sensors, SensorFrames(sensors), frozen);
   return std::accumulate(sums.begin(), sums.end(), 0.0);

@@ -9,6 +9,7 @@ set(FLASHCOV_TEST_SOURCES
   test_evaluator.cc
   test_kernels.cc
   test_cli.cc
+  test_outputs.cc
   test_gencity.cc
   test_bench.cc
   test_optimizer.cc

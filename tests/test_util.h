@@ -24,7 +24,8 @@ namespace fs = std::filesystem;
 
 inline fs::path TempDir(const std::string& name) {
   static std::mt19937_64 rng(std::random_device{}());
-  fs::path p = fs::temp_directory_path() / ("flashcov_test_" + name + "_" + std::to_string(rng() % 1000000000));
+  fs::path p = fs::temp_directory_path() /
+               ("flashcov_test_" + name + "_" + std::to_string(rng() % 1000000000));
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -96,9 +97,11 @@ inline std::string ObjText(const RawMesh& m) {
   std::ostringstream os;
   os.precision(17);
   for (std::size_t v = 0; v < m.VertexCount(); ++v)
-    os << "v " << m.positions[3 * v] << " " << m.positions[3 * v + 1] << " " << m.positions[3 * v + 2] << "\n";
+    os << "v " << m.positions[3 * v] << " " << m.positions[3 * v + 1] << " "
+       << m.positions[3 * v + 2] << "\n";
   for (std::size_t t = 0; t < m.TriangleCount(); ++t)
-    os << "f " << m.triangles[3 * t] + 1 << " " << m.triangles[3 * t + 1] + 1 << " " << m.triangles[3 * t + 2] + 1 << "\n";
+    os << "f " << m.triangles[3 * t] + 1 << " " << m.triangles[3 * t + 1] + 1 << " "
+       << m.triangles[3 * t + 2] + 1 << "\n";
   return os.str();
 }
 
@@ -126,11 +129,12 @@ struct CliResult {
   std::string out, err;
 };
 
-// Runs the flashcov binary with `args` (a shell-quoted string), capturing stdout and stderr.
-inline CliResult RunCli(const std::string& args) {
+// Runs the flashcov binary with `args` (a shell-quoted string), capturing stdout and stderr;
+// `env` ("NAME=value ...") is set for that run alone.
+inline CliResult RunCli(const std::string& args, const std::string& env = "") {
   const fs::path dir = TempDir("cli");
-  const std::string cmd = std::string(FLASHCOV_BINARY) + " " + args + " >" + (dir / "out").string() +
-                          " 2>" + (dir / "err").string();
+  const std::string cmd = env + (env.empty() ? "" : " ") + std::string(FLASHCOV_BINARY) + " " +
+                          args + " >" + (dir / "out").string() + " 2>" + (dir / "err").string();
   CliResult r;
   const int raw = std::system(cmd.c_str());
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
