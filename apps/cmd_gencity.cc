@@ -10,6 +10,8 @@
 #include "apps/commands.h"
 #include "engine/atomic_file.h"
 #include "engine/gencity.h"
+#include "engine/json.h"
+#include "engine/limits.h"
 #include "engine/mesh_io.h"
 #include "engine/session.h"
 #include "sensors/error.h"
@@ -61,6 +63,10 @@ void PrepareOutput(const fs::path& file) {
   if (file.has_parent_path()) EnsureWritableDir(file.parent_path());
 }
 
+// Bytes per triangle of a generated city while it is built and written: positions and
+// indices (about 32 B) and the binary PLY built in memory (about 30 B).
+constexpr double kCityBytesPerTriangle = 64;
+
 }  // namespace
 
 int GenCity(int argc, char** argv) {
@@ -99,8 +105,24 @@ int GenCity(int argc, char** argv) {
   }
   const bool want_poles = args.Has("--sensors") || args.Has("--scene");
   const fs::path out = args.Get("--out");
+  // Three different files, none of them the mesh read with --ground-for, none a folder.
+  std::vector<std::pair<const char*, fs::path>> outputs;
   for (const char* opt : {"--out", "--sensors", "--scene"})
-    if (args.Has(opt)) PrepareOutput(args.Get(opt));
+    if (args.Has(opt)) outputs.emplace_back(opt, fs::absolute(args.Get(opt)).lexically_normal());
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    std::error_code ec;
+    if (fs::is_directory(outputs[i].second, ec))
+      throw InputError(outputs[i].second.string(), outputs[i].first,
+                       "is an existing folder, not a file name");
+    if (ground_mode && fs::equivalent(outputs[i].second, args.Get("--ground-for"), ec))
+      throw InputError(outputs[i].second.string(), outputs[i].first,
+                       "would overwrite the --ground-for mesh");
+    for (std::size_t j = 0; j < i; ++j)
+      if (outputs[i].second == outputs[j].second)
+        throw InputError(outputs[i].second.string(), outputs[i].first,
+                         std::string("names the same file as ") + outputs[j].first);
+  }
+  for (const auto& [opt, file] : outputs) PrepareOutput(file);
 
   Progress progress("gencity", args.quiet());
   const auto t0 = std::chrono::steady_clock::now();
@@ -116,6 +138,9 @@ int GenCity(int argc, char** argv) {
       throw UsageError("flashcov gencity: --triangles must be in [" +
                        std::to_string(kMinCityTriangles) + ", " +
                        std::to_string(kMaxCityTriangles) + "]");
+    // The mesh in memory (positions, indices) and its PLY bytes, built whole before writing.
+    RequireMemory("", "--triangles", "a city of " + std::to_string(n) + " triangles",
+                  static_cast<double>(n) * kCityBytesPerTriangle);
     CityOptions co;
     co.triangles = static_cast<std::uint64_t>(n);
     co.seed = poles_options.seed;
@@ -150,6 +175,19 @@ int GenCity(int argc, char** argv) {
     progress.Update(0.05, "reading");
     const RawMesh buildings = ReadMeshFile(buildings_file);
     progress.Update(0.3, "terrain");
+    {
+      // The base-height map has a cell per height_cell_m over the mesh's box plus the margin.
+      double lo[2] = {kInf, kInf}, hi[2] = {-kInf, -kInf};
+      for (std::size_t v = 0; v < buildings.VertexCount(); ++v)
+        for (int k = 0; k < 2; ++k)
+          lo[k] = std::min(lo[k], buildings.positions[3 * v + k]),
+          hi[k] = std::max(hi[k], buildings.positions[3 * v + k]);
+      const double pad = 2 * go.margin_m;
+      const double cells = (hi[0] - lo[0] + pad) / std::min(go.cell_m, go.height_cell_m) *
+                           ((hi[1] - lo[1] + pad) / std::min(go.cell_m, go.height_cell_m));
+      RequireMemory(buildings_file.string(), "--ground-cell",
+                    "a ground grid of " + FormatNumber(cells) + " cells", cells * 64);
+    }
     Terrain terrain(buildings, go);
     const std::size_t cells_x = static_cast<std::size_t>(
         std::ceil((terrain.extent().max_x - terrain.extent().min_x) / go.cell_m));

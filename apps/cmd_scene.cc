@@ -60,7 +60,10 @@ int Model(int argc, char** argv) {
   std::optional<double> depth;
   if (args.Has("--depth")) {
     depth = args.Number("--depth");
-    if (*depth <= 0) throw UsageError("flashcov model: --depth must be positive");
+    // Depths beyond the world's coordinate limit make resolutions without meaning (or inf).
+    if (!(*depth > 0 && *depth <= 1e7))
+      throw UsageError("flashcov model: --depth must lie in (0, 1e7] m, got '" +
+                       args.Get("--depth") + "'");
   }
   SceneLoadOptions lo;
   lo.allow_no_sensors = true;

@@ -3,6 +3,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <optional>
 
 #include "engine/palette.h"
 #include "sensors/error.h"
@@ -10,7 +11,8 @@
 
 namespace flashcov {
 
-static_assert(std::endian::native == std::endian::little, "PLY output assumes a little-endian host");
+static_assert(std::endian::native == std::endian::little,
+              "PLY output assumes a little-endian host");
 
 TriangleMesh SensingRegionMesh(const SensingRegion& region, int rings, int segments) {
   FLASHCOV_CHECK(rings >= 2 && segments >= 3);
@@ -51,45 +53,61 @@ TriangleMesh SensingRegionMesh(const SensingRegion& region, int rings, int segme
 }
 
 std::string SensorsPly(const Scene& scene, const std::vector<SensorSpec>& sensors) {
-  std::vector<TriangleMesh> meshes;
+  std::string all;
+  SensorsPly(scene, sensors, [&](std::string_view chunk) { all += chunk; });
+  return all;
+}
+
+void SensorsPly(const Scene& scene, const std::vector<SensorSpec>& sensors,
+                const std::function<void(std::string_view)>& sink) {
+  // One mesh per model in its sensor frame; each sensor's copy is made as it is written, so
+  // that ten thousand sensors take the memory of their models, not of their meshes.
+  std::vector<std::optional<TriangleMesh>> model_mesh(scene.models.size());
   std::size_t nv = 0, nf = 0;
   for (const SensorSpec& s : sensors) {
-    TriangleMesh m = SensingRegionMesh(scene.geometry[s.model_index].region);
-    // Sensor frame → file coordinates: r = R p_s + r_s (eq. 9 inverted).
-    const Mat3 world_from_sensor = RotationFromEuler<double>(s.pose.euler);
-    for (Vec3& v : m.vertices) v = world_from_sensor * v + s.pose.position;
-    nv += m.vertices.size();
-    nf += m.triangles.size();
-    meshes.push_back(std::move(m));
+    std::optional<TriangleMesh>& m = model_mesh[s.model_index];
+    if (!m) m = SensingRegionMesh(scene.geometry[s.model_index].region);
+    nv += m->vertices.size();
+    nf += m->triangles.size();
   }
-  std::string out =
+  sink(
       "ply\nformat binary_little_endian 1.0\ncomment flashcov sensors: the effective sensing "
       "region D_E of each sensor, closed mesh, scene file coordinates\nelement vertex " +
       std::to_string(nv) +
       "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\n"
       "property uchar green\nproperty uchar blue\nproperty int sensor\nelement face " +
-      std::to_string(nf) + "\nproperty list uchar int vertex_indices\nproperty int sensor\nend_header\n";
+      std::to_string(nf) +
+      "\nproperty list uchar int vertex_indices\nproperty int sensor\nend_header\n");
   constexpr std::size_t kVertexBytes = 3 * 8 + 3 + 4, kFaceBytes = 1 + 3 * 4 + 4;
-  const std::size_t head = out.size();
-  out.resize(head + nv * kVertexBytes + nf * kFaceBytes);
-  char* p = out.data() + head;
+  std::string buf;
+  char* p = nullptr;
   auto put = [&p](const void* src, std::size_t bytes) {
     std::memcpy(p, src, bytes);
     p += bytes;
   };
-  for (std::size_t i = 0; i < meshes.size(); ++i) {
+  for (std::size_t i = 0; i < sensors.size(); ++i) {
+    const TriangleMesh& m = *model_mesh[sensors[i].model_index];
+    buf.resize(m.vertices.size() * kVertexBytes);
+    p = buf.data();
     const Rgb c = SensorColour(i);
     const auto id = static_cast<std::int32_t>(i);
-    for (const Vec3& v : meshes[i].vertices) {
+    // Sensor frame → file coordinates: r = R p_s + r_s (eq. 9 inverted).
+    const Mat3 world_from_sensor = RotationFromEuler<double>(sensors[i].pose.euler);
+    for (const Vec3& v_sensor : m.vertices) {
+      const Vec3 v = world_from_sensor * v_sensor + sensors[i].pose.position;
       put(v.data(), 24);
       put(c.data(), 3);
       put(&id, 4);
     }
+    sink(buf);
   }
   std::uint32_t base = 0;
-  for (std::size_t i = 0; i < meshes.size(); ++i) {
+  for (std::size_t i = 0; i < sensors.size(); ++i) {
+    const TriangleMesh& m = *model_mesh[sensors[i].model_index];
+    buf.resize(m.triangles.size() * kFaceBytes);
+    p = buf.data();
     const auto id = static_cast<std::int32_t>(i);
-    for (const auto& t : meshes[i].triangles) {
+    for (const auto& t : m.triangles) {
       const unsigned char three = 3;
       put(&three, 1);
       for (std::uint32_t v : t) {
@@ -98,9 +116,9 @@ std::string SensorsPly(const Scene& scene, const std::vector<SensorSpec>& sensor
       }
       put(&id, 4);
     }
-    base += static_cast<std::uint32_t>(meshes[i].vertices.size());
+    sink(buf);
+    base += static_cast<std::uint32_t>(m.vertices.size());
   }
-  return out;
 }
 
 }  // namespace flashcov

@@ -4,7 +4,9 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "engine/scene.h"
@@ -27,5 +29,8 @@ TriangleMesh SensingRegionMesh(const SensingRegion& region, int rings = 48, int 
 // Binary little-endian PLY: vertex x, y, z (double, file coordinates), red, green, blue, sensor;
 // face vertex_indices, sensor. One closed mesh per sensor.
 std::string SensorsPly(const Scene& scene, const std::vector<SensorSpec>& sensors);
+// The same bytes, handed to `sink` a sensor at a time.
+void SensorsPly(const Scene& scene, const std::vector<SensorSpec>& sensors,
+                const std::function<void(std::string_view)>& sink);
 
 }  // namespace flashcov
