@@ -1,6 +1,7 @@
 // flashcov: ray-traced coverage of flash LiDAR sensor networks.
 #include <unistd.h>
 
+#include <charconv>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -126,11 +127,11 @@ void TakeMemoryLimit(int& argc, char** argv) {
     } else {
       continue;
     }
-    char* end = nullptr;
-    const double gib = std::strtod(value.c_str(), &end);
-    if (value.empty() || *end != '\0' || !(gib > 0) || gib > 1e6)
+    double gib = 0;
+    const auto r = std::from_chars(value.data(), value.data() + value.size(), gib);
+    if (r.ec != std::errc() || r.ptr != value.data() + value.size() || !(gib >= 0.01) || gib > 1e6)
       throw flashcov::cli::UsageError(
-          "flashcov: --memory-limit expects a size in GiB in (0, 1e6], got '" +
+          "flashcov: --memory-limit expects a size in GiB in [0.01, 1e6], got '" +
           value.substr(0, 40) + "'");
     flashcov::SetMemoryBudget(gib * 1024.0 * 1024.0 * 1024.0);
     for (int j = i; j + used <= argc; ++j) argv[j] = argv[j + used];
