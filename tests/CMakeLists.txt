@@ -11,6 +11,7 @@ set(FLASHCOV_TEST_SOURCES
   test_cli.cc
   test_outputs.cc
   test_hostile_cli.cc
+  test_formats.cc
   test_gencity.cc
   test_bench.cc
   test_optimizer.cc

@@ -51,7 +51,8 @@ std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
                               const std::string& emitter = "", const std::string& occlusion = "",
                               const std::string& scene_keys = "") {
   auto f = std::make_unique<Fixture>();
-  std::string t = Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "OCCLUSION", occlusion);
+  std::string t =
+      Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "OCCLUSION", occlusion);
   t = Sub(t, "  origin: [0, 0, 0]\n", "  origin: [0, 0, 0]\n" + scene_keys);
   f->Build(t, mesh);
   return f;
@@ -87,22 +88,24 @@ TEST(Evaluate, FootprintOfDownwardSensorOnFlatGround) {
   EXPECT_NEAR(ev.k_histogram[0] + ev.k_histogram[1], 100.0, 1e-9);
   // Each task point is covered exactly when its centroid lies in the analytic rectangle.
   for (std::size_t i = 0; i < f->world.points.size(); ++i) {
-    const bool inside = std::abs(f->world.points.cx[i]) <= 5 * kTanA && std::abs(f->world.points.cy[i]) <= 5 * kTanE;
+    const bool inside = std::abs(f->world.points.cx[i]) <= 5 * kTanA &&
+                        std::abs(f->world.points.cy[i]) <= 5 * kTanE;
     EXPECT_EQ(ev.points.k[i] == 1, inside) << i;
   }
   // H summed directly: every ground point is visible; C = exp(−μ d_s) with Ψ = 0.
   double H = 0;
   const SensorFrameT<double> frame = MakeSensorFrame<double>(f->scene.sensors[0].pose);
   for (std::size_t i = 0; i < f->world.points.size(); ++i) {
-    const PointMeasure m = MeasurePoint<double>(f->scene.geometry[0], frame, f->world.points.Centroid(i),
-                                                f->world.points.Normal(i));
+    const PointMeasure m = MeasurePoint<double>(
+        f->scene.geometry[0], frame, f->world.points.Centroid(i), f->world.points.Normal(i));
     EXPECT_EQ(m.psi, 0.0);
     H += f->world.points.area[i] * m.coverage;
   }
   EXPECT_NEAR(ev.H, H, 1e-9 * H);
   EXPECT_NEAR(ev.H_normalized, H / 100.0, 1e-12);
   // Why the rest is not covered: outside the pyramid (no point is too near or too far here).
-  EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kOutsideFov)], 100.0 - ev.covered_area, 1e-9);
+  EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kOutsideFov)], 100.0 - ev.covered_area,
+              1e-9);
   EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kCovered)], ev.covered_area, 1e-12);
 }
 
@@ -111,7 +114,8 @@ TEST(Evaluate, TooFarAndTooNear) {
   auto far = Make("  - {model: box, position: [0, 0, 9], rotation_deg: [180, 0, 0]}", Ground());
   Evaluation ev = far->Run();
   EXPECT_EQ(ev.covered_area, 0.0);
-  EXPECT_GT(ev.area_by_reason[static_cast<int>(Reason::kTooFar)], 0.5 * 2 * 8 * kTanA * 2 * 8 * kTanE);
+  EXPECT_GT(ev.area_by_reason[static_cast<int>(Reason::kTooFar)],
+            0.5 * 2 * 8 * kTanA * 2 * 8 * kTanE);
   EXPECT_GT(ev.H, 0.0);  // C > 0 outside D_E (SPEC §5 note)
   auto near = Make("  - {model: box, position: [0, 0, 1], rotation_deg: [180, 0, 0]}", Ground());
   ev = near->Run();
@@ -163,17 +167,20 @@ TEST(Evaluate, EmitterShadowInBistaticCase) {
 }
 
 TEST(Evaluate, CellsSplitWhereDistancesAreEqual) {
-  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
-                "  - {model: box, position: [2, 0, 5], rotation_deg: [180, 0, 0]}",
-                Ground());
+  auto f = Make(
+      "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [2, 0, 5], rotation_deg: [180, 0, 0]}",
+      Ground());
   const Evaluation ev = f->Run();
   const auto& p = f->world.points;
   const auto f0 = MakeSensorFrame<double>(f->scene.sensors[0].pose);
   const auto f1 = MakeSensorFrame<double>(f->scene.sensors[1].pose);
   int split_checked = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const double d0 = MeasurePoint<double>(f->scene.geometry[0], f0, p.Centroid(i), p.Normal(i)).distance;
-    const double d1 = MeasurePoint<double>(f->scene.geometry[0], f1, p.Centroid(i), p.Normal(i)).distance;
+    const double d0 =
+        MeasurePoint<double>(f->scene.geometry[0], f0, p.Centroid(i), p.Normal(i)).distance;
+    const double d1 =
+        MeasurePoint<double>(f->scene.geometry[0], f1, p.Centroid(i), p.Normal(i)).distance;
     // eq. 30: the smaller d_s owns the point; exact ties (where the elevation faces bound Γ for
     // both sensors) go to the lower index.
     EXPECT_EQ(ev.points.Best(i), d0 <= d1 ? 0 : 1) << p.cx[i] << " " << p.cy[i];
@@ -191,12 +198,12 @@ TEST(Evaluate, CellsSplitWhereDistancesAreEqual) {
 }
 
 TEST(Evaluate, IdenticalSensorsTieToTheLowerIndex) {
-  auto f = Make("  - {model: box, position: [0.3, 0, 5], rotation_deg: [180, 0, 0]}\n"
-                "  - {model: box, position: [0.3, 0, 5], rotation_deg: [180, 0, 0]}",
-                Ground());
+  auto f = Make(
+      "  - {model: box, position: [0.3, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [0.3, 0, 5], rotation_deg: [180, 0, 0]}",
+      Ground());
   const Evaluation ev = f->Run();
-  for (std::size_t i = 0; i < f->world.points.size(); ++i)
-    EXPECT_NE(ev.points.Best(i), 1);
+  for (std::size_t i = 0; i < f->world.points.size(); ++i) EXPECT_NE(ev.points.Best(i), 1);
   EXPECT_EQ(ev.sensors[1].cell_area, 0.0);
   EXPECT_NEAR(ev.sensors[0].cell_area, 100.0, 1e-9);
   EXPECT_EQ(ev.sensors[0].covered_area, ev.sensors[1].covered_area);
@@ -258,8 +265,10 @@ TEST(Evaluate, ViewAngleReasonAndTwoSided) {
   EXPECT_EQ(ev.H, 0.0);
   EXPECT_NEAR(ev.area_by_reason[static_cast<int>(Reason::kViewAngle)], 100.0, 1e-9);
   // two_sided: the same ground is covered from below like from above.
-  std::string t = Sub(Sub(Sub(kScene, "SENSORS", "  - {model: box, position: [0, 0, -5], rotation_deg: [0, 0, 0]}"),
-                          "EMITTER", ""), "OCCLUSION", "");
+  std::string t = Sub(
+      Sub(Sub(kScene, "SENSORS", "  - {model: box, position: [0, 0, -5], rotation_deg: [0, 0, 0]}"),
+          "EMITTER", ""),
+      "OCCLUSION", "");
   t = Sub(t, "  origin: [0, 0, 0]\n", "  origin: [0, 0, 0]\n  two_sided: true\n");
   Fixture g;
   g.scene = ParseScene(t, "s.yaml", ".", {}, false);
@@ -273,9 +282,10 @@ TEST(Evaluate, ViewAngleReasonAndTwoSided) {
 TEST(Evaluate, CoverageFloorSkipsRaysButNotCoveredPairs) {
   RawMesh m = Ground();
   test::AddWallX(m, 1.0, -6, 6, 0, 2);
-  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
-                "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
-                m);
+  auto f = Make(
+      "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+      m);
   const Evaluation floor_default = f->Run();
   f->scene.app.coverage_floor = 0;
   const Evaluation exact = f->Run();
@@ -291,9 +301,10 @@ TEST(Evaluate, CoverageFloorSkipsRaysButNotCoveredPairs) {
 TEST(Evaluate, ProgressIncreasesToOneWithoutChangingResults) {
   RawMesh m = Ground();
   test::AddWallX(m, 1.0, -6, 6, 0, 2);
-  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
-                "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
-                m);
+  auto f = Make(
+      "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [-3, 2, 5], rotation_deg: [180, 0, 0]}",
+      m);
   ASSERT_GT(f->world.points.size(), 50u * 1024u);  // more blocks than reports
   const Evaluation plain = f->Run();
   Evaluator ev(f->scene, f->world, f->rays.get());
@@ -507,12 +518,12 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   test::AddGrid(m, -200, -200, 200, 200, 0, 100);
   for (double x : {-150.0, -40.0, 30.0, 120.0}) test::AddWallX(m, x, -180, 150, 0, 6);
   std::string sensors;
-  const double pos[][2] = {{-180, -170}, {-120, 60}, {-60, -20}, {-10, 150}, {20, -110}, {60, 40},
-                           {100, -160}, {140, 110}, {170, -30}, {-170, 170}, {0, 0}, {90, 90}};
+  const double pos[][2] = {{-180, -170}, {-120, 60}, {-60, -20}, {-10, 150},  {20, -110}, {60, 40},
+                           {100, -160},  {140, 110}, {170, -30}, {-170, 170}, {0, 0},     {90, 90}};
   for (int i = 0; i < 12; ++i)
-    sensors += "  - {model: box, position: [" + std::to_string(pos[i][0]) + ", " + std::to_string(pos[i][1]) +
-               ", 6], rotation_deg: [" + std::to_string(150 + 5 * i) + ", " + std::to_string(-10 + 2 * i) + ", " +
-               std::to_string(30 * i) + "]}\n";
+    sensors += "  - {model: box, position: [" + std::to_string(pos[i][0]) + ", " +
+               std::to_string(pos[i][1]) + ", 6], rotation_deg: [" + std::to_string(150 + 5 * i) +
+               ", " + std::to_string(-10 + 2 * i) + ", " + std::to_string(30 * i) + "]}\n";
   const ShortcutCase& sc = GetParam();
   // A relevance box over part of the city: φ < 1 there (the weighted sums).
   auto f = Make(sensors, m, sc.emitter, std::string("  decay: 1.0\n  view_angle: ") + sc.view_angle,
@@ -641,7 +652,7 @@ constexpr const char* kWiderCone = "    emitter_divergence_deg: [64, 44]";
 constexpr const char* kShiftedCone =
     "    emitter_divergence_deg: [50, 30]\n    emitter_baseline: [0.3, 0.1, 0]\n"
     "    emitter_rotation_deg: [2, -3, 0]";
-INSTANTIATE_TEST_SUITE_P(Cases, EvaluateShortcuts,
+INSTANTIATE_TEST_SUITE_P(ViewAnglesAndCones, EvaluateShortcuts,
                          ::testing::Values(ShortcutCase{"boresight", ""}, ShortcutCase{"ray", ""},
                                            ShortcutCase{"boresight", kWiderCone},
                                            ShortcutCase{"ray", kWiderCone},
@@ -703,8 +714,8 @@ TEST(Evaluate, SearchThroughHiddenCandidatesMatchesBruteForce) {
                            {2, -15},   {12, 20},  {14, -4},   {25, 8}};
   std::string sensors;
   for (const auto& p : pos)
-    sensors += "  - {model: box, position: [" + std::to_string(p[0]) + ", " +
-               std::to_string(p[1]) + ", 4], rotation_deg: [180, 0, 0]}\n";
+    sensors += "  - {model: box, position: [" + std::to_string(p[0]) + ", " + std::to_string(p[1]) +
+               ", 4], rotation_deg: [180, 0, 0]}\n";
   auto f = Make(sensors, m);
   const Evaluation ev = f->Run();
   const std::vector<Expected> expected = BruteForce(*f);

@@ -38,7 +38,34 @@ SensorGeometry Geometry(bool cone, bool two_sided, ViewAngleMode mode) {
   return g;
 }
 
-TEST(MeasurePoints, EveryLevelGivesTheScalarMeasureBitForBit) {
+// Each kernel test runs once per SIMD level; a level this CPU lacks is skipped (and reported
+// as skipped), not passed without a comparison.
+class EveryLevel : public ::testing::TestWithParam<SimdLevel> {
+ protected:
+  void SetUp() override {
+    if (GetParam() > BestSimdLevel())
+      GTEST_SKIP() << "this CPU lacks SIMD level " << static_cast<int>(GetParam());
+  }
+};
+
+std::string LevelName(const ::testing::TestParamInfo<SimdLevel>& p) {
+  switch (p.param) {
+    case SimdLevel::kScalar:
+      return "Scalar";
+    case SimdLevel::kSse2:
+      return "Sse2";
+    case SimdLevel::kAvx2:
+      return "Avx2";
+    default:
+      return "Best";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, EveryLevel,
+                         ::testing::Values(SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2),
+                         LevelName);
+
+TEST_P(EveryLevel, MeasurePointsGiveTheScalarMeasureBitForBit) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1, 1);
   std::size_t compared = 0, cone_exits = 0, at_center = 0, inside = 0, psi_zero = 0, psi_inf = 0;
@@ -70,8 +97,8 @@ TEST(MeasurePoints, EveryLevelGivesTheScalarMeasureBitForBit) {
       index[j] = static_cast<std::uint16_t>(j < 3 ? j : rng() % n_points);
     // One slot of each measured point per `stride`, as the evaluator's pair arrays.
     const std::size_t stride = 1 + static_cast<std::size_t>(trial) % 4;
-    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
-      if (level > BestSimdLevel()) continue;
+    {
+      const SimdLevel level = GetParam();
       SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
                    std::to_string(static_cast<int>(level)));
       const std::size_t slots = (n_points + kGuard) * stride;
@@ -106,11 +133,11 @@ TEST(MeasurePoints, EveryLevelGivesTheScalarMeasureBitForBit) {
       }
     }
   }
-  // The cases the lanes' blends stand for all came up.
-  EXPECT_GT(compared, 10000u);
+  // The cases the lanes' blends stand for all came up (counts of this level alone).
+  EXPECT_GT(compared, 5000u);
   EXPECT_GT(cone_exits, 100u);
   EXPECT_GT(at_center, 0u);  // every term ≤ 0 (the frames' rounding moves most off O_c)
-  EXPECT_GT(inside, 1000u);
+  EXPECT_GT(inside, 500u);
   EXPECT_GT(psi_zero, 100u);
   EXPECT_GT(psi_inf, 100u);
 }
@@ -121,7 +148,7 @@ TEST(MeasurePoints, EveryLevelGivesTheScalarMeasureBitForBit) {
 // infinite Γ gives Δ = ∞ and d_s = ∞. Points at the sensor and at O_c, at infinity, at a NaN
 // coordinate, 1e300 m away, with zero, NaN and ±boresight normals, in both view-angle modes,
 // at every SIMD level, which also gives the scalar code's bits here.
-TEST(MeasurePoints, DistanceIsNeverNaN) {
+TEST_P(EveryLevel, MeasuredDistanceIsNeverNaN) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::size_t infinite = 0, finite = 0;
   for (int trial = 0; trial < 24; ++trial) {
@@ -131,20 +158,25 @@ TEST(MeasurePoints, DistanceIsNeverNaN) {
     const Pose pose{Vec3(3, -2, 6), Vec3(kPi + 0.1 * trial, 0.05 * trial, 0.3 * trial)};
     const SensorFrameT<double> f = MakeSensorFrame<double>(pose);
     const Vec3 at_center = f.position + f.world_from_sensor * g.region.center;
-    const std::vector<Vec3> points = {
-        f.position, at_center, f.position + 1e-300 * f.boresight, Vec3(kInf, 0, 0),
-        Vec3(-kInf, kInf, 1), Vec3(nan, 0, 0), Vec3(1e300, -1e300, 1e300),
-        f.position + 10 * f.boresight, f.position - 10 * f.boresight, Vec3(0, 0, 0)};
-    const std::vector<Vec3> normals = {Vec3(0, 0, 1), Vec3(0, 0, 0), Vec3(nan, 0, 1),
-                                       Vec3(f.boresight), Vec3(-f.boresight),
-                                       Vec3(kInf, 0, 0)};
+    const std::vector<Vec3> points = {f.position,
+                                      at_center,
+                                      f.position + 1e-300 * f.boresight,
+                                      Vec3(kInf, 0, 0),
+                                      Vec3(-kInf, kInf, 1),
+                                      Vec3(nan, 0, 0),
+                                      Vec3(1e300, -1e300, 1e300),
+                                      f.position + 10 * f.boresight,
+                                      f.position - 10 * f.boresight,
+                                      Vec3(0, 0, 0)};
+    const std::vector<Vec3> normals = {Vec3(0, 0, 1),     Vec3(0, 0, 0),      Vec3(nan, 0, 1),
+                                       Vec3(f.boresight), Vec3(-f.boresight), Vec3(kInf, 0, 0)};
     std::vector<Vec3> centroids, point_normals;
     for (const Vec3& c : points)
       for (const Vec3& n : normals) centroids.push_back(c), point_normals.push_back(n);
     std::vector<std::uint16_t> index(centroids.size());
     for (std::size_t j = 0; j < index.size(); ++j) index[j] = static_cast<std::uint16_t>(j);
-    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
-      if (level > BestSimdLevel()) continue;
+    {
+      const SimdLevel level = GetParam();
       SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
                    std::to_string(static_cast<int>(level)));
       const std::size_t n = centroids.size();
@@ -156,8 +188,8 @@ TEST(MeasurePoints, DistanceIsNeverNaN) {
         const PointMeasure m = MeasurePoint<double, false>(g, f, centroids[j], point_normals[j]);
         ASSERT_FALSE(std::isnan(m.distance)) << "point " << j;
         ASSERT_FALSE(std::isnan(m.gamma)) << "point " << j;
-        ASSERT_TRUE(SameBits(ds[j], m.distance)) << "point " << j << ": " << ds[j] << " vs "
-                                                 << m.distance;
+        ASSERT_TRUE(SameBits(ds[j], m.distance))
+            << "point " << j << ": " << ds[j] << " vs " << m.distance;
         ASSERT_TRUE(SameBits(gamma[j], m.gamma)) << "point " << j;
         (std::isinf(m.distance) ? infinite : finite) += 1;
       }
@@ -167,7 +199,7 @@ TEST(MeasurePoints, DistanceIsNeverNaN) {
   EXPECT_GT(finite, 100u);
 }
 
-TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
+TEST_P(EveryLevel, SquaredPointBoundsGiveTheFormulaBitForBit) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
   std::size_t positive = 0, zero = 0;
@@ -193,8 +225,8 @@ TEST(SquaredPointBounds, EveryLevelGivesTheFormulaBitForBit) {
     if (n > 6) x[trial % 6] = std::numeric_limits<double>::quiet_NaN();
     // One NaN term among finite ones (the last term in some trials), skipped the same way.
     if (trial % 7 == 0) b[trial % kHalfSpaceCount] = std::numeric_limits<double>::quiet_NaN();
-    for (SimdLevel level : {SimdLevel::kScalar, SimdLevel::kSse2, SimdLevel::kAvx2}) {
-      if (level > BestSimdLevel()) continue;
+    {
+      const SimdLevel level = GetParam();
       SCOPED_TRACE("trial " + std::to_string(trial) + ", SIMD level " +
                    std::to_string(static_cast<int>(level)));
       std::vector<double> out((n + kGuard) * stride, kUntouched);
