@@ -8,12 +8,14 @@ set(FLASHCOV_TEST_SOURCES
   test_occlusion.cc
   test_evaluator.cc
   test_kernels.cc
+  test_buffer.cc
   test_cli.cc
   test_outputs.cc
   test_hostile_cli.cc
   test_formats.cc
   test_gencity.cc
   test_bench.cc
+  test_gradient.cc
   test_optimizer.cc
   test_images.cc
 )

@@ -13,145 +13,8 @@ namespace {
 namespace fs = std::filesystem;
 
 using Fixture = test::SceneFixture;
-
-std::unique_ptr<Fixture> Make(const std::string& yaml, const RawMesh& mesh) {
-  auto f = std::make_unique<Fixture>();
-  f->Build(yaml, mesh);
-  return f;
-}
-
-std::string SceneText(const std::string& model_extra, const std::string& app_extra,
-                      const std::string& sensors, const std::string& scene_extra = "") {
-  return "scene:\n  mesh: m.obj\n  origin: [0, 0, 0]\n" + scene_extra +
-         "models:\n  bi:\n    receiver_fov_deg: [60, 40]\n    pixels: [64, 32]\n"
-         "    pulse_width_ns: 10\n    nominal_range: 8\n" + model_extra +
-         "application:\n  acceptable_view_angle_deg: 60\n" +
-         (app_extra.find("decay") == std::string::npos ? std::string("  decay: 0.3\n") : std::string()) + app_extra +
-         "sensors:\n" + sensors;
-}
-
-// Central differences of H with V, cells and Δ frozen (SPEC §6) against eq. 40.
-void CheckGradient(const Fixture& f, const char* what) {
-  const Evaluator ev = f.Eval();
-  const std::vector<PlacedSensor> placed = PlaceSensors(f.scene.sensors, f.world);
-  const Evaluation e = ev.Evaluate(placed, {});
-  const std::vector<Vec6> grad = ev.Gradient(placed, e.points);
-  for (std::size_t i = 0; i < placed.size(); ++i) {
-    const double norm = grad[i].norm();
-    ASSERT_GT(norm, 0) << what;
-    for (int k = 0; k < 6; ++k) {
-      const double h = 1e-6;
-      std::vector<PlacedSensor> a = placed, b = placed;
-      (k < 3 ? a[i].pose.position[k] : a[i].pose.euler[k - 3]) += h;
-      (k < 3 ? b[i].pose.position[k] : b[i].pose.euler[k - 3]) -= h;
-      const double fd = (ev.FrozenH(a, e.points) - ev.FrozenH(b, e.points)) / (2 * h);
-      EXPECT_NEAR(grad[i][k], fd, 1e-4 * norm) << what << ": sensor " << i << " component " << kPoseComponentNames[k];
-    }
-  }
-}
-
-// One small triangle (0.02 m) centred at `c` with normal `n`.
-RawMesh Speck(const Vec3& c, const Vec3& n) {
-  const Vec3 u = n.unitOrthogonal() * 0.01, v = n.cross(u);
-  RawMesh m;
-  for (const Vec3& p : {Vec3(c - u - v), Vec3(c + u - v), Vec3(c + 2 * v)})
-    m.positions.insert(m.positions.end(), {p.x(), p.y(), p.z()});
-  m.triangles = {0, 1, 2};
-  return m;
-}
-
-// Places the task point where `target` is the active constraint of Γ (found by scanning
-// directions from O_c), at `scale` times the exit distance (inside < 1 < outside).
-Vec3 PointWithActive(const SensingRegion& r, Constraint target, double scale, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> nd;
-  for (int trial = 0; trial < 100000; ++trial) {
-    Vec3 v(nd(rng), nd(rng), nd(rng));
-    v.normalize();
-    const Vec3 p = r.center + scale * ExitDistance(r, v) * v;
-    Constraint c;
-    Gamma<double>(r, p, &c);
-    // Away from ties with a second constraint (the gauge's max has a kink there).
-    Constraint c2;
-    Gamma<double>(r, r.center + 1.02 * (p - r.center), &c2);
-    Constraint c3;
-    Gamma<double>(r, r.center + 0.98 * (p - r.center), &c3);
-    if (c == target && c2 == target && c3 == target) return p;
-  }
-  ADD_FAILURE() << "no direction for constraint " << static_cast<int>(target);
-  return r.center;
-}
-
-TEST(Gradient, MatchesFiniteDifferencesForEveryActiveConstraint) {
-  const std::string model =
-      "    emitter_divergence_deg: [69.44, 47.16]\n    emitter_baseline: [0.05, -0.03, 0.02]\n"
-      "    emitter_rotation_deg: [1, -1.5, 2]\n";
-  const std::string sensor = "  - {model: bi, position: [0.3, -0.2, 6], rotation_deg: [172, 4, 10]}\n";
-  auto probe = Make(SceneText(model, "", sensor), Speck(Vec3(0, 0, 0), Vec3(0, 0, 1)));
-  const SensingRegion& region = probe->scene.geometry[0].region;
-  const SensorFrameT<double> frame = MakeSensorFrame<double>(probe->scene.sensors[0].pose);
-  for (int c = 0; c <= static_cast<int>(Constraint::kCone); ++c) {
-    for (double scale : {0.7, 1.6}) {  // inside (Δ = 0) and outside (Δ = 1)
-      const Vec3 p_sensor = PointWithActive(region, static_cast<Constraint>(c), scale, 17 + c);
-      const Vec3 world = frame.world_from_sensor * p_sensor + frame.position;
-      // A normal facing the sensor but tilted, so that Ψ is away from its kink at 0.
-      const Vec3 n = ((frame.position - world).normalized() + Vec3(0.3, -0.2, 0.1)).normalized();
-      for (const char* app : {"", "  view_angle: ray\n"}) {
-        auto f = Make(SceneText(model, app, sensor), Speck(world, n));
-        CheckGradient(*f, (std::string("constraint ") + std::to_string(c) + " scale " +
-                           std::to_string(scale) + (app[0] ? " ray" : " boresight")).c_str());
-      }
-      // two_sided: the same point seen from behind.
-      auto g = Make(SceneText(model, "", sensor, "  two_sided: true\n"), Speck(world, -n));
-      CheckGradient(*g, ("two_sided constraint " + std::to_string(c)).c_str());
-    }
-  }
-}
-
-TEST(Gradient, SeveralSensorsOverAGround) {
-  RawMesh m;
-  test::AddGrid(m, -4, -4, 4, 4, 0, 20);
-  test::AddWallX(m, 0.5, -4, 4, 0, 1.5);
-  auto f = Make(SceneText("    emitter_divergence_deg: [50, 50]\n", "  decay: 0.05\n",
-                          "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
-                          "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
-                m);
-  CheckGradient(*f, "ground");
-}
-
-// Hand-derived (SPEC §6): a sensor straight above a small level triangle of area A at height d,
-// looking down. On the axis Γ = (z_c − d)/(z_c − z_min) for d < z_c and
-// (d − z_c)/(z_max − z_c) for d > z_c, Ψ = 0, d_s = Γ, C = exp(−μΓ), H = A C; so
-// dH/dz = A μ C / (z_c − z_min) below z_c and −A μ C / (z_max − z_c) above; the other five
-// components vanish (the Ψ kink at θ_t = 0 gives 0, not NaN).
-TEST(Gradient, HandDerivedSensorAboveLevelTriangle) {
-  const double A_side = 0.02;
-  RawMesh m;
-  m.positions = {-A_side, -A_side / 2, 0, A_side, -A_side / 2, 0, 0, A_side, 0};
-  m.triangles = {0, 1, 2};
-  const double cy = 0;  // the centroid: the sensor is right above it
-  for (double d : {2.5, 6.5}) {
-    auto f = Make(SceneText("", "  decay: 0.01\n",
-                            "  - {model: bi, position: [0, " + std::to_string(cy) + ", " + std::to_string(d) +
-                                "], rotation_deg: [180, 0, 0]}\n"),
-                  m);
-    const Evaluator ev = f->Eval();
-    const auto placed = PlaceSensors(f->scene.sensors, f->world);
-    const Evaluation e = ev.Evaluate(placed, {});
-    const Vec6 g = ev.Gradient(placed, e.points)[0];
-    const double z_min = f->scene.ranges[0].z_min, z_max = 8, z_c = (z_min + z_max) / 2;
-    const double area = f->world.points.area[0];
-    const double gamma = d < z_c ? (z_c - d) / (z_c - z_min) : (d - z_c) / (z_max - z_c);
-    const double C = std::exp(-0.01 * gamma);
-    EXPECT_NEAR(e.H, area * C, 1e-12);
-    const double want = d < z_c ? area * 0.01 * C / (z_c - z_min) : -area * 0.01 * C / (z_max - z_c);
-    EXPECT_NEAR(g[kZ], want, 1e-9 * std::abs(want)) << "d = " << d;
-    for (int k : {kX, kY, kEta, kOmega, kGamma}) {
-      EXPECT_TRUE(std::isfinite(g[k]));
-      EXPECT_NEAR(g[k], 0.0, 1e-12) << kPoseComponentNames[k];
-    }
-  }
-}
+using test::BiSceneText;
+using test::MakeFixture;
 
 TEST(ControlLaw, LinearSpeedSaturatesByNorm) {
   ControlLaw law;  // paper defaults
@@ -186,7 +49,8 @@ TEST(ControlLaw, BoundsAndFixedComponentsHold) {
   EXPECT_EQ(u[kZ], 0.0);
   EXPECT_EQ(u[kEta], 0.0);
   Box b{Vec3(0, 0, 0), Vec3(1, 1, 1)};
-  const Pose p = EulerStep(Pose{Vec3(0.999, 0.5, 0.5), Vec3::Zero()}, (Vec6() << 0.05, 0, 0, 0, 0, 0).finished(), 0.1, b);
+  const Pose p = EulerStep(Pose{Vec3(0.999, 0.5, 0.5), Vec3::Zero()},
+                           (Vec6() << 0.05, 0, 0, 0, 0, 0).finished(), 0.1, b);
   EXPECT_EQ(p.position.x(), 1.0);  // clamped to the box
 }
 
@@ -210,7 +74,8 @@ TEST(Optimizer, PaperScenarioRisesAndLevelsOff) {
   EXPECT_LT(std::abs(tr.back().H - tr[800].H), 0.01 * tr.back().H);
   EXPECT_LT(tr[900].H - tr[450].H, tr[450].H - tr[0].H);
   // Each step raises H evaluated with V, cells and Δ frozen at the start of the step.
-  for (std::size_t s = 0; s + 1 < tr.size(); ++s) EXPECT_GE(tr[s].frozen_H_after, tr[s].H) << "step " << s;
+  for (std::size_t s = 0; s + 1 < tr.size(); ++s)
+    EXPECT_GE(tr[s].frozen_H_after, tr[s].H) << "step " << s;
   // The sensors spread: the mean distance to their centroid grows.
   auto spread = [](const std::vector<Pose>& poses) {
     Vec3 c = Vec3::Zero();
@@ -230,9 +95,11 @@ TEST(Optimizer, VisibilityCacheGivesIdenticalResults) {
   RawMesh m;
   test::AddGrid(m, -4, -4, 4, 4, 0, 20);
   test::AddWallX(m, 0.5, -4, 4, 0, 1.5);
-  auto f = Make(SceneText("", "", "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
-                                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
-                m);
+  auto f = MakeFixture(
+      BiSceneText("", "",
+                  "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
+      m);
   const Evaluator ev = f->Eval();
   auto placed = PlaceSensors(f->scene.sensors, f->world);
   VisibilityCache cache;
@@ -275,13 +142,15 @@ std::unique_ptr<Fixture> CreepScene(bool emitter_rays) {
   test::AddWallX(m, -1.5, -1, 4, 0, 1.0);
   test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
   test::AddPlate(m, -3.0, -3.0, -1.0, -0.5, 1.2);
-  const std::string model = "    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.25, -0.1, 0]\n";
+  const std::string model =
+      "    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.25, -0.1, 0]\n";
   const std::string app = emitter_rays ? "  occlusion: {enabled: true, emitter: true}\n" : "";
-  auto f = Make(SceneText(model, app,
-                          "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
-                          "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"
-                          "  - {model: bi, position: [0.1, 1.8, 3.5], rotation_deg: [160, 10, 90]}\n"),
-                m);
+  auto f = MakeFixture(
+      BiSceneText(model, app,
+                  "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"
+                  "  - {model: bi, position: [0.1, 1.8, 3.5], rotation_deg: [160, 10, 90]}\n"),
+      m);
   return f;
 }
 
@@ -366,8 +235,12 @@ void CheckCertificatesChangeNothing(bool emitter_rays) {
   EXPECT_GT(left_unknown, 0u);
 }
 
-TEST(Optimizer, CertificatesChangeNothing) { CheckCertificatesChangeNothing(false); }
-TEST(Optimizer, CertificatesOfEmitterBlockersChangeNothing) { CheckCertificatesChangeNothing(true); }
+TEST(Optimizer, CertificatesChangeNothing) {
+  CheckCertificatesChangeNothing(false);
+}
+TEST(Optimizer, CertificatesOfEmitterBlockersChangeNothing) {
+  CheckCertificatesChangeNothing(true);
+}
 
 // Stale steps (visibility_refresh_steps > 1: two steps in three reuse the last exact step's
 // visibility): blockers change nothing there either, as a cache without them answers each pair
@@ -406,11 +279,19 @@ void CheckStaleSteps(bool emitter_rays) {
   EXPECT_GT(n_certified, 0u);
 }
 
-TEST(Optimizer, StaleStepsAreTheSameWithBlockers) { CheckStaleSteps(false); }
-TEST(Optimizer, StaleStepsAreTheSameWithEmitterBlockers) { CheckStaleSteps(true); }
+TEST(Optimizer, StaleStepsAreTheSameWithBlockers) {
+  CheckStaleSteps(false);
+}
+TEST(Optimizer, StaleStepsAreTheSameWithEmitterBlockers) {
+  CheckStaleSteps(true);
+}
 
-TEST(Optimizer, BlockersGiveFreshResultsWithFewerRays) { CheckBlockersMatchFreshEvaluations(false); }
-TEST(Optimizer, BlockersOfEmitterRaysGiveFreshResults) { CheckBlockersMatchFreshEvaluations(true); }
+TEST(Optimizer, BlockersGiveFreshResultsWithFewerRays) {
+  CheckBlockersMatchFreshEvaluations(false);
+}
+TEST(Optimizer, BlockersOfEmitterRaysGiveFreshResults) {
+  CheckBlockersMatchFreshEvaluations(true);
+}
 
 // The control law's trajectory is the same with and without blockers, and a step casts fewer
 // rays with them.
@@ -424,7 +305,7 @@ TEST(Optimizer, OcclusionOffMeansNoRays) {
   const std::string sensors =
       "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
       "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n";
-  auto f = Make(SceneText("", "  occlusion: {enabled: false}\n", sensors), m);
+  auto f = MakeFixture(BiSceneText("", "  occlusion: {enabled: false}\n", sensors), m);
   ASSERT_FALSE(f->scene.app.occlusion_enabled);
   const Evaluator ev = f->Eval();
   EvaluateOptions off;
@@ -457,9 +338,11 @@ TEST(Optimizer, TrajectoryIsTheSameWithoutBlockers) {
   test::AddGrid(m, -4, -4, 4, 4, 0, 30);
   test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
   test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
-  auto f = Make(SceneText("", "", "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
-                                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
-                m);
+  auto f = MakeFixture(
+      BiSceneText("", "",
+                  "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
+      m);
   const Evaluator ev = f->Eval();
   GradientRunOptions with;
   with.duration = 1.0;
@@ -485,10 +368,11 @@ std::unique_ptr<Fixture> WallsAndPlates(const std::string& app_extra = "") {
   test::AddGrid(m, -4, -4, 4, 4, 0, 30);
   test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
   test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
-  return Make(SceneText("", app_extra,
-                        "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
-                        "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
-              m);
+  return MakeFixture(
+      BiSceneText("", app_extra,
+                  "  - {model: bi, position: [-1, 0.2, 5], rotation_deg: [175, 5, 20]}\n"
+                  "  - {model: bi, position: [1.5, -0.5, 4.5], rotation_deg: [190, -8, -30]}\n"),
+      m);
 }
 
 // EvaluateOptions::reasons false: every result but the reasons of uncovered points is the
@@ -562,13 +446,14 @@ TEST(Greedy, PicksTheKnownOptimumAndNeverLosesCoverage) {
   // three strips; greedy must take the three strip sensors.
   RawMesh m;
   for (double x0 : {0.0, 10.0, 20.0}) test::AddGrid(m, x0, -1, x0 + 4, 1, 0, 16);
-  auto f = Make(SceneText("", "", "  - {model: bi, position: [2, 0, 4], rotation_deg: [180, 0, 0]}\n"),
-                m);
+  auto f = MakeFixture(
+      BiSceneText("", "", "  - {model: bi, position: [2, 0, 4], rotation_deg: [180, 0, 0]}\n"), m);
   std::vector<SensorSpec> cand;
   for (double x : {2.0, 12.0, 22.0, 7.0, 2.0}) {
     SensorSpec s = f->scene.sensors[0];
     s.pose.position.x() = x;
-    s.pose.position.z() = x == 12.0 ? 3.0 : 4.0;  // the middle strip from lower: a smaller footprint
+    s.pose.position.z() =
+        x == 12.0 ? 3.0 : 4.0;  // the middle strip from lower: a smaller footprint
     cand.push_back(s);
   }
   const GreedyResult g = RunGreedy(f->Eval(), cand, 0.999, 5);

@@ -119,6 +119,26 @@ struct SceneFixture {
   }
 };
 
+// A fixture built from a scene text and a mesh.
+inline std::unique_ptr<SceneFixture> MakeFixture(const std::string& yaml, const RawMesh& mesh) {
+  auto f = std::make_unique<SceneFixture>();
+  f->Build(yaml, mesh);
+  return f;
+}
+
+// A scene with the bi-static model "bi" (60 x 40 deg, 64 x 32 px, 10 ns, 8 m) at the origin,
+// with `model_extra` model keys, `app_extra` application keys and the `sensors` list.
+inline std::string BiSceneText(const std::string& model_extra, const std::string& app_extra,
+                               const std::string& sensors, const std::string& scene_extra = "") {
+  return "scene:\n  mesh: m.obj\n  origin: [0, 0, 0]\n" + scene_extra +
+         "models:\n  bi:\n    receiver_fov_deg: [60, 40]\n    pixels: [64, 32]\n"
+         "    pulse_width_ns: 10\n    nominal_range: 8\n" +
+         model_extra + "application:\n  acceptable_view_angle_deg: 60\n" +
+         (app_extra.find("decay") == std::string::npos ? std::string("  decay: 0.3\n")
+                                                       : std::string()) +
+         app_extra + "sensors:\n" + sensors;
+}
+
 // Replaces the first `key` in `s` by `value`.
 inline std::string Sub(std::string s, const std::string& key, const std::string& value) {
   return s.replace(s.find(key), key.size(), value);
