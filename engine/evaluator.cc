@@ -813,7 +813,7 @@ std::size_t SegmentsSse2(const SegmentInputs& in, std::size_t j, std::size_t cou
   const __m128d ox = _mm_set1_pd(o[0]), oy = _mm_set1_pd(o[1]), oz = _mm_set1_pd(o[2]);
   const __m128d relative = _mm_set1_pd(in.segment_margin);
   const __m128d grazing = _mm_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
-  const __m128d cos_floor = _mm_set1_pd(0.05), zero = _mm_setzero_pd();
+  const __m128d cos_floor = _mm_set1_pd(kGrazingCosFloor), zero = _mm_setzero_pd();
   const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
   const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]),
                        static_cast<float>(o[2])};
@@ -924,7 +924,7 @@ __attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in
                                _mm256_set1_pd(o[2]),
                                _mm256_set1_pd(in.segment_margin),
                                _mm256_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord),
-                               _mm256_set1_pd(0.05),
+                               _mm256_set1_pd(kGrazingCosFloor),
                                _mm256_setzero_pd(),
                                _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll)),
                                _mm_setr_ps(static_cast<float>(o[0]), static_cast<float>(o[1]),

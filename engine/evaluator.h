@@ -54,12 +54,12 @@ std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, c
 // start as zeros and are written only where their value is not 0 (Buffer: no zero-fill of
 // its own).
 struct PointResults {
-  Buffer<double> coverage;     // max_i C_i (eq. 28, 29)
+  Buffer<double> coverage;  // max_i C_i (eq. 28, 29)
   // The Voronoi cell (eq. 30) plus one, 0 for none (the sensors number under 65535): zeros
   // where no sensor has C > 0, most of a city, which Evaluate leaves unwritten. Read it
   // through Best(t).
   Buffer<std::uint16_t> cell;
-  Buffer<std::uint16_t> k;     // sensors covering the point
+  Buffer<std::uint16_t> k;  // sensors covering the point
   // Δ of the best sensor (eq. 27; 0 for none), all the gradient needs of the frozen measure:
   // an integer, exact in float below 2^24, which any pair with C > 0 meets unless
   // μ < 3e-12 /m (C > 0 needs μ d_s < 746, and d_s ≥ Δ²). Γ and Ψ of the best are recomputed
@@ -96,11 +96,11 @@ struct Evaluation {
   PointResults points;
   double H = 0, H_normalized = 0, total_area = 0, weighted_area = 0;
   double covered_area = 0, covered_fraction = 0;
-  std::vector<double> k_histogram;               // area with k = 0 … n
+  std::vector<double> k_histogram;  // area with k = 0 … n
   std::array<double, kReasonCount> area_by_reason{};
   std::vector<SensorSummary> sensors;
   std::uint64_t rays_cast = 0;
-  std::uint64_t pairs = 0;  // (task point, sensor) pairs: task points × sensors
+  std::uint64_t pairs = 0;         // (task point, sensor) pairs: task points × sensors
   std::uint64_t culled_pairs = 0;  // pairs settled by the block bound, never measured
   // The work a ray pass avoids against one ray per pair (SPEC §5): candidate_pairs are the
   // pairs worth a ray (C ≥ coverage_floor, or geometrically covered; the rest, culled pairs
@@ -121,7 +121,7 @@ struct Evaluation {
 // visibility ray depends only on the ray origins, so a sensor whose receiver (and emitter)
 // origin did not move needs no new rays. One byte per pair: 0 unknown, 1 visible, 2 hidden.
 struct VisibilityCache {
-  std::vector<std::uint8_t> state;  // task point × sensor, row-major
+  std::vector<std::uint8_t> state;      // task point × sensor, row-major
   std::vector<Vec3> receiver, emitter;  // the origins the entries were cast from
   // When set, entries are reused even if an origin moved (the optimizer's approximate
   // `visibility_refresh_steps` > 1); the next exact evaluation clears it.
@@ -159,7 +159,7 @@ inline constexpr std::size_t kMaxBlockerPairs = std::size_t{1} << 26;  // 256 Mi
 inline constexpr double kCertificateCap = 1.0;
 
 struct EvaluateOptions {
-  bool occlusion = true;  // false: V = 1 (--no-occlusion)
+  bool occlusion = true;             // false: V = 1 (--no-occlusion)
   VisibilityCache* cache = nullptr;  // optional, see VisibilityCache
   // Called with the fraction done (0 … 1), increasing, one call at a time, from whichever
   // thread completes the work (a worker of the parallel loop, or the caller); may be empty.
@@ -192,7 +192,8 @@ class Evaluator {
   // `rays` may be null when occlusion is off.
   Evaluator(const Scene& scene, const World& world, const RayScene* rays);
 
-  Evaluation Evaluate(const std::vector<PlacedSensor>& sensors, const EvaluateOptions& options) const;
+  Evaluation Evaluate(const std::vector<PlacedSensor>& sensors,
+                      const EvaluateOptions& options) const;
 
   // The geometric pass alone (no rays, no reductions beyond a checksum): for the benchmark.
   double GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const;
@@ -236,8 +237,9 @@ inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const 
   const double ux = dx / length, uy = dy / length, uz = dz / length;
   // SPEC §5 self-occlusion margin: relative term and a float32 term for grazing rays.
   const double cos_theta = std::abs((ux * normal[0] + uy * normal[1]) + uz * normal[2]);
-  const double margin = std::max(segment_margin * length,
-                                 32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, 0.05));
+  const double margin =
+      std::max(segment_margin * length,
+               32.0 * kFloatEpsilon * max_abs_coord / std::max(cos_theta, kGrazingCosFloor));
   const double tfar = length - margin;
   if (!(tfar > 0)) return false;
   out.org[0] = static_cast<float>(origin[0]);
@@ -286,10 +288,10 @@ Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j
 
 // Where MeasurePoints writes the measure of point index[j]: at index[j] · stride.
 struct PointMeasureArrays {
-  double* gamma;         // Γ, eq. 24
-  double* psi;           // Ψ, eq. 25
-  double* distance;      // d_s, eq. 26
-  std::uint8_t* exit;    // the Constraint where the ray from O_c leaves D_E
+  double* gamma;       // Γ, eq. 24
+  double* psi;         // Ψ, eq. 25
+  double* distance;    // d_s, eq. 26
+  std::uint8_t* exit;  // the Constraint where the ray from O_c leaves D_E
   std::size_t stride;
 };
 
@@ -298,8 +300,8 @@ struct PointMeasureArrays {
 // and AVX2 (picked at run time) four points at a time in SIMD lanes, every operation in the
 // order of the scalar code's (Eigen's product Rᵀ v row by row as ((a + b) + c), R_lᵀ D as
 // ((a + b) + c) in its first two rows and (a + (b + c)) in its third, as g++ compiles Eigen 3.4
-// for x86-64; tests/test_kernels.cc checks it), so the same bits; the scalar code otherwise. `level`
-// below kBest is for tests; it must not exceed BestSimdLevel().
+// for x86-64; tests/test_kernels.cc checks it), so the same bits; the scalar code otherwise.
+// `level` below kBest is for tests; it must not exceed BestSimdLevel().
 void MeasurePoints(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
                    const Vec3* normals, const std::uint16_t* index, std::size_t count,
                    const PointMeasureArrays& out, SimdLevel level = SimdLevel::kBest);

@@ -4,4 +4,4 @@ add_library(flashcov_occlusion
 )
 add_library(flashcov::occlusion ALIAS flashcov_occlusion)
 target_include_directories(flashcov_occlusion PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(flashcov_occlusion PRIVATE embree Eigen3::Eigen flashcov_warnings)
+target_link_libraries(flashcov_occlusion PUBLIC flashcov::sensors PRIVATE embree flashcov_warnings)

@@ -1,7 +1,8 @@
 #include "occlusion/occlusion.h"
 
-#include <Eigen/Dense>
 #include <embree3/rtcore.h>
+
+#include <Eigen/Dense>
 #if defined(__x86_64__) && defined(__GNUC__)
 #define FLASHCOV_X86_SIMD 1
 #include <immintrin.h>
@@ -26,7 +27,7 @@ constexpr std::size_t kStreamChunk = 256;  // rays per rtcOccluded1M call (stack
 struct RayScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
-  const float* vertices = nullptr;            // shared with Embree
+  const float* vertices = nullptr;  // shared with Embree
   const std::uint32_t* triangles = nullptr;
   mutable std::mutex error_mutex;
   std::string errors;  // recorded by the callback, never thrown across C
@@ -35,8 +36,8 @@ struct RayScene::Impl {
     auto* self = static_cast<Impl*>(user);
     std::lock_guard<std::mutex> lock(self->error_mutex);
     if (!self->errors.empty()) self->errors += "; ";
-    self->errors += "embree error " + std::to_string(static_cast<int>(code)) + ": " +
-                    (message ? message : "");
+    self->errors +=
+        "embree error " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : "");
   }
 };
 
@@ -53,12 +54,14 @@ RayScene::RayScene(const float* vertices, std::size_t vertex_count, const std::u
   impl_->triangles = triangles;
   impl_->scene = rtcNewScene(impl_->device);
   // The context filter serves OccludedWithBlockers only; a query without one is unchanged.
-  rtcSetSceneFlags(impl_->scene, static_cast<RTCSceneFlags>(
-                                     (options.robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE) |
-                                     RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION));
-  const RTCBuildQuality quality = options.quality == BuildQuality::kLow    ? RTC_BUILD_QUALITY_LOW
-                                  : options.quality == BuildQuality::kHigh ? RTC_BUILD_QUALITY_HIGH
-                                                                           : RTC_BUILD_QUALITY_MEDIUM;
+  rtcSetSceneFlags(
+      impl_->scene,
+      static_cast<RTCSceneFlags>((options.robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE) |
+                                 RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION));
+  const RTCBuildQuality quality = options.quality == BuildQuality::kLow ? RTC_BUILD_QUALITY_LOW
+                                  : options.quality == BuildQuality::kHigh
+                                      ? RTC_BUILD_QUALITY_HIGH
+                                      : RTC_BUILD_QUALITY_MEDIUM;
   rtcSetSceneBuildQuality(impl_->scene, quality);
 
   RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -182,11 +185,12 @@ bool RayScene::SegmentCrossesWellInside(const double from[3], const double to[3]
   const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
   const double denom = n[0] * d[0] + n[1] * d[1] + n[2] * d[2];
   // cos of the incidence angle = |denom| / (|n| |d|) ≥ 0.05, in squares (no root, no division).
-  if (!(denom * denom >= 0.05 * 0.05 * nn * dd)) return false;
+  if (!(denom * denom >= kGrazingCosFloor * kGrazingCosFloor * nn * dd)) return false;
   const double inv = 1.0 / denom;
   // The crossing point x = o + u d, t = u L metres from `from`; the margin grows as 1 / cos:
   // m = margin |n| L / |denom|.
-  const double u = (n[0] * (v[0][0] - o[0]) + n[1] * (v[0][1] - o[1]) + n[2] * (v[0][2] - o[2])) * inv;
+  const double u =
+      (n[0] * (v[0][0] - o[0]) + n[1] * (v[0][1] - o[1]) + n[2] * (v[0][2] - o[2])) * inv;
   const double length = std::sqrt(dd);
   const double t = u * length;
   const double m = margin * std::sqrt(nn) * length * std::abs(inv);
@@ -199,7 +203,8 @@ bool RayScene::SegmentCrossesWellInside(const double from[3], const double to[3]
     const double* q = v[(k + 1) % 3];
     const double e[3] = {q[0] - p[0], q[1] - p[1], q[2] - p[2]};
     const double w[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
-    const double c[3] = {e[1] * w[2] - e[2] * w[1], e[2] * w[0] - e[0] * w[2], e[0] * w[1] - e[1] * w[0]};
+    const double c[3] = {e[1] * w[2] - e[2] * w[1], e[2] * w[0] - e[0] * w[2],
+                         e[0] * w[1] - e[1] * w[0]};
     const double inside = c[0] * n[0] + c[1] * n[1] + c[2] * n[2];
     const double ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
     if (!(inside > 0 && inside * inside >= m2_nn * ee)) return false;
@@ -211,9 +216,15 @@ namespace {
 
 #ifdef FLASHCOV_X86_SIMD
 #define FLASHCOV_AVX2 __attribute__((target("avx2"))) inline
-FLASHCOV_AVX2 __m256d sub(__m256d a, __m256d b) { return _mm256_sub_pd(a, b); }
-FLASHCOV_AVX2 __m256d mul(__m256d a, __m256d b) { return _mm256_mul_pd(a, b); }
-FLASHCOV_AVX2 __m256d add(__m256d a, __m256d b) { return _mm256_add_pd(a, b); }
+FLASHCOV_AVX2 __m256d sub(__m256d a, __m256d b) {
+  return _mm256_sub_pd(a, b);
+}
+FLASHCOV_AVX2 __m256d mul(__m256d a, __m256d b) {
+  return _mm256_mul_pd(a, b);
+}
+FLASHCOV_AVX2 __m256d add(__m256d a, __m256d b) {
+  return _mm256_add_pd(a, b);
+}
 // ((a0 b0 + a1 b1) + a2 b2), the scalar code's order.
 FLASHCOV_AVX2 __m256d dot(const __m256d* a, const __m256d* b) {
   return add(add(mul(a[0], b[0]), mul(a[1], b[1])), mul(a[2], b[2]));
@@ -246,7 +257,7 @@ __attribute__((target("avx2"))) inline int CrossLanes(const __m256d (&vv)[3][3],
   }
   cross(e1, e2, n);
   const __m256d nn = dot(n, n), dd = dot(d, d), denom = dot(n, d);
-  constexpr double kCos2 = 0.05 * 0.05;
+  constexpr double kCos2 = kGrazingCosFloor * kGrazingCosFloor;
   __m256d ok =
       _mm256_cmp_pd(mul(denom, denom), mul(mul(_mm256_set1_pd(kCos2), nn), dd), _CMP_GE_OQ);
   const __m256d inv = _mm256_div_pd(_mm256_set1_pd(1.0), denom);
@@ -313,8 +324,8 @@ __attribute__((target("avx2"))) std::size_t CrossWellInsideRunAvx2(
                        _mm256_set1_pd(run.max_abs_coord),
                        _mm256_set1_pd(o),
                        _mm256_set1_pd(1.0),
-                       _mm256_set1_pd(2.0 * kBlockerEpsilon),
-                       _mm256_set1_pd(64.0 * kBlockerEpsilon)};
+                       _mm256_set1_pd(2.0 * kFloatEpsilon),
+                       _mm256_set1_pd(64.0 * kFloatEpsilon)};
   static constexpr float kNoVertex[4] = {0, 0, 0, 0};
   const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);  // a target's three doubles
   __m256d oo[3];
@@ -392,9 +403,12 @@ void RayScene::SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_
 // plane changes by at most ρ, L' ≤ L + cap and |o'|∞ ≤ |o|∞ + cap, so margin' ≤ M and gap' ≤
 // G, the margins at length L + cap from |o|∞ + cap. ρ is the least of cap and what each
 // condition leaves with 2 M for margin' and 0.051 for 0.05.
+// The certificate's cos condition keeps 0.001 above the re-check's floor: a slack for the
+// rounding of the re-check's own test. (1 + 0.051 is 1.051 exactly in double.)
+constexpr double kCertificateCosFloor = 0.051;
+
 double RayScene::BlockerCertificate(const double from[3], const double to[3], std::uint32_t prim,
-                                    double segment_margin, double max_abs_coord,
-                                    double cap) const {
+                                    double segment_margin, double max_abs_coord, double cap) const {
   if (prim >= triangle_count_ || !(cap > 0)) return 0;
   const std::uint32_t* tri = impl_->triangles + 3 * static_cast<std::size_t>(prim);
   Eigen::Vector3d v[3];
@@ -416,7 +430,8 @@ double RayScene::BlockerCertificate(const double from[3], const double to[3], st
   double rho = cap;
   const auto at_most = [&rho](double x) { rho = x >= rho ? rho : x; };  // a NaN x: NaN
   at_most(std::abs(ho) - 2 * margin);
-  at_most((std::abs(hp) + std::abs(ho) - 0.051 * length) / 1.051);
+  at_most((std::abs(hp) + std::abs(ho) - kCertificateCosFloor * length) /
+          (1 + kCertificateCosFloor));
   for (int k = 0; k < 3; ++k) {
     const Eigen::Vector3d& a = v[k];
     const Eigen::Vector3d& b = v[(k + 1) % 3];

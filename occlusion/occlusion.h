@@ -9,6 +9,8 @@
 #include <memory>
 #include <string>
 
+#include "sensors/types.h"
+
 namespace flashcov {
 
 enum class BuildQuality { kLow, kMedium, kHigh };
@@ -36,10 +38,10 @@ struct Ray {
 inline constexpr std::uint32_t kNoHit = 0xFFFFFFFFu;
 
 struct Hit {
-  float t = 0;                   // distance along the ray, in units of |dir|
-  std::uint32_t prim = kNoHit;   // triangle index, kNoHit when nothing was hit
-  float u = 0, v = 0;            // barycentrics of the hit (Embree's: p = (1-u-v) v0 + u v1 + v v2)
-  float ng[3] = {0, 0, 0};       // geometric normal (unnormalised, from the winding)
+  float t = 0;                  // distance along the ray, in units of |dir|
+  std::uint32_t prim = kNoHit;  // triangle index, kNoHit when nothing was hit
+  float u = 0, v = 0;           // barycentrics of the hit (Embree's: p = (1-u-v) v0 + u v1 + v v2)
+  float ng[3] = {0, 0, 0};      // geometric normal (unnormalised, from the winding)
 };
 
 // The margins of a blocker's re-check (the engine's BlockerRecheckMargins states why) for a
@@ -47,18 +49,16 @@ struct Hit {
 // |coordinate| is R: end_gap = m L + g (g = BlockerGapConstant(R), m the SPEC §5 segment margin),
 // and margin = 64 ε max(R, o + L, 1) + 2 ε (max(R, o) + L), ε = 2^-23. Spelled out once here; the
 // lanes of RayScene::SegmentsCrossWellInside(BlockerRun) make the same operations.
-inline constexpr double kBlockerEpsilon = 1.0 / (1 << 23);
 inline double BlockerGapConstant(double max_abs_coord) {
-  return 32.0 * kBlockerEpsilon * max_abs_coord / 0.05;
+  return 32.0 * kFloatEpsilon * max_abs_coord / kGrazingCosFloor;
 }
 inline void BlockerMarginsOf(double length, double o, double segment_margin, double gap_constant,
                              double max_abs_coord, double& end_gap, double& margin) {
   end_gap = segment_margin * length + gap_constant;
-  const double rounding =
-      2.0 * kBlockerEpsilon * ((max_abs_coord < o ? o : max_abs_coord) + length);
+  const double rounding = 2.0 * kFloatEpsilon * ((max_abs_coord < o ? o : max_abs_coord) + length);
   const double reach = o + length;
   const double largest = std::max(std::max(max_abs_coord, reach), 1.0);
-  margin = 64.0 * kBlockerEpsilon * largest + rounding;
+  margin = 64.0 * kFloatEpsilon * largest + rounding;
 }
 
 // Re-checks of known blockers from one origin (one sensor's run of requests): query k is the

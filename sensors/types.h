@@ -26,9 +26,21 @@ inline constexpr double kSpeedOfLight = 299'792'458.0;  // m/s, SPEC §2 (not th
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr double kPi = std::numbers::pi;
 inline constexpr double kFloatEpsilon = 1.0 / (1 << 23);  // 2^-23, SPEC §5 self-occlusion margin
+// The grazing floor of the visibility tests: cos θ ≥ 0.05 (θ ≤ 87.1°). Where a segment meets a
+// surface at angle θ to its normal, a float32 rounding of the crossing's height moves the
+// crossing along the segment by that rounding / cos θ. The self-occlusion margin caps that
+// growth at 1 / 0.05 = 20 times its head-on size, and a blocker's re-check takes no crossing
+// more grazing than the floor (occlusion/README.md, "Blockers").
+inline constexpr double kGrazingCosFloor = 0.05;
 
-inline constexpr double DegToRad(double deg) { return deg * (kPi / 180.0); }
-inline constexpr double RadToDeg(double rad) { return rad * (180.0 / kPi); }
-inline constexpr double NsToSeconds(double ns) { return ns * 1e-9; }
+inline constexpr double DegToRad(double deg) {
+  return deg * (kPi / 180.0);
+}
+inline constexpr double RadToDeg(double rad) {
+  return rad * (180.0 / kPi);
+}
+inline constexpr double NsToSeconds(double ns) {
+  return ns * 1e-9;
+}
 
 }  // namespace flashcov
