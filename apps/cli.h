@@ -1,5 +1,6 @@
 // Command-line plumbing shared by the subcommands: option parsing, the progress bar, and the
-// mapping of errors to exit statuses (CONTRACT: 0 success, 2 bad usage or input, 1 otherwise).
+// mapping of errors to exit statuses (apps/README.md: 0 success, 2 bad usage or input, 1
+// otherwise).
 #pragma once
 
 #include <cstdio>

@@ -1,4 +1,4 @@
-// flashcov bench: times the evaluation and its raw-Embree baselines (CONTRACT "bench JSON").
+// flashcov bench: times the evaluation and its raw-Embree baselines (apps/README.md "bench JSON").
 #include <algorithm>
 #include <cinttypes>
 #include <cstdio>
@@ -45,7 +45,8 @@ constexpr const char* kHelp =
     "--optimizer-steps N also runs `optimize`'s control law from the scene's sensors for N\n"
     "steps, K times, and prints the time per step as `optimize` reports it (its first\n"
     "evaluation included) and over the evaluation's.\n"
-    "--json FILE writes CONTRACT's bench JSON (plus documented extras, data/bench/README.md).\n"
+    "--json FILE writes apps/README.md's bench JSON (plus documented extras, "
+    "data/bench/README.md).\n"
     "--skip-missing: when a mesh of the scene does not exist, print 'skipped: data absent'\n"
     "and exit 0 (for the bundled scenes whose data is optional).";
 

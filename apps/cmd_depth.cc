@@ -1,4 +1,4 @@
-// flashcov depth: the synthetic depth image of one sensor (SPEC §8).
+// flashcov depth: the synthetic depth image of one sensor (sensors/README.md, "Depth image").
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -17,7 +17,8 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: flashcov depth SCENE.yaml --sensor I --out DIR [--threads N] [--quiet]\n"
-    "Synthetic depth image of sensor I (0-based, SPEC §8): one pixel per receiver pixel (or\n"
+    "Synthetic depth image of sensor I (0-based, sensors/README.md, 'Depth image'): one pixel per "
+    "receiver pixel (or\n"
     "the model's depth_render: [W, H] grid, with samples_per_pixel: S giving S x S sub-rays\n"
     "per pixel and the first return). Pixel (i, j) looks along\n"
     "  normalize(tan(fov_a/2) (2 (i + 0.5) / W - 1), tan(fov_e/2) (2 (j + 0.5) / H - 1), 1)\n"

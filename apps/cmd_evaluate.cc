@@ -24,7 +24,8 @@ namespace {
 constexpr const char* kHelp =
     "usage: flashcov evaluate SCENE.yaml --out DIR [--gradient] [--per-point FILE.csv]\n"
     "                         [--no-occlusion] [--heatmap-field F] [--threads N] [--quiet]\n"
-    "Coverage of the scene's sensors (SPEC §5-6). Writes DIR/report.json (results, identical\n"
+    "Coverage of the scene's sensors (engine/README.md). Writes DIR/report.json (results, "
+    "identical\n"
     "for any thread count), DIR/run.json (timings, version, the resolved scene) and\n"
     "DIR/coverage.ply (task-point triangles coloured by coverage), DIR/sensors.ply (each\n"
     "sensor's sensing region D_E as a closed mesh), DIR/heatmap.png (top view coloured by the\n"

@@ -1,4 +1,5 @@
-// flashcov optimize: the gradient control law (SPEC §7) or greedy selection from candidates.
+// flashcov optimize: the gradient control law (sensors/README.md, "Saturation of the control law")
+// or greedy selection from candidates.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -24,7 +25,8 @@ namespace {
 constexpr const char* kHelp =
     "usage: flashcov optimize SCENE.yaml --out DIR [--duration S] [--method gradient|greedy]\n"
     "                         [--threads N] [--quiet]\n"
-    "gradient (default): moves the sensors along dH/dq with the paper's control law (SPEC §7):\n"
+    "gradient (default): moves the sensors along dH/dq with the paper's control law "
+    "(sensors/README.md, 'Saturation of the control law'):\n"
     "  K_x, K_phi, dt, speed limits, bounds and fixed components from `optimize:`; starts from\n"
     "  the scene's sensors or `optimize.random_init`. Writes trajectory.csv (one row per step,\n"
     "  the last always with fresh visibility), optimized.yaml (a complete scene with the final\n"
@@ -103,7 +105,7 @@ int Optimize(int argc, char** argv) {
     duration = args.Number("--duration");
     if (duration < 0) throw UsageError("flashcov optimize: --duration must be >= 0");
   }
-  // Where the sensors come from (CONTRACT: no sensors only with random_init or candidates).
+  // Where the sensors come from (apps/README.md: no sensors only with random_init or candidates).
   std::vector<SensorSpec> candidates;
   if (method == "greedy") {
     if (opt.candidates)

@@ -15,7 +15,8 @@ int Validate(int argc, char** argv) {
   if (args.help()) {
     std::puts(
         "usage: flashcov validate SCENE.yaml [--threads N] [--quiet]\n"
-        "Parses the scene, loads its meshes and checks every rule of SPEC; prints the models\n"
+        "Parses the scene, loads its meshes and checks every rule of sensors/README.md; prints the "
+        "models\n"
         "with their derived ranges, the sensors, triangles, task points and skipped triangles.\n"
         "Exit status 0 when valid, 2 with a one-line error otherwise.");
     return 0;
@@ -52,7 +53,8 @@ int Model(int argc, char** argv) {
   if (args.help()) {
     std::puts(
         "usage: flashcov model SCENE.yaml [--depth Z]\n"
-        "Prints, as JSON keyed by model name, the derived intrinsics of SPEC §2: R_c, z_min,\n"
+        "Prints, as JSON keyed by model name, the derived intrinsics of sensors/README.md: R_c, "
+        "z_min,\n"
         "z_max, z_h, z_v, center, and with --depth Z (m) the lateral resolutions R_h, R_v at Z.\n"
         "An infinite value is null. Meshes are not loaded.");
     return 0;

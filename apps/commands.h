@@ -1,4 +1,4 @@
-// The subcommands of `flashcov` (CONTRACT "Command line"). Each returns the exit status.
+// The subcommands of `flashcov` (apps/README.md "Command line"). Each returns the exit status.
 #pragma once
 
 namespace flashcov::cli {

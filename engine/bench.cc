@@ -74,14 +74,16 @@ NaiveCount NaiveCast(const World& world, const Scene& scene, const RayScene& ray
     std::vector<std::uint8_t> occluded(segments.size());
     rays.Occluded(segments.data(), segments.size(), occluded.data());
     counts[b].segments = segments.size();
-    counts[b].occluded = static_cast<std::uint64_t>(std::count(occluded.begin(), occluded.end(), 1));
+    counts[b].occluded =
+        static_cast<std::uint64_t>(std::count(occluded.begin(), occluded.end(), 1));
   });
   NaiveCount total;
   for (const NaiveCount& c : counts) total.segments += c.segments, total.occluded += c.occluded;
   return total;
 }
 
-// Pairs worth a ray under the evaluator's rule (SPEC §5 coverage floor): points without any.
+// Pairs worth a ray under the evaluator's rule (sensors/README.md, "Coverage floor"): points
+// without any.
 struct CandidateCount {
   std::uint64_t with = 0, without = 0;
 };
@@ -129,8 +131,7 @@ struct ReferencePlanes {
 // evaluator's kernels): the constants in registers and no branch, a loop the compiler
 // vectorises.
 __attribute__((target_clones("avx2", "default"))) std::uint64_t CountInside(
-    const ReferencePlanes& pl, const double* x, const double* y, const double* z,
-    std::size_t n) {
+    const ReferencePlanes& pl, const double* x, const double* y, const double* z, std::size_t n) {
   const double b0 = pl.b[0], b1 = pl.b[1], b2 = pl.b[2], b3 = pl.b[3];
   const double a0 = pl.w[0][0], a1 = pl.w[0][1], a2 = pl.w[0][2];
   const double c0 = pl.w[1][0], c1 = pl.w[1][1], c2 = pl.w[1][2];
@@ -183,7 +184,9 @@ void Shuffle(std::vector<std::uint32_t>& v, std::uint64_t seed) {
   for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng.Below(i)]);
 }
 
-double Ratio(double a, double b) { return b > 0 ? a / b : 0.0; }
+double Ratio(double a, double b) {
+  return b > 0 ? a / b : 0.0;
+}
 
 }  // namespace
 
@@ -352,8 +355,12 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     for (std::size_t k = 0; k < perm.size(); ++k) shuffled[k] = recorded[perm[k]];
     std::vector<std::uint8_t> reference, occluded;
     std::vector<double> coherent, random, single;
-    const auto stream = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.Occluded(s, n, o); };
-    const auto one = [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.OccludedSingle(s, n, o); };
+    const auto stream = [&](const Segment* s, std::size_t n, std::uint8_t* o) {
+      rays.Occluded(s, n, o);
+    };
+    const auto one = [&](const Segment* s, std::size_t n, std::uint8_t* o) {
+      rays.OccludedSingle(s, n, o);
+    };
     // The replay configuration chosen as raw_replay_s, for the paired triples.
     enum class Replay { kCoherent, kShuffled, kSingle } chosen = Replay::kCoherent;
     for (int k = 0; k < K; ++k) {
@@ -504,7 +511,8 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.geometric_ns_per_pair = Ratio(r.geometric_s * 1e9, static_cast<double>(r.pairs));
   r.rays_per_s = Ratio(static_cast<double>(r.rays_cast), r.rays_s);
   r.task_points_per_s = Ratio(static_cast<double>(r.task_points), r.evaluate_s);
-  r.bytes_per_triangle = Ratio(static_cast<double>(r.peak_rss_bytes), static_cast<double>(r.triangles));
+  r.bytes_per_triangle =
+      Ratio(static_cast<double>(r.peak_rss_bytes), static_cast<double>(r.triangles));
   r.optimizer_step_over_evaluate = Ratio(r.optimizer_step_s, r.evaluate_s);
   r.peak_rss_total_bytes = PeakRssBytes();
   return r;
@@ -552,9 +560,10 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
       .Number(Ratio(r.rays_s, r.raw_replay_s));
   w.Key("ratio_naive_raw_over_evaluate").Number(Ratio(r.naive_raw_s, r.evaluate_s));
   w.Key("rays_ratio_paired").Number(r.paired_ratio);
-  w.Key("rays_ratio_paired_samples").NumberArray(r.paired_ratio_samples.data(),
-                                                 r.paired_ratio_samples.size());
-  w.Key("rays_saved").Int(static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast));
+  w.Key("rays_ratio_paired_samples")
+      .NumberArray(r.paired_ratio_samples.data(), r.paired_ratio_samples.size());
+  w.Key("rays_saved")
+      .Int(static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast));
   w.Key("candidate_pairs").Int(static_cast<long long>(r.candidate_pairs));
   w.Key("requested_pairs").Int(static_cast<long long>(r.requested_pairs));
   w.Key("pairs_below_floor").Int(static_cast<long long>(r.naive_rays - r.candidate_pairs));
@@ -579,7 +588,8 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("points_without_candidate").Int(static_cast<long long>(r.points_without_candidate));
   w.Key("points_by_reason").BeginObject();
   for (int i = 0; i < kReasonCount; ++i)
-    w.Key(ReasonName(static_cast<Reason>(i))).Int(static_cast<long long>(r.points_by_reason[static_cast<std::size_t>(i)]));
+    w.Key(ReasonName(static_cast<Reason>(i)))
+        .Int(static_cast<long long>(r.points_by_reason[static_cast<std::size_t>(i)]));
   w.EndObject();
   w.Key("samples_s").BeginObject();
   const auto samples = [&](const char* key, const std::vector<double>& v) {

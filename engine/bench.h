@@ -1,4 +1,4 @@
-// The benchmark of `flashcov bench` (CONTRACT "bench JSON", issue #6): the evaluation and its
+// The benchmark of `flashcov bench` (apps/README.md, "bench JSON"): the evaluation and its
 // stages timed over several repeats, against two raw-Embree baselines in the same process:
 //
 //   * replay: exactly the segments the evaluator cast (recorded in one extra, untimed
@@ -28,52 +28,53 @@ namespace flashcov {
 constexpr int kMinPairedTriples = 5;
 
 struct BenchOptions {
-  int repeat = 3;                    // ≥ 1
-  int threads = 0;                   // BVH build threads (0 = all); the caller holds the ThreadLimit
-  std::size_t replay_chunk = 4096;   // segments per parallel task in the replays
-  std::size_t naive_chunk = 4096;    // about this many naive segments per parallel task
-  std::uint64_t shuffle_seed = 1;    // the shuffled replay's permutation
-  // > 0: also run the gradient optimizer (SPEC §7, `optimize`'s control law from the scene's
-  // sensors, with blockers) for this many steps, `repeat` times, on the last session.
+  int repeat = 3;                   // ≥ 1
+  int threads = 0;                  // BVH build threads (0 = all); the caller holds the ThreadLimit
+  std::size_t replay_chunk = 4096;  // segments per parallel task in the replays
+  std::size_t naive_chunk = 4096;   // about this many naive segments per parallel task
+  std::uint64_t shuffle_seed = 1;   // the shuffled replay's permutation
+  // > 0: also run the gradient optimizer (sensors/README.md, "Saturation of the control law",
+  // `optimize`'s control law from the scene's sensors, with blockers) for this many steps, `repeat`
+  // times, on the last session.
   int optimizer_steps = 0;
   // Called from the calling thread with a stage name and the overall fraction done (0 … 1).
   std::function<void(const std::string& stage, double fraction)> progress;
 };
 
 struct BenchResult {
-  // CONTRACT "bench JSON", in its order. Seconds unless named otherwise.
+  // apps/README.md "bench JSON", in its order. Seconds unless named otherwise.
   double load_s = 0, bvh_s = 0, geometric_s = 0, rays_s = 0, gradient_s = 0, evaluate_s = 0;
   std::uint64_t rays_cast = 0;   // segments the evaluator cast
   std::uint64_t naive_rays = 0;  // task points × sensors
   double raw_replay_s = 0;       // the fastest replay configuration
   double naive_raw_s = 0;
-  std::uint64_t pairs = 0;             // (task point, sensor) pairs of the geometric pass
-  double geometric_ns_per_pair = 0;    // geometric_s · 1e9 / pairs (wall clock, all threads)
-  double rays_per_s = 0;               // rays_cast / rays_s
-  double task_points_per_s = 0;        // task_points / evaluate_s
-  std::uint64_t peak_rss_bytes = 0;    // VmHWM after the timed repeats (before the baselines)
-  double bytes_per_triangle = 0;       // peak_rss_bytes / triangles
-  std::uint64_t triangles = 0;         // input triangles of the scene's meshes
+  std::uint64_t pairs = 0;           // (task point, sensor) pairs of the geometric pass
+  double geometric_ns_per_pair = 0;  // geometric_s · 1e9 / pairs (wall clock, all threads)
+  double rays_per_s = 0;             // rays_cast / rays_s
+  double task_points_per_s = 0;      // task_points / evaluate_s
+  std::uint64_t peak_rss_bytes = 0;  // VmHWM after the timed repeats (before the baselines)
+  double bytes_per_triangle = 0;     // peak_rss_bytes / triangles
+  std::uint64_t triangles = 0;       // input triangles of the scene's meshes
   std::uint64_t task_points = 0, sensors = 0;
   int threads = 0, repeat = 0;
 
   // Extras (documented in data/bench/README.md).
-  double evaluate_no_rays_s = 0;       // Evaluate with occlusion off (V = 1): everything but rays
-  std::string raw_replay_config;       // which configuration gave raw_replay_s
-  double replay_coherent_s = 0;        // recorded order, rtcOccluded1M
-  double replay_shuffled_s = 0;        // shuffled order, rtcOccluded1M
-  double replay_single_s = 0;          // recorded order, rtcOccluded1
-  std::uint64_t replay_occluded = 0;   // segments the coherent replay found occluded
+  double evaluate_no_rays_s = 0;      // Evaluate with occlusion off (V = 1): everything but rays
+  std::string raw_replay_config;      // which configuration gave raw_replay_s
+  double replay_coherent_s = 0;       // recorded order, rtcOccluded1M
+  double replay_shuffled_s = 0;       // shuffled order, rtcOccluded1M
+  double replay_single_s = 0;         // recorded order, rtcOccluded1
+  std::uint64_t replay_occluded = 0;  // segments the coherent replay found occluded
   // Segments whose answer differs from the coherent replay's (the most over the repeats):
   // Embree's packet and single-ray kernels may disagree on a ray grazing an edge.
   std::uint64_t replay_mismatch_shuffled = 0, replay_mismatch_single = 0;
-  std::uint64_t culled_pairs = 0;      // pairs the evaluator settled by its block bound, unmeasured
+  std::uint64_t culled_pairs = 0;  // pairs the evaluator settled by its block bound, unmeasured
   // Evaluation::candidate_pairs and requested_pairs: naive_rays − candidate_pairs pairs get no
   // ray by the coverage floor (culled_pairs among them), candidate_pairs − requested_pairs by
   // early termination.
   std::uint64_t candidate_pairs = 0, requested_pairs = 0;
-  std::uint64_t reason_measures = 0;   // Evaluation::reason_measures
-  std::uint64_t naive_segments = 0;    // naive pairs with a non-empty segment (cast)
+  std::uint64_t reason_measures = 0;  // Evaluation::reason_measures
+  std::uint64_t naive_segments = 0;   // naive pairs with a non-empty segment (cast)
   std::uint64_t naive_occluded = 0;
   std::uint64_t peak_rss_total_bytes = 0;  // VmHWM at the end, baselines included
   // The ray-efficiency ratio from back-to-back triples (geometric pass, evaluation, the chosen
@@ -82,10 +83,10 @@ struct BenchResult {
   // median and samples.
   double paired_ratio = 0;
   std::vector<double> paired_ratio_samples;
-  double H = 0, covered_fraction = 0;      // of the evaluation, for a sanity check
-  // Task points by SPEC §5 reason (counts, not areas), in Reason order.
+  double H = 0, covered_fraction = 0;  // of the evaluation, for a sanity check
+  // Task points by reason (sensors/README.md, "Reason") (counts, not areas), in Reason order.
   std::vector<std::uint64_t> points_by_reason;
-  std::uint64_t points_with_candidate = 0;  // points with at least one pair worth a ray
+  std::uint64_t points_with_candidate = 0;     // points with at least one pair worth a ray
   std::uint64_t points_without_candidate = 0;  // no sensor can cover them: no ray at all
   // Per-repeat samples, in repeat order.
   std::vector<double> load_samples, bvh_samples, geometric_samples, evaluate_samples,
@@ -120,7 +121,7 @@ struct BenchResult {
 // Runs the benchmark on a scene file. Throws InputError on bad input.
 BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions& options);
 
-// CONTRACT's keys first, then the extras.
+// apps/README.md's keys first, then the extras.
 std::string BenchJson(const BenchResult& r, const std::string& scene);
 
 // Peak resident set size of this process so far (VmHWM; getrusage as a fallback), bytes.

@@ -1,21 +1,25 @@
 // Drawing helpers shared by flashcov's images (heatmap, depth preview, optimization plots):
 // text that fits, colour bars, legend swatches, round tick values, PNG encoding. Internal to
-// engine/'s image files, the only place OpenCV is used (STYLE habit 7).
+// engine/'s image files, the only place OpenCV is used (a habit of the code base: heavy
+// dependencies at the edges).
 #pragma once
 
 #include <algorithm>
 #include <functional>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "engine/palette.h"
 
 namespace flashcov::draw {
 
-inline cv::Scalar Bgr(const Rgb& c) { return cv::Scalar(c[2], c[1], c[0]); }
-inline cv::Vec3b Bgr3(const Rgb& c) { return cv::Vec3b(c[2], c[1], c[0]); }
+inline cv::Scalar Bgr(const Rgb& c) {
+  return cv::Scalar(c[2], c[1], c[0]);
+}
+inline cv::Vec3b Bgr3(const Rgb& c) {
+  return cv::Vec3b(c[2], c[1], c[0]);
+}
 
 inline const cv::Scalar kBlack(0, 0, 0), kWhite(255, 255, 255), kDarkGrey(80, 80, 80),
     kGridGrey(225, 225, 225);

@@ -29,15 +29,15 @@
 namespace flashcov {
 
 // The city's fixed layout (documented in `flashcov gencity --help`).
-inline constexpr double kStreetWidth = 16.0;                            // m, between blocks
-inline constexpr double kBlockSide = 64.0;                              // m
-inline constexpr double kBlockPeriod = kBlockSide + kStreetWidth;       // m, street spacing
-inline constexpr int kLotsPerSide = 4;                                  // 16 m lots
-inline constexpr double kLotMargin = 1.0;                               // m
-inline constexpr double kFootprintMin = 8.0, kFootprintMax = 14.0;      // m
-inline constexpr double kHeightMin = 6.0, kHeightMax = 40.0;            // m
+inline constexpr double kStreetWidth = 16.0;                        // m, between blocks
+inline constexpr double kBlockSide = 64.0;                          // m
+inline constexpr double kBlockPeriod = kBlockSide + kStreetWidth;   // m, street spacing
+inline constexpr int kLotsPerSide = 4;                              // 16 m lots
+inline constexpr double kLotMargin = 1.0;                           // m
+inline constexpr double kFootprintMin = 8.0, kFootprintMax = 14.0;  // m
+inline constexpr double kHeightMin = 6.0, kHeightMax = 40.0;        // m
 inline constexpr int kEmptyLotOneIn = 8;
-inline constexpr double kGroundCell = 4.0;                              // m, nominal
+inline constexpr double kGroundCell = 4.0;  // m, nominal
 inline constexpr int kBoxTriangles = 10;
 inline constexpr std::uint64_t kMinCityTriangles = 1000;
 inline constexpr std::uint64_t kMaxCityTriangles = 500'000'000;
@@ -70,7 +70,9 @@ struct CityLayout {
   int blocks_per_side = 1;  // G
   double half_extent = 0;   // the city covers [−half_extent, half_extent]² (m)
   // Street intersection (i, j), 0 ≤ i, j ≤ G, is at (Intersection(i), Intersection(j)).
-  double Intersection(int i) const { return i * kBlockPeriod - 0.5 * blocks_per_side * kBlockPeriod; }
+  double Intersection(int i) const {
+    return i * kBlockPeriod - 0.5 * blocks_per_side * kBlockPeriod;
+  }
 };
 
 CityLayout PlanCity(const CityOptions& options);
@@ -93,8 +95,8 @@ struct PolePose {
 
 struct PoleOptions {
   int count = 7;
-  double height_m = 8.0;          // above the ground
-  double look_distance_m = 6.0;   // horizontal distance to the look_at point on the ground
+  double height_m = 8.0;         // above the ground
+  double look_distance_m = 6.0;  // horizontal distance to the look_at point on the ground
   std::uint64_t seed = 1;
 };
 
@@ -163,7 +165,7 @@ std::vector<PolePose> OpenGroundPoles(const RawMesh& buildings, const Terrain& t
 // The benchmark's wide flash LiDAR (data/sensors/wide120.yaml), by name.
 inline constexpr const char* kBenchModelName = "wide120";
 
-// A `sensors:` list in CONTRACT's syntax (position + look_at), one flow map per line.
+// A `sensors:` list in apps/README.md's syntax (position + look_at), one flow map per line.
 std::string PolesYaml(const std::vector<PolePose>& poles, const std::string& model);
 
 // A complete scene: `meshes` (written relative to the scene file's folder), the wide120 model,
@@ -171,6 +173,7 @@ std::string PolesYaml(const std::vector<PolePose>& poles, const std::string& mod
 // lines are written first, each prefixed with "# ".
 std::string BenchSceneYaml(const std::filesystem::path& scene_file,
                            const std::vector<std::filesystem::path>& meshes,
-                           const std::vector<PolePose>& poles, const std::vector<std::string>& comment);
+                           const std::vector<PolePose>& poles,
+                           const std::vector<std::string>& comment);
 
 }  // namespace flashcov

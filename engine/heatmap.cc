@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -21,7 +20,7 @@ namespace flashcov {
 
 namespace {
 
-constexpr int kRowsPerBlock = 8;  // map rows per parallel block (fixed: determinism)
+constexpr int kRowsPerBlock = 8;           // map rows per parallel block (fixed: determinism)
 constexpr double kUiReferenceSide = 1024;  // px of map side at which decorations have u = 1
 constexpr double kUiMax = 2;
 // Lambert shading: light from the north-west, above (the cartographic convention).
@@ -30,10 +29,10 @@ constexpr double kShadeMin = 0.4, kShadeMax = 1.2;
 // A height step between neighbouring pixels above max(kEdgeStepMin, kEdgeStepPerPixel ×
 // resolution) is drawn as a dark line (the outline of a building); the per-pixel term keeps
 // slopes up to about 68° free of lines.
-constexpr double kEdgeStepMin = 0.5;   // m
+constexpr double kEdgeStepMin = 0.5;  // m
 constexpr double kEdgeStepPerPixel = 2.5;
 constexpr double kEdgeDarken = 0.5;
-constexpr double kCellPastel = 0.6;    // sensor field: cell colour = 0.6 palette + 0.4 white
+constexpr double kCellPastel = 0.6;  // sensor field: cell colour = 0.6 palette + 0.4 white
 constexpr double kLeafInsideTolerance = -1e-3;  // barycentric slack accepting a descended leaf
 constexpr double kVerticalBoresight = 0.1;      // |horizontal part| below: drawn as a ring
 
@@ -76,7 +75,8 @@ std::array<double, 3> Barycentric(const Vec3& a, const Vec3& b, const Vec3& c, c
 
 double LeafScore(const World& world, std::uint32_t point, const Vec3& p) {
   const double* k = &world.points.corners[9 * static_cast<std::size_t>(point)];
-  const auto b = Barycentric(Vec3(k[0], k[1], k[2]), Vec3(k[3], k[4], k[5]), Vec3(k[6], k[7], k[8]), p);
+  const auto b =
+      Barycentric(Vec3(k[0], k[1], k[2]), Vec3(k[3], k[4], k[5]), Vec3(k[6], k[7], k[8]), p);
   return std::min({b[0], b[1], b[2]});
 }
 
@@ -118,8 +118,8 @@ HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world) {
   const double ui = std::clamp(std::max(w, h) / kUiReferenceSide, 1.0, kUiMax);
   auto px = [&](int base) { return static_cast<int>(std::lround(base * ui)); };
   const double img_w = w + px(kMarginLeft) + px(kMarginRight);
-  const double img_h = std::max(h, static_cast<double>(px(kMinPanelHeight))) + px(kMarginTop) +
-                       px(kMarginBottom);
+  const double img_h =
+      std::max(h, static_cast<double>(px(kMinPanelHeight))) + px(kMarginTop) + px(kMarginBottom);
   if (img_w > kMaxImageSide || img_h > kMaxImageSide || img_w * img_h > kMaxImagePixels) {
     throw InputError(
         scene.FileName(), "output.heatmap.resolution",
@@ -152,8 +152,9 @@ std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double 
   if (count <= 1 || world.points.corners.empty()) return begin;
   const int depth = QuadDepth(count);
   if (depth >= 0) {
-    // Descend the split of SPEC §5 in the parent's barycentrics (w0, w1, w2) = (1−u−v, u, v):
-    // children (v0,m01,m20), (m01,v1,m12), (m20,m12,v2), (m01,m12,m20), leaves depth-first.
+    // Descend the split of sensors/README.md, "Task points", in the parent's barycentrics (w0, w1,
+    // w2) = (1−u−v, u, v): children (v0,m01,m20), (m01,v1,m12), (m20,m12,v2), (m01,m12,m20), leaves
+    // depth-first.
     double w0 = 1 - u - v, w1 = u, w2 = v;
     std::uint32_t leaf = 0;
     for (int level = 0; level < depth; ++level) {
@@ -262,13 +263,20 @@ namespace {
 
 const char* ReasonHint(Reason r) {
   switch (r) {
-    case Reason::kCovered: return "covered";
-    case Reason::kOccluded: return "occluded (hidden)";
-    case Reason::kViewAngle: return "view_angle (too oblique)";
-    case Reason::kTooNear: return "too_near (z < z_min)";
-    case Reason::kTooFar: return "too_far (z > z_max)";
-    case Reason::kOutsideFov: return "outside_fov (receiver)";
-    case Reason::kOutsideBeam: return "outside_beam (emitter)";
+    case Reason::kCovered:
+      return "covered";
+    case Reason::kOccluded:
+      return "occluded (hidden)";
+    case Reason::kViewAngle:
+      return "view_angle (too oblique)";
+    case Reason::kTooNear:
+      return "too_near (z < z_min)";
+    case Reason::kTooFar:
+      return "too_far (z > z_max)";
+    case Reason::kOutsideFov:
+      return "outside_fov (receiver)";
+    case Reason::kOutsideBeam:
+      return "outside_beam (emitter)";
   }
   return "";
 }
@@ -416,11 +424,16 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
 
 const char* FieldDescription(HeatmapField f) {
   switch (f) {
-    case HeatmapField::kCoverage: return "max C over the sensors";
-    case HeatmapField::kCovered: return "covered or not";
-    case HeatmapField::kK: return "number of sensors covering";
-    case HeatmapField::kSensor: return "Voronoi cell = best sensor";
-    case HeatmapField::kReason: return "why a point is (not) covered";
+    case HeatmapField::kCoverage:
+      return "max C over the sensors";
+    case HeatmapField::kCovered:
+      return "covered or not";
+    case HeatmapField::kK:
+      return "number of sensors covering";
+    case HeatmapField::kSensor:
+      return "Voronoi cell = best sensor";
+    case HeatmapField::kReason:
+      return "why a point is (not) covered";
   }
   return "";
 }
@@ -465,8 +478,8 @@ void DrawOutline(cv::Mat& img, const cv::Mat& mask, cv::Point offset, const cv::
   std::vector<std::vector<cv::Point>> contours;
   cv::Mat work = mask.clone();  // findContours may modify its input (OpenCV < 3.2)
   cv::findContours(work, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
-  cv::drawContours(img, contours, -1, draw::kBlack, st.Thick(4), cv::LINE_8, cv::noArray(),
-                   INT_MAX, offset);
+  cv::drawContours(img, contours, -1, draw::kBlack, st.Thick(4), cv::LINE_8, cv::noArray(), INT_MAX,
+                   offset);
   cv::drawContours(img, contours, -1, colour, st.Thick(2), cv::LINE_8, cv::noArray(), INT_MAX,
                    offset);
 }
@@ -582,7 +595,8 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
       for (const Vec3& p : path) {
         const Vec3 lp = q.world.ToLocal(p);
         const auto ip = L.ImagePoint(lp.x(), lp.y());
-        pts.emplace_back(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
+        pts.emplace_back(static_cast<int>(std::lround(ip[0])),
+                         static_cast<int>(std::lround(ip[1])));
       }
       const cv::Scalar colour = draw::Bgr(SensorColour(i));
       cv::polylines(img, pts, false, draw::kWhite, st.Thick(4), cv::LINE_AA);
@@ -602,7 +616,8 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   };
   for (std::size_t i = 0; i < placed.size(); ++i) {
     const bool selected = q.only_sensor < 0 || static_cast<int>(i) == q.only_sensor;
-    if (selected && std::hypot(frames[i].boresight.x(), frames[i].boresight.y()) < kVerticalBoresight)
+    if (selected &&
+        std::hypot(frames[i].boresight.x(), frames[i].boresight.y()) < kVerticalBoresight)
       any_vertical = true;
     if (q.only_sensor >= 0 && selected) continue;
     DrawMarker(img, marker_at(i), static_cast<int>(i), frames[i].boresight, st, selected);
@@ -611,7 +626,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
     DrawMarker(img, marker_at(q.only_sensor), q.only_sensor, frames[q.only_sensor].boresight, st,
                true);
 
-  // 5. Title: what this is, H and the covered fraction (SPEC §5 note: images show both).
+  // 5. Title: what this is, H and the covered fraction (engine/README.md note: images show both).
   const Evaluation& ev = q.evaluation;
   const int text_w = L.image_width - 2 * L.left;
   std::string line1, line2;
@@ -620,18 +635,20 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
     const SensorSpec& s = q.sensors[i];
     line1 = Printf("%s | sensor %d (%s) at [%.2f, %.2f, %.2f]: what it covers", q.title.c_str(), i,
                    s.model.c_str(), s.pose.position.x(), s.pose.position.y(), s.pose.position.z());
-    line2 = Printf("sensor %d covers %.4g m^2 = %.2f %% of the area | its cell %.4g m^2, cell H %.5g"
-                   " | all sensors: H = %.6g, covered %.2f %%",
-                   i, ev.sensors[i].covered_area,
-                   ev.total_area > 0 ? 100 * ev.sensors[i].covered_area / ev.total_area : 0.0,
-                   ev.sensors[i].cell_area, ev.sensors[i].cell_H, ev.H, 100 * ev.covered_fraction);
+    line2 = Printf(
+        "sensor %d covers %.4g m^2 = %.2f %% of the area | its cell %.4g m^2, cell H %.5g"
+        " | all sensors: H = %.6g, covered %.2f %%",
+        i, ev.sensors[i].covered_area,
+        ev.total_area > 0 ? 100 * ev.sensors[i].covered_area / ev.total_area : 0.0,
+        ev.sensors[i].cell_area, ev.sensors[i].cell_H, ev.H, 100 * ev.covered_fraction);
   } else {
     line1 = Printf("%s | field: %s (%s)", q.title.c_str(), HeatmapFieldName(q.field),
                    FieldDescription(q.field));
-    line2 = Printf("H = %.6g (H_normalized %.4f) | covered %.2f %% of %.6g m^2 | %zu sensors | "
-                   "%.3g m per px",
-                   ev.H, ev.H_normalized, 100 * ev.covered_fraction, ev.total_area, placed.size(),
-                   L.resolution);
+    line2 = Printf(
+        "H = %.6g (H_normalized %.4f) | covered %.2f %% of %.6g m^2 | %zu sensors | "
+        "%.3g m per px",
+        ev.H, ev.H_normalized, 100 * ev.covered_fraction, ev.total_area, placed.size(),
+        L.resolution);
   }
   draw::Text(img, line1, {L.left, st.Px(26)}, st.Font(0.62), draw::kBlack, st.Thick(1.6), text_w);
   draw::Text(img, line2, {L.left, st.Px(52)}, st.Font(0.48), draw::kBlack, st.Thick(1.2), text_w);
@@ -655,10 +672,10 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
           std::clamp(static_cast<int>(bar_share * L.panel_height), st.Px(120), st.Px(300));
       const cv::Rect bar(px0, y, st.Px(22), bar_h);
       std::vector<double> f;
-      for (double v : lg.tick_values) f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
+      for (double v : lg.tick_values)
+        f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
       draw::ColourBar(
-          img, bar,
-          [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
+          img, bar, [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
           lg.tick_labels, st, font);
       y += bar_h + st.Px(10);
       draw::Text(img, "ends = data min, max", {px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey,
@@ -725,7 +742,8 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
                     key_colour, st.Thick(2));
     });
   key_row("dark line: height step", [&](cv::Point c) {
-    cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, cv::Scalar(60, 60, 60), st.Thick(2));
+    cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, cv::Scalar(60, 60, 60),
+             st.Thick(2));
   });
   if (!selected_mask.empty())
     DrawZoom(img, selected_mask, marker_at(q.only_sensor), L, st,
@@ -752,6 +770,8 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   return out;
 }
 
-std::string RenderHeatmapPng(const HeatmapRequest& request) { return RenderHeatmap(request).png; }
+std::string RenderHeatmapPng(const HeatmapRequest& request) {
+  return RenderHeatmap(request).png;
+}
 
 }  // namespace flashcov

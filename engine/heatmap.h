@@ -1,9 +1,9 @@
-// Top-down coverage maps (CONTRACT: heatmap.png, sensor_<i>.png, before/after.png).
+// Top-down coverage maps (apps/README.md: heatmap.png, sensor_<i>.png, before/after.png).
 //
 // An orthographic render over the world's bounding box (local frame, +y up = north): one
 // first-hit ray per map pixel along −Z from above the scene, each pixel coloured by the task
-// point it hits (field of SPEC §5-6), lightly Lambert-shaded by the surface normal, with dark
-// lines where the surface height jumps (building outlines). On top: each sensor's footprint
+// point it hits (the field, apps/README.md), lightly Lambert-shaded by the surface normal, with
+// dark lines where the surface height jumps (building outlines). On top: each sensor's footprint
 // (the outline of the surface pixels whose hit point lies in its D_E), its marker with its
 // index and an arrow along the horizontal part of its boresight, optional sensor paths, a
 // colour bar or legend, a scale bar and a title with H and the covered fraction.
@@ -40,13 +40,13 @@ inline constexpr int kMaxImageSide = 16384;
 inline constexpr double kMaxImagePixels = 64e6;
 
 struct HeatmapLayout {
-  double resolution = 0;         // m per map pixel
+  double resolution = 0;  // m per map pixel
   int map_width = 0, map_height = 0;
-  double ui = 1;                 // decoration scale u
+  double ui = 1;                                 // decoration scale u
   int left = 0, top = 0, right = 0, bottom = 0;  // margins (px)
-  int panel_height = 0;          // max(map_height, kMinPanelHeight u)
+  int panel_height = 0;                          // max(map_height, kMinPanelHeight u)
   int image_width = 0, image_height = 0;
-  double x0 = 0, y1 = 0;         // local x of the map's left edge, local y of its top edge
+  double x0 = 0, y1 = 0;  // local x of the map's left edge, local y of its top edge
 
   // Centre of map pixel (column c, row r) in local coordinates (x, y).
   double PixelX(int c) const { return x0 + (c + 0.5) * resolution; }
@@ -92,7 +92,7 @@ struct HeatmapRequest {
   const std::vector<SensorSpec>& sensors;  // file coordinates (the poses evaluated)
   const Evaluation& evaluation;            // of `sensors`
   HeatmapField field = HeatmapField::kCoverage;
-  std::string title;    // first words of the title line, e.g. the scene file name
+  std::string title;     // first words of the title line, e.g. the scene file name
   int only_sensor = -1;  // ≥ 0: the map of one sensor (sensor_<i>.png)
   // Sensor paths in file coordinates, one polyline per sensor (optimizer's after.png).
   const std::vector<std::vector<Vec3>>* paths = nullptr;
@@ -105,11 +105,11 @@ struct HeatmapRequest {
 struct HeatmapLegend {
   std::string heading;
   bool continuous = false;
-  bool has_range = false;              // false when no point has a value (nothing seen)
-  double lo = 0, hi = 0;               // data range of the colour bar
-  std::vector<double> tick_values;     // first = lo, last = hi
+  bool has_range = false;           // false when no point has a value (nothing seen)
+  double lo = 0, hi = 0;            // data range of the colour bar
+  std::vector<double> tick_values;  // first = lo, last = hi
   std::vector<std::string> tick_labels;
-  std::vector<std::string> entries;    // discrete entries, in drawing order
+  std::vector<std::string> entries;  // discrete entries, in drawing order
   std::vector<Rgb> entry_colours;
 };
 

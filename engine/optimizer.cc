@@ -20,13 +20,13 @@ ControlLaw ControlLawFrom(const OptimizeOptions& o) {
 
 Vec6 ControlVelocity(const Vec6& g, const ControlLaw& law, const std::array<bool, 6>& fixed) {
   Vec6 u;
-  for (int k = 0; k < 3; ++k) u[k] = law.k_x * g[k];        // eq. 33, w = K_x ∂H/∂r
-  for (int k = 3; k < 6; ++k) u[k] = law.k_phi * g[k];      // eq. 33, τ = K_φ ∂H/∂Φ
+  for (int k = 0; k < 3; ++k) u[k] = law.k_x * g[k];    // eq. 33, w = K_x ∂H/∂r
+  for (int k = 3; k < 6; ++k) u[k] = law.k_phi * g[k];  // eq. 33, τ = K_φ ∂H/∂Φ
   for (int k = 0; k < 6; ++k)
     if (fixed[k]) u[k] = 0;
   const double w = u.head<3>().norm();
   if (w > law.max_linear_speed) u.head<3>() *= law.max_linear_speed / w;  // eq. 35, by norm
-  for (int k = 3; k < 6; ++k)                                              // eq. 36, per axis
+  for (int k = 3; k < 6; ++k)                                             // eq. 36, per axis
     if (std::abs(u[k]) > law.max_angular_speed) u[k] = std::copysign(law.max_angular_speed, u[k]);
   return u;
 }
@@ -68,7 +68,8 @@ std::vector<SensorSpec> RandomInitialSensors(const RandomInit& init, const Scene
     s.model_index = scene.ModelIndex(init.model);
     for (int k = 0; k < 3; ++k)
       s.pose.position[k] = init.box.min[k] + (init.box.max[k] - init.box.min[k]) * rng.Uniform();
-    for (int k = 0; k < 3; ++k) s.pose.euler[k] = init.rotation[k] + init.jitter * (2 * rng.Uniform() - 1);
+    for (int k = 0; k < 3; ++k)
+      s.pose.euler[k] = init.rotation[k] + init.jitter * (2 * rng.Uniform() - 1);
     out.push_back(s);
   }
   return out;
@@ -106,7 +107,8 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   if (options.progress) options.progress(0.0, options.duration, ev.H);
 
   for (int step = 1; step <= steps; ++step) {
-    // Gradient with V, cells and Δ frozen at the start of the step (SPEC §6), then eq. 32-36.
+    // Gradient with V, cells and Δ frozen at the start of the step (sensors/README.md, "Gradient
+    // with V, cells and Δ frozen"), then eq. 32-36.
     const std::vector<PlacedSensor> placed = PlaceSensors(sensors, world);
     const std::vector<Vec6> grad = evaluator.Gradient(placed, ev.points);
     for (std::size_t i = 0; i < sensors.size(); ++i) {
@@ -177,7 +179,8 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
 }
 
 GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>& candidates,
-                       double target, int max_sensors, const std::function<void(int, double)>& progress) {
+                       double target, int max_sensors,
+                       const std::function<void(int, double)>& progress) {
   const World& world = evaluator.world();
   const TaskPoints& tp = world.points;
   EvaluateOptions eo;
@@ -188,7 +191,8 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
   const std::size_t n = candidates.size();
   std::vector<std::vector<std::uint32_t>> covers(n);
   for (std::size_t t = 0; t < tp.size(); ++t)
-    for (const std::uint16_t i : all.points.Covering(t)) covers[i].push_back(static_cast<std::uint32_t>(t));
+    for (const std::uint16_t i : all.points.Covering(t))
+      covers[i].push_back(static_cast<std::uint32_t>(t));
   auto gain_of = [&](std::size_t c, const std::vector<char>& covered) {
     double g = 0;
     for (std::uint32_t t : covers[c])
@@ -211,8 +215,8 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
     heap.pop();
     const int c = -top.second;
     const double fresh = gain_of(static_cast<std::size_t>(c), covered);
-    if (!heap.empty() && (fresh < heap.top().first ||
-                          (fresh == heap.top().first && -heap.top().second < c))) {
+    if (!heap.empty() &&
+        (fresh < heap.top().first || (fresh == heap.top().first && -heap.top().second < c))) {
       heap.push({fresh, top.second});  // no longer the best: re-queue with its true gain
       continue;
     }
@@ -237,7 +241,9 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
 std::vector<SensorSpec> GridCandidates(const CandidateGrid& grid, const Scene& scene) {
   std::vector<SensorSpec> out;
   auto count = [&](int k) {
-    return grid.step[k] > 0 ? static_cast<int>(std::floor((grid.box.max[k] - grid.box.min[k]) / grid.step[k] + 1e-9)) + 1
+    return grid.step[k] > 0 ? static_cast<int>(std::floor(
+                                  (grid.box.max[k] - grid.box.min[k]) / grid.step[k] + 1e-9)) +
+                                  1
                             : 1;
   };
   for (int iz = 0; iz < count(2); ++iz)
@@ -247,7 +253,8 @@ std::vector<SensorSpec> GridCandidates(const CandidateGrid& grid, const Scene& s
           SensorSpec s;
           s.model = grid.model;
           s.model_index = scene.ModelIndex(grid.model);
-          s.pose.position = grid.box.min + Vec3(ix * grid.step[0], iy * grid.step[1], iz * grid.step[2]);
+          s.pose.position =
+              grid.box.min + Vec3(ix * grid.step[0], iy * grid.step[1], iz * grid.step[2]);
           s.pose.euler = rot;
           out.push_back(s);
         }

@@ -1,6 +1,7 @@
-// The deployment optimizer (SPEC §6-7, paper Section IV): the gradient control law of
-// eq. 32-36 with workspace bounds and fixed components, and a greedy selection from candidate
-// poses (beyond the paper: coverage is submodular, so lazy greedy picks well).
+// The deployment optimizer (sensors/README.md, "Gradient with V, cells and Δ frozen" and
+// "Saturation of the control law"; paper Section IV): the gradient control law of eq. 32-36 with
+// workspace bounds and fixed components, and a greedy selection from candidate poses (beyond the
+// paper: coverage is submodular, so lazy greedy picks well).
 #pragma once
 
 #include <functional>
@@ -12,12 +13,13 @@
 
 namespace flashcov {
 
-// eq. 33-36 parameters (SPEC §7): gains, the Euler step and the speed limits.
+// eq. 33-36 parameters (sensors/README.md, "Saturation of the control law"): gains, the Euler step
+// and the speed limits.
 struct ControlLaw {
-  double k_x = 0.5;                 // K_x
-  double k_phi = 1e-5;              // K_φ
-  double dt = 0.1;                  // Δt (s)
-  double max_linear_speed = 0.05;   // w_max (m/s), by norm (eq. 35)
+  double k_x = 0.5;                  // K_x
+  double k_phi = 1e-5;               // K_φ
+  double dt = 0.1;                   // Δt (s)
+  double max_linear_speed = 0.05;    // w_max (m/s), by norm (eq. 35)
   double max_angular_speed = 0.005;  // τ_max (rad/s), per axis (eq. 36)
 };
 ControlLaw ControlLawFrom(const OptimizeOptions& o);
@@ -35,8 +37,8 @@ std::vector<SensorSpec> RandomInitialSensors(const RandomInit& init, const Scene
 struct TrajectoryRow {
   double t = 0;
   double H = 0, H_normalized = 0, covered_fraction = 0;
-  std::vector<Pose> poses;  // file frame
-  bool exact = true;        // computed with fresh visibility
+  std::vector<Pose> poses;    // file frame
+  bool exact = true;          // computed with fresh visibility
   double frozen_H_after = 0;  // H of the next poses with V, cells, Δ frozen at this row
 };
 
@@ -60,7 +62,8 @@ struct GradientRunResult {
   Evaluation final_evaluation;  // exact, of the final poses
   bool stopped_early = false;
   std::uint64_t rays_cast = 0;  // over the whole run
-  std::uint64_t confirmed = 0;  // pairs found hidden by their last blocker's re-check, without a ray
+  std::uint64_t confirmed =
+      0;  // pairs found hidden by their last blocker's re-check, without a ray
   std::uint64_t certified = 0;  // pairs found hidden by their blocker's certificate (no re-check)
 };
 

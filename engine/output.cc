@@ -9,8 +9,9 @@
 
 namespace flashcov {
 
-std::string ReportJson(const Scene& scene, const World& world, const std::vector<SensorSpec>& sensors,
-                       const Evaluation& ev, const std::vector<Vec6>& gradient) {
+std::string ReportJson(const Scene& scene, const World& world,
+                       const std::vector<SensorSpec>& sensors, const Evaluation& ev,
+                       const std::vector<Vec6>& gradient) {
   JsonWriter w;
   w.BeginObject();
   w.Key("H").Number(ev.H);
@@ -65,7 +66,7 @@ void AppendInt(std::string& out, long long x) {
   out.append(buf, r.ptr);
 }
 
-// One row of the per-point CSV (CONTRACT.md): index, centroid (file coordinates, 15
+// One row of the per-point CSV (apps/README.md): index, centroid (file coordinates, 15
 // significant digits: a city's millimetres), normal, area, φ, coverage (10 digits), best
 // sensor, k, Γ and Ψ of the best (empty for none), reason.
 void AppendPointRow(std::string& out, const Scene& scene, const World& world,
@@ -104,8 +105,8 @@ void AppendPointRow(std::string& out, const Scene& scene, const World& world,
 
 }  // namespace
 
-std::string PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
-                        const Evaluation& ev) {
+std::string PerPointCsv(const Scene& scene, const World& world,
+                        const std::vector<PlacedSensor>& sensors, const Evaluation& ev) {
   std::string all;
   PerPointCsv(scene, world, sensors, ev, [&](std::string_view chunk) { all += chunk; });
   return all;
@@ -142,7 +143,8 @@ void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
   const int i = std::min(3, static_cast<int>(s));
   const double f = s - i;
   for (int k = 0; k < 3; ++k)
-    rgb[k] = static_cast<unsigned char>(std::lround(kAnchors[i][k] * (1 - f) + kAnchors[i + 1][k] * f));
+    rgb[k] =
+        static_cast<unsigned char>(std::lround(kAnchors[i][k] * (1 - f) + kAnchors[i + 1][k] * f));
 }
 
 std::string CoveragePly(const World& world, const Evaluation& ev) {
@@ -156,7 +158,8 @@ void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink
   const std::size_t n = tp.size();
   double lo = kInf, hi = -kInf;
   for (std::size_t t = 0; t < n; ++t)
-    if (ev.points.Best(t) >= 0) lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
+    if (ev.points.Best(t) >= 0)
+      lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
   const std::string head =
       "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: file coordinates, "
       "one face per task point\nelement vertex " +
@@ -201,14 +204,17 @@ void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink
         Vec3 corner[3];
         if (!tp.corners.empty()) {
           for (int c = 0; c < 3; ++c)
-            corner[c] = Vec3(tp.corners[9 * t + 3 * c], tp.corners[9 * t + 3 * c + 1], tp.corners[9 * t + 3 * c + 2]);
+            corner[c] = Vec3(tp.corners[9 * t + 3 * c], tp.corners[9 * t + 3 * c + 1],
+                             tp.corners[9 * t + 3 * c + 2]);
         } else {
           const std::uint32_t tri = world.TriangleOfPoint(t);
           for (int c = 0; c < 3; ++c) corner[c] = world.LocalVertex(world.triangles[3 * tri + c]);
         }
         unsigned char rgb[3] = {150, 150, 150};
-        if (ev.points.Best(t) >= 0 && ev.points.k[t] > 0) CoverageColour(ev.points.coverage[t], lo, hi, rgb);
-        else if (ev.points.Best(t) >= 0) rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
+        if (ev.points.Best(t) >= 0 && ev.points.k[t] > 0)
+          CoverageColour(ev.points.coverage[t], lo, hi, rgb);
+        else if (ev.points.Best(t) >= 0)
+          rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
         for (int c = 0; c < 3; ++c) {
           const Vec3 p = world.ToFile(corner[c]);
           put(dst, p.data(), 24);

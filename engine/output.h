@@ -1,4 +1,4 @@
-// The result files of CONTRACT.md: report.json, the per-point CSV, coverage.ply, and the
+// The result files of apps/README.md: report.json, the per-point CSV, coverage.ply, and the
 // pieces of run.json. Pure functions from results to bytes; the app stages them atomically.
 #pragma once
 
@@ -11,14 +11,15 @@
 namespace flashcov {
 
 // report.json: results only, byte-identical for any thread count. `gradient` may be empty.
-std::string ReportJson(const Scene& scene, const World& world, const std::vector<SensorSpec>& sensors,
-                       const Evaluation& ev, const std::vector<Vec6>& gradient);
+std::string ReportJson(const Scene& scene, const World& world,
+                       const std::vector<SensorSpec>& sensors, const Evaluation& ev,
+                       const std::vector<Vec6>& gradient);
 
 // index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason (file coordinates).
 // `sensors` are the evaluated sensors (local frame, PlaceSensors): Γ and Ψ of each point's best
 // sensor are recomputed from them.
-std::string PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
-                        const Evaluation& ev);
+std::string PerPointCsv(const Scene& scene, const World& world,
+                        const std::vector<PlacedSensor>& sensors, const Evaluation& ev);
 void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
                  const Evaluation& ev, const OutputSet::Sink& sink);
 

@@ -1,6 +1,7 @@
 // The colours of flashcov's images and coloured meshes, in one place so that a sensor has the
 // same colour in heatmap.png, sensor_<i>.png, after.png and sensors.ply, and tests can name the
-// colour a pixel must have. RGB, 8 bits per channel. No OpenCV here (STYLE habit 7).
+// colour a pixel must have. RGB, 8 bits per channel. No OpenCV here (a habit of the code base:
+// heavy dependencies at the edges).
 #pragma once
 
 #include <array>
@@ -25,7 +26,9 @@ inline constexpr std::array<Rgb, 12> kSensorPalette = {{{31, 119, 180},
                                                         {0, 64, 128},
                                                         {128, 64, 0},
                                                         {0, 110, 70}}};
-inline Rgb SensorColour(std::size_t sensor) { return kSensorPalette[sensor % kSensorPalette.size()]; }
+inline Rgb SensorColour(std::size_t sensor) {
+  return kSensorPalette[sensor % kSensorPalette.size()];
+}
 
 // Field `covered` (two clear colours, also for colour-blind readers: blue vs orange).
 inline constexpr Rgb kCoveredColour = {0, 114, 178};

@@ -1,5 +1,5 @@
-// Optimization plots (CONTRACT: optimize's history.png), like the paper's Fig. 11: the network
-// coverage H and the covered fraction against time, in two panels sharing the time axis.
+// Optimization plots (apps/README.md: optimize's history.png), like the paper's Fig. 11: the
+// network coverage H and the covered fraction against time, in two panels sharing the time axis.
 #pragma once
 
 #include <string>

@@ -1,5 +1,6 @@
-// sensors.ply (CONTRACT): each sensor's effective sensing region D_E (SPEC §3) as a closed
-// triangle mesh in the scene file's coordinates, coloured per sensor (the heatmap's colours).
+// sensors.ply (apps/README.md): each sensor's effective sensing region D_E (sensors/README.md) as a
+// closed triangle mesh in the scene file's coordinates, coloured per sensor (the heatmap's
+// colours).
 #pragma once
 
 #include <array>

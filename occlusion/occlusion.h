@@ -1,5 +1,5 @@
 // The ray-casting backend (Embree 3) behind a small interface: no Embree header leaves this
-// folder (STYLE: Open3D's RaycastingScene behind a pimpl). It answers batches; the engine
+// folder (behind a pimpl, like Open3D's RaycastingScene). It answers batches; the engine
 // decides how batches are spread over threads. Every call is thread-safe.
 #pragma once
 
@@ -46,9 +46,10 @@ struct Hit {
 
 // The margins of a blocker's re-check (the engine's BlockerRecheckMargins states why) for a
 // segment of length L from an origin whose largest |coordinate| is o, in scenes whose largest
-// |coordinate| is R: end_gap = m L + g (g = BlockerGapConstant(R), m the SPEC §5 segment margin),
-// and margin = 64 ε max(R, o + L, 1) + 2 ε (max(R, o) + L), ε = 2^-23. Spelled out once here; the
-// lanes of RayScene::SegmentsCrossWellInside(BlockerRun) make the same operations.
+// |coordinate| is R: end_gap = m L + g (g = BlockerGapConstant(R), m the segment margin of
+// sensors/README.md, "Self-occlusion margin"), and margin = 64 ε max(R, o + L, 1) + 2 ε (max(R, o)
+// + L), ε = 2^-23. Spelled out once here; the lanes of
+// RayScene::SegmentsCrossWellInside(BlockerRun) make the same operations.
 inline double BlockerGapConstant(double max_abs_coord) {
   return 32.0 * kFloatEpsilon * max_abs_coord / kGrazingCosFloor;
 }
@@ -112,11 +113,12 @@ class RayScene {
   // A certificate for a blocker that moving origins keep: the radius ρ (0 for none) of a ball
   // of origins around `from` from each of which the segment toward `to` crosses triangle `prim`
   // well inside as the re-check (SegmentCrossesWellInside with BlockerMarginsOf's margins, the
-  // SPEC §5 segment margin `segment_margin` and R = `max_abs_coord`) requires, at most `cap`.
-  // Each condition of the re-check is a bound on the distance of the origin o' to a fixed plane
-  // (T's, and the three through `to` and an edge of T), which moves by at most |o' − o|; they
-  // are met with twice the margins of a segment up to `cap` longer, whose excess outweighs the
-  // re-check's double rounding by orders of magnitude. Derivation in occlusion.cc.
+  // `segment_margin` (sensors/README.md, "Self-occlusion margin") and R = `max_abs_coord`)
+  // requires, at most `cap`. Each condition of the re-check is a bound on the distance of the
+  // origin o' to a fixed plane (T's, and the three through `to` and an edge of T), which moves by
+  // at most |o' − o|; they are met with twice the margins of a segment up to `cap` longer, whose
+  // excess outweighs the re-check's double rounding by orders of magnitude. Derivation in
+  // occlusion.cc.
   double BlockerCertificate(const double from[3], const double to[3], std::uint32_t prim,
                             double segment_margin, double max_abs_coord, double cap) const;
   // The same through rtcOccluded1, one ray at a time (baseline for the benchmark).

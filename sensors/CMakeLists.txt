@@ -1,4 +1,4 @@
-# flashcov::sensors — the flash LiDAR model (SPEC §1-4). Eigen only.
+# flashcov::sensors — the flash LiDAR model (sensors/README.md). Eigen only.
 add_library(flashcov_sensors
   model.cc
 )

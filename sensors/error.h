@@ -1,4 +1,4 @@
-// The two tiers of errors (STYLE habit 6).
+// The two tiers of errors.
 //  * InputError: bad input from a user (scene file, mesh, command line). It carries the file,
 //    the key path (or line) and the reason; the app prints one line and exits with status 2.
 //  * FLASHCOV_CHECK: a programmer error, always on, printing both operands.
@@ -50,13 +50,13 @@ template <class A, class B>
 
 }  // namespace flashcov
 
-#define FLASHCOV_CHECK_OP(a, op, b)                                                   \
-  do {                                                                                \
-    const auto& flashcov_a_ = (a);                                                    \
-    const auto& flashcov_b_ = (b);                                                    \
-    if (!(flashcov_a_ op flashcov_b_))                                                \
-      ::flashcov::detail::CheckFailed(#a " " #op " " #b, flashcov_a_, flashcov_b_,    \
-                                      __FILE__, __LINE__);                            \
+#define FLASHCOV_CHECK_OP(a, op, b)                                                          \
+  do {                                                                                       \
+    const auto& flashcov_a_ = (a);                                                           \
+    const auto& flashcov_b_ = (b);                                                           \
+    if (!(flashcov_a_ op flashcov_b_))                                                       \
+      ::flashcov::detail::CheckFailed(#a " " #op " " #b, flashcov_a_, flashcov_b_, __FILE__, \
+                                      __LINE__);                                             \
   } while (0)
 #define FLASHCOV_CHECK_EQ(a, b) FLASHCOV_CHECK_OP(a, ==, b)
 #define FLASHCOV_CHECK_LT(a, b) FLASHCOV_CHECK_OP(a, <, b)

@@ -1,6 +1,7 @@
-// Poses, frames and the per-point performance measure (SPEC §1, §4; paper eq. 7-12, 25-28).
-// Every function is templated on the scalar so that the gradient (SPEC §6) runs the same code
-// with forward-mode AutoDiff: there is one Γ, one Ψ and one d_s in flashcov.
+// Poses, frames and the per-point performance measure (sensors/README.md, "Euler convention", §4;
+// paper eq. 7-12, 25-28). Every function is templated on the scalar so that the gradient
+// (sensors/README.md, "Gradient with V, cells and Δ frozen") runs the same code with forward-mode
+// AutoDiff: there is one Γ, one Ψ and one d_s in flashcov.
 #pragma once
 
 #include <cmath>
@@ -18,7 +19,7 @@ struct PoseT {
 };
 using Pose = PoseT<double>;
 
-// SPEC §1: R = Rz(γ) · Ry(ω) · Rx(η).
+// sensors/README.md, "Euler convention": R = Rz(γ) · Ry(ω) · Rx(η).
 template <class T>
 Mat3T<T> RotationFromEuler(const Vec3T<T>& euler) {
   using std::cos;
@@ -64,8 +65,8 @@ inline Vec3 NormalFromAngles(double rho, double sigma) {
   return {std::sin(rho) * std::cos(sigma), std::sin(rho) * std::sin(sigma), std::cos(rho)};
 }
 
-// eq. 10 (and SPEC §4 options): cos θ_t = −n_s · n_t, or n_t · (r_s − r_t)/‖r_s − r_t‖ for
-// `view_angle: ray`; |·| when two-sided; clamped to [−1, 1].
+// eq. 10 (and sensors/README.md options): cos θ_t = −n_s · n_t, or n_t · (r_s − r_t)/‖r_s − r_t‖
+// for `view_angle: ray`; |·| when two-sided; clamped to [−1, 1].
 template <class T>
 T CosViewAngle(const SensorFrameT<T>& f, const Vec3& r_t, const Vec3& n_t, ViewAngleMode mode,
                bool two_sided) {
@@ -82,8 +83,8 @@ T CosViewAngle(const SensorFrameT<T>& f, const Vec3& r_t, const Vec3& n_t, ViewA
   return c;
 }
 
-// eq. 25 in SPEC's stable form: Ψ = sqrt((1 − cos θ_t)/(1 + cos θ_t)) / tan(θ_a/2).
-// cos θ_t = −1 gives ∞; at θ_t = 0 (the kink) the derivative is 0 (SPEC §4).
+// eq. 25 in sensors/README.md's stable form: Ψ = sqrt((1 − cos θ_t)/(1 + cos θ_t)) / tan(θ_a/2).
+// cos θ_t = −1 gives ∞; at θ_t = 0 (the kink) the derivative is 0 (sensors/README.md).
 template <class T>
 T Psi(const T& cos_view, double tan_half_acceptable) {
   using std::sqrt;
@@ -93,7 +94,8 @@ T Psi(const T& cos_view, double tan_half_acceptable) {
   return sqrt((1.0 - cos_view) / (1.0 + cos_view)) / tan_half_acceptable;
 }
 
-// eq. 27 (SPEC reading): Δ = max(0, ⌈max(Γ, Ψ)⌉ − 1), a floating-point number (∞ stays ∞).
+// eq. 27 (sensors/README.md reading): Δ = max(0, ⌈max(Γ, Ψ)⌉ − 1), a floating-point number (∞ stays
+// ∞).
 inline double Delta(double gamma, double psi) {
   return std::max(0.0, std::ceil(std::max(gamma, psi)) - 1.0);
 }
@@ -132,11 +134,11 @@ SensorGeometry MakeSensorGeometry(const SensorModel& model, const DerivedRanges&
 
 template <class T>
 struct PointMeasureT {
-  T gamma;       // Γ, eq. 24
-  T psi;         // Ψ, eq. 25
-  double delta;  // Δ, eq. 27
-  T distance;    // d_s, eq. 26
-  T coverage;    // exp(−μ d_s): C of eq. 28 for a visible point
+  T gamma;                              // Γ, eq. 24
+  T psi;                                // Ψ, eq. 25
+  double delta;                         // Δ, eq. 27
+  T distance;                           // d_s, eq. 26
+  T coverage;                           // exp(−μ d_s): C of eq. 28 for a visible point
   Constraint exit = Constraint::kNone;  // the constraint where the ray from O_c leaves D_E
 };
 using PointMeasure = PointMeasureT<double>;
@@ -153,7 +155,7 @@ inline bool PsiDependsOnNormalOnly(const SensorGeometry& g) {
   return g.view_angle == ViewAngleMode::kBoresight;
 }
 
-// The per-point measure of SPEC §4 given Ψ = PointPsi(g, f, r_t, n_t).
+// The per-point measure of sensors/README.md given Ψ = PointPsi(g, f, r_t, n_t).
 template <class T, bool kWithCoverage = true>
 PointMeasureT<T> MeasurePointWithPsi(const SensorGeometry& g, const SensorFrameT<T>& f,
                                      const Vec3& r_t, const T& psi,
@@ -167,16 +169,19 @@ PointMeasureT<T> MeasurePointWithPsi(const SensorGeometry& g, const SensorFrameT
   return m;
 }
 
-// The per-point measure of SPEC §4 for one sensor and one task point (centroid r_t, unit
-// normal n_t, world frame). With `fixed_delta` (the gradient, SPEC §6) Δ is not recomputed.
-// `kWithCoverage = false` leaves `coverage` at 0: for callers that only compare d_s.
+// The per-point measure of sensors/README.md for one sensor and one task point (centroid r_t, unit
+// normal n_t, world frame). With `fixed_delta` (the gradient, sensors/README.md, "Gradient with V,
+// cells and Δ frozen") Δ is not recomputed. `kWithCoverage = false` leaves `coverage` at 0: for
+// callers that only compare d_s.
 template <class T, bool kWithCoverage = true>
 PointMeasureT<T> MeasurePoint(const SensorGeometry& g, const SensorFrameT<T>& f, const Vec3& r_t,
                               const Vec3& n_t, const double* fixed_delta = nullptr) {
   return MeasurePointWithPsi<T, kWithCoverage>(g, f, r_t, PointPsi<T>(g, f, r_t, n_t), fixed_delta);
 }
 
-// SPEC §5: geometrically covered (Γ ≤ 1 and Ψ ≤ 1); with V = 1 the point is covered.
-inline bool GeometricallyCovered(double gamma, double psi) { return gamma <= 1.0 && psi <= 1.0; }
+// engine/README.md: geometrically covered (Γ ≤ 1 and Ψ ≤ 1); with V = 1 the point is covered.
+inline bool GeometricallyCovered(double gamma, double psi) {
+  return gamma <= 1.0 && psi <= 1.0;
+}
 
 }  // namespace flashcov

@@ -1,5 +1,5 @@
-// Value types of the flash LiDAR model and its derived ranges (SPEC §2, paper Section II).
-// Everything in SI units (metres, seconds, radians); the scene parser converts from degrees
+// Value types of the flash LiDAR model and its derived ranges (sensors/README.md, paper Section
+// II). Everything in SI units (metres, seconds, radians); the scene parser converts from degrees
 // and nanoseconds once.
 #pragma once
 
@@ -19,10 +19,11 @@ struct SensorModel {
   // Emitter divergence θ_l,a, θ_l,e (full angles, rad); absent: D_2 is the whole space.
   std::optional<std::array<double, 2>> emitter_divergence;
   Vec3 emitter_baseline = Vec3::Zero();  // b, emitter origin in the sensor frame (m)
-  Vec3 emitter_rotation = Vec3::Zero();  // R_l as Euler angles (η, ω, γ) in rad, SPEC §1
-  int width_px = 0;                      // w, pixel columns (azimuth, sensor +x)
-  int height_px = 0;                     // h, pixel rows (elevation, sensor +y)
-  double pulse_width_s = 0;              // T_w
+  Vec3 emitter_rotation =
+      Vec3::Zero();  // R_l as Euler angles (η, ω, γ) in rad, sensors/README.md, "Euler convention"
+  int width_px = 0;                          // w, pixel columns (azimuth, sensor +x)
+  int height_px = 0;                         // h, pixel rows (elevation, sensor +y)
+  double pulse_width_s = 0;                  // T_w
   std::optional<double> timer_resolution_s;  // τ, default T_w
   double nominal_range = 0;                  // z_n (m)
   double saturation_range = 0;               // z_b (m)
@@ -30,7 +31,7 @@ struct SensorModel {
   std::optional<Vec3> center;                // O_c in the sensor frame; default on the axis
   int render_width_px = 0;                   // depth render grid; 0 = pixels
   int render_height_px = 0;
-  int samples_per_pixel = 1;                 // S x S sub-rays per depth pixel
+  int samples_per_pixel = 1;  // S x S sub-rays per depth pixel
 };
 
 enum class ViewAngleMode { kBoresight, kRay };
@@ -40,20 +41,20 @@ struct Application {
   std::optional<double> required_resolution;  // R_d (m); absent: z_h = z_v = ∞
   double acceptable_view_angle = 0;           // θ_a (rad), in (0, π)
   double decay = 0.01;                        // μ > 0
-  double coverage_floor = 1e-12;              // SPEC §5: C below this counts as 0
+  double coverage_floor = 1e-12;              // engine/README.md: C below this counts as 0
   ViewAngleMode view_angle = ViewAngleMode::kBoresight;
-  bool two_sided = false;                     // use |cos θ_t| (SPEC §5)
+  bool two_sided = false;  // use |cos θ_t| (engine/README.md)
   bool occlusion_enabled = true;
   bool occlusion_emitter = false;  // the emitter-to-point segment must be free too
   double segment_margin = 1e-4;    // m, relative margin of the visibility segment
 };
 
-// Derived ranges of a model under an application (SPEC §2).
+// Derived ranges of a model under an application (sensors/README.md).
 struct DerivedRanges {
-  double R_c = 0;    // depth resolution, eq. 3
-  double z_e = 0;    // pulse-width blind zone = R_c, eq. 4
-  double z_min = 0;  // eq. 4
-  double z_h = kInf, z_v = kInf;  // eq. 6 (read as SPEC §2)
+  double R_c = 0;                 // depth resolution, eq. 3
+  double z_e = 0;                 // pulse-width blind zone = R_c, eq. 4
+  double z_min = 0;               // eq. 4
+  double z_h = kInf, z_v = kInf;  // eq. 6 (read as sensors/README.md)
   double z_max = 0;               // eq. 5
   Vec3 center = Vec3::Zero();     // O_c, eq. 19
 };
@@ -66,7 +67,8 @@ double LateralResolutionV(double fov_elevation, int height_px, double depth);
 double DepthResolution(double pulse_width_s, double timer_resolution_s);
 // eq. 4: z_min = max(z_w, z_e, z_b).
 double MinimumRange(double z_w, double z_e, double z_b);
-// eq. 6 (SPEC reading, diagonal): the depth at which eq. 1/2 reach R_d: R_d n / (2 tan(θ/2)).
+// eq. 6 (sensors/README.md reading, diagonal): the depth at which eq. 1/2 reach R_d: R_d n / (2
+// tan(θ/2)).
 double ResolutionLimitedRange(double required_resolution, double fov, int pixels);
 // eq. 5: z_max = min(z_n, z_h, z_v).
 double MaximumRange(double z_n, double z_h, double z_v);

@@ -1,10 +1,10 @@
-// The effective sensing region D_E = D_1 ∩ D_2 ∩ D_3 (SPEC §3, eq. 13-18) and the proximity
-// measure Γ (SPEC §4, eq. 19-24), in the sensor frame.
+// The effective sensing region D_E = D_1 ∩ D_2 ∩ D_3 (sensors/README.md, eq. 13-18) and the
+// proximity measure Γ (sensors/README.md, eq. 19-24), in the sensor frame.
 //
 // D_E is kept as six half-spaces a_k·x ≤ β_k (four receiver-pyramid faces, z_min, z_max) and
-// the emitter cone F_2(R_lᵀ(x − b)) ≤ 0, z_l ≥ 0. Γ is computed in the gauge form of SPEC §4,
-// which is safe at p = O_c and under automatic differentiation, and agrees with the exact
-// ray/boundary exit form l_t / l_i (GammaByExit, kept for tests and diagnostics).
+// the emitter cone F_2(R_lᵀ(x − b)) ≤ 0, z_l ≥ 0. Γ is computed in the gauge form of
+// sensors/README.md, which is safe at p = O_c and under automatic differentiation, and agrees with
+// the exact ray/boundary exit form l_t / l_i (GammaByExit, kept for tests and diagnostics).
 #pragma once
 
 #include <array>
@@ -14,7 +14,7 @@
 
 namespace flashcov {
 
-// The constraints of D_E, in SPEC §5's tie order (pyramid faces, z_min, z_max, cone).
+// The constraints of D_E, in engine/README.md's tie order (pyramid faces, z_min, z_max, cone).
 enum class Constraint : int {
   kFovPosX = 0,  // x ≤ z tan(θ_d,a/2)
   kFovNegX = 1,  // −x ≤ z tan(θ_d,a/2)
@@ -28,7 +28,7 @@ enum class Constraint : int {
 inline constexpr int kHalfSpaceCount = 6;
 
 struct SensingRegion {
-  std::array<Vec3, kHalfSpaceCount> normal;  // a_k
+  std::array<Vec3, kHalfSpaceCount> normal;    // a_k
   std::array<double, kHalfSpaceCount> offset;  // β_k
   // 1 / (β_k − a_k·O_c): the gauge's scale per half-space (finite: O_c strictly inside).
   std::array<double, kHalfSpaceCount> inv_slack;
@@ -39,10 +39,10 @@ struct SensingRegion {
   bool has_cone = false;
   Mat3 emitter_from_sensor = Mat3::Identity();  // R_lᵀ
   Vec3 baseline = Vec3::Zero();                 // b
-  double cone_inv_tan2_az = 0;  // 1 / tan²(θ_l,a/2)
-  double cone_inv_tan2_el = 0;  // 1 / tan²(θ_l,e/2)
-  Vec3 center_emitter = Vec3::Zero();  // o_l = R_lᵀ(O_c − b)
-  double cone_at_center = 0;           // F_2(o_l) < 0 when O_c is inside the cone
+  double cone_inv_tan2_az = 0;                  // 1 / tan²(θ_l,a/2)
+  double cone_inv_tan2_el = 0;                  // 1 / tan²(θ_l,e/2)
+  Vec3 center_emitter = Vec3::Zero();           // o_l = R_lᵀ(O_c − b)
+  double cone_at_center = 0;                    // F_2(o_l) < 0 when O_c is inside the cone
 };
 
 // Builds D_E of a model with its derived ranges (no validation).
@@ -78,8 +78,8 @@ T Gamma(const SensingRegion& r, const Vec3T<T>& p_sensor, Constraint* active = n
     }
   }
   if (r.has_cone) {
-    // Largest positive root u of F_2(o_l) u² + B u + Q(D_l) = 0 (SPEC §4): u = 1/s where the
-    // ray o_l + s D_l leaves the nappe. F_2(o_l) < 0, so the quadratic is proper.
+    // Largest positive root u of F_2(o_l) u² + B u + Q(D_l) = 0 (sensors/README.md): u = 1/s where
+    // the ray o_l + s D_l leaves the nappe. F_2(o_l) < 0, so the quadratic is proper.
     const Vec3T<T> dl = r.emitter_from_sensor.template cast<T>() * d;
     const Vec3& o = r.center_emitter;
     const T q = EmitterConeFunction<T>(r, dl);

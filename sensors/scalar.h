@@ -1,5 +1,5 @@
 // Scalar helpers so that one templated kernel serves values (double) and derivatives
-// (Eigen's forward-mode AutoDiffScalar) — STYLE habit 2: Γ is written once.
+// (Eigen's forward-mode AutoDiffScalar) — by design: Γ is written once.
 #pragma once
 
 #include <unsupported/Eigen/AutoDiff>
@@ -8,10 +8,13 @@
 
 namespace flashcov {
 
-// Forward-mode dual number with the six pose derivatives (SPEC §6).
+// Forward-mode dual number with the six pose derivatives (sensors/README.md, "Gradient with V,
+// cells and Δ frozen").
 using Dual6 = Eigen::AutoDiffScalar<Vec6>;
 
-inline double Value(double x) { return x; }
+inline double Value(double x) {
+  return x;
+}
 template <class D>
 double Value(const Eigen::AutoDiffScalar<D>& x) {
   return x.value();

@@ -1,5 +1,5 @@
 // Eigen aliases, named component indices and physical constants shared by every layer.
-// SPEC "Units": metres, seconds and radians everywhere inside the code.
+// sensors/README.md "Units": metres, seconds and radians everywhere inside the code.
 #pragma once
 
 #include <Eigen/Core>
@@ -18,14 +18,16 @@ using Vec3 = Vec3T<double>;
 using Mat3 = Mat3T<double>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-// Pose components q = [x, y, z, eta, omega, gamma] (SPEC §1, eq. 7).
+// Pose components q = [x, y, z, eta, omega, gamma] (sensors/README.md, "Euler convention", eq. 7).
 enum PoseIndex : int { kX = 0, kY = 1, kZ = 2, kEta = 3, kOmega = 4, kGamma = 5 };
 inline constexpr const char* kPoseComponentNames[6] = {"x", "y", "z", "eta", "omega", "gamma"};
 
-inline constexpr double kSpeedOfLight = 299'792'458.0;  // m/s, SPEC §2 (not the paper's 3e8)
+inline constexpr double kSpeedOfLight =
+    299'792'458.0;  // m/s, sensors/README.md (not the paper's 3e8)
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr double kPi = std::numbers::pi;
-inline constexpr double kFloatEpsilon = 1.0 / (1 << 23);  // 2^-23, SPEC §5 self-occlusion margin
+inline constexpr double kFloatEpsilon =
+    1.0 / (1 << 23);  // 2^-23, sensors/README.md, "Self-occlusion margin"
 // The grazing floor of the visibility tests: cos θ ≥ 0.05 (θ ≤ 87.1°). Where a segment meets a
 // surface at angle θ to its normal, a float32 rounding of the crossing's height moves the
 // crossing along the segment by that rounding / cos θ. The self-occlusion margin caps that

@@ -1,4 +1,4 @@
-// The command line end to end (CONTRACT): outputs, their meaning, determinism, bad input.
+// The command line end to end (apps/README.md): outputs, their meaning, determinism, bad input.
 #include <gtest/gtest.h>
 
 #include <regex>
@@ -70,8 +70,8 @@ double JsonNumber(const std::string& json, const std::string& key) {
 TEST(Cli, EvaluateWritesContractFilesWithTheirMeaning) {
   CliScene s;
   const fs::path out = s.dir / "out";
-  const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --per-point " +
-                        (out / "points.csv").string() + " --gradient --quiet");
+  const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() +
+                        " --per-point " + (out / "points.csv").string() + " --gradient --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   for (const char* f : {"report.json", "run.json", "coverage.ply", "points.csv"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
@@ -86,7 +86,8 @@ TEST(Cli, EvaluateWritesContractFilesWithTheirMeaning) {
   std::map<std::string, double> by_reason;
   for (std::size_t i = 1; i < rows.size(); ++i) {
     ASSERT_EQ(rows[i].size(), 15u) << i;
-    const double area = std::stod(rows[i][7]), phi = std::stod(rows[i][8]), cov = std::stod(rows[i][9]);
+    const double area = std::stod(rows[i][7]), phi = std::stod(rows[i][8]),
+                 cov = std::stod(rows[i][9]);
     H += area * phi * cov;
     total += area;
     if (std::stoi(rows[i][11]) > 0) covered += area;
@@ -106,7 +107,7 @@ TEST(Cli, EvaluateWritesContractFilesWithTheirMeaning) {
   EXPECT_GT(by_reason["occluded"], 0.0);  // the scene has real occlusion
   EXPECT_GT(by_reason["covered"], 0.0);
   EXPECT_NE(report.find("\"gradient\": ["), std::string::npos);
-  // run.json names the run; the PLY header is the CONTRACT's.
+  // run.json names the run; the PLY header is the apps/README.md's.
   const std::string run = test::ReadText(out / "run.json");
   for (const char* k : {"version", "command", "scene_sha256", "threads", "timings_s", "resolved"})
     EXPECT_NE(run.find(std::string("\"") + k + "\""), std::string::npos) << k;
@@ -128,25 +129,29 @@ TEST(Cli, ThreadCountDoesNotChangeResults) {
   // Byte-identical report.json, CSV, PLYs and PNGs for --threads 1, 2, 4 and a repeated run.
   CliScene s;
   const char* threads[4] = {"1", "2", "4", "2"};
-  const char* files[] = {"report.json", "p.csv", "coverage.ply", "sensors.ply", "heatmap.png", "sensor_0.png",
-                         "sensor_2.png"};
+  const char* files[] = {"report.json", "p.csv",        "coverage.ply", "sensors.ply",
+                         "heatmap.png", "sensor_0.png", "sensor_2.png"};
   std::map<std::string, std::string> first;
   for (int i = 0; i < 4; ++i) {
     const fs::path out = s.dir / ("out" + std::to_string(i));
-    const auto r = RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --threads " +
-                          threads[i] + " --gradient --quiet --per-point " + (out / "p.csv").string());
+    const auto r =
+        RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --threads " +
+               threads[i] + " --gradient --quiet --per-point " + (out / "p.csv").string());
     ASSERT_EQ(r.status, 0) << r.err;
     for (const char* f : files) {
       const std::string bytes = test::ReadText(out / f);
       ASSERT_FALSE(bytes.empty()) << f;
-      if (i == 0) first[f] = bytes;
-      else EXPECT_TRUE(bytes == first[f]) << f << " differs with --threads " << threads[i];
+      if (i == 0)
+        first[f] = bytes;
+      else
+        EXPECT_TRUE(bytes == first[f]) << f << " differs with --threads " << threads[i];
     }
   }
 }
 
 // Bad input: exit 2, one line on stderr naming the file and the key, no output written.
-void ExpectBadInput(const std::string& args, const std::string& must_name, const fs::path& out = {}) {
+void ExpectBadInput(const std::string& args, const std::string& must_name,
+                    const fs::path& out = {}) {
   const auto r = RunCli(args);
   EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
   EXPECT_EQ(test::CountLines(r.err), 1) << r.err;
@@ -167,41 +172,51 @@ TEST(Cli, BadInputExitsTwoWithOneLine) {
     return p.string();
   };
   const fs::path out = s.dir / "bad_out";
-  ExpectBadInput("evaluate " + variant("a.yaml", "nominal_range: 15", "nominal_range: 1") + " --out " + out.string(),
+  ExpectBadInput("evaluate " + variant("a.yaml", "nominal_range: 15", "nominal_range: 1") +
+                     " --out " + out.string(),
                  "models.wide", out);
-  ExpectBadInput("evaluate " + variant("b.yaml", "    pixels", "    pixel: 1\n    pixels") + " --out " + out.string(),
+  ExpectBadInput("evaluate " + variant("b.yaml", "    pixels", "    pixel: 1\n    pixels") +
+                     " --out " + out.string(),
                  "models.wide.pixel", out);
-  ExpectBadInput("evaluate " + variant("c.yaml", "[90, 60]", "[190, 60]") + " --out " + out.string(),
-                 "receiver_fov_deg[0]", out);
+  ExpectBadInput(
+      "evaluate " + variant("c.yaml", "[90, 60]", "[190, 60]") + " --out " + out.string(),
+      "receiver_fov_deg[0]", out);
   ExpectBadInput("evaluate " + variant("d.yaml", "[64, 32]", "[0, 32]") + " --out " + out.string(),
                  "pixels[0]", out);
-  ExpectBadInput("evaluate " + variant("e.yaml", "city.obj", "missing.obj") + " --out " + out.string(),
-                 "scene.mesh", out);
-  ExpectBadInput("evaluate " + variant("f.yaml", "    nominal_range: 15", "    nominal_range: 15\n    center: [0, 0, 30]") +
+  ExpectBadInput(
+      "evaluate " + variant("e.yaml", "city.obj", "missing.obj") + " --out " + out.string(),
+      "scene.mesh", out);
+  ExpectBadInput("evaluate " +
+                     variant("f.yaml", "    nominal_range: 15",
+                             "    nominal_range: 15\n    center: [0, 0, 30]") +
                      " --out " + out.string(),
                  "models.wide.center", out);
   test::WriteText(s.dir / "garbage.obj", "v 1 2\nf 1 2 3\n");
-  ExpectBadInput("evaluate " + variant("g.yaml", "city.obj", "garbage.obj") + " --out " + out.string(),
-                 "garbage.obj", out);
+  ExpectBadInput(
+      "evaluate " + variant("g.yaml", "city.obj", "garbage.obj") + " --out " + out.string(),
+      "garbage.obj", out);
   ExpectBadInput("evaluate " + s.scene.string(), "--out");
   ExpectBadInput("evaluate " + s.scene.string() + " --out " + out.string() + " --bogus", "--bogus");
   // An option where a value belongs is an error, not a file named after the option.
   ExpectBadInput("evaluate " + s.scene.string() + " --out " + out.string() + " --per-point --quiet",
                  "--per-point needs a value");
   EXPECT_FALSE(fs::exists("--quiet"));
-  ExpectBadInput("evaluate " + s.scene.string() + " --out /proc/flashcov_cannot_write", "/proc/flashcov_cannot_write");
+  ExpectBadInput("evaluate " + s.scene.string() + " --out /proc/flashcov_cannot_write",
+                 "/proc/flashcov_cannot_write");
   ExpectBadInput("validate " + (s.dir / "nope.yaml").string(), "nope.yaml");
 }
 
 TEST(Cli, FailedRunLeavesExistingOutputIntact) {
   CliScene s;
   const fs::path out = s.dir / "out";
-  ASSERT_EQ(RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --quiet").status, 0);
+  ASSERT_EQ(RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --quiet").status,
+            0);
   const std::string before = test::ReadText(out / "report.json");
   std::string t = test::ReadText(s.scene);
   t.replace(t.find("city.obj"), 8, "gone.obj");
   test::WriteText(s.dir / "broken.yaml", t);
-  EXPECT_EQ(RunCli("evaluate " + (s.dir / "broken.yaml").string() + " --out " + out.string()).status, 2);
+  EXPECT_EQ(
+      RunCli("evaluate " + (s.dir / "broken.yaml").string() + " --out " + out.string()).status, 2);
   EXPECT_EQ(test::ReadText(out / "report.json"), before);
   for (const auto& e : fs::directory_iterator(out))
     EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << "leftover " << e.path();
@@ -234,7 +249,8 @@ namespace {
 TEST(CliOptimize, TrajectoryAndOptimizedSceneReproduceH) {
   CliScene s;
   const fs::path out = s.dir / "opt";
-  const auto r = RunCli("optimize " + s.scene.string() + " --out " + out.string() + " --duration 1 --quiet");
+  const auto r =
+      RunCli("optimize " + s.scene.string() + " --out " + out.string() + " --duration 1 --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto rows = ReadCsv(test::ReadText(out / "trajectory.csv"));
   ASSERT_EQ(rows.size(), 1u + 11u);  // header + t = 0 … 1 s in steps of 0.1 s
@@ -245,9 +261,10 @@ TEST(CliOptimize, TrajectoryAndOptimizedSceneReproduceH) {
   EXPECT_EQ(rows.back()[0], "1");
   const double H_final = JsonNumber(test::ReadText(out / "report.json"), "H");
   EXPECT_NEAR(std::stod(rows.back()[1]), H_final, 1e-12 * H_final);
-  // optimized.yaml is a complete scene: evaluating it reproduces H (CONTRACT: to 1e-9).
+  // optimized.yaml is a complete scene: evaluating it reproduces H (apps/README.md: to 1e-9).
   const fs::path again = s.dir / "again";
-  const auto e = RunCli("evaluate " + (out / "optimized.yaml").string() + " --out " + again.string() + " --quiet");
+  const auto e = RunCli("evaluate " + (out / "optimized.yaml").string() + " --out " +
+                        again.string() + " --quiet");
   ASSERT_EQ(e.status, 0) << e.err;
   const double H_again = JsonNumber(test::ReadText(again / "report.json"), "H");
   EXPECT_NEAR(H_again, H_final, 1e-9 * H_final);
@@ -261,24 +278,30 @@ TEST(CliOptimize, RandomInitAndZeroSensorRules) {
   std::string no_sensors = t.substr(0, at) + "sensors: []\n";
   test::WriteText(s.dir / "none.yaml", no_sensors);
   // evaluate and plain optimize refuse a scene without sensors.
-  auto r = RunCli("evaluate " + (s.dir / "none.yaml").string() + " --out " + (s.dir / "o1").string());
+  auto r =
+      RunCli("evaluate " + (s.dir / "none.yaml").string() + " --out " + (s.dir / "o1").string());
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("sensors"), std::string::npos) << r.err;
   r = RunCli("optimize " + (s.dir / "none.yaml").string() + " --out " + (s.dir / "o2").string());
   EXPECT_EQ(r.status, 2);
   // random_init generates them, deterministically for a seed.
-  test::WriteText(s.dir / "rand.yaml", no_sensors +
-                  "optimize:\n  random_init: {seed: 3, count: 4, model: wide, box: {min: [5, 5, 5], max: [15, 15, 7]},\n"
-                  "                rotation_deg: [180, 0, 0], jitter_deg: 10}\n");
+  test::WriteText(s.dir / "rand.yaml",
+                  no_sensors +
+                      "optimize:\n  random_init: {seed: 3, count: 4, model: wide, box: {min: [5, "
+                      "5, 5], max: [15, 15, 7]},\n"
+                      "                rotation_deg: [180, 0, 0], jitter_deg: 10}\n");
   std::string first;
   for (int i = 0; i < 2; ++i) {
     const fs::path out = s.dir / ("rand" + std::to_string(i));
-    r = RunCli("optimize " + (s.dir / "rand.yaml").string() + " --out " + out.string() + " --duration 0.3 --quiet");
+    r = RunCli("optimize " + (s.dir / "rand.yaml").string() + " --out " + out.string() +
+               " --duration 0.3 --quiet");
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string traj = test::ReadText(out / "trajectory.csv");
     EXPECT_EQ(ReadCsv(traj)[0].size(), 4u + 6u * 4u);
-    if (i == 0) first = traj;
-    else EXPECT_EQ(traj, first);
+    if (i == 0)
+      first = traj;
+    else
+      EXPECT_EQ(traj, first);
   }
 }
 
@@ -295,12 +318,14 @@ TEST(CliOptimize, GreedyFromCandidatesFile) {
   t += "optimize:\n  candidates: cand.yaml\n  target_covered_fraction: 0.99\n  max_sensors: 3\n";
   test::WriteText(s.dir / "greedy.yaml", t);
   const fs::path out = s.dir / "greedy";
-  const auto r = RunCli("optimize " + (s.dir / "greedy.yaml").string() + " --method greedy --out " + out.string() + " --quiet");
+  const auto r = RunCli("optimize " + (s.dir / "greedy.yaml").string() + " --method greedy --out " +
+                        out.string() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto rows = ReadCsv(test::ReadText(out / "greedy.csv"));
   ASSERT_EQ(rows.size(), 4u);  // header + 3 picks (max_sensors)
   EXPECT_EQ(rows[0], (std::vector<std::string>{"count", "covered_fraction", "H", "added"}));
-  for (std::size_t i = 2; i < rows.size(); ++i) EXPECT_GE(std::stod(rows[i][1]), std::stod(rows[i - 1][1]));
+  for (std::size_t i = 2; i < rows.size(); ++i)
+    EXPECT_GE(std::stod(rows[i][1]), std::stod(rows[i - 1][1]));
   EXPECT_FALSE(fs::exists(out / "trajectory.csv"));  // not refined
   const std::string opt = test::ReadText(out / "optimized.yaml");
   EXPECT_EQ(std::count(opt.begin(), opt.end(), '{') >= 3, true);
@@ -322,15 +347,18 @@ TEST(CliBadInput, BrokenMeshesAreOneLineErrors) {
     const char* must_name;
   };
   std::string garbage(4096, '\0');
-  for (std::size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<char>((i * 2654435761u) >> 13);
+  for (std::size_t i = 0; i < garbage.size(); ++i)
+    garbage[i] = static_cast<char>((i * 2654435761u) >> 13);
   const std::vector<Case> cases = {
       {"empty.obj", "", "empty"},
       {"zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no triangles"},
       {"range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "line 4"},
       {"far.obj", "v 0 0 0\nv 1 0 0\nv 2e7 1 0\nf 1 2 3\n", "1e7"},
-      {"garbage.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\n"
-                      "property float y\nproperty float z\nelement face 100\n"
-                      "property list uchar int vertex_indices\nend_header\n" + std::string(50, 'x'),
+      {"garbage.ply",
+       "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty float x\n"
+       "property float y\nproperty float z\nelement face 100\n"
+       "property list uchar int vertex_indices\nend_header\n" +
+           std::string(50, 'x'),
        "garbage.ply"},
       {"noise.ply", garbage, "noise.ply"},
       {"noise.obj", "v 0 0 0\n" + garbage, "noise.obj"},
@@ -363,7 +391,8 @@ TEST(CliBadInput, NanVerticesAreSkippedWithAWarning) {
       std::istringstream ls(line.substr(2));
       int a, b, c;
       ls >> a >> b >> c;
-      line = "f " + std::to_string(a + 3) + " " + std::to_string(b + 3) + " " + std::to_string(c + 3);
+      line =
+          "f " + std::to_string(a + 3) + " " + std::to_string(b + 3) + " " + std::to_string(c + 3);
     }
     fixed += line + "\n";
   }
@@ -399,18 +428,22 @@ TEST(CliOptimize, EarlyStopAndGreedyGridWithRefine) {
   // Early stop: a window of 0.5 s with a tolerance no step can beat stops at t = 0.5 s.
   test::WriteText(s.dir / "stop.yaml", t + "optimize:\n  stop: {window: 0.5, rel_tol: 0.5}\n");
   const fs::path out = s.dir / "stop";
-  auto r = RunCli("optimize " + (s.dir / "stop.yaml").string() + " --out " + out.string() + " --duration 5 --quiet");
+  auto r = RunCli("optimize " + (s.dir / "stop.yaml").string() + " --out " + out.string() +
+                  " --duration 5 --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   auto rows = ReadCsv(test::ReadText(out / "trajectory.csv"));
   EXPECT_EQ(rows.back()[0], "0.5");
   // Greedy on a candidate grid (2 × 2 positions × 2 orientations), then refined by the law.
   const auto at = t.find("sensors:");
   test::WriteText(s.dir / "grid.yaml",
-                  t.substr(0, at) + "sensors: []\noptimize:\n  duration: 0.3\n  refine: true\n  max_sensors: 2\n"
-                  "  candidate_grid: {model: wide, box: {min: [5, 5, 6], max: [15, 15, 6]}, step: [10, 10, 0],\n"
-                  "                   rotations_deg: [[180, 0, 0], [160, 0, 0]]}\n");
+                  t.substr(0, at) +
+                      "sensors: []\noptimize:\n  duration: 0.3\n  refine: true\n  max_sensors: 2\n"
+                      "  candidate_grid: {model: wide, box: {min: [5, 5, 6], max: [15, 15, 6]}, "
+                      "step: [10, 10, 0],\n"
+                      "                   rotations_deg: [[180, 0, 0], [160, 0, 0]]}\n");
   const fs::path g = s.dir / "grid";
-  r = RunCli("optimize " + (s.dir / "grid.yaml").string() + " --method greedy --out " + g.string() + " --quiet");
+  r = RunCli("optimize " + (s.dir / "grid.yaml").string() + " --method greedy --out " + g.string() +
+             " --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   rows = ReadCsv(test::ReadText(g / "greedy.csv"));
   ASSERT_EQ(rows.size(), 3u);
@@ -420,7 +453,7 @@ TEST(CliOptimize, EarlyStopAndGreedyGridWithRefine) {
     EXPECT_LT(added, 8);
   }
   rows = ReadCsv(test::ReadText(g / "trajectory.csv"));
-  EXPECT_EQ(rows.size(), 1u + 4u);  // refined: t = 0, 0.1, 0.2, 0.3
+  EXPECT_EQ(rows.size(), 1u + 4u);      // refined: t = 0, 0.1, 0.2, 0.3
   EXPECT_EQ(rows[0].size(), 4u + 12u);  // two sensors
 }
 

@@ -1,4 +1,4 @@
-// engine/evaluator: closed-form coverage scenes (SPEC §5-6).
+// engine/evaluator: closed-form coverage scenes (engine/README.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -116,7 +116,7 @@ TEST(Evaluate, TooFarAndTooNear) {
   EXPECT_EQ(ev.covered_area, 0.0);
   EXPECT_GT(ev.area_by_reason[static_cast<int>(Reason::kTooFar)],
             0.5 * 2 * 8 * kTanA * 2 * 8 * kTanE);
-  EXPECT_GT(ev.H, 0.0);  // C > 0 outside D_E (SPEC §5 note)
+  EXPECT_GT(ev.H, 0.0);  // C > 0 outside D_E (engine/README.md note)
   auto near = Make("  - {model: box, position: [0, 0, 1], rotation_deg: [180, 0, 0]}", Ground());
   ev = near->Run();
   EXPECT_EQ(ev.covered_area, 0.0);
@@ -215,7 +215,7 @@ TEST(Evaluate, IdenticalSensorsTieToTheLowerIndex) {
   }
 }
 
-// The rule of the reason search itself (SPEC §5): nearest by d_s, exact ties to the lower
+// The rule of the reason search itself (engine/README.md): nearest by d_s, exact ties to the lower
 // index, whatever order the contenders are met in. No scene here puts two sensors at the
 // same d_s with different reasons, so the tie is pinned at the rule.
 TEST(Reason, NearestByDistanceThenLowerIndex) {
@@ -400,7 +400,7 @@ void PrintTo(const ShortcutCase& c, std::ostream* os) {
 }
 class EvaluateShortcuts : public ::testing::TestWithParam<ShortcutCase> {};
 
-// What Evaluate must find for one task point (SPEC §5), from every pair measured and every
+// What Evaluate must find for one task point (engine/README.md), from every pair measured and every
 // needed segment cast one by one, without any of Evaluate's shortcuts.
 struct Expected {
   int best = -1;
@@ -408,8 +408,8 @@ struct Expected {
   std::vector<std::uint16_t> covering;  // increasing
   Reason reason = Reason::kCovered;
   bool best_segment_empty = false;  // the best sensor's segment was empty (visible, no ray)
-  // SPEC §5's work: pairs worth a ray (C ≥ floor or geometrically covered), and those the rule
-  // asks about: every covered one, and the candidates in decreasing C (ties to the lower
+  // engine/README.md's work: pairs worth a ray (C ≥ floor or geometrically covered), and those the
+  // rule asks about: every covered one, and the candidates in decreasing C (ties to the lower
   // index) up to the first visible one.
   std::size_t candidates = 0, requested = 0;
 };
@@ -500,8 +500,8 @@ void ExpectPointsMatch(const Evaluation& ev, const std::vector<Expected>& expect
   EXPECT_EQ(listed_so_far, ev.points.covered_by.size());
 }
 
-// The work avoided against one ray per pair, as SPEC §5 rules it pair by pair: the pairs worth
-// a ray, and those asked (every covered one, and the candidates up to the first visible).
+// The work avoided against one ray per pair, as engine/README.md rules it pair by pair: the pairs
+// worth a ray, and those asked (every covered one, and the candidates up to the first visible).
 // Returns the brute force's (candidates, requested).
 std::pair<std::size_t, std::size_t> ExpectWorkMatches(const Evaluation& ev,
                                                       const std::vector<Expected>& expected) {
@@ -596,14 +596,13 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   }
 }
 
-// SPEC §5: a segment the margin leaves empty has nothing between its ends: visible without a
-// ray. A triangle 40 km out makes the float32 term of the margin 32 ε R / 0.05 ≈ 3 m, so a
-// sensor 0.1 m above the ground looking along it (cos θ < 0.07) has empty segments to the
-// candidates within about 3 m, and rays to those beyond, stopped 3 m short: a low wall at
-// x = 4 hides the ground beyond x ≈ 7.
-// A downward sensor before it in slot order, beside its footprint, has segments that are
-// never empty; with all points in one block, a round starts plain and turns paired at the
-// grazing sensor's run.
+// engine/README.md: a segment the margin leaves empty has nothing between its ends: visible without
+// a ray. A triangle 40 km out makes the float32 term of the margin 32 ε R / 0.05 ≈ 3 m, so a sensor
+// 0.1 m above the ground looking along it (cos θ < 0.07) has empty segments to the candidates
+// within about 3 m, and rays to those beyond, stopped 3 m short: a low wall at x = 4 hides the
+// ground beyond x ≈ 7. A downward sensor before it in slot order, beside its footprint, has
+// segments that are never empty; with all points in one block, a round starts plain and turns
+// paired at the grazing sensor's run.
 TEST(Evaluate, EmptySegmentsAreVisibleWithoutARay) {
   RawMesh m;
   test::AddGrid(m, -10, -10, 10, 10, 0, 20);

@@ -13,7 +13,8 @@ using Fixture = test::SceneFixture;
 using test::BiSceneText;
 using test::MakeFixture;
 
-// Central differences of H with V, cells and Δ frozen (SPEC §6) against eq. 40.
+// Central differences of H with V, cells and Δ frozen (sensors/README.md, "Gradient with V, cells
+// and Δ frozen") against eq. 40.
 void CheckGradient(const Fixture& f, const char* what) {
   const Evaluator ev = f.Eval();
   const std::vector<PlacedSensor> placed = PlaceSensors(f.scene.sensors, f.world);
@@ -106,10 +107,10 @@ TEST(Gradient, SeveralSensorsOverAGround) {
   CheckGradient(*f, "ground");
 }
 
-// Hand-derived (SPEC §6): a sensor straight above a small level triangle of area A at height d,
-// looking down. On the axis Γ = (z_c − d)/(z_c − z_min) for d < z_c and
-// (d − z_c)/(z_max − z_c) for d > z_c, Ψ = 0, d_s = Γ, C = exp(−μΓ), H = A C; so
-// dH/dz = A μ C / (z_c − z_min) below z_c and −A μ C / (z_max − z_c) above; the other five
+// Hand-derived (sensors/README.md, "Gradient with V, cells and Δ frozen"): a sensor straight above
+// a small level triangle of area A at height d, looking down. On the axis Γ = (z_c − d)/(z_c −
+// z_min) for d < z_c and (d − z_c)/(z_max − z_c) for d > z_c, Ψ = 0, d_s = Γ, C = exp(−μΓ), H = A
+// C; so dH/dz = A μ C / (z_c − z_min) below z_c and −A μ C / (z_max − z_c) above; the other five
 // components vanish (the Ψ kink at θ_t = 0 gives 0, not NaN).
 TEST(Gradient, HandDerivedSensorAboveLevelTriangle) {
   const double A_side = 0.02;

@@ -1,5 +1,5 @@
 // engine/heatmap, engine/depth, engine/sensor_mesh, engine/plots: images and meshes checked
-// pixel by pixel on scenes with closed-form answers (SPEC §5, §8; CONTRACT outputs).
+// pixel by pixel on scenes with closed-form answers (engine/README.md, §8; apps/README.md outputs).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -73,11 +73,13 @@ struct Fixture : test::SceneFixture {
 };
 
 std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
-                              const std::string& resolution = "0.1", const std::string& emitter = "",
-                              const std::string& extra = "", bool evaluate = true) {
+                              const std::string& resolution = "0.1",
+                              const std::string& emitter = "", const std::string& extra = "",
+                              bool evaluate = true) {
   auto f = std::make_unique<Fixture>();
-  std::string t = Sub(Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "RESOLUTION", resolution),
-                      "EXTRA", extra);
+  std::string t =
+      Sub(Sub(Sub(Sub(kScene, "SENSORS", sensors), "EMITTER", emitter), "RESOLUTION", resolution),
+          "EXTRA", extra);
   f->Build(t, mesh);
   if (evaluate) f->Evaluate();
   return f;
@@ -129,7 +131,8 @@ TEST(HeatmapLayout, SizeFollowsTheResolutionPlusFixedMargins) {
   EXPECT_NEAR(la.resolution, 20.0 / 2048, 1e-15);
   EXPECT_EQ(la.ui, 2.0);
   EXPECT_EQ(la.image_width, 2 * kMarginLeft + 2048 + 2 * kMarginRight);
-  EXPECT_EQ(la.image_height, 2 * kMarginTop + std::max(1024, 2 * kMinPanelHeight) + 2 * kMarginBottom);
+  EXPECT_EQ(la.image_height,
+            2 * kMarginTop + std::max(1024, 2 * kMinPanelHeight) + 2 * kMarginBottom);
 }
 
 TEST(HeatmapLayout, TooLargeImageIsAnInputError) {
@@ -233,8 +236,9 @@ TEST(Heatmap, FootprintOutlineFollowsTheSensingRegion) {
 }
 
 TEST(Heatmap, ColourBarEndsAreTheDataRange) {
-  auto f = Make(kDown + std::string("\n  - {model: box, position: [-4, 1, 6], rotation_deg: [190, 10, 0]}"),
-                GroundAndWall());
+  auto f = Make(
+      kDown + std::string("\n  - {model: box, position: [-4, 1, 6], rotation_deg: [190, 10, 0]}"),
+      GroundAndWall());
   const HeatmapImage hm = RenderHeatmap(f->Request(HeatmapField::kCoverage));
   double lo = kInf, hi = -kInf;
   for (std::size_t t = 0; t < f->world.points.size(); ++t)
@@ -266,7 +270,8 @@ TEST(Heatmap, ColourBarEndsAreTheDataRange) {
   for (std::size_t t = 0; t < f->world.points.size(); ++t) {
     if (!f->ev.points.CoveredBy(t, 1)) continue;
     const double c = MeasurePoint<double>(f->scene.geometry[0], frame, f->world.points.Centroid(t),
-                                          f->world.points.Normal(t)).coverage;
+                                          f->world.points.Normal(t))
+                         .coverage;
     lo1 = std::min(lo1, c), hi1 = std::max(hi1, c);
   }
   ASSERT_TRUE(one.legend.has_range);
@@ -308,7 +313,8 @@ TEST(Heatmap, MaxEdgeLeafUnderEveryHitIsTheOneContainingIt) {
       // Containment in the leaf (2D: the ground is flat).
       const double* k = &f->world.points.corners[9 * pt];
       auto side = [&](int i, int j) {
-        return (k[3 * j] - k[3 * i]) * (p.y() - k[3 * i + 1]) - (k[3 * j + 1] - k[3 * i + 1]) * (p.x() - k[3 * i]);
+        return (k[3 * j] - k[3 * i]) * (p.y() - k[3 * i + 1]) -
+               (k[3 * j + 1] - k[3 * i + 1]) * (p.x() - k[3 * i]);
       };
       const double area2 = std::abs(side(0, 1) + side(1, 2) + side(2, 0));
       EXPECT_GE(std::min({side(0, 1), side(1, 2), side(2, 0)}), -1e-9 * area2) << tri << " " << s;
@@ -328,8 +334,9 @@ TEST(Heatmap, SameBytesForAnyThreadCount) {
 }
 
 TEST(Heatmap, PathsAndSharedHitsRender) {
-  auto f = Make(kDown + std::string("\n  - {model: box, position: [-4, 1, 6], look_at: [-6, 2, 0]}"),
-                GroundAndWall());
+  auto f =
+      Make(kDown + std::string("\n  - {model: box, position: [-4, 1, 6], look_at: [-6, 2, 0]}"),
+           GroundAndWall());
   const MapHits hits = ComputeMapHits(f->scene, f->world, *f->rays);
   std::vector<std::vector<Vec3>> paths = {{{-2, -2, 5}, {-1, -1, 5}, {0, 0, 5}},
                                           {{-8, 3, 6}, {-4, 1, 6}}};
@@ -378,8 +385,8 @@ TEST(SensorMesh, ClosedOutwardAndOnTheBoundaryOfDE) {
       volume += m.vertices[t[0]].dot(m.vertices[t[1]].cross(m.vertices[t[2]])) / 6;
     if (!cone) {
       // The pyramid frustum: (4/3) tan(θa/2) tan(θe/2) (z_max³ − z_min³).
-      const double exact = 4.0 / 3 * r.tan_half_az * r.tan_half_el *
-                           (std::pow(r.z_max, 3) - std::pow(r.z_min, 3));
+      const double exact =
+          4.0 / 3 * r.tan_half_az * r.tan_half_el * (std::pow(r.z_max, 3) - std::pow(r.z_min, 3));
       EXPECT_NEAR(volume, exact, 0.03 * exact);
     } else {
       EXPECT_GT(volume, 0);
@@ -388,8 +395,10 @@ TEST(SensorMesh, ClosedOutwardAndOnTheBoundaryOfDE) {
   const std::string ply = SensorsPly(f->scene, f->scene.sensors);
   EXPECT_EQ(ply.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
   const TriangleMesh one = SensingRegionMesh(f->scene.geometry[0].region);
-  EXPECT_NE(ply.find("element vertex " + std::to_string(one.vertices.size()) + "\n"), std::string::npos);
-  EXPECT_NE(ply.find("element face " + std::to_string(one.triangles.size()) + "\n"), std::string::npos);
+  EXPECT_NE(ply.find("element vertex " + std::to_string(one.vertices.size()) + "\n"),
+            std::string::npos);
+  EXPECT_NE(ply.find("element face " + std::to_string(one.triangles.size()) + "\n"),
+            std::string::npos);
   EXPECT_NE(ply.find("property double x\n"), std::string::npos);
   EXPECT_NE(ply.find("property uchar red\n"), std::string::npos);
   // The first vertex is the far pole (0, 0, z_max) of the sensor frame, in file coordinates:
@@ -400,32 +409,36 @@ TEST(SensorMesh, ClosedOutwardAndOnTheBoundaryOfDE) {
   EXPECT_NEAR(xyz[0], 0, 1e-9);
   EXPECT_NEAR(xyz[1], 0, 1e-9);
   EXPECT_NEAR(xyz[2], 5 - f->scene.ranges[0].z_max, 1e-9);
-  const std::size_t expected = body + one.vertices.size() * (24 + 3 + 4) + one.triangles.size() * (1 + 12 + 4);
+  const std::size_t expected =
+      body + one.vertices.size() * (24 + 3 + 4) + one.triangles.size() * (1 + 12 + 4);
   EXPECT_EQ(ply.size(), expected);
 }
 
 // ----------------------------------------------------------------------------------------------
-// Depth images (SPEC §8)
+// Depth images (sensors/README.md, "Depth image")
 
 TEST(Depth, ScaleIsAMillimetreUnlessTheRangeWouldOverflow) {
-  EXPECT_EQ(DepthScaleFor(48.95), 0.001);   // the VU8: 34 m · sqrt(1 + tan²46° + tan²1.5°)
+  EXPECT_EQ(DepthScaleFor(48.95), 0.001);  // the VU8: 34 m · sqrt(1 + tan²46° + tan²1.5°)
   EXPECT_EQ(DepthScaleFor(65.535), 0.001);
   EXPECT_EQ(DepthScaleFor(65.6), 0.002);
   EXPECT_EQ(DepthScaleFor(200), 0.005);
   EXPECT_DOUBLE_EQ(DepthScaleFor(1000), 0.02);
 }
 
-// The expected PNG value of a sensor-frame direction d hitting at range r, by SPEC §8, computed
-// here from the region's definition (eq. 13-18) rather than the library's membership test.
+// The expected PNG value of a sensor-frame direction d hitting at range r, by sensors/README.md,
+// "Depth image", computed here from the region's definition (eq. 13-18) rather than the library's
+// membership test.
 int ExpectedValue(const Scene& scene, const Vec3& d, double r) {
   const SensorModel& m = scene.models[0];
   const DerivedRanges& rg = scene.ranges[0];
   const Vec3 p = r * d;
-  const double ta = std::tan(m.receiver_fov_azimuth / 2), te = std::tan(m.receiver_fov_elevation / 2);
+  const double ta = std::tan(m.receiver_fov_azimuth / 2),
+               te = std::tan(m.receiver_fov_elevation / 2);
   bool in = p.z() >= rg.z_min && p.z() <= rg.z_max && std::abs(p.x()) <= p.z() * ta &&
             std::abs(p.y()) <= p.z() * te;
   if (m.emitter_divergence) {
-    const double la = std::tan((*m.emitter_divergence)[0] / 2), le = std::tan((*m.emitter_divergence)[1] / 2);
+    const double la = std::tan((*m.emitter_divergence)[0] / 2),
+                 le = std::tan((*m.emitter_divergence)[1] / 2);
     in = in && p.x() * p.x() / (la * la) + p.y() * p.y() / (le * le) <= p.z() * p.z();
   }
   if (!in) return 0;
@@ -452,18 +465,22 @@ TEST(Depth, PlaneAtAKnownDistance) {
     for (int j = 0; j < img.height; ++j)
       for (int i = 0; i < img.width; ++i) {
         const Vec3 d = Vec3(region.tan_half_az * (2 * (i + 0.5) / img.width - 1),
-                            region.tan_half_el * (2 * (j + 0.5) / img.height - 1), 1).normalized();
+                            region.tan_half_el * (2 * (j + 0.5) / img.height - 1), 1)
+                           .normalized();
         const Vec3 dw = R * d;
         int want = 0;
         if (dw.z() < 0) {
           const double r = 5.0 / -dw.z();  // range to z = 0 along the ray
           want = ExpectedValue(f->scene, d, r);
-          if (want == 0 && r * d.z() > 8) ++zeros_far;
-          else if (want == 0) ++zeros_beam;
+          if (want == 0 && r * d.z() > 8)
+            ++zeros_far;
+          else if (want == 0)
+            ++zeros_beam;
         }
         returns += want > 0;
         ASSERT_EQ(img.At(i, j), want) << rot << " pixel " << i << ", " << j;
-        EXPECT_EQ(img.RangeAt(i, j), want > 0 ? img.R_c * std::floor(5.0 / -dw.z() / img.R_c) : 0.0);
+        EXPECT_EQ(img.RangeAt(i, j),
+                  want > 0 ? img.R_c * std::floor(5.0 / -dw.z() / img.R_c) : 0.0);
       }
     EXPECT_GT(returns, 100) << rot;
     EXPECT_GT(zeros_beam, 0) << rot;
@@ -477,19 +494,19 @@ TEST(Depth, PlaneAtAKnownDistance) {
       for (int i = 0; i < img.width; ++i) ASSERT_EQ(png.at<std::uint16_t>(j, i), img.At(i, j));
   }
   // Beyond z_max everywhere (9 m above the ground): no pixel returns.
-  auto high = Make("  - {model: box, position: [0, 0, 9], rotation_deg: [180, 0, 0]}", ground, "0.1",
-                   "", "", false);
+  auto high = Make("  - {model: box, position: [0, 0, 9], rotation_deg: [180, 0, 0]}", ground,
+                   "0.1", "", "", false);
   const DepthImage none = RenderDepth(high->scene, high->world, *high->rays, 0);
   for (std::uint16_t v : none.value) EXPECT_EQ(v, 0);
 }
 
 TEST(Depth, RowZeroIsTheTopOfTheImage) {
-  // A sensor looking along +x with look_at: rows run downward (CONTRACT look_at: y = z × x).
+  // A sensor looking along +x with look_at: rows run downward (apps/README.md look_at: y = z × x).
   // A wall below the sensor's height shows in the bottom rows only.
   RawMesh low;
   test::AddWallX(low, 4, -3, 3, -2, -0.5);  // 4 m ahead, z ∈ [−2, −0.5]: below the boresight
-  auto f = Make("  - {model: box, position: [0, 0, 0], look_at: [4, 0, 0]}", low, "0.1", "", "",
-                false);
+  auto f =
+      Make("  - {model: box, position: [0, 0, 0], look_at: [4, 0, 0]}", low, "0.1", "", "", false);
   const DepthImage img = RenderDepth(f->scene, f->world, *f->rays, 0);
   int top_returns = 0, bottom_returns = 0;
   for (int i = 0; i < img.width; ++i) {
@@ -545,7 +562,8 @@ void AddBox(RawMesh& m, double x0, double x1, double y0, double y1, double z0, d
   const std::uint32_t q[6][4] = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4},
                                  {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
   for (const auto& f : q)
-    m.triangles.insert(m.triangles.end(), {b + f[0], b + f[1], b + f[2], b + f[0], b + f[2], b + f[3]});
+    m.triangles.insert(m.triangles.end(),
+                       {b + f[0], b + f[1], b + f[2], b + f[0], b + f[2], b + f[3]});
 }
 
 TEST(Depth, Vu8BoxAndWallShareAValueOnlyInOneTimerBin) {
@@ -688,7 +706,8 @@ sensors:
 TEST(ImagesCli, EvaluateWritesTheImagesAndSensorsPly) {
   CliScene s("output:\n  heatmap: {resolution: 0.05, field: reason}\n");
   const fs::path out = s.dir / "out";
-  const auto r = test::RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --quiet");
+  const auto r =
+      test::RunCli("evaluate " + s.scene.string() + " --out " + out.string() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   for (const char* f : {"heatmap.png", "sensor_0.png", "sensor_1.png", "sensors.ply"})
     ASSERT_TRUE(fs::exists(out / f)) << f;
@@ -705,9 +724,9 @@ TEST(ImagesCli, EvaluateWritesTheImagesAndSensorsPly) {
   const cv::Vec3b bgr = covered.at<cv::Vec3b>(row, col);
   EXPECT_EQ((Rgb{bgr[2], bgr[1], bgr[0]}), kCoveredColour);
   if (fs::exists(FLASHCOV_SHARED_DIR "/tools/check_outputs.py")) {
-    const int rc = std::system(("python3 " FLASHCOV_SHARED_DIR "/tools/check_outputs.py " + out.string() +
-                                " >/dev/null")
-                                   .c_str());
+    const int rc = std::system(
+        ("python3 " FLASHCOV_SHARED_DIR "/tools/check_outputs.py " + out.string() + " >/dev/null")
+            .c_str());
     EXPECT_EQ(rc, 0);
   }
 }
@@ -715,7 +734,9 @@ TEST(ImagesCli, EvaluateWritesTheImagesAndSensorsPly) {
 TEST(ImagesCli, FailedEvaluateWritesNothingAndKeepsOldFiles) {
   CliScene good;
   const fs::path out = good.dir / "out";
-  ASSERT_EQ(test::RunCli("evaluate " + good.scene.string() + " --out " + out.string() + " --quiet").status, 0);
+  ASSERT_EQ(test::RunCli("evaluate " + good.scene.string() + " --out " + out.string() + " --quiet")
+                .status,
+            0);
   const std::string before = test::ReadText(out / "heatmap.png");
   const std::string report = test::ReadText(out / "report.json");
   // The same folder, now with a map too large to draw: exit 2 naming the key; nothing changes.
@@ -754,7 +775,8 @@ TEST(ImagesCli, DepthWritesThreeFilesAndRejectsABadSensor) {
 TEST(ImagesCli, BundledVu8BoxScene) {
   const fs::path scene = fs::path(FLASHCOV_SOURCE_DIR) / "data/scenes/vu8_box.yaml";
   const fs::path out = test::TempDir("vu8box");
-  const auto r = test::RunCli("depth " + scene.string() + " --sensor 0 --out " + out.string() + " --quiet");
+  const auto r =
+      test::RunCli("depth " + scene.string() + " --sensor 0 --out " + out.string() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   const cv::Mat png = cv::imread((out / "depth_0.png").string(), cv::IMREAD_UNCHANGED);
   ASSERT_EQ(png.cols, 8);

@@ -1,5 +1,5 @@
-// engine/evaluator's SIMD kernels of the geometric pass (SPEC §4): every level gives the bits
-// of the scalar code it replaces.
+// engine/evaluator's SIMD kernels of the geometric pass (sensors/README.md): every level gives the
+// bits of the scalar code it replaces.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -142,8 +142,8 @@ TEST_P(EveryLevel, MeasurePointsGiveTheScalarMeasureBitForBit) {
   EXPECT_GT(psi_inf, 100u);
 }
 
-// The reason search (NearerThan, SPEC §5 "Reason") orders sensors by d_s and cannot order a
-// NaN: one met first would stay the nearest. d_s is never NaN, whatever the point: Γ maps a
+// The reason search (NearerThan, sensors/README.md, "Reason") orders sensors by d_s and cannot
+// order a NaN: one met first would stay the nearest. d_s is never NaN, whatever the point: Γ maps a
 // NaN gauge term to 0 (no term exceeds −∞), a NaN or infinite Ψ gives d_s = ∞, and an
 // infinite Γ gives Δ = ∞ and d_s = ∞. Points at the sensor and at O_c, at infinity, at a NaN
 // coordinate, 1e300 m away, with zero, NaN and ±boresight normals, in both view-angle modes,

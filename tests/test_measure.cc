@@ -1,4 +1,5 @@
-// SPEC §1 and §4: frames, Γ (eq. 19-24), Ψ (eq. 25), Δ (eq. 27), d_s (eq. 26), C (eq. 28).
+// sensors/README.md, "Euler convention" and §4: frames, Γ (eq. 19-24), Ψ (eq. 25), Δ (eq. 27), d_s
+// (eq. 26), C (eq. 28).
 #include <gtest/gtest.h>
 
 #include <random>
@@ -125,7 +126,8 @@ TEST(DistanceAndCoverage, HandComputed) {
   EXPECT_NEAR(DistanceMeasure<double>(1.5, 0.5, Delta(1.5, 0.5)), std::sqrt(6.5), 1e-15);
   // Γ = 2.5, Ψ = 0: Δ = 2, d_s = sqrt(6.25 + 4 · 6.25) = 2.5 sqrt(5).
   EXPECT_NEAR(DistanceMeasure<double>(2.5, 0.0, Delta(2.5, 0)), 2.5 * std::sqrt(5.0), 1e-14);
-  EXPECT_NEAR(GeometricCoverage<double>(std::sqrt(6.5), 0.01), std::exp(-0.01 * std::sqrt(6.5)), 1e-15);
+  EXPECT_NEAR(GeometricCoverage<double>(std::sqrt(6.5), 0.01), std::exp(-0.01 * std::sqrt(6.5)),
+              1e-15);
   EXPECT_EQ(GeometricCoverage<double>(DistanceMeasure<double>(0.5, kInf, kInf), 0.01), 0.0);
 }
 
@@ -139,7 +141,7 @@ TEST(Frames, EulerConvention) {
   p.euler = Vec3(kPi / 2, 0, kPi / 2);
   f = MakeSensorFrame<double>(p);
   EXPECT_NEAR((f.boresight - Vec3(1, 0, 0)).norm(), 0, 1e-12);
-  // Identity: looking straight up (SPEC §1).
+  // Identity: looking straight up (sensors/README.md, "Euler convention").
   p.euler = Vec3::Zero();
   EXPECT_TRUE(MakeSensorFrame<double>(p).boresight.isApprox(Vec3(0, 0, 1)));
   // ω about Y: Ry(90°) turns +z into +x.
@@ -166,13 +168,16 @@ TEST(ViewAngle, BoresightRayAndTwoSided) {
   const Pose p{Vec3(0, 0, 10), Vec3(kPi, 0, 0)};  // looking down
   const auto f = MakeSensorFrame<double>(p);
   const Vec3 up(0, 0, 1);
-  EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), up, ViewAngleMode::kBoresight, false), 1.0, 1e-12);
+  EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), up, ViewAngleMode::kBoresight, false), 1.0,
+              1e-12);
   // ray mode: from (5, 0, 0) to the sensor, cos = 10 / sqrt(125).
   EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), up, ViewAngleMode::kRay, false),
               10 / std::sqrt(125.0), 1e-12);
   // A face pointing down is seen from behind: cos = −1 unless two-sided.
-  EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), -up, ViewAngleMode::kBoresight, false), -1.0, 1e-12);
-  EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), -up, ViewAngleMode::kBoresight, true), 1.0, 1e-12);
+  EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), -up, ViewAngleMode::kBoresight, false), -1.0,
+              1e-12);
+  EXPECT_NEAR(CosViewAngle<double>(f, Vec3(5, 0, 0), -up, ViewAngleMode::kBoresight, true), 1.0,
+              1e-12);
 }
 
 TEST(MeasurePoint, AutoDiffMatchesCentralDifferences) {
@@ -194,8 +199,10 @@ TEST(MeasurePoint, AutoDiffMatchesCentralDifferences) {
     Pose a = p0, b = p0;
     (k < 3 ? a.position[k] : a.euler[k - 3]) += h;
     (k < 3 ? b.position[k] : b.euler[k - 3]) -= h;
-    const double ca = MeasurePoint<double>(g, MakeSensorFrame<double>(a), target, normal, &delta).coverage;
-    const double cb = MeasurePoint<double>(g, MakeSensorFrame<double>(b), target, normal, &delta).coverage;
+    const double ca =
+        MeasurePoint<double>(g, MakeSensorFrame<double>(a), target, normal, &delta).coverage;
+    const double cb =
+        MeasurePoint<double>(g, MakeSensorFrame<double>(b), target, normal, &delta).coverage;
     EXPECT_NEAR(md.coverage.derivatives()[k], (ca - cb) / (2 * h), 1e-7) << "component " << k;
   }
 }

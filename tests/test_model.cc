@@ -1,4 +1,4 @@
-// SPEC §2-3: derived ranges (paper Table I/II) and the sensing region's membership tests.
+// sensors/README.md-3: derived ranges (paper Table I/II) and the sensing region's membership tests.
 #include <gtest/gtest.h>
 
 #include "sensors/error.h"
@@ -29,7 +29,7 @@ Application App() {
 }
 
 TEST(Resolution, PaperTableTwo) {
-  // eq. 1-3 at z_r = 1.37 m (SPEC §2 "Paper check").
+  // eq. 1-3 at z_r = 1.37 m (sensors/README.md, "Paper check").
   EXPECT_NEAR(LateralResolutionV(DegToRad(3), 1, 1.37), 0.0717, 5e-5);
   EXPECT_NEAR(DepthResolution(20e-9, 20e-9), 2.998, 5e-4);
   EXPECT_NEAR(DepthResolution(20e-9, 20e-9), 299792458.0 * 20e-9 / 2, 1e-12);
@@ -43,11 +43,12 @@ TEST(Resolution, TimerCoarserThanPulse) {
 }
 
 TEST(Ranges, MinimumAndMaximum) {
-  EXPECT_DOUBLE_EQ(MinimumRange(1, 3, 2), 3);  // eq. 4
+  EXPECT_DOUBLE_EQ(MinimumRange(1, 3, 2), 3);             // eq. 4
   EXPECT_DOUBLE_EQ(MaximumRange(34, 15.45, 100), 15.45);  // eq. 5
   // eq. 6 (diagonal reading): z_h = R_d w / (2 tan(θ_d,a/2)); VU8 with R_d = 4 m.
-  EXPECT_NEAR(ResolutionLimitedRange(4.0, DegToRad(92), 8), 4.0 * 8 / (2 * std::tan(DegToRad(46))), 1e-12);
-  EXPECT_NEAR(ResolutionLimitedRange(4.0, DegToRad(92), 8), 15.45, 5e-3);  // CONTRACT example
+  EXPECT_NEAR(ResolutionLimitedRange(4.0, DegToRad(92), 8), 4.0 * 8 / (2 * std::tan(DegToRad(46))),
+              1e-12);
+  EXPECT_NEAR(ResolutionLimitedRange(4.0, DegToRad(92), 8), 15.45, 5e-3);  // apps/README.md example
 }
 
 TEST(Ranges, DeriveVu8) {

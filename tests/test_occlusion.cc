@@ -105,7 +105,8 @@ struct Soup {
       t.insert(t.end(), {3u * i, 3u * i + 1, 3u * i + 2});
     }
     v.push_back(0);
-    for (int i = 0; i < segments; ++i) segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
+    for (int i = 0; i < segments; ++i)
+      segs.push_back(Seg({u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}));
   }
 };
 
@@ -160,7 +161,8 @@ TEST(RayScene, SegmentCrossesWellInsideNeedsTheMargins) {
   RayScene rs(w.v.data(), 4, w.t.data(), 2);
   // Through triangle 0 (y > z) at (5, 2, −2): well inside.
   EXPECT_TRUE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {10, 2, -2}), 0, 0.01));
-  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {10, 2, -2}), 1, 0.01));  // the other one
+  EXPECT_FALSE(
+      rs.SegmentCrossesWellInside(Seg({0, 2, -2}, {10, 2, -2}), 1, 0.01));  // the other one
   // From behind (the test is two-sided, like Embree's occlusion).
   EXPECT_TRUE(rs.SegmentCrossesWellInside(Seg({10, 2, -2}, {0, 2, -2}), 0, 0.01));
   // 5 mm from the diagonal y = z: inside by 5 mm / √2 = 3.5 mm, less than a 1 cm margin.
@@ -175,7 +177,8 @@ TEST(RayScene, SegmentCrossesWellInsideNeedsTheMargins) {
   // Starts behind the wall, going away from it.
   EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({6, 2, -2}, {10, 2, -2}), 0, 0.01));
   // Grazing: cos θ = 0.01 < 0.05, even through the middle at (5, 2, −2).
-  EXPECT_FALSE(rs.SegmentCrossesWellInside(Seg({4, 2 - 0.99995 * 100, -2}, {6, 2 + 0.99995 * 100, -2}), 0, 1e-6));
+  EXPECT_FALSE(rs.SegmentCrossesWellInside(
+      Seg({4, 2 - 0.99995 * 100, -2}, {6, 2 + 0.99995 * 100, -2}), 0, 1e-6));
   // The margin grows as 1 / cos: at 60° incidence a 2 cm margin needs 4 cm of room.
   const double c60 = 0.5, s60 = std::sqrt(0.75);
   const Segment tilted = Seg({5 - 3 * c60, 2 - 3 * s60, -2}, {5 + 3 * c60, 2 + 3 * s60, -2});
@@ -217,13 +220,15 @@ TEST(RayScene, BlockerRecheckImpliesEmbreeOcclusion) {
     // The triangle in the plane through x with normal n: edge ab at h from x, c far.
     const Vec3 e1 = n.unitOrthogonal(), e2 = n.cross(e1);
     const double h = at_end ? 0.5 : (0.3 + 3 * u(rng)) * scaled;
-    const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1, c = x + (1 + u(rng)) * e2;
+    const Vec3 a = x - h * e2 - (0.2 + u(rng)) * e1, b = x - h * e2 + (0.2 + u(rng)) * e1,
+               c = x + (1 + u(rng)) * e2;
     std::vector<float> v;
     for (const Vec3& p : {a, b, c}) v.insert(v.end(), {float(p.x()), float(p.y()), float(p.z())});
     v.push_back(0);
     const std::uint32_t tri[3] = {0, 1, 2};
     RayScene rs(v.data(), 3, tri, 1);
-    if (!rs.SegmentCrossesWellInside(origin.data(), target.data(), bm.end_gap, 0, bm.margin)) continue;
+    if (!rs.SegmentCrossesWellInside(origin.data(), target.data(), bm.end_gap, 0, bm.margin))
+      continue;
     ++passed;
     near_edge += !at_end && h < 3 * scaled;
     Segment seg;
@@ -334,8 +339,8 @@ TEST(RayScene, RunOfBlockerRechecksIsTheQueryAnswer) {
 bool Recheck(const RayScene& rs, const Vec3& origin, const Vec3& to, std::uint32_t prim,
              double segment_margin, double R) {
   const BlockerMargins bm = BlockerRecheckMargins(origin, to, segment_margin, R);
-  const bool one = rs.SegmentCrossesWellInside(origin.data(), to.data(), bm.end_gap, prim,
-                                               bm.margin);
+  const bool one =
+      rs.SegmentCrossesWellInside(origin.data(), to.data(), bm.end_gap, prim, bm.margin);
   BlockerRun br;
   std::copy_n(origin.data(), 3, br.from);
   br.targets = to.data();
@@ -408,14 +413,15 @@ TEST(RayScene, BlockerCertificateKeepsTheRecheck) {
     const double far = std::pow(10.0, 0.3 + 2.2 * u(rng));    // 2 m to 300 m
     const double behind = std::pow(10.0, -3 + 3.5 * u(rng));  // 1 mm to 3 m
     const bool flip = u(rng) < 0.5;
-    Query q{x - far * dir, x + behind * dir, flip ? soup.Add(b, a, c) : soup.Add(a, b, c), {a, b, c}};
+    Query q{
+        x - far * dir, x + behind * dir, flip ? soup.Add(b, a, c) : soup.Add(a, b, c), {a, b, c}};
     queries.push_back(q);
   }
   const RayScene rs = soup.Scene();
   int certified = 0, checked = 0;
   for (const Query& q : queries) {
-    const double rho = rs.BlockerCertificate(q.origin.data(), q.target.data(), q.prim,
-                                             segment_margin, R, 1.0);
+    const double rho =
+        rs.BlockerCertificate(q.origin.data(), q.target.data(), q.prim, segment_margin, R, 1.0);
     ASSERT_GE(rho, 0);
     ASSERT_LE(rho, 1.0);
     if (rho == 0) continue;
@@ -445,18 +451,21 @@ TEST(RayScene, BlockerCertificateKeepsTheRecheck) {
 }
 
 TEST(VisibilitySegment, StopsShortOfItsOwnSurface) {
-  // A point on the wall seen from the front: the segment ends before the wall (SPEC §5 margin).
+  // A point on the wall seen from the front: the segment ends before the wall (sensors/README.md,
+  // "Self-occlusion margin").
   Wall w;
   RayScene rs(w.v.data(), 4, w.t.data(), 2);
   Segment s;
-  ASSERT_TRUE(MakeVisibilitySegment(Vec3(0, 0.3, 0.2), Vec3(5, 1, 1), Vec3(-1, 0, 0), 1e-4, 5.0, s));
+  ASSERT_TRUE(
+      MakeVisibilitySegment(Vec3(0, 0.3, 0.2), Vec3(5, 1, 1), Vec3(-1, 0, 0), 1e-4, 5.0, s));
   const double length = (Vec3(5, 1, 1) - Vec3(0, 0.3, 0.2)).norm();
   EXPECT_NEAR(s.tfar, length * (1 - 1e-4), 1e-5);
   std::uint8_t occ = 9;
   rs.Occluded(&s, 1, &occ);
   EXPECT_EQ(occ, 0);
   // Grazing: the float term 32 ε R / max(cos θ, 0.05) dominates at a large R.
-  ASSERT_TRUE(MakeVisibilitySegment(Vec3(0, 0, 0), Vec3(100, 0, 0), Vec3(0, 0, 1), 1e-4, 3000.0, s));
+  ASSERT_TRUE(
+      MakeVisibilitySegment(Vec3(0, 0, 0), Vec3(100, 0, 0), Vec3(0, 0, 1), 1e-4, 3000.0, s));
   EXPECT_NEAR(100 - s.tfar, 32 * kFloatEpsilon * 3000 / 0.05, 1e-3);
 }
 

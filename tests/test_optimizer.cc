@@ -1,5 +1,5 @@
-// SPEC §6-7: the gradient of H (eq. 40) against finite differences, the control law
-// (eq. 32-36), the paper's scenario, and greedy selection.
+// sensors/README.md, "Gradient with V, cells and Δ frozen"-7: the gradient of H (eq. 40) against
+// finite differences, the control law (eq. 32-36), the paper's scenario, and greedy selection.
 #include <gtest/gtest.h>
 
 #include <random>
