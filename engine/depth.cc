@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <set>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 
 #include "engine/draw.h"
 #include "engine/json.h"
@@ -40,7 +39,8 @@ std::string Printf(const char* fmt, auto... args) {
 Vec3 DepthRayDirection(double tan_half_az, double tan_half_el, int width, int height, double col,
                        double row) {
   // SPEC §8: (tan(θ_d,a/2)(2u − 1), tan(θ_d,e/2)(2v − 1), 1), u = col / W, v = row / H.
-  return Vec3(tan_half_az * (2.0 * col / width - 1.0), tan_half_el * (2.0 * row / height - 1.0), 1.0)
+  return Vec3(tan_half_az * (2.0 * col / width - 1.0), tan_half_el * (2.0 * row / height - 1.0),
+              1.0)
       .normalized();
 }
 
@@ -69,7 +69,8 @@ DepthImage RenderDepth(const Scene& scene, const World& world, const RayScene& r
   const double ta = region.tan_half_az, te = region.tan_half_el;
   img.max_range = ranges.z_max * std::sqrt(1 + ta * ta + te * te);
   img.depth_scale = DepthScaleFor(img.max_range);
-  const std::size_t W = static_cast<std::size_t>(img.width), H = static_cast<std::size_t>(img.height);
+  const std::size_t W = static_cast<std::size_t>(img.width),
+                    H = static_cast<std::size_t>(img.height);
   const int S = img.samples_per_pixel;
   img.range.assign(W * H, 0.0);
   img.value.assign(W * H, 0);
@@ -130,8 +131,8 @@ DepthImage RenderDepth(const Scene& scene, const World& world, const RayScene& r
         const double r_q = img.R_c * std::floor(first / img.R_c);  // timer bins (SPEC §8)
         const std::size_t pixel = j * W + i;
         img.range[pixel] = r_q;
-        img.value[pixel] = static_cast<std::uint16_t>(
-            std::min(kMaxPngValue, std::round(r_q / img.depth_scale)));
+        img.value[pixel] =
+            static_cast<std::uint16_t>(std::min(kMaxPngValue, std::round(r_q / img.depth_scale)));
       }
   });
   return img;
@@ -170,15 +171,19 @@ std::string DepthJson(const Scene& scene, const DepthImage& image) {
   w.Key("sensor_pixels").NumberArray(pixels, 2);
   w.Key("returns").Int(returns);
   w.Key("no_return_value").Int(0);
-  w.Key("value").String("round(r_q / depth_scale), r_q = R_c * floor(r / R_c), r = range along "
-                        "the pixel's ray from the receiver origin (m), the smallest over the "
-                        "pixel's sub-rays that return; 0 = no return");
-  w.Key("pixel_direction").String(
-      "sensor frame (x right, y down, z forward = boresight): normalize(tan(fov_a/2) * (2 * (i "
-      "+ 0.5) / width - 1), tan(fov_e/2) * (2 * (j + 0.5) / height - 1), 1); column i = 0 at -x, "
-      "row j = 0 (top of the image) at -y; sub-rays at the centres of an S x S sub-grid");
-  w.Key("pose").String("world = R p_sensor + position, R = Rz(gamma) Ry(omega) Rx(eta) of "
-                       "rotation_deg = [eta, omega, gamma]; scene file coordinates");
+  w.Key("value").String(
+      "round(r_q / depth_scale), r_q = R_c * floor(r / R_c), r = range along "
+      "the pixel's ray from the receiver origin (m), the smallest over the "
+      "pixel's sub-rays that return; 0 = no return");
+  w.Key("pixel_direction")
+      .String(
+          "sensor frame (x right, y down, z forward = boresight): normalize(tan(fov_a/2) * (2 * (i "
+          "+ 0.5) / width - 1), tan(fov_e/2) * (2 * (j + 0.5) / height - 1), 1); column i = 0 at "
+          "-x, "
+          "row j = 0 (top of the image) at -y; sub-rays at the centres of an S x S sub-grid");
+  w.Key("pose").String(
+      "world = R p_sensor + position, R = Rz(gamma) Ry(omega) Rx(eta) of "
+      "rotation_deg = [eta, omega, gamma]; scene file coordinates");
   w.EndObject();
   return w.str();
 }
@@ -205,7 +210,8 @@ std::string DepthPreviewPng(const Scene& scene, const DepthImage& image, const s
   const SensorSpec& s = scene.sensors[image.sensor];
   const SensorModel& m = scene.models[s.model_index];
   const int W = image.width, H = image.height;
-  const int cell = std::max(1, std::min((kPreviewTargetWidth + W - 1) / W, (kPreviewTargetHeight + H - 1) / H));
+  const int cell =
+      std::max(1, std::min((kPreviewTargetWidth + W - 1) / W, (kPreviewTargetHeight + H - 1) / H));
   const int img_w = W * cell, img_h = H * cell;
   const draw::Style st{std::clamp(img_w / 1024.0, 1.0, 2.0)};
   const int left = st.Px(16), top = st.Px(64), right = st.Px(250), bottom = st.Px(40);
@@ -217,9 +223,7 @@ std::string DepthPreviewPng(const Scene& scene, const DepthImage& image, const s
   int returns = 0;
   for (double r : image.range)
     if (r > 0) lo = std::min(lo, r), hi = std::max(hi, r), distinct.insert(r), ++returns;
-  auto colour_of = [&](double r) {
-    return DepthColour(hi > lo ? (r - lo) / (hi - lo) : 0.0);
-  };
+  auto colour_of = [&](double r) { return DepthColour(hi > lo ? (r - lo) / (hi - lo) : 0.0); };
   cv::Mat view = canvas(cv::Rect(left, top, img_w, img_h));
   for (int j = 0; j < H; ++j)
     for (int i = 0; i < W; ++i) {
@@ -244,18 +248,19 @@ std::string DepthPreviewPng(const Scene& scene, const DepthImage& image, const s
         const bool dark = 0.114 * c[0] + 0.587 * c[1] + 0.299 * c[2] < 128;
         const int tw = draw::TextSize(label, st.Font(0.42), st.Thick(1)).width;
         draw::Text(canvas, label,
-                   {left + i * cell + std::max(st.Px(2), (cell - tw) / 2), top + j * cell + cell / 2 + st.Px(5)},
+                   {left + i * cell + std::max(st.Px(2), (cell - tw) / 2),
+                    top + j * cell + cell / 2 + st.Px(5)},
                    st.Font(0.42), dark ? draw::kWhite : draw::kBlack, st.Thick(1), cell - st.Px(4));
       }
   }
   cv::rectangle(canvas, cv::Rect(left - 1, top - 1, img_w + 2, img_h + 2), draw::kDarkGrey, 1);
 
   const int text_w = canvas.cols - 2 * left;
-  draw::Text(canvas,
-             Printf("%s | depth image of sensor %d (%s): %d x %d px, %d x %d rays per px",
-                    title.c_str(), image.sensor, m.name.c_str(), W, H, image.samples_per_pixel,
-                    image.samples_per_pixel),
-             {left, st.Px(26)}, st.Font(0.6), draw::kBlack, st.Thick(1.5), text_w);
+  draw::Text(
+      canvas,
+      Printf("%s | depth image of sensor %d (%s): %d x %d px, %d x %d rays per px", title.c_str(),
+             image.sensor, m.name.c_str(), W, H, image.samples_per_pixel, image.samples_per_pixel),
+      {left, st.Px(26)}, st.Font(0.6), draw::kBlack, st.Thick(1.5), text_w);
   draw::Text(canvas,
              Printf("r_q = R_c floor(r / R_c): the range lies in [r_q, r_q + R_c), R_c = %.4g m | "
                     "z_min %.4g m, z_max %.4g m | %d of %d px return | PNG unit %.4g m",
@@ -266,12 +271,14 @@ std::string DepthPreviewPng(const Scene& scene, const DepthImage& image, const s
   const int px0 = left + img_w + st.Px(24);
   const int panel_w = canvas.cols - px0 - st.Px(8);
   int y = top + st.Px(14);
-  draw::Text(canvas, "range r_q (m)", {px0, y}, st.Font(0.52), draw::kBlack, st.Thick(1.5), panel_w);
+  draw::Text(canvas, "range r_q (m)", {px0, y}, st.Font(0.52), draw::kBlack, st.Thick(1.5),
+             panel_w);
   y += st.Px(24);
   if (returns > 0) {
     std::vector<double> values;
     constexpr std::size_t kMaxListed = 8;
-    if (distinct.size() <= kMaxListed) values.assign(distinct.begin(), distinct.end());
+    if (distinct.size() <= kMaxListed)
+      values.assign(distinct.begin(), distinct.end());
     else
       for (int k = 0; k <= 4; ++k) values.push_back(k == 4 ? hi : lo + (hi - lo) * k / 4);
     std::vector<double> f;
@@ -286,8 +293,9 @@ std::string DepthPreviewPng(const Scene& scene, const DepthImage& image, const s
       labels.push_back(Printf("%.3f", v));
       last_y = ty;
     }
-    draw::ColourBar(canvas, cv::Rect(px0, y, st.Px(22), bar_h),
-                    [&](double fv) { return DepthColour(fv); }, f, labels, st, st.Font(0.45));
+    draw::ColourBar(
+        canvas, cv::Rect(px0, y, st.Px(22), bar_h), [&](double fv) { return DepthColour(fv); }, f,
+        labels, st, st.Font(0.45));
     y += bar_h + st.Px(14);
   }
   draw::Swatch(canvas, {px0, y}, st.Px(16), draw::kBlack);

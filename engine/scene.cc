@@ -59,7 +59,8 @@ class Cursor {
     for (const auto& kv : node_) {
       const std::string k = kv.first.as<std::string>();
       if (!seen.insert(k).second)
-        Cursor(file_, kv.first, path_.empty() ? k : path_ + "." + k).Fail("duplicate key '" + k + "'");
+        Cursor(file_, kv.first, path_.empty() ? k : path_ + "." + k)
+            .Fail("duplicate key '" + k + "'");
       bool ok = false;
       for (const char* a : allowed) ok = ok || k == a;
       if (!ok) {
@@ -88,7 +89,8 @@ class Cursor {
   }
   long long Integer() const {
     const double x = Number();
-    if (x != std::floor(x) || std::abs(x) > 1e15) Fail("expected an integer, got '" + node_.Scalar() + "'");
+    if (x != std::floor(x) || std::abs(x) > 1e15)
+      Fail("expected an integer, got '" + node_.Scalar() + "'");
     return static_cast<long long>(x);
   }
   bool Bool() const {
@@ -148,8 +150,8 @@ Box ParseBox(const Cursor& c) {
 SensorModel ParseModel(const Cursor& c, const std::string& name) {
   c.AllowOnly({"receiver_fov_deg", "emitter_divergence_deg", "emitter_baseline",
                "emitter_rotation_deg", "pixels", "pulse_width_ns", "timer_resolution_ns",
-               "nominal_range", "saturation_range", "configuration_range", "center",
-               "depth_render", "samples_per_pixel"});
+               "nominal_range", "saturation_range", "configuration_range", "center", "depth_render",
+               "samples_per_pixel"});
   SensorModel m;
   m.name = name;
   const auto fov = c.Required("receiver_fov_deg").Numbers(2);
@@ -192,9 +194,12 @@ void ParseApplication(const Cursor& c, Application& app) {
   if (c.Has("coverage_floor")) app.coverage_floor = c.Get("coverage_floor").Number();
   if (c.Has("view_angle")) {
     const std::string v = c.Get("view_angle").Str();
-    if (v == "boresight") app.view_angle = ViewAngleMode::kBoresight;
-    else if (v == "ray") app.view_angle = ViewAngleMode::kRay;
-    else c.Get("view_angle").Fail("expected boresight or ray, got '" + v + "'");
+    if (v == "boresight")
+      app.view_angle = ViewAngleMode::kBoresight;
+    else if (v == "ray")
+      app.view_angle = ViewAngleMode::kRay;
+    else
+      c.Get("view_angle").Fail("expected boresight or ray, got '" + v + "'");
   }
   if (c.Has("occlusion")) {
     const Cursor o = c.Get("occlusion");
@@ -236,7 +241,8 @@ SensorSpec ParseSensor(const Cursor& c, const Scene& scene) {
   if (c.Has("rotation_deg")) s.pose.euler = c.Get("rotation_deg").Vector3() * (kPi / 180.0);
   if (c.Has("look_at")) {
     const Vec3 target = c.Get("look_at").Vector3();
-    if ((target - s.pose.position).norm() == 0) c.Get("look_at").Fail("look_at equals the position");
+    if ((target - s.pose.position).norm() == 0)
+      c.Get("look_at").Fail("look_at equals the position");
     const double roll = c.Has("roll_deg") ? DegToRad(c.Get("roll_deg").Number()) : 0.0;
     s.pose.euler = EulerFromRotation(LookAtRotation(s.pose.position, target, roll));
   }
@@ -246,9 +252,9 @@ SensorSpec ParseSensor(const Cursor& c, const Scene& scene) {
 }
 
 void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
-  c.AllowOnly({"duration", "dt", "k_x", "k_phi", "max_linear_speed", "max_angular_speed",
-               "bounds", "stop", "visibility_refresh_steps", "random_init", "candidates",
-               "candidate_grid", "target_covered_fraction", "max_sensors", "refine"});
+  c.AllowOnly({"duration", "dt", "k_x", "k_phi", "max_linear_speed", "max_angular_speed", "bounds",
+               "stop", "visibility_refresh_steps", "random_init", "candidates", "candidate_grid",
+               "target_covered_fraction", "max_sensors", "refine"});
   OptimizeOptions& o = scene.optimize;
   if (c.Has("duration")) o.duration = PositiveNumber(c.Get("duration"));
   if (c.Has("dt")) o.dt = PositiveNumber(c.Get("dt"));
@@ -305,8 +311,10 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
         g.Get("step").Fail("too many grid positions");
     }
     const Cursor r = g.Required("rotations_deg");
-    if (!r.IsSequence() || r.size() == 0) r.Fail("expected a non-empty list of [eta, omega, gamma]");
-    for (std::size_t i = 0; i < r.size(); ++i) grid.rotations.push_back(r.At(i).Vector3() * (kPi / 180.0));
+    if (!r.IsSequence() || r.size() == 0)
+      r.Fail("expected a non-empty list of [eta, omega, gamma]");
+    for (std::size_t i = 0; i < r.size(); ++i)
+      grid.rotations.push_back(r.At(i).Vector3() * (kPi / 180.0));
     o.candidate_grid = grid;
   }
   if (c.Has("target_covered_fraction")) {
@@ -327,13 +335,16 @@ void ParseOutput(const Cursor& c, Scene& scene) {
   h.AllowOnly({"resolution", "field"});
   if (h.Has("resolution")) {
     const Cursor r = h.Get("resolution");
-    if (r.IsScalar() && r.node().Scalar() == "auto") scene.heatmap.resolution = 0;
-    else scene.heatmap.resolution = PositiveNumber(r);
+    if (r.IsScalar() && r.node().Scalar() == "auto")
+      scene.heatmap.resolution = 0;
+    else
+      scene.heatmap.resolution = PositiveNumber(r);
   }
   if (h.Has("field")) {
     const std::string f = h.Get("field").Str();
     const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
-    if (!field) h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got '" + f + "'");
+    if (!field)
+      h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got '" + f + "'");
     scene.heatmap.field = *field;
   }
 }
@@ -359,15 +370,20 @@ void ParseSceneSection(const Cursor& c, Scene& scene, const fs::path& base_dir, 
   }
   if (c.Has("up_axis")) {
     const std::string u = c.Get("up_axis").Str();
-    if (u == "z" || u == "Z") scene.up_axis = UpAxis::kZ;
-    else if (u == "y" || u == "Y") scene.up_axis = UpAxis::kY;
-    else c.Get("up_axis").Fail("expected z or y, got '" + u + "'");
+    if (u == "z" || u == "Z")
+      scene.up_axis = UpAxis::kZ;
+    else if (u == "y" || u == "Y")
+      scene.up_axis = UpAxis::kY;
+    else
+      c.Get("up_axis").Fail("expected z or y, got '" + u + "'");
   }
   if (c.Has("scale")) scene.scale = PositiveNumber(c.Get("scale"));
   if (c.Has("origin")) {
     const Cursor o = c.Get("origin");
-    if (o.IsScalar() && o.node().Scalar() == "auto") scene.origin.reset();
-    else scene.origin = o.Vector3();
+    if (o.IsScalar() && o.node().Scalar() == "auto")
+      scene.origin.reset();
+    else
+      scene.origin = o.Vector3();
   }
   if (c.Has("two_sided")) scene.app.two_sided = c.Get("two_sided").Bool();
   if (c.Has("max_edge")) {
@@ -400,11 +416,16 @@ int Scene::ModelIndex(const std::string& name) const {
 
 const char* HeatmapFieldName(HeatmapField f) {
   switch (f) {
-    case HeatmapField::kCoverage: return "coverage";
-    case HeatmapField::kCovered: return "covered";
-    case HeatmapField::kK: return "k";
-    case HeatmapField::kSensor: return "sensor";
-    case HeatmapField::kReason: return "reason";
+    case HeatmapField::kCoverage:
+      return "coverage";
+    case HeatmapField::kCovered:
+      return "covered";
+    case HeatmapField::kK:
+      return "k";
+    case HeatmapField::kSensor:
+      return "sensor";
+    case HeatmapField::kReason:
+      return "reason";
   }
   return "coverage";
 }
@@ -431,8 +452,9 @@ Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll) {
 }
 
 namespace {
-Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
-                          const SceneLoadOptions& options, bool check_mesh_files);
+Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
+                          const fs::path& base_dir, const SceneLoadOptions& options,
+                          bool check_mesh_files);
 }  // namespace
 
 Scene ParseScene(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
@@ -447,20 +469,21 @@ Scene ParseScene(const std::string& text, const fs::path& file_label, const fs::
 }
 
 namespace {
-Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
-                          const SceneLoadOptions& options, bool check_mesh_files) {
+Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
+                          const fs::path& base_dir, const SceneLoadOptions& options,
+                          bool check_mesh_files) {
   const std::string file = file_label.string();
   YAML::Node root;
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw InputError(file, "line " + std::to_string(e.mark.line + 1),
-                     "malformed YAML: " + e.msg);
+    throw InputError(file, "line " + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
   }
   Scene scene;
   scene.file = file_label;
   const Cursor top(file, root, "");
-  if (!root.IsMap()) throw InputError(file, "", "expected a mapping with scene, models, application, sensors");
+  if (!root.IsMap())
+    throw InputError(file, "", "expected a mapping with scene, models, application, sensors");
   top.AllowOnly({"scene", "models", "application", "sensors", "optimize", "output"});
 
   ParseSceneSection(top.Required("scene"), scene, base_dir, check_mesh_files);
@@ -541,7 +564,9 @@ void WriteBox(JsonWriter& w, const Box& b) {
   w.EndObject();
 }
 
-std::string YamlNum(double x) { return FormatNumber(x); }
+std::string YamlNum(double x) {
+  return FormatNumber(x);
+}
 
 std::string YamlVec(const Vec3& v, double factor = 1.0) {
   std::string out("[");  // built by appends: g++ 12 warns falsely on "literal" + string&&
@@ -553,7 +578,9 @@ std::string YamlVec(const Vec3& v, double factor = 1.0) {
   return out;
 }
 
-std::string YamlBox(const Box& b) { return "{min: " + YamlVec(b.min) + ", max: " + YamlVec(b.max) + "}"; }
+std::string YamlBox(const Box& b) {
+  return "{min: " + YamlVec(b.min) + ", max: " + YamlVec(b.max) + "}";
+}
 
 std::string YamlQuote(const std::string& s) {
   std::string out = "\"";
@@ -575,8 +602,10 @@ std::string ResolvedSceneJson(const Scene& sc) {
   w.EndArray();
   w.Key("up_axis").String(sc.up_axis == UpAxis::kZ ? "z" : "y");
   w.Key("scale").Number(sc.scale);
-  if (sc.origin) w.Key("origin").NumberArray(sc.origin->data(), 3);
-  else w.Key("origin").String("auto");
+  if (sc.origin)
+    w.Key("origin").NumberArray(sc.origin->data(), 3);
+  else
+    w.Key("origin").String("auto");
   w.Key("two_sided").Bool(sc.app.two_sided);
   w.Key("max_edge").Number(sc.max_edge);
   w.Key("relevance").BeginArray();
@@ -597,7 +626,8 @@ std::string ResolvedSceneJson(const Scene& sc) {
     const double fov[2] = {RadToDeg(m.receiver_fov_azimuth), RadToDeg(m.receiver_fov_elevation)};
     w.Key("receiver_fov_deg").NumberArray(fov, 2);
     if (m.emitter_divergence) {
-      const double div[2] = {RadToDeg((*m.emitter_divergence)[0]), RadToDeg((*m.emitter_divergence)[1])};
+      const double div[2] = {RadToDeg((*m.emitter_divergence)[0]),
+                             RadToDeg((*m.emitter_divergence)[1])};
       w.Key("emitter_divergence_deg").NumberArray(div, 2);
     } else {
       w.Key("emitter_divergence_deg").Null();
@@ -612,7 +642,8 @@ std::string ResolvedSceneJson(const Scene& sc) {
     w.Key("saturation_range").Number(m.saturation_range);
     w.Key("configuration_range").Number(m.configuration_range);
     w.Key("center").NumberArray(d.center.data(), 3);
-    w.Key("depth_render").BeginArray()
+    w.Key("depth_render")
+        .BeginArray()
         .Int(m.render_width_px ? m.render_width_px : m.width_px)
         .Int(m.render_height_px ? m.render_height_px : m.height_px)
         .EndArray();
@@ -666,19 +697,29 @@ std::string ResolvedSceneJson(const Scene& sc) {
     w.Key("bounds").Null();
   }
   if (o.stop_window) {
-    w.Key("stop").BeginObject().Key("window").Number(*o.stop_window).Key("rel_tol").Number(o.stop_rel_tol).EndObject();
+    w.Key("stop")
+        .BeginObject()
+        .Key("window")
+        .Number(*o.stop_window)
+        .Key("rel_tol")
+        .Number(o.stop_rel_tol)
+        .EndObject();
   } else {
     w.Key("stop").Null();
   }
   w.Key("visibility_refresh_steps").Int(o.visibility_refresh_steps);
   w.Key("target_covered_fraction").Number(o.target_covered_fraction);
-  if (o.max_sensors) w.Key("max_sensors").Int(*o.max_sensors);
-  else w.Key("max_sensors").Null();
+  if (o.max_sensors)
+    w.Key("max_sensors").Int(*o.max_sensors);
+  else
+    w.Key("max_sensors").Null();
   w.Key("refine").Bool(o.refine);
   w.EndObject();
   w.Key("output").BeginObject().Key("heatmap").BeginObject();
-  if (sc.heatmap.resolution > 0) w.Key("resolution").Number(sc.heatmap.resolution);
-  else w.Key("resolution").String("auto");
+  if (sc.heatmap.resolution > 0)
+    w.Key("resolution").Number(sc.heatmap.resolution);
+  else
+    w.Key("resolution").String("auto");
   w.Key("field").String(HeatmapFieldName(sc.heatmap.field));
   w.EndObject().EndObject();
   w.EndObject();
@@ -704,7 +745,8 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
   y << "  max_edge: " << YamlNum(sc.max_edge) << "\n";
   if (!sc.relevance.empty()) {
     y << "  relevance:\n";
-    for (const auto& r : sc.relevance) y << "    - {box: " << YamlBox(r.box) << ", phi: " << YamlNum(r.phi) << "}\n";
+    for (const auto& r : sc.relevance)
+      y << "    - {box: " << YamlBox(r.box) << ", phi: " << YamlNum(r.phi) << "}\n";
   }
   y << "models:\n";
   for (std::size_t i = 0; i < sc.models.size(); ++i) {
@@ -719,21 +761,25 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
     y << "    emitter_rotation_deg: " << YamlVec(m.emitter_rotation, 180.0 / kPi) << "\n";
     y << "    pixels: [" << m.width_px << ", " << m.height_px << "]\n";
     y << "    pulse_width_ns: " << YamlNum(m.pulse_width_s * 1e9) << "\n";
-    y << "    timer_resolution_ns: " << YamlNum(m.timer_resolution_s.value_or(m.pulse_width_s) * 1e9) << "\n";
+    y << "    timer_resolution_ns: "
+      << YamlNum(m.timer_resolution_s.value_or(m.pulse_width_s) * 1e9) << "\n";
     y << "    nominal_range: " << YamlNum(m.nominal_range) << "\n";
     y << "    saturation_range: " << YamlNum(m.saturation_range) << "\n";
     y << "    configuration_range: " << YamlNum(m.configuration_range) << "\n";
     if (m.center) y << "    center: " << YamlVec(*m.center) << "\n";
-    if (m.render_width_px) y << "    depth_render: [" << m.render_width_px << ", " << m.render_height_px << "]\n";
+    if (m.render_width_px)
+      y << "    depth_render: [" << m.render_width_px << ", " << m.render_height_px << "]\n";
     y << "    samples_per_pixel: " << m.samples_per_pixel << "\n";
   }
   const Application& a = sc.app;
   y << "application:\n";
-  if (a.required_resolution) y << "  required_resolution: " << YamlNum(*a.required_resolution) << "\n";
+  if (a.required_resolution)
+    y << "  required_resolution: " << YamlNum(*a.required_resolution) << "\n";
   y << "  acceptable_view_angle_deg: " << YamlNum(RadToDeg(a.acceptable_view_angle)) << "\n";
   y << "  decay: " << YamlNum(a.decay) << "\n";
   y << "  coverage_floor: " << YamlNum(a.coverage_floor) << "\n";
-  y << "  view_angle: " << (a.view_angle == ViewAngleMode::kBoresight ? "boresight" : "ray") << "\n";
+  y << "  view_angle: " << (a.view_angle == ViewAngleMode::kBoresight ? "boresight" : "ray")
+    << "\n";
   y << "  occlusion: {enabled: " << (a.occlusion_enabled ? "true" : "false")
     << ", emitter: " << (a.occlusion_emitter ? "true" : "false")
     << ", segment_margin: " << YamlNum(a.segment_margin) << "}\n";
@@ -755,7 +801,9 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
   y << "  max_linear_speed: " << YamlNum(o.max_linear_speed) << "\n";
   y << "  max_angular_speed: " << YamlNum(o.max_angular_speed) << "\n";
   if (o.bounds) y << "  bounds: " << YamlBox(*o.bounds) << "\n";
-  if (o.stop_window) y << "  stop: {window: " << YamlNum(*o.stop_window) << ", rel_tol: " << YamlNum(o.stop_rel_tol) << "}\n";
+  if (o.stop_window)
+    y << "  stop: {window: " << YamlNum(*o.stop_window) << ", rel_tol: " << YamlNum(o.stop_rel_tol)
+      << "}\n";
   y << "  visibility_refresh_steps: " << o.visibility_refresh_steps << "\n";
   y << "output:\n  heatmap: {resolution: "
     << (sc.heatmap.resolution > 0 ? YamlNum(sc.heatmap.resolution) : std::string("auto"))

@@ -32,9 +32,9 @@ struct RelevanceBox {
 
 struct SensorSpec {
   std::string model;
-  int model_index = -1;     // into Scene::models
-  Pose pose;                // file (world) coordinates, radians
-  std::optional<Box> bounds;  // own workspace bounds (wins over optimize.bounds)
+  int model_index = -1;         // into Scene::models
+  Pose pose;                    // file (world) coordinates, radians
+  std::optional<Box> bounds;    // own workspace bounds (wins over optimize.bounds)
   std::array<bool, 6> fixed{};  // pose components that never move (kX ... kGamma)
 };
 
@@ -52,8 +52,8 @@ struct RandomInit {
 struct CandidateGrid {
   std::string model;
   Box box;
-  Vec3 step = Vec3::Ones();           // m; a component may be 0 when the box is flat there
-  std::vector<Vec3> rotations;        // rad (given in degrees)
+  Vec3 step = Vec3::Ones();     // m; a component may be 0 when the box is flat there
+  std::vector<Vec3> rotations;  // rad (given in degrees)
 };
 
 struct OptimizeOptions {
@@ -84,16 +84,16 @@ struct HeatmapOptions {
 };
 
 struct Scene {
-  std::filesystem::path file;                     // the scene file as given
-  std::vector<std::filesystem::path> meshes;      // resolved mesh paths
-  std::vector<std::string> mesh_entries;          // as written in the file
+  std::filesystem::path file;                 // the scene file as given
+  std::vector<std::filesystem::path> meshes;  // resolved mesh paths
+  std::vector<std::string> mesh_entries;      // as written in the file
   UpAxis up_axis = UpAxis::kZ;
   double scale = 1.0;
   std::optional<Vec3> origin;  // absent = auto (bounding box centre)
   double max_edge = 0;         // m; 0 = no subdivision
   std::vector<RelevanceBox> relevance;
-  std::vector<SensorModel> models;     // in file order
-  std::vector<DerivedRanges> ranges;   // per model
+  std::vector<SensorModel> models;       // in file order
+  std::vector<DerivedRanges> ranges;     // per model
   std::vector<SensorGeometry> geometry;  // per model
   Application app;
   std::vector<SensorSpec> sensors;

@@ -37,7 +37,8 @@ std::string Num(double x) {
 bool ZeroAreaInDouble(const Vec3& a, const Vec3& b, const Vec3& c) {
   constexpr double kDoubleEpsilon = 0x1p-52;
   const Vec3 e1 = b - a, e2 = c - a;
-  const double m = std::max({a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff(), c.cwiseAbs().maxCoeff()});
+  const double m =
+      std::max({a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff(), c.cwiseAbs().maxCoeff()});
   return !(e1.cross(e2).norm() > 4 * kDoubleEpsilon * m * (e1.norm() + e2.norm()));
 }
 
@@ -69,7 +70,8 @@ std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, 
   return n;
 }
 
-World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vector<std::string>& names) {
+World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
+                 const std::vector<std::string>& names) {
   World w;
   // 1. File coordinates in double: scale, then up_axis (SPEC §5: (x, y, z) → (x, −z, y)). One
   //    mesh is used in place (a 10 M-triangle city is not copied); several are concatenated.
@@ -82,9 +84,11 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
     mesh_first_triangle.push_back(0);
   } else {
     std::size_t total_vertices = 0, total_indices = 0;
-    for (const RawMesh& m : meshes) total_vertices += m.VertexCount(), total_indices += m.triangles.size();
+    for (const RawMesh& m : meshes)
+      total_vertices += m.VertexCount(), total_indices += m.triangles.size();
     if (total_vertices > 0xFFFFFFF0ull)
-      throw InputError(names.empty() ? scene.FileName() : names[0], "", "too many vertices (more than 2^32)");
+      throw InputError(names.empty() ? scene.FileName() : names[0], "",
+                       "too many vertices (more than 2^32)");
     ReserveLarge(pos, 3 * total_vertices);
     ReserveLarge(tris, total_indices);
     for (RawMesh& m : meshes) {
@@ -247,7 +251,8 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vec
   for (const RelevanceBox& r : scene.relevance) tp.phi_values.push_back(r.phi);
   if (!scene.relevance.empty()) tp.phi_index.resize(n_points);
   if (split) tp.triangle.resize(n_points), tp.corners.resize(9 * n_points);
-  auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c, std::uint32_t tri) {
+  auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c,
+                       std::uint32_t tri) {
     const Vec3 cross = (b - a).cross(c - a);
     const double norm = cross.norm();
     const Vec3 centroid = (a + b + c) / 3.0;

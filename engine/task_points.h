@@ -73,7 +73,8 @@ struct World {
 // 1e7 m guard, task points with max_edge and relevance.
 World LoadWorld(const Scene& scene);
 // The same from meshes already in memory (tests); `names` label errors.
-World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes, const std::vector<std::string>& names);
+World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
+                 const std::vector<std::string>& names);
 
 // SPEC §5: the 1 → 4 split at edge midpoints, children (v0,m01,m20), (m01,v1,m12),
 // (m20,m12,v2), (m01,m12,m20); `leaves` receives 9 doubles per leaf, depth-first.

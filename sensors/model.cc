@@ -21,13 +21,17 @@ double DepthResolution(double pulse_width_s, double timer_resolution_s) {
   return kSpeedOfLight * std::max(pulse_width_s, timer_resolution_s) / 2.0;  // eq. 3
 }
 
-double MinimumRange(double z_w, double z_e, double z_b) { return std::max({z_w, z_e, z_b}); }
+double MinimumRange(double z_w, double z_e, double z_b) {
+  return std::max({z_w, z_e, z_b});
+}
 
 double ResolutionLimitedRange(double required_resolution, double fov, int pixels) {
   return required_resolution * pixels / (2.0 * std::tan(fov / 2.0));  // eq. 6, diagonal
 }
 
-double MaximumRange(double z_n, double z_h, double z_v) { return std::min({z_n, z_h, z_v}); }
+double MaximumRange(double z_n, double z_h, double z_v) {
+  return std::min({z_n, z_h, z_v});
+}
 
 DerivedRanges DeriveRanges(const SensorModel& m, const Application& app) {
   DerivedRanges d;
@@ -139,7 +143,7 @@ double ExitDistance(const SensingRegion& r, const Vec3& v) {
 double GammaByExit(const SensingRegion& r, const Vec3& p) {
   const Vec3 d = p - r.center;
   const double l_t = d.norm();
-  if (l_t == 0) return 0.0;  // eq. 20: v = 0 at O_c
+  if (l_t == 0) return 0.0;               // eq. 20: v = 0 at O_c
   return l_t / ExitDistance(r, d / l_t);  // eq. 24
 }
 
@@ -221,10 +225,8 @@ void ValidateModel(const SensorModel& m, const Application& app, const std::stri
     RequireAngle((*m.emitter_divergence)[0], file, prefix + ".emitter_divergence_deg[0]");
     RequireAngle((*m.emitter_divergence)[1], file, prefix + ".emitter_divergence_deg[1]");
   }
-  if (m.width_px <= 0)
-    throw InputError(file, prefix + ".pixels[0]", "must be a positive integer");
-  if (m.height_px <= 0)
-    throw InputError(file, prefix + ".pixels[1]", "must be a positive integer");
+  if (m.width_px <= 0) throw InputError(file, prefix + ".pixels[0]", "must be a positive integer");
+  if (m.height_px <= 0) throw InputError(file, prefix + ".pixels[1]", "must be a positive integer");
   RequirePositive(m.pulse_width_s * 1e9, file, prefix + ".pulse_width_ns", " (ns)");
   if (m.timer_resolution_s)
     RequirePositive(*m.timer_resolution_s * 1e9, file, prefix + ".timer_resolution_ns", " (ns)");

@@ -150,31 +150,37 @@ TEST(SceneErrors, EachNamesFileAndKey) {
   ExpectError(Replace(kBase, "[8, 1]", "[0, 1]"), "models.vu8.pixels[0]", "positive integer");
   ExpectError(Replace(kBase, "[8, 1]", "[8, -2]"), "models.vu8.pixels[1]");
   ExpectError(Replace(kBase, "nominal_range: 34", "nominal_range: 2"), "models.vu8", "empty");
-  ExpectError(Replace(kBase, "    nominal_range: 34\n", "    nominal_range: 34\n    center: [0, 0, 50]\n"),
-              "models.vu8.center", "inside");
-  ExpectError(Replace(kBase, "pulse_width_ns: 20", "pulse_width_ns: abc"), "models.vu8.pulse_width_ns",
-              "expected a number");
-  ExpectError(Replace(kBase, "pulse_width_ns: 20", "pulse_width_ns: .nan"), "models.vu8.pulse_width_ns",
-              "finite");
-  ExpectError(Replace(kBase, "nominal_range: 34", "nominal_range: .inf"), "models.vu8.nominal_range");
+  ExpectError(
+      Replace(kBase, "    nominal_range: 34\n", "    nominal_range: 34\n    center: [0, 0, 50]\n"),
+      "models.vu8.center", "inside");
+  ExpectError(Replace(kBase, "pulse_width_ns: 20", "pulse_width_ns: abc"),
+              "models.vu8.pulse_width_ns", "expected a number");
+  ExpectError(Replace(kBase, "pulse_width_ns: 20", "pulse_width_ns: .nan"),
+              "models.vu8.pulse_width_ns", "finite");
+  ExpectError(Replace(kBase, "nominal_range: 34", "nominal_range: .inf"),
+              "models.vu8.nominal_range");
   ExpectError(Replace(kBase, "[92, 3]", "92"), "models.vu8.receiver_fov_deg", "list of 2");
   ExpectError(Replace(kBase, "acceptable_view_angle_deg: 60", "acceptable_view_angle_deg: 0"),
               "application.acceptable_view_angle_deg");
-  ExpectError(Replace(kBase, "  acceptable_view_angle_deg: 60\n", "  acceptable_view_angle_deg: 60\n  decay: 0\n"),
+  ExpectError(Replace(kBase, "  acceptable_view_angle_deg: 60\n",
+                      "  acceptable_view_angle_deg: 60\n  decay: 0\n"),
               "application.decay");
   ExpectError(Replace(kBase, "  acceptable_view_angle_deg: 60\n", "  decay: 0.01\n"),
-              "application.acceptable_view_angle_deg",
-              "required");
-  ExpectError(Replace(kBase, "{model: vu8,", "{model: vu9,"), "sensors[0].model", "unknown model 'vu9'");
+              "application.acceptable_view_angle_deg", "required");
+  ExpectError(Replace(kBase, "{model: vu8,", "{model: vu9,"), "sensors[0].model",
+              "unknown model 'vu9'");
   ExpectError(Replace(kBase, "position: [10, 10, 6]", "position: [10, 10]"), "sensors[0].position");
-  ExpectError(Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""),
-              "sensors", "no sensors");
+  ExpectError(
+      Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""),
+      "sensors", "no sensors");
   ExpectError(std::string(kBase) + "extra: 1\n", "extra", "unknown key");
-  ExpectError(Replace(kBase, "    nominal_range: 34\n", "    nominal_range: 34\n    nominal_range: 30\n"),
-              "models.vu8.nominal_range", "duplicate key");
+  ExpectError(
+      Replace(kBase, "    nominal_range: 34\n", "    nominal_range: 34\n    nominal_range: 30\n"),
+      "models.vu8.nominal_range", "duplicate key");
   ExpectError("scene: [unclosed\n", "line", "malformed YAML");
-  ExpectError(Replace(kBase, "rotation_deg: [180, 0, 0]", "rotation_deg: [180, 0, 0], look_at: [0, 0, 0]"),
-              "sensors[0]", "either");
+  ExpectError(
+      Replace(kBase, "rotation_deg: [180, 0, 0]", "rotation_deg: [180, 0, 0], look_at: [0, 0, 0]"),
+      "sensors[0]", "either");
 }
 
 // The 16-bit indices of the evaluator (sensors) and of the task points' φ (relevance boxes).
@@ -184,7 +190,8 @@ TEST(SceneErrors, TooManySensorsOrRelevanceBoxes) {
     for (std::size_t i = 0; i < n; ++i) l += i ? ",0" : "0";
     return l + "]";
   };
-  ExpectError(Replace(kBase, "  mesh: ground.obj\n", "  mesh: ground.obj\n  relevance: " + list(65535) + "\n"),
+  ExpectError(Replace(kBase, "  mesh: ground.obj\n",
+                      "  mesh: ground.obj\n  relevance: " + list(65535) + "\n"),
               "scene.relevance", "at most 65534 boxes, got 65535");
   std::string many = kBase;
   many = many.substr(0, many.find("sensors:")) + "sensors: " + list(65535) + "\n";
@@ -194,7 +201,9 @@ TEST(SceneErrors, TooManySensorsOrRelevanceBoxes) {
 TEST(SceneErrors, ZeroSensorsAllowedForOptimizeInit) {
   SceneLoadOptions o;
   o.allow_no_sensors = true;
-  const Scene s = Parse(Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""), o);
+  const Scene s = Parse(
+      Replace(kBase, "  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}\n", ""),
+      o);
   EXPECT_TRUE(s.sensors.empty());
 }
 
@@ -236,13 +245,14 @@ TEST(World, UpAxisYRotatesPlusNinetyAboutX) {
   // (x, y, z) → (x, −z, y).
   RawMesh m;
   m.positions = {0, 0, 0, 0, 0, -1, 1, 0, 0};  // normal (0,0,-1)x(1,0,0) = (0,-1,0)... see below
-  m.triangles = {0, 2, 1};                      // (1,0,0)x(0,0,-1) = (0,1,0): +Y up
+  m.triangles = {0, 2, 1};                     // (1,0,0)x(0,0,-1) = (0,1,0): +Y up
   const World w = BuildWorld(MeshScene("  up_axis: y\n  origin: [0, 0, 0]\n"), {m}, {"m.obj"});
   EXPECT_NEAR(w.points.nz[0], 1.0, 1e-15);
   // Vertex (0, 0, −1) maps to (0, 1, 0).
   bool found = false;
   for (std::size_t v = 0; v < w.vertices.size() / 3; ++v)
-    found |= std::abs(w.vertices[3 * v + 1] - 1.0) < 1e-15 && std::abs(w.vertices[3 * v + 2]) < 1e-15;
+    found |=
+        std::abs(w.vertices[3 * v + 1] - 1.0) < 1e-15 && std::abs(w.vertices[3 * v + 2]) < 1e-15;
   EXPECT_TRUE(found);
 }
 
@@ -253,7 +263,8 @@ TEST(World, YUpObjFileAndMeshList) {
   RawMesh g;
   test::AddGrid(g, 0, 0, 10, 10, 0, 2);
   test::WriteText(dir / "ground.obj", test::ObjText(g));
-  std::string t = Replace(kBase, "  mesh: ground.obj\n", "  mesh: [ground.obj, yup.obj]\n  up_axis: y\n  origin: [0, 0, 0]\n");
+  std::string t = Replace(kBase, "  mesh: ground.obj\n",
+                          "  mesh: [ground.obj, yup.obj]\n  up_axis: y\n  origin: [0, 0, 0]\n");
   const Scene s = ParseScene(t, dir / "s.yaml", dir, {}, true);
   const World w = LoadWorld(s);
   EXPECT_EQ(w.input_triangles, 8u + 2u);
@@ -276,7 +287,8 @@ TEST(World, MaxEdgeSubdivisionCounts) {
   m.triangles = {0, 1, 2};
   // Longest edge 5.66: L = 3 → one split (2.83) → 4 leaves; L = 1.5 → 16; L = 0.5 → 4^4 = 256.
   for (auto [L, want] : {std::pair{10.0, 1}, {3.0, 4}, {1.5, 16}, {0.5, 256}}) {
-    const World w = BuildWorld(MeshScene("  max_edge: " + std::to_string(L) + "\n"), {m}, {"m.obj"});
+    const World w =
+        BuildWorld(MeshScene("  max_edge: " + std::to_string(L) + "\n"), {m}, {"m.obj"});
     EXPECT_EQ(w.points.size(), static_cast<std::size_t>(want)) << "L = " << L;
     double area = 0;
     for (double a : w.points.area) area += a;
@@ -345,7 +357,7 @@ TEST(World, ChecksOverManyChunksAreThoseOfOnePass) {
   const std::uint32_t too_far = vertex(2e7, 1e6, 0), further = vertex(3e7, 2e6, 0);
   set(100, too_far, too_far, 2);
   set(35000, 0, 150, too_far);
-  set(25000, 0, 150, further);  // the same chunk as 20001, later
+  set(25000, 0, 150, further);      // the same chunk as 20001, later
   set(20001, 3, too_far, further);  // the error names its first far vertex, b
   try {
     BuildWorld(MeshScene(), {m}, {"m.obj"});
@@ -367,7 +379,8 @@ TEST(SpatialOrder, EqualsOneSortOfKeyAndIndex) {
       const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
       std::uint64_t q[3], key = 0;
       for (int d = 0; d < 3; ++d)
-        q[d] = static_cast<std::uint64_t>(std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0) * 2097151.0);
+        q[d] = static_cast<std::uint64_t>(std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0) *
+                                          2097151.0);
       for (int bit = 0; bit < 21; ++bit)
         for (int d = 0; d < 3; ++d) key |= ((q[d] >> bit) & 1) << (3 * bit + d);
       pairs[t] = {key, static_cast<std::uint32_t>(t)};
@@ -408,10 +421,10 @@ TEST(SpatialOrder, EqualsOneSortOfKeyAndIndex) {
 TEST(World, RelevanceLastBoxWins) {
   RawMesh m;
   test::AddGrid(m, 0, 0, 10, 10, 0, 10);
-  const World w = BuildWorld(
-      MeshScene("  relevance:\n    - {box: [[0, 0, -1], [5, 10, 1]], phi: 0.5}\n"
-                "    - {box: [[0, 0, -1], [2, 10, 1]], phi: 0.25}\n"),
-      {m}, {"m.obj"});
+  const World w =
+      BuildWorld(MeshScene("  relevance:\n    - {box: [[0, 0, -1], [5, 10, 1]], phi: 0.5}\n"
+                           "    - {box: [[0, 0, -1], [2, 10, 1]], phi: 0.25}\n"),
+                 {m}, {"m.obj"});
   for (std::size_t i = 0; i < w.points.size(); ++i) {
     const double x = w.points.cx[i] + w.origin.x();
     const double want = x <= 2 ? 0.25 : x <= 5 ? 0.5 : 1.0;
@@ -422,7 +435,8 @@ TEST(World, RelevanceLastBoxWins) {
 // The Delft block at RD coordinates (x ≈ 85 km, y ≈ 447 km): 3 zero-area triangles, and
 // re-centring keeps centroids to well under a millimetre of a double computation from the file.
 TEST(World, DelftDegeneratesAndRecentring) {
-  const fs::path obj = fs::path(FLASHCOV_SOURCE_DIR) / "data/meshes/delft/testarea.obj";  // bundled copy
+  const fs::path obj =
+      fs::path(FLASHCOV_SOURCE_DIR) / "data/meshes/delft/testarea.obj";  // bundled copy
   if (!fs::exists(obj)) GTEST_SKIP() << "shared data absent";
   std::string t = Replace(kBase, "  mesh: ground.obj\n", "  mesh: " + obj.string() + "\n");
   const Scene s = ParseScene(t, "s.yaml", ".", {}, true);
