@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "engine/buffer.h"
+#include "engine/limits.h"
 #include "engine/parallel.h"
 #include "sensors/error.h"
 
@@ -15,6 +16,19 @@ namespace {
 
 constexpr double kMaxCoordinate = 1e7;                 // m from the scene origin (SPEC §5)
 constexpr std::uint64_t kMaxTaskPoints = 400'000'000;  // guard for max_edge explosions
+// Levels of the max_edge subdivision: 4^32 leaves of one triangle are far beyond any guard, so
+// a recursion this deep means an edge that stopped halving (max_edge below the precision of
+// the coordinates); it stops there.
+constexpr int kMaxSubdivisionDepth = 32;
+// What one task point costs with max_edge: its TaskPoints arrays (centroid, normal, area:
+// 7 doubles; triangle, order; 9 corner doubles; φ index), SpatialOrder's key, and one
+// evaluation's PointResults (coverage, cell, k, Δ, reason, covered_begin). Per (point, sensor)
+// pair: the optimizer's visibility state (VisibilityCache::state).
+constexpr double kBytesPerSplitPoint =
+    7 * sizeof(double) + 2 * sizeof(std::uint32_t) + 9 * sizeof(double) + sizeof(std::uint16_t) +
+    sizeof(std::uint64_t) + sizeof(double) + 2 * sizeof(std::uint16_t) + sizeof(float) +
+    sizeof(std::uint8_t) + sizeof(std::uint32_t);
+constexpr double kBytesPerPair = sizeof(std::uint8_t);
 
 double LongestEdge(const Vec3& a, const Vec3& b, const Vec3& c) {
   return std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
@@ -34,41 +48,130 @@ std::string Num(double x) {
 // coordinate M), so an edge cross product below 4 ε M (|e1| + |e2|) cannot be told from zero.
 // A triangle collinear in the file's decimals at 447 km (Delft) has |e1 × e2| ≈ 3e-14 m² from
 // that rounding alone; it is degenerate, like the exactly-zero ones.
-bool ZeroAreaInDouble(const Vec3& a, const Vec3& b, const Vec3& c) {
+// The cross product's norm and the rounding bound it is compared with.
+std::pair<double, double> AreaTest(const Vec3& a, const Vec3& b, const Vec3& c) {
   constexpr double kDoubleEpsilon = 0x1p-52;
   const Vec3 e1 = b - a, e2 = c - a;
   const double m =
       std::max({a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff(), c.cwiseAbs().maxCoeff()});
-  return !(e1.cross(e2).norm() > 4 * kDoubleEpsilon * m * (e1.norm() + e2.norm()));
+  return {e1.cross(e2).norm(), 4 * kDoubleEpsilon * m * (e1.norm() + e2.norm())};
+}
+
+bool ZeroAreaInDouble(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const auto [cross, bound] = AreaTest(a, b, c);
+  return !(cross > bound);
+}
+
+// Whether the area test overflows (coordinates near 1e154 or beyond): its answer then says
+// nothing of the triangle, whose vertices are too far out in any case.
+bool AreaTestOverflows(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const auto [cross, bound] = AreaTest(a, b, c);
+  return !std::isfinite(cross) || !std::isfinite(bound);
+}
+
+}  // namespace
+
+namespace {
+
+void Subdivide(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge, int depth,
+               std::vector<double>& leaves) {
+  if (max_edge <= 0 || LongestEdge(a, b, c) <= max_edge || depth == kMaxSubdivisionDepth) {
+    for (const Vec3* v : {&a, &b, &c}) leaves.insert(leaves.end(), v->data(), v->data() + 3);
+    return;
+  }
+  const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
+  Subdivide(a, m01, m20, max_edge, depth + 1, leaves);
+  Subdivide(m01, b, m12, max_edge, depth + 1, leaves);
+  Subdivide(m20, m12, c, max_edge, depth + 1, leaves);
+  Subdivide(m01, m12, m20, max_edge, depth + 1, leaves);
+}
+
+std::uint64_t LeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge, int depth) {
+  if (max_edge <= 0 || LongestEdge(a, b, c) <= max_edge) return 1;
+  if (depth == kMaxSubdivisionDepth) return kSubdivisionRunaway;
+  // Every child has half its parent's edges, so all four need the same depth only for similar
+  // triangles; count exactly, stopping early once beyond the guard.
+  const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
+  std::uint64_t n = 0;
+  for (const std::uint64_t child :
+       {LeafCount(a, m01, m20, max_edge, depth + 1), LeafCount(m01, b, m12, max_edge, depth + 1),
+        LeafCount(m20, m12, c, max_edge, depth + 1),
+        LeafCount(m01, m12, m20, max_edge, depth + 1)}) {
+    if (child == kSubdivisionRunaway) return kSubdivisionRunaway;
+    n += child;
+    if (n > kMaxTaskPoints) return n;
+  }
+  return n;
 }
 
 }  // namespace
 
 void SubdivideTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge,
                        std::vector<double>& leaves) {
-  if (max_edge <= 0 || LongestEdge(a, b, c) <= max_edge) {
-    for (const Vec3* v : {&a, &b, &c}) leaves.insert(leaves.end(), v->data(), v->data() + 3);
-    return;
-  }
-  const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
-  SubdivideTriangle(a, m01, m20, max_edge, leaves);
-  SubdivideTriangle(m01, b, m12, max_edge, leaves);
-  SubdivideTriangle(m20, m12, c, max_edge, leaves);
-  SubdivideTriangle(m01, m12, m20, max_edge, leaves);
+  Subdivide(a, b, c, max_edge, 0, leaves);
 }
 
 std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge) {
-  if (max_edge <= 0 || LongestEdge(a, b, c) <= max_edge) return 1;
-  // Every child has half its parent's edges, so all four need the same depth only for similar
-  // triangles; count exactly, stopping early once beyond the guard.
-  const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
-  std::uint64_t n = SubdivisionLeafCount(a, m01, m20, max_edge);
-  if (n > kMaxTaskPoints) return n;
-  n += SubdivisionLeafCount(m01, b, m12, max_edge);
-  n += SubdivisionLeafCount(m20, m12, c, max_edge);
-  n += SubdivisionLeafCount(m01, m12, m20, max_edge);
-  return n;
+  return LeafCount(a, b, c, max_edge, 0);
 }
+
+double SubdivisionLeafEstimate(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge) {
+  const double longest = LongestEdge(a, b, c);
+  if (max_edge <= 0 || !(longest > max_edge)) return 1;
+  // The midpoint split halves every edge: depth d = ceil(log2(L / max_edge)), 4^d leaves.
+  const double depth = std::ceil(std::log2(longest / max_edge));
+  return std::exp2(2 * depth);
+}
+
+namespace {
+
+// Refuses, naming scene.max_edge, task points beyond kMaxTaskPoints or the memory budget.
+void RequireTaskPoints(const Scene& scene, double points, const char* qualifier) {
+  const std::string what =
+      "max_edge " + Num(scene.max_edge) + " m makes " + qualifier + Num(points) + " task points";
+  if (points > static_cast<double>(kMaxTaskPoints))
+    throw InputError(scene.FileName(), "scene.max_edge",
+                     what + ", more than " + std::to_string(kMaxTaskPoints));
+  const double sensors = static_cast<double>(scene.sensors.size());
+  RequireMemory(scene.FileName(), "scene.max_edge", what,
+                points * (kBytesPerSplitPoint + sensors * kBytesPerPair));
+}
+
+// The task points of the max_edge subdivision of w's kept triangles, refused (InputError on
+// scene.max_edge) below the coordinates' precision, beyond kMaxTaskPoints or beyond memory:
+// first from the estimate, before any recursion, then from the exact count.
+std::size_t SplitPointCount(const Scene& scene, const World& w) {
+  // Halving an edge between coordinates of magnitude R rounds its midpoints by ε R: an edge
+  // no longer than a few ε R may stop halving.
+  const double precision = 4 * 0x1p-52 * w.max_abs_coord;
+  if (scene.max_edge < precision)
+    throw InputError(scene.FileName(), "scene.max_edge",
+                     "max_edge " + Num(scene.max_edge) +
+                         " m is below the coordinates' precision (" + Num(precision) + " m at " +
+                         Num(w.max_abs_coord) + " m from the origin)");
+  const std::size_t kept = w.TriangleCount();
+  auto corner = [&](std::size_t t, int k) { return w.LocalVertex(w.triangles[3 * t + k]); };
+  double estimate = 0;
+  for (std::size_t t = 0; t < kept; ++t)
+    estimate += SubdivisionLeafEstimate(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
+  RequireTaskPoints(scene, estimate, "");
+  // The exact count can differ where L / max_edge is a power of 2 within rounding.
+  std::uint64_t total = 0;
+  for (std::size_t t = 0; t < kept; ++t) {
+    const std::uint64_t n =
+        SubdivisionLeafCount(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
+    if (n == kSubdivisionRunaway)
+      throw InputError(scene.FileName(), "scene.max_edge",
+                       "max_edge " + Num(scene.max_edge) +
+                           " m is below the coordinates' precision (an edge stops halving)");
+    total += n;
+    if (total > kMaxTaskPoints) RequireTaskPoints(scene, static_cast<double>(total), "more than ");
+  }
+  RequireTaskPoints(scene, static_cast<double>(total), "");
+  return static_cast<std::size_t>(total);
+}
+
+}  // namespace
 
 World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
                  const std::vector<std::string>& names) {
@@ -112,6 +215,13 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
         y = -z;
         z = y_up;
       }
+      // A coordinate finite in the file that the scale overflows lies beyond kMaxCoordinate
+      // (an error below), not at infinity (a skipped, degenerate triangle).
+      for (const int k : {0, 1, 2})
+        if (std::isfinite(pos[v + k])) {
+          double& out = k == 0 ? x : k == 1 ? y : z;
+          if (!std::isfinite(out)) out = std::copysign(std::numeric_limits<double>::max(), out);
+        }
       pos[v] = x, pos[v + 1] = y, pos[v + 2] = z;
     }
   });
@@ -141,8 +251,11 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
     Chunk& ch = chunks[blk];
     for (std::size_t t = blk * kChunk, t1 = std::min(w.input_triangles, t + kChunk); t < t1; ++t) {
       const Vec3 a = vertex(tris[3 * t]), b = vertex(tris[3 * t + 1]), c = vertex(tris[3 * t + 2]);
-      keep[t] = a.allFinite() && b.allFinite() && c.allFinite() && !ZeroAreaInDouble(a, b, c);
-      if (!keep[t]) {
+      const bool finite = a.allFinite() && b.allFinite() && c.allFinite();
+      keep[t] = finite && !ZeroAreaInDouble(a, b, c);
+      // A finite vertex so far out that the area test overflows (1e300) is too far, not
+      // degenerate.
+      if (!keep[t] && !(finite && AreaTestOverflows(a, b, c))) {
         ++ch.skipped;
         continue;
       }
@@ -229,19 +342,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
   TaskPoints& tp = w.points;
   const bool split = scene.max_edge > 0;
   std::size_t n_points = kept;
-  if (split) {
-    std::uint64_t total = 0;
-    for (std::size_t t = 0; t < kept; ++t) {
-      total += SubdivisionLeafCount(w.LocalVertex(w.triangles[3 * t]),
-                                    w.LocalVertex(w.triangles[3 * t + 1]),
-                                    w.LocalVertex(w.triangles[3 * t + 2]), scene.max_edge);
-      if (total > kMaxTaskPoints)
-        throw InputError(scene.FileName(), "scene.max_edge",
-                         "max_edge " + Num(scene.max_edge) + " m would make more than " +
-                             std::to_string(kMaxTaskPoints) + " task points");
-    }
-    n_points = static_cast<std::size_t>(total);
-  }
+  if (split) n_points = SplitPointCount(scene, w);
   for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area}) {
     ReserveLarge(*v, n_points);
     v->resize(n_points);

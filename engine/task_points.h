@@ -83,7 +83,14 @@ void SubdivideTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double max_e
 // The Morton order of the task points' centroids within the box [lo, hi].
 std::vector<std::uint32_t> SpatialOrder(const TaskPoints& points, const Vec3& lo, const Vec3& hi);
 
-// Number of leaves SubdivideTriangle would make (for the size guard).
+// SubdivisionLeafCount's answer when an edge stops halving before max_edge (max_edge below
+// the precision of the coordinates): the recursion stops at a fixed depth.
+inline constexpr std::uint64_t kSubdivisionRunaway = ~std::uint64_t{0};
+// The leaves of SubdivideTriangle in exact arithmetic, 4^ceil(log2(L / max_edge)) for the
+// longest edge L, in double (no recursion): what the guards read before counting.
+double SubdivisionLeafEstimate(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge);
+// Number of leaves SubdivideTriangle would make (for the size guard), early out beyond the
+// guard, kSubdivisionRunaway when an edge stops halving.
 std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge);
 
 }  // namespace flashcov
