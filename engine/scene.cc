@@ -1,5 +1,6 @@
 #include "engine/scene.h"
 
+#include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -8,12 +9,59 @@
 #include <sstream>
 
 #include "engine/json.h"
+#include "engine/limits.h"
 #include "sensors/error.h"
 
 namespace flashcov {
 namespace fs = std::filesystem;
 
 namespace {
+
+// Every coordinate of the scene file (positions, look_at targets, box corners, the origin, a
+// model's baseline) lies within this many metres of the file's origin, as the mesh vertices
+// must (SPEC §5, task_points.cc): a sensor beyond it could see nothing of the world.
+constexpr double kMaxCoordinate = 1e7;
+// Angles in degrees: beyond a million degrees the sine of the double is no longer an angle
+// anyone meant (the ulp of 1e6 degrees is 1e-10 degrees, of 1e300 degrees more than 360).
+constexpr double kMaxAngleDeg = 1e6;
+// scene.scale converts the mesh's unit to metres: micrometres to thousands of kilometres.
+constexpr double kMinScale = 1e-6, kMaxScale = 1e6;
+// Integers read through a double are exact up to 2^53.
+constexpr double kMaxExactInteger = 0x1p53;
+// Gains of the control law: a larger one times a gradient could overflow to inf (eq. 33).
+constexpr double kMaxGain = 1e100;
+// Error messages quote at most this many characters of a value (a 100 MB scalar is not
+// echoed whole), and of a path kMaxQuotedPathChars.
+constexpr std::size_t kMaxQuotedChars = 40;
+constexpr std::size_t kMaxQuotedPathChars = 240;
+
+// A value for a message: printable ASCII (anything else as '?'), at most `max_chars`.
+std::string Printable(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
+  std::string s;
+  for (std::size_t i = 0; i < text.size() && i < max_chars; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    s += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (text.size() > max_chars) s += "...";
+  return s;
+}
+std::string Quote(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
+  return "'" + Printable(text, max_chars) + "'";
+}
+
+bool HasControlCharacter(std::string_view text) {
+  for (const char ch : text) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) return true;
+  }
+  return false;
+}
+
+std::string Num(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
 
 // A YAML node with its key path, so every error names file, key and line.
 class Cursor {
@@ -22,6 +70,7 @@ class Cursor {
       : file_(file), node_(std::move(node)), path_(std::move(path)) {}
 
   const std::string& path() const { return path_; }
+  const std::string& file() const { return file_; }
   const YAML::Node& node() const { return node_; }
   bool IsMap() const { return node_.IsMap(); }
   bool IsSequence() const { return node_.IsSequence(); }
@@ -52,22 +101,36 @@ class Cursor {
   void ExpectMap() const {
     if (!node_.IsMap()) Fail("expected a mapping (key: value pairs)");
   }
+  // The cursor of a key of this mapping (its name made printable and short for messages).
+  Cursor KeyCursor(const YAML::Node& key_node, const std::string& key) const {
+    const std::string k = Printable(key);
+    return Cursor(file_, key_node, path_.empty() ? k : path_ + "." + k);
+  }
+  // The entries of a mapping keyed by names (models): each key a Name(), none twice.
+  std::vector<std::pair<std::string, Cursor>> NamedEntries() const {
+    ExpectMap();
+    std::vector<std::pair<std::string, Cursor>> out;
+    std::set<std::string> seen;
+    for (const auto& kv : node_) {
+      const std::string k = Cursor(file_, kv.first, path_).Name();
+      if (!seen.insert(k).second) KeyCursor(kv.first, k).Fail("duplicate key " + Quote(k));
+      out.emplace_back(k, Cursor(file_, kv.second, path_ + "." + k));
+    }
+    return out;
+  }
   // Rejects any key not in `allowed` (a typo must not fall back to a default).
   void AllowOnly(std::initializer_list<const char*> allowed) const {
     ExpectMap();
     std::set<std::string> seen;
     for (const auto& kv : node_) {
       const std::string k = kv.first.as<std::string>();
-      if (!seen.insert(k).second)
-        Cursor(file_, kv.first, path_.empty() ? k : path_ + "." + k)
-            .Fail("duplicate key '" + k + "'");
+      if (!seen.insert(k).second) KeyCursor(kv.first, k).Fail("duplicate key " + Quote(k));
       bool ok = false;
       for (const char* a : allowed) ok = ok || k == a;
       if (!ok) {
         std::string list;
         for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-        Cursor(file_, kv.first, path_.empty() ? k : path_ + "." + k)
-            .Fail("unknown key '" + k + "' (known keys: " + list + ")");
+        KeyCursor(kv.first, k).Fail("unknown key " + Quote(k) + " (known keys: " + list + ")");
       }
     }
   }
@@ -82,23 +145,38 @@ class Cursor {
     try {
       x = node_.as<double>();
     } catch (const YAML::Exception&) {
-      Fail("expected a number, got '" + node_.Scalar() + "'");
+      Fail("expected a number, got " + Quote(node_.Scalar()));
     }
-    if (!std::isfinite(x)) Fail("must be a finite number, got '" + node_.Scalar() + "'");
+    if (!std::isfinite(x)) Fail("must be a finite number, got " + Quote(node_.Scalar()));
+    return x;
+  }
+  // A number with |x| <= limit (`what` says what the limit is).
+  double Bounded(double limit, const char* what) const {
+    const double x = Number();
+    if (std::abs(x) > limit) Fail("must lie within " + Num(limit) + " " + what + ", got " + Num(x));
     return x;
   }
   long long Integer() const {
     const double x = Number();
-    if (x != std::floor(x) || std::abs(x) > 1e15)
-      Fail("expected an integer, got '" + node_.Scalar() + "'");
+    if (x != std::floor(x)) Fail("expected an integer, got " + Quote(node_.Scalar()));
+    if (std::abs(x) > kMaxExactInteger)
+      Fail("must be an integer of magnitude at most 2^53, got " + Quote(node_.Scalar()));
     return static_cast<long long>(x);
+  }
+  // A name or path: a string without control characters (bytes below 0x20, 0x7f), which no
+  // output could write back as given.
+  std::string Name() const {
+    const std::string s = Str();
+    if (s.empty()) Fail("must not be empty");
+    if (HasControlCharacter(s)) Fail("contains a control character: " + Quote(s));
+    return s;
   }
   bool Bool() const {
     if (!node_.IsScalar()) Fail("expected true or false");
     try {
       return node_.as<bool>();
     } catch (const YAML::Exception&) {
-      Fail("expected true or false, got '" + node_.Scalar() + "'");
+      Fail("expected true or false, got " + Quote(node_.Scalar()));
     }
   }
   std::vector<double> Numbers(std::size_t n) const {
@@ -112,6 +190,18 @@ class Cursor {
     const auto v = Numbers(3);
     return {v[0], v[1], v[2]};
   }
+  // Three numbers of magnitude at most `limit` (`what` says what the limit is).
+  Vec3 BoundedVector3(double limit, const char* what) const {
+    if (!node_.IsSequence() || node_.size() != 3) Fail("expected a list of 3 numbers");
+    return {At(0).Bounded(limit, what), At(1).Bounded(limit, what), At(2).Bounded(limit, what)};
+  }
+  // File coordinates (m), each within kMaxCoordinate of the origin.
+  Vec3 Position() const {
+    return BoundedVector3(kMaxCoordinate, "m of the origin (the world's extent)");
+  }
+  // Euler angles (deg) as radians.
+  Vec3 AnglesDeg() const { return BoundedVector3(kMaxAngleDeg, "degrees") * (kPi / 180.0); }
+  double AngleDeg() const { return DegToRad(Bounded(kMaxAngleDeg, "degrees")); }
 
  private:
   const std::string& file_;
@@ -121,13 +211,23 @@ class Cursor {
 
 double PositiveNumber(const Cursor& c) {
   const double x = c.Number();
-  if (x <= 0) c.Fail("must be positive, got " + c.node().Scalar());
+  if (x <= 0) c.Fail("must be positive, got " + Quote(c.node().Scalar()));
   return x;
 }
 
-int PositiveInt(const Cursor& c) {
+// A positive length (m) of at most the world's extent: a longer range or step sees nothing more.
+double PositiveLength(const Cursor& c) {
+  const double x = PositiveNumber(c);
+  if (x > 2 * kMaxCoordinate)
+    c.Fail("must be at most " + Num(2 * kMaxCoordinate) + " m (the world's extent), got " + Num(x));
+  return x;
+}
+
+int PositiveInt(const Cursor& c, long long max = 1'000'000) {
   const long long x = c.Integer();
-  if (x <= 0 || x > 1'000'000) c.Fail("must be a positive integer, got " + c.node().Scalar());
+  if (x <= 0 || x > max)
+    c.Fail("must be a positive integer of at most " + std::to_string(max) + ", got " +
+           Quote(c.node().Scalar()));
   return static_cast<int>(x);
 }
 
@@ -135,12 +235,12 @@ Box ParseBox(const Cursor& c) {
   Box b;
   if (c.IsSequence()) {  // [[x0, y0, z0], [x1, y1, z1]]
     if (c.size() != 2) c.Fail("expected [[min x, y, z], [max x, y, z]]");
-    b.min = c.At(0).Vector3();
-    b.max = c.At(1).Vector3();
+    b.min = c.At(0).Position();
+    b.max = c.At(1).Position();
   } else {
     c.AllowOnly({"min", "max"});
-    b.min = c.Required("min").Vector3();
-    b.max = c.Required("max").Vector3();
+    b.min = c.Required("min").Position();
+    b.max = c.Required("max").Position();
   }
   for (int k = 0; k < 3; ++k)
     if (b.min[k] > b.max[k]) c.Fail("box min exceeds max in component " + std::to_string(k));
@@ -161,9 +261,8 @@ SensorModel ParseModel(const Cursor& c, const std::string& name) {
     const auto div = c.Get("emitter_divergence_deg").Numbers(2);
     m.emitter_divergence = std::array<double, 2>{DegToRad(div[0]), DegToRad(div[1])};
   }
-  if (c.Has("emitter_baseline")) m.emitter_baseline = c.Get("emitter_baseline").Vector3();
-  if (c.Has("emitter_rotation_deg"))
-    m.emitter_rotation = c.Get("emitter_rotation_deg").Vector3() * (kPi / 180.0);
+  if (c.Has("emitter_baseline")) m.emitter_baseline = c.Get("emitter_baseline").Position();
+  if (c.Has("emitter_rotation_deg")) m.emitter_rotation = c.Get("emitter_rotation_deg").AnglesDeg();
   const Cursor px = c.Required("pixels");
   if (!px.IsSequence() || px.size() != 2) px.Fail("expected [w, h], two positive integers");
   m.width_px = PositiveInt(px.At(0));
@@ -171,10 +270,10 @@ SensorModel ParseModel(const Cursor& c, const std::string& name) {
   m.pulse_width_s = NsToSeconds(PositiveNumber(c.Required("pulse_width_ns")));
   if (c.Has("timer_resolution_ns"))
     m.timer_resolution_s = NsToSeconds(PositiveNumber(c.Get("timer_resolution_ns")));
-  m.nominal_range = PositiveNumber(c.Required("nominal_range"));
+  m.nominal_range = PositiveLength(c.Required("nominal_range"));
   if (c.Has("saturation_range")) m.saturation_range = c.Get("saturation_range").Number();
   if (c.Has("configuration_range")) m.configuration_range = c.Get("configuration_range").Number();
-  if (c.Has("center")) m.center = c.Get("center").Vector3();
+  if (c.Has("center")) m.center = c.Get("center").Position();
   if (c.Has("depth_render")) {
     const Cursor dr = c.Get("depth_render");
     if (!dr.IsSequence() || dr.size() != 2) dr.Fail("expected [W, H], two positive integers");
@@ -199,7 +298,7 @@ void ParseApplication(const Cursor& c, Application& app) {
     else if (v == "ray")
       app.view_angle = ViewAngleMode::kRay;
     else
-      c.Get("view_angle").Fail("expected boresight or ray, got '" + v + "'");
+      c.Get("view_angle").Fail("expected boresight or ray, got " + Quote(v));
   }
   if (c.Has("occlusion")) {
     const Cursor o = c.Get("occlusion");
@@ -218,7 +317,8 @@ std::array<bool, 6> ParseFixed(const Cursor& c) {
     bool found = false;
     for (int k = 0; k < 6; ++k)
       if (s == kPoseComponentNames[k]) fixed[k] = found = true;
-    if (!found) c.At(i).Fail("unknown pose component '" + s + "' (x, y, z, eta, omega, gamma)");
+    if (!found)
+      c.At(i).Fail("unknown pose component " + Quote(s) + " (x, y, z, eta, omega, gamma)");
   }
   return fixed;
 }
@@ -230,25 +330,60 @@ SensorSpec ParseSensor(const Cursor& c, const Scene& scene) {
   s.model_index = scene.ModelIndex(s.model);
   if (s.model_index < 0) {
     std::string names;
-    for (const auto& m : scene.models) names += (names.empty() ? "" : ", ") + m.name;
-    c.Get("model").Fail("unknown model '" + s.model + "' (models: " + names + ")");
+    for (const auto& m : scene.models) names += (names.empty() ? "" : ", ") + Printable(m.name);
+    c.Get("model").Fail("unknown model " + Quote(s.model) + " (models: " + names + ")");
   }
-  s.pose.position = c.Required("position").Vector3();
+  s.pose.position = c.Required("position").Position();
   s.pose.euler = Vec3::Zero();
   if (c.Has("rotation_deg") && c.Has("look_at"))
     c.Fail("give either rotation_deg or look_at, not both");
   if (c.Has("roll_deg") && !c.Has("look_at")) c.Get("roll_deg").Fail("roll_deg needs look_at");
-  if (c.Has("rotation_deg")) s.pose.euler = c.Get("rotation_deg").Vector3() * (kPi / 180.0);
+  if (c.Has("rotation_deg")) s.pose.euler = c.Get("rotation_deg").AnglesDeg();
   if (c.Has("look_at")) {
-    const Vec3 target = c.Get("look_at").Vector3();
+    const Vec3 target = c.Get("look_at").Position();
     if ((target - s.pose.position).norm() == 0)
       c.Get("look_at").Fail("look_at equals the position");
-    const double roll = c.Has("roll_deg") ? DegToRad(c.Get("roll_deg").Number()) : 0.0;
-    s.pose.euler = EulerFromRotation(LookAtRotation(s.pose.position, target, roll));
+    const double roll = c.Has("roll_deg") ? c.Get("roll_deg").AngleDeg() : 0.0;
+    const Mat3 r = LookAtRotation(s.pose.position, target, roll);
+    // A direction too short to normalize (its square underflows) makes no rotation.
+    if (!r.allFinite() || !(std::abs(r.determinant() - 1) < 1e-9) ||
+        !(r.transpose() * r).isIdentity(1e-9))
+      c.Get("look_at").Fail("look_at is too close to the position to give a direction");
+    s.pose.euler = EulerFromRotation(r);
   }
   if (c.Has("bounds")) s.bounds = ParseBox(c.Get("bounds"));
   if (c.Has("fixed")) s.fixed = ParseFixed(c.Get("fixed"));
   return s;
+}
+
+// Greedy candidates on a grid: at most kMaxSensors poses (positions times rotations), counted
+// as GridCandidates (engine/optimizer.cc) makes them.
+CandidateGrid ParseCandidateGrid(const Cursor& g, const Scene& scene) {
+  g.AllowOnly({"model", "box", "step", "rotations_deg"});
+  CandidateGrid grid;
+  grid.model = g.Required("model").Str();
+  if (scene.ModelIndex(grid.model) < 0) g.Get("model").Fail("unknown model " + Quote(grid.model));
+  grid.box = ParseBox(g.Required("box"));
+  grid.step = g.Required("step").Vector3();
+  double positions = 1;
+  for (int k = 0; k < 3; ++k) {
+    if (grid.step[k] < 0) g.Get("step").Fail("steps must be >= 0");
+    if (grid.step[k] == 0 && grid.box.max[k] > grid.box.min[k])
+      g.Get("step").Fail("a zero step needs a flat box in that component");
+    const double extent = grid.box.max[k] - grid.box.min[k];
+    if (grid.step[k] > 0 && extent / grid.step[k] > 10000)
+      g.Get("step").Fail("too many grid positions");
+    if (grid.step[k] > 0) positions *= std::floor(extent / grid.step[k] + 1e-9) + 1;
+  }
+  const Cursor r = g.Required("rotations_deg");
+  if (!r.IsSequence() || r.size() == 0) r.Fail("expected a non-empty list of [eta, omega, gamma]");
+  const double total = positions * static_cast<double>(r.size());
+  if (total > static_cast<double>(kMaxSensors))
+    g.Fail(Num(positions) + " positions times " + std::to_string(r.size()) + " rotations make " +
+           Num(total) + " candidates, over the limit of " + std::to_string(kMaxSensors) +
+           " sensors");
+  for (std::size_t i = 0; i < r.size(); ++i) grid.rotations.push_back(r.At(i).AnglesDeg());
+  return grid;
 }
 
 void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
@@ -258,10 +393,38 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   OptimizeOptions& o = scene.optimize;
   if (c.Has("duration")) o.duration = PositiveNumber(c.Get("duration"));
   if (c.Has("dt")) o.dt = PositiveNumber(c.Get("dt"));
-  if (c.Has("k_x")) o.k_x = c.Get("k_x").Number();
-  if (c.Has("k_phi")) o.k_phi = c.Get("k_phi").Number();
-  if (c.Has("max_linear_speed")) o.max_linear_speed = PositiveNumber(c.Get("max_linear_speed"));
-  if (c.Has("max_angular_speed")) o.max_angular_speed = PositiveNumber(c.Get("max_angular_speed"));
+  // The control law's steps (the optimizer counts them in an int, and each is an evaluation).
+  const double steps = std::floor(o.duration / o.dt + 1e-9);
+  if (!(steps <= kMaxSteps)) {
+    const std::string reason = "duration " + Num(o.duration) + " s at optimize.dt " + Num(o.dt) +
+                               " s makes " + Num(steps) + " steps, over the limit of " +
+                               Num(kMaxSteps);
+    if (c.Has("duration")) c.Get("duration").Fail(reason);
+    throw InputError(c.file(), "optimize.duration", reason);
+  }
+  for (const char* key : {"k_x", "k_phi"}) {
+    if (!c.Has(key)) continue;
+    const double gain = c.Get(key).Number();
+    if (gain < 0 || gain > kMaxGain)
+      c.Get(key).Fail("must lie in [0, " + Num(kMaxGain) + "], got " + Num(gain));
+    (key[2] == 'x' ? o.k_x : o.k_phi) = gain;
+  }
+  // A step moves a sensor at most max_linear_speed dt (eq. 35) and turns it at most
+  // max_angular_speed dt about each axis (eq. 36): within the world and the angle limit.
+  if (c.Has("max_linear_speed")) {
+    o.max_linear_speed = PositiveNumber(c.Get("max_linear_speed"));
+    if (o.max_linear_speed * o.dt > kMaxCoordinate)
+      c.Get("max_linear_speed")
+          .Fail("moves a sensor more than " + Num(kMaxCoordinate) + " m in one step of " +
+                Num(o.dt) + " s");
+  }
+  if (c.Has("max_angular_speed")) {
+    o.max_angular_speed = PositiveNumber(c.Get("max_angular_speed"));
+    if (RadToDeg(o.max_angular_speed * o.dt) > kMaxAngleDeg)
+      c.Get("max_angular_speed")
+          .Fail("turns a sensor more than " + Num(kMaxAngleDeg) + " degrees in one step of " +
+                Num(o.dt) + " s");
+  }
   if (c.Has("bounds")) o.bounds = ParseBox(c.Get("bounds"));
   if (c.Has("stop")) {
     const Cursor s = c.Get("stop");
@@ -280,52 +443,30 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
       if (seed < 0) r.Get("seed").Fail("must be a non-negative integer");
       ri.seed = static_cast<std::uint64_t>(seed);
     }
-    ri.count = PositiveInt(r.Required("count"));
+    ri.count = PositiveInt(r.Required("count"), kMaxSensors);
     ri.model = r.Required("model").Str();
-    if (scene.ModelIndex(ri.model) < 0) r.Get("model").Fail("unknown model '" + ri.model + "'");
+    if (scene.ModelIndex(ri.model) < 0) r.Get("model").Fail("unknown model " + Quote(ri.model));
     ri.box = ParseBox(r.Required("box"));
-    if (r.Has("rotation_deg")) ri.rotation = r.Get("rotation_deg").Vector3() * (kPi / 180.0);
+    if (r.Has("rotation_deg")) ri.rotation = r.Get("rotation_deg").AnglesDeg();
     if (r.Has("jitter_deg")) {
-      ri.jitter = DegToRad(r.Get("jitter_deg").Number());
+      ri.jitter = r.Get("jitter_deg").AngleDeg();
       if (ri.jitter < 0) r.Get("jitter_deg").Fail("must be >= 0");
     }
     o.random_init = ri;
   }
   if (c.Has("candidates")) {
-    o.candidates_entry = c.Get("candidates").Str();
+    o.candidates_entry = c.Get("candidates").Name();
     o.candidates = base_dir / o.candidates_entry;
   }
-  if (c.Has("candidate_grid")) {
-    const Cursor g = c.Get("candidate_grid");
-    g.AllowOnly({"model", "box", "step", "rotations_deg"});
-    CandidateGrid grid;
-    grid.model = g.Required("model").Str();
-    if (scene.ModelIndex(grid.model) < 0) g.Get("model").Fail("unknown model '" + grid.model + "'");
-    grid.box = ParseBox(g.Required("box"));
-    grid.step = g.Required("step").Vector3();
-    for (int k = 0; k < 3; ++k) {
-      if (grid.step[k] < 0) g.Get("step").Fail("steps must be >= 0");
-      if (grid.step[k] == 0 && grid.box.max[k] > grid.box.min[k])
-        g.Get("step").Fail("a zero step needs a flat box in that component");
-      if (grid.step[k] > 0 && (grid.box.max[k] - grid.box.min[k]) / grid.step[k] > 10000)
-        g.Get("step").Fail("too many grid positions");
-    }
-    const Cursor r = g.Required("rotations_deg");
-    if (!r.IsSequence() || r.size() == 0)
-      r.Fail("expected a non-empty list of [eta, omega, gamma]");
-    for (std::size_t i = 0; i < r.size(); ++i)
-      grid.rotations.push_back(r.At(i).Vector3() * (kPi / 180.0));
-    o.candidate_grid = grid;
-  }
+  if (c.Has("candidate_grid"))
+    o.candidate_grid = ParseCandidateGrid(c.Get("candidate_grid"), scene);
   if (c.Has("target_covered_fraction")) {
     o.target_covered_fraction = c.Get("target_covered_fraction").Number();
     if (o.target_covered_fraction <= 0 || o.target_covered_fraction > 1)
       c.Get("target_covered_fraction").Fail("must lie in (0, 1]");
   }
-  if (c.Has("max_sensors")) o.max_sensors = PositiveInt(c.Get("max_sensors"));
+  if (c.Has("max_sensors")) o.max_sensors = PositiveInt(c.Get("max_sensors"), kMaxSensors);
   if (c.Has("refine")) o.refine = c.Get("refine").Bool();
-  if (o.k_x < 0) c.Get("k_x").Fail("must be >= 0");
-  if (o.k_phi < 0) c.Get("k_phi").Fail("must be >= 0");
 }
 
 void ParseOutput(const Cursor& c, Scene& scene) {
@@ -344,7 +485,7 @@ void ParseOutput(const Cursor& c, Scene& scene) {
     const std::string f = h.Get("field").Str();
     const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
     if (!field)
-      h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got '" + f + "'");
+      h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got " + Quote(f));
     scene.heatmap.field = *field;
   }
 }
@@ -360,11 +501,12 @@ void ParseSceneSection(const Cursor& c, Scene& scene, const fs::path& base_dir, 
     entries.push_back(mesh);
   }
   for (const Cursor& e : entries) {
-    const std::string name = e.Str();
+    const std::string name = e.Name();
     const fs::path p = fs::path(name).is_absolute() ? fs::path(name) : base_dir / name;
     std::error_code ec;
     if (check_files && !fs::is_regular_file(p, ec))
-      e.Fail("mesh file '" + p.string() + "' does not exist or is not a file");
+      e.Fail("mesh file " + Quote(p.string(), kMaxQuotedPathChars) +
+             " does not exist or is not a file");
     scene.mesh_entries.push_back(name);
     scene.meshes.push_back(p);
   }
@@ -375,15 +517,20 @@ void ParseSceneSection(const Cursor& c, Scene& scene, const fs::path& base_dir, 
     else if (u == "y" || u == "Y")
       scene.up_axis = UpAxis::kY;
     else
-      c.Get("up_axis").Fail("expected z or y, got '" + u + "'");
+      c.Get("up_axis").Fail("expected z or y, got " + Quote(u));
   }
-  if (c.Has("scale")) scene.scale = PositiveNumber(c.Get("scale"));
+  if (c.Has("scale")) {
+    scene.scale = PositiveNumber(c.Get("scale"));
+    if (scene.scale < kMinScale || scene.scale > kMaxScale)
+      c.Get("scale").Fail("must lie in [" + Num(kMinScale) + ", " + Num(kMaxScale) + "], got " +
+                          Num(scene.scale));
+  }
   if (c.Has("origin")) {
     const Cursor o = c.Get("origin");
     if (o.IsScalar() && o.node().Scalar() == "auto")
       scene.origin.reset();
     else
-      scene.origin = o.Vector3();
+      scene.origin = o.Position();
   }
   if (c.Has("two_sided")) scene.app.two_sided = c.Get("two_sided").Bool();
   if (c.Has("max_edge")) {
@@ -452,9 +599,67 @@ Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll) {
 }
 
 namespace {
+
 Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
                           const fs::path& base_dir, const SceneLoadOptions& options,
                           bool check_mesh_files);
+
+// The YAML tree of `text`; malformed YAML, and nesting beyond yaml-cpp's recursion guard
+// (which it reports as "bad file"), are InputErrors naming `file` and the line.
+YAML::Node LoadYaml(const std::string& text, const std::string& file) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::DeepRecursion& e) {
+    throw InputError(file, "line " + std::to_string(e.mark.line + 1),
+                     "malformed YAML: nested deeper than " + std::to_string(e.depth()) + " levels");
+  } catch (const YAML::Exception& e) {
+    throw InputError(file, "line " + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
+  }
+}
+
+// The bytes of a scene or candidates file (`what`): a regular file (a directory, FIFO or
+// device is refused by name before it is opened: /dev/zero would read for ever, a FIFO
+// block) of at most kMaxYamlFileBytes.
+std::string ReadYamlFile(const fs::path& path, const std::string& what) {
+  const std::string name = path.string();
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status))
+    throw InputError(name, "", "cannot open the " + what + " file (no such file)");
+  if (!fs::is_regular_file(status))
+    throw InputError(name, "",
+                     "the " + what + " file is not a regular file" +
+                         (fs::is_directory(status) ? " (a directory)" : ""));
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw InputError(name, "", "cannot read the size of the " + what + " file");
+  if (size > kMaxYamlFileBytes)
+    throw InputError(name, "",
+                     "the " + what + " file is " + FormatBytes(static_cast<double>(size)) +
+                         ", over the limit of " +
+                         FormatBytes(static_cast<double>(kMaxYamlFileBytes)));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(name, "", "cannot open the " + what + " file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<SensorSpec> ParseCandidates(const std::string& text, const std::string& name,
+                                        const Scene& scene) {
+  const YAML::Node root = LoadYaml(text, name);
+  const Cursor top(name, root, "");
+  if (!root.IsMap()) throw InputError(name, "", "expected a mapping with a sensors list");
+  top.AllowOnly({"sensors"});
+  const Cursor s = top.Required("sensors");
+  if (!s.IsSequence() || s.size() == 0) s.Fail("expected a non-empty list of candidate poses");
+  if (s.size() > kMaxSensors)
+    s.Fail(std::to_string(s.size()) + " candidates, over the limit of " +
+           std::to_string(kMaxSensors) + " sensors");
+  std::vector<SensorSpec> out;
+  for (std::size_t i = 0; i < s.size(); ++i) out.push_back(ParseSensor(s.At(i), scene));
+  return out;
+}
+
 }  // namespace
 
 Scene ParseScene(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
@@ -473,12 +678,7 @@ Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
                           const fs::path& base_dir, const SceneLoadOptions& options,
                           bool check_mesh_files) {
   const std::string file = file_label.string();
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw InputError(file, "line " + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
-  }
+  const YAML::Node root = LoadYaml(text, file);
   Scene scene;
   scene.file = file_label;
   const Cursor top(file, root, "");
@@ -491,10 +691,8 @@ Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
   const Cursor models = top.Required("models");
   models.ExpectMap();
   if (models.size() == 0) models.Fail("at least one sensor model is required");
-  for (const auto& kv : models.node()) {
-    const std::string name = kv.first.as<std::string>();
-    scene.models.push_back(ParseModel(models.Get(name.c_str()), name));
-  }
+  for (const auto& [name, model] : models.NamedEntries())
+    scene.models.push_back(ParseModel(model, name));
 
   ParseApplication(top.Required("application"), scene.app);
   ValidateApplication(scene.app, file);
@@ -510,7 +708,9 @@ Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
   if (top.Has("sensors") && !top.Get("sensors").node().IsNull()) {
     const Cursor s = top.Get("sensors");
     if (!s.IsSequence()) s.Fail("expected a list of sensors");
-    if (s.size() > 65534) s.Fail("more than 65534 sensors");
+    if (s.size() > kMaxSensors)
+      s.Fail("more than " + std::to_string(kMaxSensors) + " sensors (got " +
+             std::to_string(s.size()) + ")");
     for (std::size_t i = 0; i < s.size(); ++i) scene.sensors.push_back(ParseSensor(s.At(i), scene));
   }
   if (scene.sensors.empty() && !options.allow_no_sensors)
@@ -522,34 +722,22 @@ Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
 }  // namespace
 
 Scene LoadScene(const fs::path& file, const SceneLoadOptions& options) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), "", "cannot open the scene file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = ReadYamlFile(file, "scene");
   fs::path base = file.parent_path();
   if (base.empty()) base = ".";
-  return ParseScene(ss.str(), file, base, options);
+  return ParseScene(text, file, base, options);
 }
 
 std::vector<SensorSpec> LoadCandidates(const fs::path& file, const Scene& scene) {
   const std::string name = file.string();
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(name, "", "cannot open the candidates file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  YAML::Node root;
+  const std::string text = ReadYamlFile(file, "candidates");
   try {
-    root = YAML::Load(ss.str());
+    return ParseCandidates(text, name, scene);
   } catch (const YAML::Exception& e) {
-    throw InputError(name, "line " + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
+    // Anything yaml-cpp throws beyond the checks (a mapping used as a key, ...).
+    throw InputError(name, "line " + std::to_string(e.mark.line + 1),
+                     "unexpected YAML structure: " + e.msg);
   }
-  const Cursor top(name, root, "");
-  top.AllowOnly({"sensors"});
-  const Cursor s = top.Required("sensors");
-  if (!s.IsSequence() || s.size() == 0) s.Fail("expected a non-empty list of candidate poses");
-  std::vector<SensorSpec> out;
-  for (std::size_t i = 0; i < s.size(); ++i) out.push_back(ParseSensor(s.At(i), scene));
-  return out;
 }
 
 // ---------------------------------------------------------------------------------------------
