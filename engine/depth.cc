@@ -1,5 +1,7 @@
 #include "engine/depth.h"
 
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +11,7 @@
 
 #include "engine/draw.h"
 #include "engine/json.h"
+#include "engine/limits.h"
 #include "engine/parallel.h"
 #include "sensors/error.h"
 #include "sensors/measure.h"
@@ -27,6 +30,28 @@ constexpr double kRefineTolerance = 1e-4;
 constexpr int kPreviewTargetWidth = 640, kPreviewTargetHeight = 480;
 constexpr int kCellLabelMinWidth = 56;  // px per cell from which each cell shows its range
 constexpr int kGridLineMinCell = 8;     // px per cell from which cells get a border
+// Memory of a depth render: per pixel the range and the value, the 16-bit PNG (rows and
+// encoded bytes) and the preview (RGB rows and encoded bytes); per sub-ray of the rows a
+// thread renders at once, its ray, sensor-frame direction and hit.
+constexpr double kBytesPerDepthPixel =
+    sizeof(double) + sizeof(std::uint16_t) + 2 * sizeof(std::uint16_t) + 2 * 3;
+constexpr double kBytesPerSubRay = sizeof(Ray) + sizeof(Vec3) + sizeof(Hit);
+
+// Refuses (InputError naming the model's depth_render, or pixels where it has none) a render
+// grid whose memory is over the budget, before anything is allocated.
+void RequireDepthMemory(const Scene& scene, const SensorModel& model, std::size_t width,
+                        std::size_t height, int samples) {
+  const double pixels = static_cast<double>(width) * static_cast<double>(height);
+  const double threads = tbb::this_task_arena::max_concurrency();
+  const double sub_rays = threads * kRowsPerBlock * static_cast<double>(width) * samples * samples;
+  const bool own_grid = model.render_width_px > 0;
+  const std::string key = "models." + model.name + (own_grid ? ".depth_render" : ".pixels");
+  RequireMemory(scene.FileName(), key,
+                std::string(own_grid ? "depth_render [" : "pixels [") + std::to_string(width) +
+                    ", " + std::to_string(height) + "] with " + std::to_string(samples) + " x " +
+                    std::to_string(samples) + " samples per pixel",
+                pixels * kBytesPerDepthPixel + sub_rays * kBytesPerSubRay);
+}
 
 std::string Printf(const char* fmt, auto... args) {
   char buf[512];
@@ -72,6 +97,7 @@ DepthImage RenderDepth(const Scene& scene, const World& world, const RayScene& r
   const std::size_t W = static_cast<std::size_t>(img.width),
                     H = static_cast<std::size_t>(img.height);
   const int S = img.samples_per_pixel;
+  RequireDepthMemory(scene, model, W, H, S);
   img.range.assign(W * H, 0.0);
   img.value.assign(W * H, 0);
 
