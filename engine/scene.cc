@@ -242,8 +242,12 @@ Box ParseBox(const Cursor& c) {
     b.min = c.Required("min").Position();
     b.max = c.Required("max").Position();
   }
+  const Cursor max = c.IsSequence() ? c.At(1) : c.Get("max");
   for (int k = 0; k < 3; ++k)
-    if (b.min[k] > b.max[k]) c.Fail("box min exceeds max in component " + std::to_string(k));
+    if (b.min[k] > b.max[k])
+      max.At(static_cast<std::size_t>(k))
+          .Fail("box min exceeds max in component " + std::to_string(k) + " (" + Num(b.min[k]) +
+                " > " + Num(b.max[k]) + ")");
   return b;
 }
 
@@ -413,14 +417,14 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   // max_angular_speed dt about each axis (eq. 36): within the world and the angle limit.
   if (c.Has("max_linear_speed")) {
     o.max_linear_speed = PositiveNumber(c.Get("max_linear_speed"));
-    if (o.max_linear_speed * o.dt > kMaxCoordinate)
+    if (steps >= 1 && o.max_linear_speed * o.dt > kMaxCoordinate)
       c.Get("max_linear_speed")
           .Fail("moves a sensor more than " + Num(kMaxCoordinate) + " m in one step of " +
                 Num(o.dt) + " s");
   }
   if (c.Has("max_angular_speed")) {
     o.max_angular_speed = PositiveNumber(c.Get("max_angular_speed"));
-    if (RadToDeg(o.max_angular_speed * o.dt) > kMaxAngleDeg)
+    if (steps >= 1 && RadToDeg(o.max_angular_speed * o.dt) > kMaxAngleDeg)
       c.Get("max_angular_speed")
           .Fail("turns a sensor more than " + Num(kMaxAngleDeg) + " degrees in one step of " +
                 Num(o.dt) + " s");
@@ -479,7 +483,7 @@ void ParseOutput(const Cursor& c, Scene& scene) {
     if (r.IsScalar() && r.node().Scalar() == "auto")
       scene.heatmap.resolution = 0;
     else
-      scene.heatmap.resolution = PositiveNumber(r);
+      scene.heatmap.resolution = PositiveLength(r);
   }
   if (h.Has("field")) {
     const std::string f = h.Get("field").Str();

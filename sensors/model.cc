@@ -242,10 +242,23 @@ void ValidateModel(const SensorModel& m, const Application& app, const std::stri
   if (m.center) RequireFinite(*m.center, file, prefix + ".center");
 
   const DerivedRanges d = DeriveRanges(m, app);
-  if (!(d.z_min < d.z_max))
+  if (!(d.z_min < d.z_max)) {
+    // Name the keys the two ends come from (eq. 4, 5).
+    const double z_e = d.z_e;
+    const char* low =
+        z_e >= m.configuration_range && z_e >= m.saturation_range
+            ? (m.timer_resolution_s.value_or(0) > m.pulse_width_s ? "timer_resolution_ns"
+                                                                  : "pulse_width_ns")
+        : m.saturation_range >= m.configuration_range ? "saturation_range"
+                                                      : "configuration_range";
+    const std::string high = m.nominal_range <= std::min(d.z_h, d.z_v)
+                                 ? prefix + ".nominal_range"
+                                 : std::string("application.required_resolution");
     throw InputError(file, prefix,
-                     "the sensing region is empty: z_min = " + Num(d.z_min) +
-                         " m is not below z_max = " + Num(d.z_max) + " m (model '" + m.name + "')");
+                     "the sensing region is empty: z_min = " + Num(d.z_min) + " m (from " + prefix +
+                         "." + low + ") is not below z_max = " + Num(d.z_max) + " m (from " + high +
+                         ") (model '" + m.name + "')");
+  }
   const SensingRegion r = MakeSensingRegion(m, d);
   if (!CenterStrictlyInside(r)) {
     std::ostringstream os;
