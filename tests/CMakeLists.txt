@@ -13,6 +13,7 @@ set(FLASHCOV_TEST_SOURCES
   test_bench.cc
   test_optimizer.cc
   test_images.cc
+  test_hostile.cc
 )
 add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES})
 target_link_libraries(flashcov_tests PRIVATE flashcov::engine GTest::gtest_main flashcov_warnings)
