@@ -63,7 +63,8 @@ std::string Printf(const char* fmt, auto... args) {
 
 Vec3 DepthRayDirection(double tan_half_az, double tan_half_el, int width, int height, double col,
                        double row) {
-  // SPEC §8: (tan(θ_d,a/2)(2u − 1), tan(θ_d,e/2)(2v − 1), 1), u = col / W, v = row / H.
+  // sensors/README.md, "Depth image": (tan(θ_d,a/2)(2u − 1), tan(θ_d,e/2)(2v − 1), 1), u = col / W,
+  // v = row / H.
   return Vec3(tan_half_az * (2.0 * col / width - 1.0), tan_half_el * (2.0 * row / height - 1.0),
               1.0)
       .normalized();
@@ -154,7 +155,8 @@ DepthImage RenderDepth(const Scene& scene, const World& world, const RayScene& r
           if (InSensingRegion(region, r * dir_sensor[n])) first = std::min(first, r);
         }
         if (!std::isfinite(first)) continue;
-        const double r_q = img.R_c * std::floor(first / img.R_c);  // timer bins (SPEC §8)
+        const double r_q =
+            img.R_c * std::floor(first / img.R_c);  // timer bins (sensors/README.md, "Depth image")
         const std::size_t pixel = j * W + i;
         img.range[pixel] = r_q;
         img.value[pixel] =

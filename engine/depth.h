@@ -1,4 +1,5 @@
-// Synthetic depth image of one sensor (SPEC §8; CONTRACT depth_<I>.png, .json, _preview.png).
+// Synthetic depth image of one sensor (sensors/README.md, "Depth image"; apps/README.md
+// depth_<I>.png, .json, _preview.png).
 //
 // Pixel (i, j) of a W × H grid (the model's pixels, or its depth_render grid) looks along
 // (tan(θ_d,a/2)(2(i+½)/W − 1), tan(θ_d,e/2)(2(j+½)/H − 1), 1) normalised, in the sensor frame
@@ -20,16 +21,17 @@
 
 namespace flashcov {
 
-inline constexpr double kDefaultDepthScale = 0.001;  // m per PNG unit (SPEC §8)
+inline constexpr double kDefaultDepthScale =
+    0.001;  // m per PNG unit (sensors/README.md, "Depth image")
 
 struct DepthImage {
   int sensor = 0;
-  int width = 0, height = 0;   // render grid (px)
-  int samples_per_pixel = 1;   // S
+  int width = 0, height = 0;                // render grid (px)
+  int samples_per_pixel = 1;                // S
   double depth_scale = kDefaultDepthScale;  // m per PNG unit
   double R_c = 0, z_min = 0, z_max = 0;
-  double max_range = 0;        // z_max sqrt(1 + tan²(θ_d,a/2) + tan²(θ_d,e/2))
-  std::vector<double> range;   // r_q per pixel (m), row-major; 0 = no return
+  double max_range = 0;              // z_max sqrt(1 + tan²(θ_d,a/2) + tan²(θ_d,e/2))
+  std::vector<double> range;         // r_q per pixel (m), row-major; 0 = no return
   std::vector<std::uint16_t> value;  // round(r_q / depth_scale); 0 = no return
   std::uint16_t At(int i, int j) const { return value[static_cast<std::size_t>(j) * width + i]; }
   double RangeAt(int i, int j) const { return range[static_cast<std::size_t>(j) * width + i]; }

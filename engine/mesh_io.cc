@@ -1,13 +1,13 @@
-// Mesh files into flat double-precision arrays (SPEC §5 "Task points"). See mesh_io.h.
+// Mesh files into flat double-precision arrays (sensors/README.md, "Task points"). See mesh_io.h.
 //
 // Both readers are hand-written over bytes in memory: no iostream per line, numbers through
 // std::from_chars. Every read from a binary file is bounds-checked, and every element count in
 // a PLY header is checked against the bytes that follow it before anything is allocated, so a
 // garbage or truncated file is an InputError, never undefined behaviour or a huge allocation.
 //
-// Degenerate triangles (repeated indices, zero area, NaN coordinates) are kept: SPEC §5 counts
-// them later. Only structural problems (a face index out of range, a face with fewer than three
-// vertices, a malformed number, a truncated file, zero triangles) are errors here.
+// Degenerate triangles (repeated indices, zero area, NaN coordinates) are kept: engine/README.md
+// counts them later. Only structural problems (a face index out of range, a face with fewer than
+// three vertices, a malformed number, a truncated file, zero triangles) are errors here.
 #include "engine/mesh_io.h"
 
 #include <assimp/config.h>
@@ -934,7 +934,7 @@ FileBytes ReadWholeFile(const fs::path& path) {
 
 RawMesh ReadWithAssimp(const fs::path& path) {
   Assimp::Importer importer;
-  // Triangulation only: no post-step that removes degenerate or duplicate faces (SPEC §5
+  // Triangulation only: no post-step that removes degenerate or duplicate faces (engine/README.md
   // counts degenerate triangles itself); FindDegenerates is off, and told not to remove.
   importer.SetPropertyBool(AI_CONFIG_PP_FD_REMOVE, false);
   const aiScene* scene =

@@ -1,10 +1,10 @@
-// Mesh files into flat double-precision arrays (SPEC §5 "Task points").
+// Mesh files into flat double-precision arrays (sensors/README.md, "Task points").
 //
 // OBJ and PLY (ascii, binary little- and big-endian) are read by flashcov's own reader in
 // double precision, because Debian's assimp is single precision and rounds vertices at
 // city coordinates (y ≈ 447 km) to centimetres before anyone can re-centre them. Every other
 // format goes through assimp with triangulation only (no post-processing that drops
-// degenerate faces: SPEC counts those itself).
+// degenerate faces: sensors/README.md counts those itself).
 //
 // Errors are InputError(file, element or line, reason): a missing, empty, truncated or
 // garbage file, a face index out of range, a mesh with zero triangles.
@@ -19,7 +19,7 @@
 namespace flashcov {
 
 struct RawMesh {
-  std::vector<double> positions;     // x, y, z per vertex, file coordinates and units
+  std::vector<double> positions;         // x, y, z per vertex, file coordinates and units
   std::vector<std::uint32_t> triangles;  // 3 vertex indices per triangle, all < vertex count
   std::size_t VertexCount() const { return positions.size() / 3; }
   std::size_t TriangleCount() const { return triangles.size() / 3; }

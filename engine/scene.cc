@@ -19,7 +19,7 @@ namespace {
 
 // Every coordinate of the scene file (positions, look_at targets, box corners, the origin, a
 // model's baseline) lies within this many metres of the file's origin, as the mesh vertices
-// must (SPEC §5, task_points.cc): a sensor beyond it could see nothing of the world.
+// must (engine/README.md, task_points.cc): a sensor beyond it could see nothing of the world.
 constexpr double kMaxCoordinate = 1e7;
 // Angles in degrees: beyond a million degrees the sine of the double is no longer an angle
 // anyone meant (the ulp of 1e6 degrees is 1e-10 degrees, of 1e300 degrees more than 360).
@@ -589,7 +589,7 @@ std::optional<HeatmapField> HeatmapFieldFromName(const std::string& name) {
 }
 
 Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll) {
-  // CONTRACT: z = normalize(look_at − position); x = normalize(z × Ẑ), or X̂ when
+  // apps/README.md: z = normalize(look_at − position); x = normalize(z × Ẑ), or X̂ when
   // ‖z × Ẑ‖ < 1e-9; y = z × x; then a rotation by roll about z.
   const Vec3 z = (look_at - position).normalized();
   Vec3 x = z.cross(Vec3::UnitZ());

@@ -1,5 +1,5 @@
-// The scene file of CONTRACT.md, parsed with yaml-cpp into value types (SI units inside).
-// Every key of CONTRACT's table is known here with its default; an unknown key, a wrong type
+// The scene file of apps/README.md, parsed with yaml-cpp into value types (SI units inside).
+// Every key of apps/README.md's table is known here with its default; an unknown key, a wrong type
 // or an out-of-range value is an InputError naming the file, the key path and the problem.
 #pragma once
 
@@ -47,7 +47,7 @@ struct RandomInit {
   double jitter = 0;             // rad
 };
 
-// Greedy candidates on a grid (beyond CONTRACT's `candidates` file): every position of the
+// Greedy candidates on a grid (beyond apps/README.md's `candidates` file): every position of the
 // box sampled at `step`, with every orientation of `rotations`.
 struct CandidateGrid {
   std::string model;
@@ -105,7 +105,7 @@ struct Scene {
 };
 
 struct SceneLoadOptions {
-  bool allow_no_sensors = false;  // optimize with random_init or candidates (CONTRACT)
+  bool allow_no_sensors = false;  // optimize with random_init or candidates (apps/README.md)
 };
 
 // Parses and validates a scene file. Mesh files must exist; they are read later (LoadWorld).
@@ -115,10 +115,10 @@ Scene ParseScene(const std::string& yaml_text, const std::filesystem::path& file
                  const std::filesystem::path& base_dir, const SceneLoadOptions& options = {},
                  bool check_mesh_files = true);
 
-// Parses a candidates file (a `sensors:` list, CONTRACT) against the scene's models.
+// Parses a candidates file (a `sensors:` list, apps/README.md) against the scene's models.
 std::vector<SensorSpec> LoadCandidates(const std::filesystem::path& file, const Scene& scene);
 
-// World rotation of a look_at pose (CONTRACT "look_at"): columns x, y, z of the sensor frame.
+// World rotation of a look_at pose (apps/README.md "look_at"): columns x, y, z of the sensor frame.
 Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll);
 
 const char* HeatmapFieldName(HeatmapField f);

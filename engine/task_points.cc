@@ -14,7 +14,7 @@ namespace flashcov {
 
 namespace {
 
-constexpr double kMaxCoordinate = 1e7;                 // m from the scene origin (SPEC §5)
+constexpr double kMaxCoordinate = 1e7;                 // m from the scene origin (engine/README.md)
 constexpr std::uint64_t kMaxTaskPoints = 400'000'000;  // guard for max_edge explosions
 // Levels of the max_edge subdivision: 4^32 leaves of one triangle are far beyond any guard, so
 // a recursion this deep means an edge that stopped halving (max_edge below the precision of
@@ -43,7 +43,7 @@ std::string Num(double x) {
   return buf;
 }
 
-// SPEC §5 "area exactly 0 in double precision", read against the rounding of the input: the
+// sensors/README.md, "Degenerate triangles", read against the rounding of the input: the
 // coordinates were rounded to double when parsed (relative error 2^-53 of the largest
 // coordinate M), so an edge cross product below 4 ε M (|e1| + |e2|) cannot be told from zero.
 // A triangle collinear in the file's decimals at 447 km (Delft) has |e1 × e2| ≈ 3e-14 m² from
@@ -176,7 +176,8 @@ std::size_t SplitPointCount(const Scene& scene, const World& w) {
 World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
                  const std::vector<std::string>& names) {
   World w;
-  // 1. File coordinates in double: scale, then up_axis (SPEC §5: (x, y, z) → (x, −z, y)). One
+  // 1. File coordinates in double: scale, then up_axis (engine/README.md: (x, y, z) → (x, −z, y)).
+  // One
   //    mesh is used in place (a 10 M-triangle city is not copied); several are concatenated.
   std::vector<double> pos;
   std::vector<std::uint32_t> tris;
@@ -232,7 +233,7 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
     return mi;
   };
 
-  // 2. Degenerate triangles: a non-finite coordinate or zero area in double (SPEC §5).
+  // 2. Degenerate triangles: a non-finite coordinate or zero area in double (engine/README.md).
   auto vertex = [&](std::uint32_t i) { return Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]); };
   std::vector<char> keep;
   ReserveLarge(keep, w.input_triangles);

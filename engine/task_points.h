@@ -1,5 +1,5 @@
 // The world: meshes re-centred in double precision, the float triangle arrays handed to the
-// ray backend, and the task points of SPEC §5 in structure-of-arrays form.
+// ray backend, and the task points of engine/README.md in structure-of-arrays form.
 #pragma once
 
 #include <cstdint>
@@ -12,8 +12,8 @@
 
 namespace flashcov {
 
-// Task points (SPEC §5, paper Section III-B): one per kept triangle, or one per leaf of the
-// max_edge subdivision. Local (re-centred) coordinates, double precision.
+// Task points (engine/README.md, paper Section III-B): one per kept triangle, or one per leaf of
+// the max_edge subdivision. Local (re-centred) coordinates, double precision.
 struct TaskPoints {
   Buffer<double> cx, cy, cz;  // centroid
   Buffer<double> nx, ny, nz;  // unit normal from the winding (right-hand rule)
@@ -49,7 +49,7 @@ struct World {
   TaskPoints points;
   std::size_t input_triangles = 0;
   std::size_t skipped_triangles = 0;  // zero area in double, or a non-finite coordinate
-  double max_abs_coord = 0;           // R of SPEC §5's self-occlusion margin
+  double max_abs_coord = 0;           // R of engine/README.md's self-occlusion margin
   Vec3 bounds_min = Vec3::Zero(), bounds_max = Vec3::Zero();  // local, of kept triangles
   std::vector<std::string> warnings;
 
@@ -69,14 +69,14 @@ struct World {
   Vec3 ToFile(const Vec3& local) const { return local + origin; }
 };
 
-// Reads the scene's meshes (SPEC §5): up_axis, scale, origin, degenerate counting, the
+// Reads the scene's meshes (engine/README.md): up_axis, scale, origin, degenerate counting, the
 // 1e7 m guard, task points with max_edge and relevance.
 World LoadWorld(const Scene& scene);
 // The same from meshes already in memory (tests); `names` label errors.
 World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
                  const std::vector<std::string>& names);
 
-// SPEC §5: the 1 → 4 split at edge midpoints, children (v0,m01,m20), (m01,v1,m12),
+// engine/README.md: the 1 → 4 split at edge midpoints, children (v0,m01,m20), (m01,v1,m12),
 // (m20,m12,v2), (m01,m12,m20); `leaves` receives 9 doubles per leaf, depth-first.
 void SubdivideTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge,
                        std::vector<double>& leaves);

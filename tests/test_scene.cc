@@ -1,4 +1,5 @@
-// The scene file (CONTRACT "Scene file") and mesh loading into task points (SPEC §5).
+// The scene file (apps/README.md "Scene file") and mesh loading into task points
+// (engine/README.md).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -109,7 +110,7 @@ TEST(Scene, ContractExampleKeysParse) {
   EXPECT_EQ(s.app.view_angle, ViewAngleMode::kRay);
   EXPECT_TRUE(s.app.occlusion_emitter);
   EXPECT_NEAR(*s.app.required_resolution, 4.0, 0);
-  EXPECT_NEAR(s.ranges[0].z_max, 15.45, 5e-3);  // CONTRACT: here z_max = z_h = 15.45 m
+  EXPECT_NEAR(s.ranges[0].z_max, 15.45, 5e-3);  // apps/README.md: here z_max = z_h = 15.45 m
   ASSERT_EQ(s.sensors.size(), 2u);
   EXPECT_TRUE(s.sensors[1].fixed[kEta]);
   EXPECT_FALSE(s.sensors[1].fixed[kX]);
@@ -219,7 +220,8 @@ TEST(SceneErrors, MissingMeshFile) {
   fs::remove_all(dir);
 }
 
-// ---- World building (SPEC §5) ------------------------------------------------------------
+// ---- World building (engine/README.md)
+// ------------------------------------------------------------
 
 Scene MeshScene(const std::string& extra_scene_keys = "") {
   return Parse(Replace(kBase, "  mesh: ground.obj\n", "  mesh: ground.obj\n" + extra_scene_keys));
@@ -295,7 +297,7 @@ TEST(World, MaxEdgeSubdivisionCounts) {
     EXPECT_NEAR(area, 8.0, 1e-12);
     for (std::size_t i = 0; i < w.points.size(); ++i) EXPECT_NEAR(w.points.nz[i], 1.0, 1e-15);
   }
-  // The children order of SPEC §5: the first child is (v0, m01, m20), centroid (2/3, 2/3).
+  // The children order of engine/README.md: the first child is (v0, m01, m20), centroid (2/3, 2/3).
   const World w = BuildWorld(MeshScene("  max_edge: 3\n  origin: [0, 0, 0]\n"), {m}, {"m.obj"});
   EXPECT_NEAR(w.points.cx[0], 2.0 / 3, 1e-15);
   EXPECT_NEAR(w.points.cy[0], 2.0 / 3, 1e-15);
