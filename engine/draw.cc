@@ -2,10 +2,9 @@
 
 #include <cmath>
 #include <cstdio>
-#include <stdexcept>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
 
 #include "sensors/error.h"
 
@@ -92,7 +91,8 @@ void ColourBar(cv::Mat& img, const cv::Rect& bar, const std::function<cv::Vec3b(
   for (int r = 0; r < bar.height; ++r) {
     const double f = bar.height > 1 ? 1.0 - static_cast<double>(r) / (bar.height - 1) : 1.0;
     const cv::Vec3b c = colour_at(f);
-    cv::line(img, {bar.x, bar.y + r}, {bar.x + bar.width - 1, bar.y + r}, cv::Scalar(c[0], c[1], c[2]));
+    cv::line(img, {bar.x, bar.y + r}, {bar.x + bar.width - 1, bar.y + r},
+             cv::Scalar(c[0], c[1], c[2]));
   }
   cv::rectangle(img, bar, kBlack, 1);
   const int thick = st.Thick();

@@ -30,7 +30,9 @@ constexpr double kStreetProbeHeight = 1.5;
 constexpr int kProbeDirections = 8;
 
 // v rounded to a multiple of 1 / steps (the integer divided last, so 0.01 steps print short).
-double Quantize(double v, double steps) { return std::round(v * steps) / steps; }
+double Quantize(double v, double steps) {
+  return std::round(v * steps) / steps;
+}
 
 // A per-stream seed: the user's seed mixed with a stream index through splitmix64.
 std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t stream) {
@@ -74,8 +76,8 @@ void AddGroundGrid(RawMesh& m, double x0, double y0, double x1, double y1, std::
   m.positions.reserve(m.positions.size() + 3 * (cells_x + 1) * (cells_y + 1));
   m.triangles.reserve(m.triangles.size() + 6 * cells_x * cells_y);
   for (std::size_t j = 0; j <= cells_y; ++j) {
-    const double y = Quantize(y0 + (y1 - y0) * static_cast<double>(j) / static_cast<double>(cells_y),
-                              kCoordinateSteps);
+    const double y = Quantize(
+        y0 + (y1 - y0) * static_cast<double>(j) / static_cast<double>(cells_y), kCoordinateSteps);
     for (std::size_t i = 0; i <= cells_x; ++i) {
       const double x = Quantize(
           x0 + (x1 - x0) * static_cast<double>(i) / static_cast<double>(cells_x), kCoordinateSteps);
@@ -85,7 +87,8 @@ void AddGroundGrid(RawMesh& m, double x0, double y0, double x1, double y1, std::
   const auto row = static_cast<std::uint32_t>(cells_x + 1);
   for (std::size_t j = 0; j < cells_y; ++j)
     for (std::size_t i = 0; i < cells_x; ++i) {
-      const std::uint32_t v00 = base + static_cast<std::uint32_t>(j) * row + static_cast<std::uint32_t>(i);
+      const std::uint32_t v00 =
+          base + static_cast<std::uint32_t>(j) * row + static_cast<std::uint32_t>(i);
       const std::uint32_t v10 = v00 + 1, v01 = v00 + row, v11 = v01 + 1;
       m.triangles.insert(m.triangles.end(), {v00, v10, v11, v00, v11, v01});
     }
@@ -242,8 +245,10 @@ Terrain::Terrain(const RawMesh& buildings, const GroundOptions& options) {
   extent_ = {buildings_.min_x - options.margin_m, buildings_.min_y - options.margin_m,
              buildings_.max_x + options.margin_m, buildings_.max_y + options.margin_m};
   cell_ = options.height_cell_m;
-  nx_ = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil((extent_.max_x - extent_.min_x) / cell_)));
-  ny_ = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil((extent_.max_y - extent_.min_y) / cell_)));
+  nx_ = std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::ceil((extent_.max_x - extent_.min_x) / cell_)));
+  ny_ = std::max<std::size_t>(
+      1, static_cast<std::size_t>(std::ceil((extent_.max_y - extent_.min_y) / cell_)));
   const auto cell_of = [&](double v, double lo, std::size_t n) {
     const double c = std::floor((v - lo) / cell_);
     return static_cast<std::size_t>(std::clamp(c, 0.0, static_cast<double>(n - 1)));
@@ -358,8 +363,8 @@ std::vector<PolePose> OpenGroundPoles(const RawMesh& buildings, const Terrain& t
   });
 
   const float top = static_cast<float>(terrain.buildings_max_z() - centre.z() + kProbeMargin);
-  const float depth = static_cast<float>(terrain.buildings_max_z() - terrain.buildings_min_z() +
-                                         2 * kProbeMargin);
+  const float depth =
+      static_cast<float>(terrain.buildings_max_z() - terrain.buildings_min_z() + 2 * kProbeMargin);
   SplitMix64 dir_rng(StreamSeed(po.seed, kStreamPoleDirection));
   std::vector<PolePose> poles;
   for (const Candidate& c : candidates) {
@@ -423,8 +428,8 @@ std::vector<PolePose> OpenGroundPoles(const RawMesh& buildings, const Terrain& t
 std::string PolesYaml(const std::vector<PolePose>& poles, const std::string& model) {
   std::string s = "sensors:\n";
   for (const PolePose& p : poles)
-    s += "  - {model: " + model + ", position: " + Triple(p.position) + ", look_at: " +
-         Triple(p.look_at) + "}\n";
+    s += "  - {model: " + model + ", position: " + Triple(p.position) +
+         ", look_at: " + Triple(p.look_at) + "}\n";
   return s;
 }
 

@@ -85,11 +85,21 @@ void JsonWriter::AppendQuoted(std::string_view s) {
   for (char ch : s) {
     const unsigned char c = static_cast<unsigned char>(ch);
     switch (ch) {
-      case '"': esc += "\\\""; break;
-      case '\\': esc += "\\\\"; break;
-      case '\n': esc += "\\n"; break;
-      case '\t': esc += "\\t"; break;
-      case '\r': esc += "\\r"; break;
+      case '"':
+        esc += "\\\"";
+        break;
+      case '\\':
+        esc += "\\\\";
+        break;
+      case '\n':
+        esc += "\\n";
+        break;
+      case '\t':
+        esc += "\\t";
+        break;
+      case '\r':
+        esc += "\\r";
+        break;
       default:
         if (c < 0x20) {
           char b[8];

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -65,7 +64,9 @@ void Panel(cv::Mat& img, const cv::Rect& area, const std::vector<double>& t,
                              : MakeAxis(*std::min_element(ys.begin(), ys.end()),
                                         *std::max_element(ys.begin(), ys.end()));
   auto X = [&](double v) { return area.x + (v - ax.lo) / (ax.hi - ax.lo) * area.width; };
-  auto Y = [&](double v) { return area.y + area.height - (v - ay.lo) / (ay.hi - ay.lo) * area.height; };
+  auto Y = [&](double v) {
+    return area.y + area.height - (v - ay.lo) / (ay.hi - ay.lo) * area.height;
+  };
   const double font = 0.5;
   // Grid and ticks.
   for (double v : draw::NiceTicks(ay.lo, ay.hi, kTargetTicks)) {
@@ -93,7 +94,8 @@ void Panel(cv::Mat& img, const cv::Rect& area, const std::vector<double>& t,
   if (x_label) {
     const std::string s = "time t (s)";
     const int w = draw::TextSize(s, 0.6, 2).width;
-    draw::Text(img, s, {area.x + (area.width - w) / 2, area.y + area.height + 54}, 0.6, draw::kBlack, 2);
+    draw::Text(img, s, {area.x + (area.width - w) / 2, area.y + area.height + 54}, 0.6,
+               draw::kBlack, 2);
   }
   // The series (non-finite samples break the line).
   std::vector<cv::Point> run;
@@ -107,7 +109,8 @@ void Panel(cv::Mat& img, const cv::Rect& area, const std::vector<double>& t,
       flush();
       continue;
     }
-    run.emplace_back(static_cast<int>(std::lround(X(t[i]))), static_cast<int>(std::lround(Y(y[i]))));
+    run.emplace_back(static_cast<int>(std::lround(X(t[i]))),
+                     static_cast<int>(std::lround(Y(y[i]))));
   }
   flush();
 }
@@ -145,8 +148,9 @@ std::string HistoryPng(const std::vector<double>& t, const std::vector<double>& 
   const double c0 = pct.empty() ? std::nan("") : pct.front(), c1 = last_finite(pct);
   Panel(img, top, t, H, ax, "network coverage H (eq. 31)", cv::Scalar(180, 119, 31), false,
         std::isfinite(h0) && std::isfinite(h1) ? Printf("H: %.6g -> %.6g", h0, h1) : "");
-  Panel(img, bottom, t, pct, ax, "covered fraction (% of the area)", cv::Scalar(14, 127, 255), true,
-        std::isfinite(c0) && std::isfinite(c1) ? Printf("covered: %.2f %% -> %.2f %%", c0, c1) : "");
+  Panel(
+      img, bottom, t, pct, ax, "covered fraction (% of the area)", cv::Scalar(14, 127, 255), true,
+      std::isfinite(c0) && std::isfinite(c1) ? Printf("covered: %.2f %% -> %.2f %%", c0, c1) : "");
   return draw::EncodePng(img);
 }
 

@@ -30,9 +30,9 @@ struct SmallCity {
   fs::path dir = test::TempDir("bench_city");
   fs::path scene = dir / "city.yaml";
   explicit SmallCity(int sensors = 3) {
-    const auto r = test::RunCli("gencity --triangles 20000 --seed 1 --out " + (dir / "city.ply").string() +
-                                " --sensor-count " + std::to_string(sensors) + " --scene " +
-                                scene.string() + " --quiet");
+    const auto r = test::RunCli(
+        "gencity --triangles 20000 --seed 1 --out " + (dir / "city.ply").string() +
+        " --sensor-count " + std::to_string(sensors) + " --scene " + scene.string() + " --quiet");
     EXPECT_EQ(r.status, 0) << r.err;
   }
   ~SmallCity() { fs::remove_all(dir); }
@@ -41,19 +41,25 @@ struct SmallCity {
 TEST(Bench, CliSmokeRunWritesEveryContractField) {
   SmallCity city;
   const fs::path json = city.dir / "out" / "bench.json";
-  const auto r = test::RunCli("bench " + city.scene.string() + " --repeat 1 --json " + json.string() +
-                              " --quiet --threads 1");
+  const auto r = test::RunCli("bench " + city.scene.string() + " --repeat 1 --json " +
+                              json.string() + " --quiet --threads 1");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
   for (const char* line : {"load", "bvh", "geometric", "rays", "evaluate", "gradient", "raw replay",
                            "naive raw", "ratios:", "saved", "peak RSS"})
     EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
   const std::string j = test::ReadText(json);
-  for (const char* key :
-       {"load_s", "bvh_s", "geometric_s", "rays_s", "gradient_s", "evaluate_s", "rays_cast", "naive_rays",
-        "raw_replay_s", "naive_raw_s", "pairs", "geometric_ns_per_pair", "rays_per_s",
-        "task_points_per_s", "peak_rss_bytes", "bytes_per_triangle", "triangles", "task_points",
-        "sensors", "threads", "repeat"}) {
+  for (const char* key : {"load_s",         "bvh_s",
+                          "geometric_s",    "rays_s",
+                          "gradient_s",     "evaluate_s",
+                          "rays_cast",      "naive_rays",
+                          "raw_replay_s",   "naive_raw_s",
+                          "pairs",          "geometric_ns_per_pair",
+                          "rays_per_s",     "task_points_per_s",
+                          "peak_rss_bytes", "bytes_per_triangle",
+                          "triangles",      "task_points",
+                          "sensors",        "threads",
+                          "repeat"}) {
     const double v = JsonNumber(j, key);
     EXPECT_TRUE(std::isfinite(v)) << key << "\n" << j;
     EXPECT_GE(v, 0) << key;
@@ -144,7 +150,8 @@ TEST(Bench, FiguresAreConsistent) {
   EXPECT_LE(r.replay_occluded, r.rays_cast);
   EXPECT_LE(r.naive_occluded, r.naive_segments);
   EXPECT_DOUBLE_EQ(r.rays_s, std::max(0.0, r.evaluate_s - r.geometric_s));
-  EXPECT_LE(r.raw_replay_s, std::min({r.replay_coherent_s, r.replay_shuffled_s, r.replay_single_s}));
+  EXPECT_LE(r.raw_replay_s,
+            std::min({r.replay_coherent_s, r.replay_shuffled_s, r.replay_single_s}));
   EXPECT_EQ(r.points_with_candidate + r.points_without_candidate, r.task_points);
   std::uint64_t by_reason = 0;
   for (std::uint64_t n : r.points_by_reason) by_reason += n;
@@ -162,9 +169,9 @@ TEST(Bench, FiguresAreConsistent) {
     std::uint64_t inside = 0;
     for (std::size_t i = 0; i < placed.size(); ++i)
       for (std::size_t t = 0; t < tp.size(); ++t)
-        inside += InReceiverPyramid(session->scene.geometry[placed[i].model].region,
-                                    frames[i].world_from_sensor.transpose() *
-                                        (tp.Centroid(t) - frames[i].position));
+        inside += InReceiverPyramid(
+            session->scene.geometry[placed[i].model].region,
+            frames[i].world_from_sensor.transpose() * (tp.Centroid(t) - frames[i].position));
     // The world-frame planes round differently from Rᵀ (x − r_s): a point within rounding of
     // a face may count on either side (none does in this scene; a few would be allowed).
     EXPECT_NEAR(static_cast<double>(r.reference_inside), static_cast<double>(inside), 2.0);
@@ -235,7 +242,8 @@ application:
 sensors:
   - {model: m, position: [0, 0, 5], rotation_deg: [180, 0, 0]}
 )");
-  const auto skipped = test::RunCli("bench " + (dir / "scene.yaml").string() + " --skip-missing --quiet");
+  const auto skipped =
+      test::RunCli("bench " + (dir / "scene.yaml").string() + " --skip-missing --quiet");
   EXPECT_EQ(skipped.status, 0) << skipped.err;
   EXPECT_NE(skipped.out.find("skipped: data absent"), std::string::npos) << skipped.out;
   const auto failed = test::RunCli("bench " + (dir / "scene.yaml").string() + " --quiet");

@@ -54,7 +54,8 @@ TEST(GenCity, TriangleCountCloseToTarget) {
     CityOptions o;
     o.triangles = n;
     const GeneratedCity c = GenerateCity(o);
-    const double rel = std::abs(static_cast<double>(c.mesh.TriangleCount()) / static_cast<double>(n) - 1);
+    const double rel =
+        std::abs(static_cast<double>(c.mesh.TriangleCount()) / static_cast<double>(n) - 1);
     EXPECT_LT(rel, n >= 10000 ? 0.01 : 0.05) << n << " -> " << c.mesh.TriangleCount();
     EXPECT_EQ(c.mesh.TriangleCount(),
               c.BuildingTriangles() + 2 * c.ground_cells_x * c.ground_cells_y);
@@ -177,16 +178,18 @@ TEST(GenCity, PolesYamlParsesAsSceneSensors) {
 
 TEST(GenCity, CliWritesMeshSensorsAndALoadableScene) {
   const fs::path dir = test::TempDir("gencity_cli");
-  const auto r = test::RunCli("gencity --triangles 20000 --seed 2 --out " + (dir / "m" / "city.ply").string() +
-                              " --sensors " + (dir / "sensors.yaml").string() + " --sensor-count 4 --scene " +
-                              (dir / "s" / "scene.yaml").string() + " --quiet");
+  const auto r =
+      test::RunCli("gencity --triangles 20000 --seed 2 --out " + (dir / "m" / "city.ply").string() +
+                   " --sensors " + (dir / "sensors.yaml").string() + " --sensor-count 4 --scene " +
+                   (dir / "s" / "scene.yaml").string() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("triangles"), std::string::npos) << r.out;
   const Scene s = LoadScene(dir / "s" / "scene.yaml");
   EXPECT_EQ(s.sensors.size(), 4u);
   ASSERT_EQ(s.meshes.size(), 1u);
   EXPECT_EQ(fs::weakly_canonical(s.meshes[0]), fs::weakly_canonical(dir / "m" / "city.ply"));
-  EXPECT_NE(test::ReadText(dir / "s" / "scene.yaml").find("mesh: ../m/city.ply"), std::string::npos);
+  EXPECT_NE(test::ReadText(dir / "s" / "scene.yaml").find("mesh: ../m/city.ply"),
+            std::string::npos);
   EXPECT_EQ(s.models.size(), 1u);
   EXPECT_EQ(s.models[0].name, "wide120");
   const std::string sensors = test::ReadText(dir / "sensors.yaml");
@@ -194,11 +197,12 @@ TEST(GenCity, CliWritesMeshSensorsAndALoadableScene) {
   EXPECT_NE(test::ReadText(dir / "s" / "scene.yaml").find(sensors), std::string::npos);
 
   // Bad usage: exit 2 with a message, nothing written.
-  for (const std::string& bad : std::vector<std::string>{"--triangles 20000 --seed 1", "--triangles 10 --seed 1 --out x.ply",
-                                "--triangles 20000 --seed 1 --out " + (dir / "y.ply").string() +
-                                    " --sensors " + (dir / "y.yaml").string() + " --sensor-count 100000",
-                                "--triangles 20000 --seed 1 --out " + (dir / "z.ply").string() +
-                                    " --scene " + (dir / "z.yaml").string() + " --sensor-count 1000"}) {
+  for (const std::string& bad : std::vector<std::string>{
+           "--triangles 20000 --seed 1", "--triangles 10 --seed 1 --out x.ply",
+           "--triangles 20000 --seed 1 --out " + (dir / "y.ply").string() + " --sensors " +
+               (dir / "y.yaml").string() + " --sensor-count 100000",
+           "--triangles 20000 --seed 1 --out " + (dir / "z.ply").string() + " --scene " +
+               (dir / "z.yaml").string() + " --sensor-count 1000"}) {
     const auto b = test::RunCli("gencity " + bad + " --quiet");
     EXPECT_EQ(b.status, 2) << bad << ": " << b.err;
     EXPECT_FALSE(b.err.empty());
@@ -214,9 +218,9 @@ TEST(GenCity, CliWritesMeshSensorsAndALoadableScene) {
 // The bundled benchmark scenes were made by this generator: their sensors match it.
 TEST(GenCity, BundledBenchScenesMatchTheGenerator) {
   const fs::path bench = fs::path(FLASHCOV_SOURCE_DIR) / "data" / "bench";
-  for (const auto& [file, n, k, seed] :
-       {std::tuple{"city1m.yaml", 1000000ull, 7, 1ull}, std::tuple{"city10m.yaml", 10000000ull, 64, 1ull},
-        std::tuple{"city200k.yaml", 200000ull, 7, 2ull}}) {
+  for (const auto& [file, n, k, seed] : {std::tuple{"city1m.yaml", 1000000ull, 7, 1ull},
+                                         std::tuple{"city10m.yaml", 10000000ull, 64, 1ull},
+                                         std::tuple{"city200k.yaml", 200000ull, 7, 2ull}}) {
     CityOptions o;
     o.triangles = n;
     o.seed = seed;
@@ -225,7 +229,8 @@ TEST(GenCity, BundledBenchScenesMatchTheGenerator) {
     po.seed = seed;
     const std::string text = test::ReadText(bench / file);
     ASSERT_FALSE(text.empty()) << file;
-    EXPECT_NE(text.find(PolesYaml(CityPoles(PlanCity(o), po), kBenchModelName)), std::string::npos) << file;
+    EXPECT_NE(text.find(PolesYaml(CityPoles(PlanCity(o), po), kBenchModelName)), std::string::npos)
+        << file;
   }
 }
 
@@ -235,11 +240,13 @@ RawMesh TwoBuildings() {
   const auto box = [&](double x0, double y0, double x1, double y1, double z0, double z1) {
     const auto b = static_cast<std::uint32_t>(m.VertexCount());
     for (double z : {z0, z1})
-      for (const auto& c : {std::pair{x0, y0}, std::pair{x1, y0}, std::pair{x1, y1}, std::pair{x0, y1}})
+      for (const auto& c :
+           {std::pair{x0, y0}, std::pair{x1, y0}, std::pair{x1, y1}, std::pair{x0, y1}})
         m.positions.insert(m.positions.end(), {c.first, c.second, z});
     for (std::uint32_t k = 0; k < 4; ++k) {
       const std::uint32_t k1 = (k + 1) % 4;
-      m.triangles.insert(m.triangles.end(), {b + k, b + k1, b + 4 + k1, b + k, b + 4 + k1, b + 4 + k});
+      m.triangles.insert(m.triangles.end(),
+                         {b + k, b + k1, b + 4 + k1, b + k, b + 4 + k1, b + 4 + k});
     }
     m.triangles.insert(m.triangles.end(), {b + 4, b + 5, b + 6, b + 4, b + 6, b + 7});
   };
@@ -287,9 +294,10 @@ TEST(GenCity, GroundUnderBuildingsStaysBelowTheirBases) {
 TEST(GenCity, CliGroundForWritesGroundAndScene) {
   const fs::path dir = test::TempDir("gencity_ground");
   test::WriteText(dir / "town.obj", test::ObjText(TwoBuildings()));
-  const auto r = test::RunCli("gencity --ground-for " + (dir / "town.obj").string() + " --out " +
-                              (dir / "ground.ply").string() + " --ground-cell 4 --sensor-count 1 --scene " +
-                              (dir / "town.yaml").string() + " --quiet");
+  const auto r =
+      test::RunCli("gencity --ground-for " + (dir / "town.obj").string() + " --out " +
+                   (dir / "ground.ply").string() + " --ground-cell 4 --sensor-count 1 --scene " +
+                   (dir / "town.yaml").string() + " --quiet");
   ASSERT_EQ(r.status, 0) << r.err;
   const Scene s = LoadScene(dir / "town.yaml");
   ASSERT_EQ(s.sensors.size(), 1u);  // the one 25 m grid point clear of both buildings

@@ -14,11 +14,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     flashcov::SceneLoadOptions o;
     o.allow_no_sensors = (size % 2) == 0;
-    const flashcov::Scene s = flashcov::ParseScene(text, "fuzz.yaml", ".", o, /*check_mesh_files=*/false);
+    const flashcov::Scene s =
+        flashcov::ParseScene(text, "fuzz.yaml", ".", o, /*check_mesh_files=*/false);
     for (const auto& r : s.ranges)
       if (!(r.z_min < r.z_max)) std::abort();  // validation must have caught it
     for (const auto& sensor : s.sensors)
-      if (sensor.model_index < 0 || sensor.model_index >= static_cast<int>(s.models.size())) std::abort();
+      if (sensor.model_index < 0 || sensor.model_index >= static_cast<int>(s.models.size()))
+        std::abort();
   } catch (const flashcov::InputError&) {
   }
   return 0;
