@@ -279,6 +279,7 @@ void CheckOutputPlan(const OutputPlan& plan) {
       if (part == kMetaDir || part.string().rfind(kStagingPrefix, 0) == 0)
         throw InputError(e.string(), opt, "lies in flashcov's own bookkeeping folder");
     const fs::path parent = en.parent_path();
+    if (parent == dir_n) continue;  // the output folder, made by the set
     if (!fs::is_directory(parent, ec))
       throw InputError(e.string(), opt, "its folder does not exist");
     if (::access(parent.c_str(), W_OK) != 0)
