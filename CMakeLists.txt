@@ -24,7 +24,7 @@ target_compile_options(flashcov_warnings INTERFACE -Wall -Wextra -Wpedantic -Wsh
 add_compile_options(-fno-math-errno)
 # No fused multiply-add contraction (g++ contracts by default in C++ where -march gives FMA):
 # with it a build with -march=native computes the bits of the plain x86-64 build, and the
-# scalar and SIMD segment builders stay equal (engine/evaluator.h, MakeVisibilitySegments).
+# scalar and SIMD segment builders stay equal (engine/coverage/evaluator.h, MakeVisibilitySegments).
 add_compile_options(-ffp-contract=off)
 # g++ 12 reports a false -Wrestrict inside std::string for `"literal" + std::string&&`
 # (GCC bug 105329); it is not about our code.

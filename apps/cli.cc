@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "engine/sha256.h"
+#include "engine/base/sha256.h"
 
 namespace flashcov::cli {
 

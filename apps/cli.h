@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/atomic_file.h"
-#include "engine/scene.h"
+#include "engine/base/atomic_file.h"
+#include "engine/world/scene.h"
 
 namespace flashcov::cli {
 

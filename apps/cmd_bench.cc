@@ -8,11 +8,11 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
-#include "engine/atomic_file.h"
-#include "engine/bench.h"
-#include "engine/evaluator.h"
-#include "engine/parallel.h"
-#include "engine/scene.h"
+#include "engine/base/atomic_file.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/evaluator.h"
+#include "engine/tools/bench.h"
+#include "engine/world/scene.h"
 #include "sensors/error.h"
 
 namespace flashcov::cli {

@@ -5,10 +5,10 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
-#include "engine/atomic_file.h"
-#include "engine/depth.h"
-#include "engine/parallel.h"
-#include "engine/session.h"
+#include "engine/base/atomic_file.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/session.h"
+#include "engine/images/depth.h"
 #include "sensors/error.h"
 
 namespace flashcov::cli {

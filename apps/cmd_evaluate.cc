@@ -9,12 +9,12 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/run_info.h"
-#include "engine/atomic_file.h"
-#include "engine/heatmap.h"
-#include "engine/output.h"
-#include "engine/parallel.h"
-#include "engine/sensor_mesh.h"
-#include "engine/session.h"
+#include "engine/base/atomic_file.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/session.h"
+#include "engine/images/heatmap.h"
+#include "engine/output/output.h"
+#include "engine/output/sensor_mesh.h"
 #include "sensors/error.h"
 
 namespace flashcov::cli {

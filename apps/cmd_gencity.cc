@@ -8,12 +8,12 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
-#include "engine/atomic_file.h"
-#include "engine/gencity.h"
-#include "engine/json.h"
-#include "engine/limits.h"
-#include "engine/mesh_io.h"
-#include "engine/session.h"
+#include "engine/base/atomic_file.h"
+#include "engine/base/json.h"
+#include "engine/base/limits.h"
+#include "engine/coverage/session.h"
+#include "engine/tools/gencity.h"
+#include "engine/world/mesh_io.h"
 #include "sensors/error.h"
 
 namespace flashcov::cli {

@@ -4,9 +4,9 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
-#include "engine/json.h"
-#include "engine/parallel.h"
-#include "engine/session.h"
+#include "engine/base/json.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/session.h"
 
 namespace flashcov::cli {
 

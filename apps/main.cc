@@ -12,8 +12,8 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
-#include "engine/cancel.h"
-#include "engine/limits.h"
+#include "engine/base/cancel.h"
+#include "engine/base/limits.h"
 #include "sensors/error.h"
 
 namespace {
@@ -112,7 +112,7 @@ int OutOfMemory() {
   return 1;
 }
 
-// --memory-limit GiB, taken out of argv by every command (the budget of engine/limits.h).
+// --memory-limit GiB, taken out of argv by every command (the budget of engine/base/limits.h).
 void TakeMemoryLimit(int& argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     std::string a = argv[i], value;

@@ -5,8 +5,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "engine/json.h"
-#include "engine/sha256.h"
+#include "engine/base/json.h"
+#include "engine/base/sha256.h"
 
 #ifndef FLASHCOV_VERSION
 #define FLASHCOV_VERSION "0.1.0"

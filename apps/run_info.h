@@ -5,7 +5,7 @@
 #include <string>
 
 #include "apps/cli.h"
-#include "engine/scene.h"
+#include "engine/world/scene.h"
 
 namespace flashcov::cli {
 

@@ -1,28 +1,18 @@
-# flashcov::engine — scene, task points, evaluator, gradient, optimizer, outputs.
-add_library(flashcov_engine
-  atomic_file.cc
-  cancel.cc
-  limits.cc
-  buffer.cc
-  mesh_io.cc
-  scene.cc
-  task_points.cc
-  evaluator.cc
-  output.cc
-  json.cc
-  sha256.cc
-  session.cc
-  gencity.cc
-  bench.cc
-  optimizer.cc
-  draw.cc
-  heatmap.cc
-  depth.cc
-  plots.cc
-  sensor_mesh.cc
-)
+# flashcov::engine — the rooms of the engine, each its own library, bottom to top. A room links
+# only the rooms below it, so the build enforces the direction of the dependencies
+# (engine/README.md, "Rooms"):
+#   base      buffers, the TBB wrapper, limits, cancellation, JSON, SHA-256, atomic files, palette
+#   world     the scene file, mesh readers, task points                      (base; yaml-cpp, assimp)
+#   coverage  the evaluator, its kernels, the gradient, sessions             (world, occlusion)
+#   optimize  the control law and greedy placement                           (coverage)
+#   output    report.json, the per-point CSV, coverage.ply, sensors.ply      (coverage)
+#   images    heatmaps, depth images, drawing, plots                         (output; OpenCV)
+#   tools     the benchmark and the procedural city                          (optimize, output)
+foreach(room base world coverage optimize output images tools)
+  add_subdirectory(${room})
+endforeach()
+
+add_library(flashcov_engine INTERFACE)
 add_library(flashcov::engine ALIAS flashcov_engine)
-target_include_directories(flashcov_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(flashcov_engine
-  PUBLIC flashcov::sensors flashcov::occlusion TBB::tbb
-  PRIVATE assimp::assimp yaml-cpp ${OpenCV_LIBS} flashcov_warnings)
+target_link_libraries(flashcov_engine INTERFACE flashcov::base flashcov::world flashcov::coverage
+                      flashcov::optimize flashcov::output flashcov::images flashcov::tools)

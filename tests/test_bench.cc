@@ -5,10 +5,10 @@
 #include <cmath>
 #include <regex>
 
-#include "engine/bench.h"
-#include "engine/gencity.h"
-#include "engine/optimizer.h"
-#include "engine/session.h"
+#include "engine/coverage/session.h"
+#include "engine/optimize/optimizer.h"
+#include "engine/tools/bench.h"
+#include "engine/tools/gencity.h"
 #include "sensors/region.h"
 #include "test_util.h"
 

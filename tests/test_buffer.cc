@@ -1,4 +1,4 @@
-// engine/buffer.h: big buffers on their own huge-page-aligned mappings, and ResizeZeroed.
+// engine/base/buffer.h: big buffers on their own huge-page-aligned mappings, and ResizeZeroed.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "engine/buffer.h"
+#include "engine/base/buffer.h"
 
 namespace flashcov {
 namespace {

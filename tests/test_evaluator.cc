@@ -7,11 +7,11 @@
 #include <cstdio>
 #include <sstream>
 
-#include "engine/evaluator.h"
-#include "engine/output.h"
-#include "engine/parallel.h"
-#include "engine/scene.h"
-#include "engine/task_points.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/evaluator.h"
+#include "engine/output/output.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
 #include "test_util.h"
 
 namespace flashcov {

@@ -7,8 +7,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "engine/json.h"
-#include "engine/sha256.h"
+#include "engine/base/json.h"
+#include "engine/base/sha256.h"
 
 namespace flashcov {
 namespace {

@@ -8,8 +8,8 @@
 #include <tuple>
 #include <utility>
 
-#include "engine/gencity.h"
-#include "engine/scene.h"
+#include "engine/tools/gencity.h"
+#include "engine/world/scene.h"
 #include "sensors/error.h"
 #include "test_util.h"
 

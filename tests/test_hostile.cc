@@ -9,7 +9,7 @@
 #include <set>
 #include <thread>
 
-#include "engine/session.h"
+#include "engine/coverage/session.h"
 #include "sensors/error.h"
 #include "test_util.h"
 

@@ -9,15 +9,15 @@
 #include <random>
 #include <set>
 
-#include "engine/depth.h"
-#include "engine/evaluator.h"
-#include "engine/heatmap.h"
-#include "engine/palette.h"
-#include "engine/parallel.h"
-#include "engine/plots.h"
-#include "engine/scene.h"
-#include "engine/sensor_mesh.h"
-#include "engine/task_points.h"
+#include "engine/base/palette.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/evaluator.h"
+#include "engine/images/depth.h"
+#include "engine/images/heatmap.h"
+#include "engine/images/plots.h"
+#include "engine/output/sensor_mesh.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
 #include "sensors/error.h"
 #include "test_util.h"
 

@@ -10,7 +10,7 @@
 #include <random>
 #include <vector>
 
-#include "engine/evaluator.h"
+#include "engine/coverage/evaluator.h"
 #include "sensors/measure.h"
 #include "test_util.h"
 

@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "engine/mesh_io.h"
+#include "engine/world/mesh_io.h"
 #include "sensors/error.h"
 
 namespace flashcov {

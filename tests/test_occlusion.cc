@@ -9,7 +9,7 @@
 #include <limits>
 #include <random>
 
-#include "engine/evaluator.h"
+#include "engine/coverage/evaluator.h"
 #include "occlusion/occlusion.h"
 
 namespace flashcov {

@@ -4,8 +4,8 @@
 
 #include <random>
 
-#include "engine/optimizer.h"
-#include "engine/session.h"
+#include "engine/coverage/session.h"
+#include "engine/optimize/optimizer.h"
 #include "test_util.h"
 
 namespace flashcov {

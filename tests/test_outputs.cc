@@ -1,4 +1,4 @@
-// The output guarantees (engine/atomic_file.h): a folder holds the whole old set of a
+// The output guarantees (engine/base/atomic_file.h): a folder holds the whole old set of a
 // command's outputs or the whole new one, whatever fails or kills the run; nothing but the
 // command's own files is touched; outputs that are inputs are refused before any work.
 #include <fcntl.h>
@@ -13,7 +13,7 @@
 #include <map>
 #include <thread>
 
-#include "engine/atomic_file.h"
+#include "engine/base/atomic_file.h"
 #include "test_util.h"
 
 extern char** environ;

@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "engine/scene.h"
-#include "engine/task_points.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
 #include "sensors/error.h"
 #include "test_util.h"
 

@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "engine/evaluator.h"
-#include "engine/mesh_io.h"
-#include "engine/scene.h"
-#include "engine/task_points.h"
+#include "engine/coverage/evaluator.h"
+#include "engine/world/mesh_io.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
 #include "occlusion/occlusion.h"
 
 namespace flashcov::test {

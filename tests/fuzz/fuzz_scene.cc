@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "engine/scene.h"
+#include "engine/world/scene.h"
 #include "sensors/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -8,10 +8,10 @@
 #include <string>
 #include <string_view>
 
-#include "engine/limits.h"
-#include "engine/mesh_io.h"
-#include "engine/scene.h"
-#include "engine/task_points.h"
+#include "engine/base/limits.h"
+#include "engine/world/mesh_io.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
 #include "sensors/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

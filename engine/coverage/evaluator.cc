@@ -1,0 +1,1955 @@
+#include "engine/coverage/evaluator.h"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/task_arena.h>
+#if defined(__x86_64__) && defined(__GNUC__)
+#define FLASHCOV_X86_SIMD 1
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "engine/base/cancel.h"
+#include "engine/base/parallel.h"
+#include "sensors/error.h"
+
+namespace flashcov {
+
+namespace {
+
+constexpr std::size_t kBlockSize = kSumBlockSize;  // task points per block (fixed: determinism)
+constexpr std::size_t kSubBlock = 128;             // task points per sub-block of the reason search
+constexpr std::size_t kResultPrefetch = 16;        // points ahead whose scattered lines are fetched
+
+// Per-pair ray state inside a block.
+// kConfirmed: hidden by its blocker's re-check before the rounds (the cache stores it as hidden
+// only where the search reaches it, as it stores the pairs it asks).
+enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3, kConfirmed = 4 };
+
+constexpr float kInfF = std::numeric_limits<float>::infinity();
+// A float at most x, for the double x rounded to nearest from a sum: at most the exact sum.
+float FloatBelow(double x) {
+  const double lo = std::nextafter(x, -kInf);
+  float f = static_cast<float>(lo);
+  if (static_cast<double>(f) > lo) f = std::nextafter(f, -kInfF);
+  return f;
+}
+
+Reason ReasonFromConstraint(Constraint c) {
+  switch (c) {
+    case Constraint::kNear:
+      return Reason::kTooNear;
+    case Constraint::kFar:
+      return Reason::kTooFar;
+    case Constraint::kCone:
+      return Reason::kOutsideBeam;
+    default:
+      return Reason::kOutsideFov;
+  }
+}
+
+// Supporting planes of the emitter cone D_2 (SPEC §3, eq. 14) used in the bounds of Γ
+// (azimuths k · 360° / count): the pyramid they form lies within 1/cos(22.5°) of the cone's
+// gauge (SPEC §4, gauge form of eq. 19-24).
+constexpr int kConeSupportPlanes = 8;
+constexpr int kBoundTerms = kHalfSpaceCount + kConeSupportPlanes;
+
+// A sensor with everything the hot loop needs precomputed.
+struct SensorRuntime {
+  const SensorGeometry* geometry;
+  SensorFrameT<double> frame;
+  Vec3 emitter_origin;  // r_s + R b
+  bool has_baseline;
+  // Lower bounds of Γ as affine functions of the world point, w_k · r + b_k: the six
+  // half-space terms of Γ, then (with an emitter cone) the gauges of kConeSupportPlanes planes
+  // tangent to the cone along its apex, each containing the cone, so that each gauge is at
+  // most Γ's cone term (the gauge of a superset is smaller). Γ ≥ max_k of them.
+  std::array<Vec3, kBoundTerms> term_w;
+  std::array<double, kBoundTerms> term_b;
+  int term_count;
+  // The same terms by coordinate, for SquaredPointBound's SIMD lanes: the half-space terms in
+  // lanes 0-5, two lanes that never win (b = −∞, w = 0) in 6-7, the cone's in 8-15 (or more
+  // that never win).
+  static constexpr int kLanes = 16, kHalfSpaceLanes = 8;
+  std::array<double, kLanes> lane_b, lane_wx, lane_wy, lane_wz;
+  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (SPEC §5) by a factor
+  // e or more, so step 1 skips the exponential (∞ without a floor).
+  double floor_distance;
+  double floor_distance2;  // its square
+};
+
+static_assert(kHalfSpaceCount <= SensorRuntime::kHalfSpaceLanes &&
+              kConeSupportPlanes <= SensorRuntime::kLanes - SensorRuntime::kHalfSpaceLanes);
+
+// Which bound terms a bound uses: the half-space terms alone (cheaper), or with the cone's.
+enum class Terms { kHalfSpaces, kAll };
+inline int TermCount(const SensorRuntime& s, Terms terms) {
+  return terms == Terms::kAll ? s.term_count : kHalfSpaceCount;
+}
+
+// A lower bound of Γ (SPEC §4) over the box [lo, hi]: the largest of the bound terms, each at
+// its minimum over the box (a corner: the terms are affine), made safely smaller still.
+inline double GammaLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi, Terms terms) {
+  double g = -kInf;
+  for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
+    const Vec3& w = s.term_w[k];
+    double m = s.term_b[k];
+    // With lo ≤ hi, w lo ≤ w hi when w ≥ 0 and w lo ≥ w hi when w ≤ 0 (rounding is
+    // monotone): the minimum is the lower corner's product, taken without a branch (equal
+    // products may differ in the sign of a zero, which the sum and the final max lose).
+    for (int d = 0; d < 3; ++d) m += std::min(w[d] * lo[d], w[d] * hi[d]);
+    g = std::max(g, m);
+  }
+  // Rounding: the bound is computed differently from Γ itself; keep it safely below.
+  return g - 1e-9 * (1.0 + std::abs(g));
+}
+
+// A lower bound of d_s over every point of the box [lo, hi] (see step 0 of GeometricBlock).
+// d_s (eq. 26) grows with Γ and Ψ ≥ 0, and Δ ≥ ⌈Γ⌉ − 1 (eq. 27), so with G ≤ Γ:
+// d_s ≥ sqrt(G² + Δ² G²) ≥ G sqrt(1 + (⌈G⌉ − 1)²).
+inline double DistanceLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi,
+                                 Terms terms) {
+  const double g = GammaLowerBound(s, lo, hi, terms);
+  if (!(g > 1.0)) return 0.0;  // possibly inside D_E: no bound
+  const double delta = std::ceil(g) - 1.0;
+  return g * std::sqrt(1.0 + delta * delta);
+}
+
+// The largest bound term at the point c: max_k ((b_k + w_k0 c0) + w_k1 c1) + w_k2 c2, every
+// term in the same IEEE operations as GammaLowerBound's (no fused multiply-add), so the same
+// bits whatever the lanes (max is exact, and the terms are finite: no NaN to order).
+inline double MaxTermAtPoint(const SensorRuntime& s, const Vec3& c, Terms terms) {
+#ifdef FLASHCOV_X86_SIMD
+  const int lanes = terms == Terms::kAll && s.term_count > kHalfSpaceCount
+                        ? SensorRuntime::kLanes
+                        : SensorRuntime::kHalfSpaceLanes;
+  const __m128d cx = _mm_set1_pd(c[0]), cy = _mm_set1_pd(c[1]), cz = _mm_set1_pd(c[2]);
+  const auto term = [&](int k) {
+    const __m128d bx =
+        _mm_add_pd(_mm_loadu_pd(&s.lane_b[k]), _mm_mul_pd(_mm_loadu_pd(&s.lane_wx[k]), cx));
+    const __m128d by = _mm_add_pd(bx, _mm_mul_pd(_mm_loadu_pd(&s.lane_wy[k]), cy));
+    return _mm_add_pd(by, _mm_mul_pd(_mm_loadu_pd(&s.lane_wz[k]), cz));
+  };
+  // Two terms an instruction, their maxima taken as a tree rather than a chain.
+  __m128d g = _mm_max_pd(_mm_max_pd(term(0), term(2)), _mm_max_pd(term(4), term(6)));
+  if (lanes == SensorRuntime::kLanes)
+    g = _mm_max_pd(g, _mm_max_pd(_mm_max_pd(term(8), term(10)), _mm_max_pd(term(12), term(14))));
+  return std::max(_mm_cvtsd_f64(g), _mm_cvtsd_f64(_mm_unpackhi_pd(g, g)));
+#else
+  double g = -kInf;
+  for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
+    const Vec3& w = s.term_w[k];
+    g = std::max(g, s.term_b[k] + w[0] * c[0] + w[1] * c[1] + w[2] * c[2]);
+  }
+  return g;
+#endif
+}
+
+// The rest of SquaredPointBound once the largest term g is known (every SIMD level of
+// SquaredPointBounds ends in the same operations).
+inline double SquaredBoundFromMaxTerm(double g) {
+  g -= 1e-9 * (1.0 + std::abs(g));
+  if (!(g > 1.0)) return 0.0;
+  const double delta = std::ceil(g) - 1.0;
+  return g * g * (1.0 + delta * delta);
+}
+
+// The square of DistanceLowerBound(s, c, c), the bound at the single point c (0 when it may
+// lie in D_E). Compared in squares, without a square root: the bound's slack dwarfs the
+// rounding of the squares.
+inline double SquaredPointBound(const SensorRuntime& s, const Vec3& c, Terms terms) {
+  // GammaLowerBound(s, c, c) without the corner selection (the same operations).
+  return SquaredBoundFromMaxTerm(MaxTermAtPoint(s, c, terms));
+}
+
+// The culling rule of Evaluate's step 0: with d_s ≥ `bound` everywhere in a box, the sensor's
+// C lies below the coverage floor there (and no point is inside D_E: the bound is 0 otherwise).
+bool CulledByBound(const SensorRuntime& s, double bound, double floor) {
+  return floor > 0 && bound > 0 && GeometricCoverage<double>(bound, s.geometry->decay) < floor;
+}
+
+std::vector<SensorRuntime> MakeRuntime(const Scene& scene,
+                                       const std::vector<PlacedSensor>& sensors) {
+  std::vector<SensorRuntime> rt;
+  rt.reserve(sensors.size());
+  for (const PlacedSensor& s : sensors) {
+    SensorRuntime r;
+    r.geometry = &scene.geometry[s.model];
+    r.frame = MakeSensorFrame<double>(s.pose);
+    const Vec3& b = scene.models[s.model].emitter_baseline;
+    r.emitter_origin = r.frame.position + r.frame.world_from_sensor * b;
+    r.has_baseline = b.squaredNorm() > 0;
+    const double floor = scene.app.coverage_floor;
+    r.floor_distance = floor > 0 ? (1.0 - std::log(floor)) / r.geometry->decay : kInf;
+    r.floor_distance2 = r.floor_distance * r.floor_distance;
+    const SensingRegion& reg = r.geometry->region;
+    // A gauge term a·(p − O_c) / slack of a sensor-frame point p = Rᵀ(r − r_s), in the world
+    // point r: (R a / slack)·r − (R a / slack)·r_s − a·O_c / slack.
+    r.term_count = 0;
+    const auto add_term = [&](const Vec3& a, double inv_slack) {
+      Vec3& w = r.term_w[r.term_count];
+      w = r.frame.world_from_sensor * a * inv_slack;
+      r.term_b[r.term_count++] = -w.dot(r.frame.position) - a.dot(reg.center) * inv_slack;
+    };
+    for (int k = 0; k < kHalfSpaceCount; ++k) add_term(reg.normal[k], reg.inv_slack[k]);
+    if (reg.has_cone) {
+      // The cone (x/A)² + (y/E)² ≤ z² (emitter frame, apex at the emitter) lies within every
+      // half-space (x/A) cos φ + (y/E) sin φ − z ≤ 0 (Cauchy-Schwarz); its normal n in the
+      // sensor frame is R_l n, its slack at O_c is −n·o_l > 0 (O_c strictly inside the cone).
+      const double ia = std::sqrt(reg.cone_inv_tan2_az), ie = std::sqrt(reg.cone_inv_tan2_el);
+      for (int k = 0; k < kConeSupportPlanes; ++k) {
+        const double phi = 2.0 * kPi * k / kConeSupportPlanes;
+        const Vec3 n(std::cos(phi) * ia, std::sin(phi) * ie, -1.0);
+        const double slack = -n.dot(reg.center_emitter);
+        FLASHCOV_CHECK(slack > 0);
+        add_term(reg.emitter_from_sensor.transpose() * n, 1.0 / slack);
+      }
+    }
+    r.lane_b.fill(-kInf);
+    r.lane_wx.fill(0.0), r.lane_wy.fill(0.0), r.lane_wz.fill(0.0);
+    for (int k = 0; k < r.term_count; ++k) {
+      const int lane =
+          k < kHalfSpaceCount ? k : k - kHalfSpaceCount + SensorRuntime::kHalfSpaceLanes;
+      r.lane_b[lane] = r.term_b[k];
+      r.lane_wx[lane] = r.term_w[k][0];
+      r.lane_wy[lane] = r.term_w[k][1];
+      r.lane_wz[lane] = r.term_w[k][2];
+    }
+    rt.push_back(r);
+  }
+  return rt;
+}
+
+// What a (spatial) block hands back besides the per-point results.
+struct BlockSums {
+  std::uint64_t rays = 0;
+  std::uint64_t reason_measures = 0;  // measures made only to find an uncovered point's nearest
+  std::uint64_t candidates = 0;       // pairs worth a ray (Evaluation::candidate_pairs)
+  std::uint64_t requests = 0;         // pairs asked for their visibility (requested_pairs)
+};
+
+// Partial sums of H and the areas over a block of task points in index order.
+struct PointOrderSums {
+  double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;  // k0: area with k = 0
+  std::array<double, kReasonCount> reasons{};
+  // The sums of the histogram for k ≥ 1 and of the sensors that the block's points added to
+  // (SumSlots), as (slot, sum), in the order of their first term; the others are +0.
+  std::vector<std::pair<std::uint32_t, double>> slots;
+};
+
+// The slots of PointOrderSums::slots: 3 per sensor (covered area, cell area, cell H), then
+// the histogram's k ≥ 1 at 3 n + k − 1. A thread's block sums them densely, marking the slots
+// it touches, and hands back those alone: a block of a city-scale run touches a few sensors.
+struct SumSlots {
+  std::vector<double> sum;
+  std::vector<std::uint8_t> touched;
+  std::vector<std::uint32_t> order;
+  void Add(std::uint32_t slot, double x) {
+    if (!touched[slot]) touched[slot] = 1, order.push_back(slot);
+    sum[slot] += x;
+  }
+};
+
+// The covering sensors of every point as CSR in task point order, and the sums of
+// report.json from the per-point results, in one pass over blocks of task points in index
+// order, reduced in block order: bit-identical for any thread count and evaluation order.
+// On entry, a point t with k > 0 has its sensors at staged[covered_begin[t] ...) (k of them,
+// increasing), and block b of point indices starts at covered_by[block_start[b]].
+void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
+                        const std::vector<std::uint16_t>& staged,
+                        const std::vector<std::uint32_t>& block_start, Evaluation& ev) {
+  const TaskPoints& tp = world.points;
+  PointResults& pr = ev.points;
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  std::vector<PointOrderSums> sums(n_blocks);
+  const std::size_t n_slots = 4 * n_sensors;
+  const auto hist_slot = [&](std::uint32_t k) {
+    return static_cast<std::uint32_t>(3 * n_sensors + k - 1);
+  };
+  tbb::enumerable_thread_specific<SumSlots> slots_tls([&] {
+    return SumSlots{std::vector<double>(n_slots, 0.0), std::vector<std::uint8_t>(n_slots, 0), {}};
+  });
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    PointOrderSums& bs = sums[blk];
+    SumSlots& slots = slots_tls.local();
+    // The sums every point adds to live in locals (registers: no chain of stores and reloads
+    // through memory the arrays' doubles might alias), each fed the same terms in the same
+    // order. A point adds its area to the sum of its reason and +0 to the six others, which
+    // leaves them as they are (they start at +0 and only grow: no −0 to turn into +0), so
+    // that the reason needs no indexed store.
+    double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;
+    std::array<double, kReasonCount> reasons{};
+    const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
+    std::uint32_t offset = block_start[blk];
+    for (std::size_t t = t0; t < t1; ++t) {
+      const double area = tp.area[t], phi = tp.Phi(t);
+      // Only covered points have k > 0 (no uncovered reason is kCovered): the k of the rest
+      // is not read.
+      const std::uint8_t reason = pr.reason[t];
+      const std::uint32_t k = reason == static_cast<std::uint8_t>(Reason::kCovered) ? pr.k[t] : 0u;
+      if (k > 0) {
+        const std::uint16_t* from = &staged[pr.covered_begin[t]];
+        for (std::uint32_t c = 0; c < k; ++c) {
+          pr.covered_by[offset + c] = from[c];
+          slots.Add(3u * from[c], area);
+        }
+        covered += area;
+        slots.Add(hist_slot(k), area);
+      } else {
+        k0 += area;
+      }
+      if (k > 0) pr.covered_begin[t] = offset;  // where k = 0 it stays 0
+      offset += k;
+      // A point without a best sensor has C = 0, and its A φ C = +0 (A, φ finite and ≥ 0)
+      // would leave every sum as it is: its coverage is not read.
+      const std::int32_t best = pr.Best(t);
+      if (best >= 0) {
+        const double cov = pr.coverage[t];
+        slots.Add(3u * static_cast<std::uint32_t>(best) + 1, area);
+        slots.Add(3u * static_cast<std::uint32_t>(best) + 2, area * phi * cov);
+        H += area * phi * cov;  // eq. 29/31
+      }
+      total += area;
+      weighted += area * phi;
+      for (int r = 0; r < kReasonCount; ++r) reasons[r] += r == reason ? area : 0.0;
+    }
+    bs.H = H, bs.total = total, bs.weighted = weighted, bs.covered = covered, bs.k0 = k0;
+    bs.reasons = reasons;
+    bs.slots.clear();
+    for (const std::uint32_t slot : slots.order) {
+      bs.slots.push_back({slot, slots.sum[slot]});
+      slots.sum[slot] = 0, slots.touched[slot] = 0;
+    }
+    slots.order.clear();
+  });
+  ev.k_histogram.assign(n_sensors + 1, 0.0);
+  ev.sensors.assign(n_sensors, SensorSummary{});
+  for (const PointOrderSums& bs : sums) {
+    ev.H += bs.H;
+    ev.total_area += bs.total;
+    ev.weighted_area += bs.weighted;
+    ev.covered_area += bs.covered;
+    for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
+    ev.k_histogram[0] += bs.k0;
+    // A slot the block did not touch would add +0: the sum stays as it is.
+    for (const auto& [slot, sum] : bs.slots) {
+      if (slot >= 3 * n_sensors) {
+        ev.k_histogram[slot - 3 * n_sensors + 1] += sum;
+        continue;
+      }
+      SensorSummary& ss = ev.sensors[slot / 3];
+      (slot % 3 == 0 ? ss.covered_area : slot % 3 == 1 ? ss.cell_area : ss.cell_H) += sum;
+    }
+  }
+}
+
+// Scratch of one thread for one block. A pair (point p, sensor active[a]) of the block lives
+// at q = p × A + a, A = active.size(): only the sensors that survive the block's culling
+// (typically a few of many) take room, so a point's pairs share cache lines.
+struct Scratch {
+  std::vector<Vec3> centroid, normal;     // B: the block's task points, gathered once
+  std::vector<double> px, py, pz;         // B: the centroids again, by coordinate
+  std::vector<std::uint16_t> measured;    // B: the points one call of MeasurePoints takes
+  std::vector<double> g, gamma, psi, ds;  // B × A
+  std::vector<std::uint8_t> exit, state;  // B × A
+  std::vector<std::uint16_t> cand;        // B × A candidate slots a, by decreasing C
+  std::vector<std::uint16_t> ncand, cursor;
+  std::vector<std::int32_t> best;        // B: slot of the best visible candidate, −1 none
+  std::vector<std::uint8_t> reason;      // B: Reason, or kReasonUnknown until settled
+  Buffer<std::uint16_t> asked;           // A × B: each slot's asked points (a round's requests)
+  std::vector<std::uint32_t> n_asked;    // A
+  std::vector<std::uint16_t> searching;  // points whose best visible candidate is open
+  std::vector<std::uint16_t> asked_at;   // B: a point's place in its slot's run of requests
+  std::vector<std::uint32_t> run_start;  // A: a slot's first segment in a plain round
+  // A round's segments, written in place (a segment built on the stack and copied in stalls
+  // on the reload of its partly forwarded stores: 15 % of the ray loop).
+  Buffer<Segment> segments;
+  Buffer<std::uint32_t> segment_pair;    // the request (PackRequest) a segment is of
+  Buffer<std::uint32_t> segment_origin;  // with blockers: 0 receiver, kBlockerFromEmitter
+  // One sensor's run of a round: its requests, their segments (with an emitter baseline) and
+  // MakeVisibilitySegments' answers.
+  Buffer<std::uint32_t> build_pair;
+  Buffer<Segment> build_segments;
+  Buffer<std::uint8_t> build_ok;
+  // With blockers: one origin's re-checks of known blockers, made before the rounds: the block
+  // points, their triangles and the answers.
+  Buffer<std::uint16_t> check_point;
+  Buffer<std::uint32_t> check_prim;
+  Buffer<std::uint8_t> check_crosses;
+  std::vector<std::uint8_t> occluded;
+  std::vector<std::uint32_t> blocker;  // per segment, with VisibilityCache::blocker
+  // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
+  // each such point its task point index and where its sensors start in covered_by.
+  std::vector<std::uint16_t> covered_by;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> covered_points;
+  std::vector<std::uint16_t> active;                         // sensors measured, increasing
+  std::vector<std::pair<double, std::uint16_t>> culled;      // (d_s lower bound, sensor)
+  std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
+  std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
+  // ReasonsWithoutActive, by block point: the nearest sensor so far and its measure, the
+  // points still searching, the measure of the contenders of one sensor, one sensor's bounds.
+  std::vector<double> near_gamma, near_psi, near_ds;
+  std::vector<std::uint8_t> near_exit;
+  std::vector<std::uint16_t> near_sensor, open;
+  std::vector<double> try_gamma, try_psi, try_ds;
+  std::vector<std::uint8_t> try_exit;
+  std::vector<double> sub_bound2;  // kSubBlock
+  void ResizePoints(std::size_t b) {
+    centroid.resize(b), normal.resize(b);
+    px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
+    near_gamma.resize(b), near_psi.resize(b), near_ds.resize(b), near_exit.resize(b);
+    near_sensor.resize(b), open.resize(b);
+    try_gamma.resize(b), try_psi.resize(b), try_ds.resize(b), try_exit.resize(b);
+    sub_bound2.resize(kSubBlock);
+    ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b), asked_at.resize(b);
+  }
+  void ResizePairs(std::size_t b, std::size_t a) {
+    const std::size_t n = b * a;
+    g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
+    exit.resize(n), state.resize(n), cand.resize(n);
+    n_asked.resize(a), run_start.resize(a);
+  }
+};
+
+constexpr std::uint8_t kReasonUnknown = 0xFF;
+static_assert(kReasonNotSearched != kReasonUnknown && kReasonNotSearched >= kReasonCount);
+
+// The pair a segment is of (Scratch::segment_pair): active slot a in the high half, block
+// point p in the low half.
+static_assert(kBlockSize <= 0x10000);
+inline std::uint32_t PackRequest(std::size_t p, std::size_t a) {
+  return static_cast<std::uint32_t>(a << 16 | p);
+}
+inline std::size_t RequestPoint(std::uint32_t r) {
+  return r & 0xFFFFu;
+}
+inline std::size_t RequestSlot(std::uint32_t r) {
+  return r >> 16;
+}
+// Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
+constexpr std::uint8_t kExitBounded = 0xFE;
+// Scratch::exit of an active pair hidden by its blocker's certificate (no measure; only
+// without reasons, see EvaluateOptions::certificates).
+constexpr std::uint8_t kExitCertified = 0xFD;
+
+// What GeometricBlock needs of the certificates (EvaluateOptions::certificates): the cache's
+// rows of the block's points (block place p at p × S), and per sensor the path lengths of its
+// origins and whether its origins are the ones the cache recorded (else none is read).
+struct BlockCertificates {
+  const float* expiry;
+  const std::uint32_t* blocker;
+  std::size_t S;
+  const double* receiver_path;
+  const double* emitter_path;
+  const char* usable;
+  std::uint64_t certified = 0;  // out: the pairs GeometricBlock found certified
+};
+
+// One block of task points as the steps of Evaluate see it: points order[0 .. nb).
+struct BlockView {
+  const TaskPoints& tp;
+  const std::uint32_t* order;  // the block's first entry of TaskPoints::order
+  std::size_t nb;              // points in the block
+  const std::vector<SensorRuntime>& rt;
+};
+
+// The bounding box of sub-block `sub` (kSubBlock points) of the block.
+struct SubBlockBox {
+  Vec3 lo, hi;
+};
+SubBlockBox SubBlockBounds(const BlockView& bv, std::size_t sub, const Scratch& sc) {
+  SubBlockBox box{Vec3::Constant(kInf), Vec3::Constant(-kInf)};
+  const std::size_t q1 = std::min(bv.nb, (sub + 1) * kSubBlock);
+  for (std::size_t q = sub * kSubBlock; q < q1; ++q) {
+    box.lo = box.lo.cwiseMin(sc.centroid[q]);
+    box.hi = box.hi.cwiseMax(sc.centroid[q]);
+  }
+  return box;
+}
+// Culled sensor i's bound over the sub-block: its block bound lb, or the tighter one.
+double SubBlockBound(const BlockView& bv, const SubBlockBox& box, double lb, std::size_t i) {
+  return std::max(lb, DistanceLowerBound(bv.rt[i], box.lo, box.hi, Terms::kHalfSpaces));
+}
+
+// The culled sensors of the block by their bound over sub-block `sub` (sc.sub_culled, sorted
+// by bound, then index): much tighter than the block's, so that few culled sensors need their
+// exact measure in UncoveredReason.
+void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
+  sc.sub_block = sub;
+  const SubBlockBox box = SubBlockBounds(bv, sub, sc);
+  sc.sub_culled.clear();
+  for (const auto& [lb, i] : sc.culled) sc.sub_culled.push_back({SubBlockBound(bv, box, lb, i), i});
+  std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+}
+
+// SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
+// d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
+// step 1; those settled by their point bound there, and the culled ones, are measured only
+// while their bound could still beat the nearest.
+Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uint64_t& measures) {
+  const std::size_t S = bv.rt.size(), A = sc.active.size();
+  double ds_j = kInf, gamma_j = 0, psi_j = 0;
+  std::size_t j = S;
+  Constraint exit_j = Constraint::kNone;
+  bool bounded = false;
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::size_t q = p * A + a, i = sc.active[a];
+    if (sc.exit[q] == kExitBounded) {
+      bounded = true;
+      continue;
+    }
+    if (NearerThan(sc.ds[q], i, ds_j, j, S)) {
+      j = i, ds_j = sc.ds[q], gamma_j = sc.gamma[q], psi_j = sc.psi[q];
+      exit_j = static_cast<Constraint>(sc.exit[q]);
+    }
+  }
+  const Vec3& c = sc.centroid[p];
+  const Vec3& n = sc.normal[p];
+  // (d_s, index) decides, so the order in which contenders are measured does not matter.
+  const auto contend = [&](std::uint16_t i) {
+    ++measures;
+    const PointMeasure m = MeasurePoint<double, false>(*bv.rt[i].geometry, bv.rt[i].frame, c, n);
+    if (NearerThan(m.distance, i, ds_j, j, S))
+      j = i, ds_j = m.distance, gamma_j = m.gamma, psi_j = m.psi, exit_j = m.exit;
+  };
+  if (bounded)
+    for (std::size_t a = 0; a < A; ++a) {
+      const std::size_t q = p * A + a;
+      if (sc.exit[q] == kExitBounded && !(j != S && sc.ds[q] > ds_j * ds_j)) contend(sc.active[a]);
+    }
+  // culled is sorted by its block bound: when even the least beats no contender, none of
+  // the culled sensors can be the nearest (their sub-block bounds are larger still), and the
+  // sub-block bounds are not needed.
+  if (!sc.culled.empty() && !(j != S && sc.culled.front().first > ds_j)) {
+    const std::size_t sub = p / kSubBlock;
+    if (sub != sc.sub_block) PrepareSubBlock(bv, sub, sc);
+    for (const auto& [lb, i] : sc.sub_culled) {
+      if (j != S && lb > ds_j) break;  // sorted by bound: no later one can be nearer
+      // The same bound at the point itself (a box of one point) skips most measures. The
+      // half-space terms alone (half the lanes) mostly suffice; the bound grows with the terms
+      // it takes, so trying them first decides the same.
+      if (j != S && (SquaredPointBound(bv.rt[i], c, Terms::kHalfSpaces) > ds_j * ds_j ||
+                     SquaredPointBound(bv.rt[i], c, Terms::kAll) > ds_j * ds_j))
+        continue;
+      contend(i);
+    }
+  }
+  return ReasonOfNearest(j, S, ds_j, gamma_j, psi_j, exit_j);
+}
+
+// UncoveredReason of every point of sub-block `sub` in a block without active sensors (most
+// of a city's roofs), into sc.reason: the same search, made one contender at a time over the
+// sub-block's points instead of one point at a time, so that the bounds and measures go in
+// SIMD lanes. Each point meets the contenders in the same order (sub_culled's) and leaves the
+// search where UncoveredReason breaks; the bounds and measures are the same bits (SPEC §5:
+// the nearest sensor by (d_s, index) decides, visibility ignored).
+void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
+                          std::uint64_t& measures) {
+  const std::size_t S = bv.rt.size();
+  const std::size_t p0 = sub * kSubBlock, n = std::min(bv.nb, p0 + kSubBlock) - p0;
+  // sub_culled, but only as far as any point's search can reach. A sensor's sub-block bound is
+  // at least its block bound, by which culled is sorted: the first contender (least sub-block
+  // bound, then index) is among the sensors up to the first whose block bound exceeds the
+  // least sub-block bound so far, and no point's search passes a sensor whose bound exceeds
+  // the largest d_s of the first contender (a point's nearest d_s only decreases, and its
+  // search ends at the first bound above it). The rest are never computed.
+  const SubBlockBox box = SubBlockBounds(bv, sub, sc);
+  sc.sub_block = ~std::size_t{0};  // sub_culled is cut short: not UncoveredReason's
+  sc.sub_culled.clear();
+  std::size_t next_culled = 0;
+  // The culled sensors whose block bound is at most `limit` (tightened to the least sub-block
+  // bound so far if `least`), in culled's order, into sub_culled, sorted after.
+  const auto take_culled_up_to = [&](double limit, bool least) {
+    for (; next_culled < sc.culled.size() && !(sc.culled[next_culled].first > limit);
+         ++next_culled) {
+      const auto& [lb, i] = sc.culled[next_culled];
+      sc.sub_culled.push_back({SubBlockBound(bv, box, lb, i), i});
+      if (least) limit = std::min(limit, sc.sub_culled.back().first);
+    }
+    std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
+  };
+  take_culled_up_to(kInf, true);
+  // Every point's first contender is the sub-block's first sensor by bound.
+  std::size_t n_open = n;
+  for (std::size_t k = 0; k < n; ++k) sc.open[k] = static_cast<std::uint16_t>(p0 + k);
+  const auto measure = [&](const SensorRuntime& s, const std::uint16_t* points, std::size_t count,
+                           bool first) {
+    measures += count;
+    MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(), points, count,
+                  first ? PointMeasureArrays{sc.near_gamma.data(), sc.near_psi.data(),
+                                             sc.near_ds.data(), sc.near_exit.data(), 1}
+                        : PointMeasureArrays{sc.try_gamma.data(), sc.try_psi.data(),
+                                             sc.try_ds.data(), sc.try_exit.data(), 1});
+  };
+  const std::uint16_t first = sc.sub_culled.front().second;
+  measure(bv.rt[first], sc.open.data(), n, true);
+  std::fill_n(&sc.near_sensor[p0], n, first);
+  double reach = 0;  // the largest d_s of the first contender (∞ past a NaN)
+  for (std::size_t p = p0; p < p0 + n; ++p)
+    reach = std::isnan(sc.near_ds[p]) ? kInf : std::max(reach, sc.near_ds[p]);
+  take_culled_up_to(reach, false);  // the first contender stays first: its bound is the least
+  for (std::size_t next = 1; next < sc.sub_culled.size() && n_open > 0; ++next) {
+    const auto& [lb, i] = sc.sub_culled[next];
+    const SensorRuntime& s = bv.rt[i];
+    // Sorted by bound: a point whose nearest beats this one's bound is done.
+    std::size_t still = 0;
+    for (std::size_t k = 0; k < n_open; ++k)
+      if (!(lb > sc.near_ds[sc.open[k]])) sc.open[still++] = sc.open[k];
+    n_open = still;
+    if (n_open == 0) break;
+    // The half-space bound at each point, in lanes over the sub-block when many are open
+    // (SquaredPointBounds gives SquaredPointBound's bits), then the cone's where it is not
+    // enough; the rest are measured.
+    const bool lanes = 4 * n_open >= n;
+    if (lanes)
+      SquaredPointBounds(s.lane_b.data(), s.lane_wx.data(), s.lane_wy.data(), s.lane_wz.data(),
+                         &sc.px[p0], &sc.py[p0], &sc.pz[p0], n, sc.sub_bound2.data(), 1);
+    std::size_t n_try = 0;
+    for (std::size_t k = 0; k < n_open; ++k) {
+      const std::size_t p = sc.open[k];
+      const double d2 = sc.near_ds[p] * sc.near_ds[p];
+      const double half =
+          lanes ? sc.sub_bound2[p - p0] : SquaredPointBound(s, sc.centroid[p], Terms::kHalfSpaces);
+      if (half > d2 || SquaredPointBound(s, sc.centroid[p], Terms::kAll) > d2) continue;
+      sc.measured[n_try++] = static_cast<std::uint16_t>(p);
+    }
+    measure(s, sc.measured.data(), n_try, false);
+    for (std::size_t k = 0; k < n_try; ++k) {
+      const std::size_t p = sc.measured[k];
+      if (NearerThan(sc.try_ds[p], i, sc.near_ds[p], sc.near_sensor[p], S)) {
+        sc.near_sensor[p] = i, sc.near_ds[p] = sc.try_ds[p];
+        sc.near_gamma[p] = sc.try_gamma[p], sc.near_psi[p] = sc.try_psi[p];
+        sc.near_exit[p] = sc.try_exit[p];
+      }
+    }
+  }
+  for (std::size_t p = p0; p < p0 + n; ++p)
+    sc.reason[p] = static_cast<std::uint8_t>(
+        ReasonOfNearest(sc.near_sensor[p], S, sc.near_ds[p], sc.near_gamma[p], sc.near_psi[p],
+                        static_cast<Constraint>(sc.near_exit[p])));
+}
+
+// Steps 0 and 1 of Evaluate for one block (the benchmark's geometric pass runs exactly this).
+// Leaves in `sc` the active and culled sensors, the measure of every active pair, each point's
+// candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
+// the pairs culled. Without `reasons`, the reason of such a point is kReasonNotSearched.
+std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Scratch& sc,
+                             std::uint64_t& reason_measures, BlockCertificates* cert = nullptr) {
+  const std::size_t nb = bv.nb, S = bv.rt.size();
+  const std::vector<SensorRuntime>& rt = bv.rt;
+  sc.ResizePoints(nb);
+
+  // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
+  //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
+  //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
+  //    whose bound puts every point outside D_E and below the coverage floor needs neither
+  //    the measure nor a ray; it can only matter for the reason of an uncovered point,
+  //    which UncoveredReason (ReasonsWithoutActive in a block without active sensors)
+  //    settles exactly.
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  for (std::size_t p = 0; p < nb; ++p) {
+    const std::size_t t = bv.order[p];
+    if (p + kResultPrefetch < nb) {  // the lines of a point ahead (the order jumps between runs)
+      const std::size_t ahead = bv.order[p + kResultPrefetch];
+      for (const Buffer<double>* v :
+           {&bv.tp.cx, &bv.tp.cy, &bv.tp.cz, &bv.tp.nx, &bv.tp.ny, &bv.tp.nz})
+        __builtin_prefetch(v->data() + ahead);
+    }
+    sc.centroid[p] = Vec3(bv.tp.cx[t], bv.tp.cy[t], bv.tp.cz[t]);
+    sc.px[p] = bv.tp.cx[t], sc.py[p] = bv.tp.cy[t], sc.pz[p] = bv.tp.cz[t];
+    sc.normal[p] = Vec3(bv.tp.nx[t], bv.tp.ny[t], bv.tp.nz[t]);
+    lo = lo.cwiseMin(sc.centroid[p]);
+    hi = hi.cwiseMax(sc.centroid[p]);
+  }
+  sc.active.clear();
+  sc.culled.clear();
+  sc.sub_block = ~std::size_t{0};
+  for (std::size_t i = 0; i < S; ++i) {
+    const double lb = DistanceLowerBound(rt[i], lo, hi, Terms::kAll);
+    if (CulledByBound(rt[i], lb, floor))
+      sc.culled.push_back({lb, static_cast<std::uint16_t>(i)});
+    else
+      sc.active.push_back(static_cast<std::uint16_t>(i));
+  }
+  std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
+  const std::size_t A = sc.active.size();
+  sc.ResizePairs(nb, A);
+
+  // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4), one
+  //    sensor at a time over the block's points, in SIMD lanes. First the bound of step 0 at
+  //    each point itself (half-space terms: cheaper, and rarely beaten by the cone's here),
+  //    into ds: most far pairs are settled by it without their measure. Such a pair is no
+  //    candidate and outside D_E; its squared bound stays in ds for UncoveredReason, which
+  //    measures it only if it could be the nearest. The others get their measure, but for
+  //    those hidden by their blocker's certificate (no candidate, never covering).
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::size_t i = sc.active[a];
+    const SensorRuntime& s = rt[i];
+    SquaredPointBounds(s.lane_b.data(), s.lane_wx.data(), s.lane_wy.data(), s.lane_wz.data(),
+                       sc.px.data(), sc.py.data(), sc.pz.data(), nb, sc.ds.data() + a, A);
+    std::size_t n_measured = 0;
+    const bool certifiable = cert && cert->usable[i];
+    const double receiver_path = certifiable ? cert->receiver_path[i] : 0;
+    const double emitter_path = certifiable ? cert->emitter_path[i] : 0;
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t q = p * A + a;
+      if (sc.ds[q] > s.floor_distance2) {
+        sc.g[q] = 0;
+        sc.gamma[q] = sc.psi[q] = kInf;
+        sc.exit[q] = kExitBounded;
+        continue;
+      }
+      if (certifiable) {
+        const std::uint32_t hint = cert->blocker[p * cert->S + i];
+        const double path = hint & kBlockerFromEmitter ? emitter_path : receiver_path;
+        if (hint != kNoHit && path < cert->expiry[p * cert->S + i]) {
+          sc.g[q] = 0;
+          sc.gamma[q] = sc.psi[q] = kInf;
+          sc.exit[q] = kExitCertified;
+          ++cert->certified;
+          continue;
+        }
+      }
+      sc.measured[n_measured++] = static_cast<std::uint16_t>(p);
+    }
+    MeasurePoints(*s.geometry, s.frame, sc.centroid.data(), sc.normal.data(), sc.measured.data(),
+                  n_measured,
+                  PointMeasureArrays{sc.gamma.data() + a, sc.psi.data() + a, sc.ds.data() + a,
+                                     sc.exit.data() + a, A});
+  }
+  //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
+  //    No sensor is active (a block far from all): the reasons, a sub-block at a time.
+  const bool without_active = reasons && A == 0 && !sc.culled.empty();
+  for (std::size_t p = 0; p < nb; ++p) {
+    if (without_active && p % kSubBlock == 0)
+      ReasonsWithoutActive(bv, p / kSubBlock, sc, reason_measures);
+    std::uint16_t nc = 0;
+    bool may_cover = false;
+    std::uint16_t* cb = sc.cand.data() + p * A;
+    for (std::size_t a = 0; a < A; ++a) {
+      const std::size_t q = p * A + a;
+      if (sc.exit[q] == kExitBounded || sc.exit[q] == kExitCertified) continue;
+      const SensorRuntime& s = rt[sc.active[a]];
+      const double coverage = sc.ds[q] <= s.floor_distance
+                                  ? GeometricCoverage<double>(sc.ds[q], s.geometry->decay)
+                                  : 0.0;
+      sc.g[q] = coverage;
+      // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
+      // geometrically covered pair, which always gets its ray.
+      const bool covered = GeometricallyCovered(sc.gamma[q], sc.psi[q]);
+      may_cover |= covered;
+      if ((coverage > 0 && coverage >= floor) || covered) cb[nc++] = static_cast<std::uint16_t>(a);
+    }
+    // Decreasing C, ties to the lower index (eq. 30: exact ties go to the lower index; slots
+    // are in increasing sensor index). A strict total order: one result whatever the sort.
+    SortCandidates(sc.g.data() + p * A, cb, nc);
+    sc.ncand[p] = nc;
+    sc.cursor[p] = 0;
+    sc.best[p] = -1;
+    // A point no sensor covers geometrically has k = 0 whatever the rays say (culled sensors
+    // have Γ > 1 on the whole block): its reason is geometric and settled here (or above,
+    // by ReasonsWithoutActive, for the sub-block).
+    if (!without_active)
+      sc.reason[p] = may_cover ? kReasonUnknown
+                     : !reasons
+                         ? kReasonNotSearched
+                         : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
+  }
+  std::fill(sc.state.begin(), sc.state.end(), kUnknown);
+  return static_cast<std::uint64_t>(sc.culled.size()) * nb;
+}
+
+}  // namespace
+
+namespace {
+
+// The lanes of one SIMD step hold segments j … j + W − 1. Each lane does MakeVisibilitySegment's
+// operations in its order: d = target − origin, L = sqrt((dx² + dy²) + dz²), u = d / L,
+// cos = |(ux nx + uy ny) + uz nz|, margin = std::max(m L, 32 ε R / std::max(cos, 0.05)),
+// tfar = L − margin (IEEE operations, no fused multiply-add: the same bits). maxpd(a, b) is
+// (a > b ? a : b), so std::max(x, y) = (x < y ? y : x) is maxpd(y, x), NaN included.
+struct SegmentInputs {
+  const Vec3& origin;
+  const Vec3* targets;
+  const Vec3* normals;
+  const std::uint16_t* index;
+  double segment_margin, max_abs_coord;
+};
+
+// Stores W lanes' floats (the directions, tfar) as segments j … j + W − 1 with their flags.
+template <int W>
+std::size_t StoreSegments(const float* fo, const float* fx, const float* fy, const float* fz,
+                          const float* ft, int valid, std::size_t j, Segment* out,
+                          std::uint8_t* ok) {
+  for (int l = 0; l < W; ++l) {
+    Segment& s = out[j + static_cast<std::size_t>(l)];
+    s.org[0] = fo[0], s.org[1] = fo[1], s.org[2] = fo[2];
+    s.dir[0] = fx[l], s.dir[1] = fy[l], s.dir[2] = fz[l];
+    s.tfar = ft[l];
+    ok[j + static_cast<std::size_t>(l)] = static_cast<std::uint8_t>((valid >> l) & 1);
+  }
+  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(valid)));
+}
+
+std::size_t SegmentsScalar(const SegmentInputs& in, std::size_t j, std::size_t count, Segment* out,
+                           std::uint8_t* ok) {
+  std::size_t made = 0;
+  for (; j < count; ++j) {
+    ok[j] = MakeVisibilitySegment(in.origin, in.targets[in.index[j]], in.normals[in.index[j]],
+                                  in.segment_margin, in.max_abs_coord, out[j]);
+    made += ok[j];
+  }
+  return made;
+}
+
+#ifdef FLASHCOV_X86_SIMD
+std::size_t SegmentsSse2(const SegmentInputs& in, std::size_t j, std::size_t count, Segment* out,
+                         std::uint8_t* ok) {
+  const Vec3& o = in.origin;
+  const __m128d ox = _mm_set1_pd(o[0]), oy = _mm_set1_pd(o[1]), oz = _mm_set1_pd(o[2]);
+  const __m128d relative = _mm_set1_pd(in.segment_margin);
+  const __m128d grazing = _mm_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord);
+  const __m128d cos_floor = _mm_set1_pd(kGrazingCosFloor), zero = _mm_setzero_pd();
+  const __m128d abs_mask = _mm_castsi128_pd(_mm_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const float fo[3] = {static_cast<float>(o[0]), static_cast<float>(o[1]),
+                       static_cast<float>(o[2])};
+  std::size_t made = 0;
+  for (; j + 2 <= count; j += 2) {
+    const double* c0 = in.targets[in.index[j]].data();
+    const double* c1 = in.targets[in.index[j + 1]].data();
+    const double* n0 = in.normals[in.index[j]].data();
+    const double* n1 = in.normals[in.index[j + 1]].data();
+    const __m128d dx = _mm_sub_pd(_mm_set_pd(c1[0], c0[0]), ox);
+    const __m128d dy = _mm_sub_pd(_mm_set_pd(c1[1], c0[1]), oy);
+    const __m128d dz = _mm_sub_pd(_mm_set_pd(c1[2], c0[2]), oz);
+    const __m128d length = _mm_sqrt_pd(
+        _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)), _mm_mul_pd(dz, dz)));
+    const __m128d ux = _mm_div_pd(dx, length), uy = _mm_div_pd(dy, length),
+                  uz = _mm_div_pd(dz, length);
+    const __m128d dot = _mm_add_pd(_mm_add_pd(_mm_mul_pd(ux, _mm_set_pd(n1[0], n0[0])),
+                                              _mm_mul_pd(uy, _mm_set_pd(n1[1], n0[1]))),
+                                   _mm_mul_pd(uz, _mm_set_pd(n1[2], n0[2])));
+    const __m128d cos_theta = _mm_max_pd(cos_floor, _mm_and_pd(dot, abs_mask));
+    const __m128d margin = _mm_max_pd(_mm_div_pd(grazing, cos_theta), _mm_mul_pd(relative, length));
+    const __m128d tfar = _mm_sub_pd(length, margin);
+    const int valid =
+        _mm_movemask_pd(_mm_and_pd(_mm_cmpgt_pd(length, zero), _mm_cmpgt_pd(tfar, zero)));
+    alignas(16) float fx[4], fy[4], fz[4], ft[4];
+    _mm_store_ps(fx, _mm_cvtpd_ps(ux));
+    _mm_store_ps(fy, _mm_cvtpd_ps(uy));
+    _mm_store_ps(fz, _mm_cvtpd_ps(uz));
+    _mm_store_ps(ft, _mm_cvtpd_ps(tfar));
+    made += StoreSegments<2>(fo, fx, fy, fz, ft, valid, j, out, ok);
+  }
+  return made + SegmentsScalar(in, j, count, out, ok);
+}
+
+// The same four lanes wide (AVX2 machines; picked at run time).
+static_assert(sizeof(Segment) == 28 && offsetof(Segment, dir) == 12 &&
+                  offsetof(Segment, tfar) == 24,
+              "SegmentsAvx2 stores a segment as seven consecutive floats");
+
+struct SegmentConstantsAvx2 {
+  __m256d ox, oy, oz, relative, grazing, cos_floor, zero, abs_mask;
+  __m128 org;  // the origin's floats, then a 0
+};
+
+// The coordinates x, y, z of four lanes' vectors, each loaded as a row (a masked load of its
+// three doubles: none is read past a vector) and transposed in registers.
+__attribute__((target("avx2"))) inline void LanesOf(const Vec3* const* v, __m256d (&out)[3]) {
+  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);
+  const __m256d r0 = _mm256_maskload_pd(v[0]->data(), xyz),
+                r1 = _mm256_maskload_pd(v[1]->data(), xyz),
+                r2 = _mm256_maskload_pd(v[2]->data(), xyz),
+                r3 = _mm256_maskload_pd(v[3]->data(), xyz);
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1);  // x0 x1 z0 z1
+  const __m256d t1 = _mm256_unpackhi_pd(r0, r1);  // y0 y1 0 0
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3);  // x2 x3 z2 z3
+  const __m256d t3 = _mm256_unpackhi_pd(r2, r3);  // y2 y3 0 0
+  out[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  out[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  out[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+}
+// Segments j … j + 3 into out and ok; returns how many are valid. (A lambda would not
+// inherit the target attribute: the lanes are spelled out.)
+__attribute__((target("avx2"), always_inline)) inline std::size_t SegmentLanesAvx2(
+    const SegmentInputs& in, const SegmentConstantsAvx2& k, std::size_t j, Segment* out,
+    std::uint8_t* ok) {
+  const Vec3* c[4];
+  const Vec3* n[4];
+  for (std::size_t l = 0; l < 4; ++l)
+    c[l] = &in.targets[in.index[j + l]], n[l] = &in.normals[in.index[j + l]];
+  __m256d cl[3], nl[3];
+  LanesOf(c, cl);
+  LanesOf(n, nl);
+  const __m256d dx = _mm256_sub_pd(cl[0], k.ox), dy = _mm256_sub_pd(cl[1], k.oy),
+                dz = _mm256_sub_pd(cl[2], k.oz);
+  const __m256d nx = nl[0], ny = nl[1], nz = nl[2];
+  const __m256d length = _mm256_sqrt_pd(_mm256_add_pd(
+      _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)), _mm256_mul_pd(dz, dz)));
+  const __m256d ux = _mm256_div_pd(dx, length), uy = _mm256_div_pd(dy, length),
+                uz = _mm256_div_pd(dz, length);
+  const __m256d dot = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(ux, nx), _mm256_mul_pd(uy, ny)),
+                                    _mm256_mul_pd(uz, nz));
+  const __m256d cos_theta = _mm256_max_pd(k.cos_floor, _mm256_and_pd(dot, k.abs_mask));
+  const __m256d margin =
+      _mm256_max_pd(_mm256_div_pd(k.grazing, cos_theta), _mm256_mul_pd(k.relative, length));
+  const __m256d tfar = _mm256_sub_pd(length, margin);
+  const int valid = _mm256_movemask_pd(_mm256_and_pd(_mm256_cmp_pd(length, k.zero, _CMP_GT_OQ),
+                                                     _mm256_cmp_pd(tfar, k.zero, _CMP_GT_OQ)));
+  // Lane l's (dir, tfar) as one row of four floats (the same conversions), stored over bytes
+  // 12-27 of its segment after the origin's row over bytes 0-15: two stores a segment.
+  __m128 r0 = _mm256_cvtpd_ps(ux), r1 = _mm256_cvtpd_ps(uy), r2 = _mm256_cvtpd_ps(uz),
+         r3 = _mm256_cvtpd_ps(tfar);
+  _MM_TRANSPOSE4_PS(r0, r1, r2, r3);
+  float* s = reinterpret_cast<float*>(out + j);
+  _mm_storeu_ps(s, k.org), _mm_storeu_ps(s + 3, r0);
+  _mm_storeu_ps(s + 7, k.org), _mm_storeu_ps(s + 10, r1);
+  _mm_storeu_ps(s + 14, k.org), _mm_storeu_ps(s + 17, r2);
+  _mm_storeu_ps(s + 21, k.org), _mm_storeu_ps(s + 24, r3);
+  for (int l = 0; l < 4; ++l) ok[j + static_cast<std::size_t>(l)] = (valid >> l) & 1;
+  return static_cast<std::size_t>(__builtin_popcount(static_cast<unsigned>(valid)));
+}
+
+__attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in, std::size_t j,
+                                                         std::size_t count, Segment* out,
+                                                         std::uint8_t* ok) {
+  const Vec3& o = in.origin;
+  const SegmentConstantsAvx2 k{_mm256_set1_pd(o[0]),
+                               _mm256_set1_pd(o[1]),
+                               _mm256_set1_pd(o[2]),
+                               _mm256_set1_pd(in.segment_margin),
+                               _mm256_set1_pd(32.0 * kFloatEpsilon * in.max_abs_coord),
+                               _mm256_set1_pd(kGrazingCosFloor),
+                               _mm256_setzero_pd(),
+                               _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll)),
+                               _mm_setr_ps(static_cast<float>(o[0]), static_cast<float>(o[1]),
+                                           static_cast<float>(o[2]), 0.0f)};
+  std::size_t made = 0;
+  // Eight at a time: two independent chains of divisions in flight.
+  for (; j + 8 <= count; j += 8)
+    made += SegmentLanesAvx2(in, k, j, out, ok) + SegmentLanesAvx2(in, k, j + 4, out, ok);
+  for (; j + 4 <= count; j += 4) made += SegmentLanesAvx2(in, k, j, out, ok);
+  return made + SegmentsSse2(in, j, count, out, ok);
+}
+#endif
+
+}  // namespace
+
+SimdLevel BestSimdLevel() {
+#ifdef FLASHCOV_X86_SIMD
+  static const SimdLevel best =
+      __builtin_cpu_supports("avx2") ? SimdLevel::kAvx2 : SimdLevel::kSse2;
+  return best;
+#else
+  return SimdLevel::kScalar;
+#endif
+}
+
+std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
+                                   const std::uint16_t* index, std::size_t count,
+                                   double segment_margin, double max_abs_coord, Segment* out,
+                                   std::uint8_t* ok, SimdLevel level) {
+  const SegmentInputs in{origin, targets, normals, index, segment_margin, max_abs_coord};
+  if (level == SimdLevel::kBest) level = BestSimdLevel();
+  FLASHCOV_CHECK(level <= BestSimdLevel());
+#ifdef FLASHCOV_X86_SIMD
+  if (level == SimdLevel::kAvx2) return SegmentsAvx2(in, 0, count, out, ok);
+  if (level == SimdLevel::kSse2) return SegmentsSse2(in, 0, count, out, ok);
+#endif
+  return SegmentsScalar(in, 0, count, out, ok);
+}
+
+namespace {
+
+void BoundsScalar(const double* b, const double* wx, const double* wy, const double* wz,
+                  const double* x, const double* y, const double* z, std::size_t j, std::size_t n,
+                  double* out, std::size_t stride) {
+  for (; j < n; ++j) {
+    double g = -kInf;
+    for (int k = 0; k < kHalfSpaceCount; ++k)
+      g = std::max(g, ((b[k] + wx[k] * x[j]) + wy[k] * y[j]) + wz[k] * z[j]);
+    out[j * stride] = SquaredBoundFromMaxTerm(g);
+  }
+}
+
+#ifdef FLASHCOV_X86_SIMD
+void BoundsSse2(const double* b, const double* wx, const double* wy, const double* wz,
+                const double* x, const double* y, const double* z, std::size_t j, std::size_t n,
+                double* out, std::size_t stride) {
+  for (; j + 2 <= n; j += 2) {
+    const __m128d px = _mm_loadu_pd(x + j), py = _mm_loadu_pd(y + j), pz = _mm_loadu_pd(z + j);
+    __m128d g = _mm_set1_pd(-kInf);
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      const __m128d t = _mm_add_pd(_mm_set1_pd(b[k]), _mm_mul_pd(_mm_set1_pd(wx[k]), px));
+      const __m128d u = _mm_add_pd(t, _mm_mul_pd(_mm_set1_pd(wy[k]), py));
+      // maxpd(t, g) is (t > g ? t : g), std::max(g, t) exactly, NaN included.
+      g = _mm_max_pd(_mm_add_pd(u, _mm_mul_pd(_mm_set1_pd(wz[k]), pz)), g);
+    }
+    out[j * stride] = SquaredBoundFromMaxTerm(_mm_cvtsd_f64(g));
+    out[(j + 1) * stride] = SquaredBoundFromMaxTerm(_mm_cvtsd_f64(_mm_unpackhi_pd(g, g)));
+  }
+  BoundsScalar(b, wx, wy, wz, x, y, z, j, n, out, stride);
+}
+
+__attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* wx, const double* wy,
+                                                const double* wz, const double* x, const double* y,
+                                                const double* z, std::size_t n, double* out,
+                                                std::size_t stride) {
+  const __m256d one = _mm256_set1_pd(1.0), rel = _mm256_set1_pd(1e-9);
+  const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  std::size_t j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const __m256d px = _mm256_loadu_pd(x + j), py = _mm256_loadu_pd(y + j),
+                  pz = _mm256_loadu_pd(z + j);
+    __m256d g = _mm256_set1_pd(-kInf);
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      const __m256d t =
+          _mm256_add_pd(_mm256_set1_pd(b[k]), _mm256_mul_pd(_mm256_set1_pd(wx[k]), px));
+      const __m256d u = _mm256_add_pd(t, _mm256_mul_pd(_mm256_set1_pd(wy[k]), py));
+      g = _mm256_max_pd(_mm256_add_pd(u, _mm256_mul_pd(_mm256_set1_pd(wz[k]), pz)), g);
+    }
+    // SquaredBoundFromMaxTerm in lanes: the comparison's mask zeroes !(g > 1), NaN included.
+    g = _mm256_sub_pd(g, _mm256_mul_pd(rel, _mm256_add_pd(one, _mm256_and_pd(g, abs_mask))));
+    const __m256d inside = _mm256_cmp_pd(g, one, _CMP_GT_OQ);
+    const __m256d delta = _mm256_sub_pd(_mm256_round_pd(g, _MM_FROUND_TO_POS_INF), one);
+    const __m256d sq =
+        _mm256_mul_pd(_mm256_mul_pd(g, g), _mm256_add_pd(one, _mm256_mul_pd(delta, delta)));
+    alignas(32) double r[4];
+    _mm256_store_pd(r, _mm256_and_pd(sq, inside));
+    for (std::size_t l = 0; l < 4; ++l) out[(j + l) * stride] = r[l];
+  }
+  // Clean upper halves before the SSE2 code that follows (g++ 12 left them dirty here, and on
+  // Intel cores every later SSE2 instruction then pays for merging them: the pass ran 50 %
+  // slower).
+  _mm256_zeroupper();
+  BoundsSse2(b, wx, wy, wz, x, y, z, j, n, out, stride);
+}
+#endif
+
+// MeasurePoint<double, false> one point at a time. Ψ of boresight mode depends on the normal
+// only, and city points share a few normals: it is reused while the normal repeats.
+void MeasureScalar(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
+                   const Vec3* normals, const std::uint16_t* index, std::size_t j,
+                   std::size_t count, const PointMeasureArrays& out) {
+  const bool per_normal = PsiDependsOnNormalOnly(g);
+  Vec3 last = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());  // equal to no normal
+  double psi = 0;
+  for (; j < count; ++j) {
+    const std::size_t p = index[j], q = p * out.stride;
+    if (!per_normal || !(normals[p] == last)) {
+      psi = PointPsi<double>(g, f, centroids[p], normals[p]);
+      last = normals[p];
+    }
+    const PointMeasure m = MeasurePointWithPsi<double, false>(g, f, centroids[p], psi);
+    out.gamma[q] = m.gamma, out.psi[q] = m.psi, out.distance[q] = m.distance;
+    out.exit[q] = static_cast<std::uint8_t>(m.exit);
+  }
+}
+
+#ifdef FLASHCOV_X86_SIMD
+// (Lambdas would not inherit the target attribute: helpers.)
+__attribute__((target("avx2"))) inline __m256d Bc(double v) {
+  return _mm256_set1_pd(v);
+}
+// Row i of R_lᵀ D (Eigen's 3 × 3 product: ((a + b) + c) in rows 0 and 1, (a + (b + c)) in 2).
+__attribute__((target("avx2"))) inline __m256d EmitterRow(const Mat3& m, int i, const __m256d* d) {
+  const __m256d a = _mm256_mul_pd(Bc(m(i, 0)), d[0]), b = _mm256_mul_pd(Bc(m(i, 1)), d[1]),
+                e = _mm256_mul_pd(Bc(m(i, 2)), d[2]);
+  return i < 2 ? _mm256_add_pd(_mm256_add_pd(a, b), e) : _mm256_add_pd(a, _mm256_add_pd(b, e));
+}
+
+// MeasurePoint<double, false> four points at a time (boresight mode): each lane does the scalar
+// code's operations in its order (sensors/measure.h, sensors/region.h); a branch of the scalar
+// code is a blend of both sides, a comparison as there (_OQ: false on NaN, as C++'s).
+__attribute__((target("avx2"))) std::size_t MeasureAvx2(const SensorGeometry& g,
+                                                        const SensorFrameT<double>& f,
+                                                        const Vec3* centroids, const Vec3* normals,
+                                                        const std::uint16_t* index,
+                                                        std::size_t count,
+                                                        const PointMeasureArrays& out) {
+  const SensingRegion& r = g.region;
+  const Mat3& rot = f.world_from_sensor;
+  const __m256d zero = _mm256_setzero_pd(), one = Bc(1.0), inf = Bc(kInf);
+  const __m256d sign = Bc(-0.0),
+                abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
+  const __m256d pos0 = Bc(f.position[0]), pos1 = Bc(f.position[1]), pos2 = Bc(f.position[2]);
+  const __m256d oc0 = Bc(r.center[0]), oc1 = Bc(r.center[1]), oc2 = Bc(r.center[2]);
+  const __m256d bs0 = Bc(f.boresight[0]), bs1 = Bc(f.boresight[1]), bs2 = Bc(f.boresight[2]);
+  const __m256d tan_half = Bc(g.tan_half_acceptable);
+  const Mat3& em = r.emitter_from_sensor;
+  const Vec3& o = r.center_emitter;
+  const __m256d iaz = Bc(r.cone_inv_tan2_az), iel = Bc(r.cone_inv_tan2_el);
+  const __m256d four_a = Bc(4.0 * r.cone_at_center), minus_two_a = Bc(-2.0 * r.cone_at_center);
+  const __m256d two = Bc(2.0);
+  std::size_t j = 0;
+  for (; j + 4 <= count; j += 4) {
+    const Vec3* c[4];
+    const Vec3* n[4];
+    for (std::size_t l = 0; l < 4; ++l)
+      c[l] = &centroids[index[j + l]], n[l] = &normals[index[j + l]];
+    // eq. 9: p_s = Rᵀ (r_t − r_s), row i = (R0i v0 + R1i v1) + R2i v2; D = p_s − O_c.
+    __m256d cl[3], nl[3];
+    LanesOf(c, cl);
+    LanesOf(n, nl);
+    const __m256d v0 = _mm256_sub_pd(cl[0], pos0), v1 = _mm256_sub_pd(cl[1], pos1),
+                  v2 = _mm256_sub_pd(cl[2], pos2);
+    __m256d d[3];
+    for (int i = 0; i < 3; ++i) {
+      const __m256d ps = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(Bc(rot(0, i)), v0), _mm256_mul_pd(Bc(rot(1, i)), v1)),
+          _mm256_mul_pd(Bc(rot(2, i)), v2));
+      d[i] = _mm256_sub_pd(ps, i == 0 ? oc0 : i == 1 ? oc1 : oc2);
+    }
+    // Γ (eq. 19-24, gauge form): the first largest half-space term, then the cone's root.
+    __m256d best = Bc(-kInf), arg = Bc(static_cast<double>(Constraint::kNone));
+    for (int k = 0; k < kHalfSpaceCount; ++k) {
+      const Vec3& a = r.normal[k];
+      const __m256d dot =
+          _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(Bc(a[0]), d[0]), _mm256_mul_pd(Bc(a[1]), d[1])),
+                        _mm256_mul_pd(Bc(a[2]), d[2]));
+      const __m256d term = _mm256_mul_pd(dot, Bc(r.inv_slack[k]));
+      const __m256d better = _mm256_cmp_pd(term, best, _CMP_GT_OQ);
+      best = _mm256_blendv_pd(best, term, better);
+      arg = _mm256_blendv_pd(arg, Bc(k), better);
+    }
+    if (r.has_cone) {
+      const __m256d l0 = EmitterRow(em, 0, d), l1 = EmitterRow(em, 1, d), l2 = EmitterRow(em, 2, d);
+      const __m256d q = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(l0, l0), iaz),
+                                                    _mm256_mul_pd(_mm256_mul_pd(l1, l1), iel)),
+                                      _mm256_mul_pd(l2, l2));
+      const __m256d b = _mm256_mul_pd(
+          two, _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(Bc(o[0]), l0), iaz),
+                                           _mm256_mul_pd(_mm256_mul_pd(Bc(o[1]), l1), iel)),
+                             _mm256_mul_pd(Bc(o[2]), l2)));
+      const __m256d disc = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(four_a, q));
+      const __m256d sq = _mm256_sqrt_pd(disc);
+      // One division of the chosen operands (IEEE division: the same quotient).
+      const __m256d b_nonneg = _mm256_cmp_pd(b, zero, _CMP_GE_OQ);
+      const __m256d u =
+          _mm256_div_pd(_mm256_blendv_pd(_mm256_mul_pd(two, q), _mm256_add_pd(b, sq), b_nonneg),
+                        _mm256_blendv_pd(_mm256_sub_pd(sq, b), minus_two_a, b_nonneg));
+      const __m256d take = _mm256_and_pd(
+          _mm256_cmp_pd(disc, zero, _CMP_GE_OQ),
+          _mm256_and_pd(_mm256_cmp_pd(u, zero, _CMP_GT_OQ), _mm256_cmp_pd(u, best, _CMP_GT_OQ)));
+      best = _mm256_blendv_pd(best, u, take);
+      arg = _mm256_blendv_pd(arg, Bc(static_cast<double>(Constraint::kCone)), take);
+    }
+    const __m256d gamma = _mm256_and_pd(best, _mm256_cmp_pd(best, zero, _CMP_GT_OQ));
+    // eq. 10 (boresight), two-sided |·|, clamped; eq. 25.
+    __m256d cv = _mm256_xor_pd(
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(bs0, nl[0]), _mm256_mul_pd(bs1, nl[1])),
+                      _mm256_mul_pd(bs2, nl[2])),
+        sign);
+    if (g.two_sided)
+      cv = _mm256_blendv_pd(cv, _mm256_xor_pd(cv, sign), _mm256_cmp_pd(cv, zero, _CMP_LT_OQ));
+    cv = _mm256_blendv_pd(cv, one, _mm256_cmp_pd(cv, one, _CMP_GT_OQ));
+    cv = _mm256_blendv_pd(cv, _mm256_xor_pd(one, sign),
+                          _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LT_OQ));
+    __m256d psi = _mm256_div_pd(
+        _mm256_sqrt_pd(_mm256_div_pd(_mm256_sub_pd(one, cv), _mm256_add_pd(one, cv))), tan_half);
+    psi = _mm256_blendv_pd(psi, inf, _mm256_cmp_pd(cv, _mm256_xor_pd(one, sign), _CMP_LE_OQ));
+    psi = _mm256_blendv_pd(psi, zero, _mm256_cmp_pd(cv, one, _CMP_GE_OQ));
+    // eq. 27: Δ = max(0, ⌈max(Γ, Ψ)⌉ − 1), std::max(x, y) being maxpd(y, x).
+    const __m256d delta = _mm256_max_pd(
+        _mm256_sub_pd(_mm256_round_pd(_mm256_max_pd(psi, gamma), _MM_FROUND_TO_POS_INF), one),
+        zero);
+    // eq. 26, ∞ unless Ψ and Δ are finite.
+    const __m256d sum = _mm256_add_pd(gamma, psi);
+    const __m256d ds = _mm256_sqrt_pd(
+        _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(gamma, gamma), _mm256_mul_pd(psi, psi)),
+                      _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(delta, delta), sum), sum)));
+    const __m256d finite =
+        _mm256_and_pd(_mm256_cmp_pd(_mm256_and_pd(psi, abs_mask), inf, _CMP_LT_OQ),
+                      _mm256_cmp_pd(_mm256_and_pd(delta, abs_mask), inf, _CMP_LT_OQ));
+    alignas(32) double gs[4], ps[4], dss[4], as[4];
+    _mm256_store_pd(gs, gamma);
+    _mm256_store_pd(ps, psi);
+    _mm256_store_pd(dss, _mm256_blendv_pd(inf, ds, finite));
+    _mm256_store_pd(as, arg);
+    for (std::size_t l = 0; l < 4; ++l) {
+      const std::size_t q = index[j + l] * out.stride;
+      out.gamma[q] = gs[l], out.psi[q] = ps[l], out.distance[q] = dss[l];
+      out.exit[q] = static_cast<std::uint8_t>(as[l]);
+    }
+  }
+  _mm256_zeroupper();  // before the SSE2 code that follows (see BoundsAvx2)
+  return j;
+}
+#endif
+
+}  // namespace
+
+void MeasurePoints(const SensorGeometry& g, const SensorFrameT<double>& f, const Vec3* centroids,
+                   const Vec3* normals, const std::uint16_t* index, std::size_t count,
+                   const PointMeasureArrays& out, SimdLevel level) {
+  if (level == SimdLevel::kBest) level = BestSimdLevel();
+  FLASHCOV_CHECK(level <= BestSimdLevel());
+  std::size_t j = 0;
+#ifdef FLASHCOV_X86_SIMD
+  if (level == SimdLevel::kAvx2 && g.view_angle == ViewAngleMode::kBoresight)
+    j = MeasureAvx2(g, f, centroids, normals, index, count, out);
+#endif
+  MeasureScalar(g, f, centroids, normals, index, j, count, out);
+}
+
+void SquaredPointBounds(const double* b, const double* wx, const double* wy, const double* wz,
+                        const double* x, const double* y, const double* z, std::size_t n,
+                        double* out, std::size_t stride, SimdLevel level) {
+  if (level == SimdLevel::kBest) level = BestSimdLevel();
+  FLASHCOV_CHECK(level <= BestSimdLevel());
+#ifdef FLASHCOV_X86_SIMD
+  if (level == SimdLevel::kAvx2) return BoundsAvx2(b, wx, wy, wz, x, y, z, n, out, stride);
+  if (level == SimdLevel::kSse2) return BoundsSse2(b, wx, wy, wz, x, y, z, 0, n, out, stride);
+#endif
+  BoundsScalar(b, wx, wy, wz, x, y, z, 0, n, out, stride);
+}
+
+// By insertion: a point has a few candidates, mostly. (Counting each one's place instead,
+// without a branch, in AVX2 lanes, took as long on the 10 M scene, where a point has up to 64:
+// 8-9 % of the geometric pass either way.)
+void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc) {
+  for (std::uint16_t r = 1; r < nc; ++r) {
+    const std::uint16_t a = cb[r];
+    std::uint16_t w = r;
+    for (; w > 0 && (g[a] > g[cb[w - 1]] || (g[a] == g[cb[w - 1]] && a < cb[w - 1])); --w)
+      cb[w] = cb[w - 1];
+    cb[w] = a;
+  }
+}
+
+Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
+                       Constraint exit_j) {
+  if (j == S || !std::isfinite(ds_j)) return Reason::kViewAngle;
+  if (gamma_j <= 1 && psi_j <= 1) return Reason::kOccluded;
+  if (gamma_j <= 1) return Reason::kViewAngle;
+  return ReasonFromConstraint(exit_j);
+}
+
+const char* ReasonName(Reason r) {
+  static const char* const kNames[kReasonCount] = {
+      "covered", "occluded", "view_angle", "too_near", "too_far", "outside_fov", "outside_beam"};
+  // Only an evaluation without reasons holds kReasonNotSearched; nothing writes those out.
+  FLASHCOV_CHECK_LT(static_cast<int>(r), kReasonCount);
+  return kNames[static_cast<int>(r)];
+}
+
+std::vector<PlacedSensor> PlaceSensors(const std::vector<SensorSpec>& sensors, const World& world) {
+  std::vector<PlacedSensor> out;
+  out.reserve(sensors.size());
+  for (const SensorSpec& s : sensors) {
+    PlacedSensor p;
+    p.model = s.model_index;
+    p.pose.position = world.ToLocal(s.pose.position);
+    p.pose.euler = s.pose.euler;
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<SensorFrameT<double>> SensorFrames(const std::vector<PlacedSensor>& sensors) {
+  std::vector<SensorFrameT<double>> frames;
+  frames.reserve(sensors.size());
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<double>(s.pose));
+  return frames;
+}
+
+std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
+                                        const std::vector<PlacedSensor>& sensors,
+                                        const std::vector<SensorFrameT<double>>& frames,
+                                        const PointResults& results, std::size_t t) {
+  const std::int32_t b = results.Best(t);
+  if (b < 0) return std::nullopt;
+  const auto i = static_cast<std::size_t>(b);
+  return MeasurePoint<double>(scene.geometry[sensors[i].model], frames[i], world.points.Centroid(t),
+                              world.points.Normal(t));
+}
+
+Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays)
+    : scene_(scene), world_(world), rays_(rays) {}
+
+Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
+                               const EvaluateOptions& options) const {
+  const TaskPoints& tp = world_.points;
+  const std::size_t n_points = tp.size();
+  const std::size_t n_sensors = sensors.size();
+  FLASHCOV_CHECK_LT(n_sensors, std::size_t{65535});
+  const bool occlusion = options.occlusion && rays_ != nullptr;
+  const bool emitter_rays = occlusion && scene_.app.occlusion_emitter;
+  const double floor = scene_.app.coverage_floor;
+  const double margin = scene_.app.segment_margin;
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  // Blocks follow the spatial order of the task points (tight bounding boxes for culling,
+  // coherent rays); results land at each point's own index.
+  const std::vector<std::uint32_t>& order = tp.order;
+  FLASHCOV_CHECK_EQ(order.size(), n_points);
+
+  Evaluation ev;
+  PointResults& pr = ev.points;
+  if (options.recycle) pr = std::move(*options.recycle);
+  // reason uninitialised: step 3 writes every element, on the thread that owns the block.
+  // coverage, cell, k and delta start as zeros, and step 3 writes only their non-zero values
+  // (most points of a city have none: no sensor reaches them): its scattered writes were its
+  // cost, and a fresh page written is one the kernel zeroes first.
+  ResizeZeroed(pr.coverage, n_points);
+  ResizeZeroed(pr.cell, n_points);
+  ResizeZeroed(pr.k, n_points);
+  ResizeZeroed(pr.delta, n_points);
+  pr.reason.resize(n_points);
+
+  const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
+  std::vector<BlockSums> sums(n_blocks);
+  tbb::enumerable_thread_specific<Scratch> scratch_tls;
+  // The covering sensors: step 3 stages each block's lists (in whatever order the blocks
+  // finish) and leaves in covered_begin[t] where point t's list starts, for points with
+  // k > 0; it counts k over blocks of point indices (integers: the same in any order).
+  // CoveredSetsAndSums lays them out in point order. covered_begin starts as zeros and is
+  // written only where k > 0, like coverage (a city's covered points are few: on 10 M
+  // points, writing all of it cost a tenth of the replay's time, most of it the kernel
+  // zeroing 40 MB of fresh pages).
+  ResizeZeroed(pr.covered_begin, n_points);
+  std::vector<std::uint16_t> staged;
+  std::mutex staged_mutex;
+  std::vector<std::atomic<std::uint64_t>> index_block_k(n_blocks);
+
+  // The visibility cache: a sensor's entries stay valid while its ray origins stay put.
+  VisibilityCache* cache = occlusion ? options.cache : nullptr;
+  std::vector<char> cache_valid(n_sensors, 0), exact_origin(n_sensors, 0);
+  if (cache) {
+    const bool fresh = cache->state.size() != n_points * n_sensors;
+    if (fresh) {
+      cache->state.assign(n_points * n_sensors, 0);
+      const bool blockers = cache->use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
+                            rays_->triangle_count() < kBlockerFromEmitter;
+      cache->blocker.assign(blockers ? n_points * n_sensors : 0, kNoHit);
+      cache->expiry.assign(blockers ? n_points * n_sensors : 0, -kInfF);
+      cache->receiver.assign(n_sensors, Vec3::Constant(kInf));
+      cache->emitter.assign(n_sensors, Vec3::Constant(kInf));
+      cache->receiver_path.assign(n_sensors, 0.0);
+      cache->emitter_path.assign(n_sensors, 0.0);
+    }
+    // A path's length grows by at least the distance between the origins recorded: the norm
+    // enlarged past its rounding, the sum rounded up.
+    const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
+      path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
+    };
+    for (std::size_t i = 0; i < n_sensors; ++i) {
+      const bool same = cache->receiver[i] == rt[i].frame.position &&
+                        (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
+      cache_valid[i] = !fresh && (same || cache->reuse_stale);
+      if (!cache_valid[i]) {
+        if (!fresh) {
+          walk(cache->receiver_path[i], cache->receiver[i], rt[i].frame.position);
+          walk(cache->emitter_path[i], cache->emitter[i], rt[i].emitter_origin);
+        }
+        cache->receiver[i] = rt[i].frame.position;
+        cache->emitter[i] = rt[i].emitter_origin;
+      }
+      // Certificates are made and read only from the origins the cache recorded.
+      exact_origin[i] = cache->receiver[i] == rt[i].frame.position &&
+                        (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
+    }
+    cache->reused = 0;
+    cache->confirmed = 0;
+    cache->certified = 0;
+  }
+  const bool blockers = cache && cache->use_blockers && !cache->blocker.empty();
+  const bool none_valid =
+      std::none_of(cache_valid.begin(), cache_valid.end(), [](char v) { return v; });
+  const bool certify = blockers && options.certificates;
+  FLASHCOV_CHECK(!(certify && options.reasons));  // the reason search needs every measure
+  float* const expiry = blockers ? cache->expiry.data() : nullptr;
+  std::atomic<std::uint64_t> certified{0};
+  std::atomic<std::uint64_t> confirmed{0};
+  std::atomic<std::uint64_t> reused{0};
+  std::atomic<std::uint64_t> culled_pairs{0};
+  std::mutex record_mutex;
+
+  auto run_block = [&](std::size_t blk) {
+    ThrowIfCancelled();  // engine/base/cancel.h: a signal stops the run between blocks
+    FaultPoint("block");
+    Scratch& sc = scratch_tls.local();
+    const std::size_t p0 = blk * kBlockSize;
+    const std::size_t nb = std::min(kBlockSize, n_points - p0);
+    const std::size_t S = n_sensors;
+    BlockSums& bs = sums[blk];
+    bs.reason_measures = 0;
+    const BlockView bv{tp, &order[p0], nb, rt};
+    if (certify) {
+      BlockCertificates bc{
+          &cache->expiry[p0 * S],      &cache->blocker[p0 * S],    S,
+          cache->receiver_path.data(), cache->emitter_path.data(), exact_origin.data()};
+      culled_pairs += GeometricBlock(bv, floor, false, sc, bs.reason_measures, &bc);
+      certified += bc.certified;
+    } else {
+      culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
+    }
+    const std::size_t A = sc.active.size();
+    for (std::size_t p = 0; p < nb; ++p) bs.candidates += sc.ncand[p];
+
+    // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
+    //    candidate of every point whose best so far was hidden.
+    if (occlusion) {
+      std::uint8_t* cached = cache ? &cache->state[p0 * S] : nullptr;
+      // A moved sensor's pairs lose their state but keep their blockers, to be re-checked.
+      std::uint32_t* cached_blocker = blockers ? &cache->blocker[p0 * S] : nullptr;
+      std::uint64_t block_confirmed = 0;
+      if (cache) {
+        if (none_valid) {  // the optimizer's usual step: every sensor moved
+          std::fill_n(cached, nb * S, std::uint8_t{0});
+        } else {
+          for (std::size_t i = 0; i < S; ++i)
+            if (!cache_valid[i])
+              for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
+        }
+        std::uint64_t hits = 0;
+        for (std::size_t a = 0; a < A; ++a) {
+          const std::size_t i = sc.active[a];
+          if (!cache_valid[i]) continue;
+          for (std::size_t p = 0; p < nb; ++p) {
+            const std::uint8_t c = cached[p * S + i];
+            if (c) sc.state[p * A + a] = c == 1 ? kVisible : kHidden, ++hits;
+          }
+        }
+        reused += hits;
+      }
+      // A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
+      // still crosses the pair's new segment well inside hides it): every candidate with a
+      // blocker and no state, by sensor slot, points in increasing order, the receiver's
+      // blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
+      // hidden before the search starts, which then asks rays only of pairs that need one: a
+      // point's k-th ray goes in the k-th round whatever blockers hid the candidates before
+      // it, so the rounds (and the batches Embree gets) do not depend on how a hidden pair
+      // was found hidden.
+      if (cached_blocker) {
+        sc.asked.resize(A * nb);
+        std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+        for (std::size_t p = 0; p < nb; ++p)
+          for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
+            const std::size_t a = sc.cand[p * A + r];
+            if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
+              sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+          }
+        for (std::size_t a = 0; a < A; ++a) {
+          const std::uint16_t* run = &sc.asked[a * nb];
+          const std::size_t run_length = sc.n_asked[a];
+          if (run_length == 0) continue;
+          const std::size_t i = sc.active[a];
+          const bool two = emitter_rays && rt[i].has_baseline;
+          sc.check_point.resize(run_length);
+          sc.check_prim.resize(run_length);
+          sc.check_crosses.resize(run_length);
+          for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
+            std::size_t n_checks = 0;
+            for (std::size_t k = 0; k < run_length; ++k) {
+              const std::uint32_t hint = cached_blocker[run[k] * S + i];
+              if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
+              sc.check_point[n_checks] = run[k];
+              sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
+            }
+            if (n_checks == 0) continue;
+            const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+            BlockerRun check_run;
+            std::copy_n(origin.data(), 3, check_run.from);
+            static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
+            check_run.targets = sc.centroid.data()->data();
+            check_run.segment_margin = margin;
+            check_run.max_abs_coord = world_.max_abs_coord;
+            rays_->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
+                                           n_checks, sc.check_crosses.data());
+            const double path = from_emitter ? cache->emitter_path[i] : cache->receiver_path[i];
+            for (std::size_t c = 0; c < n_checks; ++c) {
+              if (!sc.check_crosses[c]) continue;
+              const std::size_t p = sc.check_point[c];
+              sc.state[p * A + a] = kConfirmed;
+              ++block_confirmed;
+              if (certify && exact_origin[i]) {
+                const double rho = rays_->BlockerCertificate(check_run.from, sc.centroid[p].data(),
+                                                             sc.check_prim[c], margin,
+                                                             world_.max_abs_coord, kCertificateCap);
+                expiry[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
+              }
+            }
+          }
+        }
+      }
+      // A round's requests, by sensor slot (coherent origins), points in increasing order
+      // within: slot a's points are asked[a nb … a nb + n_asked[a]).
+      sc.asked.resize(A * nb);
+      std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+      std::size_t n_requests = 0;
+      const auto ask = [&](std::size_t p, std::size_t a) {
+        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+        ++n_requests;
+      };
+      sc.searching.clear();
+      for (std::size_t p = 0; p < nb; ++p) {
+        if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
+        // The first candidate not known to be hidden, and (for k) every geometrically covered
+        // one. A point whose reason step 1 settled has no geometrically covered pair.
+        const bool may_cover = sc.reason[p] == kReasonUnknown;
+        bool first = true;
+        for (std::uint16_t r = 0; r < sc.ncand[p] && (first || may_cover); ++r) {
+          const std::size_t a = sc.cand[p * A + r], q = p * A + a;
+          if (sc.state[q] == kHidden || sc.state[q] == kConfirmed) continue;
+          if ((first || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
+            sc.state[q] = kPending;
+            ask(p, a);
+          }
+          first = false;
+        }
+      }
+      bool first_round = true;
+      bool asked_by_search = false;  // this round's requests come from the search, one a point
+      while (n_requests > 0 || first_round) {
+        ThrowIfCancelled();
+        first_round = false;
+        bs.requests += n_requests;
+        // At most two segments per request; sized first (uninitialised), trimmed after.
+        const std::size_t max_segments = (emitter_rays ? 2 : 1) * n_requests;
+        sc.segments.resize(max_segments);
+        sc.segment_pair.resize(max_segments);
+        if (cached_blocker) sc.segment_origin.resize(max_segments);
+        std::size_t n_segments = 0;
+        // A round starts plain: one segment per request, in the order of the slots' runs, so
+        // that a segment's request is known from its place and the states are set from the
+        // answers. A blocker to re-check, an emitter baseline (two segments a request) or an
+        // empty segment makes it paired from there on: every segment carries its request
+        // (segment_pair), the states of its requests set first to visible.
+        bool paired = cached_blocker != nullptr;
+        const auto pair_up = [&](std::size_t a_end) {  // the plain slots a < a_end, paired
+          std::size_t j = 0;
+          for (std::size_t b = 0; b < a_end; ++b)
+            for (std::size_t k = 0; k < sc.n_asked[b]; ++k) {
+              const std::size_t p = sc.asked[b * nb + k];
+              sc.segment_pair[j++] = PackRequest(p, b);
+              sc.state[p * A + b] = kVisible;
+            }
+          paired = true;
+        };
+        // One run of requests per sensor slot.
+        for (std::size_t a = 0; a < A; ++a) {
+          const std::uint16_t* run = &sc.asked[a * nb];
+          const std::size_t run_length = sc.n_asked[a];
+          if (run_length == 0) continue;
+          const std::size_t i = sc.active[a];
+          const bool two = emitter_rays && rt[i].has_baseline;
+          if (!paired && !two) {
+            // The run's points are the segments' targets as they are, built in place.
+            sc.build_ok.resize(run_length);
+            Segment* built = &sc.segments[n_segments];
+            const std::size_t made = MakeVisibilitySegments(
+                rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, run_length, margin,
+                world_.max_abs_coord, built, sc.build_ok.data());
+            if (made == run_length) {
+              n_segments += run_length;
+              continue;
+            }
+            // (rare) an empty segment: its request is visible, and the next ones move up.
+            pair_up(a);
+            for (std::size_t k = 0; k < run_length; ++k) {
+              const std::size_t p = run[k];
+              sc.state[p * A + a] = kVisible;
+              if (!sc.build_ok[k]) continue;
+              if (&sc.segments[n_segments] != built + k) sc.segments[n_segments] = built[k];
+              sc.segment_pair[n_segments++] = PackRequest(p, a);
+            }
+            continue;
+          }
+          if (!paired) pair_up(a);
+          // Every request of the run needs its ray (known blockers were re-checked before the
+          // rounds): the run's points are the segments' targets.
+          const std::size_t nbuild = run_length;
+          sc.build_pair.resize(nbuild);
+          for (std::size_t k = 0; k < nbuild; ++k) {
+            sc.build_pair[k] = PackRequest(run[k], a);
+            sc.state[run[k] * A + a] = kVisible;  // until a segment says otherwise
+          }
+          sc.build_ok.resize(2 * nbuild);
+          // Receiver segments in place; with a baseline, both origins' segments go to the side
+          // and are interleaved (receiver, emitter) per request, the order of the rays cast.
+          Segment* receiver = &sc.segments[n_segments];
+          if (two) {
+            sc.build_segments.resize(2 * nbuild);
+            receiver = sc.build_segments.data();
+          }
+          const std::size_t made = MakeVisibilitySegments(
+              rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, nbuild, margin,
+              world_.max_abs_coord, receiver, sc.build_ok.data());
+          if (two) {
+            MakeVisibilitySegments(rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(), run,
+                                   nbuild, margin, world_.max_abs_coord, receiver + nbuild,
+                                   sc.build_ok.data() + nbuild);
+            for (std::size_t j = 0; j < nbuild; ++j)
+              for (std::size_t k = 0; k < 2; ++k) {
+                if (!sc.build_ok[j + k * nbuild]) continue;
+                sc.segments[n_segments] = receiver[j + k * nbuild];
+                sc.segment_pair[n_segments] = sc.build_pair[j];
+                if (cached_blocker) sc.segment_origin[n_segments] = k ? kBlockerFromEmitter : 0u;
+                ++n_segments;
+              }
+          } else if (made == nbuild) {  // the usual case: every segment in place already
+            std::copy_n(sc.build_pair.data(), nbuild, &sc.segment_pair[n_segments]);
+            if (cached_blocker) std::fill_n(&sc.segment_origin[n_segments], nbuild, 0u);
+            n_segments += nbuild;
+          } else {
+            for (std::size_t j = 0; j < nbuild; ++j) {
+              if (!sc.build_ok[j]) continue;  // (rare) empty segment: the next ones move up
+              if (&sc.segments[n_segments] != receiver + j) sc.segments[n_segments] = receiver[j];
+              sc.segment_pair[n_segments] = sc.build_pair[j];
+              if (cached_blocker) sc.segment_origin[n_segments] = 0;
+              ++n_segments;
+            }
+          }
+        }
+        sc.segments.resize(n_segments);
+        sc.segment_pair.resize(n_segments);
+        if (cached_blocker) sc.segment_origin.resize(n_segments);
+        sc.occluded.resize(sc.segments.size());
+        if (cached_blocker) {
+          sc.blocker.resize(sc.segments.size());
+          rays_->OccludedWithBlockers(sc.segments.data(), sc.segments.size(), sc.occluded.data(),
+                                      sc.blocker.data());
+        } else {
+          rays_->Occluded(sc.segments.data(), sc.segments.size(), sc.occluded.data());
+        }
+        bs.rays += sc.segments.size();
+        if (options.record_segments) {
+          std::lock_guard<std::mutex> lock(record_mutex);
+          options.record_segments->insert(options.record_segments->end(), sc.segments.begin(),
+                                          sc.segments.end());
+        }
+        if (paired) {
+          for (std::size_t s = 0; s < sc.segments.size(); ++s) {
+            if (!sc.occluded[s]) continue;
+            const std::uint32_t r = sc.segment_pair[s];
+            sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
+            if (cached_blocker) {
+              const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
+              cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
+              // A new blocker has no certificate yet. (A certificate that ran out stays out,
+              // as paths only grow; this keeps one from outliving its blocker where a stale
+              // step found a new one from an origin the cache did not record.)
+              expiry[p0 * S + pair] = -kInfF;
+            }
+          }
+        }
+        // Where the search below made this round's requests (one per point: its cursor's
+        // candidate) and no cache is written from the states, the search reads each point's
+        // answer itself, at segment run_start[a] + asked_at[p]: one pass instead of two. The
+        // requests, segments and their order are unchanged.
+        static_assert(kHidden == kVisible + 1);
+        const bool answers_in_search = !paired && !cached && asked_by_search;
+        if (answers_in_search) {
+          std::uint32_t start = 0;
+          for (std::size_t a = 0; a < A; ++a) sc.run_start[a] = start, start += sc.n_asked[a];
+        } else if (!paired) {
+          // Segment s is the s-th request of the runs.
+          std::size_t s = 0;
+          for (std::size_t a = 0; a < A; ++a)
+            for (std::size_t k = 0; k < sc.n_asked[a]; ++k, ++s)
+              sc.state[sc.asked[a * nb + k] * A + a] =
+                  static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
+        }
+        if (cached)
+          for (std::size_t a = 0; a < A; ++a)
+            for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
+              const std::size_t p = sc.asked[a * nb + k];
+              const bool visible = sc.state[p * A + a] == kVisible;
+              cached[p * S + sc.active[a]] = visible ? 1 : 2;
+              if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
+            }
+
+        std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+        n_requests = 0;
+        // Points still looking for their best visible candidate, in increasing p. (The
+        // arrays through locals: the byte stores below could alias the vectors' own fields.)
+        std::size_t still = 0;
+        const std::uint16_t* const cand = sc.cand.data();
+        const std::uint16_t* const ncand = sc.ncand.data();
+        std::uint16_t* const cursor = sc.cursor.data();
+        std::uint8_t* const state = sc.state.data();
+        std::uint16_t* const asked = sc.asked.data();
+        std::uint32_t* const n_asked = sc.n_asked.data();
+        std::uint16_t* const searching = sc.searching.data();
+        std::uint16_t* const asked_at = sc.asked_at.data();
+        const std::uint32_t* const run_start = sc.run_start.data();
+        const std::uint8_t* const occluded = sc.occluded.data();
+        const std::uint8_t* const settled = sc.reason.data();
+        std::int32_t* const best = sc.best.data();
+        const std::size_t n_searching = sc.searching.size();
+        for (std::size_t j = 0; j < n_searching; ++j) {
+          const std::size_t p = searching[j];
+          const std::uint16_t* const pc = cand + p * A;
+          std::uint8_t* const ps = state + p * A;
+          const std::size_t nc = ncand[p];
+          std::size_t cur = cursor[p];
+          if (answers_in_search && settled[p] != kReasonUnknown) {
+            // A point without a geometrically covered pair (its reason settled in step 1) had
+            // only its cursor's candidate asked in each round, and without a cache nothing
+            // else gave a state: every candidate after the cursor is unknown. Nothing reads
+            // such a point's states after the rounds (step 3 reads those of points whose
+            // reason is open; a paired round sets its requests' states itself), so the walk
+            // skips them: the answer decides, and a hidden candidate's successor is asked.
+            const std::size_t a = pc[cur];
+            if (!occluded[run_start[a] + asked_at[p]]) {
+              best[p] = static_cast<std::int32_t>(a);
+              continue;
+            }
+            if (++cur < nc) {
+              const std::size_t next = pc[cur];
+              asked_at[p] = static_cast<std::uint16_t>(n_asked[next]);
+              asked[next * nb + n_asked[next]++] = static_cast<std::uint16_t>(p);
+              ++n_requests;
+              searching[still++] = static_cast<std::uint16_t>(p);
+            }
+            cursor[p] = static_cast<std::uint16_t>(cur);
+            continue;
+          }
+          if (answers_in_search) {
+            const std::size_t a = pc[cur];
+            ps[a] = static_cast<std::uint8_t>(kVisible + occluded[run_start[a] + asked_at[p]]);
+          }
+          bool open = true;
+          for (; cur < nc; ++cur) {
+            const std::size_t a = pc[cur];
+            const std::uint8_t st = ps[a];
+            if (st == kHidden || st == kConfirmed) continue;  // the next candidate
+            if (st == kVisible) {
+              best[p] = static_cast<std::int32_t>(a);
+              open = false;
+            } else if (st == kUnknown) {
+              ps[a] = kPending;
+              asked_at[p] = static_cast<std::uint16_t>(n_asked[a]);
+              asked[a * nb + n_asked[a]++] = static_cast<std::uint16_t>(p);
+              ++n_requests;
+            }
+            break;
+          }
+          cursor[p] = static_cast<std::uint16_t>(cur);
+          if (open && cur < nc) searching[still++] = static_cast<std::uint16_t>(p);
+        }
+        sc.searching.resize(still);
+        asked_by_search = true;
+      }
+      // The cache stores the confirmed pairs the search reached, as it stores those it asked
+      // (a stale step reuses them): a point's candidates up to its best visible one (all of
+      // them without one), and with a geometrically covered pair every covered one (round 1).
+      if (cached && block_confirmed > 0)
+        for (std::size_t p = 0; p < nb; ++p) {
+          const std::size_t nc = sc.ncand[p];
+          const bool may_cover = sc.reason[p] == kReasonUnknown;
+          for (std::size_t r = 0; r < nc; ++r) {
+            const std::size_t a = sc.cand[p * A + r], q = p * A + a;
+            if (sc.state[q] != kConfirmed) continue;
+            if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
+              cached[p * S + sc.active[a]] = 2;
+          }
+        }
+      confirmed += block_confirmed;
+    } else {
+      std::fill(sc.state.begin(), sc.state.end(), kVisible);
+      for (std::size_t p = 0; p < nb; ++p)
+        if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * A];
+    }
+
+    // 3. Per point results (the sums follow in task point order, after all blocks).
+    sc.covered_by.clear();
+    sc.covered_points.clear();
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t t = order[p0 + p];
+      if (p + kResultPrefetch < nb) {
+        const std::size_t ahead = order[p0 + p + kResultPrefetch];
+        __builtin_prefetch(&pr.reason[ahead], 1);
+      }
+      int k = 0;
+      // Step 1 settled the reason of a point with no geometrically covered pair: k = 0.
+      const std::size_t a_end = sc.reason[p] != kReasonUnknown ? 0 : A;
+      for (std::size_t a = 0; a < a_end; ++a) {
+        const std::size_t q = p * A + a;
+        if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
+          ++k;
+          sc.covered_by.push_back(sc.active[a]);
+        }
+      }
+      if (k > 0) {
+        sc.covered_points.push_back(
+            {static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(sc.covered_by.size() - k)});
+        index_block_k[t / kBlockSize].fetch_add(static_cast<std::uint64_t>(k),
+                                                std::memory_order_relaxed);
+      }
+      const std::int32_t slot = sc.best[p];
+      const std::int32_t b = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;
+      std::uint8_t reason = static_cast<std::uint8_t>(Reason::kCovered);
+      if (k == 0)
+        reason = sc.reason[p] != kReasonUnknown ? sc.reason[p]
+                 : !options.reasons
+                     ? kReasonNotSearched
+                     : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, bs.reason_measures));
+      pr.reason[t] = reason;
+      // Zeros are there already (k = 0; without a best sensor no cell, C = 0 and Δ = 0).
+      if (k > 0) pr.k[t] = static_cast<std::uint16_t>(k);
+      if (b >= 0) {
+        const std::size_t q = p * A + static_cast<std::size_t>(slot);
+        pr.cell[t] = static_cast<std::uint16_t>(b + 1);
+        pr.coverage[t] = sc.g[q];
+        pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
+      }
+    }
+    if (!sc.covered_by.empty()) {
+      std::size_t base;
+      {
+        std::lock_guard<std::mutex> lock(staged_mutex);
+        base = staged.size();
+        staged.insert(staged.end(), sc.covered_by.begin(), sc.covered_by.end());
+      }
+      FLASHCOV_CHECK_LE(base + sc.covered_by.size(), std::size_t{0xFFFFFFFFu});
+      for (const auto& [t, local] : sc.covered_points)
+        pr.covered_begin[t] = static_cast<std::uint32_t>(base + local);
+    }
+  };
+
+  if (options.progress) {
+    // One parallel loop (no barrier between slices of it): the thread that completes a
+    // fiftieth of the blocks reports, one report at a time, in increasing fraction.
+    const std::size_t step = std::max<std::size_t>(1, n_blocks / 50);
+    std::atomic<std::size_t> done{0};
+    std::mutex progress_mutex;
+    std::size_t reported = 0;
+    ParallelForBlocks(n_blocks, [&](std::size_t b) {
+      run_block(b);
+      const std::size_t d = ++done;
+      if (d % step != 0 || d == n_blocks) return;
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      if (d <= reported) return;
+      reported = d;
+      // Isolated: should the callback run parallel work, this thread takes no other block
+      // (whose report would wait on the mutex it holds).
+      tbb::this_task_arena::isolate(
+          [&] { options.progress(static_cast<double>(d) / static_cast<double>(n_blocks)); });
+    });
+    options.progress(1.0);
+  } else {
+    ParallelForBlocks(n_blocks, run_block);
+  }
+
+  // Where each block of point indices starts in covered_by: the prefix of the counts.
+  std::vector<std::uint32_t> index_block_start(n_blocks + 1, 0);
+  std::uint64_t n_covered = 0;
+  for (std::size_t b = 0; b < n_blocks; ++b) {
+    index_block_start[b] = static_cast<std::uint32_t>(n_covered);
+    n_covered += index_block_k[b].load(std::memory_order_relaxed);
+  }
+  FLASHCOV_CHECK_EQ(n_covered, static_cast<std::uint64_t>(staged.size()));
+  index_block_start[n_blocks] = static_cast<std::uint32_t>(n_covered);
+  pr.covered_by.resize(n_covered);
+  for (const BlockSums& bs : sums) {
+    ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
+    ev.candidate_pairs += bs.candidates, ev.requested_pairs += bs.requests;
+  }
+  CoveredSetsAndSums(world_, n_sensors, staged, index_block_start, ev);
+  if (cache) cache->reused = reused, cache->confirmed = confirmed, cache->certified = certified;
+  ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
+  ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
+  ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
+  ev.culled_pairs = culled_pairs;
+  return ev;
+}
+
+double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const {
+  // Steps 0 and 1 of Evaluate, the same code (GeometricBlock): block culling, the measure of
+  // the remaining pairs, candidates, and the reason of every point no sensor can cover.
+  const TaskPoints& tp = world_.points;
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  tbb::enumerable_thread_specific<Scratch> scratch_tls;
+  std::vector<double> partial(n_blocks, 0.0);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    Scratch& sc = scratch_tls.local();
+    const std::size_t p0 = blk * kBlockSize, nb = std::min(kBlockSize, tp.size() - p0);
+    std::uint64_t measures = 0;
+    GeometricBlock(BlockView{tp, &tp.order[p0], nb, rt}, scene_.app.coverage_floor, true, sc,
+                   measures);
+    const std::size_t A = sc.active.size();
+    double acc = 0;
+    for (std::size_t p = 0; p < nb; ++p) {
+      for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) acc += sc.g[p * A + sc.cand[p * A + r]];
+      acc += sc.reason[p];
+    }
+    partial[blk] = acc;
+  });
+  return std::accumulate(partial.begin(), partial.end(), 0.0);
+}
+
+namespace {
+
+// A pose whose six components carry unit derivatives (forward mode, SPEC §6).
+PoseT<Dual6> DualPose(const Pose& p) {
+  PoseT<Dual6> d;
+  for (int k = 0; k < 3; ++k) {
+    d.position[k] = Dual6(p.position[k], 6, k);
+    d.euler[k] = Dual6(p.euler[k], 6, 3 + k);
+  }
+  return d;
+}
+
+}  // namespace
+
+namespace {
+
+// Σ over each sensor's cell of A φ C_i with V, cells and Δ frozen (eq. 31, 40), per sensor, in
+// scalar T: double for H itself, Dual6 for H and its six pose derivatives. Fixed-order sums.
+template <class T>
+std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
+                              const std::vector<PlacedSensor>& sensors,
+                              const std::vector<SensorFrameT<T>>& frames,
+                              const PointResults& frozen) {
+  const std::size_t S = sensors.size();
+  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
+  std::vector<std::vector<T>> partial(n_blocks);
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    std::vector<T>& acc = partial[blk];
+    acc.assign(S, T(0.0));
+    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
+    for (std::size_t t = p0; t < p1; ++t) {
+      const std::int32_t i = frozen.Best(t);
+      if (i < 0) continue;
+      // Δ of the owner at the frozen configuration (the paper's split into V_i¹ and V_i²).
+      const double delta = frozen.delta[t];
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      const Vec3 n(tp.nx[t], tp.ny[t], tp.nz[t]);
+      const auto m = MeasurePoint<T>(scene.geometry[sensors[i].model], frames[i], c, n, &delta);
+      // With T = Dual6, ∂C/∂q = −μ C ∂d_s/∂q is carried by AutoDiff through exp (eq. 28, 40).
+      acc[i] += tp.area[t] * tp.Phi(t) * m.coverage;
+    }
+  });
+  std::vector<T> sums(S, T(0.0));
+  for (const auto& acc : partial)
+    for (std::size_t i = 0; i < S; ++i) sums[i] += acc[i];
+  return sums;
+}
+
+}  // namespace
+
+std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
+                                      const PointResults& frozen) const {
+  std::vector<SensorFrameT<Dual6>> frames;
+  for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<Dual6>(DualPose(s.pose)));
+  std::vector<Vec6> grad;
+  for (const Dual6& sum : FrozenCellSums<Dual6>(scene_, world_.points, sensors, frames, frozen))
+    grad.push_back(sum.derivatives());
+  return grad;
+}
+
+double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors,
+                          const PointResults& frozen) const {
+  const std::vector<double> sums =
+      FrozenCellSums<double>(scene_, world_.points, sensors, SensorFrames(sensors), frozen);
+  return std::accumulate(sums.begin(), sums.end(), 0.0);
+}
+
+}  // namespace flashcov

@@ -1,0 +1,38 @@
+#include "engine/coverage/session.h"
+
+#include <chrono>
+
+namespace flashcov {
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::unique_ptr<Session> OpenSession(Scene scene, const SessionOptions& options) {
+  auto s = std::make_unique<Session>();
+  s->scene = std::move(scene);
+  auto t0 = std::chrono::steady_clock::now();
+  s->world = LoadWorld(s->scene);
+  s->load_s = SecondsSince(t0);
+  if (options.need_rays) {
+    t0 = std::chrono::steady_clock::now();
+    RaySceneOptions ro;
+    ro.threads = options.threads;
+    s->rays = std::make_unique<RayScene>(s->world.vertices_f.data(), s->world.vertices.size() / 3,
+                                         s->world.triangles.data(), s->world.TriangleCount(), ro);
+    s->bvh_s = SecondsSince(t0);
+  }
+  return s;
+}
+
+std::unique_ptr<Session> OpenSession(const std::filesystem::path& scene_file,
+                                     const SessionOptions& options) {
+  auto t0 = std::chrono::steady_clock::now();
+  Scene scene = LoadScene(scene_file, options.load);
+  const double parse_s = SecondsSince(t0);
+  auto s = OpenSession(std::move(scene), options);
+  s->load_s += parse_s;
+  return s;
+}
+
+}  // namespace flashcov

@@ -1,0 +1,40 @@
+// A scene ready to evaluate: parsed scene, world (meshes, task points) and the ray scene,
+// with the time each stage took. Shared by every subcommand that evaluates coverage.
+#pragma once
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+
+#include "engine/coverage/evaluator.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
+#include "occlusion/occlusion.h"
+
+namespace flashcov {
+
+struct Session {
+  Scene scene;
+  World world;
+  std::unique_ptr<RayScene> rays;  // null when occlusion is off and no image needs rays
+  double load_s = 0;
+  double bvh_s = 0;
+
+  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get()); }
+};
+
+struct SessionOptions {
+  SceneLoadOptions load;
+  bool need_rays = true;  // build the BVH (occlusion, images, depth)
+  int threads = 0;
+};
+
+// Loads the scene file, its meshes and builds the BVH. Throws InputError on bad input.
+std::unique_ptr<Session> OpenSession(const std::filesystem::path& scene_file,
+                                     const SessionOptions& options);
+// The same from a parsed scene (tests).
+std::unique_ptr<Session> OpenSession(Scene scene, const SessionOptions& options);
+
+double SecondsSince(std::chrono::steady_clock::time_point t0);
+
+}  // namespace flashcov

@@ -1,0 +1,10 @@
+# flashcov::images (engine/README.md, "Rooms").
+add_library(flashcov_images
+  depth.cc
+  draw.cc
+  heatmap.cc
+  plots.cc
+)
+add_library(flashcov::images ALIAS flashcov_images)
+target_include_directories(flashcov_images PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(flashcov_images PUBLIC flashcov::output PRIVATE ${OpenCV_LIBS} flashcov_warnings)

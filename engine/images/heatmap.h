@@ -1,0 +1,130 @@
+// Top-down coverage maps (apps/README.md: heatmap.png, sensor_<i>.png, before/after.png).
+//
+// An orthographic render over the world's bounding box (local frame, +y up = north): one
+// first-hit ray per map pixel along −Z from above the scene, each pixel coloured by the task
+// point it hits (the field, apps/README.md), lightly Lambert-shaded by the surface normal, with
+// dark lines where the surface height jumps (building outlines). On top: each sensor's footprint
+// (the outline of the surface pixels whose hit point lies in its D_E), its marker with its
+// index and an arrow along the horizontal part of its boresight, optional sensor paths, a
+// colour bar or legend, a scale bar and a title with H and the covered fraction.
+//
+// Image layout (pixels, at decoration scale u = clamp(max(map_w, map_h) / 1024, 1, 2)):
+//   width  = kMarginLeft u + map_w + kMarginRight u
+//   height = kMarginTop u + max(map_h, kMinPanelHeight u) + kMarginBottom u
+// with map_w = ceil(Δx / resolution), map_h = ceil(Δy / resolution) over the bounding box of
+// the kept triangles; resolution = output.heatmap.resolution, or auto: the longer side 2048 px.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/base/palette.h"
+#include "engine/coverage/evaluator.h"
+#include "engine/world/scene.h"
+#include "engine/world/task_points.h"
+#include "occlusion/occlusion.h"
+
+namespace flashcov {
+
+// Margins around the map at u = 1 (pixels), and the smallest height of the legend panel.
+inline constexpr int kMarginLeft = 16;
+inline constexpr int kMarginRight = 340;
+inline constexpr int kMarginTop = 64;
+inline constexpr int kMarginBottom = 64;
+inline constexpr int kMinPanelHeight = 420;
+inline constexpr int kAutoLongestSide = 2048;  // resolution auto: the map's longer side
+// Limits on the whole image: beyond them the resolution is an input error, not out-of-memory.
+inline constexpr int kMaxImageSide = 16384;
+inline constexpr double kMaxImagePixels = 64e6;
+
+struct HeatmapLayout {
+  double resolution = 0;  // m per map pixel
+  int map_width = 0, map_height = 0;
+  double ui = 1;                                 // decoration scale u
+  int left = 0, top = 0, right = 0, bottom = 0;  // margins (px)
+  int panel_height = 0;                          // max(map_height, kMinPanelHeight u)
+  int image_width = 0, image_height = 0;
+  double x0 = 0, y1 = 0;  // local x of the map's left edge, local y of its top edge
+
+  // Centre of map pixel (column c, row r) in local coordinates (x, y).
+  double PixelX(int c) const { return x0 + (c + 0.5) * resolution; }
+  double PixelY(int r) const { return y1 - (r + 0.5) * resolution; }
+  // Image pixel (column, row) over the local point (x, y); may lie outside the map.
+  std::array<int, 2> ImagePixel(double x, double y) const;
+  // The same as sub-pixel image coordinates (pixel centres at integers).
+  std::array<double, 2> ImagePoint(double x, double y) const;
+};
+
+// The layout of a scene's maps. InputError (scene file, output.heatmap.resolution) when the
+// image would exceed kMaxImageSide px per side or kMaxImagePixels.
+HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world);
+
+inline constexpr std::uint32_t kNoPoint = 0xFFFFFFFFu;
+
+// The first hits of the map's rays, shared by every map of one scene (they do not depend on
+// the sensors): per map pixel (row-major) the task point hit, its height and its shade.
+struct MapHits {
+  HeatmapLayout layout;
+  std::vector<std::uint32_t> point;  // task point, kNoPoint for no hit
+  std::vector<float> z;              // local height of the hit (NaN for no hit)
+  std::vector<float> shade;          // Lambert factor, 1 on a horizontal surface
+};
+
+// Casts the map's rays (parallel over row blocks; deterministic for any thread count).
+MapHits ComputeMapHits(const Scene& scene, const World& world, const RayScene& rays);
+
+// The task point hit on kept triangle `triangle` at Embree barycentrics (u, v) and local point
+// `p`: the triangle's only point, or with max_edge the subdivision leaf containing the hit
+// (found by descending the 1 → 4 split in barycentric coordinates; a leaf scan with a 3D
+// barycentric test, nearest when none contains it, when the leaf count is not 4^d).
+std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
+                             const Vec3& p);
+
+struct HeatmapRequest {
+  HeatmapRequest(const Scene& s, const World& w, const RayScene& r,
+                 const std::vector<SensorSpec>& specs, const Evaluation& e)
+      : scene(s), world(w), rays(r), sensors(specs), evaluation(e) {}
+  const Scene& scene;
+  const World& world;
+  const RayScene& rays;
+  const std::vector<SensorSpec>& sensors;  // file coordinates (the poses evaluated)
+  const Evaluation& evaluation;            // of `sensors`
+  HeatmapField field = HeatmapField::kCoverage;
+  std::string title;     // first words of the title line, e.g. the scene file name
+  int only_sensor = -1;  // ≥ 0: the map of one sensor (sensor_<i>.png)
+  // Sensor paths in file coordinates, one polyline per sensor (optimizer's after.png).
+  const std::vector<std::vector<Vec3>>* paths = nullptr;
+  // Precomputed first hits (evaluate renders several maps of one scene); null: cast here.
+  const MapHits* hits = nullptr;
+};
+
+// What the legend shows, for tests and callers: a continuous colour bar (lo … hi, tick labels
+// at fractions of the bar) or discrete entries.
+struct HeatmapLegend {
+  std::string heading;
+  bool continuous = false;
+  bool has_range = false;           // false when no point has a value (nothing seen)
+  double lo = 0, hi = 0;            // data range of the colour bar
+  std::vector<double> tick_values;  // first = lo, last = hi
+  std::vector<std::string> tick_labels;
+  std::vector<std::string> entries;  // discrete entries, in drawing order
+  std::vector<Rgb> entry_colours;
+};
+
+struct HeatmapImage {
+  std::string png;
+  HeatmapLayout layout;
+  HeatmapLegend legend;
+};
+
+HeatmapImage RenderHeatmap(const HeatmapRequest& request);
+std::string RenderHeatmapPng(const HeatmapRequest& request);
+
+// The coverage field's colour of a value on a bar lo … hi (the ramp of coverage.ply).
+Rgb CoverageFieldColour(double value, double lo, double hi);
+// The k field's colour (k = 0: kZeroKColour).
+Rgb KColour(int k);
+
+}  // namespace flashcov

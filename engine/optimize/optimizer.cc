@@ -1,0 +1,266 @@
+#include "engine/optimize/optimizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+
+#include "sensors/error.h"
+
+namespace flashcov {
+
+ControlLaw ControlLawFrom(const OptimizeOptions& o) {
+  ControlLaw law;
+  law.k_x = o.k_x;
+  law.k_phi = o.k_phi;
+  law.dt = o.dt;
+  law.max_linear_speed = o.max_linear_speed;
+  law.max_angular_speed = o.max_angular_speed;
+  return law;
+}
+
+Vec6 ControlVelocity(const Vec6& g, const ControlLaw& law, const std::array<bool, 6>& fixed) {
+  Vec6 u;
+  for (int k = 0; k < 3; ++k) u[k] = law.k_x * g[k];    // eq. 33, w = K_x ∂H/∂r
+  for (int k = 3; k < 6; ++k) u[k] = law.k_phi * g[k];  // eq. 33, τ = K_φ ∂H/∂Φ
+  for (int k = 0; k < 6; ++k)
+    if (fixed[k]) u[k] = 0;
+  const double w = u.head<3>().norm();
+  if (w > law.max_linear_speed) u.head<3>() *= law.max_linear_speed / w;  // eq. 35, by norm
+  for (int k = 3; k < 6; ++k)                                             // eq. 36, per axis
+    if (std::abs(u[k]) > law.max_angular_speed) u[k] = std::copysign(law.max_angular_speed, u[k]);
+  return u;
+}
+
+Pose EulerStep(const Pose& pose, const Vec6& u, double dt, const std::optional<Box>& bounds) {
+  Pose next = pose;  // eq. 32: q ← q + Δt u
+  next.position += dt * u.head<3>();
+  next.euler += dt * u.tail<3>();
+  if (bounds) next.position = next.position.cwiseMax(bounds->min).cwiseMin(bounds->max);
+  return next;
+}
+
+namespace {
+
+// splitmix64: a small generator whose output is the same with every compiler and library.
+struct SplitMix64 {
+  std::uint64_t state;
+  std::uint64_t Next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1p-53; }  // [0, 1)
+};
+
+const std::optional<Box>& BoundsOf(const SensorSpec& s, const Scene& scene) {
+  return s.bounds ? s.bounds : scene.optimize.bounds;  // a sensor's own bounds win
+}
+
+}  // namespace
+
+std::vector<SensorSpec> RandomInitialSensors(const RandomInit& init, const Scene& scene) {
+  SplitMix64 rng{init.seed};
+  std::vector<SensorSpec> out;
+  for (int i = 0; i < init.count; ++i) {
+    SensorSpec s;
+    s.model = init.model;
+    s.model_index = scene.ModelIndex(init.model);
+    for (int k = 0; k < 3; ++k)
+      s.pose.position[k] = init.box.min[k] + (init.box.max[k] - init.box.min[k]) * rng.Uniform();
+    for (int k = 0; k < 3; ++k)
+      s.pose.euler[k] = init.rotation[k] + init.jitter * (2 * rng.Uniform() - 1);
+    out.push_back(s);
+  }
+  return out;
+}
+
+GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<SensorSpec> sensors,
+                                       const GradientRunOptions& options) {
+  const Scene& scene = evaluator.scene();
+  const World& world = evaluator.world();
+  const ControlLaw law = ControlLawFrom(scene.optimize);
+  const int steps = static_cast<int>(std::floor(options.duration / law.dt + 1e-9));
+  VisibilityCache cache;
+  cache.use_blockers = options.blockers;
+  GradientRunResult result;
+
+  auto record = [&](double t, const Evaluation& ev, bool exact) {
+    TrajectoryRow row;
+    row.t = t;
+    row.H = ev.H;
+    row.H_normalized = ev.H_normalized;
+    row.covered_fraction = ev.covered_fraction;
+    row.exact = exact;
+    for (const SensorSpec& s : sensors) row.poses.push_back(s.pose);
+    result.trajectory.push_back(std::move(row));
+  };
+
+  EvaluateOptions eo;
+  eo.occlusion = scene.app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
+  eo.cache = &cache;
+  Evaluation ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
+  result.rays_cast += ev.rays_cast;
+  record(0.0, ev, true);
+  result.initial_sensors = sensors;
+  result.initial_evaluation = ev;
+  if (options.progress) options.progress(0.0, options.duration, ev.H);
+
+  for (int step = 1; step <= steps; ++step) {
+    // Gradient with V, cells and Δ frozen at the start of the step (sensors/README.md, "Gradient
+    // with V, cells and Δ frozen"), then eq. 32-36.
+    const std::vector<PlacedSensor> placed = PlaceSensors(sensors, world);
+    const std::vector<Vec6> grad = evaluator.Gradient(placed, ev.points);
+    for (std::size_t i = 0; i < sensors.size(); ++i) {
+      const Vec6 u = ControlVelocity(grad[i], law, sensors[i].fixed);
+      sensors[i].pose = EulerStep(sensors[i].pose, u, law.dt, BoundsOf(sensors[i], scene));
+    }
+    const std::vector<PlacedSensor> moved = PlaceSensors(sensors, world);
+    result.trajectory.back().frozen_H_after = evaluator.FrozenH(moved, ev.points);
+
+    // Visibility: recast every step (exact) or reuse the last refresh for K − 1 steps.
+    const bool last = step == steps;
+    const bool exact = last || options.visibility_refresh_steps <= 1 ||
+                       step % options.visibility_refresh_steps == 0;
+    cache.reuse_stale = !exact;
+    eo.recycle = &ev.points;  // the last step's per-point arrays are no longer needed
+    // Reasons only where they are read: the last evaluation (an early stop makes its own).
+    // Without them, pairs whose blocker's certificate holds need neither measure nor re-check.
+    eo.reasons = last;
+    // (Certificates leave the cache's state of the pairs they settle unknown, where a re-check
+    // stores them hidden: the same to an exact step, not to a stale one.)
+    eo.certificates = !last && options.visibility_refresh_steps <= 1;
+    ev = evaluator.Evaluate(moved, eo);
+    result.rays_cast += ev.rays_cast;
+    result.confirmed += cache.confirmed;
+    result.certified += cache.certified;
+    const double t = step * law.dt;
+    record(t, ev, exact);
+    if (options.progress) options.progress(t, options.duration, ev.H);
+
+    // Early stop: H rose by less than rel_tol over the window.
+    if (options.stop_window && t >= *options.stop_window - 1e-9) {
+      const double t0 = t - *options.stop_window;
+      const TrajectoryRow* past = nullptr;
+      for (const TrajectoryRow& r : result.trajectory)
+        if (r.t <= t0 + 1e-9) past = &r;
+      if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
+        eo.reasons = true;
+        eo.certificates = false;
+        if (exact && !last) {
+          // The step's evaluation without reasons, again with them: the same poses, so the
+          // cache answers every pair its search asks (no ray), and the results are the same.
+          // Its rays are the step's.
+          const std::uint64_t rays = ev.rays_cast;
+          eo.recycle = &ev.points;
+          ev = evaluator.Evaluate(moved, eo);
+          FLASHCOV_CHECK_EQ(ev.rays_cast, std::uint64_t{0});  // the step's search, answered
+          ev.rays_cast = rays;
+        } else if (!exact) {  // the last row is always exact
+          cache.reuse_stale = false;
+          eo.recycle = &ev.points;
+          ev = evaluator.Evaluate(moved, eo);
+          result.rays_cast += ev.rays_cast;
+          result.confirmed += cache.confirmed;
+          result.trajectory.back().H = ev.H;
+          result.trajectory.back().H_normalized = ev.H_normalized;
+          result.trajectory.back().covered_fraction = ev.covered_fraction;
+          result.trajectory.back().exact = true;
+        }
+        result.stopped_early = true;
+        break;
+      }
+    }
+  }
+  result.trajectory.back().frozen_H_after = result.trajectory.back().H;
+  result.final_sensors = sensors;
+  result.final_evaluation = std::move(ev);
+  return result;
+}
+
+GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>& candidates,
+                       double target, int max_sensors,
+                       const std::function<void(int, double)>& progress) {
+  const World& world = evaluator.world();
+  const TaskPoints& tp = world.points;
+  EvaluateOptions eo;
+  eo.occlusion = evaluator.scene().app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
+  // One evaluation of every candidate gives each candidate's covered set (V, Γ ≤ 1, Ψ ≤ 1
+  // depend on that pair only).
+  const Evaluation all = evaluator.Evaluate(PlaceSensors(candidates, world), eo);
+  const std::size_t n = candidates.size();
+  std::vector<std::vector<std::uint32_t>> covers(n);
+  for (std::size_t t = 0; t < tp.size(); ++t)
+    for (const std::uint16_t i : all.points.Covering(t))
+      covers[i].push_back(static_cast<std::uint32_t>(t));
+  auto gain_of = [&](std::size_t c, const std::vector<char>& covered) {
+    double g = 0;
+    for (std::uint32_t t : covers[c])
+      if (!covered[t]) g += tp.area[t];
+    return g;
+  };
+
+  GreedyResult result;
+  std::vector<char> covered(tp.size(), 0);
+  // Lazy greedy: a max-heap of upper bounds (stale gains); ties to the lower index.
+  using Entry = std::pair<double, int>;  // gain, −index
+  std::priority_queue<Entry> heap;
+  for (std::size_t c = 0; c < n; ++c) heap.push({gain_of(c, covered), -static_cast<int>(c)});
+  std::vector<SensorSpec> chosen;
+  double covered_area = 0;
+  const double total = all.total_area;
+  while (static_cast<int>(result.picks.size()) < max_sensors && !heap.empty()) {
+    if (total > 0 && covered_area / total >= target) break;
+    Entry top = heap.top();
+    heap.pop();
+    const int c = -top.second;
+    const double fresh = gain_of(static_cast<std::size_t>(c), covered);
+    if (!heap.empty() &&
+        (fresh < heap.top().first || (fresh == heap.top().first && -heap.top().second < c))) {
+      heap.push({fresh, top.second});  // no longer the best: re-queue with its true gain
+      continue;
+    }
+    if (fresh <= 0) break;  // nothing adds coverage
+    for (std::uint32_t t : covers[static_cast<std::size_t>(c)]) covered[t] = 1;
+    covered_area += fresh;
+    result.picks.push_back(c);
+    chosen.push_back(candidates[static_cast<std::size_t>(c)]);
+    // H and the covered fraction of the chosen set, evaluated exactly.
+    const Evaluation ev = evaluator.Evaluate(PlaceSensors(chosen, world), eo);
+    GreedyRow row;
+    row.count = static_cast<int>(chosen.size());
+    row.covered_fraction = ev.covered_fraction;
+    row.H = ev.H;
+    row.added = c;
+    result.rows.push_back(row);
+    if (progress) progress(row.count, row.covered_fraction);
+  }
+  return result;
+}
+
+std::vector<SensorSpec> GridCandidates(const CandidateGrid& grid, const Scene& scene) {
+  std::vector<SensorSpec> out;
+  auto count = [&](int k) {
+    return grid.step[k] > 0 ? static_cast<int>(std::floor(
+                                  (grid.box.max[k] - grid.box.min[k]) / grid.step[k] + 1e-9)) +
+                                  1
+                            : 1;
+  };
+  for (int iz = 0; iz < count(2); ++iz)
+    for (int iy = 0; iy < count(1); ++iy)
+      for (int ix = 0; ix < count(0); ++ix)
+        for (const Vec3& rot : grid.rotations) {
+          SensorSpec s;
+          s.model = grid.model;
+          s.model_index = scene.ModelIndex(grid.model);
+          s.pose.position =
+              grid.box.min + Vec3(ix * grid.step[0], iy * grid.step[1], iz * grid.step[2]);
+          s.pose.euler = rot;
+          out.push_back(s);
+        }
+  if (out.size() >= 65535)
+    throw InputError(scene.FileName(), "optimize.candidate_grid", "more than 65534 candidates");
+  return out;
+}
+
+}  // namespace flashcov

@@ -1,0 +1,1006 @@
+#include "engine/world/scene.h"
+
+#include <yaml-cpp/depthguard.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "engine/base/json.h"
+#include "engine/base/limits.h"
+#include "sensors/error.h"
+
+namespace flashcov {
+namespace fs = std::filesystem;
+
+namespace {
+
+// Every coordinate of the scene file (positions, look_at targets, box corners, the origin, a
+// model's baseline) lies within this many metres of the file's origin, as the mesh vertices
+// must (engine/README.md, task_points.cc): a sensor beyond it could see nothing of the world.
+constexpr double kMaxCoordinate = 1e7;
+// Angles in degrees: beyond a million degrees the sine of the double is no longer an angle
+// anyone meant (the ulp of 1e6 degrees is 1e-10 degrees, of 1e300 degrees more than 360).
+constexpr double kMaxAngleDeg = 1e6;
+// scene.scale converts the mesh's unit to metres: micrometres to thousands of kilometres.
+constexpr double kMinScale = 1e-6, kMaxScale = 1e6;
+// Integers read through a double are exact up to 2^53.
+constexpr double kMaxExactInteger = 0x1p53;
+// Gains of the control law: a larger one times a gradient could overflow to inf (eq. 33).
+constexpr double kMaxGain = 1e100;
+// Error messages quote at most this many characters of a value (a 100 MB scalar is not
+// echoed whole), and of a path kMaxQuotedPathChars.
+constexpr std::size_t kMaxQuotedChars = 40;
+constexpr std::size_t kMaxQuotedPathChars = 240;
+
+// A value for a message: printable ASCII (anything else as '?'), at most `max_chars`.
+std::string Printable(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
+  std::string s;
+  for (std::size_t i = 0; i < text.size() && i < max_chars; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    s += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (text.size() > max_chars) s += "...";
+  return s;
+}
+std::string Quote(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
+  return "'" + Printable(text, max_chars) + "'";
+}
+
+bool HasControlCharacter(std::string_view text) {
+  for (const char ch : text) {
+    const unsigned char c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f) return true;
+  }
+  return false;
+}
+
+std::string Num(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+// A YAML node with its key path, so every error names file, key and line.
+class Cursor {
+ public:
+  Cursor(const std::string& file, YAML::Node node, std::string path)
+      : file_(file), node_(std::move(node)), path_(std::move(path)) {}
+
+  const std::string& path() const { return path_; }
+  const std::string& file() const { return file_; }
+  const YAML::Node& node() const { return node_; }
+  bool IsMap() const { return node_.IsMap(); }
+  bool IsSequence() const { return node_.IsSequence(); }
+  bool IsScalar() const { return node_.IsScalar(); }
+  std::size_t size() const { return node_.size(); }
+
+  [[noreturn]] void Fail(const std::string& reason) const {
+    std::string key = path_;
+    if (node_.Mark().line >= 0) key += " (line " + std::to_string(node_.Mark().line + 1) + ")";
+    throw InputError(file_, key, reason);
+  }
+
+  bool Has(const char* key) const { return node_.IsMap() && node_[key]; }
+  Cursor Get(const char* key) const {
+    return Cursor(file_, node_[key], path_.empty() ? std::string(key) : path_ + "." + key);
+  }
+  Cursor At(std::size_t i) const {
+    return Cursor(file_, node_[i], path_ + "[" + std::to_string(i) + "]");
+  }
+  Cursor Required(const char* key) const {
+    if (!Has(key)) {
+      std::string where = path_.empty() ? std::string(key) : path_ + "." + key;
+      throw InputError(file_, where, "required key is missing");
+    }
+    return Get(key);
+  }
+
+  void ExpectMap() const {
+    if (!node_.IsMap()) Fail("expected a mapping (key: value pairs)");
+  }
+  // The cursor of a key of this mapping (its name made printable and short for messages).
+  Cursor KeyCursor(const YAML::Node& key_node, const std::string& key) const {
+    const std::string k = Printable(key);
+    return Cursor(file_, key_node, path_.empty() ? k : path_ + "." + k);
+  }
+  // The entries of a mapping keyed by names (models): each key a Name(), none twice.
+  std::vector<std::pair<std::string, Cursor>> NamedEntries() const {
+    ExpectMap();
+    std::vector<std::pair<std::string, Cursor>> out;
+    std::set<std::string> seen;
+    for (const auto& kv : node_) {
+      const std::string k = Cursor(file_, kv.first, path_).Name();
+      if (!seen.insert(k).second) KeyCursor(kv.first, k).Fail("duplicate key " + Quote(k));
+      out.emplace_back(k, Cursor(file_, kv.second, path_ + "." + k));
+    }
+    return out;
+  }
+  // Rejects any key not in `allowed` (a typo must not fall back to a default).
+  void AllowOnly(std::initializer_list<const char*> allowed) const {
+    ExpectMap();
+    std::set<std::string> seen;
+    for (const auto& kv : node_) {
+      const std::string k = kv.first.as<std::string>();
+      if (!seen.insert(k).second) KeyCursor(kv.first, k).Fail("duplicate key " + Quote(k));
+      bool ok = false;
+      for (const char* a : allowed) ok = ok || k == a;
+      if (!ok) {
+        std::string list;
+        for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+        KeyCursor(kv.first, k).Fail("unknown key " + Quote(k) + " (known keys: " + list + ")");
+      }
+    }
+  }
+
+  std::string Str() const {
+    if (!node_.IsScalar()) Fail("expected a string");
+    return node_.Scalar();
+  }
+  double Number() const {
+    if (!node_.IsScalar()) Fail("expected a number");
+    double x;
+    try {
+      x = node_.as<double>();
+    } catch (const YAML::Exception&) {
+      Fail("expected a number, got " + Quote(node_.Scalar()));
+    }
+    if (!std::isfinite(x)) Fail("must be a finite number, got " + Quote(node_.Scalar()));
+    return x;
+  }
+  // A number with |x| <= limit (`what` says what the limit is).
+  double Bounded(double limit, const char* what) const {
+    const double x = Number();
+    if (std::abs(x) > limit) Fail("must lie within " + Num(limit) + " " + what + ", got " + Num(x));
+    return x;
+  }
+  long long Integer() const {
+    const double x = Number();
+    if (x != std::floor(x)) Fail("expected an integer, got " + Quote(node_.Scalar()));
+    if (std::abs(x) > kMaxExactInteger)
+      Fail("must be an integer of magnitude at most 2^53, got " + Quote(node_.Scalar()));
+    return static_cast<long long>(x);
+  }
+  // A name or path: a string without control characters (bytes below 0x20, 0x7f), which no
+  // output could write back as given.
+  std::string Name() const {
+    const std::string s = Str();
+    if (s.empty()) Fail("must not be empty");
+    if (HasControlCharacter(s)) Fail("contains a control character: " + Quote(s));
+    return s;
+  }
+  bool Bool() const {
+    if (!node_.IsScalar()) Fail("expected true or false");
+    try {
+      return node_.as<bool>();
+    } catch (const YAML::Exception&) {
+      Fail("expected true or false, got " + Quote(node_.Scalar()));
+    }
+  }
+  std::vector<double> Numbers(std::size_t n) const {
+    if (!node_.IsSequence() || node_.size() != n)
+      Fail("expected a list of " + std::to_string(n) + " numbers");
+    std::vector<double> v(n);
+    for (std::size_t i = 0; i < n; ++i) v[i] = At(i).Number();
+    return v;
+  }
+  Vec3 Vector3() const {
+    const auto v = Numbers(3);
+    return {v[0], v[1], v[2]};
+  }
+  // Three numbers of magnitude at most `limit` (`what` says what the limit is).
+  Vec3 BoundedVector3(double limit, const char* what) const {
+    if (!node_.IsSequence() || node_.size() != 3) Fail("expected a list of 3 numbers");
+    return {At(0).Bounded(limit, what), At(1).Bounded(limit, what), At(2).Bounded(limit, what)};
+  }
+  // File coordinates (m), each within kMaxCoordinate of the origin.
+  Vec3 Position() const {
+    return BoundedVector3(kMaxCoordinate, "m of the origin (the world's extent)");
+  }
+  // Euler angles (deg) as radians.
+  Vec3 AnglesDeg() const { return BoundedVector3(kMaxAngleDeg, "degrees") * (kPi / 180.0); }
+  double AngleDeg() const { return DegToRad(Bounded(kMaxAngleDeg, "degrees")); }
+
+ private:
+  const std::string& file_;
+  YAML::Node node_;
+  std::string path_;
+};
+
+double PositiveNumber(const Cursor& c) {
+  const double x = c.Number();
+  if (x <= 0) c.Fail("must be positive, got " + Quote(c.node().Scalar()));
+  return x;
+}
+
+// A positive length (m) of at most the world's extent: a longer range or step sees nothing more.
+double PositiveLength(const Cursor& c) {
+  const double x = PositiveNumber(c);
+  if (x > 2 * kMaxCoordinate)
+    c.Fail("must be at most " + Num(2 * kMaxCoordinate) + " m (the world's extent), got " + Num(x));
+  return x;
+}
+
+int PositiveInt(const Cursor& c, long long max = 1'000'000) {
+  const long long x = c.Integer();
+  if (x <= 0 || x > max)
+    c.Fail("must be a positive integer of at most " + std::to_string(max) + ", got " +
+           Quote(c.node().Scalar()));
+  return static_cast<int>(x);
+}
+
+Box ParseBox(const Cursor& c) {
+  Box b;
+  if (c.IsSequence()) {  // [[x0, y0, z0], [x1, y1, z1]]
+    if (c.size() != 2) c.Fail("expected [[min x, y, z], [max x, y, z]]");
+    b.min = c.At(0).Position();
+    b.max = c.At(1).Position();
+  } else {
+    c.AllowOnly({"min", "max"});
+    b.min = c.Required("min").Position();
+    b.max = c.Required("max").Position();
+  }
+  const Cursor max = c.IsSequence() ? c.At(1) : c.Get("max");
+  for (int k = 0; k < 3; ++k)
+    if (b.min[k] > b.max[k])
+      max.At(static_cast<std::size_t>(k))
+          .Fail("box min exceeds max in component " + std::to_string(k) + " (" + Num(b.min[k]) +
+                " > " + Num(b.max[k]) + ")");
+  return b;
+}
+
+SensorModel ParseModel(const Cursor& c, const std::string& name) {
+  c.AllowOnly({"receiver_fov_deg", "emitter_divergence_deg", "emitter_baseline",
+               "emitter_rotation_deg", "pixels", "pulse_width_ns", "timer_resolution_ns",
+               "nominal_range", "saturation_range", "configuration_range", "center", "depth_render",
+               "samples_per_pixel"});
+  SensorModel m;
+  m.name = name;
+  const auto fov = c.Required("receiver_fov_deg").Numbers(2);
+  m.receiver_fov_azimuth = DegToRad(fov[0]);
+  m.receiver_fov_elevation = DegToRad(fov[1]);
+  if (c.Has("emitter_divergence_deg")) {
+    const auto div = c.Get("emitter_divergence_deg").Numbers(2);
+    m.emitter_divergence = std::array<double, 2>{DegToRad(div[0]), DegToRad(div[1])};
+  }
+  if (c.Has("emitter_baseline")) m.emitter_baseline = c.Get("emitter_baseline").Position();
+  if (c.Has("emitter_rotation_deg")) m.emitter_rotation = c.Get("emitter_rotation_deg").AnglesDeg();
+  const Cursor px = c.Required("pixels");
+  if (!px.IsSequence() || px.size() != 2) px.Fail("expected [w, h], two positive integers");
+  m.width_px = PositiveInt(px.At(0));
+  m.height_px = PositiveInt(px.At(1));
+  m.pulse_width_s = NsToSeconds(PositiveNumber(c.Required("pulse_width_ns")));
+  if (c.Has("timer_resolution_ns"))
+    m.timer_resolution_s = NsToSeconds(PositiveNumber(c.Get("timer_resolution_ns")));
+  m.nominal_range = PositiveLength(c.Required("nominal_range"));
+  if (c.Has("saturation_range")) m.saturation_range = c.Get("saturation_range").Number();
+  if (c.Has("configuration_range")) m.configuration_range = c.Get("configuration_range").Number();
+  if (c.Has("center")) m.center = c.Get("center").Position();
+  if (c.Has("depth_render")) {
+    const Cursor dr = c.Get("depth_render");
+    if (!dr.IsSequence() || dr.size() != 2) dr.Fail("expected [W, H], two positive integers");
+    m.render_width_px = PositiveInt(dr.At(0));
+    m.render_height_px = PositiveInt(dr.At(1));
+  }
+  if (c.Has("samples_per_pixel")) m.samples_per_pixel = PositiveInt(c.Get("samples_per_pixel"));
+  return m;
+}
+
+void ParseApplication(const Cursor& c, Application& app) {
+  c.AllowOnly({"required_resolution", "acceptable_view_angle_deg", "decay", "coverage_floor",
+               "view_angle", "occlusion"});
+  if (c.Has("required_resolution")) app.required_resolution = c.Get("required_resolution").Number();
+  app.acceptable_view_angle = DegToRad(c.Required("acceptable_view_angle_deg").Number());
+  if (c.Has("decay")) app.decay = c.Get("decay").Number();
+  if (c.Has("coverage_floor")) app.coverage_floor = c.Get("coverage_floor").Number();
+  if (c.Has("view_angle")) {
+    const std::string v = c.Get("view_angle").Str();
+    if (v == "boresight")
+      app.view_angle = ViewAngleMode::kBoresight;
+    else if (v == "ray")
+      app.view_angle = ViewAngleMode::kRay;
+    else
+      c.Get("view_angle").Fail("expected boresight or ray, got " + Quote(v));
+  }
+  if (c.Has("occlusion")) {
+    const Cursor o = c.Get("occlusion");
+    o.AllowOnly({"enabled", "emitter", "segment_margin"});
+    if (o.Has("enabled")) app.occlusion_enabled = o.Get("enabled").Bool();
+    if (o.Has("emitter")) app.occlusion_emitter = o.Get("emitter").Bool();
+    if (o.Has("segment_margin")) app.segment_margin = o.Get("segment_margin").Number();
+  }
+}
+
+std::array<bool, 6> ParseFixed(const Cursor& c) {
+  std::array<bool, 6> fixed{};
+  if (!c.IsSequence()) c.Fail("expected a list of pose components (x, y, z, eta, omega, gamma)");
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const std::string s = c.At(i).Str();
+    bool found = false;
+    for (int k = 0; k < 6; ++k)
+      if (s == kPoseComponentNames[k]) fixed[k] = found = true;
+    if (!found)
+      c.At(i).Fail("unknown pose component " + Quote(s) + " (x, y, z, eta, omega, gamma)");
+  }
+  return fixed;
+}
+
+SensorSpec ParseSensor(const Cursor& c, const Scene& scene) {
+  c.AllowOnly({"model", "position", "rotation_deg", "look_at", "roll_deg", "bounds", "fixed"});
+  SensorSpec s;
+  s.model = c.Required("model").Str();
+  s.model_index = scene.ModelIndex(s.model);
+  if (s.model_index < 0) {
+    std::string names;
+    for (const auto& m : scene.models) names += (names.empty() ? "" : ", ") + Printable(m.name);
+    c.Get("model").Fail("unknown model " + Quote(s.model) + " (models: " + names + ")");
+  }
+  s.pose.position = c.Required("position").Position();
+  s.pose.euler = Vec3::Zero();
+  if (c.Has("rotation_deg") && c.Has("look_at"))
+    c.Fail("give either rotation_deg or look_at, not both");
+  if (c.Has("roll_deg") && !c.Has("look_at")) c.Get("roll_deg").Fail("roll_deg needs look_at");
+  if (c.Has("rotation_deg")) s.pose.euler = c.Get("rotation_deg").AnglesDeg();
+  if (c.Has("look_at")) {
+    const Vec3 target = c.Get("look_at").Position();
+    if ((target - s.pose.position).norm() == 0)
+      c.Get("look_at").Fail("look_at equals the position");
+    const double roll = c.Has("roll_deg") ? c.Get("roll_deg").AngleDeg() : 0.0;
+    const Mat3 r = LookAtRotation(s.pose.position, target, roll);
+    // A direction too short to normalize (its square underflows) makes no rotation.
+    if (!r.allFinite() || !(std::abs(r.determinant() - 1) < 1e-9) ||
+        !(r.transpose() * r).isIdentity(1e-9))
+      c.Get("look_at").Fail("look_at is too close to the position to give a direction");
+    s.pose.euler = EulerFromRotation(r);
+  }
+  if (c.Has("bounds")) s.bounds = ParseBox(c.Get("bounds"));
+  if (c.Has("fixed")) s.fixed = ParseFixed(c.Get("fixed"));
+  return s;
+}
+
+// Greedy candidates on a grid: at most kMaxSensors poses (positions times rotations), counted
+// as GridCandidates (engine/optimize/optimizer.cc) makes them.
+CandidateGrid ParseCandidateGrid(const Cursor& g, const Scene& scene) {
+  g.AllowOnly({"model", "box", "step", "rotations_deg"});
+  CandidateGrid grid;
+  grid.model = g.Required("model").Str();
+  if (scene.ModelIndex(grid.model) < 0) g.Get("model").Fail("unknown model " + Quote(grid.model));
+  grid.box = ParseBox(g.Required("box"));
+  grid.step = g.Required("step").Vector3();
+  double positions = 1;
+  for (int k = 0; k < 3; ++k) {
+    if (grid.step[k] < 0) g.Get("step").Fail("steps must be >= 0");
+    if (grid.step[k] == 0 && grid.box.max[k] > grid.box.min[k])
+      g.Get("step").Fail("a zero step needs a flat box in that component");
+    const double extent = grid.box.max[k] - grid.box.min[k];
+    if (grid.step[k] > 0 && extent / grid.step[k] > 10000)
+      g.Get("step").Fail("too many grid positions");
+    if (grid.step[k] > 0) positions *= std::floor(extent / grid.step[k] + 1e-9) + 1;
+  }
+  const Cursor r = g.Required("rotations_deg");
+  if (!r.IsSequence() || r.size() == 0) r.Fail("expected a non-empty list of [eta, omega, gamma]");
+  const double total = positions * static_cast<double>(r.size());
+  if (total > static_cast<double>(kMaxSensors))
+    g.Fail(Num(positions) + " positions times " + std::to_string(r.size()) + " rotations make " +
+           Num(total) + " candidates, over the limit of " + std::to_string(kMaxSensors) +
+           " sensors");
+  for (std::size_t i = 0; i < r.size(); ++i) grid.rotations.push_back(r.At(i).AnglesDeg());
+  return grid;
+}
+
+void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
+  c.AllowOnly({"duration", "dt", "k_x", "k_phi", "max_linear_speed", "max_angular_speed", "bounds",
+               "stop", "visibility_refresh_steps", "random_init", "candidates", "candidate_grid",
+               "target_covered_fraction", "max_sensors", "refine"});
+  OptimizeOptions& o = scene.optimize;
+  if (c.Has("duration")) o.duration = PositiveNumber(c.Get("duration"));
+  if (c.Has("dt")) o.dt = PositiveNumber(c.Get("dt"));
+  // The control law's steps (the optimizer counts them in an int, and each is an evaluation).
+  const double steps = std::floor(o.duration / o.dt + 1e-9);
+  if (!(steps <= kMaxSteps)) {
+    const std::string reason = "duration " + Num(o.duration) + " s at optimize.dt " + Num(o.dt) +
+                               " s makes " + Num(steps) + " steps, over the limit of " +
+                               Num(kMaxSteps);
+    if (c.Has("duration")) c.Get("duration").Fail(reason);
+    throw InputError(c.file(), "optimize.duration", reason);
+  }
+  for (const char* key : {"k_x", "k_phi"}) {
+    if (!c.Has(key)) continue;
+    const double gain = c.Get(key).Number();
+    if (gain < 0 || gain > kMaxGain)
+      c.Get(key).Fail("must lie in [0, " + Num(kMaxGain) + "], got " + Num(gain));
+    (key[2] == 'x' ? o.k_x : o.k_phi) = gain;
+  }
+  // A step moves a sensor at most max_linear_speed dt (eq. 35) and turns it at most
+  // max_angular_speed dt about each axis (eq. 36): within the world and the angle limit.
+  if (c.Has("max_linear_speed")) {
+    o.max_linear_speed = PositiveNumber(c.Get("max_linear_speed"));
+    if (steps >= 1 && o.max_linear_speed * o.dt > kMaxCoordinate)
+      c.Get("max_linear_speed")
+          .Fail("moves a sensor more than " + Num(kMaxCoordinate) + " m in one step of " +
+                Num(o.dt) + " s");
+  }
+  if (c.Has("max_angular_speed")) {
+    o.max_angular_speed = PositiveNumber(c.Get("max_angular_speed"));
+    if (steps >= 1 && RadToDeg(o.max_angular_speed * o.dt) > kMaxAngleDeg)
+      c.Get("max_angular_speed")
+          .Fail("turns a sensor more than " + Num(kMaxAngleDeg) + " degrees in one step of " +
+                Num(o.dt) + " s");
+  }
+  if (c.Has("bounds")) o.bounds = ParseBox(c.Get("bounds"));
+  if (c.Has("stop")) {
+    const Cursor s = c.Get("stop");
+    s.AllowOnly({"window", "rel_tol"});
+    o.stop_window = PositiveNumber(s.Required("window"));
+    if (s.Has("rel_tol")) o.stop_rel_tol = PositiveNumber(s.Get("rel_tol"));
+  }
+  if (c.Has("visibility_refresh_steps"))
+    o.visibility_refresh_steps = PositiveInt(c.Get("visibility_refresh_steps"));
+  if (c.Has("random_init")) {
+    const Cursor r = c.Get("random_init");
+    r.AllowOnly({"seed", "count", "model", "box", "rotation_deg", "jitter_deg"});
+    RandomInit ri;
+    if (r.Has("seed")) {
+      const long long seed = r.Get("seed").Integer();
+      if (seed < 0) r.Get("seed").Fail("must be a non-negative integer");
+      ri.seed = static_cast<std::uint64_t>(seed);
+    }
+    ri.count = PositiveInt(r.Required("count"), kMaxSensors);
+    ri.model = r.Required("model").Str();
+    if (scene.ModelIndex(ri.model) < 0) r.Get("model").Fail("unknown model " + Quote(ri.model));
+    ri.box = ParseBox(r.Required("box"));
+    if (r.Has("rotation_deg")) ri.rotation = r.Get("rotation_deg").AnglesDeg();
+    if (r.Has("jitter_deg")) {
+      ri.jitter = r.Get("jitter_deg").AngleDeg();
+      if (ri.jitter < 0) r.Get("jitter_deg").Fail("must be >= 0");
+    }
+    o.random_init = ri;
+  }
+  if (c.Has("candidates")) {
+    o.candidates_entry = c.Get("candidates").Name();
+    o.candidates = base_dir / o.candidates_entry;
+  }
+  if (c.Has("candidate_grid"))
+    o.candidate_grid = ParseCandidateGrid(c.Get("candidate_grid"), scene);
+  if (c.Has("target_covered_fraction")) {
+    o.target_covered_fraction = c.Get("target_covered_fraction").Number();
+    if (o.target_covered_fraction <= 0 || o.target_covered_fraction > 1)
+      c.Get("target_covered_fraction").Fail("must lie in (0, 1]");
+  }
+  if (c.Has("max_sensors")) o.max_sensors = PositiveInt(c.Get("max_sensors"), kMaxSensors);
+  if (c.Has("refine")) o.refine = c.Get("refine").Bool();
+}
+
+void ParseOutput(const Cursor& c, Scene& scene) {
+  c.AllowOnly({"heatmap"});
+  if (!c.Has("heatmap")) return;
+  const Cursor h = c.Get("heatmap");
+  h.AllowOnly({"resolution", "field"});
+  if (h.Has("resolution")) {
+    const Cursor r = h.Get("resolution");
+    if (r.IsScalar() && r.node().Scalar() == "auto")
+      scene.heatmap.resolution = 0;
+    else
+      scene.heatmap.resolution = PositiveLength(r);
+  }
+  if (h.Has("field")) {
+    const std::string f = h.Get("field").Str();
+    const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
+    if (!field)
+      h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got " + Quote(f));
+    scene.heatmap.field = *field;
+  }
+}
+
+void ParseSceneSection(const Cursor& c, Scene& scene, const fs::path& base_dir, bool check_files) {
+  c.AllowOnly({"mesh", "up_axis", "scale", "origin", "two_sided", "max_edge", "relevance"});
+  const Cursor mesh = c.Required("mesh");
+  std::vector<Cursor> entries;
+  if (mesh.IsSequence()) {
+    if (mesh.size() == 0) mesh.Fail("the mesh list is empty");
+    for (std::size_t i = 0; i < mesh.size(); ++i) entries.push_back(mesh.At(i));
+  } else {
+    entries.push_back(mesh);
+  }
+  for (const Cursor& e : entries) {
+    const std::string name = e.Name();
+    const fs::path p = fs::path(name).is_absolute() ? fs::path(name) : base_dir / name;
+    std::error_code ec;
+    if (check_files && !fs::is_regular_file(p, ec))
+      e.Fail("mesh file " + Quote(p.string(), kMaxQuotedPathChars) +
+             " does not exist or is not a file");
+    scene.mesh_entries.push_back(name);
+    scene.meshes.push_back(p);
+  }
+  if (c.Has("up_axis")) {
+    const std::string u = c.Get("up_axis").Str();
+    if (u == "z" || u == "Z")
+      scene.up_axis = UpAxis::kZ;
+    else if (u == "y" || u == "Y")
+      scene.up_axis = UpAxis::kY;
+    else
+      c.Get("up_axis").Fail("expected z or y, got " + Quote(u));
+  }
+  if (c.Has("scale")) {
+    scene.scale = PositiveNumber(c.Get("scale"));
+    if (scene.scale < kMinScale || scene.scale > kMaxScale)
+      c.Get("scale").Fail("must lie in [" + Num(kMinScale) + ", " + Num(kMaxScale) + "], got " +
+                          Num(scene.scale));
+  }
+  if (c.Has("origin")) {
+    const Cursor o = c.Get("origin");
+    if (o.IsScalar() && o.node().Scalar() == "auto")
+      scene.origin.reset();
+    else
+      scene.origin = o.Position();
+  }
+  if (c.Has("two_sided")) scene.app.two_sided = c.Get("two_sided").Bool();
+  if (c.Has("max_edge")) {
+    scene.max_edge = c.Get("max_edge").Number();
+    if (scene.max_edge < 0) c.Get("max_edge").Fail("must be >= 0 (0 = no subdivision)");
+  }
+  if (c.Has("relevance")) {
+    const Cursor r = c.Get("relevance");
+    if (!r.IsSequence()) r.Fail("expected a list of {box, phi}");
+    if (r.size() >= 0xFFFF) r.Fail("at most 65534 boxes, got " + std::to_string(r.size()));
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const Cursor e = r.At(i);
+      e.AllowOnly({"box", "phi"});
+      RelevanceBox rb;
+      rb.box = ParseBox(e.Required("box"));
+      rb.phi = e.Required("phi").Number();
+      if (rb.phi < 0 || rb.phi > 1) e.Get("phi").Fail("must lie in [0, 1]");
+      scene.relevance.push_back(rb);
+    }
+  }
+}
+
+}  // namespace
+
+int Scene::ModelIndex(const std::string& name) const {
+  for (std::size_t i = 0; i < models.size(); ++i)
+    if (models[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+const char* HeatmapFieldName(HeatmapField f) {
+  switch (f) {
+    case HeatmapField::kCoverage:
+      return "coverage";
+    case HeatmapField::kCovered:
+      return "covered";
+    case HeatmapField::kK:
+      return "k";
+    case HeatmapField::kSensor:
+      return "sensor";
+    case HeatmapField::kReason:
+      return "reason";
+  }
+  return "coverage";
+}
+
+std::optional<HeatmapField> HeatmapFieldFromName(const std::string& name) {
+  for (HeatmapField v : {HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
+                         HeatmapField::kSensor, HeatmapField::kReason})
+    if (name == HeatmapFieldName(v)) return v;
+  return std::nullopt;
+}
+
+Mat3 LookAtRotation(const Vec3& position, const Vec3& look_at, double roll) {
+  // apps/README.md: z = normalize(look_at − position); x = normalize(z × Ẑ), or X̂ when
+  // ‖z × Ẑ‖ < 1e-9; y = z × x; then a rotation by roll about z.
+  const Vec3 z = (look_at - position).normalized();
+  Vec3 x = z.cross(Vec3::UnitZ());
+  x = x.norm() < 1e-9 ? Vec3::UnitX() : x.normalized();
+  const Vec3 y = z.cross(x);
+  Mat3 r;
+  r.col(0) = std::cos(roll) * x + std::sin(roll) * y;
+  r.col(1) = -std::sin(roll) * x + std::cos(roll) * y;
+  r.col(2) = z;
+  return r;
+}
+
+namespace {
+
+Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
+                          const fs::path& base_dir, const SceneLoadOptions& options,
+                          bool check_mesh_files);
+
+// The YAML tree of `text`; malformed YAML, and nesting beyond yaml-cpp's recursion guard
+// (which it reports as "bad file"), are InputErrors naming `file` and the line.
+YAML::Node LoadYaml(const std::string& text, const std::string& file) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::DeepRecursion& e) {
+    throw InputError(file, "line " + std::to_string(e.mark.line + 1),
+                     "malformed YAML: nested deeper than " + std::to_string(e.depth()) + " levels");
+  } catch (const YAML::Exception& e) {
+    throw InputError(file, "line " + std::to_string(e.mark.line + 1), "malformed YAML: " + e.msg);
+  }
+}
+
+// The bytes of a scene or candidates file (`what`): a regular file (a directory, FIFO or
+// device is refused by name before it is opened: /dev/zero would read for ever, a FIFO
+// block) of at most kMaxYamlFileBytes.
+std::string ReadYamlFile(const fs::path& path, const std::string& what) {
+  const std::string name = path.string();
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status))
+    throw InputError(name, "", "cannot open the " + what + " file (no such file)");
+  if (!fs::is_regular_file(status))
+    throw InputError(name, "",
+                     "the " + what + " file is not a regular file" +
+                         (fs::is_directory(status) ? " (a directory)" : ""));
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw InputError(name, "", "cannot read the size of the " + what + " file");
+  if (size > kMaxYamlFileBytes)
+    throw InputError(name, "",
+                     "the " + what + " file is " + FormatBytes(static_cast<double>(size)) +
+                         ", over the limit of " +
+                         FormatBytes(static_cast<double>(kMaxYamlFileBytes)));
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(name, "", "cannot open the " + what + " file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<SensorSpec> ParseCandidates(const std::string& text, const std::string& name,
+                                        const Scene& scene) {
+  const YAML::Node root = LoadYaml(text, name);
+  const Cursor top(name, root, "");
+  if (!root.IsMap()) throw InputError(name, "", "expected a mapping with a sensors list");
+  top.AllowOnly({"sensors"});
+  const Cursor s = top.Required("sensors");
+  if (!s.IsSequence() || s.size() == 0) s.Fail("expected a non-empty list of candidate poses");
+  if (s.size() > kMaxSensors)
+    s.Fail(std::to_string(s.size()) + " candidates, over the limit of " +
+           std::to_string(kMaxSensors) + " sensors");
+  std::vector<SensorSpec> out;
+  for (std::size_t i = 0; i < s.size(); ++i) out.push_back(ParseSensor(s.At(i), scene));
+  return out;
+}
+
+}  // namespace
+
+Scene ParseScene(const std::string& text, const fs::path& file_label, const fs::path& base_dir,
+                 const SceneLoadOptions& options, bool check_mesh_files) {
+  try {
+    return ParseSceneUnchecked(text, file_label, base_dir, options, check_mesh_files);
+  } catch (const YAML::Exception& e) {
+    // Anything yaml-cpp throws beyond the checks above (a mapping used as a key, ...).
+    throw InputError(file_label.string(), "line " + std::to_string(e.mark.line + 1),
+                     "unexpected YAML structure: " + e.msg);
+  }
+}
+
+namespace {
+Scene ParseSceneUnchecked(const std::string& text, const fs::path& file_label,
+                          const fs::path& base_dir, const SceneLoadOptions& options,
+                          bool check_mesh_files) {
+  const std::string file = file_label.string();
+  const YAML::Node root = LoadYaml(text, file);
+  Scene scene;
+  scene.file = file_label;
+  const Cursor top(file, root, "");
+  if (!root.IsMap())
+    throw InputError(file, "", "expected a mapping with scene, models, application, sensors");
+  top.AllowOnly({"scene", "models", "application", "sensors", "optimize", "output"});
+
+  ParseSceneSection(top.Required("scene"), scene, base_dir, check_mesh_files);
+
+  const Cursor models = top.Required("models");
+  models.ExpectMap();
+  if (models.size() == 0) models.Fail("at least one sensor model is required");
+  for (const auto& [name, model] : models.NamedEntries())
+    scene.models.push_back(ParseModel(model, name));
+
+  ParseApplication(top.Required("application"), scene.app);
+  ValidateApplication(scene.app, file);
+  for (const SensorModel& m : scene.models) {
+    ValidateModel(m, scene.app, file, "models." + m.name);  // every model, also unused ones
+    scene.ranges.push_back(DeriveRanges(m, scene.app));
+    scene.geometry.push_back(MakeSensorGeometry(m, scene.ranges.back(), scene.app));
+  }
+
+  if (top.Has("optimize")) ParseOptimize(top.Get("optimize"), scene, base_dir);
+  if (top.Has("output")) ParseOutput(top.Get("output"), scene);
+
+  if (top.Has("sensors") && !top.Get("sensors").node().IsNull()) {
+    const Cursor s = top.Get("sensors");
+    if (!s.IsSequence()) s.Fail("expected a list of sensors");
+    if (s.size() > kMaxSensors)
+      s.Fail("more than " + std::to_string(kMaxSensors) + " sensors (got " +
+             std::to_string(s.size()) + ")");
+    for (std::size_t i = 0; i < s.size(); ++i) scene.sensors.push_back(ParseSensor(s.At(i), scene));
+  }
+  if (scene.sensors.empty() && !options.allow_no_sensors)
+    throw InputError(file, "sensors",
+                     "the scene has no sensors (only optimize with random_init or candidates "
+                     "may start without)");
+  return scene;
+}
+}  // namespace
+
+Scene LoadScene(const fs::path& file, const SceneLoadOptions& options) {
+  const std::string text = ReadYamlFile(file, "scene");
+  fs::path base = file.parent_path();
+  if (base.empty()) base = ".";
+  return ParseScene(text, file, base, options);
+}
+
+std::vector<SensorSpec> LoadCandidates(const fs::path& file, const Scene& scene) {
+  const std::string name = file.string();
+  const std::string text = ReadYamlFile(file, "candidates");
+  try {
+    return ParseCandidates(text, name, scene);
+  } catch (const YAML::Exception& e) {
+    // Anything yaml-cpp throws beyond the checks (a mapping used as a key, ...).
+    throw InputError(name, "line " + std::to_string(e.mark.line + 1),
+                     "unexpected YAML structure: " + e.msg);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing scenes back out.
+
+namespace {
+
+void WriteBox(JsonWriter& w, const Box& b) {
+  w.BeginObject();
+  w.Key("min").NumberArray(b.min.data(), 3);
+  w.Key("max").NumberArray(b.max.data(), 3);
+  w.EndObject();
+}
+
+std::string YamlNum(double x) {
+  return FormatNumber(x);
+}
+
+std::string YamlVec(const Vec3& v, double factor = 1.0) {
+  std::string out("[");  // built by appends: g++ 12 warns falsely on "literal" + string&&
+  for (int k = 0; k < 3; ++k) {
+    if (k) out += ", ";
+    out += YamlNum(v[k] * factor);
+  }
+  out += ']';
+  return out;
+}
+
+std::string YamlBox(const Box& b) {
+  return "{min: " + YamlVec(b.min) + ", max: " + YamlVec(b.max) + "}";
+}
+
+std::string YamlQuote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
+std::string ResolvedSceneJson(const Scene& sc) {
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("scene").BeginObject();
+  w.Key("mesh").BeginArray();
+  for (const auto& m : sc.meshes) w.String(m.string());
+  w.EndArray();
+  w.Key("up_axis").String(sc.up_axis == UpAxis::kZ ? "z" : "y");
+  w.Key("scale").Number(sc.scale);
+  if (sc.origin)
+    w.Key("origin").NumberArray(sc.origin->data(), 3);
+  else
+    w.Key("origin").String("auto");
+  w.Key("two_sided").Bool(sc.app.two_sided);
+  w.Key("max_edge").Number(sc.max_edge);
+  w.Key("relevance").BeginArray();
+  for (const auto& r : sc.relevance) {
+    w.BeginObject();
+    w.Key("box");
+    WriteBox(w, r.box);
+    w.Key("phi").Number(r.phi);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  w.Key("models").BeginObject();
+  for (std::size_t i = 0; i < sc.models.size(); ++i) {
+    const SensorModel& m = sc.models[i];
+    const DerivedRanges& d = sc.ranges[i];
+    w.Key(m.name).BeginObject();
+    const double fov[2] = {RadToDeg(m.receiver_fov_azimuth), RadToDeg(m.receiver_fov_elevation)};
+    w.Key("receiver_fov_deg").NumberArray(fov, 2);
+    if (m.emitter_divergence) {
+      const double div[2] = {RadToDeg((*m.emitter_divergence)[0]),
+                             RadToDeg((*m.emitter_divergence)[1])};
+      w.Key("emitter_divergence_deg").NumberArray(div, 2);
+    } else {
+      w.Key("emitter_divergence_deg").Null();
+    }
+    w.Key("emitter_baseline").NumberArray(m.emitter_baseline.data(), 3);
+    const Vec3 er = m.emitter_rotation * (180.0 / kPi);
+    w.Key("emitter_rotation_deg").NumberArray(er.data(), 3);
+    w.Key("pixels").BeginArray().Int(m.width_px).Int(m.height_px).EndArray();
+    w.Key("pulse_width_ns").Number(m.pulse_width_s * 1e9);
+    w.Key("timer_resolution_ns").Number(m.timer_resolution_s.value_or(m.pulse_width_s) * 1e9);
+    w.Key("nominal_range").Number(m.nominal_range);
+    w.Key("saturation_range").Number(m.saturation_range);
+    w.Key("configuration_range").Number(m.configuration_range);
+    w.Key("center").NumberArray(d.center.data(), 3);
+    w.Key("depth_render")
+        .BeginArray()
+        .Int(m.render_width_px ? m.render_width_px : m.width_px)
+        .Int(m.render_height_px ? m.render_height_px : m.height_px)
+        .EndArray();
+    w.Key("samples_per_pixel").Int(m.samples_per_pixel);
+    w.EndObject();
+  }
+  w.EndObject();
+  const Application& a = sc.app;
+  w.Key("application").BeginObject();
+  w.Key("required_resolution").NumberOrNull(a.required_resolution.value_or(kInf));
+  w.Key("acceptable_view_angle_deg").Number(RadToDeg(a.acceptable_view_angle));
+  w.Key("decay").Number(a.decay);
+  w.Key("coverage_floor").Number(a.coverage_floor);
+  w.Key("view_angle").String(a.view_angle == ViewAngleMode::kBoresight ? "boresight" : "ray");
+  w.Key("occlusion").BeginObject();
+  w.Key("enabled").Bool(a.occlusion_enabled);
+  w.Key("emitter").Bool(a.occlusion_emitter);
+  w.Key("segment_margin").Number(a.segment_margin);
+  w.EndObject();
+  w.EndObject();
+  w.Key("sensors").BeginArray();
+  for (const SensorSpec& s : sc.sensors) {
+    w.BeginObject();
+    w.Key("model").String(s.model);
+    w.Key("position").NumberArray(s.pose.position.data(), 3);
+    const Vec3 deg = s.pose.euler * (180.0 / kPi);
+    w.Key("rotation_deg").NumberArray(deg.data(), 3);
+    if (s.bounds) {
+      w.Key("bounds");
+      WriteBox(w, *s.bounds);
+    }
+    w.Key("fixed").BeginArray();
+    for (int k = 0; k < 6; ++k)
+      if (s.fixed[k]) w.String(kPoseComponentNames[k]);
+    w.EndArray();
+    w.EndObject();
+  }
+  w.EndArray();
+  const OptimizeOptions& o = sc.optimize;
+  w.Key("optimize").BeginObject();
+  w.Key("duration").Number(o.duration);
+  w.Key("dt").Number(o.dt);
+  w.Key("k_x").Number(o.k_x);
+  w.Key("k_phi").Number(o.k_phi);
+  w.Key("max_linear_speed").Number(o.max_linear_speed);
+  w.Key("max_angular_speed").Number(o.max_angular_speed);
+  if (o.bounds) {
+    w.Key("bounds");
+    WriteBox(w, *o.bounds);
+  } else {
+    w.Key("bounds").Null();
+  }
+  if (o.stop_window) {
+    w.Key("stop")
+        .BeginObject()
+        .Key("window")
+        .Number(*o.stop_window)
+        .Key("rel_tol")
+        .Number(o.stop_rel_tol)
+        .EndObject();
+  } else {
+    w.Key("stop").Null();
+  }
+  w.Key("visibility_refresh_steps").Int(o.visibility_refresh_steps);
+  w.Key("target_covered_fraction").Number(o.target_covered_fraction);
+  if (o.max_sensors)
+    w.Key("max_sensors").Int(*o.max_sensors);
+  else
+    w.Key("max_sensors").Null();
+  w.Key("refine").Bool(o.refine);
+  w.EndObject();
+  w.Key("output").BeginObject().Key("heatmap").BeginObject();
+  if (sc.heatmap.resolution > 0)
+    w.Key("resolution").Number(sc.heatmap.resolution);
+  else
+    w.Key("resolution").String("auto");
+  w.Key("field").String(HeatmapFieldName(sc.heatmap.field));
+  w.EndObject().EndObject();
+  w.EndObject();
+  return w.str();
+}
+
+std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
+                      const fs::path& out_dir) {
+  std::ostringstream y;
+  y << "# Written by flashcov: a complete scene, every default filled in.\n";
+  y << "scene:\n  mesh:\n";
+  const fs::path out_abs = fs::absolute(out_dir);
+  for (const auto& m : sc.meshes) {
+    std::error_code ec;
+    fs::path rel = fs::relative(fs::absolute(m), out_abs, ec);
+    if (ec || rel.empty()) rel = fs::absolute(m);
+    y << "    - " << YamlQuote(rel.string()) << "\n";
+  }
+  y << "  up_axis: " << (sc.up_axis == UpAxis::kZ ? "z" : "y") << "\n";
+  y << "  scale: " << YamlNum(sc.scale) << "\n";
+  y << "  origin: " << (sc.origin ? YamlVec(*sc.origin) : std::string("auto")) << "\n";
+  y << "  two_sided: " << (sc.app.two_sided ? "true" : "false") << "\n";
+  y << "  max_edge: " << YamlNum(sc.max_edge) << "\n";
+  if (!sc.relevance.empty()) {
+    y << "  relevance:\n";
+    for (const auto& r : sc.relevance)
+      y << "    - {box: " << YamlBox(r.box) << ", phi: " << YamlNum(r.phi) << "}\n";
+  }
+  y << "models:\n";
+  for (std::size_t i = 0; i < sc.models.size(); ++i) {
+    const SensorModel& m = sc.models[i];
+    y << "  " << YamlQuote(m.name) << ":\n";
+    y << "    receiver_fov_deg: [" << YamlNum(RadToDeg(m.receiver_fov_azimuth)) << ", "
+      << YamlNum(RadToDeg(m.receiver_fov_elevation)) << "]\n";
+    if (m.emitter_divergence)
+      y << "    emitter_divergence_deg: [" << YamlNum(RadToDeg((*m.emitter_divergence)[0])) << ", "
+        << YamlNum(RadToDeg((*m.emitter_divergence)[1])) << "]\n";
+    y << "    emitter_baseline: " << YamlVec(m.emitter_baseline) << "\n";
+    y << "    emitter_rotation_deg: " << YamlVec(m.emitter_rotation, 180.0 / kPi) << "\n";
+    y << "    pixels: [" << m.width_px << ", " << m.height_px << "]\n";
+    y << "    pulse_width_ns: " << YamlNum(m.pulse_width_s * 1e9) << "\n";
+    y << "    timer_resolution_ns: "
+      << YamlNum(m.timer_resolution_s.value_or(m.pulse_width_s) * 1e9) << "\n";
+    y << "    nominal_range: " << YamlNum(m.nominal_range) << "\n";
+    y << "    saturation_range: " << YamlNum(m.saturation_range) << "\n";
+    y << "    configuration_range: " << YamlNum(m.configuration_range) << "\n";
+    if (m.center) y << "    center: " << YamlVec(*m.center) << "\n";
+    if (m.render_width_px)
+      y << "    depth_render: [" << m.render_width_px << ", " << m.render_height_px << "]\n";
+    y << "    samples_per_pixel: " << m.samples_per_pixel << "\n";
+  }
+  const Application& a = sc.app;
+  y << "application:\n";
+  if (a.required_resolution)
+    y << "  required_resolution: " << YamlNum(*a.required_resolution) << "\n";
+  y << "  acceptable_view_angle_deg: " << YamlNum(RadToDeg(a.acceptable_view_angle)) << "\n";
+  y << "  decay: " << YamlNum(a.decay) << "\n";
+  y << "  coverage_floor: " << YamlNum(a.coverage_floor) << "\n";
+  y << "  view_angle: " << (a.view_angle == ViewAngleMode::kBoresight ? "boresight" : "ray")
+    << "\n";
+  y << "  occlusion: {enabled: " << (a.occlusion_enabled ? "true" : "false")
+    << ", emitter: " << (a.occlusion_emitter ? "true" : "false")
+    << ", segment_margin: " << YamlNum(a.segment_margin) << "}\n";
+  y << "sensors:\n";
+  for (const SensorSpec& s : sensors) {
+    y << "  - {model: " << YamlQuote(s.model) << ", position: " << YamlVec(s.pose.position)
+      << ", rotation_deg: " << YamlVec(s.pose.euler, 180.0 / kPi);
+    if (s.bounds) y << ", bounds: " << YamlBox(*s.bounds);
+    std::string fixed;
+    for (int k = 0; k < 6; ++k)
+      if (s.fixed[k]) fixed += std::string(fixed.empty() ? "" : ", ") + kPoseComponentNames[k];
+    if (!fixed.empty()) y << ", fixed: [" << fixed << "]";
+    y << "}\n";
+  }
+  const OptimizeOptions& o = sc.optimize;
+  y << "optimize:\n";
+  y << "  duration: " << YamlNum(o.duration) << "\n  dt: " << YamlNum(o.dt) << "\n";
+  y << "  k_x: " << YamlNum(o.k_x) << "\n  k_phi: " << YamlNum(o.k_phi) << "\n";
+  y << "  max_linear_speed: " << YamlNum(o.max_linear_speed) << "\n";
+  y << "  max_angular_speed: " << YamlNum(o.max_angular_speed) << "\n";
+  if (o.bounds) y << "  bounds: " << YamlBox(*o.bounds) << "\n";
+  if (o.stop_window)
+    y << "  stop: {window: " << YamlNum(*o.stop_window) << ", rel_tol: " << YamlNum(o.stop_rel_tol)
+      << "}\n";
+  y << "  visibility_refresh_steps: " << o.visibility_refresh_steps << "\n";
+  y << "output:\n  heatmap: {resolution: "
+    << (sc.heatmap.resolution > 0 ? YamlNum(sc.heatmap.resolution) : std::string("auto"))
+    << ", field: " << HeatmapFieldName(sc.heatmap.field) << "}\n";
+  return y.str();
+}
+
+}  // namespace flashcov

@@ -1,0 +1,496 @@
+#include "engine/world/task_points.h"
+
+#include <tbb/parallel_sort.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/base/buffer.h"
+#include "engine/base/limits.h"
+#include "engine/base/parallel.h"
+#include "sensors/error.h"
+
+namespace flashcov {
+
+namespace {
+
+constexpr double kMaxCoordinate = 1e7;                 // m from the scene origin (engine/README.md)
+constexpr std::uint64_t kMaxTaskPoints = 400'000'000;  // guard for max_edge explosions
+// Levels of the max_edge subdivision: 4^32 leaves of one triangle are far beyond any guard, so
+// a recursion this deep means an edge that stopped halving (max_edge below the precision of
+// the coordinates); it stops there.
+constexpr int kMaxSubdivisionDepth = 32;
+// What one task point costs with max_edge: its TaskPoints arrays (centroid, normal, area:
+// 7 doubles; triangle, order; 9 corner doubles; φ index), SpatialOrder's key, and one
+// evaluation's PointResults (coverage, cell, k, Δ, reason, covered_begin). Per (point, sensor)
+// pair: the optimizer's visibility state (VisibilityCache::state).
+constexpr double kBytesPerSplitPoint =
+    7 * sizeof(double) + 2 * sizeof(std::uint32_t) + 9 * sizeof(double) + sizeof(std::uint16_t) +
+    sizeof(std::uint64_t) + sizeof(double) + 2 * sizeof(std::uint16_t) + sizeof(float) +
+    sizeof(std::uint8_t) + sizeof(std::uint32_t);
+constexpr double kBytesPerPair = sizeof(std::uint8_t);
+
+double LongestEdge(const Vec3& a, const Vec3& b, const Vec3& c) {
+  return std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+}
+
+// Vertices, triangles or points per task of BuildWorld's and SpatialOrder's parallel passes.
+constexpr std::size_t kChunk = 1 << 14;
+
+std::string Num(double x) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+// sensors/README.md, "Degenerate triangles", read against the rounding of the input: the
+// coordinates were rounded to double when parsed (relative error 2^-53 of the largest
+// coordinate M), so an edge cross product below 4 ε M (|e1| + |e2|) cannot be told from zero.
+// A triangle collinear in the file's decimals at 447 km (Delft) has |e1 × e2| ≈ 3e-14 m² from
+// that rounding alone; it is degenerate, like the exactly-zero ones.
+// The cross product's norm and the rounding bound it is compared with.
+std::pair<double, double> AreaTest(const Vec3& a, const Vec3& b, const Vec3& c) {
+  constexpr double kDoubleEpsilon = 0x1p-52;
+  const Vec3 e1 = b - a, e2 = c - a;
+  const double m =
+      std::max({a.cwiseAbs().maxCoeff(), b.cwiseAbs().maxCoeff(), c.cwiseAbs().maxCoeff()});
+  return {e1.cross(e2).norm(), 4 * kDoubleEpsilon * m * (e1.norm() + e2.norm())};
+}
+
+bool ZeroAreaInDouble(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const auto [cross, bound] = AreaTest(a, b, c);
+  return !(cross > bound);
+}
+
+// Whether the area test overflows (coordinates near 1e154 or beyond): its answer then says
+// nothing of the triangle, whose vertices are too far out in any case.
+bool AreaTestOverflows(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const auto [cross, bound] = AreaTest(a, b, c);
+  return !std::isfinite(cross) || !std::isfinite(bound);
+}
+
+}  // namespace
+
+namespace {
+
+void Subdivide(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge, int depth,
+               std::vector<double>& leaves) {
+  if (max_edge <= 0 || LongestEdge(a, b, c) <= max_edge || depth == kMaxSubdivisionDepth) {
+    for (const Vec3* v : {&a, &b, &c}) leaves.insert(leaves.end(), v->data(), v->data() + 3);
+    return;
+  }
+  const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
+  Subdivide(a, m01, m20, max_edge, depth + 1, leaves);
+  Subdivide(m01, b, m12, max_edge, depth + 1, leaves);
+  Subdivide(m20, m12, c, max_edge, depth + 1, leaves);
+  Subdivide(m01, m12, m20, max_edge, depth + 1, leaves);
+}
+
+std::uint64_t LeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge, int depth) {
+  if (max_edge <= 0 || LongestEdge(a, b, c) <= max_edge) return 1;
+  if (depth == kMaxSubdivisionDepth) return kSubdivisionRunaway;
+  // Every child has half its parent's edges, so all four need the same depth only for similar
+  // triangles; count exactly, stopping early once beyond the guard.
+  const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
+  std::uint64_t n = 0;
+  for (const std::uint64_t child :
+       {LeafCount(a, m01, m20, max_edge, depth + 1), LeafCount(m01, b, m12, max_edge, depth + 1),
+        LeafCount(m20, m12, c, max_edge, depth + 1),
+        LeafCount(m01, m12, m20, max_edge, depth + 1)}) {
+    if (child == kSubdivisionRunaway) return kSubdivisionRunaway;
+    n += child;
+    if (n > kMaxTaskPoints) return n;
+  }
+  return n;
+}
+
+}  // namespace
+
+void SubdivideTriangle(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge,
+                       std::vector<double>& leaves) {
+  Subdivide(a, b, c, max_edge, 0, leaves);
+}
+
+std::uint64_t SubdivisionLeafCount(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge) {
+  return LeafCount(a, b, c, max_edge, 0);
+}
+
+double SubdivisionLeafEstimate(const Vec3& a, const Vec3& b, const Vec3& c, double max_edge) {
+  const double longest = LongestEdge(a, b, c);
+  if (max_edge <= 0 || !(longest > max_edge)) return 1;
+  // The midpoint split halves every edge: depth d = ceil(log2(L / max_edge)), 4^d leaves.
+  const double depth = std::ceil(std::log2(longest / max_edge));
+  return std::exp2(2 * depth);
+}
+
+namespace {
+
+// Refuses, naming scene.max_edge, task points beyond kMaxTaskPoints or the memory budget.
+void RequireTaskPoints(const Scene& scene, double points, const char* qualifier) {
+  const std::string what =
+      "max_edge " + Num(scene.max_edge) + " m makes " + qualifier + Num(points) + " task points";
+  if (points > static_cast<double>(kMaxTaskPoints))
+    throw InputError(scene.FileName(), "scene.max_edge",
+                     what + ", more than " + std::to_string(kMaxTaskPoints));
+  const double sensors = static_cast<double>(scene.sensors.size());
+  RequireMemory(scene.FileName(), "scene.max_edge", what,
+                points * (kBytesPerSplitPoint + sensors * kBytesPerPair));
+}
+
+// The task points of the max_edge subdivision of w's kept triangles, refused (InputError on
+// scene.max_edge) below the coordinates' precision, beyond kMaxTaskPoints or beyond memory:
+// first from the estimate, before any recursion, then from the exact count.
+std::size_t SplitPointCount(const Scene& scene, const World& w) {
+  // Halving an edge between coordinates of magnitude R rounds its midpoints by ε R: an edge
+  // no longer than a few ε R may stop halving.
+  const double precision = 4 * 0x1p-52 * w.max_abs_coord;
+  if (scene.max_edge < precision)
+    throw InputError(scene.FileName(), "scene.max_edge",
+                     "max_edge " + Num(scene.max_edge) +
+                         " m is below the coordinates' precision (" + Num(precision) + " m at " +
+                         Num(w.max_abs_coord) + " m from the origin)");
+  const std::size_t kept = w.TriangleCount();
+  auto corner = [&](std::size_t t, int k) { return w.LocalVertex(w.triangles[3 * t + k]); };
+  double estimate = 0;
+  for (std::size_t t = 0; t < kept; ++t)
+    estimate += SubdivisionLeafEstimate(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
+  RequireTaskPoints(scene, estimate, "");
+  // The exact count can differ where L / max_edge is a power of 2 within rounding.
+  std::uint64_t total = 0;
+  for (std::size_t t = 0; t < kept; ++t) {
+    const std::uint64_t n =
+        SubdivisionLeafCount(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
+    if (n == kSubdivisionRunaway)
+      throw InputError(scene.FileName(), "scene.max_edge",
+                       "max_edge " + Num(scene.max_edge) +
+                           " m is below the coordinates' precision (an edge stops halving)");
+    total += n;
+    if (total > kMaxTaskPoints) RequireTaskPoints(scene, static_cast<double>(total), "more than ");
+  }
+  RequireTaskPoints(scene, static_cast<double>(total), "");
+  return static_cast<std::size_t>(total);
+}
+
+}  // namespace
+
+World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
+                 const std::vector<std::string>& names) {
+  World w;
+  // 1. File coordinates in double: scale, then up_axis (engine/README.md: (x, y, z) → (x, −z, y)).
+  // One
+  //    mesh is used in place (a 10 M-triangle city is not copied); several are concatenated.
+  std::vector<double> pos;
+  std::vector<std::uint32_t> tris;
+  std::vector<std::size_t> mesh_first_triangle;  // to name the mesh and its triangle in errors
+  if (meshes.size() == 1) {
+    pos = std::move(meshes[0].positions);
+    tris = std::move(meshes[0].triangles);
+    mesh_first_triangle.push_back(0);
+  } else {
+    std::size_t total_vertices = 0, total_indices = 0;
+    for (const RawMesh& m : meshes)
+      total_vertices += m.VertexCount(), total_indices += m.triangles.size();
+    if (total_vertices > 0xFFFFFFF0ull)
+      throw InputError(names.empty() ? scene.FileName() : names[0], "",
+                       "too many vertices (more than 2^32)");
+    ReserveLarge(pos, 3 * total_vertices);
+    ReserveLarge(tris, total_indices);
+    for (RawMesh& m : meshes) {
+      const auto base = static_cast<std::uint32_t>(pos.size() / 3);
+      mesh_first_triangle.push_back(tris.size() / 3);
+      pos.insert(pos.end(), m.positions.begin(), m.positions.end());
+      for (std::uint32_t idx : m.triangles) tris.push_back(base + idx);
+      RawMesh().positions.swap(m.positions);
+      RawMesh().triangles.swap(m.triangles);
+    }
+  }
+  // The passes over every vertex or triangle below run in chunks on all threads; what they
+  // reduce (counts, min, max, the first offending triangle) is the same in any order.
+  const std::size_t n_vertices = pos.size() / 3;
+  ParallelForBlocks(BlockCount(n_vertices, kChunk), [&](std::size_t blk) {
+    for (std::size_t i = blk * kChunk, i1 = std::min(n_vertices, i + kChunk); i < i1; ++i) {
+      const std::size_t v = 3 * i;
+      double x = pos[v] * scene.scale, y = pos[v + 1] * scene.scale, z = pos[v + 2] * scene.scale;
+      if (scene.up_axis == UpAxis::kY) {
+        const double y_up = y;
+        y = -z;
+        z = y_up;
+      }
+      // A coordinate finite in the file that the scale overflows lies beyond kMaxCoordinate
+      // (an error below), not at infinity (a skipped, degenerate triangle).
+      for (const int k : {0, 1, 2})
+        if (std::isfinite(pos[v + k])) {
+          double& out = k == 0 ? x : k == 1 ? y : z;
+          if (!std::isfinite(out)) out = std::copysign(std::numeric_limits<double>::max(), out);
+        }
+      pos[v] = x, pos[v + 1] = y, pos[v + 2] = z;
+    }
+  });
+  w.input_triangles = tris.size() / 3;
+  auto mesh_of = [&](std::size_t t) {
+    std::size_t mi = 0;
+    while (mi + 1 < mesh_first_triangle.size() && mesh_first_triangle[mi + 1] <= t) ++mi;
+    return mi;
+  };
+
+  // 2. Degenerate triangles: a non-finite coordinate or zero area in double (engine/README.md).
+  auto vertex = [&](std::uint32_t i) { return Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]); };
+  std::vector<char> keep;
+  ReserveLarge(keep, w.input_triangles);
+  keep.resize(w.input_triangles);
+  // Per chunk: the triangles skipped, the box of the kept ones' vertices, and the first kept
+  // triangle with a vertex too far out (the error names the first in the file).
+  constexpr std::size_t kNone = ~std::size_t{0};
+  struct Chunk {
+    std::size_t skipped = 0;
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    std::size_t too_far = kNone;  // triangle
+    int too_far_vertex = 0;       // its first vertex beyond kMaxCoordinate (0, 1, 2)
+  };
+  std::vector<Chunk> chunks(BlockCount(w.input_triangles, kChunk));
+  ParallelForBlocks(chunks.size(), [&](std::size_t blk) {
+    Chunk& ch = chunks[blk];
+    for (std::size_t t = blk * kChunk, t1 = std::min(w.input_triangles, t + kChunk); t < t1; ++t) {
+      const Vec3 a = vertex(tris[3 * t]), b = vertex(tris[3 * t + 1]), c = vertex(tris[3 * t + 2]);
+      const bool finite = a.allFinite() && b.allFinite() && c.allFinite();
+      keep[t] = finite && !ZeroAreaInDouble(a, b, c);
+      // A finite vertex so far out that the area test overflows (1e300) is too far, not
+      // degenerate.
+      if (!keep[t] && !(finite && AreaTestOverflows(a, b, c))) {
+        ++ch.skipped;
+        continue;
+      }
+      const Vec3* corners[3] = {&a, &b, &c};
+      for (int k = 0; k < 3; ++k) {
+        if (corners[k]->cwiseAbs().maxCoeff() > kMaxCoordinate) {
+          ch.too_far = t, ch.too_far_vertex = k;
+          return;  // the rest of the chunk does not matter
+        }
+        ch.lo = ch.lo.cwiseMin(*corners[k]);
+        ch.hi = ch.hi.cwiseMax(*corners[k]);
+      }
+    }
+  });
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  for (const Chunk& ch : chunks) {
+    if (ch.too_far != kNone) {
+      const std::size_t t = ch.too_far, mi = mesh_of(t);
+      const Vec3 v = vertex(tris[3 * t + static_cast<std::size_t>(ch.too_far_vertex)]);
+      throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
+                       "coordinate (" + Num(v.x()) + ", " + Num(v.y()) + ", " + Num(v.z()) +
+                           ") lies more than 1e7 m from the origin (check scene.scale)");
+    }
+    w.skipped_triangles += ch.skipped;
+    lo = lo.cwiseMin(ch.lo);
+    hi = hi.cwiseMax(ch.hi);
+  }
+  std::vector<Chunk>().swap(chunks);
+  const std::size_t kept = w.input_triangles - w.skipped_triangles;
+  if (kept == 0)
+    throw InputError(names.empty() ? scene.FileName() : names[0], "scene.mesh",
+                     "the mesh has no usable triangles (all " + std::to_string(w.input_triangles) +
+                         " are degenerate)");
+  if (w.skipped_triangles > 0)
+    w.warnings.push_back("skipped " + std::to_string(w.skipped_triangles) +
+                         " degenerate triangle(s) (zero area or non-finite vertex)");
+
+  // 3. Origin: the bounding box centre (auto) or the scene's; local = file − origin (double).
+  w.origin = scene.origin ? *scene.origin : Vec3((lo + hi) / 2);
+  if ((lo - w.origin).cwiseAbs().maxCoeff() > kMaxCoordinate ||
+      (hi - w.origin).cwiseAbs().maxCoeff() > kMaxCoordinate)
+    throw InputError(scene.FileName(), "scene.origin",
+                     "the mesh lies more than 1e7 m from the scene origin");
+  w.bounds_min = lo - w.origin;
+  w.bounds_max = hi - w.origin;
+
+  // 4. Compact the vertices used by kept triangles, in first-use order.
+  std::vector<std::uint32_t> remap;
+  ReserveLarge(remap, pos.size() / 3);
+  remap.assign(pos.size() / 3, 0xFFFFFFFFu);
+  ReserveLarge(w.triangles, 3 * kept);
+  w.triangles.resize(3 * kept);
+  ReserveLarge(w.vertices, pos.size());
+  std::size_t out = 0;
+  for (std::size_t t = 0; t < w.input_triangles; ++t) {
+    if (!keep[t]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = tris[3 * t + k];
+      if (remap[v] == 0xFFFFFFFFu) {
+        remap[v] = static_cast<std::uint32_t>(w.vertices.size() / 3);
+        for (int d = 0; d < 3; ++d) w.vertices.push_back(pos[3 * v + d] - w.origin[d]);
+      }
+      w.triangles[out++] = remap[v];
+    }
+  }
+  std::vector<double>().swap(pos);
+  std::vector<std::uint32_t>().swap(tris);
+  std::vector<std::uint32_t>().swap(remap);
+  std::vector<char>().swap(keep);
+  w.vertices_f.resize(w.vertices.size() + 1);  // written whole below (no zero-fill first)
+  std::vector<double> chunk_max(BlockCount(w.vertices.size(), kChunk), 0.0);
+  ParallelForBlocks(chunk_max.size(), [&](std::size_t blk) {
+    double m = 0;
+    for (std::size_t i = blk * kChunk, i1 = std::min(w.vertices.size(), i + kChunk); i < i1; ++i) {
+      w.vertices_f[i] = static_cast<float>(w.vertices[i]);
+      m = std::max(m, std::abs(w.vertices[i]));
+    }
+    chunk_max[blk] = m;
+  });
+  for (const double m : chunk_max) w.max_abs_coord = std::max(w.max_abs_coord, m);
+  w.vertices_f.back() = 0.0f;  // Embree reads 16 bytes at the last vertex
+
+  // 5. Task points: centroid, unit normal, area per kept triangle or subdivision leaf.
+  TaskPoints& tp = w.points;
+  const bool split = scene.max_edge > 0;
+  std::size_t n_points = kept;
+  if (split) n_points = SplitPointCount(scene, w);
+  for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area}) {
+    ReserveLarge(*v, n_points);
+    v->resize(n_points);
+  }
+  FLASHCOV_CHECK_LT(scene.relevance.size(), std::size_t{0xFFFF});  // the scene parser's limit
+  tp.phi_values.assign(1, 1.0);
+  for (const RelevanceBox& r : scene.relevance) tp.phi_values.push_back(r.phi);
+  if (!scene.relevance.empty()) tp.phi_index.resize(n_points);
+  if (split) tp.triangle.resize(n_points), tp.corners.resize(9 * n_points);
+  auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c,
+                       std::uint32_t tri) {
+    const Vec3 cross = (b - a).cross(c - a);
+    const double norm = cross.norm();
+    const Vec3 centroid = (a + b + c) / 3.0;
+    const Vec3 n = cross / norm;
+    tp.cx[i] = centroid.x(), tp.cy[i] = centroid.y(), tp.cz[i] = centroid.z();
+    tp.nx[i] = n.x(), tp.ny[i] = n.y(), tp.nz[i] = n.z();
+    tp.area[i] = norm / 2.0;
+    if (split) tp.triangle[i] = tri;
+    // eq. 29 relevance: the φ of the last box containing the centroid (file coordinates).
+    if (!scene.relevance.empty()) {
+      std::uint16_t phi = 0;
+      const Vec3 file_centroid = centroid + w.origin;
+      for (std::size_t k = 0; k < scene.relevance.size(); ++k)
+        if (scene.relevance[k].box.Contains(file_centroid)) phi = static_cast<std::uint16_t>(k + 1);
+      tp.phi_index[i] = phi;
+    }
+  };
+  if (split) w.point_begin.resize(kept + 1);
+  if (!split) {
+    ParallelForBlocks(BlockCount(kept, kChunk), [&](std::size_t blk) {
+      const std::size_t t1 = std::min(kept, (blk + 1) * kChunk);
+      for (std::size_t t = blk * kChunk; t < t1; ++t) {
+        set_point(t, w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
+                  w.LocalVertex(w.triangles[3 * t + 2]), static_cast<std::uint32_t>(t));
+      }
+    });
+  } else {
+    std::vector<double> leaves;
+    std::size_t i = 0;
+    for (std::size_t t = 0; t < kept; ++t) {
+      w.point_begin[t] = static_cast<std::uint32_t>(i);
+      leaves.clear();
+      SubdivideTriangle(w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
+                        w.LocalVertex(w.triangles[3 * t + 2]), scene.max_edge, leaves);
+      FLASHCOV_CHECK_LE(i + leaves.size() / 9, n_points);
+      for (std::size_t l = 0; l < leaves.size(); l += 9, ++i) {
+        set_point(i, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
+                  Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
+                  Vec3(leaves[l + 6], leaves[l + 7], leaves[l + 8]), static_cast<std::uint32_t>(t));
+        std::copy(leaves.begin() + l, leaves.begin() + l + 9, tp.corners.begin() + 9 * i);
+      }
+    }
+    // Every point was written (the arrays are not zero-filled first): the subdivision made
+    // exactly the leaves SubdivisionLeafCount counted.
+    FLASHCOV_CHECK_EQ(i, n_points);
+  }
+  if (split) w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
+  tp.order = SpatialOrder(tp, w.bounds_min, w.bounds_max);
+  return w;
+}
+
+std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, const Vec3& hi) {
+  // 21 bits per axis, interleaved into a 63-bit Morton key; ties keep the index order.
+  auto spread = [](std::uint64_t x) {
+    x &= 0x1FFFFF;
+    x = (x | x << 32) & 0x1F00000000FFFFull;
+    x = (x | x << 16) & 0x1F0000FF0000FFull;
+    x = (x | x << 8) & 0x100F00F00F00F00Full;
+    x = (x | x << 4) & 0x10C30C30C30C30C3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+  };
+  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
+  const std::size_t n = tp.size();
+  FLASHCOV_CHECK_LE(n, std::size_t{0xFFFFFFFFu});
+  Buffer<std::uint64_t> keys(n);  // written whole below (no zero-fill first)
+  ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
+    const std::size_t t1 = std::min(n, (blk + 1) * kChunk);
+    for (std::size_t t = blk * kChunk; t < t1; ++t) {
+      std::uint64_t key = 0;
+      const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
+      for (int d = 0; d < 3; ++d) {
+        const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
+        key |= spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
+      }
+      keys[t] = key;
+    }
+  });
+  // The order sorts the pairs (key, index), which are unique: one result, whatever the sort.
+  // The points go to buckets by the key's top bits (a counting pass and a scatter over
+  // ranges of the indices, index order kept within a bucket), then each bucket is sorted on
+  // its own; a bucket is small, and in cache, where a sort of all the pairs is neither.
+  constexpr int kBucketBits = 12;
+  constexpr std::size_t kBuckets = std::size_t{1} << kBucketBits;
+  constexpr int kShift = 63 - kBucketBits;  // the keys have 63 bits
+  constexpr std::size_t kRanges = 16;
+  const auto range_begin = [n](std::size_t r) { return r * n / kRanges; };
+  std::vector<std::size_t> slot(kRanges * kBuckets, 0);  // counts, then where each range writes
+  ParallelForBlocks(kRanges, [&](std::size_t r) {
+    std::size_t* count = &slot[r * kBuckets];
+    for (std::size_t t = range_begin(r); t < range_begin(r + 1); ++t) ++count[keys[t] >> kShift];
+  });
+  std::vector<std::size_t> bucket_begin(kBuckets + 1);
+  std::size_t at = 0;
+  for (std::size_t b = 0; b < kBuckets; ++b) {
+    bucket_begin[b] = at;
+    for (std::size_t r = 0; r < kRanges; ++r) {
+      const std::size_t c = slot[r * kBuckets + b];
+      slot[r * kBuckets + b] = at;
+      at += c;
+    }
+  }
+  bucket_begin[kBuckets] = at;
+  std::vector<std::uint32_t> order;
+  ReserveLarge(order, n);
+  order.resize(n);
+  ParallelForBlocks(kRanges, [&](std::size_t r) {
+    std::size_t* next = &slot[r * kBuckets];
+    for (std::size_t t = range_begin(r); t < range_begin(r + 1); ++t)
+      order[next[keys[t] >> kShift]++] = static_cast<std::uint32_t>(t);
+  });
+  ParallelForBlocks(kBuckets, [&](std::size_t b) {
+    const std::size_t b0 = bucket_begin[b], b1 = bucket_begin[b + 1];
+    if (b1 - b0 < 2) return;
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(b1 - b0);
+    for (std::size_t j = b0; j < b1; ++j) pairs[j - b0] = {keys[order[j]], order[j]};
+    // (A scene whose points crowd into one bucket, such as a city with one stray vertex far
+    // out, sorts it on all threads, as all pairs were before; its pairs then take 16 bytes
+    // a point beside the keys, 28 in all against the 20 of one sort of all pairs.)
+    if (pairs.size() > (std::size_t{1} << 20))
+      tbb::parallel_sort(pairs.begin(), pairs.end());
+    else
+      std::sort(pairs.begin(), pairs.end());
+    for (std::size_t j = b0; j < b1; ++j) order[j] = pairs[j - b0].second;
+  });
+  return order;
+}
+
+World LoadWorld(const Scene& scene) {
+  std::vector<RawMesh> meshes;
+  std::vector<std::string> names;
+  for (const auto& p : scene.meshes) {
+    meshes.push_back(ReadMeshFile(p));
+    names.push_back(p.string());
+  }
+  return BuildWorld(scene, std::move(meshes), names);
+}
+
+}  // namespace flashcov
