@@ -1,5 +1,5 @@
 #!/bin/sh
-# Regenerates the benchmark scenes of issue #6 (see README.md here): the meshes go to
+# Regenerates the benchmark scenes (see README.md here): the meshes go to
 # out/bench/ (ignored by git, hundreds of MB); the scene files in this folder are rewritten,
 # byte for byte the same (gencity is deterministic). Then prints the bench commands.
 #   data/bench/make.sh            (from anywhere; FLASHCOV=path/to/flashcov to override)
