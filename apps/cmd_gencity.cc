@@ -67,17 +67,18 @@ void PrepareOutput(const fs::path& file) {
 // indices (about 32 B) and the binary PLY built in memory (about 30 B).
 constexpr double kCityBytesPerTriangle = 64;
 
-}  // namespace
+// What a run makes: the mesh, the poles, and for the scene file its meshes and comment.
+struct Generated {
+  RawMesh mesh;
+  std::vector<PolePose> poles;
+  std::vector<fs::path> scene_meshes;
+  std::vector<std::string> comment;
+  std::string summary;
+};
 
-int GenCity(int argc, char** argv) {
-  Args args("gencity", argc, argv,
-            {"--triangles", "--seed", "--out", "--sensors", "--sensor-count", "--scene",
-             "--ground-for", "--ground-cell"},
-            {});
-  if (args.help()) {
-    std::puts(kHelp);
-    return 0;
-  }
+// The options' rules, the pole options, and three different output files, none of them the
+// mesh read with --ground-for, none a folder; their folders are made.
+PoleOptions CheckArguments(const Args& args) {
   if (!args.positional().empty())
     throw UsageError("flashcov gencity: unexpected argument '" + args.positional()[0] + "'");
   if (!args.Has("--out")) throw UsageError("flashcov gencity: --out FILE.ply is required");
@@ -103,9 +104,6 @@ int GenCity(int argc, char** argv) {
       throw UsageError("flashcov gencity: --sensor-count must be in [1, 65534]");
     poles_options.count = static_cast<int>(k);
   }
-  const bool want_poles = args.Has("--sensors") || args.Has("--scene");
-  const fs::path out = args.Get("--out");
-  // Three different files, none of them the mesh read with --ground-for, none a folder.
   std::vector<std::pair<const char*, fs::path>> outputs;
   for (const char* opt : {"--out", "--sensors", "--scene"})
     if (args.Has(opt)) outputs.emplace_back(opt, fs::absolute(args.Get(opt)).lexically_normal());
@@ -124,122 +122,153 @@ int GenCity(int argc, char** argv) {
   }
   for (const auto& [opt, file] : outputs) PrepareOutput(file);
 
-  Progress progress("gencity", args.quiet());
-  const auto t0 = std::chrono::steady_clock::now();
-  RawMesh mesh;
-  std::vector<PolePose> poles;
-  std::vector<fs::path> scene_meshes;
-  std::vector<std::string> comment;
-  std::string summary;
-  if (!ground_mode) {
-    const long long n = args.Integer("--triangles");
-    if (n < static_cast<long long>(kMinCityTriangles) ||
-        n > static_cast<long long>(kMaxCityTriangles))
-      throw UsageError("flashcov gencity: --triangles must be in [" +
-                       std::to_string(kMinCityTriangles) + ", " +
-                       std::to_string(kMaxCityTriangles) + "]");
-    // The mesh in memory (positions, indices) and its PLY bytes, built whole before writing.
-    RequireMemory("", "--triangles", "a city of " + std::to_string(n) + " triangles",
-                  static_cast<double>(n) * kCityBytesPerTriangle);
-    CityOptions co;
-    co.triangles = static_cast<std::uint64_t>(n);
-    co.seed = poles_options.seed;
-    // The poles first: a bad --sensor-count must fail before any work.
-    if (want_poles) poles = CityPoles(PlanCity(co), poles_options);
-    progress.Update(0.1, "generating");
-    GeneratedCity city = GenerateCity(co);
-    mesh = std::move(city.mesh);
-    const double side = 2 * city.layout.half_extent;
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "%zu triangles (target %lld, %+.2f %%): %zu buildings (%zu triangles), ground "
-                  "%zu x %zu cells (%zu triangles), %d x %d blocks, %.0f m x %.0f m",
-                  mesh.TriangleCount(), n,
-                  100.0 * (static_cast<double>(mesh.TriangleCount()) / static_cast<double>(n) - 1),
-                  city.buildings, city.BuildingTriangles(), city.ground_cells_x,
-                  city.ground_cells_y, 2 * city.ground_cells_x * city.ground_cells_y,
-                  city.layout.blocks_per_side, city.layout.blocks_per_side, side, side);
-    summary = buf;
-    scene_meshes.push_back(out);
-    comment.push_back("A benchmark city: flashcov gencity --triangles " + std::to_string(n) +
+  return poles_options;
+}
+
+// A procedural city of --triangles N (and its poles, before any work: a bad --sensor-count
+// fails first).
+Generated MakeCity(const Args& args, const PoleOptions& poles_options, bool want_poles,
+                   const fs::path& out, Progress& progress) {
+  Generated g;
+  RawMesh& mesh = g.mesh;
+  std::vector<PolePose>& poles = g.poles;
+  const long long n = args.Integer("--triangles");
+  if (n < static_cast<long long>(kMinCityTriangles) ||
+      n > static_cast<long long>(kMaxCityTriangles))
+    throw UsageError("flashcov gencity: --triangles must be in [" +
+                     std::to_string(kMinCityTriangles) + ", " + std::to_string(kMaxCityTriangles) +
+                     "]");
+  // The mesh in memory (positions, indices) and its PLY bytes, built whole before writing.
+  RequireMemory("", "--triangles", "a city of " + std::to_string(n) + " triangles",
+                static_cast<double>(n) * kCityBytesPerTriangle);
+  CityOptions co;
+  co.triangles = static_cast<std::uint64_t>(n);
+  co.seed = poles_options.seed;
+  // The poles first: a bad --sensor-count must fail before any work.
+  if (want_poles) poles = CityPoles(PlanCity(co), poles_options);
+  progress.Update(0.1, "generating");
+  GeneratedCity city = GenerateCity(co);
+  mesh = std::move(city.mesh);
+  const double side = 2 * city.layout.half_extent;
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "%zu triangles (target %lld, %+.2f %%): %zu buildings (%zu triangles), ground "
+                "%zu x %zu cells (%zu triangles), %d x %d blocks, %.0f m x %.0f m",
+                mesh.TriangleCount(), n,
+                100.0 * (static_cast<double>(mesh.TriangleCount()) / static_cast<double>(n) - 1),
+                city.buildings, city.BuildingTriangles(), city.ground_cells_x, city.ground_cells_y,
+                2 * city.ground_cells_x * city.ground_cells_y, city.layout.blocks_per_side,
+                city.layout.blocks_per_side, side, side);
+  g.summary = buf;
+  g.scene_meshes.push_back(out);
+  g.comment.push_back("A benchmark city: flashcov gencity --triangles " + std::to_string(n) +
                       " --seed " + std::to_string(poles_options.seed) + " --sensor-count " +
                       std::to_string(poles_options.count));
-  } else {
-    GroundOptions go;
-    if (args.Has("--ground-cell")) {
-      go.cell_m = args.Number("--ground-cell");
-      if (!(go.cell_m >= 0.1))
-        throw UsageError("flashcov gencity: --ground-cell must be at least 0.1 m");
+  return g;
+}
+
+// A ground for the building mesh of --ground-for (and poles on its open ground).
+Generated MakeGround(const Args& args, const PoleOptions& poles_options, bool want_poles,
+                     const fs::path& out, Progress& progress) {
+  Generated g;
+  RawMesh& mesh = g.mesh;
+  std::vector<PolePose>& poles = g.poles;
+  GroundOptions go;
+  if (args.Has("--ground-cell")) {
+    go.cell_m = args.Number("--ground-cell");
+    if (!(go.cell_m >= 0.1))
+      throw UsageError("flashcov gencity: --ground-cell must be at least 0.1 m");
+  }
+  const fs::path buildings_file = args.Get("--ground-for");
+  progress.Update(0.05, "reading");
+  const RawMesh buildings = ReadMeshFile(buildings_file);
+  progress.Update(0.3, "terrain");
+  {
+    // The base-height map has a cell per height_cell_m over the mesh's box plus the margin.
+    double lo[2] = {kInf, kInf}, hi[2] = {-kInf, -kInf};
+    for (std::size_t v = 0; v < buildings.VertexCount(); ++v)
+      for (int k = 0; k < 2; ++k)
+        lo[k] = std::min(lo[k], buildings.positions[3 * v + k]),
+        hi[k] = std::max(hi[k], buildings.positions[3 * v + k]);
+    const double pad = 2 * go.margin_m;
+    const double cells = (hi[0] - lo[0] + pad) / std::min(go.cell_m, go.height_cell_m) *
+                         ((hi[1] - lo[1] + pad) / std::min(go.cell_m, go.height_cell_m));
+    RequireMemory(buildings_file.string(), "--ground-cell",
+                  "a ground grid of " + FormatNumber(cells) + " cells", cells * 64);
+  }
+  Terrain terrain(buildings, go);
+  const std::size_t cells_x = static_cast<std::size_t>(
+      std::ceil((terrain.extent().max_x - terrain.extent().min_x) / go.cell_m));
+  const std::size_t cells_y = static_cast<std::size_t>(
+      std::ceil((terrain.extent().max_y - terrain.extent().min_y) / go.cell_m));
+  if (2.0 * static_cast<double>(cells_x) * static_cast<double>(cells_y) >
+      static_cast<double>(kMaxCityTriangles))
+    throw UsageError("flashcov gencity: --ground-cell is too small for this mesh");
+  mesh = GroundMesh(terrain, go);
+  if (want_poles) {
+    progress.Update(0.6, "poles");
+    OpenGroundPoleOptions po;
+    po.pole = poles_options;
+    try {
+      poles = OpenGroundPoles(buildings, terrain, po);
+    } catch (const InputError& e) {
+      throw InputError(buildings_file.string(), e.key(), e.reason());
     }
-    const fs::path buildings_file = args.Get("--ground-for");
-    progress.Update(0.05, "reading");
-    const RawMesh buildings = ReadMeshFile(buildings_file);
-    progress.Update(0.3, "terrain");
-    {
-      // The base-height map has a cell per height_cell_m over the mesh's box plus the margin.
-      double lo[2] = {kInf, kInf}, hi[2] = {-kInf, -kInf};
-      for (std::size_t v = 0; v < buildings.VertexCount(); ++v)
-        for (int k = 0; k < 2; ++k)
-          lo[k] = std::min(lo[k], buildings.positions[3 * v + k]),
-          hi[k] = std::max(hi[k], buildings.positions[3 * v + k]);
-      const double pad = 2 * go.margin_m;
-      const double cells = (hi[0] - lo[0] + pad) / std::min(go.cell_m, go.height_cell_m) *
-                           ((hi[1] - lo[1] + pad) / std::min(go.cell_m, go.height_cell_m));
-      RequireMemory(buildings_file.string(), "--ground-cell",
-                    "a ground grid of " + FormatNumber(cells) + " cells", cells * 64);
-    }
-    Terrain terrain(buildings, go);
-    const std::size_t cells_x = static_cast<std::size_t>(
-        std::ceil((terrain.extent().max_x - terrain.extent().min_x) / go.cell_m));
-    const std::size_t cells_y = static_cast<std::size_t>(
-        std::ceil((terrain.extent().max_y - terrain.extent().min_y) / go.cell_m));
-    if (2.0 * static_cast<double>(cells_x) * static_cast<double>(cells_y) >
-        static_cast<double>(kMaxCityTriangles))
-      throw UsageError("flashcov gencity: --ground-cell is too small for this mesh");
-    mesh = GroundMesh(terrain, go);
-    if (want_poles) {
-      progress.Update(0.6, "poles");
-      OpenGroundPoleOptions po;
-      po.pole = poles_options;
-      try {
-        poles = OpenGroundPoles(buildings, terrain, po);
-      } catch (const InputError& e) {
-        throw InputError(buildings_file.string(), e.key(), e.reason());
-      }
-    }
-    double z_lo = mesh.positions[2], z_hi = mesh.positions[2];
-    for (std::size_t v = 0; v < mesh.VertexCount(); ++v)
-      z_lo = std::min(z_lo, mesh.positions[3 * v + 2]),
-      z_hi = std::max(z_hi, mesh.positions[3 * v + 2]);
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "ground of %zu triangles (%zu x %zu cells) for %zu building triangles, "
-                  "%.0f m x %.0f m, heights %.2f to %.2f m",
-                  mesh.TriangleCount(), cells_x, cells_y, buildings.TriangleCount(),
-                  terrain.extent().max_x - terrain.extent().min_x,
-                  terrain.extent().max_y - terrain.extent().min_y, z_lo, z_hi);
-    summary = buf;
-    scene_meshes = {buildings_file, out};
-    comment.push_back("A benchmark scene: flashcov gencity --ground-for " +
+  }
+  double z_lo = mesh.positions[2], z_hi = mesh.positions[2];
+  for (std::size_t v = 0; v < mesh.VertexCount(); ++v)
+    z_lo = std::min(z_lo, mesh.positions[3 * v + 2]),
+    z_hi = std::max(z_hi, mesh.positions[3 * v + 2]);
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "ground of %zu triangles (%zu x %zu cells) for %zu building triangles, "
+                "%.0f m x %.0f m, heights %.2f to %.2f m",
+                mesh.TriangleCount(), cells_x, cells_y, buildings.TriangleCount(),
+                terrain.extent().max_x - terrain.extent().min_x,
+                terrain.extent().max_y - terrain.extent().min_y, z_lo, z_hi);
+  g.summary = buf;
+  g.scene_meshes = {buildings_file, out};
+  g.comment.push_back("A benchmark scene: flashcov gencity --ground-for " +
                       buildings_file.filename().string() + " --seed " +
                       std::to_string(poles_options.seed) + " --sensor-count " +
                       std::to_string(poles_options.count));
+  return g;
+}
+
+}  // namespace
+
+int GenCity(int argc, char** argv) {
+  Args args("gencity", argc, argv,
+            {"--triangles", "--seed", "--out", "--sensors", "--sensor-count", "--scene",
+             "--ground-for", "--ground-cell"},
+            {});
+  if (args.help()) {
+    std::puts(kHelp);
+    return 0;
   }
+  const PoleOptions poles_options = CheckArguments(args);
+  const bool want_poles = args.Has("--sensors") || args.Has("--scene");
+  const fs::path out = args.Get("--out");
+  Progress progress("gencity", args.quiet());
+  const auto t0 = std::chrono::steady_clock::now();
+  Generated g = args.Has("--ground-for")
+                    ? MakeGround(args, poles_options, want_poles, out, progress)
+                    : MakeCity(args, poles_options, want_poles, out, progress);
   const double generate_s = SecondsSince(t0);
   progress.Update(0.7, "writing");
   const auto t1 = std::chrono::steady_clock::now();
-  WritePlyBinary(out, mesh);
+  WritePlyBinary(out, g.mesh);
   if (args.Has("--sensors"))
-    WriteFileAtomic(args.Get("--sensors"), PolesYaml(poles, kBenchModelName));
+    WriteFileAtomic(args.Get("--sensors"), PolesYaml(g.poles, kBenchModelName));
   if (args.Has("--scene")) {
-    comment.push_back("Regenerate with data/bench/make.sh; bench with flashcov bench THIS_FILE.");
+    g.comment.push_back("Regenerate with data/bench/make.sh; bench with flashcov bench THIS_FILE.");
     WriteFileAtomic(args.Get("--scene"),
-                    BenchSceneYaml(args.Get("--scene"), scene_meshes, poles, comment));
+                    BenchSceneYaml(args.Get("--scene"), g.scene_meshes, g.poles, g.comment));
   }
   const double write_s = SecondsSince(t1);
   progress.Done();
-  const std::string pole_note = want_poles ? ", " + std::to_string(poles.size()) + " poles" : "";
-  std::printf("gencity: %s\n  %s written in %.3f s (generated in %.3f s)%s\n", summary.c_str(),
+  const std::string pole_note = want_poles ? ", " + std::to_string(g.poles.size()) + " poles" : "";
+  std::printf("gencity: %s\n  %s written in %.3f s (generated in %.3f s)%s\n", g.summary.c_str(),
               out.string().c_str(), write_s, generate_s, pole_note.c_str());
   return 0;
 }

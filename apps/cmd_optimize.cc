@@ -78,6 +78,148 @@ void CheckSteps(const std::string& scene_file, const Args& args, double duration
   RequireMemory(scene_file, key, what, (steps + 1) * row_bytes);
 }
 
+// What a run starts from: the parsed scene with its starting sensors (the scene's or
+// random_init's), the greedy candidates, the duration of the control law.
+struct OptimizeInputs {
+  std::string method, scene_file;
+  std::filesystem::path out_dir;
+  double duration = 0;
+  Scene scene;
+  std::vector<SensorSpec> candidates;
+};
+
+OptimizeInputs ReadInputs(const Args& args, const SessionOptions& so) {
+  OptimizeInputs in;
+  if (!args.Has("--out")) throw UsageError("flashcov optimize: --out DIR is required");
+  in.method = args.Maybe("--method").value_or("gradient");
+  if (in.method != "gradient" && in.method != "greedy")
+    throw UsageError("flashcov optimize: --method expects gradient or greedy, got '" + in.method +
+                     "'");
+  in.out_dir = args.Get("--out");
+  in.scene_file = args.One("scene file");
+  in.scene = LoadScene(in.scene_file, so.load);
+  const OptimizeOptions& opt = in.scene.optimize;
+  in.duration = opt.duration;
+  if (args.Has("--duration")) {
+    in.duration = args.Number("--duration");
+    if (in.duration < 0) throw UsageError("flashcov optimize: --duration must be >= 0");
+  }
+  // Where the sensors come from (apps/README.md: no sensors only with random_init or candidates).
+  if (in.method == "greedy") {
+    if (opt.candidates)
+      in.candidates = LoadCandidates(*opt.candidates, in.scene);
+    else if (opt.candidate_grid)
+      in.candidates = GridCandidates(*opt.candidate_grid, in.scene);
+    else
+      throw InputError(in.scene_file, "optimize.candidates",
+                       "greedy needs optimize.candidates or optimize.candidate_grid");
+    if (in.candidates.size() >= 65535)
+      throw InputError(in.scene_file, "optimize.candidates", "more than 65534 candidates");
+  } else if (opt.random_init) {
+    in.scene.sensors = RandomInitialSensors(*opt.random_init, in.scene);
+  }
+  if (in.method == "gradient" && in.scene.sensors.empty())
+    throw InputError(in.scene_file, "sensors",
+                     "the scene has no sensors and no optimize.random_init");
+  if (in.method == "gradient" || opt.refine)
+    CheckSteps(in.scene_file, args, in.duration, opt.dt,
+               std::max(in.scene.sensors.size(), in.candidates.size()));
+  return in;
+}
+
+// The two configurations the outputs compare. before.png shows the starting configuration
+// (the scene's or random_init's sensors; for greedy, its picks when they are refined, else
+// the scene's own sensors, possibly none); after.png the final one with the paths.
+struct Configurations {
+  std::vector<SensorSpec> start, final_sensors, before_sensors;
+  std::optional<Evaluation> before_ev, final_ev;
+  std::vector<std::vector<Vec3>> paths;
+};
+
+// Greedy picks from the candidates: greedy.csv, and the picks as the start of a refinement.
+void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& evaluator,
+                 OutputSet& out, Configurations& c) {
+  const OptimizeOptions& opt = in.scene.optimize;
+  Progress progress("greedy", args.quiet());
+  const int max_sensors = opt.max_sensors.value_or(static_cast<int>(in.candidates.size()));
+  const GreedyResult g = RunGreedy(
+      evaluator, in.candidates, opt.target_covered_fraction, max_sensors, [&](int n, double f) {
+        progress.Update(
+            static_cast<double>(n) / max_sensors,
+            std::to_string(n) + " sensors, covered " + std::to_string(100 * f).substr(0, 5) + "%");
+      });
+  progress.Done();
+  out.Add("greedy.csv", GreedyCsv(g));
+  c.final_sensors.clear();
+  for (int pick : g.picks) c.final_sensors.push_back(in.candidates[static_cast<std::size_t>(pick)]);
+  if (!args.quiet()) {
+    std::printf("greedy: %zu sensors picked", c.final_sensors.size());
+    if (!g.rows.empty())
+      std::printf(", covered %.2f%%, H = %.6g", 100 * g.rows.back().covered_fraction,
+                  g.rows.back().H);
+    std::printf("\n");
+  }
+  c.start = c.final_sensors;
+  if (opt.refine) c.before_sensors = c.start;
+}
+
+// The control law from c.start: trajectory.csv, history.png, the paths, the final poses.
+void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
+                   const Evaluator& evaluator, OutputSet& out, Configurations& c) {
+  const OptimizeOptions& opt = in.scene.optimize;
+  GradientRunOptions go;
+  go.duration = in.duration;
+  go.visibility_refresh_steps = opt.visibility_refresh_steps;
+  go.stop_window = opt.stop_window;
+  go.stop_rel_tol = opt.stop_rel_tol;
+  Progress progress("optimize", args.quiet());
+  go.progress = [&](double t, double total, double H) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "t = %.1f s, H = %.6g", t, H);
+    progress.Update(total > 0 ? t / total : 1.0, buf);
+  };
+  const GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
+  progress.Done();
+  out.Add("trajectory.csv", TrajectoryCsv(r.trajectory, c.start.size()));
+  std::vector<double> ts, hs, cs;
+  for (const TrajectoryRow& row : r.trajectory) {
+    ts.push_back(row.t), hs.push_back(row.H), cs.push_back(row.covered_fraction);
+  }
+  out.Add("history.png",
+          HistoryPng(ts, hs, cs, s.scene.file.filename().string() + ": optimization"));
+  c.before_ev = r.initial_evaluation;
+  c.paths.assign(c.start.size(), {});
+  for (const TrajectoryRow& row : r.trajectory)
+    for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
+  c.final_sensors = r.final_sensors;
+  c.final_ev = r.final_evaluation;
+  if (!args.quiet())
+    std::printf(
+        "optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
+        "(%llu more pairs found hidden by their last blocker, %llu more by its "
+        "certificate)\n",
+        r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
+        100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
+        r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
+        static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified));
+}
+
+// before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.
+void WriteMaps(const Session& s, const Configurations& c, OutputSet& out) {
+  const MapHits hits = ComputeMapHits(s.scene, s.world, *s.rays);
+  HeatmapRequest before(s.scene, s.world, *s.rays, c.before_sensors, *c.before_ev);
+  before.field = s.scene.heatmap.field;
+  before.title = s.scene.file.filename().string() + " before";
+  before.hits = &hits;
+  out.Add("before.png", RenderHeatmapPng(before));
+  HeatmapRequest after(s.scene, s.world, *s.rays, c.final_sensors, *c.final_ev);
+  after.field = s.scene.heatmap.field;
+  after.title = s.scene.file.filename().string() + " after";
+  after.hits = &hits;
+  if (!c.paths.empty()) after.paths = &c.paths;
+  out.Add("after.png", RenderHeatmapPng(after));
+}
+
 }  // namespace
 
 int Optimize(int argc, char** argv) {
@@ -86,171 +228,53 @@ int Optimize(int argc, char** argv) {
     std::puts(kHelp);
     return 0;
   }
-  if (!args.Has("--out")) throw UsageError("flashcov optimize: --out DIR is required");
-  const std::string method = args.Maybe("--method").value_or("gradient");
-  if (method != "gradient" && method != "greedy")
-    throw UsageError("flashcov optimize: --method expects gradient or greedy, got '" + method +
-                     "'");
-  const std::filesystem::path out_dir = args.Get("--out");
-  const std::string scene_file = args.One("scene file");
-  ThreadLimit limit(args.threads());
-
   SessionOptions so;
   so.threads = args.threads();
   so.load.allow_no_sensors = true;
-  Scene scene = LoadScene(scene_file, so.load);
-  const OptimizeOptions& opt = scene.optimize;
-  double duration = opt.duration;
-  if (args.Has("--duration")) {
-    duration = args.Number("--duration");
-    if (duration < 0) throw UsageError("flashcov optimize: --duration must be >= 0");
-  }
-  // Where the sensors come from (apps/README.md: no sensors only with random_init or candidates).
-  std::vector<SensorSpec> candidates;
-  if (method == "greedy") {
-    if (opt.candidates)
-      candidates = LoadCandidates(*opt.candidates, scene);
-    else if (opt.candidate_grid)
-      candidates = GridCandidates(*opt.candidate_grid, scene);
-    else
-      throw InputError(scene_file, "optimize.candidates",
-                       "greedy needs optimize.candidates or optimize.candidate_grid");
-    if (candidates.size() >= 65535)
-      throw InputError(scene_file, "optimize.candidates", "more than 65534 candidates");
-  } else if (opt.random_init) {
-    scene.sensors = RandomInitialSensors(*opt.random_init, scene);
-  }
-  if (method == "gradient" && scene.sensors.empty())
-    throw InputError(scene_file, "sensors", "the scene has no sensors and no optimize.random_init");
-  if (method == "gradient" || opt.refine)
-    CheckSteps(scene_file, args, duration, opt.dt,
-               std::max(scene.sensors.size(), candidates.size()));
+  ThreadLimit limit(args.threads());
+  const OptimizeInputs in = ReadInputs(args, so);
+  const OptimizeOptions& opt = in.scene.optimize;
 
   // Every output path is checked, and the folder locked, before any work.
-  OutputPlan plan = PlanOutputs("optimize", out_dir, scene);
+  OutputPlan plan = PlanOutputs("optimize", in.out_dir, in.scene);
   plan.names = {"greedy.csv", "trajectory.csv", "history.png", "before.png",
                 "after.png",  "optimized.yaml", "report.json", "run.json"};
   CheckOutputPlan(plan);
   OutputSet out(plan);
   SetStep("loading the meshes and building the BVH");
-  auto t0 = std::chrono::steady_clock::now();
-  std::unique_ptr<Session> s = OpenSession(scene, so);
+  std::unique_ptr<Session> s = OpenSession(in.scene, so);
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const Evaluator evaluator = s->MakeEvaluator();
   SetStep("optimizing");
-
   (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails before the work
-  std::vector<SensorSpec> start = s->scene.sensors;
-  std::vector<SensorSpec> final_sensors = start;
-  Evaluation final_ev;
-  bool have_final = false;
-  // before.png shows the starting configuration (the scene's or random_init's sensors; for
-  // greedy, its picks when they are refined, else the scene's own sensors, possibly none).
-  std::vector<SensorSpec> before_sensors = start;
-  std::optional<Evaluation> before_ev;
-  std::vector<std::vector<Vec3>> paths;
-  t0 = std::chrono::steady_clock::now();
 
-  if (method == "greedy") {
-    Progress progress("greedy", args.quiet());
-    const int max_sensors = opt.max_sensors.value_or(static_cast<int>(candidates.size()));
-    const GreedyResult g = RunGreedy(
-        evaluator, candidates, opt.target_covered_fraction, max_sensors, [&](int n, double f) {
-          progress.Update(static_cast<double>(n) / max_sensors,
-                          std::to_string(n) + " sensors, covered " +
-                              std::to_string(100 * f).substr(0, 5) + "%");
-        });
-    progress.Done();
-    out.Add("greedy.csv", GreedyCsv(g));
-    final_sensors.clear();
-    for (int c : g.picks) final_sensors.push_back(candidates[static_cast<std::size_t>(c)]);
-    if (!args.quiet()) {
-      std::printf("greedy: %zu sensors picked", final_sensors.size());
-      if (!g.rows.empty())
-        std::printf(", covered %.2f%%, H = %.6g", 100 * g.rows.back().covered_fraction,
-                    g.rows.back().H);
-      std::printf("\n");
-    }
-    start = final_sensors;
-    if (opt.refine) before_sensors = start;
-  }
-
-  if (method == "gradient" || (opt.refine && !final_sensors.empty())) {
-    GradientRunOptions go;
-    go.duration = duration;
-    go.visibility_refresh_steps = opt.visibility_refresh_steps;
-    go.stop_window = opt.stop_window;
-    go.stop_rel_tol = opt.stop_rel_tol;
-    Progress progress("optimize", args.quiet());
-    go.progress = [&](double t, double total, double H) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "t = %.1f s, H = %.6g", t, H);
-      progress.Update(total > 0 ? t / total : 1.0, buf);
-    };
-    const GradientRunResult r = RunGradientOptimizer(evaluator, start, go);
-    progress.Done();
-    out.Add("trajectory.csv", TrajectoryCsv(r.trajectory, start.size()));
-    std::vector<double> ts, hs, cs;
-    for (const TrajectoryRow& row : r.trajectory) {
-      ts.push_back(row.t), hs.push_back(row.H), cs.push_back(row.covered_fraction);
-    }
-    out.Add("history.png",
-            HistoryPng(ts, hs, cs, s->scene.file.filename().string() + ": optimization"));
-    before_ev = r.initial_evaluation;
-    paths.assign(start.size(), {});
-    for (const TrajectoryRow& row : r.trajectory)
-      for (std::size_t i = 0; i < row.poses.size(); ++i) paths[i].push_back(row.poses[i].position);
-    final_sensors = r.final_sensors;
-    final_ev = r.final_evaluation;
-    have_final = true;
-    if (!args.quiet())
-      std::printf(
-          "optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
-          "(%llu more pairs found hidden by their last blocker, %llu more by its "
-          "certificate)\n",
-          r.trajectory.front().H, r.trajectory.back().H,
-          100 * r.trajectory.front().covered_fraction, 100 * r.trajectory.back().covered_fraction,
-          r.trajectory.size() - 1, r.stopped_early ? " (stopped early)" : "",
-          static_cast<unsigned long long>(r.rays_cast),
-          static_cast<unsigned long long>(r.confirmed),
-          static_cast<unsigned long long>(r.certified));
-  }
+  Configurations c;
+  c.start = c.final_sensors = c.before_sensors = s->scene.sensors;
+  auto t0 = std::chrono::steady_clock::now();
+  if (in.method == "greedy") GreedyStage(args, in, evaluator, out, c);
+  if (in.method == "gradient" || (opt.refine && !c.final_sensors.empty()))
+    GradientStage(args, in, *s, evaluator, out, c);
   EvaluateOptions eo;
   eo.occlusion = s->scene.app.occlusion_enabled;  // as evaluate (and the optimizers) do
-  if (!have_final) final_ev = evaluator.Evaluate(PlaceSensors(final_sensors, s->world), eo);
-  if (!before_ev) before_ev = evaluator.Evaluate(PlaceSensors(before_sensors, s->world), eo);
+  if (!c.final_ev) c.final_ev = evaluator.Evaluate(PlaceSensors(c.final_sensors, s->world), eo);
+  if (!c.before_ev) c.before_ev = evaluator.Evaluate(PlaceSensors(c.before_sensors, s->world), eo);
   const double optimize_s = SecondsSince(t0);
 
   SetStep("writing the outputs");
-  // before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.
-  const MapHits hits = ComputeMapHits(s->scene, s->world, *s->rays);
-  {
-    HeatmapRequest before(s->scene, s->world, *s->rays, before_sensors, *before_ev);
-    before.field = s->scene.heatmap.field;
-    before.title = s->scene.file.filename().string() + " before";
-    before.hits = &hits;
-    out.Add("before.png", RenderHeatmapPng(before));
-    HeatmapRequest after(s->scene, s->world, *s->rays, final_sensors, final_ev);
-    after.field = s->scene.heatmap.field;
-    after.title = s->scene.file.filename().string() + " after";
-    after.hits = &hits;
-    if (!paths.empty()) after.paths = &paths;
-    out.Add("after.png", RenderHeatmapPng(after));
-  }
-
+  WriteMaps(*s, c, out);
   Scene final_scene = s->scene;
-  final_scene.sensors = final_sensors;
+  final_scene.sensors = c.final_sensors;
   t0 = std::chrono::steady_clock::now();
-  out.Add("optimized.yaml", SceneYaml(final_scene, final_sensors, out_dir));
-  out.Add("report.json", ReportJson(final_scene, s->world, final_sensors, final_ev, {}));
+  out.Add("optimized.yaml", SceneYaml(final_scene, c.final_sensors, in.out_dir));
+  out.Add("report.json", ReportJson(final_scene, s->world, c.final_sensors, *c.final_ev, {}));
   RunTimings timings{s->load_s, s->bvh_s, optimize_s, 0, 0};
   timings.write = SecondsSince(t0);
-  out.Add("run.json", RunJson(args, scene_file, final_scene, timings));
-  out.Commit(FileSha256(scene_file));
+  out.Add("run.json", RunJson(args, in.scene_file, final_scene, timings));
+  out.Commit(FileSha256(in.scene_file));
   if (!args.quiet())
-    std::printf("final: H = %.6g, covered %.2f%% with %zu sensors\noutputs in %s\n", final_ev.H,
-                100 * final_ev.covered_fraction, final_sensors.size(),
-                std::filesystem::absolute(out_dir).c_str());
+    std::printf("final: H = %.6g, covered %.2f%% with %zu sensors\noutputs in %s\n", c.final_ev->H,
+                100 * c.final_ev->covered_fraction, c.final_sensors.size(),
+                std::filesystem::absolute(in.out_dir).c_str());
   return 0;
 }
 

@@ -785,9 +785,10 @@ std::string YamlQuote(const std::string& s) {
 
 }  // namespace
 
-std::string ResolvedSceneJson(const Scene& sc) {
-  JsonWriter w;
-  w.BeginObject();
+namespace {
+
+// The scene section: meshes, axes, scale, origin, max_edge, relevance.
+void WriteResolvedScene(JsonWriter& w, const Scene& sc) {
   w.Key("scene").BeginObject();
   w.Key("mesh").BeginArray();
   for (const auto& m : sc.meshes) w.String(m.string());
@@ -810,6 +811,10 @@ std::string ResolvedSceneJson(const Scene& sc) {
   }
   w.EndArray();
   w.EndObject();
+}
+
+// Every model with its derived center and defaults filled in.
+void WriteResolvedModels(JsonWriter& w, const Scene& sc) {
   w.Key("models").BeginObject();
   for (std::size_t i = 0; i < sc.models.size(); ++i) {
     const SensorModel& m = sc.models[i];
@@ -843,6 +848,10 @@ std::string ResolvedSceneJson(const Scene& sc) {
     w.EndObject();
   }
   w.EndObject();
+}
+
+// The application section, occlusion included.
+void WriteResolvedApplication(JsonWriter& w, const Scene& sc) {
   const Application& a = sc.app;
   w.Key("application").BeginObject();
   w.Key("required_resolution").NumberOrNull(a.required_resolution.value_or(kInf));
@@ -856,6 +865,10 @@ std::string ResolvedSceneJson(const Scene& sc) {
   w.Key("segment_margin").Number(a.segment_margin);
   w.EndObject();
   w.EndObject();
+}
+
+// The sensors with their poses in degrees.
+void WriteResolvedSensors(JsonWriter& w, const Scene& sc) {
   w.Key("sensors").BeginArray();
   for (const SensorSpec& s : sc.sensors) {
     w.BeginObject();
@@ -874,6 +887,10 @@ std::string ResolvedSceneJson(const Scene& sc) {
     w.EndObject();
   }
   w.EndArray();
+}
+
+// The optimize section.
+void WriteResolvedOptimize(JsonWriter& w, const Scene& sc) {
   const OptimizeOptions& o = sc.optimize;
   w.Key("optimize").BeginObject();
   w.Key("duration").Number(o.duration);
@@ -907,6 +924,10 @@ std::string ResolvedSceneJson(const Scene& sc) {
     w.Key("max_sensors").Null();
   w.Key("refine").Bool(o.refine);
   w.EndObject();
+}
+
+// The output section.
+void WriteResolvedOutput(JsonWriter& w, const Scene& sc) {
   w.Key("output").BeginObject().Key("heatmap").BeginObject();
   if (sc.heatmap.resolution > 0)
     w.Key("resolution").Number(sc.heatmap.resolution);
@@ -914,6 +935,19 @@ std::string ResolvedSceneJson(const Scene& sc) {
     w.Key("resolution").String("auto");
   w.Key("field").String(HeatmapFieldName(sc.heatmap.field));
   w.EndObject().EndObject();
+}
+
+}  // namespace
+
+std::string ResolvedSceneJson(const Scene& sc) {
+  JsonWriter w;
+  w.BeginObject();
+  WriteResolvedScene(w, sc);
+  WriteResolvedModels(w, sc);
+  WriteResolvedApplication(w, sc);
+  WriteResolvedSensors(w, sc);
+  WriteResolvedOptimize(w, sc);
+  WriteResolvedOutput(w, sc);
   w.EndObject();
   return w.str();
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Byte-for-byte comparison of two flashcov binaries' outputs, for refactors that must change
-# nothing: every output file but run.json (timings, version) and the folder's bookkeeping
-# (.flashcov/), on the bundled scenes and the benchmark cities.
+# nothing: every output file but run.json and the folder's bookkeeping (.flashcov/), and
+# run.json but its timings, threads, version and command, on the bundled scenes and the
+# benchmark cities.
 #   tests/regression/compare_outputs.sh OLD_BINARY NEW_BINARY [--large]
 # Scenes: Delft, Linz district, VU8 box (each with --per-point and --gradient), paper_sim
 # optimize (gradient), a greedy optimize over a candidate grid on Delft, depth of the VU8, and
@@ -33,6 +34,17 @@ run_both() {  # name, then the command line after the binary (OUT stands for the
     n=$((n + 1))
     if ! cmp -s "$work/old/$name/$f" "$work/new/$name/$f"; then echo "$name: $f differs"; status=1; fi
   done
+  # run.json: everything but what varies with a run (timings, threads, the command's paths).
+  if [ -f "$work/old/$name/run.json" ] && ! python3 - "$work/old/$name/run.json" "$work/new/$name/run.json" <<'PY'
+import json, sys
+def load(p):
+    d = json.load(open(p))
+    for k in ("timings_s", "threads", "command", "version"):
+        d.pop(k, None)
+    return d
+sys.exit(0 if load(sys.argv[1]) == load(sys.argv[2]) else 1)
+PY
+  then echo "$name: run.json (resolved scene) differs"; status=1; fi
   echo "$name: $n files compared"
 }
 
