@@ -25,6 +25,7 @@ int Validate(int argc, char** argv) {
   SessionOptions so;
   so.need_rays = false;
   so.load.allow_no_sensors = true;
+  SetStep("loading the scene, its meshes and task points");
   const auto s = OpenSession(args.One("scene file"), so);
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const Scene& sc = s->scene;

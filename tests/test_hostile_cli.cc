@@ -99,5 +99,41 @@ output:
   fs::remove_all(dir);
 }
 
+// Out of memory is exit 1 with one line naming the step and the size asked: here the budget
+// is raised past what the process may map (ulimit -v), so the estimate lets the run start and
+// an allocation fails.
+TEST(HostileCli, OutOfMemoryNamesTheStepAndTheSize) {
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+  GTEST_SKIP() << "AddressSanitizer's shadow memory does not start under ulimit -v";
+#endif
+#endif
+  const fs::path dir = test::TempDir("hostile_oom");
+  RawMesh m;
+  test::AddGrid(m, -10, -10, 10, 10, 0, 1);
+  test::WriteText(dir / "g.obj", test::ObjText(m));
+  test::WriteText(dir / "s.yaml", R"(scene:
+  mesh: g.obj
+  max_edge: 0.02
+models:
+  wide:
+    receiver_fov_deg: [90, 60]
+    pixels: [16, 8]
+    pulse_width_ns: 10
+    nominal_range: 15
+application:
+  acceptable_view_angle_deg: 70
+sensors:
+  - {model: wide, position: [0, 0, 3], rotation_deg: [180, 0, 0]}
+)");
+  const auto r = test::RunCli("validate " + (dir / "s.yaml").string() + " --memory-limit 100",
+                              "ulimit -v 1500000;");
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_EQ(test::CountLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("out of memory while loading the scene"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("an allocation of"), std::string::npos) << r.err;
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace flashcov
