@@ -230,22 +230,43 @@ int ActiveThreads() {
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
 }
 
-BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions& options) {
-  FLASHCOV_CHECK_LE(1, options.repeat);
-  FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
-  const int K = options.repeat;
+namespace {
+
+// What RunBench's steps share: the options, the progress (`step` of `steps` done), the session
+// of the last timed repeat with its sensors and evaluation, and the result being filled.
+struct BenchState {
+  BenchState(const BenchOptions& o, BenchResult& result)
+      : options(o), K(o.repeat), steps(ProgressSteps(o)), r(result) {}
+
   // Steps for the progress fraction: per repeat open, geometric, evaluate without rays,
   // evaluate, gradient; then the recording, K × 3 replays, max(K, kMinPairedTriples) paired
   // triples, K naive casts, K optimizer runs when asked for, and the analysis.
-  const double steps = 5.0 * K + 1 + 3.0 * K + std::max(K, kMinPairedTriples) + K +
-                       (options.optimizer_steps > 0 ? K : 0) + 1;
-  double step = 0;
-  const auto report = [&](const std::string& stage, double within = 0) {
-    if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
-  };
+  static double ProgressSteps(const BenchOptions& o) {
+    const int K = o.repeat;
+    return 5.0 * K + 1 + 3.0 * K + std::max(K, kMinPairedTriples) + K +
+           (o.optimizer_steps > 0 ? K : 0) + 1;
+  }
 
-  BenchResult r;
-  r.repeat = K;
+  void Report(const std::string& stage, double within = 0) const {
+    if (options.progress) options.progress(stage, std::min(1.0, (step + within) / steps));
+  }
+
+  const BenchOptions& options;
+  const int K;  // repeats
+  const double steps;
+  double step = 0;
+  BenchResult& r;
+  std::unique_ptr<Session> session;
+  Evaluation ev;
+  std::vector<PlacedSensor> sensors;
+};
+
+// " k/K" after a stage's name.
+std::string OfRepeats(int k, int K) {
+  return " " + std::to_string(k + 1) + "/" + std::to_string(K);
+}
+
+void DescribeMachine(BenchResult& r) {
   r.threads = ActiveThreads();
   r.cpu_model = CpuModel();
   // hardware_concurrency() may be 0 ("not computable"); the online CPUs then.
@@ -255,63 +276,71 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
   r.simd = BestSimdLevel() == SimdLevel::kAvx2   ? "avx2"
            : BestSimdLevel() == SimdLevel::kSse2 ? "sse2"
                                                  : "scalar";
+}
+
+// Repeat k of the timed steps: open (load + BVH), geometric pass, evaluation without rays,
+// evaluation, gradient. The session, its sensors and the evaluation stay in `s`.
+void TimedRepeat(const std::filesystem::path& scene_file, const SessionOptions& so, int k,
+                 BenchState& s) {
+  BenchResult& r = s.r;
+  const std::string of = OfRepeats(k, s.K);
+  s.Report("load + bvh" + of);
+  s.ev = Evaluation{};
+  s.session.reset();  // one world in memory at a time
+  s.session = OpenSession(scene_file, so);
+  s.step += 1;
+  r.load_samples.push_back(s.session->load_s);
+  r.bvh_samples.push_back(s.session->bvh_s);
+  const Evaluator evaluator = s.session->MakeEvaluator();
+  s.sensors = PlaceSensors(s.session->scene.sensors, s.session->world);
+
+  s.Report("geometric" + of);
+  auto t0 = Clock::now();
+  r.geometric_checksum = evaluator.GeometricPassChecksum(s.sensors);
+  r.geometric_samples.push_back(SecondsSince(t0));
+  s.step += 1;
+
+  // The evaluation without rays (V = 1): geometric pass, candidate bookkeeping, reasons
+  // and reductions; evaluate_s minus this is what the rays cost inside the evaluator.
+  s.Report("evaluate without rays" + of);
+  EvaluateOptions no_rays;
+  no_rays.occlusion = false;
+  t0 = Clock::now();
+  evaluator.Evaluate(s.sensors, no_rays);
+  r.evaluate_no_rays_samples.push_back(SecondsSince(t0));
+  s.step += 1;
+
+  EvaluateOptions eo;
+  eo.occlusion = s.session->scene.app.occlusion_enabled;
+  const std::string stage = "evaluate" + of;
+  eo.progress = [&](double f) { s.Report(stage, f); };
+  s.Report(stage);
+  t0 = Clock::now();
+  s.ev = evaluator.Evaluate(s.sensors, eo);
+  r.evaluate_samples.push_back(SecondsSince(t0));
+  s.step += 1;
+
+  s.Report("gradient" + of);
+  t0 = Clock::now();
+  const std::vector<Vec6> gradient = evaluator.Gradient(s.sensors, s.ev.points);
+  r.gradient_samples.push_back(SecondsSince(t0));
+  s.step += 1;
+  FLASHCOV_CHECK_EQ(gradient.size(), s.sensors.size());
+}
+
+void TimedRepeats(const std::filesystem::path& scene_file, BenchState& s) {
   SessionOptions so;
-  so.threads = options.threads;
-  std::unique_ptr<Session> session;
-  Evaluation ev;
-  std::vector<PlacedSensor> sensors;
-  for (int k = 0; k < K; ++k) {
-    const std::string of = " " + std::to_string(k + 1) + "/" + std::to_string(K);
-    report("load + bvh" + of);
-    ev = Evaluation{};
-    session.reset();  // one world in memory at a time
-    session = OpenSession(scene_file, so);
-    step += 1;
-    r.load_samples.push_back(session->load_s);
-    r.bvh_samples.push_back(session->bvh_s);
-    const Evaluator evaluator = session->MakeEvaluator();
-    sensors = PlaceSensors(session->scene.sensors, session->world);
+  so.threads = s.options.threads;
+  for (int k = 0; k < s.K; ++k) TimedRepeat(scene_file, so, k, s);
+}
 
-    report("geometric" + of);
-    auto t0 = Clock::now();
-    r.geometric_checksum = evaluator.GeometricPassChecksum(sensors);
-    r.geometric_samples.push_back(SecondsSince(t0));
-    step += 1;
-
-    // The evaluation without rays (V = 1): geometric pass, candidate bookkeeping, reasons
-    // and reductions; evaluate_s minus this is what the rays cost inside the evaluator.
-    report("evaluate without rays" + of);
-    EvaluateOptions no_rays;
-    no_rays.occlusion = false;
-    t0 = Clock::now();
-    evaluator.Evaluate(sensors, no_rays);
-    r.evaluate_no_rays_samples.push_back(SecondsSince(t0));
-    step += 1;
-
-    EvaluateOptions eo;
-    eo.occlusion = session->scene.app.occlusion_enabled;
-    const std::string stage = "evaluate" + of;
-    eo.progress = [&](double f) { report(stage, f); };
-    report(stage);
-    t0 = Clock::now();
-    ev = evaluator.Evaluate(sensors, eo);
-    r.evaluate_samples.push_back(SecondsSince(t0));
-    step += 1;
-
-    report("gradient" + of);
-    t0 = Clock::now();
-    const std::vector<Vec6> gradient = evaluator.Gradient(sensors, ev.points);
-    r.gradient_samples.push_back(SecondsSince(t0));
-    step += 1;
-    FLASHCOV_CHECK_EQ(gradient.size(), sensors.size());
-  }
-  r.peak_rss_bytes = PeakRssBytes();
-
-  const World& world = session->world;
-  const Scene& scene = session->scene;
-  r.triangles = world.input_triangles;
-  r.task_points = world.points.size();
-  r.sensors = sensors.size();
+// The counts of the scene and of the last timed evaluation.
+void CopyEvaluationCounts(BenchState& s) {
+  BenchResult& r = s.r;
+  const Evaluation& ev = s.ev;
+  r.triangles = s.session->world.input_triangles;
+  r.task_points = s.session->world.points.size();
+  r.sensors = s.sensors.size();
   r.rays_cast = ev.rays_cast;
   r.pairs = ev.pairs;
   r.culled_pairs = ev.culled_pairs;
@@ -326,181 +355,225 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
     FLASHCOV_CHECK_LT(reason, kReasonCount);  // an evaluation with reasons
     ++r.points_by_reason[reason];
   }
+}
 
-  if (session->rays) {
-    const RayScene& rays = *session->rays;
-    const Evaluator evaluator = session->MakeEvaluator();
-    // The evaluator's own segments, in cast order (untimed).
-    report("record");
-    ev = Evaluation{};  // one evaluation in memory at a time
-    std::vector<Segment> recorded;
-    recorded.reserve(r.rays_cast);
-    EvaluateOptions eo;
-    eo.occlusion = scene.app.occlusion_enabled;
-    eo.record_segments = &recorded;
-    {
-      const Evaluation again = evaluator.Evaluate(sensors, eo);
-      FLASHCOV_CHECK_EQ(recorded.size(), again.rays_cast);
-      FLASHCOV_CHECK_EQ(again.rays_cast, r.rays_cast);
-    }  // one evaluation in memory at a time (the paired ones below)
-    step += 1;
+// The replay configuration chosen as raw_replay_s, for the paired triples.
+enum class Replay { kCoherent, kShuffled, kSingle };
 
-    // The shuffled copy through a permutation, so that answers can be compared segment by
-    // segment: Embree's packet and single-ray kernels may disagree on a ray that grazes an edge.
-    FLASHCOV_CHECK_LT(recorded.size(), std::size_t{0xFFFFFFFFu});
-    std::vector<std::uint32_t> perm(recorded.size());
-    std::iota(perm.begin(), perm.end(), 0u);
-    Shuffle(perm, options.shuffle_seed);
-    std::vector<Segment> shuffled(recorded.size());
-    for (std::size_t k = 0; k < perm.size(); ++k) shuffled[k] = recorded[perm[k]];
-    std::vector<std::uint8_t> reference, occluded;
-    std::vector<double> coherent, random, single;
-    const auto stream = [&](const Segment* s, std::size_t n, std::uint8_t* o) {
-      rays.Occluded(s, n, o);
-    };
-    const auto one = [&](const Segment* s, std::size_t n, std::uint8_t* o) {
-      rays.OccludedSingle(s, n, o);
-    };
-    // The replay configuration chosen as raw_replay_s, for the paired triples.
-    enum class Replay { kCoherent, kShuffled, kSingle } chosen = Replay::kCoherent;
-    for (int k = 0; k < K; ++k) {
-      const std::string of = " " + std::to_string(k + 1) + "/" + std::to_string(K);
-      report("replay coherent" + of);
-      coherent.push_back(TimeReplay(recorded, options.replay_chunk, occluded, stream));
-      if (k == 0) {
-        reference = occluded;
-        r.replay_occluded = CountOccluded(reference);
-      }
-      step += 1;
-      report("replay shuffled" + of);
-      random.push_back(TimeReplay(shuffled, options.replay_chunk, occluded, stream));
-      std::uint64_t differ = 0;
-      for (std::size_t i = 0; i < perm.size(); ++i) differ += occluded[i] != reference[perm[i]];
-      r.replay_mismatch_shuffled = std::max(r.replay_mismatch_shuffled, differ);
-      step += 1;
-      report("replay rtcOccluded1" + of);
-      single.push_back(TimeReplay(recorded, options.replay_chunk, occluded, one));
-      differ = 0;
-      for (std::size_t i = 0; i < occluded.size(); ++i) differ += occluded[i] != reference[i];
-      r.replay_mismatch_single = std::max(r.replay_mismatch_single, differ);
-      step += 1;
-    }
-    r.replay_coherent_s = Median(coherent);
-    r.replay_shuffled_s = Median(random);
-    r.replay_single_s = Median(single);
-    r.raw_replay_s = r.replay_coherent_s;
-    r.raw_replay_config = "coherent rtcOccluded1M";
-    r.replay_samples = coherent;
-    if (r.replay_shuffled_s < r.raw_replay_s) {
-      r.raw_replay_s = r.replay_shuffled_s;
-      r.raw_replay_config = "shuffled rtcOccluded1M";
-      r.replay_samples = random;
-      chosen = Replay::kShuffled;
-    }
-    if (r.replay_single_s < r.raw_replay_s) {
-      r.raw_replay_s = r.replay_single_s;
-      r.raw_replay_config = "coherent rtcOccluded1";
-      r.replay_samples = single;
-      chosen = Replay::kSingle;
-    }
+// What the replay steps share: the evaluator's recorded segments, their shuffled copy through
+// `perm`, the first coherent replay's answers (`reference`) and the latest ones (`occluded`).
+struct ReplayState {
+  std::vector<Segment> recorded;
+  std::vector<std::uint32_t> perm;
+  std::vector<Segment> shuffled;
+  std::vector<std::uint8_t> reference, occluded;
+  Replay chosen = Replay::kCoherent;
+};
 
-    // The permutation and the shuffled copy only serve the shuffled replay: released unless
-    // it is the chosen one (less memory resident during the triples).
-    std::vector<std::uint32_t>().swap(perm);
-    if (chosen != Replay::kShuffled) std::vector<Segment>().swap(shuffled);
+// Replays in chunks: rtcOccluded1M over streams, and rtcOccluded1 one ray at a time.
+double TimeStream(const RayScene& rays, const std::vector<Segment>& segments, std::size_t chunk,
+                  std::vector<std::uint8_t>& occluded) {
+  return TimeReplay(
+      segments, chunk, occluded,
+      [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.Occluded(s, n, o); });
+}
 
-    // Paired triples: the geometric pass, the evaluation (as timed above) and the chosen
-    // replay of the recorded segments, back to back; at least kMinPairedTriples of them, as
-    // their median is the figure to quote on a drifting machine.
-    const int P = std::max(K, kMinPairedTriples);
-    for (int k = 0; k < P; ++k) {
-      report("paired " + std::to_string(k + 1) + "/" + std::to_string(P));
-      auto t0 = Clock::now();
-      const double checksum = evaluator.GeometricPassChecksum(sensors);
-      const double geometric = SecondsSince(t0);
-      FLASHCOV_CHECK_EQ(checksum, r.geometric_checksum);
-      EvaluateOptions pe;
-      pe.occlusion = scene.app.occlusion_enabled;
-      pe.progress = [&](double) {};  // as the timed evaluation (which reports progress)
-      double evaluate = 0;
-      {
-        t0 = Clock::now();
-        const Evaluation paired = evaluator.Evaluate(sensors, pe);
-        evaluate = SecondsSince(t0);
-        FLASHCOV_CHECK_EQ(paired.rays_cast, r.rays_cast);
-      }  // freed before the replay, as in the repeats
-      double replay = 0;
-      if (chosen == Replay::kSingle)
-        replay = TimeReplay(recorded, options.replay_chunk, occluded, one);
-      else if (chosen == Replay::kShuffled)
-        replay = TimeReplay(shuffled, options.replay_chunk, occluded, stream);
-      else
-        replay = TimeReplay(recorded, options.replay_chunk, occluded, stream);
-      r.paired_ratio_samples.push_back(Ratio(std::max(0.0, evaluate - geometric), replay));
-      r.paired_geometric_samples.push_back(geometric);
-      r.paired_evaluate_samples.push_back(evaluate);
-      r.paired_replay_samples.push_back(replay);
-      step += 1;
-    }
-    r.paired_ratio = Median(r.paired_ratio_samples);
-    std::vector<Segment>().swap(shuffled);
-    std::vector<Segment>().swap(recorded);
+double TimeSingle(const RayScene& rays, const std::vector<Segment>& segments, std::size_t chunk,
+                  std::vector<std::uint8_t>& occluded) {
+  return TimeReplay(
+      segments, chunk, occluded,
+      [&](const Segment* s, std::size_t n, std::uint8_t* o) { rays.OccludedSingle(s, n, o); });
+}
 
-    for (int k = 0; k < K; ++k) {
-      report("naive " + std::to_string(k + 1) + "/" + std::to_string(K));
-      const auto t0 = Clock::now();
-      const NaiveCount c = NaiveCast(world, scene, rays, sensors, options.naive_chunk);
-      r.naive_samples.push_back(SecondsSince(t0));
-      r.naive_segments = c.segments;
-      r.naive_occluded = c.occluded;
-      step += 1;
+// The evaluator's own segments, in cast order (untimed).
+void RecordSegments(BenchState& s, const Evaluator& evaluator, ReplayState& rs) {
+  s.Report("record");
+  s.ev = Evaluation{};  // one evaluation in memory at a time
+  rs.recorded.reserve(s.r.rays_cast);
+  EvaluateOptions eo;
+  eo.occlusion = s.session->scene.app.occlusion_enabled;
+  eo.record_segments = &rs.recorded;
+  {
+    const Evaluation again = evaluator.Evaluate(s.sensors, eo);
+    FLASHCOV_CHECK_EQ(rs.recorded.size(), again.rays_cast);
+    FLASHCOV_CHECK_EQ(again.rays_cast, s.r.rays_cast);
+  }  // one evaluation in memory at a time (the paired ones below)
+  s.step += 1;
+}
+
+// The shuffled copy through a permutation, so that answers can be compared segment by
+// segment: Embree's packet and single-ray kernels may disagree on a ray that grazes an edge.
+void ShuffleRecorded(std::uint64_t seed, ReplayState& rs) {
+  FLASHCOV_CHECK_LT(rs.recorded.size(), std::size_t{0xFFFFFFFFu});
+  rs.perm.resize(rs.recorded.size());
+  std::iota(rs.perm.begin(), rs.perm.end(), 0u);
+  Shuffle(rs.perm, seed);
+  rs.shuffled.resize(rs.recorded.size());
+  for (std::size_t k = 0; k < rs.perm.size(); ++k) rs.shuffled[k] = rs.recorded[rs.perm[k]];
+}
+
+// K × (coherent, shuffled, single-ray) replays, each compared with the first coherent one; the
+// fastest configuration becomes raw_replay_s.
+void TimeReplays(BenchState& s, const RayScene& rays, ReplayState& rs) {
+  BenchResult& r = s.r;
+  const std::size_t chunk = s.options.replay_chunk;
+  std::vector<double> coherent, random, single;
+  for (int k = 0; k < s.K; ++k) {
+    const std::string of = OfRepeats(k, s.K);
+    s.Report("replay coherent" + of);
+    coherent.push_back(TimeStream(rays, rs.recorded, chunk, rs.occluded));
+    if (k == 0) {
+      rs.reference = rs.occluded;
+      r.replay_occluded = CountOccluded(rs.reference);
     }
-    r.naive_raw_s = Median(r.naive_samples);
-  } else {
-    r.raw_replay_config = "none (occlusion off)";
-    step += 1 + 5.0 * K;
+    s.step += 1;
+    s.Report("replay shuffled" + of);
+    random.push_back(TimeStream(rays, rs.shuffled, chunk, rs.occluded));
+    std::uint64_t differ = 0;
+    for (std::size_t i = 0; i < rs.perm.size(); ++i)
+      differ += rs.occluded[i] != rs.reference[rs.perm[i]];
+    r.replay_mismatch_shuffled = std::max(r.replay_mismatch_shuffled, differ);
+    s.step += 1;
+    s.Report("replay rtcOccluded1" + of);
+    single.push_back(TimeSingle(rays, rs.recorded, chunk, rs.occluded));
+    differ = 0;
+    for (std::size_t i = 0; i < rs.occluded.size(); ++i)
+      differ += rs.occluded[i] != rs.reference[i];
+    r.replay_mismatch_single = std::max(r.replay_mismatch_single, differ);
+    s.step += 1;
+  }
+  r.replay_coherent_s = Median(coherent);
+  r.replay_shuffled_s = Median(random);
+  r.replay_single_s = Median(single);
+  r.raw_replay_s = r.replay_coherent_s;
+  r.raw_replay_config = "coherent rtcOccluded1M";
+  r.replay_samples = coherent;
+  if (r.replay_shuffled_s < r.raw_replay_s) {
+    r.raw_replay_s = r.replay_shuffled_s;
+    r.raw_replay_config = "shuffled rtcOccluded1M";
+    r.replay_samples = random;
+    rs.chosen = Replay::kShuffled;
+  }
+  if (r.replay_single_s < r.raw_replay_s) {
+    r.raw_replay_s = r.replay_single_s;
+    r.raw_replay_config = "coherent rtcOccluded1";
+    r.replay_samples = single;
+    rs.chosen = Replay::kSingle;
   }
 
-  // The machine reference, K times after a warm-up (its first pass pages the points in).
-  r.reference_inside = ReferenceMembership(world.points, scene, sensors);
-  for (int k = 0; k < K; ++k) {
+  // The permutation and the shuffled copy only serve the shuffled replay: released unless
+  // it is the chosen one (less memory resident during the triples).
+  std::vector<std::uint32_t>().swap(rs.perm);
+  if (rs.chosen != Replay::kShuffled) std::vector<Segment>().swap(rs.shuffled);
+}
+
+// Paired triples: the geometric pass, the evaluation (as timed above) and the chosen
+// replay of the recorded segments, back to back; at least kMinPairedTriples of them, as
+// their median is the figure to quote on a drifting machine.
+void PairedTriples(BenchState& s, const Evaluator& evaluator, const RayScene& rays,
+                   ReplayState& rs) {
+  BenchResult& r = s.r;
+  const std::size_t chunk = s.options.replay_chunk;
+  const int P = std::max(s.K, kMinPairedTriples);
+  for (int k = 0; k < P; ++k) {
+    s.Report("paired " + std::to_string(k + 1) + "/" + std::to_string(P));
+    auto t0 = Clock::now();
+    const double checksum = evaluator.GeometricPassChecksum(s.sensors);
+    const double geometric = SecondsSince(t0);
+    FLASHCOV_CHECK_EQ(checksum, r.geometric_checksum);
+    EvaluateOptions pe;
+    pe.occlusion = s.session->scene.app.occlusion_enabled;
+    pe.progress = [&](double) {};  // as the timed evaluation (which reports progress)
+    double evaluate = 0;
+    {
+      t0 = Clock::now();
+      const Evaluation paired = evaluator.Evaluate(s.sensors, pe);
+      evaluate = SecondsSince(t0);
+      FLASHCOV_CHECK_EQ(paired.rays_cast, r.rays_cast);
+    }  // freed before the replay, as in the repeats
+    double replay = 0;
+    if (rs.chosen == Replay::kSingle)
+      replay = TimeSingle(rays, rs.recorded, chunk, rs.occluded);
+    else if (rs.chosen == Replay::kShuffled)
+      replay = TimeStream(rays, rs.shuffled, chunk, rs.occluded);
+    else
+      replay = TimeStream(rays, rs.recorded, chunk, rs.occluded);
+    r.paired_ratio_samples.push_back(Ratio(std::max(0.0, evaluate - geometric), replay));
+    r.paired_geometric_samples.push_back(geometric);
+    r.paired_evaluate_samples.push_back(evaluate);
+    r.paired_replay_samples.push_back(replay);
+    s.step += 1;
+  }
+  r.paired_ratio = Median(r.paired_ratio_samples);
+}
+
+// The naive baseline: one segment per (task point, sensor) pair, K times.
+void NaiveBaseline(BenchState& s, const RayScene& rays) {
+  BenchResult& r = s.r;
+  for (int k = 0; k < s.K; ++k) {
+    s.Report("naive " + std::to_string(k + 1) + "/" + std::to_string(s.K));
     const auto t0 = Clock::now();
-    FLASHCOV_CHECK_EQ(ReferenceMembership(world.points, scene, sensors), r.reference_inside);
+    const NaiveCount c =
+        NaiveCast(s.session->world, s.session->scene, rays, s.sensors, s.options.naive_chunk);
+    r.naive_samples.push_back(SecondsSince(t0));
+    r.naive_segments = c.segments;
+    r.naive_occluded = c.occluded;
+    s.step += 1;
+  }
+  r.naive_raw_s = Median(r.naive_samples);
+}
+
+// The machine reference, K times after a warm-up (its first pass pages the points in).
+void MachineReference(BenchState& s) {
+  BenchResult& r = s.r;
+  const TaskPoints& points = s.session->world.points;
+  const Scene& scene = s.session->scene;
+  r.reference_inside = ReferenceMembership(points, scene, s.sensors);
+  for (int k = 0; k < s.K; ++k) {
+    const auto t0 = Clock::now();
+    FLASHCOV_CHECK_EQ(ReferenceMembership(points, scene, s.sensors), r.reference_inside);
     r.reference_samples.push_back(SecondsSince(t0));
   }
   r.reference_ns_per_pair =
       Ratio(Median(r.reference_samples) * 1e9, static_cast<double>(r.naive_rays));
+}
 
-  // The optimizer's steps, as `optimize` runs them (engine/optimize/optimizer.h).
-  if (options.optimizer_steps > 0) {
-    r.optimizer_steps = options.optimizer_steps;
-    const Evaluator evaluator = session->MakeEvaluator();
-    GradientRunOptions go;
-    go.duration = options.optimizer_steps * ControlLawFrom(scene.optimize).dt;
-    go.visibility_refresh_steps = scene.optimize.visibility_refresh_steps;
-    for (int k = 0; k < K; ++k) {
-      report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(K));
-      go.progress = [&](double t, double duration, double) {
-        report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(K), t / duration);
-      };
-      const auto t0 = Clock::now();
-      const GradientRunResult run = RunGradientOptimizer(evaluator, scene.sensors, go);
-      r.optimizer_step_samples.push_back(SecondsSince(t0) / options.optimizer_steps);
-      FLASHCOV_CHECK_EQ(run.trajectory.size(),
-                        static_cast<std::size_t>(options.optimizer_steps) + 1);
-      r.optimizer_rays = run.rays_cast;
-      step += 1;
-    }
-    r.optimizer_step_s = Median(r.optimizer_step_samples);
+// The optimizer's steps, as `optimize` runs them (engine/optimize/optimizer.h).
+void OptimizerSteps(BenchState& s) {
+  BenchResult& r = s.r;
+  const BenchOptions& options = s.options;
+  const Scene& scene = s.session->scene;
+  r.optimizer_steps = options.optimizer_steps;
+  const Evaluator evaluator = s.session->MakeEvaluator();
+  GradientRunOptions go;
+  go.duration = options.optimizer_steps * ControlLawFrom(scene.optimize).dt;
+  go.visibility_refresh_steps = scene.optimize.visibility_refresh_steps;
+  for (int k = 0; k < s.K; ++k) {
+    s.Report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(s.K));
+    go.progress = [&](double t, double duration, double) {
+      s.Report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(s.K), t / duration);
+    };
+    const auto t0 = Clock::now();
+    const GradientRunResult run = RunGradientOptimizer(evaluator, scene.sensors, go);
+    r.optimizer_step_samples.push_back(SecondsSince(t0) / options.optimizer_steps);
+    FLASHCOV_CHECK_EQ(run.trajectory.size(), static_cast<std::size_t>(options.optimizer_steps) + 1);
+    r.optimizer_rays = run.rays_cast;
+    s.step += 1;
   }
+  r.optimizer_step_s = Median(r.optimizer_step_samples);
+}
 
-  report("analysis");
-  const CandidateCount cc = CountCandidates(world, scene, sensors);
-  r.points_with_candidate = cc.with;
-  r.points_without_candidate = cc.without;
-  step += 1;
-  report("done");
+void CandidateAnalysis(BenchState& s) {
+  s.Report("analysis");
+  const CandidateCount cc = CountCandidates(s.session->world, s.session->scene, s.sensors);
+  s.r.points_with_candidate = cc.with;
+  s.r.points_without_candidate = cc.without;
+  s.step += 1;
+  s.Report("done");
+}
 
+// The medians and the figures derived from them; the peak memory of the whole run last.
+void Summarize(BenchResult& r) {
   r.load_s = Median(r.load_samples);
   r.bvh_s = Median(r.bvh_samples);
   r.geometric_s = Median(r.geometric_samples);
@@ -515,6 +588,41 @@ BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions
       Ratio(static_cast<double>(r.peak_rss_bytes), static_cast<double>(r.triangles));
   r.optimizer_step_over_evaluate = Ratio(r.optimizer_step_s, r.evaluate_s);
   r.peak_rss_total_bytes = PeakRssBytes();
+}
+
+}  // namespace
+
+BenchResult RunBench(const std::filesystem::path& scene_file, const BenchOptions& options) {
+  FLASHCOV_CHECK_LE(1, options.repeat);
+  FLASHCOV_CHECK_LE(std::size_t{1}, options.replay_chunk);
+  BenchResult r;
+  BenchState s(options, r);
+  r.repeat = s.K;
+  DescribeMachine(r);
+  TimedRepeats(scene_file, s);
+  r.peak_rss_bytes = PeakRssBytes();
+  CopyEvaluationCounts(s);
+
+  if (s.session->rays) {
+    const RayScene& rays = *s.session->rays;
+    const Evaluator evaluator = s.session->MakeEvaluator();
+    ReplayState rs;
+    RecordSegments(s, evaluator, rs);
+    ShuffleRecorded(options.shuffle_seed, rs);
+    TimeReplays(s, rays, rs);
+    PairedTriples(s, evaluator, rays, rs);
+    std::vector<Segment>().swap(rs.shuffled);
+    std::vector<Segment>().swap(rs.recorded);
+    NaiveBaseline(s, rays);
+  } else {
+    r.raw_replay_config = "none (occlusion off)";
+    s.step += 1 + 5.0 * s.K;
+  }
+
+  MachineReference(s);
+  if (options.optimizer_steps > 0) OptimizerSteps(s);
+  CandidateAnalysis(s);
+  Summarize(r);
   return r;
 }
 
