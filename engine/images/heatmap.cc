@@ -512,31 +512,31 @@ void DrawZoom(cv::Mat& img, const cv::Mat& mask, cv::Point marker, const Heatmap
   cv::rectangle(img, box, draw::kDarkGrey, st.Thick(1));
 }
 
-}  // namespace
+// What RenderHeatmap's steps share: the request, the map's first hits and layout, the placed
+// sensors and their frames, the style and the image being drawn.
+struct MapCanvas {
+  const HeatmapRequest& q;
+  const MapHits& hits;
+  const HeatmapLayout& L;
+  const std::vector<PlacedSensor>& placed;
+  const std::vector<SensorFrameT<double>>& frames;
+  const draw::Style& st;
+  cv::Mat& img;
+  int W, H;  // the map's size in pixels
+};
 
-HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
-  MapHits own;
-  const MapHits* hits = q.hits;
-  if (!hits) {
-    own = ComputeMapHits(q.scene, q.world, q.rays);
-    hits = &own;
-  }
-  const HeatmapLayout& L = hits->layout;
-  FLASHCOV_CHECK_LT(q.only_sensor, static_cast<int>(q.sensors.size()));
-  FLASHCOV_CHECK_EQ(q.evaluation.points.coverage.size(), q.world.points.size());
-  const std::vector<PlacedSensor> placed = PlaceSensors(q.sensors, q.world);
-  const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
-  const FieldColours fc = MakeFieldColours(q, placed);
-  const draw::Style st{L.ui};
-  const int W = L.map_width, H = L.map_height;
+// Where sensor i's marker goes on the image.
+cv::Point MarkerAt(const MapCanvas& c, std::size_t i) {
+  const auto ip = c.L.ImagePoint(c.placed[i].pose.position.x(), c.placed[i].pose.position.y());
+  return cv::Point(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
+}
 
-  HeatmapImage out;
-  out.layout = L;
-  out.legend = fc.legend;
-  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
-  cv::Mat map = img(cv::Rect(L.left, L.top, W, H));
-
-  // 1. Surface colours: field colour × shade, dark where the height steps.
+// 1. Surface colours: field colour × shade, dark where the height steps.
+void DrawSurface(const MapCanvas& canvas, const std::vector<cv::Vec3b>& point_colour) {
+  const HeatmapLayout& L = canvas.L;
+  const MapHits* hits = &canvas.hits;
+  const int W = canvas.W, H = canvas.H;
+  cv::Mat map = canvas.img(cv::Rect(L.left, L.top, W, H));
   const double step = std::max(kEdgeStepMin, kEdgeStepPerPixel * L.resolution);
   auto idx = [W](int r, int c) { return static_cast<std::size_t>(r) * W + c; };
   ParallelForBlocks(BlockCount(static_cast<std::size_t>(H), kRowsPerBlock), [&](std::size_t b) {
@@ -556,13 +556,23 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
         }
         double f = hits->shade[idx(r, c)];
         if (edge) f *= kEdgeDarken;
-        row[c] = Scale(fc.point[pt], f);
+        row[c] = Scale(point_colour[pt], f);
       }
     }
   });
-  cv::rectangle(img, cv::Rect(L.left - 1, L.top - 1, W + 2, H + 2), draw::kDarkGrey, 1);
+  cv::rectangle(canvas.img, cv::Rect(L.left - 1, L.top - 1, W + 2, H + 2), draw::kDarkGrey, 1);
+}
 
-  // 2. Footprints: surface pixels whose hit point lies in the sensor's D_E.
+// 2. Footprints: surface pixels whose hit point lies in the sensor's D_E. Returns the
+// per-sensor map's footprint (for its zoom), empty on the other maps.
+cv::Mat DrawFootprints(const MapCanvas& canvas) {
+  const HeatmapRequest& q = canvas.q;
+  const HeatmapLayout& L = canvas.L;
+  const MapHits* hits = &canvas.hits;
+  const std::vector<PlacedSensor>& placed = canvas.placed;
+  const std::vector<SensorFrameT<double>>& frames = canvas.frames;
+  const int W = canvas.W, H = canvas.H;
+  auto idx = [W](int r, int c) { return static_cast<std::size_t>(r) * W + c; };
   const cv::Point offset(L.left, L.top);
   cv::Mat selected_mask;  // the per-sensor map's footprint (for its zoom)
   for (std::size_t i = 0; i < placed.size(); ++i) {
@@ -581,52 +591,63 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
         }
       }
     });
-    DrawOutline(img, mask, offset, draw::Bgr(SensorColour(i)), st);
+    DrawOutline(canvas.img, mask, offset, draw::Bgr(SensorColour(i)), canvas.st);
     if (q.only_sensor >= 0) selected_mask = mask;
   }
+  return selected_mask;
+}
 
-  // 3. Paths (file coordinates), the start marked by a square.
-  if (q.paths) {
-    for (std::size_t i = 0; i < q.paths->size() && i < placed.size(); ++i) {
-      if (q.only_sensor >= 0 && static_cast<int>(i) != q.only_sensor) continue;
-      const std::vector<Vec3>& path = (*q.paths)[i];
-      if (path.empty()) continue;
-      std::vector<cv::Point> pts;
-      for (const Vec3& p : path) {
-        const Vec3 lp = q.world.ToLocal(p);
-        const auto ip = L.ImagePoint(lp.x(), lp.y());
-        pts.emplace_back(static_cast<int>(std::lround(ip[0])),
-                         static_cast<int>(std::lround(ip[1])));
-      }
-      const cv::Scalar colour = draw::Bgr(SensorColour(i));
-      cv::polylines(img, pts, false, draw::kWhite, st.Thick(4), cv::LINE_AA);
-      cv::polylines(img, pts, false, colour, st.Thick(2), cv::LINE_AA);
-      const int s = st.Px(6);
-      const cv::Rect start(pts.front().x - s, pts.front().y - s, 2 * s, 2 * s);
-      cv::rectangle(img, start, draw::kWhite, cv::FILLED);
-      cv::rectangle(img, start, colour, st.Thick(2));
+// 3. Paths (file coordinates), the start marked by a square.
+void DrawPaths(const MapCanvas& canvas) {
+  const HeatmapRequest& q = canvas.q;
+  const draw::Style& st = canvas.st;
+  cv::Mat& img = canvas.img;
+  for (std::size_t i = 0; i < q.paths->size() && i < canvas.placed.size(); ++i) {
+    if (q.only_sensor >= 0 && static_cast<int>(i) != q.only_sensor) continue;
+    const std::vector<Vec3>& path = (*q.paths)[i];
+    if (path.empty()) continue;
+    std::vector<cv::Point> pts;
+    for (const Vec3& p : path) {
+      const Vec3 lp = q.world.ToLocal(p);
+      const auto ip = canvas.L.ImagePoint(lp.x(), lp.y());
+      pts.emplace_back(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
     }
+    const cv::Scalar colour = draw::Bgr(SensorColour(i));
+    cv::polylines(img, pts, false, draw::kWhite, st.Thick(4), cv::LINE_AA);
+    cv::polylines(img, pts, false, colour, st.Thick(2), cv::LINE_AA);
+    const int s = st.Px(6);
+    const cv::Rect start(pts.front().x - s, pts.front().y - s, 2 * s, 2 * s);
+    cv::rectangle(img, start, draw::kWhite, cv::FILLED);
+    cv::rectangle(img, start, colour, st.Thick(2));
   }
+}
 
-  // 4. Markers (the selected sensor last, on top).
+// 4. Markers (the selected sensor last, on top). Returns whether a selected sensor's boresight
+// is vertical (drawn as a ring, which the key then explains).
+bool DrawMarkers(const MapCanvas& canvas) {
+  const HeatmapRequest& q = canvas.q;
+  const std::vector<SensorFrameT<double>>& frames = canvas.frames;
   bool any_vertical = false;
-  auto marker_at = [&](std::size_t i) {
-    const auto ip = L.ImagePoint(placed[i].pose.position.x(), placed[i].pose.position.y());
-    return cv::Point(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
-  };
-  for (std::size_t i = 0; i < placed.size(); ++i) {
+  for (std::size_t i = 0; i < canvas.placed.size(); ++i) {
     const bool selected = q.only_sensor < 0 || static_cast<int>(i) == q.only_sensor;
     if (selected &&
         std::hypot(frames[i].boresight.x(), frames[i].boresight.y()) < kVerticalBoresight)
       any_vertical = true;
     if (q.only_sensor >= 0 && selected) continue;
-    DrawMarker(img, marker_at(i), static_cast<int>(i), frames[i].boresight, st, selected);
+    DrawMarker(canvas.img, MarkerAt(canvas, i), static_cast<int>(i), frames[i].boresight, canvas.st,
+               selected);
   }
   if (q.only_sensor >= 0)
-    DrawMarker(img, marker_at(q.only_sensor), q.only_sensor, frames[q.only_sensor].boresight, st,
-               true);
+    DrawMarker(canvas.img, MarkerAt(canvas, q.only_sensor), q.only_sensor,
+               frames[q.only_sensor].boresight, canvas.st, true);
+  return any_vertical;
+}
 
-  // 5. Title: what this is, H and the covered fraction (engine/README.md note: images show both).
+// 5. Title: what this is, H and the covered fraction (engine/README.md note: images show both).
+void DrawTitle(const MapCanvas& canvas) {
+  const HeatmapRequest& q = canvas.q;
+  const HeatmapLayout& L = canvas.L;
+  const draw::Style& st = canvas.st;
   const Evaluation& ev = q.evaluation;
   const int text_w = L.image_width - 2 * L.left;
   std::string line1, line2;
@@ -647,46 +668,77 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
     line2 = Printf(
         "H = %.6g (H_normalized %.4f) | covered %.2f %% of %.6g m^2 | %zu sensors | "
         "%.3g m per px",
-        ev.H, ev.H_normalized, 100 * ev.covered_fraction, ev.total_area, placed.size(),
+        ev.H, ev.H_normalized, 100 * ev.covered_fraction, ev.total_area, canvas.placed.size(),
         L.resolution);
   }
-  draw::Text(img, line1, {L.left, st.Px(26)}, st.Font(0.62), draw::kBlack, st.Thick(1.6), text_w);
-  draw::Text(img, line2, {L.left, st.Px(52)}, st.Font(0.48), draw::kBlack, st.Thick(1.2), text_w);
+  draw::Text(canvas.img, line1, {L.left, st.Px(26)}, st.Font(0.62), draw::kBlack, st.Thick(1.6),
+             text_w);
+  draw::Text(canvas.img, line2, {L.left, st.Px(52)}, st.Font(0.48), draw::kBlack, st.Thick(1.2),
+             text_w);
+}
 
-  // 6. Legend panel right of the map.
-  const HeatmapLegend& lg = out.legend;
-  const int px0 = L.left + W + st.Px(24);
-  const int panel_w = L.image_width - px0 - st.Px(8);
-  const int panel_bottom = L.top + L.panel_height;
-  const double font = st.Font(0.45);
-  const int thick = st.Thick(1.1);
-  const int row_h = st.Px(24), sw = st.Px(16);
-  int y = L.top + st.Px(14);
+// 6. The legend panel right of the map: its place, its text and rows, and the height `y` it
+// has been filled down to.
+struct LegendPanel {
+  int px0, panel_w, panel_bottom;
+  double font;
+  int thick, row_h, sw;
+  int y;
+};
+
+LegendPanel MakeLegendPanel(const MapCanvas& canvas) {
+  const HeatmapLayout& L = canvas.L;
+  const draw::Style& st = canvas.st;
+  LegendPanel p;
+  p.px0 = L.left + canvas.W + st.Px(24);
+  p.panel_w = L.image_width - p.px0 - st.Px(8);
+  p.panel_bottom = L.top + L.panel_height;
+  p.font = st.Font(0.45);
+  p.thick = st.Thick(1.1);
+  p.row_h = st.Px(24), p.sw = st.Px(16);
+  p.y = L.top + st.Px(14);
+  return p;
+}
+
+// A continuous field's colour bar with its ticks, or the note that no point has a value.
+void DrawColourBar(const MapCanvas& canvas, const HeatmapLegend& lg, LegendPanel& p) {
+  const draw::Style& st = canvas.st;
+  cv::Mat& img = canvas.img;
+  int& y = p.y;
+  if (lg.has_range) {
+    // A shorter bar on per-sensor maps leaves room for the zoom on the footprint.
+    const double bar_share = canvas.q.only_sensor >= 0 ? 0.3 : 0.45;
+    const int bar_h =
+        std::clamp(static_cast<int>(bar_share * canvas.L.panel_height), st.Px(120), st.Px(300));
+    const cv::Rect bar(p.px0, y, st.Px(22), bar_h);
+    std::vector<double> f;
+    for (double v : lg.tick_values)
+      f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
+    draw::ColourBar(
+        img, bar, [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
+        lg.tick_labels, st, p.font);
+    y += bar_h + st.Px(10);
+    draw::Text(img, "ends = data min, max", {p.px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey,
+               st.Thick(1), p.panel_w);
+    y += st.Px(24);
+  } else {
+    draw::Text(img, "no point has a value", {p.px0, y + st.Px(12)}, p.font, draw::kBlack, p.thick,
+               p.panel_w);
+    y += p.row_h;
+  }
+}
+
+// The legend's heading, colour bar (a continuous field) and entries.
+void DrawLegend(const MapCanvas& canvas, const HeatmapLegend& lg, LegendPanel& p) {
+  const draw::Style& st = canvas.st;
+  cv::Mat& img = canvas.img;
+  const int px0 = p.px0, panel_w = p.panel_w, panel_bottom = p.panel_bottom;
+  const double font = p.font;
+  const int thick = p.thick, row_h = p.row_h, sw = p.sw;
+  int& y = p.y;
   draw::Text(img, lg.heading, {px0, y}, st.Font(0.52), draw::kBlack, st.Thick(1.5), panel_w);
   y += lg.continuous ? st.Px(24) : st.Px(14);
-  if (lg.continuous) {
-    if (lg.has_range) {
-      // A shorter bar on per-sensor maps leaves room for the zoom on the footprint.
-      const double bar_share = q.only_sensor >= 0 ? 0.3 : 0.45;
-      const int bar_h =
-          std::clamp(static_cast<int>(bar_share * L.panel_height), st.Px(120), st.Px(300));
-      const cv::Rect bar(px0, y, st.Px(22), bar_h);
-      std::vector<double> f;
-      for (double v : lg.tick_values)
-        f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
-      draw::ColourBar(
-          img, bar, [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
-          lg.tick_labels, st, font);
-      y += bar_h + st.Px(10);
-      draw::Text(img, "ends = data min, max", {px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey,
-                 st.Thick(1), panel_w);
-      y += st.Px(24);
-    } else {
-      draw::Text(img, "no point has a value", {px0, y + st.Px(12)}, font, draw::kBlack, thick,
-                 panel_w);
-      y += row_h;
-    }
-  }
+  if (lg.continuous) DrawColourBar(canvas, lg, p);
   for (std::size_t e = 0; e < lg.entries.size(); ++e) {
     if (y + 2 * row_h > panel_bottom && e + 1 < lg.entries.size()) {
       draw::Text(img, Printf("... %zu more", lg.entries.size() - e), {px0, y + sw - st.Px(2)}, font,
@@ -705,8 +757,16 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
                draw::kDarkGrey, st.Thick(1), panel_w);
     y += st.Px(20);
   }
+}
 
-  // Key to the symbols.
+// Key to the symbols.
+void DrawKey(const MapCanvas& canvas, bool any_vertical, LegendPanel& p) {
+  const HeatmapRequest& q = canvas.q;
+  const draw::Style& st = canvas.st;
+  cv::Mat& img = canvas.img;
+  const int px0 = p.px0, panel_w = p.panel_w, panel_bottom = p.panel_bottom;
+  const int row_h = p.row_h, sw = p.sw;
+  int& y = p.y;
   y += st.Px(14);
   auto key_row = [&](const std::string& label, auto&& symbol) {
     if (y + row_h > panel_bottom) return;
@@ -745,11 +805,15 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
     cv::line(img, {c.x - st.Px(12), c.y}, {c.x + st.Px(12), c.y}, cv::Scalar(60, 60, 60),
              st.Thick(2));
   });
-  if (!selected_mask.empty())
-    DrawZoom(img, selected_mask, marker_at(q.only_sensor), L, st,
-             cv::Rect(px0, y + st.Px(16), panel_w, panel_bottom - y - st.Px(16)));
+}
 
-  // 7. Scale bar (a round length) and the extent in file coordinates.
+// 7. Scale bar (a round length) and the extent in file coordinates.
+void DrawScaleBar(const MapCanvas& canvas) {
+  const HeatmapLayout& L = canvas.L;
+  const draw::Style& st = canvas.st;
+  cv::Mat& img = canvas.img;
+  const int W = canvas.W, H = canvas.H;
+  const int text_w = L.image_width - 2 * L.left;
   const int sy = L.top + L.panel_height + st.Px(14);
   const double bar_m = draw::NiceFloor(std::max(L.resolution, 0.25 * W * L.resolution));
   const int bar_px = std::max(2, static_cast<int>(std::lround(bar_m / L.resolution)));
@@ -758,13 +822,51 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   cv::rectangle(img, cv::Rect(L.left, sy, bar_px, bh), draw::kBlack, st.Thick(1));
   draw::Text(img, draw::FormatSignificant(bar_m, 6) + " m", {L.left + bar_px + st.Px(8), sy + bh},
              st.Font(0.48), draw::kBlack, st.Thick(1.2));
-  const Vec3 lo = q.world.ToFile(Vec3(L.x0, L.y1 - H * L.resolution, 0));
-  const Vec3 hi = q.world.ToFile(Vec3(L.x0 + W * L.resolution, L.y1, 0));
+  const Vec3 lo = canvas.q.world.ToFile(Vec3(L.x0, L.y1 - H * L.resolution, 0));
+  const Vec3 hi = canvas.q.world.ToFile(Vec3(L.x0 + W * L.resolution, L.y1, 0));
   draw::Text(img,
              Printf("top view, north (+y) up | x %.2f .. %.2f m, y %.2f .. %.2f m (scene file "
                     "coordinates) | %d x %d px",
                     lo.x(), hi.x(), lo.y(), hi.y(), W, H),
              {L.left, sy + bh + st.Px(26)}, st.Font(0.4), draw::kDarkGrey, st.Thick(1), text_w);
+}
+
+}  // namespace
+
+HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
+  MapHits own;
+  const MapHits* hits = q.hits;
+  if (!hits) {
+    own = ComputeMapHits(q.scene, q.world, q.rays);
+    hits = &own;
+  }
+  const HeatmapLayout& L = hits->layout;
+  FLASHCOV_CHECK_LT(q.only_sensor, static_cast<int>(q.sensors.size()));
+  FLASHCOV_CHECK_EQ(q.evaluation.points.coverage.size(), q.world.points.size());
+  const std::vector<PlacedSensor> placed = PlaceSensors(q.sensors, q.world);
+  const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
+  const FieldColours fc = MakeFieldColours(q, placed);
+  const draw::Style st{L.ui};
+
+  HeatmapImage out;
+  out.layout = L;
+  out.legend = fc.legend;
+  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  const MapCanvas canvas{q, *hits, L, placed, frames, st, img, L.map_width, L.map_height};
+
+  DrawSurface(canvas, fc.point);
+  const cv::Mat selected_mask = DrawFootprints(canvas);
+  if (q.paths) DrawPaths(canvas);
+  const bool any_vertical = DrawMarkers(canvas);
+  DrawTitle(canvas);
+  LegendPanel panel = MakeLegendPanel(canvas);
+  DrawLegend(canvas, out.legend, panel);
+  DrawKey(canvas, any_vertical, panel);
+  if (!selected_mask.empty())
+    DrawZoom(img, selected_mask, MarkerAt(canvas, q.only_sensor), L, st,
+             cv::Rect(panel.px0, panel.y + st.Px(16), panel.panel_w,
+                      panel.panel_bottom - panel.y - st.Px(16)));
+  DrawScaleBar(canvas);
 
   out.png = draw::EncodePng(img);
   return out;
