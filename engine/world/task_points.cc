@@ -171,41 +171,55 @@ std::size_t SplitPointCount(const Scene& scene, const World& w) {
   return static_cast<std::size_t>(total);
 }
 
-}  // namespace
-
-World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
-                 const std::vector<std::string>& names) {
-  World w;
-  // 1. File coordinates in double: scale, then up_axis (engine/README.md: (x, y, z) → (x, −z, y)).
-  // One
-  //    mesh is used in place (a 10 M-triangle city is not copied); several are concatenated.
+// What BuildWorld's steps share: the scene and its mesh names, the world being built, the
+// file coordinates and triangles of all meshes (one array each), and which triangles are kept.
+struct WorldBuild {
+  const Scene& scene;
+  const std::vector<std::string>& names;
+  World& w;
   std::vector<double> pos;
   std::vector<std::uint32_t> tris;
   std::vector<std::size_t> mesh_first_triangle;  // to name the mesh and its triangle in errors
+  std::vector<char> keep;
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);  // the kept triangles' box
+  std::size_t kept = 0;
+
+  WorldBuild(const Scene& s, const std::vector<std::string>& n, World& world)
+      : scene(s), names(n), w(world) {}
+};
+
+// 1. File coordinates in double: scale, then up_axis (engine/README.md: (x, y, z) → (x, −z, y)).
+// One mesh is used in place (a 10 M-triangle city is not copied); several are concatenated.
+void GatherMeshes(WorldBuild& b, std::vector<RawMesh>& meshes) {
   if (meshes.size() == 1) {
-    pos = std::move(meshes[0].positions);
-    tris = std::move(meshes[0].triangles);
-    mesh_first_triangle.push_back(0);
+    b.pos = std::move(meshes[0].positions);
+    b.tris = std::move(meshes[0].triangles);
+    b.mesh_first_triangle.push_back(0);
   } else {
     std::size_t total_vertices = 0, total_indices = 0;
     for (const RawMesh& m : meshes)
       total_vertices += m.VertexCount(), total_indices += m.triangles.size();
     if (total_vertices > 0xFFFFFFF0ull)
-      throw InputError(names.empty() ? scene.FileName() : names[0], "",
+      throw InputError(b.names.empty() ? b.scene.FileName() : b.names[0], "",
                        "too many vertices (more than 2^32)");
-    ReserveLarge(pos, 3 * total_vertices);
-    ReserveLarge(tris, total_indices);
+    ReserveLarge(b.pos, 3 * total_vertices);
+    ReserveLarge(b.tris, total_indices);
     for (RawMesh& m : meshes) {
-      const auto base = static_cast<std::uint32_t>(pos.size() / 3);
-      mesh_first_triangle.push_back(tris.size() / 3);
-      pos.insert(pos.end(), m.positions.begin(), m.positions.end());
-      for (std::uint32_t idx : m.triangles) tris.push_back(base + idx);
+      const auto base = static_cast<std::uint32_t>(b.pos.size() / 3);
+      b.mesh_first_triangle.push_back(b.tris.size() / 3);
+      b.pos.insert(b.pos.end(), m.positions.begin(), m.positions.end());
+      for (std::uint32_t idx : m.triangles) b.tris.push_back(base + idx);
       RawMesh().positions.swap(m.positions);
       RawMesh().triangles.swap(m.triangles);
     }
   }
-  // The passes over every vertex or triangle below run in chunks on all threads; what they
-  // reduce (counts, min, max, the first offending triangle) is the same in any order.
+}
+
+// The passes over every vertex or triangle below run in chunks on all threads; what they
+// reduce (counts, min, max, the first offending triangle) is the same in any order.
+void ScaleAndOrient(WorldBuild& b) {
+  const Scene& scene = b.scene;
+  std::vector<double>& pos = b.pos;
   const std::size_t n_vertices = pos.size() / 3;
   ParallelForBlocks(BlockCount(n_vertices, kChunk), [&](std::size_t blk) {
     for (std::size_t i = blk * kChunk, i1 = std::min(n_vertices, i + kChunk); i < i1; ++i) {
@@ -226,31 +240,39 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
       pos[v] = x, pos[v + 1] = y, pos[v + 2] = z;
     }
   });
-  w.input_triangles = tris.size() / 3;
-  auto mesh_of = [&](std::size_t t) {
-    std::size_t mi = 0;
-    while (mi + 1 < mesh_first_triangle.size() && mesh_first_triangle[mi + 1] <= t) ++mi;
-    return mi;
-  };
+  b.w.input_triangles = b.tris.size() / 3;
+}
 
-  // 2. Degenerate triangles: a non-finite coordinate or zero area in double (engine/README.md).
+// The mesh that triangle t (an index into all meshes' triangles) comes from.
+std::size_t MeshOf(const WorldBuild& b, std::size_t t) {
+  std::size_t mi = 0;
+  while (mi + 1 < b.mesh_first_triangle.size() && b.mesh_first_triangle[mi + 1] <= t) ++mi;
+  return mi;
+}
+
+// Per chunk of triangles: the triangles skipped, the box of the kept ones' vertices, and the
+// first kept triangle with a vertex too far out (the error names the first in the file).
+constexpr std::size_t kNone = ~std::size_t{0};
+struct TriangleChunk {
+  std::size_t skipped = 0;
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  std::size_t too_far = kNone;  // triangle
+  int too_far_vertex = 0;       // its first vertex beyond kMaxCoordinate (0, 1, 2)
+};
+
+// 2. Degenerate triangles: a non-finite coordinate or zero area in double (engine/README.md).
+std::vector<TriangleChunk> ClassifyTriangles(WorldBuild& build) {
+  const std::vector<double>& pos = build.pos;
+  const std::vector<std::uint32_t>& tris = build.tris;
+  std::vector<char>& keep = build.keep;
+  const std::size_t input_triangles = build.w.input_triangles;
   auto vertex = [&](std::uint32_t i) { return Vec3(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]); };
-  std::vector<char> keep;
-  ReserveLarge(keep, w.input_triangles);
-  keep.resize(w.input_triangles);
-  // Per chunk: the triangles skipped, the box of the kept ones' vertices, and the first kept
-  // triangle with a vertex too far out (the error names the first in the file).
-  constexpr std::size_t kNone = ~std::size_t{0};
-  struct Chunk {
-    std::size_t skipped = 0;
-    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-    std::size_t too_far = kNone;  // triangle
-    int too_far_vertex = 0;       // its first vertex beyond kMaxCoordinate (0, 1, 2)
-  };
-  std::vector<Chunk> chunks(BlockCount(w.input_triangles, kChunk));
+  ReserveLarge(keep, input_triangles);
+  keep.resize(input_triangles);
+  std::vector<TriangleChunk> chunks(BlockCount(input_triangles, kChunk));
   ParallelForBlocks(chunks.size(), [&](std::size_t blk) {
-    Chunk& ch = chunks[blk];
-    for (std::size_t t = blk * kChunk, t1 = std::min(w.input_triangles, t + kChunk); t < t1; ++t) {
+    TriangleChunk& ch = chunks[blk];
+    for (std::size_t t = blk * kChunk, t1 = std::min(input_triangles, t + kChunk); t < t1; ++t) {
       const Vec3 a = vertex(tris[3 * t]), b = vertex(tris[3 * t + 1]), c = vertex(tris[3 * t + 2]);
       const bool finite = a.allFinite() && b.allFinite() && c.allFinite();
       keep[t] = finite && !ZeroAreaInDouble(a, b, c);
@@ -271,44 +293,64 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
       }
     }
   });
-  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
-  for (const Chunk& ch : chunks) {
+  return chunks;
+}
+
+// The chunks' counts and boxes in chunk order; the far-vertex check (the first triangle in the
+// file with a vertex beyond kMaxCoordinate is refused); no usable triangle is an error.
+void ReduceTriangleChunks(WorldBuild& b, const std::vector<TriangleChunk>& chunks) {
+  World& w = b.w;
+  for (const TriangleChunk& ch : chunks) {
     if (ch.too_far != kNone) {
-      const std::size_t t = ch.too_far, mi = mesh_of(t);
-      const Vec3 v = vertex(tris[3 * t + static_cast<std::size_t>(ch.too_far_vertex)]);
-      throw InputError(names[mi], "triangle " + std::to_string(t - mesh_first_triangle[mi]),
+      const std::size_t t = ch.too_far, mi = MeshOf(b, t);
+      const std::uint32_t i = b.tris[3 * t + static_cast<std::size_t>(ch.too_far_vertex)];
+      const Vec3 v(b.pos[3 * i], b.pos[3 * i + 1], b.pos[3 * i + 2]);
+      throw InputError(b.names[mi], "triangle " + std::to_string(t - b.mesh_first_triangle[mi]),
                        "coordinate (" + Num(v.x()) + ", " + Num(v.y()) + ", " + Num(v.z()) +
                            ") lies more than 1e7 m from the origin (check scene.scale)");
     }
     w.skipped_triangles += ch.skipped;
-    lo = lo.cwiseMin(ch.lo);
-    hi = hi.cwiseMax(ch.hi);
+    b.lo = b.lo.cwiseMin(ch.lo);
+    b.hi = b.hi.cwiseMax(ch.hi);
   }
-  std::vector<Chunk>().swap(chunks);
-  const std::size_t kept = w.input_triangles - w.skipped_triangles;
-  if (kept == 0)
-    throw InputError(names.empty() ? scene.FileName() : names[0], "scene.mesh",
+  b.kept = w.input_triangles - w.skipped_triangles;
+  if (b.kept == 0)
+    throw InputError(b.names.empty() ? b.scene.FileName() : b.names[0], "scene.mesh",
                      "the mesh has no usable triangles (all " + std::to_string(w.input_triangles) +
                          " are degenerate)");
   if (w.skipped_triangles > 0)
     w.warnings.push_back("skipped " + std::to_string(w.skipped_triangles) +
                          " degenerate triangle(s) (zero area or non-finite vertex)");
+}
 
-  // 3. Origin: the bounding box centre (auto) or the scene's; local = file − origin (double).
-  w.origin = scene.origin ? *scene.origin : Vec3((lo + hi) / 2);
-  if ((lo - w.origin).cwiseAbs().maxCoeff() > kMaxCoordinate ||
-      (hi - w.origin).cwiseAbs().maxCoeff() > kMaxCoordinate)
-    throw InputError(scene.FileName(), "scene.origin",
+void SkipDegenerateTriangles(WorldBuild& b) {
+  std::vector<TriangleChunk> chunks = ClassifyTriangles(b);
+  ReduceTriangleChunks(b, chunks);
+}
+
+// 3. Origin: the bounding box centre (auto) or the scene's; local = file − origin (double).
+void SetOrigin(WorldBuild& b) {
+  World& w = b.w;
+  w.origin = b.scene.origin ? *b.scene.origin : Vec3((b.lo + b.hi) / 2);
+  if ((b.lo - w.origin).cwiseAbs().maxCoeff() > kMaxCoordinate ||
+      (b.hi - w.origin).cwiseAbs().maxCoeff() > kMaxCoordinate)
+    throw InputError(b.scene.FileName(), "scene.origin",
                      "the mesh lies more than 1e7 m from the scene origin");
-  w.bounds_min = lo - w.origin;
-  w.bounds_max = hi - w.origin;
+  w.bounds_min = b.lo - w.origin;
+  w.bounds_max = b.hi - w.origin;
+}
 
-  // 4. Compact the vertices used by kept triangles, in first-use order.
+// 4. Compact the vertices used by kept triangles, in first-use order.
+void CompactVertices(WorldBuild& b) {
+  World& w = b.w;
+  const std::vector<double>& pos = b.pos;
+  const std::vector<std::uint32_t>& tris = b.tris;
+  const std::vector<char>& keep = b.keep;
   std::vector<std::uint32_t> remap;
   ReserveLarge(remap, pos.size() / 3);
   remap.assign(pos.size() / 3, 0xFFFFFFFFu);
-  ReserveLarge(w.triangles, 3 * kept);
-  w.triangles.resize(3 * kept);
+  ReserveLarge(w.triangles, 3 * b.kept);
+  w.triangles.resize(3 * b.kept);
   ReserveLarge(w.vertices, pos.size());
   std::size_t out = 0;
   for (std::size_t t = 0; t < w.input_triangles; ++t) {
@@ -322,10 +364,14 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
       w.triangles[out++] = remap[v];
     }
   }
-  std::vector<double>().swap(pos);
-  std::vector<std::uint32_t>().swap(tris);
+  std::vector<double>().swap(b.pos);
+  std::vector<std::uint32_t>().swap(b.tris);
   std::vector<std::uint32_t>().swap(remap);
-  std::vector<char>().swap(keep);
+  std::vector<char>().swap(b.keep);
+}
+
+// The float copy of the vertices (Embree's) and the largest local coordinate.
+void MakeFloatVertices(World& w) {
   w.vertices_f.resize(w.vertices.size() + 1);  // written whole below (no zero-fill first)
   std::vector<double> chunk_max(BlockCount(w.vertices.size(), kChunk), 0.0);
   ParallelForBlocks(chunk_max.size(), [&](std::size_t blk) {
@@ -338,12 +384,11 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
   });
   for (const double m : chunk_max) w.max_abs_coord = std::max(w.max_abs_coord, m);
   w.vertices_f.back() = 0.0f;  // Embree reads 16 bytes at the last vertex
+}
 
-  // 5. Task points: centroid, unit normal, area per kept triangle or subdivision leaf.
-  TaskPoints& tp = w.points;
-  const bool split = scene.max_edge > 0;
-  std::size_t n_points = kept;
-  if (split) n_points = SplitPointCount(scene, w);
+// The task point arrays for n_points (not zero-filled where every point is written), the φ
+// values of the relevance boxes.
+void AllocateTaskPoints(const Scene& scene, bool split, std::size_t n_points, TaskPoints& tp) {
   for (auto* v : {&tp.cx, &tp.cy, &tp.cz, &tp.nx, &tp.ny, &tp.nz, &tp.area}) {
     ReserveLarge(*v, n_points);
     v->resize(n_points);
@@ -353,6 +398,55 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
   for (const RelevanceBox& r : scene.relevance) tp.phi_values.push_back(r.phi);
   if (!scene.relevance.empty()) tp.phi_index.resize(n_points);
   if (split) tp.triangle.resize(n_points), tp.corners.resize(9 * n_points);
+}
+
+// One task point per kept triangle, on all threads.
+template <class SetPoint>
+void PointPerTriangle(const World& w, std::size_t kept, const SetPoint& set_point) {
+  ParallelForBlocks(BlockCount(kept, kChunk), [&](std::size_t blk) {
+    const std::size_t t1 = std::min(kept, (blk + 1) * kChunk);
+    for (std::size_t t = blk * kChunk; t < t1; ++t) {
+      set_point(t, w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
+                w.LocalVertex(w.triangles[3 * t + 2]), static_cast<std::uint32_t>(t));
+    }
+  });
+}
+
+// One task point per leaf of each kept triangle's max_edge subdivision, in triangle order, with
+// where each triangle's points begin.
+template <class SetPoint>
+void SubdivisionPoints(const Scene& scene, std::size_t kept, std::size_t n_points, World& w,
+                       const SetPoint& set_point) {
+  TaskPoints& tp = w.points;
+  w.point_begin.resize(kept + 1);
+  std::vector<double> leaves;
+  std::size_t i = 0;
+  for (std::size_t t = 0; t < kept; ++t) {
+    w.point_begin[t] = static_cast<std::uint32_t>(i);
+    leaves.clear();
+    SubdivideTriangle(w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
+                      w.LocalVertex(w.triangles[3 * t + 2]), scene.max_edge, leaves);
+    FLASHCOV_CHECK_LE(i + leaves.size() / 9, n_points);
+    for (std::size_t l = 0; l < leaves.size(); l += 9, ++i) {
+      set_point(i, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
+                Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
+                Vec3(leaves[l + 6], leaves[l + 7], leaves[l + 8]), static_cast<std::uint32_t>(t));
+      std::copy(leaves.begin() + l, leaves.begin() + l + 9, tp.corners.begin() + 9 * i);
+    }
+  }
+  // Every point was written (the arrays are not zero-filled first): the subdivision made
+  // exactly the leaves SubdivisionLeafCount counted.
+  FLASHCOV_CHECK_EQ(i, n_points);
+  w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
+}
+
+// 5. Task points: centroid, unit normal, area per kept triangle or subdivision leaf.
+void MakeTaskPoints(const Scene& scene, std::size_t kept, World& w) {
+  TaskPoints& tp = w.points;
+  const bool split = scene.max_edge > 0;
+  std::size_t n_points = kept;
+  if (split) n_points = SplitPointCount(scene, w);
+  AllocateTaskPoints(scene, split, n_points, tp);
   auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c,
                        std::uint32_t tri) {
     const Vec3 cross = (b - a).cross(c - a);
@@ -372,37 +466,26 @@ World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
       tp.phi_index[i] = phi;
     }
   };
-  if (split) w.point_begin.resize(kept + 1);
-  if (!split) {
-    ParallelForBlocks(BlockCount(kept, kChunk), [&](std::size_t blk) {
-      const std::size_t t1 = std::min(kept, (blk + 1) * kChunk);
-      for (std::size_t t = blk * kChunk; t < t1; ++t) {
-        set_point(t, w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
-                  w.LocalVertex(w.triangles[3 * t + 2]), static_cast<std::uint32_t>(t));
-      }
-    });
-  } else {
-    std::vector<double> leaves;
-    std::size_t i = 0;
-    for (std::size_t t = 0; t < kept; ++t) {
-      w.point_begin[t] = static_cast<std::uint32_t>(i);
-      leaves.clear();
-      SubdivideTriangle(w.LocalVertex(w.triangles[3 * t]), w.LocalVertex(w.triangles[3 * t + 1]),
-                        w.LocalVertex(w.triangles[3 * t + 2]), scene.max_edge, leaves);
-      FLASHCOV_CHECK_LE(i + leaves.size() / 9, n_points);
-      for (std::size_t l = 0; l < leaves.size(); l += 9, ++i) {
-        set_point(i, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
-                  Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
-                  Vec3(leaves[l + 6], leaves[l + 7], leaves[l + 8]), static_cast<std::uint32_t>(t));
-        std::copy(leaves.begin() + l, leaves.begin() + l + 9, tp.corners.begin() + 9 * i);
-      }
-    }
-    // Every point was written (the arrays are not zero-filled first): the subdivision made
-    // exactly the leaves SubdivisionLeafCount counted.
-    FLASHCOV_CHECK_EQ(i, n_points);
-  }
-  if (split) w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
-  tp.order = SpatialOrder(tp, w.bounds_min, w.bounds_max);
+  if (!split)
+    PointPerTriangle(w, kept, set_point);
+  else
+    SubdivisionPoints(scene, kept, n_points, w, set_point);
+}
+
+}  // namespace
+
+World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
+                 const std::vector<std::string>& names) {
+  World w;
+  WorldBuild b(scene, names, w);
+  GatherMeshes(b, meshes);           // 1. file coordinates, one array for all meshes,
+  ScaleAndOrient(b);                 //    scaled, up axis z
+  SkipDegenerateTriangles(b);        // 2. degenerate triangles; the far-vertex check
+  SetOrigin(b);                      // 3. origin and local bounds
+  CompactVertices(b);                // 4. the kept triangles' vertices, re-centred,
+  MakeFloatVertices(w);              //    and their float copy
+  MakeTaskPoints(scene, b.kept, w);  // 5. task points (max_edge: subdivision leaves)
+  w.points.order = SpatialOrder(w.points, w.bounds_min, w.bounds_max);  // 6. spatial order
   return w;
 }
 
