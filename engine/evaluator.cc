@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <numeric>
 
 #include "engine/cancel.h"
@@ -1269,6 +1270,714 @@ std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
                               world.points.Normal(t));
 }
 
+namespace {
+
+// Step 2's use of a VisibilityCache in one evaluation (the optimizer's; `flashcov evaluate`
+// runs without one): the sensors whose entries stay valid (their ray origins stayed put), the
+// origins that are the ones the cache recorded, and the counts handed back at the end.
+struct CacheUse {
+  CacheUse(VisibilityCache& c, const std::vector<SensorRuntime>& rt, std::size_t n_points,
+           bool emitter_rays, const RayScene& rays, bool certificates);
+  // What GeometricBlock reads of the certificates for the block starting at point p0.
+  BlockCertificates Certificates(std::size_t p0) const {
+    const std::size_t S = valid.size();
+    return BlockCertificates{
+        &cache.expiry[p0 * S],      &cache.blocker[p0 * S],    S,
+        cache.receiver_path.data(), cache.emitter_path.data(), exact_origin.data()};
+  }
+  void Finish() { cache.reused = reused, cache.confirmed = confirmed, cache.certified = certified; }
+
+  VisibilityCache& cache;
+  std::vector<char> valid, exact_origin;  // per sensor
+  bool blockers = false;                  // the cache keeps blockers
+  bool none_valid = false;                // every sensor moved (the optimizer's usual step)
+  bool certify = false;                   // EvaluateOptions::certificates, with blockers
+  float* expiry = nullptr;                // VisibilityCache::expiry, with blockers
+  std::atomic<std::uint64_t> certified{0}, confirmed{0}, reused{0};
+};
+
+CacheUse::CacheUse(VisibilityCache& c, const std::vector<SensorRuntime>& rt, std::size_t n_points,
+                   bool emitter_rays, const RayScene& rays, bool certificates)
+    : cache(c) {
+  const std::size_t n_sensors = rt.size();
+  valid.assign(n_sensors, 0);
+  exact_origin.assign(n_sensors, 0);
+  const bool fresh = cache.state.size() != n_points * n_sensors;
+  if (fresh) {
+    cache.state.assign(n_points * n_sensors, 0);
+    const bool keep_blockers = cache.use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
+                               rays.triangle_count() < kBlockerFromEmitter;
+    cache.blocker.assign(keep_blockers ? n_points * n_sensors : 0, kNoHit);
+    cache.expiry.assign(keep_blockers ? n_points * n_sensors : 0, -kInfF);
+    cache.receiver.assign(n_sensors, Vec3::Constant(kInf));
+    cache.emitter.assign(n_sensors, Vec3::Constant(kInf));
+    cache.receiver_path.assign(n_sensors, 0.0);
+    cache.emitter_path.assign(n_sensors, 0.0);
+  }
+  // A path's length grows by at least the distance between the origins recorded: the norm
+  // enlarged past its rounding, the sum rounded up.
+  const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
+    path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
+  };
+  for (std::size_t i = 0; i < n_sensors; ++i) {
+    const bool same = cache.receiver[i] == rt[i].frame.position &&
+                      (!emitter_rays || cache.emitter[i] == rt[i].emitter_origin);
+    valid[i] = !fresh && (same || cache.reuse_stale);
+    if (!valid[i]) {
+      if (!fresh) {
+        walk(cache.receiver_path[i], cache.receiver[i], rt[i].frame.position);
+        walk(cache.emitter_path[i], cache.emitter[i], rt[i].emitter_origin);
+      }
+      cache.receiver[i] = rt[i].frame.position;
+      cache.emitter[i] = rt[i].emitter_origin;
+    }
+    // Certificates are made and read only from the origins the cache recorded.
+    exact_origin[i] = cache.receiver[i] == rt[i].frame.position &&
+                      (!emitter_rays || cache.emitter[i] == rt[i].emitter_origin);
+  }
+  cache.reused = 0;
+  cache.confirmed = 0;
+  cache.certified = 0;
+  blockers = cache.use_blockers && !cache.blocker.empty();
+  none_valid = std::none_of(valid.begin(), valid.end(), [](char v) { return v; });
+  certify = blockers && certificates;
+  expiry = blockers ? cache.expiry.data() : nullptr;
+}
+
+// What the blocks of one evaluation share: its inputs, and the outputs the blocks add to
+// (atomics, or behind their mutexes).
+struct EvaluationContext {
+  const TaskPoints& tp;
+  const std::vector<SensorRuntime>& rt;
+  const RayScene* rays;
+  std::size_t n_points;
+  double floor, margin, max_abs_coord;
+  bool occlusion, emitter_rays, reasons;
+  std::vector<Segment>* record_segments;  // EvaluateOptions::record_segments
+  CacheUse* cache;                        // null without a cache (or without occlusion)
+  PointResults& pr;
+  std::vector<BlockSums> sums;  // per block
+  // The covering sensors: step 3 stages each block's lists (in whatever order the blocks
+  // finish) and leaves in covered_begin[t] where point t's list starts, for points with
+  // k > 0; it counts k over blocks of point indices (integers: the same in any order).
+  // CoveredSetsAndSums lays them out in point order.
+  std::vector<std::atomic<std::uint64_t>> index_block_k;
+  std::vector<std::uint16_t> staged{};
+  std::mutex staged_mutex{}, record_mutex{};
+  std::atomic<std::uint64_t> culled_pairs{0};
+  tbb::enumerable_thread_specific<Scratch> scratch_tls{};
+};
+
+// One block as its steps see it: points order[p0 .. p0 + nb) of the spatial order, the
+// thread's scratch (pair (p, active slot a) at p A + a), the block's sums, and with a cache
+// its rows of the block's points (pair (p, sensor i) at p S + i).
+struct BlockState {
+  Scratch& sc;
+  BlockSums& bs;
+  BlockView bv;
+  std::size_t p0, nb, S;
+  std::size_t A = 0;                        // active sensors, after step 1
+  std::uint8_t* cached = nullptr;           // VisibilityCache::state (CachedVisibility)
+  std::uint32_t* cached_blocker = nullptr;  // VisibilityCache::blocker, with blockers
+  std::uint64_t confirmed = 0;              // pairs hidden by their blocker's re-check
+};
+
+// A round of step 2: its requests by sensor slot (coherent origins), points in increasing
+// order within (slot a's points are asked[a nb … a nb + n_asked[a])), and its segments.
+struct Round {
+  std::size_t n_requests = 0;
+  std::size_t n_segments = 0;
+  // A round starts plain: one segment per request, in the order of the slots' runs, so
+  // that a segment's request is known from its place and the states are set from the
+  // answers. A blocker to re-check, an emitter baseline (two segments a request) or an
+  // empty segment makes it paired from there on: every segment carries its request
+  // (segment_pair), the states of its requests set first to visible.
+  bool paired = false;
+  bool asked_by_search = false;  // this round's requests come from the search, one a point
+};
+
+// Steps 0 and 1 (GeometricBlock), with the certificates when the cache makes them.
+void GeometricStep(EvaluationContext& ctx, BlockState& b) {
+  Scratch& sc = b.sc;
+  if (ctx.cache && ctx.cache->certify) {
+    BlockCertificates bc = ctx.cache->Certificates(b.p0);
+    ctx.culled_pairs += GeometricBlock(b.bv, ctx.floor, false, sc, b.bs.reason_measures, &bc);
+    ctx.cache->certified += bc.certified;
+  } else {
+    ctx.culled_pairs += GeometricBlock(b.bv, ctx.floor, ctx.reasons, sc, b.bs.reason_measures);
+  }
+  b.A = sc.active.size();
+  for (std::size_t p = 0; p < b.nb; ++p) b.bs.candidates += sc.ncand[p];
+}
+
+// The block's rows of the cache: a moved sensor's pairs lose their state (but keep their
+// blockers, to be re-checked); a valid sensor's states are reused.
+void ReadCachedStates(CacheUse& cu, BlockState& b) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  std::uint8_t* const cached = &cu.cache.state[b.p0 * S];
+  b.cached = cached;
+  b.cached_blocker = cu.blockers ? &cu.cache.blocker[b.p0 * S] : nullptr;
+  if (cu.none_valid) {  // the optimizer's usual step: every sensor moved
+    std::fill_n(cached, nb * S, std::uint8_t{0});
+  } else {
+    for (std::size_t i = 0; i < S; ++i)
+      if (!cu.valid[i])
+        for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
+  }
+  std::uint64_t hits = 0;
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::size_t i = sc.active[a];
+    if (!cu.valid[i]) continue;
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::uint8_t c = cached[p * S + i];
+      if (c) sc.state[p * A + a] = c == 1 ? kVisible : kHidden, ++hits;
+    }
+  }
+  cu.reused += hits;
+}
+
+// A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
+// still crosses the pair's new segment well inside hides it): every candidate with a
+// blocker and no state, by sensor slot, points in increasing order, the receiver's
+// blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
+// hidden before the search starts, which then asks rays only of pairs that need one: a
+// point's k-th ray goes in the k-th round whatever blockers hid the candidates before
+// it, so the rounds (and the batches Embree gets) do not depend on how a hidden pair
+// was found hidden.
+void RecheckKnownBlockers(const EvaluationContext& ctx, CacheUse& cu, BlockState& b) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A, p0 = b.p0;
+  const std::uint32_t* const cached_blocker = b.cached_blocker;
+  const std::vector<SensorRuntime>& rt = ctx.rt;
+  const double margin = ctx.margin;
+  sc.asked.resize(A * nb);
+  std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+  for (std::size_t p = 0; p < nb; ++p)
+    for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
+      const std::size_t a = sc.cand[p * A + r];
+      if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
+        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+    }
+  std::uint64_t block_confirmed = 0;
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::uint16_t* run = &sc.asked[a * nb];
+    const std::size_t run_length = sc.n_asked[a];
+    if (run_length == 0) continue;
+    const std::size_t i = sc.active[a];
+    const bool two = ctx.emitter_rays && rt[i].has_baseline;
+    sc.check_point.resize(run_length);
+    sc.check_prim.resize(run_length);
+    sc.check_crosses.resize(run_length);
+    for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
+      std::size_t n_checks = 0;
+      for (std::size_t k = 0; k < run_length; ++k) {
+        const std::uint32_t hint = cached_blocker[run[k] * S + i];
+        if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
+        sc.check_point[n_checks] = run[k];
+        sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
+      }
+      if (n_checks == 0) continue;
+      const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+      BlockerRun check_run;
+      std::copy_n(origin.data(), 3, check_run.from);
+      static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
+      check_run.targets = sc.centroid.data()->data();
+      check_run.segment_margin = margin;
+      check_run.max_abs_coord = ctx.max_abs_coord;
+      ctx.rays->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
+                                        n_checks, sc.check_crosses.data());
+      const double path = from_emitter ? cu.cache.emitter_path[i] : cu.cache.receiver_path[i];
+      for (std::size_t c = 0; c < n_checks; ++c) {
+        if (!sc.check_crosses[c]) continue;
+        const std::size_t p = sc.check_point[c];
+        sc.state[p * A + a] = kConfirmed;
+        ++block_confirmed;
+        if (cu.certify && cu.exact_origin[i]) {
+          const double rho =
+              ctx.rays->BlockerCertificate(check_run.from, sc.centroid[p].data(), sc.check_prim[c],
+                                           margin, ctx.max_abs_coord, kCertificateCap);
+          cu.expiry[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
+        }
+      }
+    }
+  }
+  b.confirmed += block_confirmed;
+}
+
+// The states of a round's requests into the cache (a visible pair's blocker is dropped).
+void WriteCachedRound(BlockState& b) {
+  const Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  std::uint8_t* const cached = b.cached;
+  std::uint32_t* const cached_blocker = b.cached_blocker;
+  for (std::size_t a = 0; a < A; ++a)
+    for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
+      const std::size_t p = sc.asked[a * nb + k];
+      const bool visible = sc.state[p * A + a] == kVisible;
+      cached[p * S + sc.active[a]] = visible ? 1 : 2;
+      if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
+    }
+}
+
+// The cache stores the confirmed pairs the search reached, as it stores those it asked
+// (a stale step reuses them): a point's candidates up to its best visible one (all of
+// them without one), and with a geometrically covered pair every covered one (round 1).
+void WriteCachedConfirmed(CacheUse& cu, BlockState& b) {
+  const Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  if (b.confirmed > 0)
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t nc = sc.ncand[p];
+      const bool may_cover = sc.reason[p] == kReasonUnknown;
+      for (std::size_t r = 0; r < nc; ++r) {
+        const std::size_t a = sc.cand[p * A + r], q = p * A + a;
+        if (sc.state[q] != kConfirmed) continue;
+        if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
+          b.cached[p * S + sc.active[a]] = 2;
+      }
+    }
+  cu.confirmed += b.confirmed;
+}
+
+// Round 1's requests: for every point its first candidate not known to be hidden, and (for
+// k) every geometrically covered one.
+void FirstRequests(BlockState& b, Round& round) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, A = b.A;
+  sc.asked.resize(A * nb);
+  std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+  std::size_t n_requests = 0;
+  sc.searching.clear();
+  for (std::size_t p = 0; p < nb; ++p) {
+    if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
+    // A point whose reason step 1 settled has no geometrically covered pair.
+    const bool may_cover = sc.reason[p] == kReasonUnknown;
+    bool first = true;
+    for (std::uint16_t r = 0; r < sc.ncand[p] && (first || may_cover); ++r) {
+      const std::size_t a = sc.cand[p * A + r], q = p * A + a;
+      if (sc.state[q] == kHidden || sc.state[q] == kConfirmed) continue;
+      if ((first || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
+        sc.state[q] = kPending;
+        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+        ++n_requests;
+      }
+      first = false;
+    }
+  }
+  round.n_requests = n_requests;
+}
+
+// Makes the plain slots a < a_end paired: their segments' requests, their states visible.
+void PairUp(BlockState& b, Round& round, std::size_t a_end) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, A = b.A;
+  std::size_t j = 0;
+  for (std::size_t s = 0; s < a_end; ++s)
+    for (std::size_t k = 0; k < sc.n_asked[s]; ++k) {
+      const std::size_t p = sc.asked[s * nb + k];
+      sc.segment_pair[j++] = PackRequest(p, s);
+      sc.state[p * A + s] = kVisible;
+    }
+  round.paired = true;
+}
+
+// Slot a's run in a plain round (one segment per request, no baseline): the run's points are
+// the segments' targets as they are, built in place.
+void PlainRun(const EvaluationContext& ctx, BlockState& b, Round& round, std::size_t a) {
+  Scratch& sc = b.sc;
+  const std::size_t A = b.A;
+  const std::uint16_t* run = &sc.asked[a * b.nb];
+  const std::size_t run_length = sc.n_asked[a];
+  const std::size_t i = sc.active[a];
+  sc.build_ok.resize(run_length);
+  Segment* built = &sc.segments[round.n_segments];
+  const std::size_t made =
+      MakeVisibilitySegments(ctx.rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run,
+                             run_length, ctx.margin, ctx.max_abs_coord, built, sc.build_ok.data());
+  if (made == run_length) {
+    round.n_segments += run_length;
+    return;
+  }
+  // (rare) an empty segment: its request is visible, and the next ones move up.
+  PairUp(b, round, a);
+  std::size_t n_segments = round.n_segments;
+  for (std::size_t k = 0; k < run_length; ++k) {
+    const std::size_t p = run[k];
+    sc.state[p * A + a] = kVisible;
+    if (!sc.build_ok[k]) continue;
+    if (&sc.segments[n_segments] != built + k) sc.segments[n_segments] = built[k];
+    sc.segment_pair[n_segments++] = PackRequest(p, a);
+  }
+  round.n_segments = n_segments;
+}
+
+// Slot a's run in a paired round (pairing it first if the round was plain): with an emitter
+// baseline (`two`) two segments a request. Every request of the run needs its ray (known
+// blockers were re-checked before the rounds): the run's points are the segments' targets.
+void PairedRun(const EvaluationContext& ctx, BlockState& b, Round& round, std::size_t a, bool two) {
+  Scratch& sc = b.sc;
+  const std::size_t A = b.A;
+  const bool blockers = b.cached_blocker != nullptr;
+  const std::uint16_t* run = &sc.asked[a * b.nb];
+  const std::size_t i = sc.active[a];
+  if (!round.paired) PairUp(b, round, a);
+  std::size_t n_segments = round.n_segments;
+  const std::size_t nbuild = sc.n_asked[a];
+  sc.build_pair.resize(nbuild);
+  for (std::size_t k = 0; k < nbuild; ++k) {
+    sc.build_pair[k] = PackRequest(run[k], a);
+    sc.state[run[k] * A + a] = kVisible;  // until a segment says otherwise
+  }
+  sc.build_ok.resize(2 * nbuild);
+  // Receiver segments in place; with a baseline, both origins' segments go to the side
+  // and are interleaved (receiver, emitter) per request, the order of the rays cast.
+  Segment* receiver = &sc.segments[n_segments];
+  if (two) {
+    sc.build_segments.resize(2 * nbuild);
+    receiver = sc.build_segments.data();
+  }
+  const std::size_t made =
+      MakeVisibilitySegments(ctx.rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run,
+                             nbuild, ctx.margin, ctx.max_abs_coord, receiver, sc.build_ok.data());
+  if (two) {
+    MakeVisibilitySegments(ctx.rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(), run,
+                           nbuild, ctx.margin, ctx.max_abs_coord, receiver + nbuild,
+                           sc.build_ok.data() + nbuild);
+    for (std::size_t j = 0; j < nbuild; ++j)
+      for (std::size_t k = 0; k < 2; ++k) {
+        if (!sc.build_ok[j + k * nbuild]) continue;
+        sc.segments[n_segments] = receiver[j + k * nbuild];
+        sc.segment_pair[n_segments] = sc.build_pair[j];
+        if (blockers) sc.segment_origin[n_segments] = k ? kBlockerFromEmitter : 0u;
+        ++n_segments;
+      }
+  } else if (made == nbuild) {  // the usual case: every segment in place already
+    std::copy_n(sc.build_pair.data(), nbuild, &sc.segment_pair[n_segments]);
+    if (blockers) std::fill_n(&sc.segment_origin[n_segments], nbuild, 0u);
+    n_segments += nbuild;
+  } else {
+    for (std::size_t j = 0; j < nbuild; ++j) {
+      if (!sc.build_ok[j]) continue;  // (rare) empty segment: the next ones move up
+      if (&sc.segments[n_segments] != receiver + j) sc.segments[n_segments] = receiver[j];
+      sc.segment_pair[n_segments] = sc.build_pair[j];
+      if (blockers) sc.segment_origin[n_segments] = 0;
+      ++n_segments;
+    }
+  }
+  round.n_segments = n_segments;
+}
+
+// A round's segments: one run of requests per sensor slot, plain while it can be.
+void BuildSegments(const EvaluationContext& ctx, BlockState& b, Round& round) {
+  Scratch& sc = b.sc;
+  // At most two segments per request; sized first (uninitialised), trimmed after.
+  const std::size_t max_segments = (ctx.emitter_rays ? 2 : 1) * round.n_requests;
+  sc.segments.resize(max_segments);
+  sc.segment_pair.resize(max_segments);
+  if (b.cached_blocker) sc.segment_origin.resize(max_segments);
+  round.n_segments = 0;
+  round.paired = b.cached_blocker != nullptr;
+  for (std::size_t a = 0; a < b.A; ++a) {
+    if (sc.n_asked[a] == 0) continue;
+    const std::size_t i = sc.active[a];
+    const bool two = ctx.emitter_rays && ctx.rt[i].has_baseline;
+    if (!round.paired && !two)
+      PlainRun(ctx, b, round, a);
+    else
+      PairedRun(ctx, b, round, a, two);
+  }
+  sc.segments.resize(round.n_segments);
+  sc.segment_pair.resize(round.n_segments);
+  if (b.cached_blocker) sc.segment_origin.resize(round.n_segments);
+}
+
+// A round's segments cast as one batch (with their blockers when the cache keeps them).
+void CastSegments(EvaluationContext& ctx, BlockState& b) {
+  Scratch& sc = b.sc;
+  sc.occluded.resize(sc.segments.size());
+  if (b.cached_blocker) {
+    sc.blocker.resize(sc.segments.size());
+    ctx.rays->OccludedWithBlockers(sc.segments.data(), sc.segments.size(), sc.occluded.data(),
+                                   sc.blocker.data());
+  } else {
+    ctx.rays->Occluded(sc.segments.data(), sc.segments.size(), sc.occluded.data());
+  }
+  b.bs.rays += sc.segments.size();
+  if (ctx.record_segments) {
+    std::lock_guard<std::mutex> lock(ctx.record_mutex);
+    ctx.record_segments->insert(ctx.record_segments->end(), sc.segments.begin(), sc.segments.end());
+  }
+}
+
+// The answers of a round into the pairs' states (and the cache). Returns whether the search
+// reads them itself instead (see below).
+bool ApplyAnswers(const EvaluationContext& ctx, BlockState& b, const Round& round) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A, p0 = b.p0;
+  std::uint32_t* const cached_blocker = b.cached_blocker;
+  if (round.paired) {
+    for (std::size_t s = 0; s < sc.segments.size(); ++s) {
+      if (!sc.occluded[s]) continue;
+      const std::uint32_t r = sc.segment_pair[s];
+      sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
+      if (cached_blocker) {
+        const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
+        cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
+        // A new blocker has no certificate yet. (A certificate that ran out stays out,
+        // as paths only grow; this keeps one from outliving its blocker where a stale
+        // step found a new one from an origin the cache did not record.)
+        ctx.cache->expiry[p0 * S + pair] = -kInfF;
+      }
+    }
+  }
+  // Where the search made this round's requests (one per point: its cursor's candidate) and
+  // no cache is written from the states, the search reads each point's answer itself, at
+  // segment run_start[a] + asked_at[p]: one pass instead of two. The requests, segments and
+  // their order are unchanged.
+  static_assert(kHidden == kVisible + 1);
+  const bool answers_in_search = !round.paired && !b.cached && round.asked_by_search;
+  if (answers_in_search) {
+    std::uint32_t start = 0;
+    for (std::size_t a = 0; a < A; ++a) sc.run_start[a] = start, start += sc.n_asked[a];
+  } else if (!round.paired) {
+    // Segment s is the s-th request of the runs.
+    std::size_t s = 0;
+    for (std::size_t a = 0; a < A; ++a)
+      for (std::size_t k = 0; k < sc.n_asked[a]; ++k, ++s)
+        sc.state[sc.asked[a * nb + k] * A + a] =
+            static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
+  }
+  if (b.cached) WriteCachedRound(b);
+  return answers_in_search;
+}
+
+// The next round's requests: every point still looking for its best visible candidate asks
+// its next candidate not known to be hidden; a point stops at its first visible one.
+void NextRequests(BlockState& b, Round& round, bool answers_in_search) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, A = b.A;
+  std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+  std::size_t n_requests = 0;
+  // Points still looking for their best visible candidate, in increasing p. (The
+  // arrays through locals: the byte stores below could alias the vectors' own fields.)
+  std::size_t still = 0;
+  const std::uint16_t* const cand = sc.cand.data();
+  const std::uint16_t* const ncand = sc.ncand.data();
+  std::uint16_t* const cursor = sc.cursor.data();
+  std::uint8_t* const state = sc.state.data();
+  std::uint16_t* const asked = sc.asked.data();
+  std::uint32_t* const n_asked = sc.n_asked.data();
+  std::uint16_t* const searching = sc.searching.data();
+  std::uint16_t* const asked_at = sc.asked_at.data();
+  const std::uint32_t* const run_start = sc.run_start.data();
+  const std::uint8_t* const occluded = sc.occluded.data();
+  const std::uint8_t* const settled = sc.reason.data();
+  std::int32_t* const best = sc.best.data();
+  const std::size_t n_searching = sc.searching.size();
+  for (std::size_t j = 0; j < n_searching; ++j) {
+    const std::size_t p = searching[j];
+    const std::uint16_t* const pc = cand + p * A;
+    std::uint8_t* const ps = state + p * A;
+    const std::size_t nc = ncand[p];
+    std::size_t cur = cursor[p];
+    if (answers_in_search && settled[p] != kReasonUnknown) {
+      // A point without a geometrically covered pair (its reason settled in step 1) had
+      // only its cursor's candidate asked in each round, and without a cache nothing
+      // else gave a state: every candidate after the cursor is unknown. Nothing reads
+      // such a point's states after the rounds (step 3 reads those of points whose
+      // reason is open; a paired round sets its requests' states itself), so the walk
+      // skips them: the answer decides, and a hidden candidate's successor is asked.
+      const std::size_t a = pc[cur];
+      if (!occluded[run_start[a] + asked_at[p]]) {
+        best[p] = static_cast<std::int32_t>(a);
+        continue;
+      }
+      if (++cur < nc) {
+        const std::size_t next = pc[cur];
+        asked_at[p] = static_cast<std::uint16_t>(n_asked[next]);
+        asked[next * nb + n_asked[next]++] = static_cast<std::uint16_t>(p);
+        ++n_requests;
+        searching[still++] = static_cast<std::uint16_t>(p);
+      }
+      cursor[p] = static_cast<std::uint16_t>(cur);
+      continue;
+    }
+    if (answers_in_search) {
+      const std::size_t a = pc[cur];
+      ps[a] = static_cast<std::uint8_t>(kVisible + occluded[run_start[a] + asked_at[p]]);
+    }
+    bool open = true;
+    for (; cur < nc; ++cur) {
+      const std::size_t a = pc[cur];
+      const std::uint8_t st = ps[a];
+      if (st == kHidden || st == kConfirmed) continue;  // the next candidate
+      if (st == kVisible) {
+        best[p] = static_cast<std::int32_t>(a);
+        open = false;
+      } else if (st == kUnknown) {
+        ps[a] = kPending;
+        asked_at[p] = static_cast<std::uint16_t>(n_asked[a]);
+        asked[a * nb + n_asked[a]++] = static_cast<std::uint16_t>(p);
+        ++n_requests;
+      }
+      break;
+    }
+    cursor[p] = static_cast<std::uint16_t>(cur);
+    if (open && cur < nc) searching[still++] = static_cast<std::uint16_t>(p);
+  }
+  sc.searching.resize(still);
+  round.n_requests = n_requests;
+  round.asked_by_search = true;
+}
+
+// The rounds of step 2, from round 1's requests until no point asks any more.
+void VisibilityRounds(EvaluationContext& ctx, BlockState& b) {
+  Round round;
+  FirstRequests(b, round);
+  bool first_round = true;
+  while (round.n_requests > 0 || first_round) {
+    ThrowIfCancelled();
+    first_round = false;
+    b.bs.requests += round.n_requests;
+    BuildSegments(ctx, b, round);
+    CastSegments(ctx, b);
+    const bool answers_in_search = ApplyAnswers(ctx, b, round);
+    NextRequests(b, round, answers_in_search);
+  }
+}
+
+// 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
+//    candidate of every point whose best so far was hidden. With a cache, its states first
+//    and the re-checks of known blockers; without occlusion, every pair visible.
+void VisibilityStep(EvaluationContext& ctx, BlockState& b) {
+  Scratch& sc = b.sc;
+  if (!ctx.occlusion) {
+    std::fill(sc.state.begin(), sc.state.end(), kVisible);
+    for (std::size_t p = 0; p < b.nb; ++p)
+      if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * b.A];
+    return;
+  }
+  if (ctx.cache) {
+    ReadCachedStates(*ctx.cache, b);
+    if (b.cached_blocker) RecheckKnownBlockers(ctx, *ctx.cache, b);
+  }
+  VisibilityRounds(ctx, b);
+  if (ctx.cache) WriteCachedConfirmed(*ctx.cache, b);
+}
+
+// 3. Per point results (the sums follow in task point order, after all blocks).
+void PointResultsStep(EvaluationContext& ctx, BlockState& b) {
+  Scratch& sc = b.sc;
+  PointResults& pr = ctx.pr;
+  const std::size_t nb = b.nb, A = b.A;
+  const std::uint32_t* const order = b.bv.order;
+  sc.covered_by.clear();
+  sc.covered_points.clear();
+  for (std::size_t p = 0; p < nb; ++p) {
+    const std::size_t t = order[p];
+    if (p + kResultPrefetch < nb) {
+      const std::size_t ahead = order[p + kResultPrefetch];
+      __builtin_prefetch(&pr.reason[ahead], 1);
+    }
+    int k = 0;
+    // Step 1 settled the reason of a point with no geometrically covered pair: k = 0.
+    const std::size_t a_end = sc.reason[p] != kReasonUnknown ? 0 : A;
+    for (std::size_t a = 0; a < a_end; ++a) {
+      const std::size_t q = p * A + a;
+      if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
+        ++k;
+        sc.covered_by.push_back(sc.active[a]);
+      }
+    }
+    if (k > 0) {
+      sc.covered_points.push_back(
+          {static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(sc.covered_by.size() - k)});
+      ctx.index_block_k[t / kBlockSize].fetch_add(static_cast<std::uint64_t>(k),
+                                                  std::memory_order_relaxed);
+    }
+    const std::int32_t slot = sc.best[p];
+    const std::int32_t best = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;
+    std::uint8_t reason = static_cast<std::uint8_t>(Reason::kCovered);
+    if (k == 0)
+      reason = sc.reason[p] != kReasonUnknown ? sc.reason[p]
+               : !ctx.reasons
+                   ? kReasonNotSearched
+                   : static_cast<std::uint8_t>(UncoveredReason(b.bv, p, sc, b.bs.reason_measures));
+    pr.reason[t] = reason;
+    // Zeros are there already (k = 0; without a best sensor no cell, C = 0 and Δ = 0).
+    if (k > 0) pr.k[t] = static_cast<std::uint16_t>(k);
+    if (best >= 0) {
+      const std::size_t q = p * A + static_cast<std::size_t>(slot);
+      pr.cell[t] = static_cast<std::uint16_t>(best + 1);
+      pr.coverage[t] = sc.g[q];
+      pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
+    }
+  }
+}
+
+// The block's covering lists, staged (EvaluationContext::staged), and where each point's
+// list starts there.
+void StageCoveredLists(EvaluationContext& ctx, BlockState& b) {
+  const Scratch& sc = b.sc;
+  if (sc.covered_by.empty()) return;
+  std::size_t base;
+  {
+    std::lock_guard<std::mutex> lock(ctx.staged_mutex);
+    base = ctx.staged.size();
+    ctx.staged.insert(ctx.staged.end(), sc.covered_by.begin(), sc.covered_by.end());
+  }
+  FLASHCOV_CHECK_LE(base + sc.covered_by.size(), std::size_t{0xFFFFFFFFu});
+  for (const auto& [t, local] : sc.covered_points)
+    ctx.pr.covered_begin[t] = static_cast<std::uint32_t>(base + local);
+}
+
+// Steps 0-3 of one block, on one thread with its own scratch.
+void RunBlock(EvaluationContext& ctx, std::size_t blk) {
+  ThrowIfCancelled();  // engine/cancel.h: a signal stops the run between blocks
+  FaultPoint("block");
+  Scratch& sc = ctx.scratch_tls.local();
+  const std::size_t p0 = blk * kBlockSize;
+  const std::size_t nb = std::min(kBlockSize, ctx.n_points - p0);
+  BlockSums& bs = ctx.sums[blk];
+  bs.reason_measures = 0;
+  BlockState b{sc, bs, BlockView{ctx.tp, &ctx.tp.order[p0], nb, ctx.rt}, p0, nb, ctx.rt.size()};
+  GeometricStep(ctx, b);
+  VisibilityStep(ctx, b);
+  PointResultsStep(ctx, b);
+  StageCoveredLists(ctx, b);
+}
+
+// f(b) for every block b in parallel, reporting progress (when set) as the blocks complete.
+template <class F>
+void ForEachBlock(std::size_t n_blocks, const std::function<void(double)>& progress, const F& f) {
+  if (!progress) {
+    ParallelForBlocks(n_blocks, f);
+    return;
+  }
+  // One parallel loop (no barrier between slices of it): the thread that completes a
+  // fiftieth of the blocks reports, one report at a time, in increasing fraction.
+  const std::size_t step = std::max<std::size_t>(1, n_blocks / 50);
+  std::atomic<std::size_t> done{0};
+  std::mutex progress_mutex;
+  std::size_t reported = 0;
+  ParallelForBlocks(n_blocks, [&](std::size_t b) {
+    f(b);
+    const std::size_t d = ++done;
+    if (d % step != 0 || d == n_blocks) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    if (d <= reported) return;
+    reported = d;
+    // Isolated: should the callback run parallel work, this thread takes no other block
+    // (whose report would wait on the mutex it holds).
+    tbb::this_task_arena::isolate(
+        [&] { progress(static_cast<double>(d) / static_cast<double>(n_blocks)); });
+  });
+  progress(1.0);
+}
+
+}  // namespace
+
 Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays)
     : scene_(scene), world_(world), rays_(rays) {}
 
@@ -1280,13 +1989,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   FLASHCOV_CHECK_LT(n_sensors, std::size_t{65535});
   const bool occlusion = options.occlusion && rays_ != nullptr;
   const bool emitter_rays = occlusion && scene_.app.occlusion_emitter;
-  const double floor = scene_.app.coverage_floor;
-  const double margin = scene_.app.segment_margin;
   const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
   // Blocks follow the spatial order of the task points (tight bounding boxes for culling,
   // coherent rays); results land at each point's own index.
-  const std::vector<std::uint32_t>& order = tp.order;
-  FLASHCOV_CHECK_EQ(order.size(), n_points);
+  FLASHCOV_CHECK_EQ(tp.order.size(), n_points);
 
   Evaluation ev;
   PointResults& pr = ev.points;
@@ -1300,563 +2006,55 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   ResizeZeroed(pr.k, n_points);
   ResizeZeroed(pr.delta, n_points);
   pr.reason.resize(n_points);
-
-  const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
-  std::vector<BlockSums> sums(n_blocks);
-  tbb::enumerable_thread_specific<Scratch> scratch_tls;
-  // The covering sensors: step 3 stages each block's lists (in whatever order the blocks
-  // finish) and leaves in covered_begin[t] where point t's list starts, for points with
-  // k > 0; it counts k over blocks of point indices (integers: the same in any order).
-  // CoveredSetsAndSums lays them out in point order. covered_begin starts as zeros and is
-  // written only where k > 0, like coverage (a city's covered points are few: on 10 M
-  // points, writing all of it cost a tenth of the replay's time, most of it the kernel
-  // zeroing 40 MB of fresh pages).
+  // covered_begin starts as zeros and is written only where k > 0, like coverage (a city's
+  // covered points are few: on 10 M points, writing all of it cost a tenth of the replay's
+  // time, most of it the kernel zeroing 40 MB of fresh pages).
   ResizeZeroed(pr.covered_begin, n_points);
-  std::vector<std::uint16_t> staged;
-  std::mutex staged_mutex;
-  std::vector<std::atomic<std::uint64_t>> index_block_k(n_blocks);
 
   // The visibility cache: a sensor's entries stay valid while its ray origins stay put.
-  VisibilityCache* cache = occlusion ? options.cache : nullptr;
-  std::vector<char> cache_valid(n_sensors, 0), exact_origin(n_sensors, 0);
-  if (cache) {
-    const bool fresh = cache->state.size() != n_points * n_sensors;
-    if (fresh) {
-      cache->state.assign(n_points * n_sensors, 0);
-      const bool blockers = cache->use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
-                            rays_->triangle_count() < kBlockerFromEmitter;
-      cache->blocker.assign(blockers ? n_points * n_sensors : 0, kNoHit);
-      cache->expiry.assign(blockers ? n_points * n_sensors : 0, -kInfF);
-      cache->receiver.assign(n_sensors, Vec3::Constant(kInf));
-      cache->emitter.assign(n_sensors, Vec3::Constant(kInf));
-      cache->receiver_path.assign(n_sensors, 0.0);
-      cache->emitter_path.assign(n_sensors, 0.0);
-    }
-    // A path's length grows by at least the distance between the origins recorded: the norm
-    // enlarged past its rounding, the sum rounded up.
-    const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
-      path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
-    };
-    for (std::size_t i = 0; i < n_sensors; ++i) {
-      const bool same = cache->receiver[i] == rt[i].frame.position &&
-                        (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
-      cache_valid[i] = !fresh && (same || cache->reuse_stale);
-      if (!cache_valid[i]) {
-        if (!fresh) {
-          walk(cache->receiver_path[i], cache->receiver[i], rt[i].frame.position);
-          walk(cache->emitter_path[i], cache->emitter[i], rt[i].emitter_origin);
-        }
-        cache->receiver[i] = rt[i].frame.position;
-        cache->emitter[i] = rt[i].emitter_origin;
-      }
-      // Certificates are made and read only from the origins the cache recorded.
-      exact_origin[i] = cache->receiver[i] == rt[i].frame.position &&
-                        (!emitter_rays || cache->emitter[i] == rt[i].emitter_origin);
-    }
-    cache->reused = 0;
-    cache->confirmed = 0;
-    cache->certified = 0;
-  }
-  const bool blockers = cache && cache->use_blockers && !cache->blocker.empty();
-  const bool none_valid =
-      std::none_of(cache_valid.begin(), cache_valid.end(), [](char v) { return v; });
-  const bool certify = blockers && options.certificates;
-  FLASHCOV_CHECK(!(certify && options.reasons));  // the reason search needs every measure
-  float* const expiry = blockers ? cache->expiry.data() : nullptr;
-  std::atomic<std::uint64_t> certified{0};
-  std::atomic<std::uint64_t> confirmed{0};
-  std::atomic<std::uint64_t> reused{0};
-  std::atomic<std::uint64_t> culled_pairs{0};
-  std::mutex record_mutex;
-
-  auto run_block = [&](std::size_t blk) {
-    ThrowIfCancelled();  // engine/cancel.h: a signal stops the run between blocks
-    FaultPoint("block");
-    Scratch& sc = scratch_tls.local();
-    const std::size_t p0 = blk * kBlockSize;
-    const std::size_t nb = std::min(kBlockSize, n_points - p0);
-    const std::size_t S = n_sensors;
-    BlockSums& bs = sums[blk];
-    bs.reason_measures = 0;
-    const BlockView bv{tp, &order[p0], nb, rt};
-    if (certify) {
-      BlockCertificates bc{
-          &cache->expiry[p0 * S],      &cache->blocker[p0 * S],    S,
-          cache->receiver_path.data(), cache->emitter_path.data(), exact_origin.data()};
-      culled_pairs += GeometricBlock(bv, floor, false, sc, bs.reason_measures, &bc);
-      certified += bc.certified;
-    } else {
-      culled_pairs += GeometricBlock(bv, floor, options.reasons, sc, bs.reason_measures);
-    }
-    const std::size_t A = sc.active.size();
-    for (std::size_t p = 0; p < nb; ++p) bs.candidates += sc.ncand[p];
-
-    // 2. Visibility, in rounds: covered pairs and the best candidate first, then the next
-    //    candidate of every point whose best so far was hidden.
-    if (occlusion) {
-      std::uint8_t* cached = cache ? &cache->state[p0 * S] : nullptr;
-      // A moved sensor's pairs lose their state but keep their blockers, to be re-checked.
-      std::uint32_t* cached_blocker = blockers ? &cache->blocker[p0 * S] : nullptr;
-      std::uint64_t block_confirmed = 0;
-      if (cache) {
-        if (none_valid) {  // the optimizer's usual step: every sensor moved
-          std::fill_n(cached, nb * S, std::uint8_t{0});
-        } else {
-          for (std::size_t i = 0; i < S; ++i)
-            if (!cache_valid[i])
-              for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
-        }
-        std::uint64_t hits = 0;
-        for (std::size_t a = 0; a < A; ++a) {
-          const std::size_t i = sc.active[a];
-          if (!cache_valid[i]) continue;
-          for (std::size_t p = 0; p < nb; ++p) {
-            const std::uint8_t c = cached[p * S + i];
-            if (c) sc.state[p * A + a] = c == 1 ? kVisible : kHidden, ++hits;
-          }
-        }
-        reused += hits;
-      }
-      // A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
-      // still crosses the pair's new segment well inside hides it): every candidate with a
-      // blocker and no state, by sensor slot, points in increasing order, the receiver's
-      // blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
-      // hidden before the search starts, which then asks rays only of pairs that need one: a
-      // point's k-th ray goes in the k-th round whatever blockers hid the candidates before
-      // it, so the rounds (and the batches Embree gets) do not depend on how a hidden pair
-      // was found hidden.
-      if (cached_blocker) {
-        sc.asked.resize(A * nb);
-        std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
-        for (std::size_t p = 0; p < nb; ++p)
-          for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
-            const std::size_t a = sc.cand[p * A + r];
-            if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
-              sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
-          }
-        for (std::size_t a = 0; a < A; ++a) {
-          const std::uint16_t* run = &sc.asked[a * nb];
-          const std::size_t run_length = sc.n_asked[a];
-          if (run_length == 0) continue;
-          const std::size_t i = sc.active[a];
-          const bool two = emitter_rays && rt[i].has_baseline;
-          sc.check_point.resize(run_length);
-          sc.check_prim.resize(run_length);
-          sc.check_crosses.resize(run_length);
-          for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
-            std::size_t n_checks = 0;
-            for (std::size_t k = 0; k < run_length; ++k) {
-              const std::uint32_t hint = cached_blocker[run[k] * S + i];
-              if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
-              sc.check_point[n_checks] = run[k];
-              sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
-            }
-            if (n_checks == 0) continue;
-            const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
-            BlockerRun check_run;
-            std::copy_n(origin.data(), 3, check_run.from);
-            static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
-            check_run.targets = sc.centroid.data()->data();
-            check_run.segment_margin = margin;
-            check_run.max_abs_coord = world_.max_abs_coord;
-            rays_->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
-                                           n_checks, sc.check_crosses.data());
-            const double path = from_emitter ? cache->emitter_path[i] : cache->receiver_path[i];
-            for (std::size_t c = 0; c < n_checks; ++c) {
-              if (!sc.check_crosses[c]) continue;
-              const std::size_t p = sc.check_point[c];
-              sc.state[p * A + a] = kConfirmed;
-              ++block_confirmed;
-              if (certify && exact_origin[i]) {
-                const double rho = rays_->BlockerCertificate(check_run.from, sc.centroid[p].data(),
-                                                             sc.check_prim[c], margin,
-                                                             world_.max_abs_coord, kCertificateCap);
-                expiry[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
-              }
-            }
-          }
-        }
-      }
-      // A round's requests, by sensor slot (coherent origins), points in increasing order
-      // within: slot a's points are asked[a nb … a nb + n_asked[a]).
-      sc.asked.resize(A * nb);
-      std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
-      std::size_t n_requests = 0;
-      const auto ask = [&](std::size_t p, std::size_t a) {
-        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
-        ++n_requests;
-      };
-      sc.searching.clear();
-      for (std::size_t p = 0; p < nb; ++p) {
-        if (sc.ncand[p] > 0) sc.searching.push_back(static_cast<std::uint16_t>(p));
-        // The first candidate not known to be hidden, and (for k) every geometrically covered
-        // one. A point whose reason step 1 settled has no geometrically covered pair.
-        const bool may_cover = sc.reason[p] == kReasonUnknown;
-        bool first = true;
-        for (std::uint16_t r = 0; r < sc.ncand[p] && (first || may_cover); ++r) {
-          const std::size_t a = sc.cand[p * A + r], q = p * A + a;
-          if (sc.state[q] == kHidden || sc.state[q] == kConfirmed) continue;
-          if ((first || GeometricallyCovered(sc.gamma[q], sc.psi[q])) && sc.state[q] == kUnknown) {
-            sc.state[q] = kPending;
-            ask(p, a);
-          }
-          first = false;
-        }
-      }
-      bool first_round = true;
-      bool asked_by_search = false;  // this round's requests come from the search, one a point
-      while (n_requests > 0 || first_round) {
-        ThrowIfCancelled();
-        first_round = false;
-        bs.requests += n_requests;
-        // At most two segments per request; sized first (uninitialised), trimmed after.
-        const std::size_t max_segments = (emitter_rays ? 2 : 1) * n_requests;
-        sc.segments.resize(max_segments);
-        sc.segment_pair.resize(max_segments);
-        if (cached_blocker) sc.segment_origin.resize(max_segments);
-        std::size_t n_segments = 0;
-        // A round starts plain: one segment per request, in the order of the slots' runs, so
-        // that a segment's request is known from its place and the states are set from the
-        // answers. A blocker to re-check, an emitter baseline (two segments a request) or an
-        // empty segment makes it paired from there on: every segment carries its request
-        // (segment_pair), the states of its requests set first to visible.
-        bool paired = cached_blocker != nullptr;
-        const auto pair_up = [&](std::size_t a_end) {  // the plain slots a < a_end, paired
-          std::size_t j = 0;
-          for (std::size_t b = 0; b < a_end; ++b)
-            for (std::size_t k = 0; k < sc.n_asked[b]; ++k) {
-              const std::size_t p = sc.asked[b * nb + k];
-              sc.segment_pair[j++] = PackRequest(p, b);
-              sc.state[p * A + b] = kVisible;
-            }
-          paired = true;
-        };
-        // One run of requests per sensor slot.
-        for (std::size_t a = 0; a < A; ++a) {
-          const std::uint16_t* run = &sc.asked[a * nb];
-          const std::size_t run_length = sc.n_asked[a];
-          if (run_length == 0) continue;
-          const std::size_t i = sc.active[a];
-          const bool two = emitter_rays && rt[i].has_baseline;
-          if (!paired && !two) {
-            // The run's points are the segments' targets as they are, built in place.
-            sc.build_ok.resize(run_length);
-            Segment* built = &sc.segments[n_segments];
-            const std::size_t made = MakeVisibilitySegments(
-                rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, run_length, margin,
-                world_.max_abs_coord, built, sc.build_ok.data());
-            if (made == run_length) {
-              n_segments += run_length;
-              continue;
-            }
-            // (rare) an empty segment: its request is visible, and the next ones move up.
-            pair_up(a);
-            for (std::size_t k = 0; k < run_length; ++k) {
-              const std::size_t p = run[k];
-              sc.state[p * A + a] = kVisible;
-              if (!sc.build_ok[k]) continue;
-              if (&sc.segments[n_segments] != built + k) sc.segments[n_segments] = built[k];
-              sc.segment_pair[n_segments++] = PackRequest(p, a);
-            }
-            continue;
-          }
-          if (!paired) pair_up(a);
-          // Every request of the run needs its ray (known blockers were re-checked before the
-          // rounds): the run's points are the segments' targets.
-          const std::size_t nbuild = run_length;
-          sc.build_pair.resize(nbuild);
-          for (std::size_t k = 0; k < nbuild; ++k) {
-            sc.build_pair[k] = PackRequest(run[k], a);
-            sc.state[run[k] * A + a] = kVisible;  // until a segment says otherwise
-          }
-          sc.build_ok.resize(2 * nbuild);
-          // Receiver segments in place; with a baseline, both origins' segments go to the side
-          // and are interleaved (receiver, emitter) per request, the order of the rays cast.
-          Segment* receiver = &sc.segments[n_segments];
-          if (two) {
-            sc.build_segments.resize(2 * nbuild);
-            receiver = sc.build_segments.data();
-          }
-          const std::size_t made = MakeVisibilitySegments(
-              rt[i].frame.position, sc.centroid.data(), sc.normal.data(), run, nbuild, margin,
-              world_.max_abs_coord, receiver, sc.build_ok.data());
-          if (two) {
-            MakeVisibilitySegments(rt[i].emitter_origin, sc.centroid.data(), sc.normal.data(), run,
-                                   nbuild, margin, world_.max_abs_coord, receiver + nbuild,
-                                   sc.build_ok.data() + nbuild);
-            for (std::size_t j = 0; j < nbuild; ++j)
-              for (std::size_t k = 0; k < 2; ++k) {
-                if (!sc.build_ok[j + k * nbuild]) continue;
-                sc.segments[n_segments] = receiver[j + k * nbuild];
-                sc.segment_pair[n_segments] = sc.build_pair[j];
-                if (cached_blocker) sc.segment_origin[n_segments] = k ? kBlockerFromEmitter : 0u;
-                ++n_segments;
-              }
-          } else if (made == nbuild) {  // the usual case: every segment in place already
-            std::copy_n(sc.build_pair.data(), nbuild, &sc.segment_pair[n_segments]);
-            if (cached_blocker) std::fill_n(&sc.segment_origin[n_segments], nbuild, 0u);
-            n_segments += nbuild;
-          } else {
-            for (std::size_t j = 0; j < nbuild; ++j) {
-              if (!sc.build_ok[j]) continue;  // (rare) empty segment: the next ones move up
-              if (&sc.segments[n_segments] != receiver + j) sc.segments[n_segments] = receiver[j];
-              sc.segment_pair[n_segments] = sc.build_pair[j];
-              if (cached_blocker) sc.segment_origin[n_segments] = 0;
-              ++n_segments;
-            }
-          }
-        }
-        sc.segments.resize(n_segments);
-        sc.segment_pair.resize(n_segments);
-        if (cached_blocker) sc.segment_origin.resize(n_segments);
-        sc.occluded.resize(sc.segments.size());
-        if (cached_blocker) {
-          sc.blocker.resize(sc.segments.size());
-          rays_->OccludedWithBlockers(sc.segments.data(), sc.segments.size(), sc.occluded.data(),
-                                      sc.blocker.data());
-        } else {
-          rays_->Occluded(sc.segments.data(), sc.segments.size(), sc.occluded.data());
-        }
-        bs.rays += sc.segments.size();
-        if (options.record_segments) {
-          std::lock_guard<std::mutex> lock(record_mutex);
-          options.record_segments->insert(options.record_segments->end(), sc.segments.begin(),
-                                          sc.segments.end());
-        }
-        if (paired) {
-          for (std::size_t s = 0; s < sc.segments.size(); ++s) {
-            if (!sc.occluded[s]) continue;
-            const std::uint32_t r = sc.segment_pair[s];
-            sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
-            if (cached_blocker) {
-              const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
-              cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
-              // A new blocker has no certificate yet. (A certificate that ran out stays out,
-              // as paths only grow; this keeps one from outliving its blocker where a stale
-              // step found a new one from an origin the cache did not record.)
-              expiry[p0 * S + pair] = -kInfF;
-            }
-          }
-        }
-        // Where the search below made this round's requests (one per point: its cursor's
-        // candidate) and no cache is written from the states, the search reads each point's
-        // answer itself, at segment run_start[a] + asked_at[p]: one pass instead of two. The
-        // requests, segments and their order are unchanged.
-        static_assert(kHidden == kVisible + 1);
-        const bool answers_in_search = !paired && !cached && asked_by_search;
-        if (answers_in_search) {
-          std::uint32_t start = 0;
-          for (std::size_t a = 0; a < A; ++a) sc.run_start[a] = start, start += sc.n_asked[a];
-        } else if (!paired) {
-          // Segment s is the s-th request of the runs.
-          std::size_t s = 0;
-          for (std::size_t a = 0; a < A; ++a)
-            for (std::size_t k = 0; k < sc.n_asked[a]; ++k, ++s)
-              sc.state[sc.asked[a * nb + k] * A + a] =
-                  static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
-        }
-        if (cached)
-          for (std::size_t a = 0; a < A; ++a)
-            for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
-              const std::size_t p = sc.asked[a * nb + k];
-              const bool visible = sc.state[p * A + a] == kVisible;
-              cached[p * S + sc.active[a]] = visible ? 1 : 2;
-              if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
-            }
-
-        std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
-        n_requests = 0;
-        // Points still looking for their best visible candidate, in increasing p. (The
-        // arrays through locals: the byte stores below could alias the vectors' own fields.)
-        std::size_t still = 0;
-        const std::uint16_t* const cand = sc.cand.data();
-        const std::uint16_t* const ncand = sc.ncand.data();
-        std::uint16_t* const cursor = sc.cursor.data();
-        std::uint8_t* const state = sc.state.data();
-        std::uint16_t* const asked = sc.asked.data();
-        std::uint32_t* const n_asked = sc.n_asked.data();
-        std::uint16_t* const searching = sc.searching.data();
-        std::uint16_t* const asked_at = sc.asked_at.data();
-        const std::uint32_t* const run_start = sc.run_start.data();
-        const std::uint8_t* const occluded = sc.occluded.data();
-        const std::uint8_t* const settled = sc.reason.data();
-        std::int32_t* const best = sc.best.data();
-        const std::size_t n_searching = sc.searching.size();
-        for (std::size_t j = 0; j < n_searching; ++j) {
-          const std::size_t p = searching[j];
-          const std::uint16_t* const pc = cand + p * A;
-          std::uint8_t* const ps = state + p * A;
-          const std::size_t nc = ncand[p];
-          std::size_t cur = cursor[p];
-          if (answers_in_search && settled[p] != kReasonUnknown) {
-            // A point without a geometrically covered pair (its reason settled in step 1) had
-            // only its cursor's candidate asked in each round, and without a cache nothing
-            // else gave a state: every candidate after the cursor is unknown. Nothing reads
-            // such a point's states after the rounds (step 3 reads those of points whose
-            // reason is open; a paired round sets its requests' states itself), so the walk
-            // skips them: the answer decides, and a hidden candidate's successor is asked.
-            const std::size_t a = pc[cur];
-            if (!occluded[run_start[a] + asked_at[p]]) {
-              best[p] = static_cast<std::int32_t>(a);
-              continue;
-            }
-            if (++cur < nc) {
-              const std::size_t next = pc[cur];
-              asked_at[p] = static_cast<std::uint16_t>(n_asked[next]);
-              asked[next * nb + n_asked[next]++] = static_cast<std::uint16_t>(p);
-              ++n_requests;
-              searching[still++] = static_cast<std::uint16_t>(p);
-            }
-            cursor[p] = static_cast<std::uint16_t>(cur);
-            continue;
-          }
-          if (answers_in_search) {
-            const std::size_t a = pc[cur];
-            ps[a] = static_cast<std::uint8_t>(kVisible + occluded[run_start[a] + asked_at[p]]);
-          }
-          bool open = true;
-          for (; cur < nc; ++cur) {
-            const std::size_t a = pc[cur];
-            const std::uint8_t st = ps[a];
-            if (st == kHidden || st == kConfirmed) continue;  // the next candidate
-            if (st == kVisible) {
-              best[p] = static_cast<std::int32_t>(a);
-              open = false;
-            } else if (st == kUnknown) {
-              ps[a] = kPending;
-              asked_at[p] = static_cast<std::uint16_t>(n_asked[a]);
-              asked[a * nb + n_asked[a]++] = static_cast<std::uint16_t>(p);
-              ++n_requests;
-            }
-            break;
-          }
-          cursor[p] = static_cast<std::uint16_t>(cur);
-          if (open && cur < nc) searching[still++] = static_cast<std::uint16_t>(p);
-        }
-        sc.searching.resize(still);
-        asked_by_search = true;
-      }
-      // The cache stores the confirmed pairs the search reached, as it stores those it asked
-      // (a stale step reuses them): a point's candidates up to its best visible one (all of
-      // them without one), and with a geometrically covered pair every covered one (round 1).
-      if (cached && block_confirmed > 0)
-        for (std::size_t p = 0; p < nb; ++p) {
-          const std::size_t nc = sc.ncand[p];
-          const bool may_cover = sc.reason[p] == kReasonUnknown;
-          for (std::size_t r = 0; r < nc; ++r) {
-            const std::size_t a = sc.cand[p * A + r], q = p * A + a;
-            if (sc.state[q] != kConfirmed) continue;
-            if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
-              cached[p * S + sc.active[a]] = 2;
-          }
-        }
-      confirmed += block_confirmed;
-    } else {
-      std::fill(sc.state.begin(), sc.state.end(), kVisible);
-      for (std::size_t p = 0; p < nb; ++p)
-        if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * A];
-    }
-
-    // 3. Per point results (the sums follow in task point order, after all blocks).
-    sc.covered_by.clear();
-    sc.covered_points.clear();
-    for (std::size_t p = 0; p < nb; ++p) {
-      const std::size_t t = order[p0 + p];
-      if (p + kResultPrefetch < nb) {
-        const std::size_t ahead = order[p0 + p + kResultPrefetch];
-        __builtin_prefetch(&pr.reason[ahead], 1);
-      }
-      int k = 0;
-      // Step 1 settled the reason of a point with no geometrically covered pair: k = 0.
-      const std::size_t a_end = sc.reason[p] != kReasonUnknown ? 0 : A;
-      for (std::size_t a = 0; a < a_end; ++a) {
-        const std::size_t q = p * A + a;
-        if (sc.state[q] == kVisible && GeometricallyCovered(sc.gamma[q], sc.psi[q])) {
-          ++k;
-          sc.covered_by.push_back(sc.active[a]);
-        }
-      }
-      if (k > 0) {
-        sc.covered_points.push_back(
-            {static_cast<std::uint32_t>(t), static_cast<std::uint32_t>(sc.covered_by.size() - k)});
-        index_block_k[t / kBlockSize].fetch_add(static_cast<std::uint64_t>(k),
-                                                std::memory_order_relaxed);
-      }
-      const std::int32_t slot = sc.best[p];
-      const std::int32_t b = slot >= 0 ? sc.active[static_cast<std::size_t>(slot)] : -1;
-      std::uint8_t reason = static_cast<std::uint8_t>(Reason::kCovered);
-      if (k == 0)
-        reason = sc.reason[p] != kReasonUnknown ? sc.reason[p]
-                 : !options.reasons
-                     ? kReasonNotSearched
-                     : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, bs.reason_measures));
-      pr.reason[t] = reason;
-      // Zeros are there already (k = 0; without a best sensor no cell, C = 0 and Δ = 0).
-      if (k > 0) pr.k[t] = static_cast<std::uint16_t>(k);
-      if (b >= 0) {
-        const std::size_t q = p * A + static_cast<std::size_t>(slot);
-        pr.cell[t] = static_cast<std::uint16_t>(b + 1);
-        pr.coverage[t] = sc.g[q];
-        pr.delta[t] = static_cast<float>(Delta(sc.gamma[q], sc.psi[q]));
-      }
-    }
-    if (!sc.covered_by.empty()) {
-      std::size_t base;
-      {
-        std::lock_guard<std::mutex> lock(staged_mutex);
-        base = staged.size();
-        staged.insert(staged.end(), sc.covered_by.begin(), sc.covered_by.end());
-      }
-      FLASHCOV_CHECK_LE(base + sc.covered_by.size(), std::size_t{0xFFFFFFFFu});
-      for (const auto& [t, local] : sc.covered_points)
-        pr.covered_begin[t] = static_cast<std::uint32_t>(base + local);
-    }
-  };
-
-  if (options.progress) {
-    // One parallel loop (no barrier between slices of it): the thread that completes a
-    // fiftieth of the blocks reports, one report at a time, in increasing fraction.
-    const std::size_t step = std::max<std::size_t>(1, n_blocks / 50);
-    std::atomic<std::size_t> done{0};
-    std::mutex progress_mutex;
-    std::size_t reported = 0;
-    ParallelForBlocks(n_blocks, [&](std::size_t b) {
-      run_block(b);
-      const std::size_t d = ++done;
-      if (d % step != 0 || d == n_blocks) return;
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      if (d <= reported) return;
-      reported = d;
-      // Isolated: should the callback run parallel work, this thread takes no other block
-      // (whose report would wait on the mutex it holds).
-      tbb::this_task_arena::isolate(
-          [&] { options.progress(static_cast<double>(d) / static_cast<double>(n_blocks)); });
-    });
-    options.progress(1.0);
-  } else {
-    ParallelForBlocks(n_blocks, run_block);
-  }
+  std::optional<CacheUse> cache;
+  if (occlusion && options.cache)
+    cache.emplace(*options.cache, rt, n_points, emitter_rays, *rays_, options.certificates);
+  // The reason search needs every measure.
+  FLASHCOV_CHECK(!(cache && cache->certify && options.reasons));
+  const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
+  EvaluationContext ctx{.tp = tp,
+                        .rt = rt,
+                        .rays = rays_,
+                        .n_points = n_points,
+                        .floor = scene_.app.coverage_floor,
+                        .margin = scene_.app.segment_margin,
+                        .max_abs_coord = world_.max_abs_coord,
+                        .occlusion = occlusion,
+                        .emitter_rays = emitter_rays,
+                        .reasons = options.reasons,
+                        .record_segments = options.record_segments,
+                        .cache = cache ? &*cache : nullptr,
+                        .pr = pr,
+                        .sums = std::vector<BlockSums>(n_blocks),
+                        .index_block_k = std::vector<std::atomic<std::uint64_t>>(n_blocks)};
+  ForEachBlock(n_blocks, options.progress, [&](std::size_t b) { RunBlock(ctx, b); });
 
   // Where each block of point indices starts in covered_by: the prefix of the counts.
   std::vector<std::uint32_t> index_block_start(n_blocks + 1, 0);
   std::uint64_t n_covered = 0;
   for (std::size_t b = 0; b < n_blocks; ++b) {
     index_block_start[b] = static_cast<std::uint32_t>(n_covered);
-    n_covered += index_block_k[b].load(std::memory_order_relaxed);
+    n_covered += ctx.index_block_k[b].load(std::memory_order_relaxed);
   }
-  FLASHCOV_CHECK_EQ(n_covered, static_cast<std::uint64_t>(staged.size()));
+  FLASHCOV_CHECK_EQ(n_covered, static_cast<std::uint64_t>(ctx.staged.size()));
   index_block_start[n_blocks] = static_cast<std::uint32_t>(n_covered);
   pr.covered_by.resize(n_covered);
-  for (const BlockSums& bs : sums) {
+  for (const BlockSums& bs : ctx.sums) {
     ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
     ev.candidate_pairs += bs.candidates, ev.requested_pairs += bs.requests;
   }
-  CoveredSetsAndSums(world_, n_sensors, staged, index_block_start, ev);
-  if (cache) cache->reused = reused, cache->confirmed = confirmed, cache->certified = certified;
+  CoveredSetsAndSums(world_, n_sensors, ctx.staged, index_block_start, ev);
+  if (cache) cache->Finish();
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
-  ev.culled_pairs = culled_pairs;
+  ev.culled_pairs = ctx.culled_pairs;
   return ev;
 }
 
