@@ -15,30 +15,15 @@
 #include <numeric>
 
 #include "engine/cancel.h"
+#include "engine/evaluator_block.h"
 #include "engine/parallel.h"
 #include "sensors/error.h"
 
 namespace flashcov {
 
+using namespace evaluator_internal;  // the per-block state (engine/evaluator_block.h)
+
 namespace {
-
-constexpr std::size_t kBlockSize = kSumBlockSize;  // task points per block (fixed: determinism)
-constexpr std::size_t kSubBlock = 128;             // task points per sub-block of the reason search
-constexpr std::size_t kResultPrefetch = 16;        // points ahead whose scattered lines are fetched
-
-// Per-pair ray state inside a block.
-// kConfirmed: hidden by its blocker's re-check before the rounds (the cache stores it as hidden
-// only where the search reaches it, as it stores the pairs it asks).
-enum : std::uint8_t { kUnknown = 0, kPending = 1, kVisible = 2, kHidden = 3, kConfirmed = 4 };
-
-constexpr float kInfF = std::numeric_limits<float>::infinity();
-// A float at most x, for the double x rounded to nearest from a sum: at most the exact sum.
-float FloatBelow(double x) {
-  const double lo = std::nextafter(x, -kInf);
-  float f = static_cast<float>(lo);
-  if (static_cast<double>(f) > lo) f = std::nextafter(f, -kInfF);
-  return f;
-}
 
 Reason ReasonFromConstraint(Constraint c) {
   switch (c) {
@@ -52,39 +37,6 @@ Reason ReasonFromConstraint(Constraint c) {
       return Reason::kOutsideFov;
   }
 }
-
-// Supporting planes of the emitter cone D_2 (SPEC §3, eq. 14) used in the bounds of Γ
-// (azimuths k · 360° / count): the pyramid they form lies within 1/cos(22.5°) of the cone's
-// gauge (SPEC §4, gauge form of eq. 19-24).
-constexpr int kConeSupportPlanes = 8;
-constexpr int kBoundTerms = kHalfSpaceCount + kConeSupportPlanes;
-
-// A sensor with everything the hot loop needs precomputed.
-struct SensorRuntime {
-  const SensorGeometry* geometry;
-  SensorFrameT<double> frame;
-  Vec3 emitter_origin;  // r_s + R b
-  bool has_baseline;
-  // Lower bounds of Γ as affine functions of the world point, w_k · r + b_k: the six
-  // half-space terms of Γ, then (with an emitter cone) the gauges of kConeSupportPlanes planes
-  // tangent to the cone along its apex, each containing the cone, so that each gauge is at
-  // most Γ's cone term (the gauge of a superset is smaller). Γ ≥ max_k of them.
-  std::array<Vec3, kBoundTerms> term_w;
-  std::array<double, kBoundTerms> term_b;
-  int term_count;
-  // The same terms by coordinate, for SquaredPointBound's SIMD lanes: the half-space terms in
-  // lanes 0-5, two lanes that never win (b = −∞, w = 0) in 6-7, the cone's in 8-15 (or more
-  // that never win).
-  static constexpr int kLanes = 16, kHalfSpaceLanes = 8;
-  std::array<double, kLanes> lane_b, lane_wx, lane_wy, lane_wz;
-  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (SPEC §5) by a factor
-  // e or more, so step 1 skips the exponential (∞ without a floor).
-  double floor_distance;
-  double floor_distance2;  // its square
-};
-
-static_assert(kHalfSpaceCount <= SensorRuntime::kHalfSpaceLanes &&
-              kConeSupportPlanes <= SensorRuntime::kLanes - SensorRuntime::kHalfSpaceLanes);
 
 // Which bound terms a bound uses: the half-space terms alone (cheaper), or with the cone's.
 enum class Terms { kHalfSpaces, kAll };
@@ -225,14 +177,6 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene,
   return rt;
 }
 
-// What a (spatial) block hands back besides the per-point results.
-struct BlockSums {
-  std::uint64_t rays = 0;
-  std::uint64_t reason_measures = 0;  // measures made only to find an uncovered point's nearest
-  std::uint64_t candidates = 0;       // pairs worth a ray (Evaluation::candidate_pairs)
-  std::uint64_t requests = 0;         // pairs asked for their visibility (requested_pairs)
-};
-
 // Partial sums of H and the areas over a block of task points in index order.
 struct PointOrderSums {
   double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;  // k0: area with k = 0
@@ -347,116 +291,6 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     }
   }
 }
-
-// Scratch of one thread for one block. A pair (point p, sensor active[a]) of the block lives
-// at q = p × A + a, A = active.size(): only the sensors that survive the block's culling
-// (typically a few of many) take room, so a point's pairs share cache lines.
-struct Scratch {
-  std::vector<Vec3> centroid, normal;     // B: the block's task points, gathered once
-  std::vector<double> px, py, pz;         // B: the centroids again, by coordinate
-  std::vector<std::uint16_t> measured;    // B: the points one call of MeasurePoints takes
-  std::vector<double> g, gamma, psi, ds;  // B × A
-  std::vector<std::uint8_t> exit, state;  // B × A
-  std::vector<std::uint16_t> cand;        // B × A candidate slots a, by decreasing C
-  std::vector<std::uint16_t> ncand, cursor;
-  std::vector<std::int32_t> best;        // B: slot of the best visible candidate, −1 none
-  std::vector<std::uint8_t> reason;      // B: Reason, or kReasonUnknown until settled
-  Buffer<std::uint16_t> asked;           // A × B: each slot's asked points (a round's requests)
-  std::vector<std::uint32_t> n_asked;    // A
-  std::vector<std::uint16_t> searching;  // points whose best visible candidate is open
-  std::vector<std::uint16_t> asked_at;   // B: a point's place in its slot's run of requests
-  std::vector<std::uint32_t> run_start;  // A: a slot's first segment in a plain round
-  // A round's segments, written in place (a segment built on the stack and copied in stalls
-  // on the reload of its partly forwarded stores: 15 % of the ray loop).
-  Buffer<Segment> segments;
-  Buffer<std::uint32_t> segment_pair;    // the request (PackRequest) a segment is of
-  Buffer<std::uint32_t> segment_origin;  // with blockers: 0 receiver, kBlockerFromEmitter
-  // One sensor's run of a round: its requests, their segments (with an emitter baseline) and
-  // MakeVisibilitySegments' answers.
-  Buffer<std::uint32_t> build_pair;
-  Buffer<Segment> build_segments;
-  Buffer<std::uint8_t> build_ok;
-  // With blockers: one origin's re-checks of known blockers, made before the rounds: the block
-  // points, their triangles and the answers.
-  Buffer<std::uint16_t> check_point;
-  Buffer<std::uint32_t> check_prim;
-  Buffer<std::uint8_t> check_crosses;
-  std::vector<std::uint8_t> occluded;
-  std::vector<std::uint32_t> blocker;  // per segment, with VisibilityCache::blocker
-  // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
-  // each such point its task point index and where its sensors start in covered_by.
-  std::vector<std::uint16_t> covered_by;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> covered_points;
-  std::vector<std::uint16_t> active;                         // sensors measured, increasing
-  std::vector<std::pair<double, std::uint16_t>> culled;      // (d_s lower bound, sensor)
-  std::vector<std::pair<double, std::uint16_t>> sub_culled;  // the same over a sub-block
-  std::size_t sub_block = ~std::size_t{0};                   // the sub-block sub_culled is of
-  // ReasonsWithoutActive, by block point: the nearest sensor so far and its measure, the
-  // points still searching, the measure of the contenders of one sensor, one sensor's bounds.
-  std::vector<double> near_gamma, near_psi, near_ds;
-  std::vector<std::uint8_t> near_exit;
-  std::vector<std::uint16_t> near_sensor, open;
-  std::vector<double> try_gamma, try_psi, try_ds;
-  std::vector<std::uint8_t> try_exit;
-  std::vector<double> sub_bound2;  // kSubBlock
-  void ResizePoints(std::size_t b) {
-    centroid.resize(b), normal.resize(b);
-    px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
-    near_gamma.resize(b), near_psi.resize(b), near_ds.resize(b), near_exit.resize(b);
-    near_sensor.resize(b), open.resize(b);
-    try_gamma.resize(b), try_psi.resize(b), try_ds.resize(b), try_exit.resize(b);
-    sub_bound2.resize(kSubBlock);
-    ncand.resize(b), cursor.resize(b), best.resize(b), reason.resize(b), asked_at.resize(b);
-  }
-  void ResizePairs(std::size_t b, std::size_t a) {
-    const std::size_t n = b * a;
-    g.resize(n), gamma.resize(n), psi.resize(n), ds.resize(n);
-    exit.resize(n), state.resize(n), cand.resize(n);
-    n_asked.resize(a), run_start.resize(a);
-  }
-};
-
-constexpr std::uint8_t kReasonUnknown = 0xFF;
-static_assert(kReasonNotSearched != kReasonUnknown && kReasonNotSearched >= kReasonCount);
-
-// The pair a segment is of (Scratch::segment_pair): active slot a in the high half, block
-// point p in the low half.
-static_assert(kBlockSize <= 0x10000);
-inline std::uint32_t PackRequest(std::size_t p, std::size_t a) {
-  return static_cast<std::uint32_t>(a << 16 | p);
-}
-inline std::size_t RequestPoint(std::uint32_t r) {
-  return r & 0xFFFFu;
-}
-inline std::size_t RequestSlot(std::uint32_t r) {
-  return r >> 16;
-}
-// Scratch::exit of an active pair settled by its point bound in step 1 (ds holds the bound²).
-constexpr std::uint8_t kExitBounded = 0xFE;
-// Scratch::exit of an active pair hidden by its blocker's certificate (no measure; only
-// without reasons, see EvaluateOptions::certificates).
-constexpr std::uint8_t kExitCertified = 0xFD;
-
-// What GeometricBlock needs of the certificates (EvaluateOptions::certificates): the cache's
-// rows of the block's points (block place p at p × S), and per sensor the path lengths of its
-// origins and whether its origins are the ones the cache recorded (else none is read).
-struct BlockCertificates {
-  const float* expiry;
-  const std::uint32_t* blocker;
-  std::size_t S;
-  const double* receiver_path;
-  const double* emitter_path;
-  const char* usable;
-  std::uint64_t certified = 0;  // out: the pairs GeometricBlock found certified
-};
-
-// One block of task points as the steps of Evaluate see it: points order[0 .. nb).
-struct BlockView {
-  const TaskPoints& tp;
-  const std::uint32_t* order;  // the block's first entry of TaskPoints::order
-  std::size_t nb;              // points in the block
-  const std::vector<SensorRuntime>& rt;
-};
 
 // The bounding box of sub-block `sub` (kSubBlock points) of the block.
 struct SubBlockBox {
@@ -1272,78 +1106,6 @@ std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
 
 namespace {
 
-// Step 2's use of a VisibilityCache in one evaluation (the optimizer's; `flashcov evaluate`
-// runs without one): the sensors whose entries stay valid (their ray origins stayed put), the
-// origins that are the ones the cache recorded, and the counts handed back at the end.
-struct CacheUse {
-  CacheUse(VisibilityCache& c, const std::vector<SensorRuntime>& rt, std::size_t n_points,
-           bool emitter_rays, const RayScene& rays, bool certificates);
-  // What GeometricBlock reads of the certificates for the block starting at point p0.
-  BlockCertificates Certificates(std::size_t p0) const {
-    const std::size_t S = valid.size();
-    return BlockCertificates{
-        &cache.expiry[p0 * S],      &cache.blocker[p0 * S],    S,
-        cache.receiver_path.data(), cache.emitter_path.data(), exact_origin.data()};
-  }
-  void Finish() { cache.reused = reused, cache.confirmed = confirmed, cache.certified = certified; }
-
-  VisibilityCache& cache;
-  std::vector<char> valid, exact_origin;  // per sensor
-  bool blockers = false;                  // the cache keeps blockers
-  bool none_valid = false;                // every sensor moved (the optimizer's usual step)
-  bool certify = false;                   // EvaluateOptions::certificates, with blockers
-  float* expiry = nullptr;                // VisibilityCache::expiry, with blockers
-  std::atomic<std::uint64_t> certified{0}, confirmed{0}, reused{0};
-};
-
-CacheUse::CacheUse(VisibilityCache& c, const std::vector<SensorRuntime>& rt, std::size_t n_points,
-                   bool emitter_rays, const RayScene& rays, bool certificates)
-    : cache(c) {
-  const std::size_t n_sensors = rt.size();
-  valid.assign(n_sensors, 0);
-  exact_origin.assign(n_sensors, 0);
-  const bool fresh = cache.state.size() != n_points * n_sensors;
-  if (fresh) {
-    cache.state.assign(n_points * n_sensors, 0);
-    const bool keep_blockers = cache.use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
-                               rays.triangle_count() < kBlockerFromEmitter;
-    cache.blocker.assign(keep_blockers ? n_points * n_sensors : 0, kNoHit);
-    cache.expiry.assign(keep_blockers ? n_points * n_sensors : 0, -kInfF);
-    cache.receiver.assign(n_sensors, Vec3::Constant(kInf));
-    cache.emitter.assign(n_sensors, Vec3::Constant(kInf));
-    cache.receiver_path.assign(n_sensors, 0.0);
-    cache.emitter_path.assign(n_sensors, 0.0);
-  }
-  // A path's length grows by at least the distance between the origins recorded: the norm
-  // enlarged past its rounding, the sum rounded up.
-  const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
-    path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
-  };
-  for (std::size_t i = 0; i < n_sensors; ++i) {
-    const bool same = cache.receiver[i] == rt[i].frame.position &&
-                      (!emitter_rays || cache.emitter[i] == rt[i].emitter_origin);
-    valid[i] = !fresh && (same || cache.reuse_stale);
-    if (!valid[i]) {
-      if (!fresh) {
-        walk(cache.receiver_path[i], cache.receiver[i], rt[i].frame.position);
-        walk(cache.emitter_path[i], cache.emitter[i], rt[i].emitter_origin);
-      }
-      cache.receiver[i] = rt[i].frame.position;
-      cache.emitter[i] = rt[i].emitter_origin;
-    }
-    // Certificates are made and read only from the origins the cache recorded.
-    exact_origin[i] = cache.receiver[i] == rt[i].frame.position &&
-                      (!emitter_rays || cache.emitter[i] == rt[i].emitter_origin);
-  }
-  cache.reused = 0;
-  cache.confirmed = 0;
-  cache.certified = 0;
-  blockers = cache.use_blockers && !cache.blocker.empty();
-  none_valid = std::none_of(valid.begin(), valid.end(), [](char v) { return v; });
-  certify = blockers && certificates;
-  expiry = blockers ? cache.expiry.data() : nullptr;
-}
-
 // What the blocks of one evaluation share: its inputs, and the outputs the blocks add to
 // (atomics, or behind their mutexes).
 struct EvaluationContext {
@@ -1368,20 +1130,6 @@ struct EvaluationContext {
   tbb::enumerable_thread_specific<Scratch> scratch_tls{};
 };
 
-// One block as its steps see it: points order[p0 .. p0 + nb) of the spatial order, the
-// thread's scratch (pair (p, active slot a) at p A + a), the block's sums, and with a cache
-// its rows of the block's points (pair (p, sensor i) at p S + i).
-struct BlockState {
-  Scratch& sc;
-  BlockSums& bs;
-  BlockView bv;
-  std::size_t p0, nb, S;
-  std::size_t A = 0;                        // active sensors, after step 1
-  std::uint8_t* cached = nullptr;           // VisibilityCache::state (CachedVisibility)
-  std::uint32_t* cached_blocker = nullptr;  // VisibilityCache::blocker, with blockers
-  std::uint64_t confirmed = 0;              // pairs hidden by their blocker's re-check
-};
-
 // A round of step 2: its requests by sensor slot (coherent origins), points in increasing
 // order within (slot a's points are asked[a nb … a nb + n_asked[a])), and its segments.
 struct Round {
@@ -1399,145 +1147,15 @@ struct Round {
 // Steps 0 and 1 (GeometricBlock), with the certificates when the cache makes them.
 void GeometricStep(EvaluationContext& ctx, BlockState& b) {
   Scratch& sc = b.sc;
-  if (ctx.cache && ctx.cache->certify) {
+  if (ctx.cache && ctx.cache->certify()) {
     BlockCertificates bc = ctx.cache->Certificates(b.p0);
     ctx.culled_pairs += GeometricBlock(b.bv, ctx.floor, false, sc, b.bs.reason_measures, &bc);
-    ctx.cache->certified += bc.certified;
+    ctx.cache->AddCertified(bc.certified);
   } else {
     ctx.culled_pairs += GeometricBlock(b.bv, ctx.floor, ctx.reasons, sc, b.bs.reason_measures);
   }
   b.A = sc.active.size();
   for (std::size_t p = 0; p < b.nb; ++p) b.bs.candidates += sc.ncand[p];
-}
-
-// The block's rows of the cache: a moved sensor's pairs lose their state (but keep their
-// blockers, to be re-checked); a valid sensor's states are reused.
-void ReadCachedStates(CacheUse& cu, BlockState& b) {
-  Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A;
-  std::uint8_t* const cached = &cu.cache.state[b.p0 * S];
-  b.cached = cached;
-  b.cached_blocker = cu.blockers ? &cu.cache.blocker[b.p0 * S] : nullptr;
-  if (cu.none_valid) {  // the optimizer's usual step: every sensor moved
-    std::fill_n(cached, nb * S, std::uint8_t{0});
-  } else {
-    for (std::size_t i = 0; i < S; ++i)
-      if (!cu.valid[i])
-        for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = 0;
-  }
-  std::uint64_t hits = 0;
-  for (std::size_t a = 0; a < A; ++a) {
-    const std::size_t i = sc.active[a];
-    if (!cu.valid[i]) continue;
-    for (std::size_t p = 0; p < nb; ++p) {
-      const std::uint8_t c = cached[p * S + i];
-      if (c) sc.state[p * A + a] = c == 1 ? kVisible : kHidden, ++hits;
-    }
-  }
-  cu.reused += hits;
-}
-
-// A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
-// still crosses the pair's new segment well inside hides it): every candidate with a
-// blocker and no state, by sensor slot, points in increasing order, the receiver's
-// blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
-// hidden before the search starts, which then asks rays only of pairs that need one: a
-// point's k-th ray goes in the k-th round whatever blockers hid the candidates before
-// it, so the rounds (and the batches Embree gets) do not depend on how a hidden pair
-// was found hidden.
-void RecheckKnownBlockers(const EvaluationContext& ctx, CacheUse& cu, BlockState& b) {
-  Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A, p0 = b.p0;
-  const std::uint32_t* const cached_blocker = b.cached_blocker;
-  const std::vector<SensorRuntime>& rt = ctx.rt;
-  const double margin = ctx.margin;
-  sc.asked.resize(A * nb);
-  std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
-  for (std::size_t p = 0; p < nb; ++p)
-    for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
-      const std::size_t a = sc.cand[p * A + r];
-      if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
-        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
-    }
-  std::uint64_t block_confirmed = 0;
-  for (std::size_t a = 0; a < A; ++a) {
-    const std::uint16_t* run = &sc.asked[a * nb];
-    const std::size_t run_length = sc.n_asked[a];
-    if (run_length == 0) continue;
-    const std::size_t i = sc.active[a];
-    const bool two = ctx.emitter_rays && rt[i].has_baseline;
-    sc.check_point.resize(run_length);
-    sc.check_prim.resize(run_length);
-    sc.check_crosses.resize(run_length);
-    for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
-      std::size_t n_checks = 0;
-      for (std::size_t k = 0; k < run_length; ++k) {
-        const std::uint32_t hint = cached_blocker[run[k] * S + i];
-        if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
-        sc.check_point[n_checks] = run[k];
-        sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
-      }
-      if (n_checks == 0) continue;
-      const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
-      BlockerRun check_run;
-      std::copy_n(origin.data(), 3, check_run.from);
-      static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
-      check_run.targets = sc.centroid.data()->data();
-      check_run.segment_margin = margin;
-      check_run.max_abs_coord = ctx.max_abs_coord;
-      ctx.rays->SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
-                                        n_checks, sc.check_crosses.data());
-      const double path = from_emitter ? cu.cache.emitter_path[i] : cu.cache.receiver_path[i];
-      for (std::size_t c = 0; c < n_checks; ++c) {
-        if (!sc.check_crosses[c]) continue;
-        const std::size_t p = sc.check_point[c];
-        sc.state[p * A + a] = kConfirmed;
-        ++block_confirmed;
-        if (cu.certify && cu.exact_origin[i]) {
-          const double rho =
-              ctx.rays->BlockerCertificate(check_run.from, sc.centroid[p].data(), sc.check_prim[c],
-                                           margin, ctx.max_abs_coord, kCertificateCap);
-          cu.expiry[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
-        }
-      }
-    }
-  }
-  b.confirmed += block_confirmed;
-}
-
-// The states of a round's requests into the cache (a visible pair's blocker is dropped).
-void WriteCachedRound(BlockState& b) {
-  const Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A;
-  std::uint8_t* const cached = b.cached;
-  std::uint32_t* const cached_blocker = b.cached_blocker;
-  for (std::size_t a = 0; a < A; ++a)
-    for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
-      const std::size_t p = sc.asked[a * nb + k];
-      const bool visible = sc.state[p * A + a] == kVisible;
-      cached[p * S + sc.active[a]] = visible ? 1 : 2;
-      if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
-    }
-}
-
-// The cache stores the confirmed pairs the search reached, as it stores those it asked
-// (a stale step reuses them): a point's candidates up to its best visible one (all of
-// them without one), and with a geometrically covered pair every covered one (round 1).
-void WriteCachedConfirmed(CacheUse& cu, BlockState& b) {
-  const Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A;
-  if (b.confirmed > 0)
-    for (std::size_t p = 0; p < nb; ++p) {
-      const std::size_t nc = sc.ncand[p];
-      const bool may_cover = sc.reason[p] == kReasonUnknown;
-      for (std::size_t r = 0; r < nc; ++r) {
-        const std::size_t a = sc.cand[p * A + r], q = p * A + a;
-        if (sc.state[q] != kConfirmed) continue;
-        if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
-          b.cached[p * S + sc.active[a]] = 2;
-      }
-    }
-  cu.confirmed += b.confirmed;
 }
 
 // Round 1's requests: for every point its first candidate not known to be hidden, and (for
@@ -1714,21 +1332,14 @@ void CastSegments(EvaluationContext& ctx, BlockState& b) {
 // reads them itself instead (see below).
 bool ApplyAnswers(const EvaluationContext& ctx, BlockState& b, const Round& round) {
   Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A, p0 = b.p0;
-  std::uint32_t* const cached_blocker = b.cached_blocker;
-  if (round.paired) {
+  const std::size_t nb = b.nb, A = b.A;
+  if (round.paired && b.cached_blocker) {
+    ctx.cache->RecordHidden(b);  // with the pairs' new blockers
+  } else if (round.paired) {
     for (std::size_t s = 0; s < sc.segments.size(); ++s) {
       if (!sc.occluded[s]) continue;
       const std::uint32_t r = sc.segment_pair[s];
       sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
-      if (cached_blocker) {
-        const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
-        cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
-        // A new blocker has no certificate yet. (A certificate that ran out stays out,
-        // as paths only grow; this keeps one from outliving its blocker where a stale
-        // step found a new one from an origin the cache did not record.)
-        ctx.cache->expiry[p0 * S + pair] = -kInfF;
-      }
     }
   }
   // Where the search made this round's requests (one per point: its cursor's candidate) and
@@ -1748,7 +1359,7 @@ bool ApplyAnswers(const EvaluationContext& ctx, BlockState& b, const Round& roun
         sc.state[sc.asked[a * nb + k] * A + a] =
             static_cast<std::uint8_t>(kVisible + sc.occluded[s]);
   }
-  if (b.cached) WriteCachedRound(b);
+  if (b.cached) ctx.cache->WriteRound(b);
   return answers_in_search;
 }
 
@@ -1858,12 +1469,9 @@ void VisibilityStep(EvaluationContext& ctx, BlockState& b) {
       if (sc.ncand[p] > 0) sc.best[p] = sc.cand[p * b.A];
     return;
   }
-  if (ctx.cache) {
-    ReadCachedStates(*ctx.cache, b);
-    if (b.cached_blocker) RecheckKnownBlockers(ctx, *ctx.cache, b);
-  }
+  if (ctx.cache) ctx.cache->ReadBlock(b);
   VisibilityRounds(ctx, b);
-  if (ctx.cache) WriteCachedConfirmed(*ctx.cache, b);
+  if (ctx.cache) ctx.cache->WriteConfirmed(b);
 }
 
 // 3. Per point results (the sums follow in task point order, after all blocks).
@@ -2014,9 +1622,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   // The visibility cache: a sensor's entries stay valid while its ray origins stay put.
   std::optional<CacheUse> cache;
   if (occlusion && options.cache)
-    cache.emplace(*options.cache, rt, n_points, emitter_rays, *rays_, options.certificates);
+    cache.emplace(*options.cache, rt, n_points, emitter_rays, *rays_, scene_.app.segment_margin,
+                  world_.max_abs_coord, options.certificates);
   // The reason search needs every measure.
-  FLASHCOV_CHECK(!(cache && cache->certify && options.reasons));
+  FLASHCOV_CHECK(!(cache && cache->certify() && options.reasons));
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
   EvaluationContext ctx{.tp = tp,
                         .rt = rt,

@@ -1,0 +1,234 @@
+#include "engine/visibility_cache.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/evaluator_block.h"
+
+namespace flashcov::evaluator_internal {
+
+namespace {
+
+// The byte VisibilityCache::state holds for `v`.
+constexpr std::uint8_t Byte(CachedVisibility v) {
+  return static_cast<std::uint8_t>(v);
+}
+
+}  // namespace
+
+CacheUse::CacheUse(VisibilityCache& cache, const std::vector<SensorRuntime>& rt,
+                   std::size_t n_points, bool emitter_rays, const RayScene& rays,
+                   double segment_margin, double max_abs_coord, bool certificates)
+    : cache_(cache),
+      rt_(rt),
+      rays_(rays),
+      margin_(segment_margin),
+      max_abs_coord_(max_abs_coord),
+      emitter_rays_(emitter_rays) {
+  const std::size_t n_sensors = rt.size();
+  valid_.assign(n_sensors, 0);
+  exact_origin_.assign(n_sensors, 0);
+  const bool fresh = cache_.state.size() != n_points * n_sensors;
+  if (fresh) {
+    cache_.state.assign(n_points * n_sensors, Byte(CachedVisibility::kUnknown));
+    const bool keep_blockers = cache_.use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
+                               rays.triangle_count() < kBlockerFromEmitter;
+    cache_.blocker.assign(keep_blockers ? n_points * n_sensors : 0, kNoHit);
+    cache_.expiry.assign(keep_blockers ? n_points * n_sensors : 0, -kInfF);
+    cache_.receiver.assign(n_sensors, Vec3::Constant(kInf));
+    cache_.emitter.assign(n_sensors, Vec3::Constant(kInf));
+    cache_.receiver_path.assign(n_sensors, 0.0);
+    cache_.emitter_path.assign(n_sensors, 0.0);
+  }
+  // A path's length grows by at least the distance between the origins recorded: the norm
+  // enlarged past its rounding, the sum rounded up.
+  const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
+    path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
+  };
+  for (std::size_t i = 0; i < n_sensors; ++i) {
+    const bool same = cache_.receiver[i] == rt[i].frame.position &&
+                      (!emitter_rays || cache_.emitter[i] == rt[i].emitter_origin);
+    valid_[i] = !fresh && (same || cache_.reuse_stale);
+    if (!valid_[i]) {
+      if (!fresh) {
+        walk(cache_.receiver_path[i], cache_.receiver[i], rt[i].frame.position);
+        walk(cache_.emitter_path[i], cache_.emitter[i], rt[i].emitter_origin);
+      }
+      cache_.receiver[i] = rt[i].frame.position;
+      cache_.emitter[i] = rt[i].emitter_origin;
+    }
+    // Certificates are made and read only from the origins the cache recorded.
+    exact_origin_[i] = cache_.receiver[i] == rt[i].frame.position &&
+                       (!emitter_rays || cache_.emitter[i] == rt[i].emitter_origin);
+  }
+  cache_.reused = 0;
+  cache_.confirmed = 0;
+  cache_.certified = 0;
+  blockers_ = cache_.use_blockers && !cache_.blocker.empty();
+  none_valid_ = std::none_of(valid_.begin(), valid_.end(), [](char v) { return v; });
+  certify_ = blockers_ && certificates;
+  expiry_ = blockers_ ? cache_.expiry.data() : nullptr;
+}
+
+BlockCertificates CacheUse::Certificates(std::size_t p0) const {
+  const std::size_t S = valid_.size();
+  return BlockCertificates{
+      &cache_.expiry[p0 * S],      &cache_.blocker[p0 * S],    S,
+      cache_.receiver_path.data(), cache_.emitter_path.data(), exact_origin_.data()};
+}
+
+void CacheUse::Finish() {
+  cache_.reused = reused_, cache_.confirmed = confirmed_, cache_.certified = certified_;
+}
+
+// The block's rows of the cache: a moved sensor's pairs lose their state (but keep their
+// blockers, to be re-checked); a valid sensor's states are reused. Then the re-checks.
+void CacheUse::ReadBlock(BlockState& b) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  std::uint8_t* const cached = &cache_.state[b.p0 * S];
+  b.cached = cached;
+  b.cached_blocker = blockers_ ? &cache_.blocker[b.p0 * S] : nullptr;
+  if (none_valid_) {  // the optimizer's usual step: every sensor moved
+    std::fill_n(cached, nb * S, Byte(CachedVisibility::kUnknown));
+  } else {
+    for (std::size_t i = 0; i < S; ++i)
+      if (!valid_[i])
+        for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = Byte(CachedVisibility::kUnknown);
+  }
+  std::uint64_t hits = 0;
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::size_t i = sc.active[a];
+    if (!valid_[i]) continue;
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::uint8_t c = cached[p * S + i];
+      if (c != Byte(CachedVisibility::kUnknown))
+        sc.state[p * A + a] = c == Byte(CachedVisibility::kVisible) ? kVisible : kHidden, ++hits;
+    }
+  }
+  reused_ += hits;
+  if (b.cached_blocker) RecheckKnownBlockers(b);
+}
+
+// A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
+// still crosses the pair's new segment well inside hides it): every candidate with a
+// blocker and no state, by sensor slot, points in increasing order, the receiver's
+// blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
+// hidden before the search starts, which then asks rays only of pairs that need one: a
+// point's k-th ray goes in the k-th round whatever blockers hid the candidates before
+// it, so the rounds (and the batches Embree gets) do not depend on how a hidden pair
+// was found hidden.
+void CacheUse::RecheckKnownBlockers(BlockState& b) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A, p0 = b.p0;
+  const std::uint32_t* const cached_blocker = b.cached_blocker;
+  const std::vector<SensorRuntime>& rt = rt_;
+  const double margin = margin_;
+  sc.asked.resize(A * nb);
+  std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+  for (std::size_t p = 0; p < nb; ++p)
+    for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
+      const std::size_t a = sc.cand[p * A + r];
+      if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
+        sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+    }
+  std::uint64_t block_confirmed = 0;
+  for (std::size_t a = 0; a < A; ++a) {
+    const std::uint16_t* run = &sc.asked[a * nb];
+    const std::size_t run_length = sc.n_asked[a];
+    if (run_length == 0) continue;
+    const std::size_t i = sc.active[a];
+    const bool two = emitter_rays_ && rt[i].has_baseline;
+    sc.check_point.resize(run_length);
+    sc.check_prim.resize(run_length);
+    sc.check_crosses.resize(run_length);
+    for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
+      std::size_t n_checks = 0;
+      for (std::size_t k = 0; k < run_length; ++k) {
+        const std::uint32_t hint = cached_blocker[run[k] * S + i];
+        if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
+        sc.check_point[n_checks] = run[k];
+        sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
+      }
+      if (n_checks == 0) continue;
+      const Vec3& origin = from_emitter ? rt[i].emitter_origin : rt[i].frame.position;
+      BlockerRun check_run;
+      std::copy_n(origin.data(), 3, check_run.from);
+      static_assert(sizeof(Vec3) == 3 * sizeof(double));  // centroids as 3 doubles each
+      check_run.targets = sc.centroid.data()->data();
+      check_run.segment_margin = margin;
+      check_run.max_abs_coord = max_abs_coord_;
+      rays_.SegmentsCrossWellInside(check_run, sc.check_point.data(), sc.check_prim.data(),
+                                    n_checks, sc.check_crosses.data());
+      const double path = from_emitter ? cache_.emitter_path[i] : cache_.receiver_path[i];
+      for (std::size_t c = 0; c < n_checks; ++c) {
+        if (!sc.check_crosses[c]) continue;
+        const std::size_t p = sc.check_point[c];
+        sc.state[p * A + a] = kConfirmed;
+        ++block_confirmed;
+        if (certify_ && exact_origin_[i]) {
+          const double rho =
+              rays_.BlockerCertificate(check_run.from, sc.centroid[p].data(), sc.check_prim[c],
+                                       margin, max_abs_coord_, kCertificateCap);
+          expiry_[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
+        }
+      }
+    }
+  }
+  b.confirmed += block_confirmed;
+}
+
+void CacheUse::RecordHidden(BlockState& b) {
+  Scratch& sc = b.sc;
+  const std::size_t S = b.S, A = b.A, p0 = b.p0;
+  std::uint32_t* const cached_blocker = b.cached_blocker;
+  for (std::size_t s = 0; s < sc.segments.size(); ++s) {
+    if (!sc.occluded[s]) continue;
+    const std::uint32_t r = sc.segment_pair[s];
+    sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
+    const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
+    cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
+    // A new blocker has no certificate yet. (A certificate that ran out stays out,
+    // as paths only grow; this keeps one from outliving its blocker where a stale
+    // step found a new one from an origin the cache did not record.)
+    expiry_[p0 * S + pair] = -kInfF;
+  }
+}
+
+// The states of a round's requests into the cache (a visible pair's blocker is dropped).
+void CacheUse::WriteRound(BlockState& b) {
+  const Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  std::uint8_t* const cached = b.cached;
+  std::uint32_t* const cached_blocker = b.cached_blocker;
+  for (std::size_t a = 0; a < A; ++a)
+    for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
+      const std::size_t p = sc.asked[a * nb + k];
+      const bool visible = sc.state[p * A + a] == kVisible;
+      cached[p * S + sc.active[a]] =
+          Byte(visible ? CachedVisibility::kVisible : CachedVisibility::kHidden);
+      if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
+    }
+}
+
+// The cache stores the confirmed pairs the search reached, as it stores those it asked
+// (a stale step reuses them): a point's candidates up to its best visible one (all of
+// them without one), and with a geometrically covered pair every covered one (round 1).
+void CacheUse::WriteConfirmed(BlockState& b) {
+  const Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  if (b.confirmed > 0)
+    for (std::size_t p = 0; p < nb; ++p) {
+      const std::size_t nc = sc.ncand[p];
+      const bool may_cover = sc.reason[p] == kReasonUnknown;
+      for (std::size_t r = 0; r < nc; ++r) {
+        const std::size_t a = sc.cand[p * A + r], q = p * A + a;
+        if (sc.state[q] != kConfirmed) continue;
+        if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
+          b.cached[p * S + sc.active[a]] = Byte(CachedVisibility::kHidden);
+      }
+    }
+  confirmed_ += b.confirmed;
+}
+
+}  // namespace flashcov::evaluator_internal
