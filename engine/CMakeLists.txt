@@ -8,6 +8,7 @@ add_library(flashcov_engine
   scene.cc
   task_points.cc
   evaluator.cc
+  kernels.cc
   visibility_cache.cc
   output.cc
   json.cc
