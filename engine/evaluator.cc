@@ -456,16 +456,11 @@ void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
                         static_cast<Constraint>(sc.near_exit[p])));
 }
 
-// Steps 0 and 1 of Evaluate for one block (the benchmark's geometric pass runs exactly this).
-// Leaves in `sc` the active and culled sensors, the measure of every active pair, each point's
-// candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
-// the pairs culled. Without `reasons`, the reason of such a point is kReasonNotSearched.
-std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Scratch& sc,
-                             std::uint64_t& reason_measures, BlockCertificates* cert = nullptr) {
+// Step 0 of GeometricBlock: the block's points gathered into `sc`, and its sensors split into
+// active and culled.
+void CullSensors(const BlockView& bv, double floor, Scratch& sc) {
   const std::size_t nb = bv.nb, S = bv.rt.size();
   const std::vector<SensorRuntime>& rt = bv.rt;
-  sc.ResizePoints(nb);
-
   // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
   //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
   //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
@@ -499,9 +494,13 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
       sc.active.push_back(static_cast<std::uint16_t>(i));
   }
   std::sort(sc.culled.begin(), sc.culled.end());  // by bound, then index
-  const std::size_t A = sc.active.size();
-  sc.ResizePairs(nb, A);
+  sc.ResizePairs(nb, sc.active.size());
+}
 
+// Step 1 of GeometricBlock: the measure of every active pair (or its bound, or its certificate).
+void MeasureActive(const BlockView& bv, Scratch& sc, BlockCertificates* cert) {
+  const std::size_t nb = bv.nb, A = sc.active.size();
+  const std::vector<SensorRuntime>& rt = bv.rt;
   // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4), one
   //    sensor at a time over the block's points, in SIMD lanes. First the bound of step 0 at
   //    each point itself (half-space terms: cheaper, and rarely beaten by the cone's here),
@@ -544,6 +543,14 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
                   PointMeasureArrays{sc.gamma.data() + a, sc.psi.data() + a, sc.ds.data() + a,
                                      sc.exit.data() + a, A});
   }
+}
+
+// The rest of step 1: each point's candidates by decreasing C, and the reason of every point
+// no sensor can cover.
+void PointCandidates(const BlockView& bv, double floor, bool reasons, Scratch& sc,
+                     std::uint64_t& reason_measures) {
+  const std::size_t nb = bv.nb, A = sc.active.size();
+  const std::vector<SensorRuntime>& rt = bv.rt;
   //    Then each point's candidates: C = exp(−μ d_s) where it can reach the coverage floor.
   //    No sensor is active (a block far from all): the reasons, a sub-block at a time.
   const bool without_active = reasons && A == 0 && !sc.culled.empty();
@@ -582,8 +589,20 @@ std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Sc
                          ? kReasonNotSearched
                          : static_cast<std::uint8_t>(UncoveredReason(bv, p, sc, reason_measures));
   }
+}
+
+// Steps 0 and 1 of Evaluate for one block (the benchmark's geometric pass runs exactly this).
+// Leaves in `sc` the active and culled sensors, the measure of every active pair, each point's
+// candidates by decreasing C, and the reason of every point that no sensor can cover. Returns
+// the pairs culled. Without `reasons`, the reason of such a point is kReasonNotSearched.
+std::uint64_t GeometricBlock(const BlockView& bv, double floor, bool reasons, Scratch& sc,
+                             std::uint64_t& reason_measures, BlockCertificates* cert = nullptr) {
+  sc.ResizePoints(bv.nb);
+  CullSensors(bv, floor, sc);
+  MeasureActive(bv, sc, cert);
+  PointCandidates(bv, floor, reasons, sc, reason_measures);
   std::fill(sc.state.begin(), sc.state.end(), kUnknown);
-  return static_cast<std::uint64_t>(sc.culled.size()) * nb;
+  return static_cast<std::uint64_t>(sc.culled.size()) * bv.nb;
 }
 
 }  // namespace
