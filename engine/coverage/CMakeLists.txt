@@ -1,6 +1,8 @@
 # flashcov::coverage (engine/README.md, "Rooms").
 add_library(flashcov_coverage
   evaluator.cc
+  kernels.cc
+  visibility_cache.cc
   session.cc
 )
 add_library(flashcov::coverage ALIAS flashcov_coverage)
