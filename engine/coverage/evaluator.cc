@@ -41,8 +41,8 @@ inline int TermCount(const SensorRuntime& s, Terms terms) {
   return terms == Terms::kAll ? s.term_count : kHalfSpaceCount;
 }
 
-// A lower bound of Γ (SPEC §4) over the box [lo, hi]: the largest of the bound terms, each at
-// its minimum over the box (a corner: the terms are affine), made safely smaller still.
+// A lower bound of Γ (sensors/README.md) over the box [lo, hi]: the largest of the bound terms,
+// each at its minimum over the box (a corner: the terms are affine), made safely smaller still.
 inline double GammaLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3& hi, Terms terms) {
   double g = -kInf;
   for (int k = 0, n = TermCount(s, terms); k < n; ++k) {
@@ -309,8 +309,8 @@ void PrepareSubBlock(const BlockView& bv, std::size_t sub, Scratch& sc) {
   std::sort(sc.sub_culled.begin(), sc.sub_culled.end());
 }
 
-// SPEC §5 "Reason" of point p of the block when no sensor covers it: the nearest sensor by
-// d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
+// sensors/README.md, "Reason" of point p of the block when no sensor covers it: the nearest sensor
+// by d_s (visibility ignored, ties to the lower index) decides. Active sensors were measured in
 // step 1; those settled by their point bound there, and the culled ones, are measured only
 // while their bound could still beat the nearest.
 Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uint64_t& measures) {
@@ -368,7 +368,7 @@ Reason UncoveredReason(const BlockView& bv, std::size_t p, Scratch& sc, std::uin
 // of a city's roofs), into sc.reason: the same search, made one contender at a time over the
 // sub-block's points instead of one point at a time, so that the bounds and measures go in
 // SIMD lanes. Each point meets the contenders in the same order (sub_culled's) and leaves the
-// search where UncoveredReason breaks; the bounds and measures are the same bits (SPEC §5:
+// search where UncoveredReason breaks; the bounds and measures are the same bits (engine/README.md:
 // the nearest sensor by (d_s, index) decides, visibility ignored).
 void ReasonsWithoutActive(const BlockView& bv, std::size_t sub, Scratch& sc,
                           std::uint64_t& measures) {
@@ -463,8 +463,8 @@ void CullSensors(const BlockView& bv, double floor, Scratch& sc) {
   const std::vector<SensorRuntime>& rt = bv.rt;
   // 0. Spatial culling of sensors for the block (exact): over the block's bounding box, each
   //    half-space term of Γ is linear in the point, so its minimum at a box corner bounds Γ
-  //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (SPEC §4, Δ ≥ ⌈Γ⌉ − 1). A sensor
-  //    whose bound puts every point outside D_E and below the coverage floor needs neither
+  //    from below, and with it d_s ≥ G sqrt(1 + (⌈G⌉ − 1)²) (sensors/README.md, Δ ≥ ⌈Γ⌉ − 1). A
+  //    sensor whose bound puts every point outside D_E and below the coverage floor needs neither
   //    the measure nor a ray; it can only matter for the reason of an uncovered point,
   //    which UncoveredReason (ReasonsWithoutActive in a block without active sensors)
   //    settles exactly.
@@ -501,7 +501,8 @@ void CullSensors(const BlockView& bv, double floor, Scratch& sc) {
 void MeasureActive(const BlockView& bv, Scratch& sc, BlockCertificates* cert) {
   const std::size_t nb = bv.nb, A = sc.active.size();
   const std::vector<SensorRuntime>& rt = bv.rt;
-  // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (SPEC §4), one
+  // 1. Geometric pass: Γ, Ψ, Δ, d_s and exp(−μ d_s) for every remaining pair (sensors/README.md),
+  // one
   //    sensor at a time over the block's points, in SIMD lanes. First the bound of step 0 at
   //    each point itself (half-space terms: cheaper, and rarely beaten by the cone's here),
   //    into ds: most far pairs are settled by it without their measure. Such a pair is no
@@ -568,7 +569,7 @@ void PointCandidates(const BlockView& bv, double floor, bool reasons, Scratch& s
                                   ? GeometricCoverage<double>(sc.ds[q], s.geometry->decay)
                                   : 0.0;
       sc.g[q] = coverage;
-      // SPEC §5 coverage floor: below it C counts as 0 and needs no ray, except a
+      // sensors/README.md, "Coverage floor": below it C counts as 0 and needs no ray, except a
       // geometrically covered pair, which always gets its ray.
       const bool covered = GeometricallyCovered(sc.gamma[q], sc.psi[q]);
       may_cover |= covered;
@@ -1087,6 +1088,8 @@ void PointResultsStep(EvaluationContext& ctx, BlockState& b) {
   }
 }
 
+struct CoveringOverflow {};
+
 // The block's covering lists, staged (EvaluationContext::staged), and where each point's
 // list starts there.
 void StageCoveredLists(EvaluationContext& ctx, BlockState& b) {
@@ -1098,7 +1101,9 @@ void StageCoveredLists(EvaluationContext& ctx, BlockState& b) {
     base = ctx.staged.size();
     ctx.staged.insert(ctx.staged.end(), sc.covered_by.begin(), sc.covered_by.end());
   }
-  FLASHCOV_CHECK_LE(base + sc.covered_by.size(), std::size_t{0xFFFFFFFFu});
+  // covered_begin holds 32-bit offsets: a city with more (point, covering sensor) pairs is
+  // too big for one evaluation (Evaluate reports it against the scene).
+  if (base + sc.covered_by.size() > std::size_t{0xFFFFFFFFu}) throw CoveringOverflow{};
   for (const auto& [t, local] : sc.covered_points)
     ctx.pr.covered_begin[t] = static_cast<std::uint32_t>(base + local);
 }
@@ -1205,7 +1210,13 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                         .pr = pr,
                         .sums = std::vector<BlockSums>(n_blocks),
                         .index_block_k = std::vector<std::atomic<std::uint64_t>>(n_blocks)};
-  ForEachBlock(n_blocks, options.progress, [&](std::size_t b) { RunBlock(ctx, b); });
+  try {
+    ForEachBlock(n_blocks, options.progress, [&](std::size_t b) { RunBlock(ctx, b); });
+  } catch (const CoveringOverflow&) {
+    throw InputError(scene_.FileName(), "sensors",
+                     "more than 2^32 (task point, covering sensor) pairs: use fewer sensors or a "
+                     "coarser scene.max_edge");
+  }
 
   // Where each block of point indices starts in covered_by: the prefix of the counts.
   std::vector<std::uint32_t> index_block_start(n_blocks + 1, 0);
@@ -1257,7 +1268,8 @@ double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors
 
 namespace {
 
-// A pose whose six components carry unit derivatives (forward mode, SPEC §6).
+// A pose whose six components carry unit derivatives (forward mode, sensors/README.md, "Gradient
+// with V, cells and Δ frozen").
 PoseT<Dual6> DualPose(const Pose& p) {
   PoseT<Dual6> d;
   for (int k = 0; k < 3; ++k) {

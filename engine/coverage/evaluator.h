@@ -1,4 +1,4 @@
-// Coverage evaluation (SPEC §5-6): the geometric measure of every (task point, sensor) pair in
+// Coverage evaluation (engine/README.md): the geometric measure of every (task point, sensor) pair in
 // a tight loop, then visibility rays only where they decide something — for max_i C_i the
 // sensors in decreasing C until the first visible one (pairs below the coverage floor need
 // none), and every geometrically covered pair (for k and the per-sensor covered sets).
@@ -26,7 +26,7 @@ namespace flashcov {
 // sums are added in block order: the same bits for any thread count (the tests pin this).
 inline constexpr std::size_t kSumBlockSize = 1024;
 
-// SPEC §5 "Reason", in report order.
+// sensors/README.md, "Reason", in report order.
 enum class Reason : std::uint8_t {
   kCovered = 0,
   kOccluded,
@@ -103,7 +103,7 @@ struct Evaluation {
   std::uint64_t rays_cast = 0;
   std::uint64_t pairs = 0;         // (task point, sensor) pairs: task points × sensors
   std::uint64_t culled_pairs = 0;  // pairs settled by the block bound, never measured
-  // The work a ray pass avoids against one ray per pair (SPEC §5): candidate_pairs are the
+  // The work a ray pass avoids against one ray per pair (engine/README.md): candidate_pairs are the
   // pairs worth a ray (C ≥ coverage_floor, or geometrically covered; the rest, culled pairs
   // included, are settled by the floor without one), requested_pairs those whose visibility
   // the evaluation asked for: every geometrically covered pair and each point's candidates in
@@ -113,7 +113,7 @@ struct Evaluation {
   // settles is not asked, and one its blocker's certificate settles is no candidate either.
   std::uint64_t candidate_pairs = 0;
   std::uint64_t requested_pairs = 0;
-  // Exact measures made only to find an uncovered point's nearest sensor (SPEC §5 reason):
+  // Exact measures made only to find an uncovered point's nearest sensor (engine/README.md reason):
   // pairs culled by the block bound, or skipped by the point bound, that could be the nearest.
   std::uint64_t reason_measures = 0;
 };
@@ -130,7 +130,7 @@ struct EvaluateOptions {
   PointResults* recycle = nullptr;
   // When set, every segment cast is appended here in cast order (the benchmark's replay).
   std::vector<Segment>* record_segments = nullptr;
-  // False: the SPEC §5 reason of an uncovered point is not searched (the optimizer's steps
+  // False: the engine/README.md reason of an uncovered point is not searched (the optimizer's steps
   // between its first and last evaluations, whose reasons nothing reads): it is
   // kReasonNotSearched, area_by_reason holds only the covered area, and reason_measures is 0;
   // every other result (rays included) is the same.
@@ -159,7 +159,7 @@ class Evaluator {
   double GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const;
 
   // eq. 40: ∂H/∂q_i for every sensor, over its cell, with V, cells and Δ of `frozen` held
-  // fixed (SPEC §6), per metre and per radian.
+  // fixed (sensors/README.md, "Gradient with V, cells and Δ frozen"), per metre and per radian.
   std::vector<Vec6> Gradient(const std::vector<PlacedSensor>& sensors,
                              const PointResults& frozen) const;
   // H with V, cells and Δ frozen from `frozen` (the quantity the gradient differentiates).
@@ -174,7 +174,7 @@ class Evaluator {
   const RayScene* rays_;
 };
 
-// The frame of every sensor (SPEC §1), in sensor order.
+// The frame of every sensor (sensors/README.md, "Euler convention"), in sensor order.
 std::vector<SensorFrameT<double>> SensorFrames(const std::vector<PlacedSensor>& sensors);
 
 // Γ, Ψ (and the rest) of task point t's best sensor, recomputed; nullopt for none. `frames`
@@ -184,7 +184,7 @@ std::optional<PointMeasure> BestMeasure(const Scene& scene, const World& world,
                                         const std::vector<SensorFrameT<double>>& frames,
                                         const PointResults& results, std::size_t t);
 
-// SPEC §5: the visibility segment from `origin` to the task point at `target` (normal n),
+// engine/README.md: the visibility segment from `origin` to the task point at `target` (normal n),
 // stopped short by max(m L, 32 ε R / max(cos θ, 0.05)). Returns false when the segment is
 // empty after the margin (nothing can lie between).
 inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const Vec3& normal,
@@ -195,7 +195,7 @@ inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const 
   const double length = std::sqrt((dx * dx + dy * dy) + dz * dz);
   if (!(length > 0)) return false;
   const double ux = dx / length, uy = dy / length, uz = dz / length;
-  // SPEC §5 self-occlusion margin: relative term and a float32 term for grazing rays.
+  // sensors/README.md, "Self-occlusion margin": relative term and a float32 term for grazing rays.
   const double cos_theta = std::abs((ux * normal[0] + uy * normal[1]) + uz * normal[2]);
   const double margin =
       std::max(segment_margin * length,
@@ -217,7 +217,7 @@ enum class SimdLevel { kScalar, kSse2, kAvx2, kBest };
 SimdLevel BestSimdLevel();
 
 // The point bound of the evaluator's step 1 (engine/evaluator.cc, SquaredPointBound over the
-// half-space terms): with the six half-space terms of Γ (SPEC §4, gauge form of eq. 19-24) as
+// half-space terms): with the six half-space terms of Γ (sensors/README.md, gauge form of eq. 19-24) as
 // affine functions b_k + w_k·r of the world point r, in b[k], wx[k], wy[k], wz[k] for
 // k < kHalfSpaceCount (only those are read), G = max_k ((b_k + wx_k x) + wy_k y) + wz_k z made
 // smaller by 1e-9 (1 + |G|), and out[j · stride] = G² (1 + (⌈G⌉ − 1)²) for the point
@@ -234,14 +234,14 @@ void SquaredPointBounds(const double* b, const double* wx, const double* wy, con
 // whatever the method.
 void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc);
 
-// SPEC §5 "Reason", the rule of the reason search: sensor i at d_s = d is nearer than sensor j
+// sensors/README.md, "Reason", the rule of the reason search: sensor i at d_s = d is nearer than sensor j
 // at d_j (j = S: none yet) by (d_s, index), ties to the lower index. A NaN could not be ordered
 // (met first, it would stay the nearest), but d_s is never NaN: ∞ where Ψ or Δ is not finite,
 // and Γ is never NaN (MeasurePoints.DistanceIsNeverNaN pins it at every SIMD level).
 inline bool NearerThan(double d, std::size_t i, double d_j, std::size_t j, std::size_t S) {
   return j == S || d < d_j || (d == d_j && i < j);
 }
-// SPEC §5 "Reason" of an uncovered point whose nearest sensor is j (S: none) with this d_s,
+// sensors/README.md, "Reason" of an uncovered point whose nearest sensor is j (S: none) with this d_s,
 // Γ, Ψ and exit constraint.
 Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
                        Constraint exit_j);
@@ -255,7 +255,7 @@ struct PointMeasureArrays {
   std::size_t stride;
 };
 
-// MeasurePoint<double, false> (SPEC §4: Γ, Ψ, Δ, d_s; no coverage) of one sensor at the task
+// MeasurePoint<double, false> (sensors/README.md: Γ, Ψ, Δ, d_s; no coverage) of one sensor at the task
 // points centroids[index[j]], normals[index[j]] for j < count. With `view_angle: boresight`
 // and AVX2 (picked at run time) four points at a time in SIMD lanes, every operation in the
 // order of the scalar code's (Eigen's product Rᵀ v row by row as ((a + b) + c), R_lᵀ D as
@@ -266,7 +266,7 @@ void MeasurePoints(const SensorGeometry& g, const SensorFrameT<double>& f, const
                    const Vec3* normals, const std::uint16_t* index, std::size_t count,
                    const PointMeasureArrays& out, SimdLevel level = SimdLevel::kBest);
 
-// MakeVisibilitySegment (SPEC §5 visibility segment and margin) from one origin to
+// MakeVisibilitySegment (engine/README.md visibility segment and margin) from one origin to
 // targets[index[j]] (normal normals[index[j]]) for j < count: out[j] and ok[j] (its return value;
 // out[j] is unspecified where ok[j] = 0). Returns the number of segments made (ok[j] = 1). Two
 // (SSE2) or four (AVX2, picked at run time) segments at a time in SIMD lanes: the same IEEE
@@ -279,7 +279,7 @@ std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, cons
                                    std::uint8_t* ok, SimdLevel level = SimdLevel::kBest);
 
 // The margins of a blocker's re-check (RayScene::SegmentCrossesWellInside) for the visibility
-// segment from `origin` to `target` (SPEC §5, as MakeVisibilitySegment makes it with
+// segment from `origin` to `target` (engine/README.md, as MakeVisibilitySegment makes it with
 // `segment_margin` and R = `max_abs_coord`): the segment stops short of the target by at most
 // end_gap = m L + 32 ε R / 0.05; the float segment Embree gets lies within 2 ε (max(R, |o|) + L)
 // of the double one; and Embree's watertight test (robust mode, flashcov's only one) errs by a

@@ -40,9 +40,9 @@ inline float FloatBelow(double x) {
   return f;
 }
 
-// Supporting planes of the emitter cone D_2 (SPEC §3, eq. 14) used in the bounds of Γ
+// Supporting planes of the emitter cone D_2 (sensors/README.md, eq. 14) used in the bounds of Γ
 // (azimuths k · 360° / count): the pyramid they form lies within 1/cos(22.5°) of the cone's
-// gauge (SPEC §4, gauge form of eq. 19-24).
+// gauge (sensors/README.md, gauge form of eq. 19-24).
 constexpr int kConeSupportPlanes = 8;
 constexpr int kBoundTerms = kHalfSpaceCount + kConeSupportPlanes;
 
@@ -64,7 +64,7 @@ struct SensorRuntime {
   // that never win).
   static constexpr int kLanes = 16, kHalfSpaceLanes = 8;
   std::array<double, kLanes> lane_b, lane_wx, lane_wy, lane_wz;
-  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (SPEC §5) by a factor
+  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (engine/README.md) by a factor
   // e or more, so step 1 skips the exponential (∞ without a floor).
   double floor_distance;
   double floor_distance2;  // its square

@@ -110,7 +110,7 @@ void CacheUse::ReadBlock(BlockState& b) {
   if (b.cached_blocker) RecheckKnownBlockers(b);
 }
 
-// A moved sensor's known blockers, re-checked before any ray (SPEC §5: a triangle that
+// A moved sensor's known blockers, re-checked before any ray (engine/README.md: a triangle that
 // still crosses the pair's new segment well inside hides it): every candidate with a
 // blocker and no state, by sensor slot, points in increasing order, the receiver's
 // blockers as one run and then (with a baseline) the emitter's. A pair so confirmed is
