@@ -18,14 +18,14 @@ struct Option {
   std::set<std::string> accepted;  // values with exit 0 (each a documented, correct result)
 };
 
-TEST(HostileCli, EveryNumericOptionAtEveryExtreme) {
-  const fs::path dir = test::TempDir("hostile_cli");
+// A scene of one downward sensor 3 m above a square ground of half-side `half` (n × n
+// cells): dir/s.yaml over dir/ground.obj, with `tail` appended and `scene_extra` scene keys.
+void WriteGroundScene(const fs::path& dir, double half, int n, const std::string& tail,
+                      const std::string& scene_extra = "") {
   RawMesh m;
-  test::AddGrid(m, -2, -2, 2, 2, 0, 4);
+  test::AddGrid(m, -half, -half, half, half, 0, n);
   test::WriteText(dir / "ground.obj", test::ObjText(m));
-  test::WriteText(dir / "s.yaml", R"(scene:
-  mesh: ground.obj
-models:
+  test::WriteText(dir / "s.yaml", "scene:\n  mesh: ground.obj\n" + scene_extra + R"(models:
   wide:
     receiver_fov_deg: [90, 60]
     pixels: [16, 8]
@@ -35,10 +35,12 @@ application:
   acceptable_view_angle_deg: 70
 sensors:
   - {model: wide, position: [0, 0, 3], rotation_deg: [180, 0, 0]}
-optimize: {duration: 0.2}
-output:
-  heatmap: {resolution: 0.1}
-)");
+)" + tail);
+}
+
+TEST(HostileCli, EveryNumericOptionAtEveryExtreme) {
+  const fs::path dir = test::TempDir("hostile_cli");
+  WriteGroundScene(dir, 2, 4, "optimize: {duration: 0.2}\noutput:\n  heatmap: {resolution: 0.1}\n");
   const std::string s = (dir / "s.yaml").string(), out = (dir / "out").string();
   const std::string city = " --out " + (dir / "c.ply").string();
   const std::vector<Option> options = {
@@ -109,23 +111,7 @@ TEST(HostileCli, OutOfMemoryNamesTheStepAndTheSize) {
 #endif
 #endif
   const fs::path dir = test::TempDir("hostile_oom");
-  RawMesh m;
-  test::AddGrid(m, -10, -10, 10, 10, 0, 1);
-  test::WriteText(dir / "g.obj", test::ObjText(m));
-  test::WriteText(dir / "s.yaml", R"(scene:
-  mesh: g.obj
-  max_edge: 0.02
-models:
-  wide:
-    receiver_fov_deg: [90, 60]
-    pixels: [16, 8]
-    pulse_width_ns: 10
-    nominal_range: 15
-application:
-  acceptable_view_angle_deg: 70
-sensors:
-  - {model: wide, position: [0, 0, 3], rotation_deg: [180, 0, 0]}
-)");
+  WriteGroundScene(dir, 10, 1, "", "  max_edge: 0.02\n");
   const auto r = test::RunCli("validate " + (dir / "s.yaml").string() + " --memory-limit 100",
                               "ulimit -v 1500000;");
   EXPECT_EQ(r.status, 1) << r.err;
