@@ -1,5 +1,5 @@
-// Coverage evaluation (engine/README.md): the geometric measure of every (task point, sensor) pair in
-// a tight loop, then visibility rays only where they decide something — for max_i C_i the
+// Coverage evaluation (engine/README.md): the geometric measure of every (task point, sensor) pair
+// in a tight loop, then visibility rays only where they decide something — for max_i C_i the
 // sensors in decreasing C until the first visible one (pairs below the coverage floor need
 // none), and every geometrically covered pair (for k and the per-sensor covered sets).
 #pragma once
@@ -217,14 +217,14 @@ enum class SimdLevel { kScalar, kSse2, kAvx2, kBest };
 SimdLevel BestSimdLevel();
 
 // The point bound of the evaluator's step 1 (engine/evaluator.cc, SquaredPointBound over the
-// half-space terms): with the six half-space terms of Γ (sensors/README.md, gauge form of eq. 19-24) as
-// affine functions b_k + w_k·r of the world point r, in b[k], wx[k], wy[k], wz[k] for
-// k < kHalfSpaceCount (only those are read), G = max_k ((b_k + wx_k x) + wy_k y) + wz_k z made
-// smaller by 1e-9 (1 + |G|), and out[j · stride] = G² (1 + (⌈G⌉ − 1)²) for the point
-// (x[j], y[j], z[j]) when G > 1, else 0: the square of a lower bound of d_s (eq. 26). Every
-// term in the same IEEE operations at every level (no fused multiply-add; ⌈⌉ exact; the max
-// as std::max(G, term), which skips a NaN term), so the same bits: two (SSE2) or four (AVX2)
-// points at a time. `level` below kBest is for tests; it must not exceed BestSimdLevel().
+// half-space terms): with the six half-space terms of Γ (sensors/README.md, gauge form of eq.
+// 19-24) as affine functions b_k + w_k·r of the world point r, in b[k], wx[k], wy[k], wz[k] for k <
+// kHalfSpaceCount (only those are read), G = max_k ((b_k + wx_k x) + wy_k y) + wz_k z made smaller
+// by 1e-9 (1 + |G|), and out[j · stride] = G² (1 + (⌈G⌉ − 1)²) for the point (x[j], y[j], z[j])
+// when G > 1, else 0: the square of a lower bound of d_s (eq. 26). Every term in the same IEEE
+// operations at every level (no fused multiply-add; ⌈⌉ exact; the max as std::max(G, term), which
+// skips a NaN term), so the same bits: two (SSE2) or four (AVX2) points at a time. `level` below
+// kBest is for tests; it must not exceed BestSimdLevel().
 void SquaredPointBounds(const double* b, const double* wx, const double* wy, const double* wz,
                         const double* x, const double* y, const double* z, std::size_t n,
                         double* out, std::size_t stride, SimdLevel level = SimdLevel::kBest);
@@ -234,15 +234,15 @@ void SquaredPointBounds(const double* b, const double* wx, const double* wy, con
 // whatever the method.
 void SortCandidates(const double* g, std::uint16_t* cb, std::uint16_t nc);
 
-// sensors/README.md, "Reason", the rule of the reason search: sensor i at d_s = d is nearer than sensor j
-// at d_j (j = S: none yet) by (d_s, index), ties to the lower index. A NaN could not be ordered
-// (met first, it would stay the nearest), but d_s is never NaN: ∞ where Ψ or Δ is not finite,
-// and Γ is never NaN (MeasurePoints.DistanceIsNeverNaN pins it at every SIMD level).
+// sensors/README.md, "Reason", the rule of the reason search: sensor i at d_s = d is nearer than
+// sensor j at d_j (j = S: none yet) by (d_s, index), ties to the lower index. A NaN could not be
+// ordered (met first, it would stay the nearest), but d_s is never NaN: ∞ where Ψ or Δ is not
+// finite, and Γ is never NaN (MeasurePoints.DistanceIsNeverNaN pins it at every SIMD level).
 inline bool NearerThan(double d, std::size_t i, double d_j, std::size_t j, std::size_t S) {
   return j == S || d < d_j || (d == d_j && i < j);
 }
-// sensors/README.md, "Reason" of an uncovered point whose nearest sensor is j (S: none) with this d_s,
-// Γ, Ψ and exit constraint.
+// sensors/README.md, "Reason" of an uncovered point whose nearest sensor is j (S: none) with this
+// d_s, Γ, Ψ and exit constraint.
 Reason ReasonOfNearest(std::size_t j, std::size_t S, double ds_j, double gamma_j, double psi_j,
                        Constraint exit_j);
 
@@ -255,8 +255,8 @@ struct PointMeasureArrays {
   std::size_t stride;
 };
 
-// MeasurePoint<double, false> (sensors/README.md: Γ, Ψ, Δ, d_s; no coverage) of one sensor at the task
-// points centroids[index[j]], normals[index[j]] for j < count. With `view_angle: boresight`
+// MeasurePoint<double, false> (sensors/README.md: Γ, Ψ, Δ, d_s; no coverage) of one sensor at the
+// task points centroids[index[j]], normals[index[j]] for j < count. With `view_angle: boresight`
 // and AVX2 (picked at run time) four points at a time in SIMD lanes, every operation in the
 // order of the scalar code's (Eigen's product Rᵀ v row by row as ((a + b) + c), R_lᵀ D as
 // ((a + b) + c) in its first two rows and (a + (b + c)) in its third, as g++ compiles Eigen 3.4

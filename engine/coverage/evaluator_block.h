@@ -64,8 +64,8 @@ struct SensorRuntime {
   // that never win).
   static constexpr int kLanes = 16, kHalfSpaceLanes = 8;
   std::array<double, kLanes> lane_b, lane_wx, lane_wy, lane_wz;
-  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (engine/README.md) by a factor
-  // e or more, so step 1 skips the exponential (∞ without a floor).
+  // Beyond this d_s, exp(−μ d_s) (eq. 28) lies below the coverage floor (engine/README.md) by a
+  // factor e or more, so step 1 skips the exponential (∞ without a floor).
   double floor_distance;
   double floor_distance2;  // its square
 };

@@ -29,10 +29,10 @@ struct VisibilityCache {
   // kBlockerFromEmitter set when it was the emitter's), else kNoHit. When a sensor moves, its
   // pairs lose their state but keep their blocker; a pair whose blocker still crosses its new
   // segment well inside (RayScene::SegmentCrossesWellInside) is hidden without a ray. That is
-  // exact, not an approximation: V = 0 as soon as one triangle meets one of the pair's engine/README.md
-  // segments, and a crossing that far inside is one Embree's watertight test reports too. The
-  // optimizer's small steps leave most blockers in place.
-  // Kept when the cache is created with use_blockers and at most kMaxBlockerPairs pairs.
+  // exact, not an approximation: V = 0 as soon as one triangle meets one of the pair's
+  // engine/README.md segments, and a crossing that far inside is one Embree's watertight test
+  // reports too. The optimizer's small steps leave most blockers in place. Kept when the cache is
+  // created with use_blockers and at most kMaxBlockerPairs pairs.
   std::vector<std::uint32_t> blocker;
   bool use_blockers = true;
   // Certificates (EvaluateOptions::certificates): for a pair whose blocker's re-check passed,
