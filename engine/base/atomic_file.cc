@@ -446,6 +446,9 @@ void OutputSet::AddStreamed(const fs::path& name,
 
 void OutputSet::Commit(const std::string& scene_sha256) {
   ThrowIfCancelled();  // past this point a signal lets the commit finish
+  // The set's own files first, then those outside the folder (--per-point's).
+  std::stable_partition(staged_.begin(), staged_.end(),
+                        [&](const Staged& st) { return st.tmp.parent_path() == staging_; });
   Manifest m;
   m.command = plan_.command;
   m.scene_sha256 = scene_sha256;
