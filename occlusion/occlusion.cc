@@ -3,16 +3,13 @@
 #include <embree3/rtcore.h>
 
 #include <Eigen/Dense>
-#if defined(__x86_64__) && defined(__GNUC__)
-#define FLASHCOV_X86_SIMD 1
-#include <immintrin.h>
-#endif
-
 #include <algorithm>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
 #include <string>
+
+#include "sensors/simd.h"
 
 namespace flashcov {
 
@@ -370,7 +367,7 @@ void RayScene::SegmentsCrossWellInside(const BlockerRun& run, const std::uint16_
   const double o = std::max({std::abs(run.from[0]), std::abs(run.from[1]), std::abs(run.from[2])});
   std::size_t j = 0;
 #ifdef FLASHCOV_X86_SIMD
-  static const bool avx2 = __builtin_cpu_supports("avx2");
+  static const bool avx2 = BestSimdLevel() >= SimdLevel::kAvx2;
   if (lanes && avx2)
     j = CrossWellInsideRunAvx2(impl_->vertices, impl_->triangles, triangle_count_, run, o, index,
                                prims, count, crosses);

@@ -46,7 +46,7 @@ struct Application {
   bool two_sided = false;  // use |cos θ_t| (engine/README.md)
   bool occlusion_enabled = true;
   bool occlusion_emitter = false;  // the emitter-to-point segment must be free too
-  double segment_margin = 1e-4;    // m, relative margin of the visibility segment
+  double segment_margin = 1e-4;    // relative (no unit): the segment stops m L short of its end
 };
 
 // Derived ranges of a model under an application (sensors/README.md).

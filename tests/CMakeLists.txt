@@ -5,6 +5,7 @@ set(FLASHCOV_TEST_SOURCES
   test_measure.cc
   test_mesh_io.cc
   test_scene.cc
+  test_task_points.cc
   test_occlusion.cc
   test_evaluator.cc
   test_kernels.cc

@@ -55,7 +55,7 @@ inline double GammaLowerBound(const SensorRuntime& s, const Vec3& lo, const Vec3
     g = std::max(g, m);
   }
   // Rounding: the bound is computed differently from Γ itself; keep it safely below.
-  return g - 1e-9 * (1.0 + std::abs(g));
+  return g - kBoundSlack * (1.0 + std::abs(g));
 }
 
 // A lower bound of d_s over every point of the box [lo, hi] (see step 0 of GeometricBlock).

@@ -18,6 +18,7 @@
 #include "engine/world/task_points.h"
 #include "occlusion/occlusion.h"
 #include "sensors/region.h"
+#include "sensors/simd.h"
 
 namespace flashcov {
 
@@ -211,10 +212,6 @@ inline bool MakeVisibilitySegment(const Vec3& origin, const Vec3& target, const 
   out.tfar = static_cast<float>(tfar);
   return true;
 }
-
-// The instruction sets MakeVisibilitySegments can use; kBest is the widest this CPU has.
-enum class SimdLevel { kScalar, kSse2, kAvx2, kBest };
-SimdLevel BestSimdLevel();
 
 // The point bound of the evaluator's step 1 (engine/evaluator.cc, SquaredPointBound over the
 // half-space terms): with the six half-space terms of Γ (sensors/README.md, gauge form of eq.

@@ -17,8 +17,14 @@
 namespace flashcov::evaluator_internal {
 
 constexpr std::size_t kBlockSize = kSumBlockSize;  // task points per block (fixed: determinism)
-constexpr std::size_t kSubBlock = 128;             // task points per sub-block of the reason search
-constexpr std::size_t kResultPrefetch = 16;        // points ahead whose scattered lines are fetched
+// Task points per sub-block of the reason search: the sensors culled for a block are
+// re-bounded over each sub-block's tighter box; 128 points keep the box tight while its
+// bounds cost one pass over the culled sensors per 128 points.
+constexpr std::size_t kSubBlock = 128;
+// Points ahead whose scattered result lines step 3 prefetches: the points of a block land at
+// their own indices, far apart in memory. 16 ahead lets a line arrive before it is written,
+// and is few enough that it is still in cache when it is.
+constexpr std::size_t kResultPrefetch = 16;
 
 // Per-pair ray state inside a block (Scratch::state).
 // kConfirmed: hidden by its blocker's re-check before the rounds (the cache stores it as hidden

@@ -190,16 +190,6 @@ __attribute__((target("avx2"))) std::size_t SegmentsAvx2(const SegmentInputs& in
 
 }  // namespace
 
-SimdLevel BestSimdLevel() {
-#ifdef FLASHCOV_X86_SIMD
-  static const SimdLevel best =
-      __builtin_cpu_supports("avx2") ? SimdLevel::kAvx2 : SimdLevel::kSse2;
-  return best;
-#else
-  return SimdLevel::kScalar;
-#endif
-}
-
 std::size_t MakeVisibilitySegments(const Vec3& origin, const Vec3* targets, const Vec3* normals,
                                    const std::uint16_t* index, std::size_t count,
                                    double segment_margin, double max_abs_coord, Segment* out,
@@ -250,7 +240,7 @@ __attribute__((target("avx2"))) void BoundsAvx2(const double* b, const double* w
                                                 const double* wz, const double* x, const double* y,
                                                 const double* z, std::size_t n, double* out,
                                                 std::size_t stride) {
-  const __m256d one = _mm256_set1_pd(1.0), rel = _mm256_set1_pd(1e-9);
+  const __m256d one = _mm256_set1_pd(1.0), rel = _mm256_set1_pd(kBoundSlack);
   const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(0x7FFFFFFFFFFFFFFFll));
   std::size_t j = 0;
   for (; j + 4 <= n; j += 4) {

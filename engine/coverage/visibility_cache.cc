@@ -41,9 +41,11 @@ CacheUse::CacheUse(VisibilityCache& cache, const std::vector<SensorRuntime>& rt,
     cache_.emitter_path.assign(n_sensors, 0.0);
   }
   // A path's length grows by at least the distance between the origins recorded: the norm
-  // enlarged past its rounding, the sum rounded up.
+  // enlarged past its rounding (a norm's relative error is a few ulps, 2^-52 each: 2^-40
+  // covers it with room), the sum rounded up.
+  constexpr double kNormRoundingSlack = 0x1p-40;
   const auto walk = [](double& path, const Vec3& from, const Vec3& to) {
-    path = std::nextafter(path + (to - from).norm() * (1 + 0x1p-40), kInf);
+    path = std::nextafter(path + (to - from).norm() * (1 + kNormRoundingSlack), kInf);
   };
   for (std::size_t i = 0; i < n_sensors; ++i) {
     const bool same = cache_.receiver[i] == rt[i].frame.position &&
