@@ -291,9 +291,9 @@ TEST(OutputSet, FaultInjectionAtEveryPointLeavesTheOldSet) {
     old_set = Snap(out);  // the same results; run.json and the manifest's time are new
     s.Write(3, "city.obj", 6);
   }
-  // 15 files (report, run, 2 PLYs, heatmap, 3 sensor maps, the CSV) before each of which a
-  // write can fail and 9 renames, and at least 3 blocks of 1,024 task points (3,206 points).
-  EXPECT_GE(failures, 10 + 9 + 3);
+  // 9 files (report, run, 2 PLYs, heatmap, 3 sensor maps, the CSV) before each of which a
+  // write can fail, their 9 renames, and 4 blocks of 1,024 task points (3,204 points).
+  EXPECT_EQ(failures, 9 + 9 + 4);
 }
 
 // Runs flashcov with `args`, sends `signal` after `delay`, returns the exit status (128 + n
