@@ -16,21 +16,7 @@ namespace flashcov {
 namespace {
 namespace fs = std::filesystem;
 
-const char* kBase = R"(
-scene:
-  mesh: ground.obj
-models:
-  vu8:
-    receiver_fov_deg: [92, 3]
-    emitter_divergence_deg: [100, 3]
-    pixels: [8, 1]
-    pulse_width_ns: 20
-    nominal_range: 34
-application:
-  acceptable_view_angle_deg: 60
-sensors:
-  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}
-)";
+using test::kBase;
 
 Scene Parse(const std::string& text) {
   return ParseScene(text, "s.yaml", ".", {}, /*check_mesh_files=*/false);

@@ -139,6 +139,24 @@ inline std::string BiSceneText(const std::string& model_extra, const std::string
          app_extra + "sensors:\n" + sensors;
 }
 
+// The VU8 of the paper over ground.obj, one sensor 6 m up looking down: the base scene the
+// scene and task point tests vary.
+inline const char* kBase = R"(
+scene:
+  mesh: ground.obj
+models:
+  vu8:
+    receiver_fov_deg: [92, 3]
+    emitter_divergence_deg: [100, 3]
+    pixels: [8, 1]
+    pulse_width_ns: 20
+    nominal_range: 34
+application:
+  acceptable_view_angle_deg: 60
+sensors:
+  - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}
+)";
+
 // Replaces the first `key` in `s` by `value`.
 inline std::string Sub(std::string s, const std::string& key, const std::string& value) {
   return s.replace(s.find(key), key.size(), value);
