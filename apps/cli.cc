@@ -9,28 +9,9 @@
 #include <sstream>
 
 #include "engine/base/sha256.h"
+#include "sensors/error.h"
 
 namespace flashcov::cli {
-
-namespace {
-
-// A value quoted in a message: at most 40 characters, control characters escaped.
-std::string Clip(const std::string& v) {
-  std::string out;
-  for (std::size_t i = 0; i < v.size() && i < 40; ++i) {
-    const auto c = static_cast<unsigned char>(v[i]);
-    if (c < 0x20 || c == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02x", c);
-      out += buf;
-    } else {
-      out += v[i];
-    }
-  }
-  return v.size() > 40 ? out + "..." : out;
-}
-
-}  // namespace
 
 Args::Args(const std::string& command, int argc, char** argv, std::set<std::string> with_value,
            std::set<std::string> flags)
@@ -59,7 +40,7 @@ Args::Args(const std::string& command, int argc, char** argv, std::set<std::stri
           // `--per-point --quiet` must not write a file named --quiet; `--opt=--name` still can.
           if (std::string(argv[i + 1]).rfind("--", 0) == 0)
             throw UsageError("flashcov " + command + ": " + a + " needs a value, got the option '" +
-                             Clip(argv[i + 1]) + "' (write " + a +
+                             PrintableValue(argv[i + 1]) + "' (write " + a +
                              "=VALUE for a value starting with --)");
           value = argv[++i];
         }
@@ -68,7 +49,8 @@ Args::Args(const std::string& command, int argc, char** argv, std::set<std::stri
         if (inline_value) throw UsageError("flashcov " + command + ": " + a + " takes no value");
         values_[a] = "";
       } else {
-        throw UsageError("flashcov " + command + ": unknown option '" + Clip(a) + "' (see --help)");
+        throw UsageError("flashcov " + command + ": unknown option '" + PrintableValue(a) +
+                         "' (see --help)");
       }
     } else {
       positional_.push_back(a);
@@ -93,8 +75,8 @@ double Args::Number(const std::string& opt) const {
   double x = 0;
   const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
   if (r.ec != std::errc() || r.ptr != v.data() + v.size() || !std::isfinite(x))
-    throw UsageError("flashcov " + command_ + ": " + opt + " expects a number, got '" + Clip(v) +
-                     "'");
+    throw UsageError("flashcov " + command_ + ": " + opt + " expects a number, got '" +
+                     PrintableValue(v) + "'");
   return x;
 }
 
@@ -103,8 +85,8 @@ long long Args::Integer(const std::string& opt) const {
   long long x = 0;
   const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
   if (r.ec != std::errc() || r.ptr != v.data() + v.size())
-    throw UsageError("flashcov " + command_ + ": " + opt + " expects an integer, got '" + Clip(v) +
-                     "'");
+    throw UsageError("flashcov " + command_ + ": " + opt + " expects an integer, got '" +
+                     PrintableValue(v) + "'");
   return x;
 }
 

@@ -67,7 +67,7 @@ std::string GreedyCsv(const GreedyResult& g) {
 void CheckSteps(const std::string& scene_file, const Args& args, double duration, double dt,
                 std::size_t sensors) {
   const std::string key = args.Has("--duration") ? "--duration" : "optimize.duration";
-  const double steps = std::floor(duration / dt + 1e-9);
+  const double steps = ControlSteps(duration, dt);
   char what[160];
   std::snprintf(what, sizeof what, "duration %.6g s with dt %.6g s is %.6g steps", duration, dt,
                 steps);
@@ -113,8 +113,6 @@ OptimizeInputs ReadInputs(const Args& args, const SessionOptions& so) {
     else
       throw InputError(in.scene_file, "optimize.candidates",
                        "greedy needs optimize.candidates or optimize.candidate_grid");
-    if (in.candidates.size() >= 65535)
-      throw InputError(in.scene_file, "optimize.candidates", "more than 65534 candidates");
   } else if (opt.random_init) {
     in.scene.sensors = RandomInitialSensors(*opt.random_init, in.scene);
   }

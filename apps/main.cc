@@ -132,7 +132,7 @@ void TakeMemoryLimit(int& argc, char** argv) {
     if (r.ec != std::errc() || r.ptr != value.data() + value.size() || !(gib >= 0.01) || gib > 1e6)
       throw flashcov::cli::UsageError(
           "flashcov: --memory-limit expects a size in GiB in [0.01, 1e6], got '" +
-          value.substr(0, 40) + "'");
+          flashcov::PrintableValue(value) + "'");
     flashcov::SetMemoryBudget(gib * 1024.0 * 1024.0 * 1024.0);
     for (int j = i; j + used <= argc; ++j) argv[j] = argv[j + used];
     argc -= used;

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace flashcov {
 
@@ -37,6 +38,22 @@ class InternalError : public std::logic_error {
  public:
   using std::logic_error::logic_error;
 };
+
+// Error messages quote at most this many characters of an offending value: a 100 MB scalar or
+// a binary token is not echoed whole.
+inline constexpr std::size_t kMaxQuotedChars = 40;
+
+// A value for a message: printable ASCII (anything else as '?'), at most `max_chars`
+// characters, then "..." where it was longer.
+inline std::string PrintableValue(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
+  std::string s;
+  for (std::size_t i = 0; i < text.size() && i < max_chars; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    s += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (text.size() > max_chars) s += "...";
+  return s;
+}
 
 namespace detail {
 template <class A, class B>

@@ -17,11 +17,7 @@ struct CliScene {
   fs::path scene;
   CliScene() {
     dir = test::TempDir("cliscene");
-    RawMesh m;
-    test::AddGrid(m, 0, 0, 20, 20, 0, 40);
-    test::AddWallX(m, 8, 2, 18, 0, 3);
-    test::AddPlate(m, 12, 12, 15, 15, 4);
-    test::WriteText(dir / "city.obj", test::ObjText(m));
+    test::WriteText(dir / "city.obj", test::ObjText(test::WallAndBoxCity()));
     scene = dir / "scene.yaml";
     test::WriteText(scene, R"(scene:
   mesh: city.obj

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "engine/base/atomic_file.h"
+#include "engine/base/cancel.h"
 #include "test_util.h"
 
 extern char** environ;
@@ -72,11 +73,7 @@ struct OutScene {
   fs::path scene;
   explicit OutScene(int sensors = 3, const std::string& name = "outs") {
     dir = test::TempDir(name);
-    RawMesh m;
-    test::AddGrid(m, 0, 0, 20, 20, 0, 40);
-    test::AddWallX(m, 8, 2, 18, 0, 3);
-    test::AddPlate(m, 12, 12, 15, 15, 4);
-    test::WriteText(dir / "city.obj", test::ObjText(m));
+    test::WriteText(dir / "city.obj", test::ObjText(test::WallAndBoxCity()));
     scene = dir / "scene.yaml";
     Write(sensors);
   }
@@ -294,6 +291,30 @@ TEST(OutputSet, FaultInjectionAtEveryPointLeavesTheOldSet) {
   // 9 files (report, run, 2 PLYs, heatmap, 3 sensor maps, the CSV) before each of which a
   // write can fail, their 9 renames, and 4 blocks of 1,024 task points (3,204 points).
   EXPECT_EQ(failures, 9 + 9 + 4);
+}
+
+// The cancellation mechanism a front end calls: a request makes the evaluation's next
+// checkpoint throw Cancelled with the signal; once cleared, the same evaluation runs through.
+TEST(Cancel, ARequestStopsTheEvaluationAndAClearedOneDoesNot) {
+  test::SceneFixture f;
+  f.Build(test::BiSceneText("", "",
+                            "  - {model: bi, position: [0, 0, 3], rotation_deg: [180, 0, 0]}\n"),
+          test::WallAndBoxCity());
+  const Evaluator ev = f.Eval();
+  const std::vector<PlacedSensor> placed = PlaceSensors(f.scene.sensors, f.world);
+  EXPECT_FALSE(CancelRequested());
+  RequestCancel(SIGTERM);
+  EXPECT_TRUE(CancelRequested());
+  try {
+    ev.Evaluate(placed, {});
+    ADD_FAILURE() << "no Cancelled";
+  } catch (const Cancelled& c) {
+    EXPECT_EQ(c.signal(), SIGTERM);
+  }
+  ClearCancel();
+  EXPECT_FALSE(CancelRequested());
+  const Evaluation e = ev.Evaluate(placed, {});
+  EXPECT_GT(e.covered_area, 0);
 }
 
 // Runs flashcov with `args`, sends `signal` after `delay`, returns the exit status (128 + n

@@ -93,6 +93,16 @@ inline void AddPlate(RawMesh& m, double x0, double y0, double x1, double y1, dou
   AddGrid(m, x0, y0, x1, y1, z, 1);
 }
 
+// A small city with occlusion: a 20 m × 20 m ground (40 × 40 cells), a wall at x = 8 (y from
+// 2 to 18, 3 m high) and a 3 m × 3 m roof 4 m up.
+inline RawMesh WallAndBoxCity() {
+  RawMesh m;
+  AddGrid(m, 0, 0, 20, 20, 0, 40);
+  AddWallX(m, 8, 2, 18, 0, 3);
+  AddPlate(m, 12, 12, 15, 15, 4);
+  return m;
+}
+
 inline std::string ObjText(const RawMesh& m) {
   std::ostringstream os;
   os.precision(17);

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "engine/base/cancel.h"
+#include "engine/base/json.h"
 #include "sensors/error.h"
 
 namespace flashcov {
@@ -85,23 +86,13 @@ void WriteTemp(const fs::path& tmp, const fs::path& target, std::string_view byt
 
 // A JSON string literal (the manifest's entries may be any path a user gave).
 std::string Quote(const std::string& s) {
-  std::string out = "\"";
-  for (unsigned char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += static_cast<char>(c);
-    } else if (c < 0x20 || c == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  return out + "\"";
+  JsonWriter w(0);
+  w.String(s);
+  return w.str();
 }
 
-// The inverse of Quote for one line holding `"..."` or `"...",`; false if it is not one.
+// The inverse of Quote (JsonWriter's escapes) for one line holding `"..."` or `"...",`; false
+// if it is not one.
 bool Unquote(const std::string& line, std::string& out) {
   std::size_t i = line.find_first_not_of(' ');
   if (i == std::string::npos || line[i] != '"') return false;
@@ -114,12 +105,23 @@ bool Unquote(const std::string& line, std::string& out) {
       continue;
     }
     if (++i >= line.size()) return false;
-    if (line[i] == 'u') {
-      if (i + 4 >= line.size()) return false;
-      out += static_cast<char>(std::stoi(line.substr(i + 1, 4), nullptr, 16));
-      i += 4;
-    } else {
-      out += line[i];
+    switch (line[i]) {
+      case 'n':
+        out += '\n';
+        break;
+      case 't':
+        out += '\t';
+        break;
+      case 'r':
+        out += '\r';
+        break;
+      case 'u':
+        if (i + 4 >= line.size()) return false;
+        out += static_cast<char>(std::stoi(line.substr(i + 1, 4), nullptr, 16));
+        i += 4;
+        break;
+      default:
+        out += line[i];  // '"', '\\'
     }
   }
   return false;
@@ -134,18 +136,21 @@ struct Manifest {
 };
 
 std::string ManifestText(const Manifest& m, bool journal) {
-  std::string out = "{\n  \"command\": " + Quote(m.command) +
-                    ",\n  \"scene_sha256\": " + Quote(m.scene_sha256) +
-                    ",\n  \"time\": " + Quote(m.time) + ",\n";
-  auto list = [&](const char* key, const std::vector<std::string>& v, bool last) {
-    out += std::string("  \"") + key + "\": [\n";
-    for (std::size_t i = 0; i < v.size(); ++i)
-      out += "    " + Quote(v[i]) + (i + 1 < v.size() ? ",\n" : "\n");
-    out += last ? "  ]\n" : "  ],\n";
-  };
-  list("files", m.files, !journal);
-  if (journal) list("remove", m.remove, true);
-  return out + "}\n";
+  JsonWriter w;  // arrays of strings one entry a line: ReadManifest reads them back
+  w.BeginObject();
+  w.Key("command").String(m.command);
+  w.Key("scene_sha256").String(m.scene_sha256);
+  w.Key("time").String(m.time);
+  w.Key("files").BeginArray();
+  for (const std::string& f : m.files) w.String(f);
+  w.EndArray();
+  if (journal) {
+    w.Key("remove").BeginArray();
+    for (const std::string& f : m.remove) w.String(f);
+    w.EndArray();
+  }
+  w.EndObject();
+  return w.str();
 }
 
 // Reads a manifest written by ManifestText; a missing or unreadable one reads as empty.
@@ -164,9 +169,9 @@ Manifest ReadManifest(const fs::path& file) {
                   field("time", m.time)))
       continue;
     if (line.find("\"files\": [") != std::string::npos)
-      list = &m.files;
+      list = line.find(']') == std::string::npos ? &m.files : nullptr;  // "files": [] is empty
     else if (line.find("\"remove\": [") != std::string::npos)
-      list = &m.remove;
+      list = line.find(']') == std::string::npos ? &m.remove : nullptr;
     else if (line.find(']') != std::string::npos && line.find('"') == std::string::npos)
       list = nullptr;
     else if (std::string s; list && Unquote(line, s))

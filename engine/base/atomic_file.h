@@ -70,8 +70,6 @@ class OutputSet {
                    const std::function<void(const Sink&)>& producer);
   // Moves the staged set into place; `scene_sha256` goes into the manifest.
   void Commit(const std::string& scene_sha256 = "");
-  const std::filesystem::path& dir() const { return dir_; }
-  const std::filesystem::path& staging() const { return staging_; }
 
  private:
   struct Staged {

@@ -1,7 +1,8 @@
-// Cancellation: SIGINT and SIGTERM (and, through the Python module, Ctrl-C) ask a run to
-// stop. Long work calls ThrowIfCancelled() at its checkpoints (each evaluation block, each ray
-// round, each output file); the exception unwinds to the front end, whose output set removes
-// its staging folder, and the process exits 128 + the signal (130 for SIGINT, 143 for SIGTERM).
+// Cancellation: SIGINT and SIGTERM (and a library front end's own Ctrl-C, through RequestCancel)
+// ask a run to stop. Long work calls ThrowIfCancelled() at its checkpoints (each evaluation block,
+// each ray round, each output file); the exception unwinds to the front end, whose output set
+// removes its staging folder, and the process exits 128 + the signal (130 for SIGINT, 143 for
+// SIGTERM).
 //
 // This is the one piece of process-wide state in the engine: a signal handler can only set a
 // flag, and every thread must see it.
@@ -23,7 +24,7 @@ class Cancelled : public std::exception {
 
 // Asks every checkpoint to throw Cancelled(signal). Async-signal-safe.
 void RequestCancel(int signal) noexcept;
-// Clears a request (a Python session that caught Cancelled and goes on).
+// Clears a request (a caller that caught Cancelled and goes on).
 void ClearCancel() noexcept;
 bool CancelRequested() noexcept;
 // Throws Cancelled when a request is pending.

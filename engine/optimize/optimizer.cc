@@ -4,6 +4,7 @@
 #include <cmath>
 #include <queue>
 
+#include "engine/base/limits.h"
 #include "sensors/error.h"
 
 namespace flashcov {
@@ -80,7 +81,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   const Scene& scene = evaluator.scene();
   const World& world = evaluator.world();
   const ControlLaw law = ControlLawFrom(scene.optimize);
-  const int steps = static_cast<int>(std::floor(options.duration / law.dt + 1e-9));
+  const int steps = static_cast<int>(ControlSteps(options.duration, law.dt));
   VisibilityCache cache;
   cache.use_blockers = options.blockers;
   GradientRunResult result;
@@ -241,9 +242,8 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
 std::vector<SensorSpec> GridCandidates(const CandidateGrid& grid, const Scene& scene) {
   std::vector<SensorSpec> out;
   auto count = [&](int k) {
-    return grid.step[k] > 0 ? static_cast<int>(std::floor(
-                                  (grid.box.max[k] - grid.box.min[k]) / grid.step[k] + 1e-9)) +
-                                  1
+    return grid.step[k] > 0 ? static_cast<int>(GridPositionsAlong(grid.box.max[k] - grid.box.min[k],
+                                                                  grid.step[k]))
                             : 1;
   };
   for (int iz = 0; iz < count(2); ++iz)
@@ -258,8 +258,7 @@ std::vector<SensorSpec> GridCandidates(const CandidateGrid& grid, const Scene& s
           s.pose.euler = rot;
           out.push_back(s);
         }
-  if (out.size() >= 65535)
-    throw InputError(scene.FileName(), "optimize.candidate_grid", "more than 65534 candidates");
+  FLASHCOV_CHECK_LE(out.size(), kMaxSensors);  // the parser bounds the grid (ParseOptimize)
   return out;
 }
 

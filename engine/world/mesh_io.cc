@@ -42,22 +42,13 @@ namespace {
 // RawMesh::triangles holds uint32 indices, so a mesh has at most this many vertices.
 constexpr std::uint64_t kMaxVertices = std::numeric_limits<std::uint32_t>::max();
 constexpr bool kHostIsLittleEndian = std::endian::native == std::endian::little;
-// Error messages quote at most this many characters of an offending token.
-constexpr std::size_t kMaxQuotedChars = 40;
-
 inline bool IsSpace(char c) {
   return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
 }
 
 // A token for an error message: printable, and short even when the input is binary garbage.
 std::string Quote(std::string_view token) {
-  std::string s = "'";
-  for (std::size_t i = 0; i < token.size() && i < kMaxQuotedChars; ++i) {
-    const unsigned char c = static_cast<unsigned char>(token[i]);
-    s += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
-  }
-  if (token.size() > kMaxQuotedChars) s += "...";
-  return s + "'";
+  return "'" + PrintableValue(token) + "'";
 }
 
 // The next whitespace-separated token of [p, end), advancing p; false at the end.

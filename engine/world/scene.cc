@@ -30,23 +30,14 @@ constexpr double kMinScale = 1e-6, kMaxScale = 1e6;
 constexpr double kMaxExactInteger = 0x1p53;
 // Gains of the control law: a larger one times a gradient could overflow to inf (eq. 33).
 constexpr double kMaxGain = 1e100;
-// Error messages quote at most this many characters of a value (a 100 MB scalar is not
-// echoed whole), and of a path kMaxQuotedPathChars.
-constexpr std::size_t kMaxQuotedChars = 40;
+// Error messages quote a path up to this many characters (other values kMaxQuotedChars).
 constexpr std::size_t kMaxQuotedPathChars = 240;
 
-// A value for a message: printable ASCII (anything else as '?'), at most `max_chars`.
 std::string Printable(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
-  std::string s;
-  for (std::size_t i = 0; i < text.size() && i < max_chars; ++i) {
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    s += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
-  }
-  if (text.size() > max_chars) s += "...";
-  return s;
+  return PrintableValue(text, max_chars);
 }
 std::string Quote(std::string_view text, std::size_t max_chars = kMaxQuotedChars) {
-  return "'" + Printable(text, max_chars) + "'";
+  return "'" + PrintableValue(text, max_chars) + "'";
 }
 
 bool HasControlCharacter(std::string_view text) {
@@ -377,7 +368,7 @@ CandidateGrid ParseCandidateGrid(const Cursor& g, const Scene& scene) {
     const double extent = grid.box.max[k] - grid.box.min[k];
     if (grid.step[k] > 0 && extent / grid.step[k] > 10000)
       g.Get("step").Fail("too many grid positions");
-    if (grid.step[k] > 0) positions *= std::floor(extent / grid.step[k] + 1e-9) + 1;
+    if (grid.step[k] > 0) positions *= GridPositionsAlong(extent, grid.step[k]);
   }
   const Cursor r = g.Required("rotations_deg");
   if (!r.IsSequence() || r.size() == 0) r.Fail("expected a non-empty list of [eta, omega, gamma]");
@@ -398,7 +389,7 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   if (c.Has("duration")) o.duration = PositiveNumber(c.Get("duration"));
   if (c.Has("dt")) o.dt = PositiveNumber(c.Get("dt"));
   // The control law's steps (the optimizer counts them in an int, and each is an evaluation).
-  const double steps = std::floor(o.duration / o.dt + 1e-9);
+  const double steps = ControlSteps(o.duration, o.dt);
   if (!(steps <= kMaxSteps)) {
     const std::string reason = "duration " + Num(o.duration) + " s at optimize.dt " + Num(o.dt) +
                                " s makes " + Num(steps) + " steps, over the limit of " +

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -55,6 +56,18 @@ struct CandidateGrid {
   Vec3 step = Vec3::Ones();     // m; a component may be 0 when the box is flat there
   std::vector<Vec3> rotations;  // rad (given in degrees)
 };
+
+// The control law's step count for `duration` (eq. 32-36: steps at dt, 2 dt, ... up to
+// duration; 1e-9 absorbs the rounding of duration / dt where duration is a multiple of dt).
+inline double ControlSteps(double duration, double dt) {
+  return std::floor(duration / dt + 1e-9);
+}
+
+// The positions of a candidate grid along one axis of extent `extent` (max − min) at `step`
+// > 0: min, min + step, ... ≤ max, with the same slack.
+inline double GridPositionsAlong(double extent, double step) {
+  return std::floor(extent / step + 1e-9) + 1;
+}
 
 struct OptimizeOptions {
   double duration = 90;  // s
