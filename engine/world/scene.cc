@@ -3,6 +3,7 @@
 #include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -10,6 +11,7 @@
 
 #include "engine/base/json.h"
 #include "engine/base/limits.h"
+#include "engine/base/output_names.h"
 #include "sensors/error.h"
 
 namespace flashcov {
@@ -465,7 +467,29 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
 }
 
 void ParseOutput(const Cursor& c, Scene& scene) {
-  c.AllowOnly({"heatmap"});
+  c.AllowOnly({"heatmap", "files", "coverage_ply"});
+  if (c.Has("files")) {
+    const Cursor f = c.Get("files");
+    if (!f.IsSequence()) f.Fail("expected a list of output names (" + OutputNameList() + ")");
+    std::vector<std::string> names;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const std::string n = f.At(i).Str();
+      if (!IsOutputName(n))
+        f.At(i).Fail("unknown output " + Quote(n) + "; known: " + OutputNameList());
+      if (std::find(names.begin(), names.end(), n) == names.end()) names.push_back(n);
+    }
+    scene.output_files = std::move(names);
+  }
+  if (c.Has("coverage_ply")) {
+    const Cursor p = c.Get("coverage_ply");
+    p.AllowOnly({"vertices"});
+    if (p.Has("vertices")) {
+      const std::string v = p.Get("vertices").Str();
+      if (v != "shared" && v != "per_face")
+        p.Get("vertices").Fail("expected shared or per_face, got " + Quote(v));
+      scene.coverage_ply_shared_vertices = v == "shared";
+    }
+  }
   if (!c.Has("heatmap")) return;
   const Cursor h = c.Get("heatmap");
   h.AllowOnly({"resolution", "field"});
@@ -925,6 +949,16 @@ void WriteResolvedOutput(JsonWriter& w, const Scene& sc) {
   else
     w.Key("resolution").String("auto");
   w.Key("field").String(HeatmapFieldName(sc.heatmap.field));
+  w.EndObject();
+  if (sc.output_files) {
+    w.Key("files").BeginArray();
+    for (const std::string& n : *sc.output_files) w.String(n);
+    w.EndArray();
+  } else {
+    w.Key("files").String("all");
+  }
+  w.Key("coverage_ply").BeginObject();
+  w.Key("vertices").String(sc.coverage_ply_shared_vertices ? "shared" : "per_face");
   w.EndObject().EndObject();
 }
 
@@ -1025,6 +1059,13 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
   y << "output:\n  heatmap: {resolution: "
     << (sc.heatmap.resolution > 0 ? YamlNum(sc.heatmap.resolution) : std::string("auto"))
     << ", field: " << HeatmapFieldName(sc.heatmap.field) << "}\n";
+  if (sc.output_files) {
+    y << "  files: [";
+    for (std::size_t i = 0; i < sc.output_files->size(); ++i)
+      y << (i ? ", " : "") << (*sc.output_files)[i];
+    y << "]\n";
+  }
+  if (sc.coverage_ply_shared_vertices) y << "  coverage_ply: {vertices: shared}\n";
   return y.str();
 }
 

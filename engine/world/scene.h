@@ -112,6 +112,11 @@ struct Scene {
   std::vector<SensorSpec> sensors;
   OptimizeOptions optimize;
   HeatmapOptions heatmap;
+  // output.files: the outputs to write (names of engine/base/output_names.h); absent: all.
+  std::optional<std::vector<std::string>> output_files;
+  // output.coverage_ply.vertices: `shared` writes the mesh's vertices once, with per-face
+  // colours and fields (apps/README.md, "coverage.ply"); false: three vertices per face.
+  bool coverage_ply_shared_vertices = false;
 
   int ModelIndex(const std::string& name) const;
   std::string FileName() const { return file.string(); }
