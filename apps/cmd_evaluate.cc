@@ -1,6 +1,4 @@
 // flashcov evaluate.
-#include <tbb/task_arena.h>
-
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -108,32 +106,11 @@ int Evaluate(int argc, char** argv) {
   });
   // Maps: one set of first hits for all of them.
   const auto t_images = std::chrono::steady_clock::now();
-  const MapHits hits = ComputeMapHits(s->scene, s->world, *s->rays);
   HeatmapRequest request(s->scene, s->world, *s->rays, s->scene.sensors, ev);
   request.field = s->scene.heatmap.field;
   request.title = std::filesystem::path(scene_file).filename().string();
-  request.hits = &hits;
-  out.Add("heatmap.png", RenderHeatmapPng(request));
-  // The per-sensor maps side by side (a map's PNG encoding is serial), a batch of a few per
-  // thread at a time, added in order: the same bytes for any thread count, and the memory of
-  // a batch whatever the sensor count. Isolated: a thread waiting inside one map's parallel
-  // loops takes no other map, so at most one map per thread is being drawn.
-  const std::size_t n_maps = s->scene.sensors.size();
-  const std::size_t batch =
-      4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
-  std::vector<std::string> sensor_png(std::min(batch, n_maps));
-  for (std::size_t first = 0; first < n_maps; first += batch) {
-    const std::size_t count = std::min(batch, n_maps - first);
-    ParallelForBlocks(count, [&](std::size_t b) {
-      HeatmapRequest one = request;
-      one.only_sensor = static_cast<int>(first + b);
-      tbb::this_task_arena::isolate([&] { sensor_png[b] = RenderHeatmapPng(one); });
-    });
-    for (std::size_t b = 0; b < count; ++b) {
-      out.Add("sensor_" + std::to_string(first + b) + ".png", sensor_png[b]);
-      std::string().swap(sensor_png[b]);
-    }
-  }
+  RenderMaps(request, true, true,
+             [&](const std::string& name, std::string png) { out.Add(name, png); });
   const double images_s = SecondsSince(t_images);
   if (args.Has("--per-point"))
     out.AddStreamed(plan.external[0], [&](const OutputSet::Sink& sink) {

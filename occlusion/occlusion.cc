@@ -466,25 +466,44 @@ void RayScene::OccludedSingle(const Segment* segments, std::size_t count,
 }
 
 void RayScene::Intersect(const Ray* rays, std::size_t count, Hit* hits) const {
+  // Packets of eight consecutive rays (a map's neighbouring pixels: coherent) through
+  // rtcIntersect8, the last one partly valid.
   RTCIntersectContext context;
   rtcInitIntersectContext(&context);
-  for (std::size_t i = 0; i < count; ++i) {
-    RTCRayHit rh;
-    FillRay(rh.ray, rays[i].org, rays[i].dir, rays[i].tfar);
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(impl_->scene, &context, &rh);
-    Hit& h = hits[i];
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
-      h = Hit{};
-      continue;
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  constexpr std::size_t kLanes = 8;
+  for (std::size_t start = 0; start < count; start += kLanes) {
+    const std::size_t n = std::min(kLanes, count - start);
+    alignas(32) int valid[kLanes];
+    alignas(32) RTCRayHit8 rh;
+    for (std::size_t i = 0; i < kLanes; ++i) {
+      const Ray& r = rays[start + std::min(i, n - 1)];
+      valid[i] = i < n ? -1 : 0;
+      rh.ray.org_x[i] = r.org[0], rh.ray.org_y[i] = r.org[1], rh.ray.org_z[i] = r.org[2];
+      rh.ray.dir_x[i] = r.dir[0], rh.ray.dir_y[i] = r.dir[1], rh.ray.dir_z[i] = r.dir[2];
+      rh.ray.tnear[i] = 0.0f;
+      rh.ray.tfar[i] = r.tfar;
+      rh.ray.time[i] = 0.0f;
+      rh.ray.mask[i] = kAllMask;
+      rh.ray.id[i] = static_cast<unsigned>(i);
+      rh.ray.flags[i] = 0;
+      rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.primID[i] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
     }
-    h.t = rh.ray.tfar;
-    h.prim = rh.hit.primID;
-    h.u = rh.hit.u;
-    h.v = rh.hit.v;
-    h.ng[0] = rh.hit.Ng_x, h.ng[1] = rh.hit.Ng_y, h.ng[2] = rh.hit.Ng_z;
+    rtcIntersect8(valid, impl_->scene, &context, &rh);
+    for (std::size_t i = 0; i < n; ++i) {
+      Hit& h = hits[start + i];
+      if (rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) {
+        h = Hit{};
+        continue;
+      }
+      h.t = rh.ray.tfar[i];
+      h.prim = rh.hit.primID[i];
+      h.u = rh.hit.u[i];
+      h.v = rh.hit.v[i];
+      h.ng[0] = rh.hit.Ng_x[i], h.ng[1] = rh.hit.Ng_y[i], h.ng[2] = rh.hit.Ng_z[i];
+    }
   }
 }
 

@@ -203,13 +203,32 @@ TEST(Heatmap, CoveredAndShadowPixelsHaveTheirColours) {
     EXPECT_EQ(PixelRgb(img, shadow), kNoSensorColour);
   }
   {
-    // The per-sensor map: covered in the colour of the sensor's own C, the rest grey.
+    // The per-sensor map, framed on its footprint and cell (its own layout): covered in the
+    // colour of the sensor's own C, the shadow grey, the rest of its cell lighter.
     HeatmapRequest q = f->Request(HeatmapField::kCoverage);
     q.only_sensor = 0;
-    const cv::Mat img = Decode(RenderHeatmapPng(q));
-    EXPECT_NE(PixelRgb(img, covered), kNoSensorColour);
-    EXPECT_EQ(PixelRgb(img, shadow), kNoSensorColour);
-    EXPECT_EQ(PixelRgb(img, outside), kNoSensorColour);
+    const HeatmapImage one = RenderHeatmap(q);
+    const cv::Mat img = Decode(one.png);
+    const HeatmapLayout& s = one.layout;
+    EXPECT_LT(s.resolution, l.resolution);  // finer than the whole map
+    const auto covered0 = s.ImagePixel(-1.5, -1.2), shadow0 = s.ImagePixel(1.45, -1.2),
+               outside0 = s.ImagePixel(-6, 3);
+    std::size_t best = 0;
+    double d2 = kInf;
+    for (std::size_t i = 0; i < f->world.points.size(); ++i) {
+      const double dx = f->world.points.cx[i] - s.PixelX(covered0[0] - s.left),
+                   dy = f->world.points.cy[i] - s.PixelY(covered0[1] - s.top);
+      if (f->world.points.nz[i] > 0.5 && dx * dx + dy * dy < d2) d2 = dx * dx + dy * dy, best = i;
+    }
+    const SensorFrameT<double> frame =
+        MakeSensorFrame<double>(PlaceSensors(f->scene.sensors, f->world)[0].pose);
+    const double c0 =
+        MeasurePoint<double>(f->scene.geometry[0], frame, f->world.points.Centroid(best),
+                             f->world.points.Normal(best))
+            .coverage;
+    EXPECT_EQ(PixelRgb(img, covered0), CoverageFieldColour(c0, one.legend.lo, one.legend.hi));
+    EXPECT_EQ(PixelRgb(img, shadow0), kNoSensorColour);
+    EXPECT_EQ(PixelRgb(img, outside0), kOwnCellColour);
   }
   // Background (no surface) is white: the title margin, and nothing but the map is coloured.
   const cv::Mat img = Decode(RenderHeatmapPng(f->Request(HeatmapField::kCovered)));
@@ -331,6 +350,91 @@ TEST(Heatmap, SameBytesForAnyThreadCount) {
   }
   all = RenderHeatmapPng(f->Request(HeatmapField::kReason));
   EXPECT_EQ(one, all);
+}
+
+// A 200 m × 100 m ground and two sensors 120 m apart, each looking down from 5 m: a sensor's
+// map frames its own footprint and cell (within 2 z_max = 16 m of it), not the whole ground.
+TEST(SensorMap, FramedOnItsFootprintAndCell) {
+  RawMesh ground;
+  test::AddGrid(ground, -100, -50, 100, 50, 0, 200);  // 200 × 200 cells of 1 m × 0.5 m
+  auto f = Make(
+      "  - {model: box, position: [-60, 0, 5], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: box, position: [60, 10, 5], rotation_deg: [180, 0, 0]}",
+      ground, "auto");
+  const HeatmapLayout whole = ComputeHeatmapLayout(f->scene, f->world);
+  for (int i = 0; i < 2; ++i) {
+    HeatmapRequest q = f->Request(HeatmapField::kCoverage);
+    q.only_sensor = i;
+    const HeatmapImage one = RenderHeatmap(q);
+    const HeatmapLayout& s = one.layout;
+    const double cx = i == 0 ? -60 : 60, cy = i == 0 ? 0 : 10;
+    const double x_lo = s.x0, x_hi = s.x0 + s.map_width * s.resolution;
+    const double y_hi = s.y1, y_lo = s.y1 - s.map_height * s.resolution;
+    // The footprint (|x − cx| ≤ 2.89, |y − cy| ≤ 1.82) is inside; the frame reaches at most
+    // 16 m (the cell's reach) plus its padding from the sensor; the other sensor is outside.
+    EXPECT_LT(x_lo, cx - 2.89);
+    EXPECT_GT(x_hi, cx + 2.89);
+    EXPECT_LT(y_lo, cy - 1.82);
+    EXPECT_GT(y_hi, cy + 1.82);
+    EXPECT_GT(x_lo, cx - 16 * 1.3);
+    EXPECT_LT(x_hi, cx + 16 * 1.3);
+    EXPECT_LT(std::max(s.map_width, s.map_height), whole.map_width);
+    EXPECT_EQ(std::max(s.map_width, s.map_height), 600);
+    EXPECT_LT(s.resolution, whole.resolution);
+    // Its footprint outline at x = cx − 5 tan 30° along the row y = cy − 1.2, at the map's
+    // finer resolution.
+    const cv::Mat img = Decode(one.png);
+    const int row = s.ImagePixel(cx, cy - 1.2)[1];
+    int first_outline = -1;
+    for (int c = s.ImagePixel(cx - 4, 0)[0]; c < s.ImagePixel(cx - 2, 0)[0]; ++c)
+      if (PixelRgb(img, {c, row}) == SensorColour(i)) {
+        first_outline = c;
+        break;
+      }
+    ASSERT_GE(first_outline, 0) << i;
+    EXPECT_NEAR(s.PixelX(first_outline - s.left), cx - 5 * std::tan(DegToRad(30)),
+                3 * s.resolution);
+  }
+}
+
+// RenderMaps: heatmap.png then sensor_<i>.png in order, the same bytes as one map at a time,
+// for one thread or all.
+TEST(SensorMap, RenderMapsEmitsEveryMapInOrder) {
+  auto f = Make(
+      kDown + std::string("\n  - {model: box, position: [-4, 1, 6], rotation_deg: [190, 10, 0]}"),
+      GroundAndWall(), "0.05");
+  const HeatmapRequest q = f->Request(HeatmapField::kReason);
+  auto render = [&] {
+    std::vector<std::pair<std::string, std::string>> maps;
+    std::vector<std::size_t> done;
+    RenderMaps(
+        q, true, true,
+        [&](const std::string& name, std::string png) { maps.emplace_back(name, std::move(png)); },
+        [&](const std::string&, std::size_t d, std::size_t total) {
+          EXPECT_EQ(total, 3u);
+          done.push_back(d);
+        });
+    EXPECT_EQ(done, (std::vector<std::size_t>{1, 2, 3}));
+    return maps;
+  };
+  const auto all = render();
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[0].first, "heatmap.png");
+  EXPECT_EQ(all[1].first, "sensor_0.png");
+  EXPECT_EQ(all[2].first, "sensor_1.png");
+  EXPECT_EQ(all[0].second, RenderHeatmapPng(q));
+  for (int i = 0; i < 2; ++i) {
+    HeatmapRequest one = q;
+    one.only_sensor = i;
+    EXPECT_EQ(all[1 + i].second, RenderHeatmapPng(one)) << i;
+  }
+  {
+    ThreadLimit limit(1);
+    EXPECT_EQ(render(), all);
+  }
+  std::vector<std::string> names;
+  RenderMaps(q, false, true, [&](const std::string& name, std::string) { names.push_back(name); });
+  EXPECT_EQ(names, (std::vector<std::string>{"sensor_0.png", "sensor_1.png"}));
 }
 
 TEST(Heatmap, PathsAndSharedHitsRender) {

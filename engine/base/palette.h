@@ -36,6 +36,8 @@ inline constexpr Rgb kUncoveredColour = {240, 180, 70};
 // "No sensor sees this point" (coverage, sensor fields) and "not covered by this sensor"
 // (per-sensor maps).
 inline constexpr Rgb kNoSensorColour = {190, 190, 190};
+// Per-sensor maps: the sensor's Voronoi cell where it does not cover (lighter than the rest).
+inline constexpr Rgb kOwnCellColour = {226, 226, 226};
 // Field `k`: k = 0 (not covered) is a light grey; k ≥ 1 use a sequential ramp (KColour).
 inline constexpr Rgb kZeroKColour = {215, 215, 215};
 // Field `reason`, indexed by Reason (evaluator.h): covered, occluded, view_angle, too_near,

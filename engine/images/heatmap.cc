@@ -1,6 +1,10 @@
 #include "engine/images/heatmap.h"
 
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstdio>
@@ -105,28 +109,25 @@ std::array<double, 2> HeatmapLayout::ImagePoint(double x, double y) const {
   return {left + (x - x0) / resolution - 0.5, top + (y1 - y) / resolution - 0.5};
 }
 
-HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world) {
+namespace {
+
+// The layout of a map over the local box [x0, x0 + dx] × [y1 − dy, y1] at `resolution`, its
+// legend panel at least `min_panel` px (at u = 1) high. Sizes in double: a tiny resolution must
+// not overflow an int (the caller checks the limits).
+HeatmapLayout MakeLayout(double x0, double y1, double dx, double dy, double resolution,
+                         int min_panel, std::array<double, 2>* size = nullptr) {
   HeatmapLayout l;
-  const double dx = world.bounds_max.x() - world.bounds_min.x();
-  const double dy = world.bounds_max.y() - world.bounds_min.y();
-  const double longest = std::max(dx, dy);
-  l.resolution = scene.heatmap.resolution > 0 ? scene.heatmap.resolution
-                                              : (longest > 0 ? longest / kAutoLongestSide : 1.0);
-  // Sizes in double first: a tiny resolution must not overflow an int.
+  l.resolution = resolution;
   const double w = std::max(1.0, std::ceil(dx / l.resolution - 1e-9));
   const double h = std::max(1.0, std::ceil(dy / l.resolution - 1e-9));
   const double ui = std::clamp(std::max(w, h) / kUiReferenceSide, 1.0, kUiMax);
   auto px = [&](int base) { return static_cast<int>(std::lround(base * ui)); };
   const double img_w = w + px(kMarginLeft) + px(kMarginRight);
   const double img_h =
-      std::max(h, static_cast<double>(px(kMinPanelHeight))) + px(kMarginTop) + px(kMarginBottom);
-  if (img_w > kMaxImageSide || img_h > kMaxImageSide || img_w * img_h > kMaxImagePixels) {
-    throw InputError(
-        scene.FileName(), "output.heatmap.resolution",
-        Printf("%.6g m per px over a %.6g m x %.6g m scene makes a %.0f x %.0f px map; images are "
-               "limited to %d px per side and %.0f Mpx: use a coarser resolution (or auto)",
-               l.resolution, dx, dy, img_w, img_h, kMaxImageSide, kMaxImagePixels / 1e6));
-  }
+      std::max(h, static_cast<double>(px(min_panel))) + px(kMarginTop) + px(kMarginBottom);
+  if (size) *size = {img_w, img_h};
+  if (img_w > kMaxImageSide || img_h > kMaxImageSide || img_w * img_h > kMaxImagePixels)
+    return l;  // map_width 0: too large
   l.map_width = static_cast<int>(w);
   l.map_height = static_cast<int>(h);
   l.ui = ui;
@@ -134,11 +135,33 @@ HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world) {
   l.right = px(kMarginRight);
   l.top = px(kMarginTop);
   l.bottom = px(kMarginBottom);
-  l.panel_height = std::max(l.map_height, px(kMinPanelHeight));
+  l.panel_height = std::max(l.map_height, px(min_panel));
   l.image_width = static_cast<int>(img_w);
   l.image_height = static_cast<int>(img_h);
-  l.x0 = world.bounds_min.x();
-  l.y1 = world.bounds_max.y();
+  l.x0 = x0;
+  l.y1 = y1;
+  return l;
+}
+
+}  // namespace
+
+HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world) {
+  const double dx = world.bounds_max.x() - world.bounds_min.x();
+  const double dy = world.bounds_max.y() - world.bounds_min.y();
+  const double longest = std::max(dx, dy);
+  const double resolution = scene.heatmap.resolution > 0
+                                ? scene.heatmap.resolution
+                                : (longest > 0 ? longest / kAutoLongestSide : 1.0);
+  std::array<double, 2> size{};
+  const HeatmapLayout l = MakeLayout(world.bounds_min.x(), world.bounds_max.y(), dx, dy, resolution,
+                                     kMinPanelHeight, &size);
+  if (l.map_width == 0) {
+    throw InputError(
+        scene.FileName(), "output.heatmap.resolution",
+        Printf("%.6g m per px over a %.6g m x %.6g m scene makes a %.0f x %.0f px map; images are "
+               "limited to %d px per side and %.0f Mpx: use a coarser resolution (or auto)",
+               resolution, dx, dy, size[0], size[1], kMaxImageSide, kMaxImagePixels / 1e6));
+  }
   return l;
 }
 
@@ -186,8 +209,12 @@ std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double 
 }
 
 MapHits ComputeMapHits(const Scene& scene, const World& world, const RayScene& rays) {
+  return ComputeMapHits(world, rays, ComputeHeatmapLayout(scene, world));
+}
+
+MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout) {
   MapHits h;
-  h.layout = ComputeHeatmapLayout(scene, world);
+  h.layout = layout;
   const HeatmapLayout& L = h.layout;
   const std::size_t W = static_cast<std::size_t>(L.map_width);
   const std::size_t H = static_cast<std::size_t>(L.map_height);
@@ -333,24 +360,6 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     SetContinuousTicks(lg);
   };
 
-  if (q.only_sensor >= 0) {
-    // One sensor: its own C = exp(−μ d_s) (eq. 28, V = 1) on the points it covers.
-    const int i = q.only_sensor;
-    const SensorFrameT<double> frame = MakeSensorFrame<double>(placed[i].pose);
-    const SensorGeometry& g = q.scene.geometry[placed[i].model];
-    // The points it covers (a city's few), with their C.
-    std::vector<std::pair<std::size_t, double>> own;
-    for (std::size_t t = 0; t < n; ++t)
-      if (pr.k[t] > 0 && pr.CoveredBy(t, i))
-        own.push_back({t, MeasurePoint<double>(g, frame, tp.Centroid(t), tp.Normal(t)).coverage});
-    lg.heading = Printf("C of sensor %d where it covers", i);
-    range([&](const auto& f) {
-      for (const auto& [t, c] : own) f(t, c);
-    });
-    entry(Printf("not covered by sensor %d", i), kNoSensorColour);
-    return fc;
-  }
-
   switch (q.field) {
     case HeatmapField::kCoverage: {
       lg.heading = "max C = exp(-mu d_s)";
@@ -472,47 +481,7 @@ void DrawMarker(cv::Mat& img, cv::Point at, int index, const Vec3& boresight, co
   draw::Text(img, label, org, font, highlight ? draw::kBlack : draw::kDarkGrey, thick);
 }
 
-// The outline of a footprint mask, drawn with a dark casing so it shows on any colour.
-void DrawOutline(cv::Mat& img, const cv::Mat& mask, cv::Point offset, const cv::Scalar& colour,
-                 const draw::Style& st) {
-  std::vector<std::vector<cv::Point>> contours;
-  cv::Mat work = mask.clone();  // findContours may modify its input (OpenCV < 3.2)
-  cv::findContours(work, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
-  cv::drawContours(img, contours, -1, draw::kBlack, st.Thick(4), cv::LINE_8, cv::noArray(), INT_MAX,
-                   offset);
-  cv::drawContours(img, contours, -1, colour, st.Thick(2), cv::LINE_8, cv::noArray(), INT_MAX,
-                   offset);
-}
-
-// A magnified copy of the map around a footprint (and its sensor) in `room`, when it gains at
-// least kMinZoom; the zoomed area is framed on the map.
-void DrawZoom(cv::Mat& img, const cv::Mat& mask, cv::Point marker, const HeatmapLayout& L,
-              const draw::Style& st, const cv::Rect& room) {
-  constexpr double kMinZoom = 1.5, kMaxZoom = 8, kPad = 0.15;
-  const cv::Rect map_rect(L.left, L.top, L.map_width, L.map_height);
-  cv::Rect box = cv::boundingRect(mask);
-  if (box.area() == 0) return;
-  box.x += L.left, box.y += L.top;
-  box |= cv::Rect(marker.x - st.Px(10), marker.y - st.Px(10), st.Px(20), st.Px(20));
-  const int pad = static_cast<int>(kPad * std::max(box.width, box.height)) + st.Px(10);
-  box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) & map_rect;
-  const int label_h = st.Px(22);
-  if (box.area() == 0 || room.width <= 0 || room.height <= label_h) return;
-  const double zoom = std::min({static_cast<double>(room.width) / box.width,
-                                static_cast<double>(room.height - label_h) / box.height, kMaxZoom});
-  if (zoom < kMinZoom) return;
-  cv::Mat inset;
-  cv::resize(img(box), inset, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
-  const cv::Rect at(room.x, room.y + label_h, inset.cols, inset.rows);
-  if ((at & cv::Rect(0, 0, img.cols, img.rows)) != at) return;
-  draw::Text(img, Printf("zoom x%.1f on the framed area", zoom), {room.x, room.y + st.Px(14)},
-             st.Font(0.42), draw::kBlack, st.Thick(1), room.width);
-  inset.copyTo(img(at));
-  cv::rectangle(img, at, draw::kDarkGrey, st.Thick(1));
-  cv::rectangle(img, box, draw::kDarkGrey, st.Thick(1));
-}
-
-// What RenderHeatmap's steps share: the request, the map's first hits and layout, the placed
+// What a map's drawing steps share: the request, the map's first hits and layout, the placed
 // sensors and their frames, the style and the image being drawn.
 struct MapCanvas {
   const HeatmapRequest& q;
@@ -531,8 +500,9 @@ cv::Point MarkerAt(const MapCanvas& c, std::size_t i) {
   return cv::Point(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
 }
 
-// 1. Surface colours: field colour × shade, dark where the height steps.
-void DrawSurface(const MapCanvas& canvas, const std::vector<cv::Vec3b>& point_colour) {
+// 1. Surface colours: colour_of(task point) × shade, dark where the height steps.
+template <class ColourOf>
+void DrawSurface(const MapCanvas& canvas, const ColourOf& colour_of) {
   const HeatmapLayout& L = canvas.L;
   const MapHits* hits = &canvas.hits;
   const int W = canvas.W, H = canvas.H;
@@ -556,45 +526,107 @@ void DrawSurface(const MapCanvas& canvas, const std::vector<cv::Vec3b>& point_co
         }
         double f = hits->shade[idx(r, c)];
         if (edge) f *= kEdgeDarken;
-        row[c] = Scale(point_colour[pt], f);
+        row[c] = Scale(colour_of(pt), f);
       }
     }
   });
   cv::rectangle(canvas.img, cv::Rect(L.left - 1, L.top - 1, W + 2, H + 2), draw::kDarkGrey, 1);
 }
 
-// 2. Footprints: surface pixels whose hit point lies in the sensor's D_E. Returns the
-// per-sensor map's footprint (for its zoom), empty on the other maps.
-cv::Mat DrawFootprints(const MapCanvas& canvas) {
-  const HeatmapRequest& q = canvas.q;
-  const HeatmapLayout& L = canvas.L;
-  const MapHits* hits = &canvas.hits;
-  const std::vector<PlacedSensor>& placed = canvas.placed;
-  const std::vector<SensorFrameT<double>>& frames = canvas.frames;
-  const int W = canvas.W, H = canvas.H;
-  auto idx = [W](int r, int c) { return static_cast<std::size_t>(r) * W + c; };
-  const cv::Point offset(L.left, L.top);
-  cv::Mat selected_mask;  // the per-sensor map's footprint (for its zoom)
-  for (std::size_t i = 0; i < placed.size(); ++i) {
-    if (q.only_sensor >= 0 && static_cast<int>(i) != q.only_sensor) continue;
-    const SensingRegion& region = q.scene.geometry[placed[i].model].region;
-    cv::Mat mask(H, W, CV_8UC1, cv::Scalar(0));
-    ParallelForBlocks(BlockCount(static_cast<std::size_t>(H), kRowsPerBlock), [&](std::size_t b) {
-      const int r0 = static_cast<int>(b) * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
-      for (int r = r0; r < r1; ++r) {
-        std::uint8_t* m = mask.ptr<std::uint8_t>(r);
-        for (int c = 0; c < W; ++c) {
-          const float z = hits->z[idx(r, c)];
-          if (std::isnan(z)) continue;
-          const Vec3 p(L.PixelX(c), L.PixelY(r), z);
-          if (InSensingRegion(region, SensorFromWorld<double>(frames[i], p))) m[c] = 255;
-        }
+// 2. Footprints: the map pixels whose hit point lies in a sensor's D_E.
+
+// The map pixels that can hold D_E: the box of the truncated receiver pyramid's eight corners
+// (D_E lies inside it, sensors/README.md, eq. 13-18), one pixel wider, clipped to the map.
+cv::Rect RegionPixelRect(const SensingRegion& region, const SensorFrameT<double>& frame,
+                         const HeatmapLayout& L) {
+  double x_lo = kInf, x_hi = -kInf, y_lo = kInf, y_hi = -kInf;
+  for (const double z : {region.z_min, region.z_max})
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0}) {
+        const Vec3 p = frame.world_from_sensor *
+                           Vec3(sx * z * region.tan_half_az, sy * z * region.tan_half_el, z) +
+                       frame.position;
+        x_lo = std::min(x_lo, p.x()), x_hi = std::max(x_hi, p.x());
+        y_lo = std::min(y_lo, p.y()), y_hi = std::max(y_hi, p.y());
       }
-    });
-    DrawOutline(canvas.img, mask, offset, draw::Bgr(SensorColour(i)), canvas.st);
-    if (q.only_sensor >= 0) selected_mask = mask;
-  }
-  return selected_mask;
+  // In double, clamped to the map, before any cast (a far sensor must not overflow an int).
+  auto col = [&](double x) {
+    return std::clamp(std::floor((x - L.x0) / L.resolution), -1.0, L.map_width + 1.0);
+  };
+  auto row = [&](double y) {
+    return std::clamp(std::floor((L.y1 - y) / L.resolution), -1.0, L.map_height + 1.0);
+  };
+  const int c0 = std::max(0, static_cast<int>(col(x_lo)) - 1);
+  const int c1 = std::min(L.map_width - 1, static_cast<int>(col(x_hi)) + 1);
+  const int r0 = std::max(0, static_cast<int>(row(y_hi)) - 1);
+  const int r1 = std::min(L.map_height - 1, static_cast<int>(row(y_lo)) + 1);
+  if (!(std::isfinite(x_lo) && std::isfinite(y_lo)) || c1 < c0 || r1 < r0) return {};
+  return cv::Rect(c0, r0, c1 - c0 + 1, r1 - r0 + 1);
+}
+
+// The footprint within `rect` (map pixels): 255 where the hit point lies in D_E.
+cv::Mat FootprintMask(const SensingRegion& region, const SensorFrameT<double>& frame,
+                      const MapHits& hits, const cv::Rect& rect) {
+  const HeatmapLayout& L = hits.layout;
+  cv::Mat mask(rect.height, rect.width, CV_8UC1, cv::Scalar(0));
+  ParallelForBlocks(BlockCount(static_cast<std::size_t>(rect.height), kRowsPerBlock),
+                    [&](std::size_t b) {
+                      const int r0 = static_cast<int>(b) * kRowsPerBlock;
+                      const int r1 = std::min(rect.height, r0 + kRowsPerBlock);
+                      for (int r = r0; r < r1; ++r) {
+                        std::uint8_t* m = mask.ptr<std::uint8_t>(r);
+                        const int mr = rect.y + r;
+                        for (int c = 0; c < rect.width; ++c) {
+                          const int mc = rect.x + c;
+                          const float z = hits.z[static_cast<std::size_t>(mr) * L.map_width + mc];
+                          if (std::isnan(z)) continue;
+                          const Vec3 p(L.PixelX(mc), L.PixelY(mr), z);
+                          if (InSensingRegion(region, SensorFromWorld<double>(frame, p)))
+                            m[c] = 255;
+                        }
+                      }
+                    });
+  return mask;
+}
+
+// A sensor's footprint on a map: its outline and the box of its pixels (map pixels).
+struct MapFootprint {
+  std::vector<std::vector<cv::Point>> contours;
+  cv::Rect box;  // empty: no map pixel lies in D_E
+};
+
+MapFootprint FindFootprint(const SensingRegion& region, const SensorFrameT<double>& frame,
+                           const MapHits& hits) {
+  MapFootprint f;
+  const cv::Rect rect = RegionPixelRect(region, frame, hits.layout);
+  if (rect.area() == 0) return f;
+  cv::Mat mask = FootprintMask(region, frame, hits, rect);
+  const cv::Rect inner = cv::boundingRect(mask);
+  if (inner.area() == 0) return f;
+  f.box = inner + rect.tl();
+  cv::findContours(mask, f.contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE, rect.tl());
+  return f;
+}
+
+// Every sensor's footprint on the shared map (side by side over the sensors).
+std::vector<MapFootprint> FindFootprints(const Scene& scene,
+                                         const std::vector<PlacedSensor>& placed,
+                                         const std::vector<SensorFrameT<double>>& frames,
+                                         const MapHits& hits) {
+  std::vector<MapFootprint> out(placed.size());
+  ParallelForBlocks(placed.size(), [&](std::size_t i) {
+    out[i] = FindFootprint(scene.geometry[placed[i].model].region, frames[i], hits);
+  });
+  return out;
+}
+
+// The outline of a footprint, drawn with a dark casing so it shows on any colour.
+void DrawOutline(cv::Mat& img, const MapFootprint& f, cv::Point offset, const cv::Scalar& colour,
+                 const draw::Style& st) {
+  cv::drawContours(img, f.contours, -1, draw::kBlack, st.Thick(4), cv::LINE_8, cv::noArray(),
+                   INT_MAX, offset);
+  cv::drawContours(img, f.contours, -1, colour, st.Thick(2), cv::LINE_8, cv::noArray(), INT_MAX,
+                   offset);
 }
 
 // 3. Paths (file coordinates), the start marked by a square.
@@ -622,18 +654,26 @@ void DrawPaths(const MapCanvas& canvas) {
   }
 }
 
-// 4. Markers (the selected sensor last, on top). Returns whether a selected sensor's boresight
-// is vertical (drawn as a ring, which the key then explains).
+// 4. Markers (the selected sensor last, on top); on a framed map only those inside it. Returns
+// whether a selected sensor's boresight is vertical (drawn as a ring, which the key explains).
 bool DrawMarkers(const MapCanvas& canvas) {
   const HeatmapRequest& q = canvas.q;
   const std::vector<SensorFrameT<double>>& frames = canvas.frames;
+  const cv::Rect map_rect(canvas.L.left, canvas.L.top, canvas.W, canvas.H);
   bool any_vertical = false;
   for (std::size_t i = 0; i < canvas.placed.size(); ++i) {
     const bool selected = q.only_sensor < 0 || static_cast<int>(i) == q.only_sensor;
     if (selected &&
         std::hypot(frames[i].boresight.x(), frames[i].boresight.y()) < kVerticalBoresight)
       any_vertical = true;
-    if (q.only_sensor >= 0 && selected) continue;
+    if (q.only_sensor >= 0) {
+      // A framed map: the other sensors inside it, clipped to the map.
+      if (selected || !map_rect.contains(MarkerAt(canvas, i))) continue;
+      cv::Mat map = canvas.img(map_rect);
+      DrawMarker(map, MarkerAt(canvas, i) - map_rect.tl(), static_cast<int>(i), frames[i].boresight,
+                 canvas.st, false);
+      continue;
+    }
     DrawMarker(canvas.img, MarkerAt(canvas, i), static_cast<int>(i), frames[i].boresight, canvas.st,
                selected);
   }
@@ -831,6 +871,244 @@ void DrawScaleBar(const MapCanvas& canvas) {
              {L.left, sy + bh + st.Px(26)}, st.Font(0.4), draw::kDarkGrey, st.Thick(1), text_w);
 }
 
+// ---------------------------------------------------------------------------------------------
+// sensor_<i>.png: each sensor's map, framed on what it reaches.
+
+constexpr int kSensorMapSide = 600;      // px: the longer side of a per-sensor map's frame
+constexpr int kSensorPanelHeight = 660;  // px at u = 1: legend, key and locator
+constexpr double kFramePad = 0.12;       // of the frame's longer side, on every side
+constexpr double kMinFrameShared = 16;   // the frame's shortest side, in shared-map pixels
+constexpr double kCellReach = 2;         // the framed part of a cell: within 2 z_max
+constexpr int kLocatorMaxHeight = 160;   // px at u = 1
+
+// What every per-sensor map of one evaluation shares, computed once: per sensor the range of
+// its own C over the points it covers, the box of its Voronoi cell (local x, y of the task
+// points' centroids) and its footprint on the shared map; and the locator, a small grey view of
+// the whole scene.
+struct SensorMapShared {
+  std::vector<double> c_lo, c_hi;           // +inf, −inf for a sensor covering nothing
+  std::vector<std::array<double, 4>> cell;  // x_lo, y_lo, x_hi, y_hi (inf: empty)
+  std::vector<MapFootprint> footprints;     // on `hits`
+  cv::Mat locator;                          // BGR, the whole map scaled down
+  double locator_scale = 1;                 // locator px per shared-map px
+};
+
+SensorMapShared MakeSensorMapShared(const HeatmapRequest& q,
+                                    const std::vector<PlacedSensor>& placed,
+                                    const std::vector<SensorFrameT<double>>& frames,
+                                    const MapHits& hits, std::vector<MapFootprint> footprints) {
+  const TaskPoints& tp = q.world.points;
+  const PointResults& pr = q.evaluation.points;
+  const std::size_t n = tp.size(), m = placed.size();
+  SensorMapShared sh;
+  sh.footprints = std::move(footprints);
+  // Per block of points, per sensor: min and max of its C where it covers, its cell's box.
+  // Min and max do not depend on the order they are taken in: the same for any thread count.
+  struct Acc {
+    std::vector<double> lo, hi;
+    std::vector<std::array<double, 4>> cell;
+  };
+  auto fresh = [m] {
+    return Acc{std::vector<double>(m, kInf), std::vector<double>(m, -kInf),
+               std::vector<std::array<double, 4>>(m, {kInf, kInf, -kInf, -kInf})};
+  };
+  tbb::enumerable_thread_specific<Acc> accs(fresh);
+  constexpr std::size_t kPointsPerBlock = 1 << 14;
+  ParallelForBlocks(BlockCount(n, kPointsPerBlock), [&](std::size_t b) {
+    Acc& a = accs.local();
+    const std::size_t t0 = b * kPointsPerBlock, t1 = std::min(n, t0 + kPointsPerBlock);
+    for (std::size_t t = t0; t < t1; ++t) {
+      const int best = pr.Best(t);
+      if (best < 0) continue;  // no C > 0: neither covered nor in a cell
+      // The cell within kCellReach z_max of the sensor (horizontally): with the soft measure a
+      // cell can have a few points at the horizon, which would frame the whole scene.
+      const Vec3& at = placed[best].pose.position;
+      const double reach = kCellReach * q.scene.geometry[placed[best].model].region.z_max;
+      if (std::hypot(tp.cx[t] - at.x(), tp.cy[t] - at.y()) <= reach) {
+        auto& box = a.cell[best];
+        box[0] = std::min(box[0], tp.cx[t]), box[1] = std::min(box[1], tp.cy[t]);
+        box[2] = std::max(box[2], tp.cx[t]), box[3] = std::max(box[3], tp.cy[t]);
+      }
+      for (const std::uint16_t i : pr.Covering(t)) {
+        const double c = MeasurePoint<double>(q.scene.geometry[placed[i].model], frames[i],
+                                              tp.Centroid(t), tp.Normal(t))
+                             .coverage;
+        a.lo[i] = std::min(a.lo[i], c), a.hi[i] = std::max(a.hi[i], c);
+      }
+    }
+  });
+  Acc all = fresh();
+  accs.combine_each([&](const Acc& a) {
+    for (std::size_t i = 0; i < m; ++i) {
+      all.lo[i] = std::min(all.lo[i], a.lo[i]), all.hi[i] = std::max(all.hi[i], a.hi[i]);
+      for (int k = 0; k < 2; ++k) all.cell[i][k] = std::min(all.cell[i][k], a.cell[i][k]);
+      for (int k = 2; k < 4; ++k) all.cell[i][k] = std::max(all.cell[i][k], a.cell[i][k]);
+    }
+  });
+  sh.c_lo = std::move(all.lo);
+  sh.c_hi = std::move(all.hi);
+  sh.cell = std::move(all.cell);
+
+  // The locator: the shaded surface in grey, scaled to the legend panel's width.
+  const HeatmapLayout& L = hits.layout;
+  cv::Mat grey(L.map_height, L.map_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  for (int r = 0; r < L.map_height; ++r) {
+    cv::Vec3b* row = grey.ptr<cv::Vec3b>(r);
+    for (int c = 0; c < L.map_width; ++c) {
+      const std::size_t i = static_cast<std::size_t>(r) * L.map_width + c;
+      if (hits.point[i] != kNoPoint) row[c] = Scale(draw::Bgr3(kNoSensorColour), hits.shade[i]);
+    }
+  }
+  const int width = kMarginRight - 32;
+  sh.locator_scale = std::min(static_cast<double>(width) / L.map_width,
+                              static_cast<double>(kLocatorMaxHeight) / L.map_height);
+  const cv::Size size(std::max(1, static_cast<int>(std::lround(L.map_width * sh.locator_scale))),
+                      std::max(1, static_cast<int>(std::lround(L.map_height * sh.locator_scale))));
+  cv::resize(grey, sh.locator, size, 0, 0, cv::INTER_AREA);
+  return sh;
+}
+
+// The frame of sensor i's map (local x, y): its marker, its footprint on the shared map and its
+// cell, padded; at least kMinFrameShared shared-map pixels a side.
+std::array<double, 4> SensorFrameBox(const SensorMapShared& sh, const MapHits& hits,
+                                     const std::vector<PlacedSensor>& placed, std::size_t i) {
+  const HeatmapLayout& L = hits.layout;
+  const Vec3& at = placed[i].pose.position;
+  double x0 = at.x(), y0 = at.y(), x1 = at.x(), y1 = at.y();
+  auto add = [&](double xa, double ya, double xb, double yb) {
+    x0 = std::min(x0, xa), y0 = std::min(y0, ya), x1 = std::max(x1, xb), y1 = std::max(y1, yb);
+  };
+  const cv::Rect& f = sh.footprints[i].box;
+  if (f.area() > 0)
+    add(L.x0 + f.x * L.resolution, L.y1 - (f.y + f.height) * L.resolution,
+        L.x0 + (f.x + f.width) * L.resolution, L.y1 - f.y * L.resolution);
+  const auto& c = sh.cell[i];
+  if (c[0] <= c[2]) add(c[0], c[1], c[2], c[3]);
+  const double min_side = kMinFrameShared * L.resolution;
+  const double pad = kFramePad * std::max({x1 - x0, y1 - y0, min_side});
+  const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+  const double hx = 0.5 * std::max(x1 - x0, min_side) + pad;
+  const double hy = 0.5 * std::max(y1 - y0, min_side) + pad;
+  return {cx - hx, cy - hy, cx + hx, cy + hy};
+}
+
+// The legend of sensor i's map: its own C = exp(−μ d_s) (eq. 28, V = 1) on the points it covers.
+HeatmapLegend SensorLegend(const SensorMapShared& sh, int i) {
+  HeatmapLegend lg;
+  lg.heading = Printf("C of sensor %d where it covers", i);
+  lg.continuous = true;
+  lg.has_range = sh.c_lo[i] <= sh.c_hi[i];
+  lg.lo = lg.has_range ? sh.c_lo[i] : 0;
+  lg.hi = lg.has_range ? sh.c_hi[i] : 0;
+  SetContinuousTicks(lg);
+  lg.entries = {Printf("its cell (best sensor), not covered by it"),
+                Printf("not covered by sensor %d", i)};
+  lg.entry_colours = {kOwnCellColour, kNoSensorColour};
+  return lg;
+}
+
+// The locator at the bottom of the panel: the whole scene, the frame on it and the sensor.
+void DrawLocator(const MapCanvas& canvas, const SensorMapShared& sh, const MapHits& shared,
+                 const std::array<double, 4>& frame, LegendPanel& p) {
+  const draw::Style& st = canvas.st;
+  cv::Mat& img = canvas.img;
+  const cv::Mat& loc = sh.locator;
+  const int x = p.px0, y = p.y + st.Px(40);
+  if (y + loc.rows > p.panel_bottom || x + loc.cols > img.cols) return;  // no room left
+  draw::Text(img, "where: the framed area on the whole scene", {x, y - st.Px(6)}, st.Font(0.4),
+             draw::kBlack, st.Thick(1), p.panel_w);
+  loc.copyTo(img(cv::Rect(x, y, loc.cols, loc.rows)));
+  cv::rectangle(img, cv::Rect(x - 1, y - 1, loc.cols + 2, loc.rows + 2), draw::kDarkGrey, 1);
+  const HeatmapLayout& L = shared.layout;
+  auto to_loc = [&](double lx, double ly) {
+    return cv::Point(
+        x + static_cast<int>(std::lround((lx - L.x0) / L.resolution * sh.locator_scale)),
+        y + static_cast<int>(std::lround((L.y1 - ly) / L.resolution * sh.locator_scale)));
+  };
+  const cv::Point a = to_loc(frame[0], frame[3]), b = to_loc(frame[2], frame[1]);
+  const cv::Scalar colour = draw::Bgr(SensorColour(canvas.q.only_sensor));
+  cv::Rect box(a, b);
+  if (box.width < st.Px(6) || box.height < st.Px(6)) {
+    // Too small to see: a ring around it.
+    const cv::Point c((a.x + b.x) / 2, (a.y + b.y) / 2);
+    cv::circle(img, c, st.Px(9), draw::kBlack, st.Thick(3), cv::LINE_AA);
+    cv::circle(img, c, st.Px(9), colour, st.Thick(1.5), cv::LINE_AA);
+  }
+  cv::rectangle(img, box, draw::kBlack, st.Thick(3));
+  cv::rectangle(img, box, colour, st.Thick(1));
+}
+
+// sensor_<i>.png: its own rays over its frame, its C where it covers, its cell, its outline.
+HeatmapImage RenderSensorMap(const HeatmapRequest& base, const MapHits& shared,
+                             const SensorMapShared& sh, const std::vector<PlacedSensor>& placed,
+                             const std::vector<SensorFrameT<double>>& frames, int i) {
+  HeatmapRequest q = base;
+  q.only_sensor = i;
+  const std::array<double, 4> frame = SensorFrameBox(sh, shared, placed, i);
+  const double dx = frame[2] - frame[0], dy = frame[3] - frame[1];
+  const HeatmapLayout L =
+      MakeLayout(frame[0], frame[3], dx, dy, std::max(dx, dy) / kSensorMapSide, kSensorPanelHeight);
+  FLASHCOV_CHECK(L.map_width > 0);
+  const MapHits hits = ComputeMapHits(q.world, q.rays, L);
+  const draw::Style st{L.ui};
+  HeatmapImage out;
+  out.layout = L;
+  out.legend = SensorLegend(sh, i);
+  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
+
+  const TaskPoints& tp = q.world.points;
+  const PointResults& pr = q.evaluation.points;
+  const SensorGeometry& g = q.scene.geometry[placed[i].model];
+  const bool has_range = out.legend.has_range;
+  const double lo = out.legend.lo, hi = out.legend.hi;
+  DrawSurface(canvas, [&](std::uint32_t t) {
+    if (has_range && pr.CoveredBy(t, i)) {
+      const double c = MeasurePoint<double>(g, frames[i], tp.Centroid(t), tp.Normal(t)).coverage;
+      return draw::Bgr3(CoverageFieldColour(c, lo, hi));
+    }
+    return draw::Bgr3(pr.Best(t) == i ? kOwnCellColour : kNoSensorColour);
+  });
+  DrawOutline(img, FindFootprint(g.region, frames[i], hits), cv::Point(L.left, L.top),
+              draw::Bgr(SensorColour(i)), st);
+  const bool any_vertical = DrawMarkers(canvas);
+  DrawTitle(canvas);
+  LegendPanel panel = MakeLegendPanel(canvas);
+  DrawLegend(canvas, out.legend, panel);
+  DrawKey(canvas, any_vertical, panel);
+  DrawLocator(canvas, sh, shared, frame, panel);
+  DrawScaleBar(canvas);
+  out.png = draw::EncodePng(img);
+  return out;
+}
+
+// heatmap.png (before.png, after.png): the field over the whole scene.
+HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
+                            const std::vector<PlacedSensor>& placed,
+                            const std::vector<SensorFrameT<double>>& frames,
+                            const std::vector<MapFootprint>& footprints) {
+  const HeatmapLayout& L = hits.layout;
+  const FieldColours fc = MakeFieldColours(q, placed);
+  const draw::Style st{L.ui};
+  HeatmapImage out;
+  out.layout = L;
+  out.legend = fc.legend;
+  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
+  DrawSurface(canvas, [&](std::uint32_t t) { return fc.point[t]; });
+  for (std::size_t i = 0; i < placed.size(); ++i)
+    DrawOutline(img, footprints[i], cv::Point(L.left, L.top), draw::Bgr(SensorColour(i)), st);
+  if (q.paths) DrawPaths(canvas);
+  const bool any_vertical = DrawMarkers(canvas);
+  DrawTitle(canvas);
+  LegendPanel panel = MakeLegendPanel(canvas);
+  DrawLegend(canvas, out.legend, panel);
+  DrawKey(canvas, any_vertical, panel);
+  DrawScaleBar(canvas);
+  out.png = draw::EncodePng(img);
+  return out;
+}
+
 }  // namespace
 
 HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
@@ -840,40 +1118,90 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
     own = ComputeMapHits(q.scene, q.world, q.rays);
     hits = &own;
   }
-  const HeatmapLayout& L = hits->layout;
   FLASHCOV_CHECK_LT(q.only_sensor, static_cast<int>(q.sensors.size()));
   FLASHCOV_CHECK_EQ(q.evaluation.points.coverage.size(), q.world.points.size());
   const std::vector<PlacedSensor> placed = PlaceSensors(q.sensors, q.world);
   const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
-  const FieldColours fc = MakeFieldColours(q, placed);
-  const draw::Style st{L.ui};
-
-  HeatmapImage out;
-  out.layout = L;
-  out.legend = fc.legend;
-  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
-  const MapCanvas canvas{q, *hits, L, placed, frames, st, img, L.map_width, L.map_height};
-
-  DrawSurface(canvas, fc.point);
-  const cv::Mat selected_mask = DrawFootprints(canvas);
-  if (q.paths) DrawPaths(canvas);
-  const bool any_vertical = DrawMarkers(canvas);
-  DrawTitle(canvas);
-  LegendPanel panel = MakeLegendPanel(canvas);
-  DrawLegend(canvas, out.legend, panel);
-  DrawKey(canvas, any_vertical, panel);
-  if (!selected_mask.empty())
-    DrawZoom(img, selected_mask, MarkerAt(canvas, q.only_sensor), L, st,
-             cv::Rect(panel.px0, panel.y + st.Px(16), panel.panel_w,
-                      panel.panel_bottom - panel.y - st.Px(16)));
-  DrawScaleBar(canvas);
-
-  out.png = draw::EncodePng(img);
-  return out;
+  std::vector<MapFootprint> footprints = FindFootprints(q.scene, placed, frames, *hits);
+  if (q.only_sensor < 0) return RenderWholeMap(q, *hits, placed, frames, footprints);
+  const SensorMapShared sh = MakeSensorMapShared(q, placed, frames, *hits, std::move(footprints));
+  return RenderSensorMap(q, *hits, sh, placed, frames, q.only_sensor);
 }
 
 std::string RenderHeatmapPng(const HeatmapRequest& request) {
   return RenderHeatmap(request).png;
+}
+
+MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_maps,
+                    const PngSink& emit, const MapProgressFn& progress) {
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double>(b - a).count();
+  };
+  MapTimes times;
+  if (!heatmap && !sensor_maps) return times;
+  const auto t0 = Clock::now();
+  FLASHCOV_CHECK_EQ(request.evaluation.points.coverage.size(), request.world.points.size());
+  const std::vector<PlacedSensor> placed = PlaceSensors(request.sensors, request.world);
+  const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
+  MapHits own;
+  const MapHits* hits = request.hits;
+  if (!hits) {
+    own = ComputeMapHits(request.scene, request.world, request.rays);
+    hits = &own;
+  }
+  std::vector<MapFootprint> footprints = FindFootprints(request.scene, placed, frames, *hits);
+  SensorMapShared sh;
+  if (sensor_maps)
+    sh = MakeSensorMapShared(request, placed, frames, *hits, std::move(footprints));
+  else
+    sh.footprints = std::move(footprints);
+  const double shared_s = seconds(t0, Clock::now());
+
+  // The maps side by side (a map's PNG encoding is serial), heatmap.png first, a batch of a
+  // few per thread at a time, handed on in order: the same bytes for any thread count, and the
+  // memory of a batch whatever the sensor count. Isolated: a thread waiting inside one map's
+  // parallel loops takes no other map, so at most one map per thread is being drawn.
+  const std::size_t n_sensor_maps = sensor_maps ? placed.size() : 0;
+  const std::size_t total = (heatmap ? 1 : 0) + n_sensor_maps;
+  const std::size_t batch =
+      4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
+  std::vector<std::string> png(std::min(batch, total));
+  double heatmap_job_s = 0;
+  auto name_of = [&](std::size_t job) {
+    return heatmap && job == 0 ? std::string("heatmap.png")
+                               : "sensor_" + std::to_string(job - (heatmap ? 1 : 0)) + ".png";
+  };
+  for (std::size_t first = 0; first < total; first += batch) {
+    const std::size_t count = std::min(batch, total - first);
+    ParallelForBlocks(count, [&](std::size_t b) {
+      const std::size_t job = first + b;
+      tbb::this_task_arena::isolate([&] {
+        if (heatmap && job == 0) {
+          const auto start = Clock::now();
+          HeatmapRequest whole = request;
+          whole.only_sensor = -1;
+          png[b] = RenderWholeMap(whole, *hits, placed, frames, sh.footprints).png;
+          heatmap_job_s = seconds(start, Clock::now());
+        } else {
+          const int i = static_cast<int>(job - (heatmap ? 1 : 0));
+          png[b] = RenderSensorMap(request, *hits, sh, placed, frames, i).png;
+        }
+      });
+    });
+    for (std::size_t b = 0; b < count; ++b) {
+      const std::string name = name_of(first + b);
+      emit(name, std::move(png[b]));
+      png[b] = std::string();
+      if (progress) progress(name, first + b + 1, total);
+    }
+  }
+  const double all_s = seconds(t0, Clock::now());
+  // The shared work counts for heatmap.png when there is one; the maps overlap, so the sensor
+  // maps get the rest of the wall time.
+  times.heatmap_s = heatmap ? shared_s + heatmap_job_s : 0;
+  times.sensor_maps_s = sensor_maps ? all_s - times.heatmap_s : 0;
+  return times;
 }
 
 }  // namespace flashcov

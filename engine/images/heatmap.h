@@ -17,6 +17,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,8 @@ struct MapHits {
 
 // Casts the map's rays (parallel over row blocks; deterministic for any thread count).
 MapHits ComputeMapHits(const Scene& scene, const World& world, const RayScene& rays);
+// The same over any layout (a per-sensor map's frame).
+MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout);
 
 // The task point hit on kept triangle `triangle` at Embree barycentrics (u, v) and local point
 // `p`: the triangle's only point, or with max_edge the subdivision leaf containing the hit
@@ -119,8 +122,24 @@ struct HeatmapImage {
   HeatmapLegend legend;
 };
 
+// One map: heatmap.png's view of the whole scene, or with only_sensor ≥ 0 that sensor's map.
 HeatmapImage RenderHeatmap(const HeatmapRequest& request);
 std::string RenderHeatmapPng(const HeatmapRequest& request);
+
+// The maps of one evaluation, as evaluate writes them: heatmap.png (when `heatmap`) and every
+// sensor_<i>.png (when `sensor_maps`). The first hits and the footprints are found once for all
+// of them; the sensor maps are drawn side by side, a batch of a few per thread at a time. Each
+// PNG goes to `emit` on the calling thread, heatmap.png first, then the sensors in order (the
+// same bytes for any thread count); `progress` after each, with the maps done of the total.
+using PngSink = std::function<void(const std::string& name, std::string png)>;
+using MapProgressFn =
+    std::function<void(const std::string& name, std::size_t done, std::size_t total)>;
+struct MapTimes {
+  double heatmap_s = 0;      // the shared first hits and footprints, and heatmap.png
+  double sensor_maps_s = 0;  // the rest
+};
+MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_maps,
+                    const PngSink& emit, const MapProgressFn& progress = {});
 
 // The coverage field's colour of a value on a bar lo … hi (the ramp of coverage.ply).
 Rgb CoverageFieldColour(double value, double lo, double hi);
