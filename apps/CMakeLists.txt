@@ -2,6 +2,7 @@
 add_executable(flashcov
   main.cc
   cli.cc
+  job_progress.cc
   run_info.cc
   cmd_scene.cc
   cmd_evaluate.cc

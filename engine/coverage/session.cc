@@ -12,10 +12,12 @@ std::unique_ptr<Session> OpenSession(Scene scene, const SessionOptions& options)
   auto s = std::make_unique<Session>();
   s->scene = std::move(scene);
   auto t0 = std::chrono::steady_clock::now();
+  if (options.on_stage) options.on_stage("load");
   s->world = LoadWorld(s->scene);
   s->load_s = SecondsSince(t0);
   if (options.need_rays) {
     t0 = std::chrono::steady_clock::now();
+    if (options.on_stage) options.on_stage("BVH");
     RaySceneOptions ro;
     ro.threads = options.threads;
     s->rays = std::make_unique<RayScene>(s->world.vertices_f.data(), s->world.vertices.size() / 3,

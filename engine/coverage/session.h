@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <memory>
 
 #include "engine/coverage/evaluator.h"
@@ -27,6 +28,8 @@ struct SessionOptions {
   SceneLoadOptions load;
   bool need_rays = true;  // build the BVH (occlusion, images, depth)
   int threads = 0;
+  // Called as each stage starts: "load" (the scene file and its meshes), then "BVH".
+  std::function<void(const char* stage)> on_stage;
 };
 
 // Loads the scene file, its meshes and builds the BVH. Throws InputError on bad input.
