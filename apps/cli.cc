@@ -8,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "engine/base/output_names.h"
 #include "engine/base/sha256.h"
 #include "sensors/error.h"
 
@@ -134,6 +135,62 @@ OutputPlan PlanOutputs(const std::string& command, const std::filesystem::path& 
   for (const auto& m : scene.meshes) plan.inputs.push_back(m);
   if (scene.optimize.candidates) plan.inputs.push_back(*scene.optimize.candidates);
   return plan;
+}
+
+bool OutputChoice::Wants(const std::string& name) const {
+  return std::find(names_.begin(), names_.end(), name) != names_.end();
+}
+
+namespace {
+
+std::string Join(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
+// The names of `--outputs a,b,c`, spaces around each name ignored; every one must be a name
+// of `command_names`.
+std::vector<std::string> OutputsOption(const Args& args,
+                                       const std::vector<std::string>& command_names) {
+  const std::string prefix = "flashcov " + args.command() + ": --outputs: ";
+  const std::string known = "; " + args.command() + " writes " + Join(command_names);
+  const std::string list = args.Get("--outputs");
+  std::vector<std::string> names;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t end = std::min(list.find(',', begin), list.size());
+    std::string n = list.substr(begin, end - begin);
+    n.erase(0, n.find_first_not_of(' '));
+    n.erase(n.find_last_not_of(' ') + 1);
+    if (n.empty()) throw UsageError(prefix + "expected a comma-separated list of names" + known);
+    if (!IsOutputName(n))
+      throw UsageError(prefix + "unknown output '" + PrintableValue(n) + "'" + known);
+    if (std::find(command_names.begin(), command_names.end(), n) == command_names.end())
+      throw UsageError(prefix + args.command() + " does not write '" + n + "'" + known);
+    names.push_back(n);
+    if (end == list.size()) break;
+    begin = end + 1;
+  }
+  return names;
+}
+
+}  // namespace
+
+OutputChoice ChooseOutputs(const Args& args, const Scene& scene,
+                           const std::vector<std::string>& command_names) {
+  std::vector<std::string> asked;
+  if (args.Has("--outputs"))
+    asked = OutputsOption(args, command_names);
+  else if (scene.output_files)
+    asked = *scene.output_files;  // names of other commands fall out below
+  else
+    asked = command_names;
+  asked.emplace_back("report");
+  OutputChoice choice;
+  for (const std::string& n : command_names)
+    if (std::find(asked.begin(), asked.end(), n) != asked.end()) choice.names_.push_back(n);
+  return choice;
 }
 
 std::string FileSha256(const std::filesystem::path& file) {

@@ -37,6 +37,7 @@ class Args {
   // The single positional argument (the scene file); UsageError otherwise.
   std::string One(const char* what) const;
 
+  const std::string& command() const { return command_; }
   int threads() const { return threads_; }
   bool quiet() const { return Has("--quiet"); }
   bool help() const { return Has("--help"); }
@@ -69,6 +70,28 @@ class Progress {
 // and candidates file) filled in; the caller adds the file names and external outputs.
 OutputPlan PlanOutputs(const std::string& command, const std::filesystem::path& out_dir,
                        const Scene& scene);
+
+// The outputs a run writes (apps/README.md, "Choosing outputs"), a subset of its command's
+// names in the vocabulary of engine/base/output_names.h. `report` is always in it.
+class OutputChoice {
+ public:
+  bool Wants(const std::string& name) const;
+  // The chosen names, in the order of the command's list.
+  const std::vector<std::string>& names() const { return names_; }
+
+ private:
+  friend OutputChoice ChooseOutputs(const Args& args, const Scene& scene,
+                                    const std::vector<std::string>& command_names);
+  std::vector<std::string> names_;
+};
+
+// The outputs of a command that writes `command_names`: `--outputs LIST` (comma-separated)
+// when given, where an unknown name or one the command does not write is a UsageError listing
+// the command's names; else the scene's output.files, less the names the command does not
+// write (one scene serves several commands); else every name. `report` is added when the
+// command knows it.
+OutputChoice ChooseOutputs(const Args& args, const Scene& scene,
+                           const std::vector<std::string>& command_names);
 
 // The SHA-256 of a file's bytes (the manifest's and run.json's scene_sha256).
 std::string FileSha256(const std::filesystem::path& file);

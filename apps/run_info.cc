@@ -31,6 +31,9 @@ std::string RunJson(const Args& args, const std::string& scene_file, const Scene
   w.Key("gradient").Number(t.gradient);
   w.Key("write").Number(t.write);
   w.Key("images").Number(t.images);
+  w.Key("outputs").BeginObject();
+  for (const auto& [name, seconds] : t.outputs) w.Key(name).Number(seconds);
+  w.EndObject();
   w.EndObject();
   w.Key("resolved").Raw(ResolvedSceneJson(scene));
   w.EndObject();
