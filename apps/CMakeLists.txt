@@ -3,6 +3,7 @@ add_executable(flashcov
   main.cc
   cli.cc
   run_info.cc
+  evaluate_job.cc
   cmd_scene.cc
   cmd_evaluate.cc
   cmd_gencity.cc
