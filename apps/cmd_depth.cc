@@ -16,7 +16,8 @@ namespace flashcov::cli {
 namespace {
 
 constexpr const char* kHelp =
-    "usage: flashcov depth SCENE.yaml --sensor I --out DIR [--threads N] [--quiet]\n"
+    "usage: flashcov depth SCENE.yaml --sensor I --out DIR [--outputs LIST] [--threads N]\n"
+    "                      [--quiet]\n"
     "Synthetic depth image of sensor I (0-based, sensors/README.md, 'Depth image'): one pixel per "
     "receiver pixel (or\n"
     "the model's depth_render: [W, H] grid, with samples_per_pixel: S giving S x S sub-rays\n"
@@ -28,12 +29,19 @@ constexpr const char* kHelp =
     "round(r_q / depth_scale), 0 = no return), DIR/depth_I.json (depth_scale in m per unit,\n"
     "R_c, size, sensor pose, z_min, z_max and the conventions) and DIR/depth_I_preview.png\n"
     "(colour-mapped, with a legend in metres). Nothing is written when anything fails.\n"
+    "--outputs LIST (comma-separated; wins over the scene's output.files; default all): depth\n"
+    "(the three files) and report (accepted; depth writes no report): a list without depth\n"
+    "writes nothing and removes the sensor's previous images.\n"
     "Example: flashcov depth data/scenes/vu8_box.yaml --sensor 0 --out out/vu8";
+
+// The outputs `depth` knows (apps/README.md, "Choosing outputs"): `report` is accepted, as
+// for every command, but depth has no report file.
+const std::vector<std::string> kDepthOutputs = {"report", "depth"};
 
 }  // namespace
 
 int Depth(int argc, char** argv) {
-  Args args("depth", argc, argv, {"--out", "--sensor"}, {});
+  Args args("depth", argc, argv, {"--out", "--sensor", "--outputs"}, {});
   if (args.help()) {
     std::puts(kHelp);
     return 0;
@@ -52,12 +60,22 @@ int Depth(int argc, char** argv) {
                      "sensor " + std::to_string(index) + " does not exist: the scene has " +
                          std::to_string(count) + " sensor(s), indices 0 to " +
                          std::to_string(count - 1));
+  const bool render = ChooseOutputs(args, scene, kDepthOutputs).Wants("depth");
   const std::string stem = "depth_" + std::to_string(index);
   // A manifest per sensor: the images of depth --sensor 0 and --sensor 1 live side by side.
   OutputPlan plan = PlanOutputs(stem, out_dir, scene);
-  plan.names = {stem + ".png", stem + ".json", stem + "_preview.png"};
+  if (render) plan.names = {stem + ".png", stem + ".json", stem + "_preview.png"};
   CheckOutputPlan(plan);
   OutputSet out(plan);
+  if (!render) {
+    // Nothing to compute: the commit of the empty set removes the sensor's previous images.
+    out.Commit(FileSha256(scene_file));
+    if (!args.quiet())
+      std::printf(
+          "no depth image written (the outputs chosen do not include depth)\noutputs in %s\n",
+          std::filesystem::absolute(out_dir).c_str());
+    return 0;
+  }
   SetStep("loading the meshes and building the BVH");
   SessionOptions so;
   so.threads = args.threads();

@@ -24,7 +24,7 @@ namespace {
 
 constexpr const char* kHelp =
     "usage: flashcov optimize SCENE.yaml --out DIR [--duration S] [--method gradient|greedy]\n"
-    "                         [--threads N] [--quiet]\n"
+    "                         [--outputs LIST] [--threads N] [--quiet]\n"
     "gradient (default): moves the sensors along dH/dq with the paper's control law "
     "(sensors/README.md, 'Saturation of the control law'):\n"
     "  K_x, K_phi, dt, speed limits, bounds and fixed components from `optimize:`; starts from\n"
@@ -35,7 +35,22 @@ constexpr const char* kHelp =
     "  one at a time by the covered area they add, until `target_covered_fraction` or\n"
     "  `max_sensors`; writes greedy.csv; with `refine: true` then runs the control law.\n"
     "With `visibility_refresh_steps: K` > 1 visibility is recast only every K steps (an\n"
-    "approximation for city-scale runs); the final report is always exact.";
+    "approximation for city-scale runs); the final report is always exact.\n"
+    "--outputs LIST (comma-separated; wins over the scene's output.files; default all) picks\n"
+    "among report (report.json and run.json, always written), heatmap (before.png,\n"
+    "after.png), trajectory (trajectory.csv, history.png, greedy.csv) and optimized_scene\n"
+    "(optimized.yaml).";
+
+// The outputs `optimize` writes (apps/README.md, "Choosing outputs").
+const std::vector<std::string> kOptimizeOutputs = {"report", "heatmap", "trajectory",
+                                                   "optimized_scene"};
+
+// Where the stages put their files: the chosen outputs, the set, the time of each output.
+struct Outputs {
+  const OutputChoice& choice;
+  OutputSet& set;
+  OutputTimes& times;
+};
 
 std::string TrajectoryCsv(const std::vector<TrajectoryRow>& rows, std::size_t n_sensors) {
   std::string out = "t,H,H_normalized,covered_fraction";
@@ -136,7 +151,7 @@ struct Configurations {
 
 // Greedy picks from the candidates: greedy.csv, and the picks as the start of a refinement.
 void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& evaluator,
-                 OutputSet& out, Configurations& c) {
+                 const Outputs& out, Configurations& c) {
   const OptimizeOptions& opt = in.scene.optimize;
   Progress progress("greedy", args.quiet());
   const int max_sensors = opt.max_sensors.value_or(static_cast<int>(in.candidates.size()));
@@ -147,7 +162,8 @@ void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& ev
             std::to_string(n) + " sensors, covered " + std::to_string(100 * f).substr(0, 5) + "%");
       });
   progress.Done();
-  out.Add("greedy.csv", GreedyCsv(g));
+  if (out.choice.Wants("trajectory"))
+    TimeOutput(out.times, "trajectory", [&] { out.set.Add("greedy.csv", GreedyCsv(g)); });
   c.final_sensors.clear();
   for (int pick : g.picks) c.final_sensors.push_back(in.candidates[static_cast<std::size_t>(pick)]);
   if (!args.quiet()) {
@@ -163,7 +179,7 @@ void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& ev
 
 // The control law from c.start: trajectory.csv, history.png, the paths, the final poses.
 void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
-                   const Evaluator& evaluator, OutputSet& out, Configurations& c) {
+                   const Evaluator& evaluator, const Outputs& out, Configurations& c) {
   const OptimizeOptions& opt = in.scene.optimize;
   GradientRunOptions go;
   go.duration = in.duration;
@@ -178,13 +194,16 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
   };
   const GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
   progress.Done();
-  out.Add("trajectory.csv", TrajectoryCsv(r.trajectory, c.start.size()));
-  std::vector<double> ts, hs, cs;
-  for (const TrajectoryRow& row : r.trajectory) {
-    ts.push_back(row.t), hs.push_back(row.H), cs.push_back(row.covered_fraction);
-  }
-  out.Add("history.png",
-          HistoryPng(ts, hs, cs, s.scene.file.filename().string() + ": optimization"));
+  if (out.choice.Wants("trajectory"))
+    TimeOutput(out.times, "trajectory", [&] {
+      out.set.Add("trajectory.csv", TrajectoryCsv(r.trajectory, c.start.size()));
+      std::vector<double> ts, hs, cs;
+      for (const TrajectoryRow& row : r.trajectory) {
+        ts.push_back(row.t), hs.push_back(row.H), cs.push_back(row.covered_fraction);
+      }
+      out.set.Add("history.png",
+                  HistoryPng(ts, hs, cs, s.scene.file.filename().string() + ": optimization"));
+    });
   c.before_ev = r.initial_evaluation;
   c.paths.assign(c.start.size(), {});
   for (const TrajectoryRow& row : r.trajectory)
@@ -218,10 +237,26 @@ void WriteMaps(const Session& s, const Configurations& c, OutputSet& out) {
   out.Add("after.png", RenderHeatmapPng(after));
 }
 
+// The files of the chosen outputs, in the order they are written (run.json last). A greedy
+// refinement's trajectory.csv and history.png are listed although a greedy run that picks no
+// sensor has nothing to refine and writes neither.
+std::vector<std::string> OptimizeFileNames(const OutputChoice& choice, const OptimizeInputs& in) {
+  std::vector<std::string> names;
+  if (choice.Wants("trajectory")) {
+    if (in.method == "greedy") names.emplace_back("greedy.csv");
+    if (in.method == "gradient" || in.scene.optimize.refine)
+      names.insert(names.end(), {"trajectory.csv", "history.png"});
+  }
+  if (choice.Wants("heatmap")) names.insert(names.end(), {"before.png", "after.png"});
+  if (choice.Wants("optimized_scene")) names.emplace_back("optimized.yaml");
+  names.insert(names.end(), {"report.json", "run.json"});
+  return names;
+}
+
 }  // namespace
 
 int Optimize(int argc, char** argv) {
-  Args args("optimize", argc, argv, {"--out", "--duration", "--method"}, {});
+  Args args("optimize", argc, argv, {"--out", "--duration", "--method", "--outputs"}, {});
   if (args.help()) {
     std::puts(kHelp);
     return 0;
@@ -232,19 +267,22 @@ int Optimize(int argc, char** argv) {
   ThreadLimit limit(args.threads());
   const OptimizeInputs in = ReadInputs(args, so);
   const OptimizeOptions& opt = in.scene.optimize;
+  const OutputChoice choice = ChooseOutputs(args, in.scene, kOptimizeOutputs);
+  const bool maps = choice.Wants("heatmap");
 
   // Every output path is checked, and the folder locked, before any work.
   OutputPlan plan = PlanOutputs("optimize", in.out_dir, in.scene);
-  plan.names = {"greedy.csv", "trajectory.csv", "history.png", "before.png",
-                "after.png",  "optimized.yaml", "report.json", "run.json"};
+  plan.names = OptimizeFileNames(choice, in);
   CheckOutputPlan(plan);
-  OutputSet out(plan);
+  OutputSet set(plan);
+  RunTimings timings;
+  const Outputs out{choice, set, timings.outputs};
   SetStep("loading the meshes and building the BVH");
   std::unique_ptr<Session> s = OpenSession(in.scene, so);
   for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const Evaluator evaluator = s->MakeEvaluator();
   SetStep("optimizing");
-  (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails before the work
+  if (maps) (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails first
 
   Configurations c;
   c.start = c.final_sensors = c.before_sensors = s->scene.sensors;
@@ -255,20 +293,28 @@ int Optimize(int argc, char** argv) {
   EvaluateOptions eo;
   eo.occlusion = s->scene.app.occlusion_enabled;  // as evaluate (and the optimizers) do
   if (!c.final_ev) c.final_ev = evaluator.Evaluate(PlaceSensors(c.final_sensors, s->world), eo);
-  if (!c.before_ev) c.before_ev = evaluator.Evaluate(PlaceSensors(c.before_sensors, s->world), eo);
-  const double optimize_s = SecondsSince(t0);
+  if (maps && !c.before_ev)
+    c.before_ev = evaluator.Evaluate(PlaceSensors(c.before_sensors, s->world), eo);
+  timings.load = s->load_s, timings.bvh = s->bvh_s, timings.evaluate = SecondsSince(t0);
 
   SetStep("writing the outputs");
-  WriteMaps(*s, c, out);
+  t0 = std::chrono::steady_clock::now();
+  if (maps) {
+    TimeOutput(timings.outputs, "heatmap", [&] { WriteMaps(*s, c, set); });
+    timings.images = SecondsSince(t0);
+  }
   Scene final_scene = s->scene;
   final_scene.sensors = c.final_sensors;
-  t0 = std::chrono::steady_clock::now();
-  out.Add("optimized.yaml", SceneYaml(final_scene, c.final_sensors, in.out_dir));
-  out.Add("report.json", ReportJson(final_scene, s->world, c.final_sensors, *c.final_ev, {}));
-  RunTimings timings{s->load_s, s->bvh_s, optimize_s, 0, 0};
+  if (choice.Wants("optimized_scene"))
+    TimeOutput(timings.outputs, "optimized_scene", [&] {
+      set.Add("optimized.yaml", SceneYaml(final_scene, c.final_sensors, in.out_dir));
+    });
+  TimeOutput(timings.outputs, "report", [&] {
+    set.Add("report.json", ReportJson(final_scene, s->world, c.final_sensors, *c.final_ev, {}));
+  });
   timings.write = SecondsSince(t0);
-  out.Add("run.json", RunJson(args, in.scene_file, final_scene, timings));
-  out.Commit(FileSha256(in.scene_file));
+  set.Add("run.json", RunJson(args, in.scene_file, final_scene, timings));
+  set.Commit(FileSha256(in.scene_file));
   if (!args.quiet())
     std::printf("final: H = %.6g, covered %.2f%% with %zu sensors\noutputs in %s\n", c.final_ev->H,
                 100 * c.final_ev->covered_fraction, c.final_sensors.size(),
