@@ -1,5 +1,8 @@
 // flashcov bench: times the evaluation and its raw-Embree baselines (apps/README.md "bench JSON").
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cinttypes>
 #include <cstdio>
 #include <filesystem>
@@ -8,9 +11,11 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "apps/evaluate_job.h"
 #include "engine/base/atomic_file.h"
 #include "engine/base/parallel.h"
 #include "engine/coverage/evaluator.h"
+#include "engine/coverage/session.h"
 #include "engine/tools/bench.h"
 #include "engine/world/scene.h"
 #include "sensors/error.h"
@@ -23,7 +28,7 @@ namespace fs = std::filesystem;
 
 constexpr const char* kHelp =
     "usage: flashcov bench SCENE.yaml [--repeat K] [--json FILE] [--skip-missing]\n"
-    "                      [--optimizer-steps N] [--threads N] [--quiet]\n"
+    "                      [--optimizer-steps N] [--outputs LIST] [--threads N] [--quiet]\n"
     "Times the coverage evaluation of the scene's sensors and two raw-Embree baselines, and\n"
     "prints a table of medians over K repeats (default 3):\n"
     "  load, bvh    a fresh session per repeat: scene parse + mesh read + task points; BVH build\n"
@@ -45,6 +50,9 @@ constexpr const char* kHelp =
     "--optimizer-steps N also runs `optimize`'s control law from the scene's sensors for N\n"
     "steps, K times, and prints the time per step as `optimize` reports it (its first\n"
     "evaluation included) and over the evaluation's.\n"
+    "--outputs LIST (evaluate's names: report, heatmap, sensor_maps, coverage_ply,\n"
+    "sensors_ply) also runs `evaluate` once with those outputs into a temporary folder\n"
+    "(removed afterwards) and prints the seconds of each output and of the whole run.\n"
     "--json FILE writes apps/README.md's bench JSON (plus documented extras, "
     "data/bench/README.md).\n"
     "--skip-missing: when a mesh of the scene does not exist, print 'skipped: data absent'\n"
@@ -132,6 +140,14 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
         "(median of %zu, %.3f-%.3f)\n",
         r.paired_ratio, r.paired_ratio_samples.size(), *lo, *hi);
   }
+  if (!r.outputs_s.empty()) {
+    std::printf(
+        "  %-12s %12s  one `evaluate` run with these outputs, parse to commit: %.3f x "
+        "evaluate\n",
+        "whole", Seconds(r.whole_s).c_str(), Ratio(r.whole_s, r.evaluate_s));
+    for (const auto& [name, seconds] : r.outputs_s)
+      std::printf("    %-12s %10s\n", name.c_str(), Seconds(seconds).c_str());
+  }
   if (r.optimizer_steps > 0)
     std::printf(
         "  %-12s %12s  per step of %d (median of %zu runs, %llu rays a run); %.3f x the "
@@ -159,10 +175,35 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
               static_cast<double>(r.peak_rss_total_bytes) / (1 << 20));
 }
 
+// --outputs: one whole `evaluate` run of the scene writing `outputs` into a temporary folder,
+// removed afterwards, timed from the scene parse to the commit.
+void TimeWholeRun(const Args& args, const fs::path& scene_file, const OutputChoice& outputs,
+                  BenchResult& r) {
+  struct RemovedAfter {
+    fs::path dir;
+    ~RemovedAfter() {
+      std::error_code ec;
+      fs::remove_all(dir, ec);
+    }
+  } tmp{fs::temp_directory_path() / ("flashcov-bench-" + std::to_string(::getpid()))};
+  std::error_code ec;
+  fs::remove_all(tmp.dir, ec);  // a reused pid's leftovers
+  EvaluateJob job;
+  job.scene_file = scene_file.string();
+  job.out_dir = tmp.dir;
+  job.outputs = outputs;
+  job.quiet = args.quiet();
+  const auto t0 = std::chrono::steady_clock::now();
+  const EvaluateSummary sum = RunEvaluateJob(args, job, LoadScene(scene_file));
+  r.whole_s = SecondsSince(t0);
+  r.outputs_s = sum.timings.outputs;
+}
+
 }  // namespace
 
 int Bench(int argc, char** argv) {
-  Args args("bench", argc, argv, {"--repeat", "--json", "--optimizer-steps"}, {"--skip-missing"});
+  Args args("bench", argc, argv, {"--repeat", "--json", "--optimizer-steps", "--outputs"},
+            {"--skip-missing"});
   if (args.help()) {
     std::puts(kHelp);
     return 0;
@@ -188,6 +229,9 @@ int Bench(int argc, char** argv) {
       return 0;
     }
   }
+  // The names are checked now, not after a long run.
+  std::optional<OutputChoice> outputs;
+  if (args.Has("--outputs")) outputs = ChooseOutputs(args, LoadScene(scene_file), kEvaluateOutputs);
   std::optional<fs::path> json;
   if (args.Has("--json")) {
     json = fs::path(args.Get("--json"));
@@ -200,8 +244,9 @@ int Bench(int argc, char** argv) {
   bo.progress = [&](const std::string& stage, double f) {
     progress.Update(f, stage + "          ");
   };
-  const BenchResult r = RunBench(scene_file, bo);
+  BenchResult r = RunBench(scene_file, bo);
   progress.Done();
+  if (outputs) TimeWholeRun(args, scene_file, *outputs, r);
   PrintTable(r, scene_file.string());
   if (json) WriteFileAtomic(*json, BenchJson(r, scene_file.string()));
   return 0;

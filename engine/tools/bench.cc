@@ -689,6 +689,11 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("optimizer_step_s").Number(r.optimizer_step_s);
   w.Key("optimizer_step_over_evaluate").Number(r.optimizer_step_over_evaluate);
   w.Key("optimizer_rays").Int(static_cast<long long>(r.optimizer_rays));
+  w.Key("outputs_s").BeginObject();
+  for (const auto& [name, seconds] : r.outputs_s) w.Key(name).Number(seconds);
+  w.EndObject();
+  w.Key("whole_s").Number(r.whole_s);
+  w.Key("whole_over_evaluate").Number(Ratio(r.whole_s, r.evaluate_s));
   w.Key("peak_rss_total_bytes").Int(static_cast<long long>(r.peak_rss_total_bytes));
   w.Key("H").Number(r.H);
   w.Key("covered_fraction").Number(r.covered_fraction);

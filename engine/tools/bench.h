@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace flashcov {
@@ -116,6 +117,12 @@ struct BenchResult {
   std::vector<double> optimizer_step_samples;
   double optimizer_step_over_evaluate = 0;
   std::uint64_t optimizer_rays = 0;
+  // With `flashcov bench --outputs LIST` (filled by the app after RunBench; empty and 0
+  // without): one whole `evaluate` run of the scene writing those outputs into a temporary
+  // folder, its seconds per output (run.json's timings_s.outputs, in the order written) and
+  // its wall time from the scene parse to the commit.
+  std::vector<std::pair<std::string, double>> outputs_s;
+  double whole_s = 0;
 };
 
 // Runs the benchmark on a scene file. Throws InputError on bad input.
