@@ -254,5 +254,25 @@ sensors:
   fs::remove_all(dir);
 }
 
+// data/bench/linz_fine.yaml is what data/bench/make.sh writes from linz.yaml: a comment line,
+// then linz.yaml with `max_edge: 4` first in its scene section.
+TEST(Bench, LinzFineIsLinzWithMaxEdgeFour) {
+  const fs::path bench = fs::path(FLASHCOV_SOURCE_DIR) / "data" / "bench";
+  const std::string linz = test::ReadText(bench / "linz.yaml");
+  const std::string fine = test::ReadText(bench / "linz_fine.yaml");
+  ASSERT_FALSE(linz.empty());
+  const std::string header =
+      "# linz.yaml with scene.max_edge: 4 (task points of at most 4 m); written by "
+      "data/bench/make.sh.\n";
+  const std::string expected = header + test::Sub(linz, "\nscene:\n", "\nscene:\n  max_edge: 4\n");
+  EXPECT_EQ(fine, expected);
+  const Scene a = ParseScene(linz, "linz.yaml", bench, {}, /*check_mesh_files=*/false);
+  const Scene b = ParseScene(fine, "linz_fine.yaml", bench, {}, /*check_mesh_files=*/false);
+  EXPECT_EQ(a.max_edge, 0);
+  EXPECT_EQ(b.max_edge, 4);
+  EXPECT_EQ(b.meshes, a.meshes);
+  EXPECT_EQ(b.sensors.size(), a.sensors.size());
+}
+
 }  // namespace
 }  // namespace flashcov
