@@ -4,6 +4,7 @@ add_executable(flashcov
   cli.cc
   job_progress.cc
   run_info.cc
+  evaluate_job.cc
   cmd_scene.cc
   cmd_evaluate.cc
   cmd_gencity.cc

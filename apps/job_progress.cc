@@ -92,6 +92,13 @@ void JobProgress::Draw(bool force) {
   open_ = true;
 }
 
+void JobProgress::Message(const std::string& line) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (enabled_ && open_) std::fprintf(stderr, "\r%*s\r", kLineWidth, "");
+  std::fprintf(stderr, "%s\n", line.c_str());
+  if (enabled_ && open_) Draw(true);
+}
+
 void JobProgress::Finish() {
   std::lock_guard<std::mutex> lock(mutex_);
   EndStage();

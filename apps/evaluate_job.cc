@@ -1,0 +1,174 @@
+#include "apps/evaluate_job.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <memory>
+
+#include "apps/job_progress.h"
+#include "engine/base/atomic_file.h"
+#include "engine/base/parallel.h"
+#include "engine/coverage/session.h"
+#include "engine/images/heatmap.h"
+#include "engine/output/output.h"
+#include "engine/output/sensor_mesh.h"
+
+namespace flashcov::cli {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool DrawsMaps(const OutputChoice& outputs) {
+  return outputs.Wants("heatmap") || outputs.Wants("sensor_maps");
+}
+
+// The evaluation of the scene's sensors, and dH/dq with --gradient.
+struct Evaluated {
+  std::vector<PlacedSensor> placed;
+  Evaluation ev;
+  std::vector<Vec6> gradient;
+  double evaluate_s = 0, gradient_s = 0;
+};
+
+Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& progress) {
+  Evaluated e;
+  const Evaluator evaluator = s.MakeEvaluator();
+  e.placed = PlaceSensors(s.scene.sensors, s.world);
+  EvaluateOptions eo;
+  eo.occlusion = s.scene.app.occlusion_enabled && job.occlusion;
+  progress.Stage("evaluation");
+  eo.progress = progress.Fn();
+  SetStep("evaluating");
+  auto t0 = Clock::now();
+  e.ev = evaluator.Evaluate(e.placed, eo);
+  e.evaluate_s = SecondsSince(t0);
+  if (job.gradient) {
+    progress.Stage("gradient");
+    t0 = Clock::now();
+    e.gradient = evaluator.Gradient(e.placed, e.ev.points);
+    e.gradient_s = SecondsSince(t0);
+  }
+  return e;
+}
+
+// heatmap.png and sensor_<i>.png (RenderMaps: one set of first hits and footprints, the maps
+// side by side). Returns the seconds of all the maps.
+double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, OutputSet& out,
+               OutputTimes& times, JobProgress& progress) {
+  const auto t0 = Clock::now();
+  HeatmapRequest request(s.scene, s.world, *s.rays, s.scene.sensors, ev);
+  request.field = s.scene.heatmap.field;
+  request.title = std::filesystem::path(job.scene_file).filename().string();
+  const bool heatmap = job.outputs.Wants("heatmap"), sensor_maps = job.outputs.Wants("sensor_maps");
+  const std::size_t n = s.scene.sensors.size();
+  progress.Stage(heatmap ? "heatmap" : "sensor maps");
+  const MapTimes mt = RenderMaps(
+      request, heatmap, sensor_maps,
+      [&](const std::string& name, std::string png) { out.Add(name, png); },
+      [&](const std::string& name, std::size_t done, std::size_t total) {
+        if (name == "heatmap.png") {
+          if (sensor_maps) progress.Stage("sensor maps");
+          return;
+        }
+        const std::size_t maps_done = done - (total - n);
+        progress.Update(static_cast<double>(maps_done) / static_cast<double>(n),
+                        std::to_string(maps_done) + "/" + std::to_string(n));
+      });
+  if (heatmap) times.emplace_back("heatmap", mt.heatmap_s);
+  if (sensor_maps) times.emplace_back("sensor_maps", mt.sensor_maps_s);
+  return SecondsSince(t0);
+}
+
+// Every chosen output but run.json, in the plan's order, each timed.
+OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job, OutputSet& out,
+                       double& images_s, JobProgress& progress) {
+  OutputTimes times;
+  const OutputChoice& want = job.outputs;
+  progress.Stage("report");
+  TimeOutput(times, "report", [&] {
+    out.Add("report.json", ReportJson(s.scene, s.world, s.scene.sensors, e.ev, e.gradient));
+  });
+  if (want.Wants("coverage_ply"))
+    TimeOutput(times, "coverage_ply", [&] {
+      progress.Stage("coverage.ply");
+      out.AddStreamed("coverage.ply",
+                      [&](const OutputSet::Sink& sink) { CoveragePly(s.world, e.ev, sink); });
+    });
+  if (want.Wants("sensors_ply"))
+    TimeOutput(times, "sensors_ply", [&] {
+      progress.Stage("sensors.ply");
+      out.AddStreamed("sensors.ply", [&](const OutputSet::Sink& sink) {
+        SensorsPly(s.scene, s.scene.sensors, sink);
+      });
+    });
+  images_s = DrawsMaps(want) ? AddMaps(s, e.ev, job, out, times, progress) : 0.0;
+  if (job.per_point)
+    TimeOutput(times, "per_point", [&] {
+      progress.Stage("CSV");
+      out.AddStreamed(*job.per_point, [&](const OutputSet::Sink& sink) {
+        PerPointCsv(s.scene, s.world, e.placed, e.ev, sink);
+      });
+    });
+  return times;
+}
+
+}  // namespace
+
+std::vector<std::string> EvaluateFileNames(const OutputChoice& outputs, std::size_t n_sensors) {
+  std::vector<std::string> names = {"report.json"};
+  if (outputs.Wants("coverage_ply")) names.emplace_back("coverage.ply");
+  if (outputs.Wants("sensors_ply")) names.emplace_back("sensors.ply");
+  if (outputs.Wants("heatmap")) names.emplace_back("heatmap.png");
+  if (outputs.Wants("sensor_maps"))
+    for (std::size_t i = 0; i < n_sensors; ++i)
+      names.push_back("sensor_" + std::to_string(i) + ".png");
+  names.emplace_back("run.json");
+  return names;
+}
+
+EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene scene) {
+  // Every output path is checked, and the folder locked, before any work.
+  OutputPlan plan = PlanOutputs("evaluate", job.out_dir, scene);
+  plan.names = EvaluateFileNames(job.outputs, scene.sensors.size());
+  if (job.per_point) plan.external.push_back(*job.per_point);
+  CheckOutputPlan(plan);
+  OutputSet out(plan);
+
+  JobProgress progress(job.quiet);
+  progress.Stage("load");
+  SessionOptions so;
+  so.threads = args.threads();
+  so.on_stage = [&](const char* stage) { progress.Stage(stage); };
+  // The maps cast first-hit rays, so they need the BVH even with --no-occlusion (which only
+  // sets V = 1 in the evaluation); without maps only occlusion does.
+  so.need_rays = DrawsMaps(job.outputs) || (job.occlusion && scene.app.occlusion_enabled);
+  SetStep("loading the meshes and building the BVH");
+  const std::unique_ptr<Session> s = OpenSession(std::move(scene), so);
+  for (const auto& w : s->world.warnings) progress.Message("warning: " + w);
+  // A too-large map is an input error before any work (not an out-of-memory at the end).
+  if (DrawsMaps(job.outputs)) (void)ComputeHeatmapLayout(s->scene, s->world);
+
+  const Evaluated e = EvaluateStage(*s, job, progress);
+
+  SetStep("writing the outputs");
+  EvaluateSummary sum;
+  RunTimings& t = sum.timings;
+  t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
+  const auto t0 = Clock::now();
+  t.outputs = AddOutputs(*s, e, job, out, t.images, progress);
+  t.write = SecondsSince(t0);
+  progress.Stage("commit");
+  out.Add("run.json", RunJson(args, job.scene_file, s->scene, t));
+  out.Commit(FileSha256(job.scene_file));
+  progress.Finish();
+  progress.PrintSummary();
+
+  sum.H = e.ev.H, sum.H_normalized = e.ev.H_normalized, sum.total_area = e.ev.total_area;
+  sum.covered_area = e.ev.covered_area, sum.covered_fraction = e.ev.covered_fraction;
+  sum.task_points = s->world.points.size(), sum.sensors = s->scene.sensors.size();
+  sum.rays_cast = e.ev.rays_cast;
+  return sum;
+}
+
+}  // namespace flashcov::cli
