@@ -21,8 +21,10 @@ set(FLASHCOV_TEST_SOURCES
   test_optimizer.cc
   test_images.cc
   test_hostile.cc
+  test_progress.cc
 )
-add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES})
+# The job progress line is the command line's (apps/); its test links it directly.
+add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES} ${PROJECT_SOURCE_DIR}/apps/job_progress.cc)
 target_link_libraries(flashcov_tests PRIVATE flashcov::engine GTest::gtest_main flashcov_warnings)
 target_link_libraries(flashcov_tests PRIVATE ${OpenCV_LIBS})  # test_images.cc decodes PNGs
 target_compile_definitions(flashcov_tests PRIVATE
