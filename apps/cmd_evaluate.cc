@@ -21,7 +21,8 @@ constexpr const char* kHelp =
     "for any thread count), DIR/run.json (timings, version, the resolved scene) and\n"
     "DIR/coverage.ply (task-point triangles coloured by coverage), DIR/sensors.ply (each\n"
     "sensor's sensing region D_E as a closed mesh), DIR/heatmap.png (top view coloured by the\n"
-    "field of output.heatmap.field or --heatmap-field: coverage, covered, k, sensor or reason)\n"
+    "field of output.heatmap.field or --heatmap-field: overview, coverage, covered, k, sensor or "
+    "reason)\n"
     "and DIR/sensor_<i>.png (what sensor i covers); --per-point writes one CSV row per task\n"
     "point; --gradient adds dH/dq of each sensor to report.json. --outputs LIST (comma-\n"
     "separated; wins over the scene's output.files; default all) picks among report\n"
@@ -50,7 +51,8 @@ int Evaluate(int argc, char** argv) {
     const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
     if (!field)
       throw UsageError(
-          "flashcov evaluate: --heatmap-field expects coverage, covered, k, sensor or reason");
+          "flashcov evaluate: --heatmap-field expects overview, coverage, covered, k, sensor or "
+          "reason");
     scene.heatmap.field = *field;
   }
   job.outputs = ChooseOutputs(args, scene, kEvaluateOutputs);

@@ -352,6 +352,130 @@ TEST(Heatmap, SameBytesForAnyThreadCount) {
   EXPECT_EQ(one, all);
 }
 
+// ----------------------------------------------------------------------------------------------
+// The overview field and its palette
+
+// CIE L*a*b* (D65) of an sRGB colour, optionally seen with a dichromacy (Machado et al. 2009,
+// severity 1: the linear-RGB matrices for deuteranopia and protanopia).
+enum class Vision { kNormal, kDeuteranopia, kProtanopia };
+std::array<double, 3> Lab(const Rgb& c, Vision v = Vision::kNormal) {
+  auto lin = [](double x) {
+    x /= 255;
+    return x <= 0.04045 ? x / 12.92 : std::pow((x + 0.055) / 1.055, 2.4);
+  };
+  double rgb[3] = {lin(c[0]), lin(c[1]), lin(c[2])};
+  static constexpr double kDeut[3][3] = {{0.367322, 0.860646, -0.227968},
+                                         {0.280085, 0.672501, 0.047413},
+                                         {-0.011820, 0.042940, 0.968881}};
+  static constexpr double kProt[3][3] = {{0.152286, 1.052583, -0.204868},
+                                         {0.114503, 0.786281, 0.099216},
+                                         {-0.003882, -0.048116, 1.051998}};
+  if (v != Vision::kNormal) {
+    const auto& m = v == Vision::kDeuteranopia ? kDeut : kProt;
+    double o[3];
+    for (int i = 0; i < 3; ++i)
+      o[i] = std::clamp(m[i][0] * rgb[0] + m[i][1] * rgb[1] + m[i][2] * rgb[2], 0.0, 1.0);
+    std::copy(o, o + 3, rgb);
+  }
+  const double x = 0.4124 * rgb[0] + 0.3576 * rgb[1] + 0.1805 * rgb[2];
+  const double y = 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
+  const double z = 0.0193 * rgb[0] + 0.1192 * rgb[1] + 0.9505 * rgb[2];
+  auto f = [](double t) { return t > 0.008856 ? std::cbrt(t) : 7.787 * t + 16.0 / 116; };
+  const double fx = f(x / 0.9505), fy = f(y), fz = f(z / 1.089);
+  return {116 * fy - 16, 500 * (fx - fy), 200 * (fy - fz)};
+}
+double DeltaE(const Rgb& a, const Rgb& b, Vision v) {
+  const auto p = Lab(a, v), q = Lab(b, v);
+  return std::hypot(p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+}
+
+TEST(Palette, OverviewTonesStayDistinct) {
+  // The uncovered tones and 21 samples of the covered ramp.
+  std::vector<Rgb> ramp;
+  for (int i = 0; i <= 20; ++i) ramp.push_back(OverviewRampColour(i / 20.0, 0, 1));
+  double ramp_l_max = 0;
+  for (const Rgb& c : ramp) ramp_l_max = std::max(ramp_l_max, Lab(c)[0]);
+  for (int r = 1; r < kReasonCount; ++r) {
+    // Greyscale: every uncovered tone is lighter than all of the ramp.
+    EXPECT_GT(Lab(kMutedReasonPalette[r])[0], ramp_l_max + 8) << r;
+    for (Vision v : {Vision::kNormal, Vision::kDeuteranopia, Vision::kProtanopia}) {
+      for (int s = r + 1; s < kReasonCount; ++s)
+        EXPECT_GE(DeltaE(kMutedReasonPalette[r], kMutedReasonPalette[s], v), 10)
+            << r << " vs " << s << " vision " << static_cast<int>(v);
+      for (const Rgb& c : ramp)
+        EXPECT_GE(DeltaE(kMutedReasonPalette[r], c, v), 8)
+            << r << " vs the ramp, vision " << static_cast<int>(v);
+    }
+  }
+  // The ramp itself runs from dark to light (it reads in greyscale).
+  for (std::size_t i = 1; i < ramp.size(); ++i) EXPECT_GT(Lab(ramp[i])[0], Lab(ramp[i - 1])[0]);
+}
+
+TEST(Heatmap, OverviewShowsCoveredOnTheRampAndTheRestByReason) {
+  // The sensor looks down from 5 m: receiver pyramid |x| ≤ 5 tan 30° = 2.89, |y| ≤ 5 tan 20° =
+  // 1.82; its emitter (70° × 30°) reaches |x| ≤ 5 tan 35° = 3.50 and |y| ≤ 5 tan 15° = 1.34.
+  // Probes: covered ground, the wall's shadow (1 < x < 5/3), ground in the beam but outside the
+  // pyramid (x = −3.2, y = −0.2: inside the elliptic cone), ground in the pyramid but outside
+  // the beam (y = 1.6).
+  auto f = Make(kDown, GroundAndWall(), "0.05", "    emitter_divergence_deg: [70, 30]");
+  const HeatmapLayout l = ComputeHeatmapLayout(f->scene, f->world);
+  struct Probe {
+    double x, y;
+    int reason;
+  };
+  const std::array<Probe, 4> probes = {{{-1.5, -1.0, static_cast<int>(Reason::kCovered)},
+                                        {1.45, -1.0, static_cast<int>(Reason::kOccluded)},
+                                        {-3.2, -0.2, static_cast<int>(Reason::kOutsideFov)},
+                                        {-1.5, 1.6, static_cast<int>(Reason::kOutsideBeam)}}};
+  const HeatmapImage hm = RenderHeatmap(f->Request(HeatmapField::kOverview));
+  const cv::Mat img = Decode(hm.png);
+  const MapHits hits = ComputeMapHits(f->scene, f->world, *f->rays);
+  const PointResults& pr = f->ev.points;
+  // The ramp's ends: the covered points' min and max of C.
+  double lo = kInf, hi = -kInf;
+  for (std::size_t t = 0; t < f->world.points.size(); ++t)
+    if (pr.k[t] > 0) lo = std::min(lo, pr.coverage[t]), hi = std::max(hi, pr.coverage[t]);
+  ASSERT_TRUE(hm.legend.has_range);
+  EXPECT_EQ(hm.legend.lo, lo);
+  EXPECT_EQ(hm.legend.hi, hi);
+  std::vector<Rgb> seen;
+  for (const Probe& p : probes) {
+    const auto px = l.ImagePixel(p.x, p.y);
+    // The task point under the probe's pixel (the map's own first hit).
+    const std::uint32_t t =
+        hits.point[static_cast<std::size_t>(px[1] - l.top) * l.map_width + (px[0] - l.left)];
+    ASSERT_NE(t, kNoPoint);
+    ASSERT_EQ(pr.reason[t], p.reason) << p.x << ", " << p.y;
+    const Rgb want = p.reason == static_cast<int>(Reason::kCovered)
+                         ? OverviewRampColour(pr.coverage[t], lo, hi)
+                         : kMutedReasonPalette[p.reason];
+    EXPECT_EQ(PixelRgb(img, px), want) << p.x << ", " << p.y;
+    seen.push_back(PixelRgb(img, px));
+  }
+  // Under simulated deuteranopia the four regions stay apart.
+  for (std::size_t a = 0; a < seen.size(); ++a)
+    for (std::size_t b = a + 1; b < seen.size(); ++b)
+      EXPECT_GE(DeltaE(seen[a], seen[b], Vision::kDeuteranopia), 10) << a << " vs " << b;
+  // The legend: covered, then each reason with its share of the area, as report.json's
+  // area_by_reason gives it (Percent: one decimal).
+  ASSERT_EQ(hm.legend.entries.size(), static_cast<std::size_t>(kReasonCount));
+  const double total = f->ev.total_area;
+  for (int r = 0; r < kReasonCount; ++r) {
+    const std::string& e = hm.legend.entries[r];
+    if (r > 0) {
+      EXPECT_NE(e.find(ReasonName(static_cast<Reason>(r))), std::string::npos) << e;
+      EXPECT_EQ(hm.legend.entry_colours[r], kMutedReasonPalette[r]);
+    }
+    const double share = 100 * f->ev.area_by_reason[r] / total;
+    char want[32];
+    std::snprintf(want, sizeof want, "  %.1f %%", share);
+    if (share > 0 && share < 0.1) std::snprintf(want, sizeof want, "  <0.1 %%");
+    EXPECT_NE(e.find(want), std::string::npos) << e << " lacks " << want;
+  }
+  EXPECT_GT(f->ev.area_by_reason[static_cast<int>(Reason::kOutsideBeam)], 0);
+  EXPECT_GT(f->ev.area_by_reason[static_cast<int>(Reason::kOccluded)], 0);
+}
+
 // A 200 m × 100 m ground and two sensors 120 m apart, each looking down from 5 m: a sensor's
 // map frames its own footprint and cell (within 2 z_max = 16 m of it), not the whole ground.
 TEST(SensorMap, FramedOnItsFootprintAndCell) {

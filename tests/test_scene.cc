@@ -57,7 +57,7 @@ TEST(Scene, DefaultsAndUnits) {
   EXPECT_DOUBLE_EQ(s.optimize.duration, 90);
   EXPECT_DOUBLE_EQ(s.optimize.k_phi, 1e-5);
   EXPECT_DOUBLE_EQ(s.optimize.max_angular_speed, 0.005);
-  EXPECT_EQ(s.heatmap.field, HeatmapField::kCoverage);
+  EXPECT_EQ(s.heatmap.field, HeatmapField::kOverview);
   ASSERT_EQ(s.sensors.size(), 1u);
   EXPECT_NEAR(s.sensors[0].pose.euler[0], kPi, 1e-15);
 }
@@ -103,6 +103,39 @@ TEST(Scene, ContractExampleKeysParse) {
   ASSERT_TRUE(s.optimize.random_init.has_value());
   EXPECT_EQ(s.optimize.random_init->count, 7);
   EXPECT_DOUBLE_EQ(*s.optimize.stop_window, 10);
+}
+
+// The resolved scene (run.json) and the scene written back (optimized.yaml) print degrees as
+// the file gives them, though inside they are radians whose RadToDeg is off in the last digit
+// (119.99999999999999 for 120); and the map's default field is the overview.
+TEST(Scene, ResolvedAnglesAreTheDegreesAsGiven) {
+  std::string t = test::kBase;
+  t = test::Sub(t, "receiver_fov_deg: [92, 3]", "receiver_fov_deg: [120, 30]");
+  t = test::Sub(t, "emitter_divergence_deg: [100, 3]",
+                "emitter_divergence_deg: [124, 34]\n    emitter_rotation_deg: [0.1, 0, 33.3]");
+  t = test::Sub(t, "acceptable_view_angle_deg: 60", "acceptable_view_angle_deg: 70");
+  t = test::Sub(t, "rotation_deg: [180, 0, 0]", "rotation_deg: [179.9, 0.3, 12.7]");
+  const Scene s = Parse(t);
+  ASSERT_NE(RadToDeg(s.models[0].receiver_fov_azimuth), 120.0);  // the reason for the test
+  auto squash = [](std::string x) {
+    x.erase(std::remove_if(x.begin(), x.end(), [](char c) { return c == ' ' || c == '\n'; }),
+            x.end());
+    return x;
+  };
+  const std::string json = squash(ResolvedSceneJson(s));
+  for (const char* want :
+       {"\"receiver_fov_deg\":[120,30]", "\"emitter_divergence_deg\":[124,34]",
+        "\"emitter_rotation_deg\":[0.1,0,33.3]", "\"acceptable_view_angle_deg\":70",
+        "\"rotation_deg\":[179.9,0.3,12.7]", "\"field\":\"overview\""})
+    EXPECT_NE(json.find(want), std::string::npos) << want << " in " << json;
+  EXPECT_EQ(json.find("9999999"), std::string::npos) << json;
+  const std::string yaml = squash(SceneYaml(s, s.sensors, "."));
+  for (const char* want : {"receiver_fov_deg:[120,30]", "emitter_divergence_deg:[124,34]",
+                           "acceptable_view_angle_deg:70", "rotation_deg:[179.9,0.3,12.7]"})
+    EXPECT_NE(yaml.find(want), std::string::npos) << want << " in " << yaml;
+  EXPECT_EQ(yaml.find("9999999"), std::string::npos) << yaml;
+  // Read back, the angles are the same radians.
+  EXPECT_EQ(s.models[0].receiver_fov_azimuth, DegToRad(120));
 }
 
 TEST(Scene, LookAtStraightDownEqualsRotation180) {

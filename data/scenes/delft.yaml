@@ -27,4 +27,4 @@ sensors:
   - {model: wide120, position: [84841.37, 447564.16, 8.10], look_at: [84832.18, 447556.45, 0.10]}
   - {model: wide120, position: [84927.53, 447595.42, 8.47], look_at: [84929.61, 447607.24, 0.47]}
 output:
-  heatmap: {resolution: auto, field: coverage}
+  heatmap: {resolution: auto, field: overview}

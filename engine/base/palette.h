@@ -50,6 +50,19 @@ inline constexpr std::array<Rgb, 7> kReasonPalette = {{{0, 158, 115},
                                                        {0, 114, 178},
                                                        {200, 200, 200},
                                                        {86, 180, 233}}};
+// Field `overview` (and coverage.ply): the points no sensor covers, in a muted tone per reason
+// (indexed by Reason; the covered slot is unused: covered points take the coverage ramp up to
+// kOverviewRampTop). Chosen so that in greyscale every tone is lighter than the ramp (CIE L*
+// ≥ 71 against ≤ 62) and that under simulated deuteranopia and protanopia any two tones, and
+// a tone and the ramp, differ by ΔE ≥ 10 (Palette.OverviewTonesStayDistinct).
+inline constexpr std::array<Rgb, 7> kMutedReasonPalette = {{{57, 167, 125},
+                                                            {232, 160, 118},
+                                                            {222, 196, 160},
+                                                            {246, 240, 160},
+                                                            {138, 178, 228},
+                                                            {228, 228, 228},
+                                                            {184, 214, 242}}};
+inline constexpr double kOverviewRampTop = 0.6;  // of the coverage ramp: dark purple to teal
 // Image background (no surface below the pixel) and the map's frame.
 inline constexpr Rgb kBackgroundColour = {255, 255, 255};
 

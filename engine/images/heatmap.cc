@@ -272,6 +272,11 @@ Rgb CoverageFieldColour(double value, double lo, double hi) {
   return {rgb[0], rgb[1], rgb[2]};
 }
 
+Rgb OverviewRampColour(double value, double lo, double hi) {
+  const double s = hi > lo ? std::clamp((value - lo) / (hi - lo), 0.0, 1.0) : 1.0;
+  return CoverageFieldColour(kOverviewRampTop * s, 0.0, 1.0);
+}
+
 Rgb KColour(int k) {
   // Viridis-like steps from green to purple, then warm for many sensors (the last for k ≥ 8).
   static constexpr std::array<Rgb, 8> kRamp = {{{122, 209, 81},
@@ -355,14 +360,38 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     lg.has_range = lg.lo <= lg.hi;
     if (!lg.has_range) lg.lo = lg.hi = 0;
     each([&](std::size_t t, double v) {
-      fc.point[t] = draw::Bgr3(CoverageFieldColour(v, lg.lo, lg.hi));
+      fc.point[t] = draw::Bgr3(lg.ramp_top < 1 ? OverviewRampColour(v, lg.lo, lg.hi)
+                                               : CoverageFieldColour(v, lg.lo, lg.hi));
     });
     SetContinuousTicks(lg);
   };
 
   switch (q.field) {
+    case HeatmapField::kOverview: {
+      // Covered points on the ramp of C (its ends their min and max), the rest muted by why.
+      lg.heading = "covered: C = exp(-mu d_s)";
+      lg.ramp_top = kOverviewRampTop;
+      lg.note = "ends = covered points' min, max";
+      range([&](const auto& f) {
+        for (std::size_t t = 0; t < n; ++t)
+          if (pr.k[t] > 0) f(t, pr.coverage[t]);
+      });
+      for (std::size_t t = 0; t < n; ++t) {
+        if (pr.k[t] > 0) continue;
+        FLASHCOV_CHECK_LT(pr.reason[t], kReasonCount);  // an evaluation with reasons
+        fc.point[t] = draw::Bgr3(kMutedReasonPalette[pr.reason[t]]);
+      }
+      lg.entries.push_back("covered  " + Percent(ev.covered_area, total) + " (the bar)");
+      lg.entry_colours.push_back(OverviewRampColour(0.5, 0, 1));
+      for (int r = 1; r < kReasonCount; ++r)
+        entry(std::string("not: ") + ReasonHint(static_cast<Reason>(r)) + "  " +
+                  Percent(ev.area_by_reason[r], total),
+              kMutedReasonPalette[r]);
+      break;
+    }
     case HeatmapField::kCoverage: {
       lg.heading = "max C = exp(-mu d_s)";
+      lg.note = "ends = data min, max; C > 0 is not 'covered'";
       range([&](const auto& f) {
         for (std::size_t t = 0; t < n; ++t)
           if (pr.Best(t) >= 0) f(t, pr.coverage[t]);
@@ -433,8 +462,10 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
 
 const char* FieldDescription(HeatmapField f) {
   switch (f) {
+    case HeatmapField::kOverview:
+      return "covered by C, the rest by why not";
     case HeatmapField::kCoverage:
-      return "max C over the sensors";
+      return "max C over the sensors, soft: not 'covered'";
     case HeatmapField::kCovered:
       return "covered or not";
     case HeatmapField::kK:
@@ -755,11 +786,15 @@ void DrawColourBar(const MapCanvas& canvas, const HeatmapLegend& lg, LegendPanel
     for (double v : lg.tick_values)
       f.push_back(lg.hi > lg.lo ? (v - lg.lo) / (lg.hi - lg.lo) : 1.0);
     draw::ColourBar(
-        img, bar, [](double s) { return draw::Bgr3(CoverageFieldColour(s, 0.0, 1.0)); }, f,
-        lg.tick_labels, st, p.font);
+        img, bar,
+        [&lg](double s) {
+          return draw::Bgr3(lg.ramp_top < 1 ? OverviewRampColour(s, 0.0, 1.0)
+                                            : CoverageFieldColour(s, 0.0, 1.0));
+        },
+        f, lg.tick_labels, st, p.font);
     y += bar_h + st.Px(10);
-    draw::Text(img, "ends = data min, max", {p.px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey,
-               st.Thick(1), p.panel_w);
+    draw::Text(img, lg.note.empty() ? std::string("ends = data min, max") : lg.note,
+               {p.px0, y + st.Px(12)}, st.Font(0.38), draw::kDarkGrey, st.Thick(1), p.panel_w);
     y += st.Px(24);
   } else {
     draw::Text(img, "no point has a value", {p.px0, y + st.Px(12)}, p.font, draw::kBlack, p.thick,

@@ -94,7 +94,7 @@ struct HeatmapRequest {
   const RayScene& rays;
   const std::vector<SensorSpec>& sensors;  // file coordinates (the poses evaluated)
   const Evaluation& evaluation;            // of `sensors`
-  HeatmapField field = HeatmapField::kCoverage;
+  HeatmapField field = HeatmapField::kOverview;
   std::string title;     // first words of the title line, e.g. the scene file name
   int only_sensor = -1;  // ≥ 0: the map of one sensor (sensor_<i>.png)
   // Sensor paths in file coordinates, one polyline per sensor (optimizer's after.png).
@@ -112,6 +112,8 @@ struct HeatmapLegend {
   double lo = 0, hi = 0;            // data range of the colour bar
   std::vector<double> tick_values;  // first = lo, last = hi
   std::vector<std::string> tick_labels;
+  double ramp_top = 1;               // < 1: the overview's shortened ramp (OverviewRampColour)
+  std::string note;                  // under the colour bar
   std::vector<std::string> entries;  // discrete entries, in drawing order
   std::vector<Rgb> entry_colours;
 };
@@ -143,6 +145,8 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
 
 // The coverage field's colour of a value on a bar lo … hi (the ramp of coverage.ply).
 Rgb CoverageFieldColour(double value, double lo, double hi);
+// The overview field's colour of a covered point: the coverage ramp up to kOverviewRampTop.
+Rgb OverviewRampColour(double value, double lo, double hi);
 // The k field's colour (k = 0: kZeroKColour).
 Rgb KColour(int k);
 

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -504,7 +506,8 @@ void ParseOutput(const Cursor& c, Scene& scene) {
     const std::string f = h.Get("field").Str();
     const std::optional<HeatmapField> field = HeatmapFieldFromName(f);
     if (!field)
-      h.Get("field").Fail("expected coverage, covered, k, sensor or reason, got " + Quote(f));
+      h.Get("field").Fail("expected overview, coverage, covered, k, sensor or reason, got " +
+                          Quote(f));
     scene.heatmap.field = *field;
   }
 }
@@ -582,6 +585,8 @@ int Scene::ModelIndex(const std::string& name) const {
 
 const char* HeatmapFieldName(HeatmapField f) {
   switch (f) {
+    case HeatmapField::kOverview:
+      return "overview";
     case HeatmapField::kCoverage:
       return "coverage";
     case HeatmapField::kCovered:
@@ -593,12 +598,12 @@ const char* HeatmapFieldName(HeatmapField f) {
     case HeatmapField::kReason:
       return "reason";
   }
-  return "coverage";
+  return "overview";
 }
 
 std::optional<HeatmapField> HeatmapFieldFromName(const std::string& name) {
-  for (HeatmapField v : {HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
-                         HeatmapField::kSensor, HeatmapField::kReason})
+  for (HeatmapField v : {HeatmapField::kOverview, HeatmapField::kCoverage, HeatmapField::kCovered,
+                         HeatmapField::kK, HeatmapField::kSensor, HeatmapField::kReason})
     if (name == HeatmapFieldName(v)) return v;
   return std::nullopt;
 }
@@ -775,11 +780,30 @@ std::string YamlNum(double x) {
   return FormatNumber(x);
 }
 
-std::string YamlVec(const Vec3& v, double factor = 1.0) {
+// The degrees as a user writes them: the shortest decimal d with DegToRad(d) == rad, which is
+// the number in the scene file (120 for DegToRad(120), where RadToDeg gives
+// 119.99999999999999); RadToDeg(rad) when no decimal of up to 17 digits maps back exactly.
+double Degrees(double rad) {
+  const double approx = RadToDeg(rad);
+  if (!std::isfinite(approx)) return approx;
+  for (int digits = 1; digits <= 17; ++digits) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.*g", digits, approx);
+    const double d = std::strtod(buf, nullptr);
+    if (DegToRad(d) == rad) return d;
+  }
+  return approx;
+}
+
+Vec3 Degrees(const Vec3& rad) {
+  return {Degrees(rad[0]), Degrees(rad[1]), Degrees(rad[2])};
+}
+
+std::string YamlVec(const Vec3& v) {
   std::string out("[");  // built by appends: g++ 12 warns falsely on "literal" + string&&
   for (int k = 0; k < 3; ++k) {
     if (k) out += ", ";
-    out += YamlNum(v[k] * factor);
+    out += YamlNum(v[k]);
   }
   out += ']';
   return out;
@@ -835,17 +859,17 @@ void WriteResolvedModels(JsonWriter& w, const Scene& sc) {
     const SensorModel& m = sc.models[i];
     const DerivedRanges& d = sc.ranges[i];
     w.Key(m.name).BeginObject();
-    const double fov[2] = {RadToDeg(m.receiver_fov_azimuth), RadToDeg(m.receiver_fov_elevation)};
+    const double fov[2] = {Degrees(m.receiver_fov_azimuth), Degrees(m.receiver_fov_elevation)};
     w.Key("receiver_fov_deg").NumberArray(fov, 2);
     if (m.emitter_divergence) {
-      const double div[2] = {RadToDeg((*m.emitter_divergence)[0]),
-                             RadToDeg((*m.emitter_divergence)[1])};
+      const double div[2] = {Degrees((*m.emitter_divergence)[0]),
+                             Degrees((*m.emitter_divergence)[1])};
       w.Key("emitter_divergence_deg").NumberArray(div, 2);
     } else {
       w.Key("emitter_divergence_deg").Null();
     }
     w.Key("emitter_baseline").NumberArray(m.emitter_baseline.data(), 3);
-    const Vec3 er = m.emitter_rotation * (180.0 / kPi);
+    const Vec3 er = Degrees(m.emitter_rotation);
     w.Key("emitter_rotation_deg").NumberArray(er.data(), 3);
     w.Key("pixels").BeginArray().Int(m.width_px).Int(m.height_px).EndArray();
     w.Key("pulse_width_ns").Number(m.pulse_width_s * 1e9);
@@ -870,7 +894,7 @@ void WriteResolvedApplication(JsonWriter& w, const Scene& sc) {
   const Application& a = sc.app;
   w.Key("application").BeginObject();
   w.Key("required_resolution").NumberOrNull(a.required_resolution.value_or(kInf));
-  w.Key("acceptable_view_angle_deg").Number(RadToDeg(a.acceptable_view_angle));
+  w.Key("acceptable_view_angle_deg").Number(Degrees(a.acceptable_view_angle));
   w.Key("decay").Number(a.decay);
   w.Key("coverage_floor").Number(a.coverage_floor);
   w.Key("view_angle").String(a.view_angle == ViewAngleMode::kBoresight ? "boresight" : "ray");
@@ -889,7 +913,7 @@ void WriteResolvedSensors(JsonWriter& w, const Scene& sc) {
     w.BeginObject();
     w.Key("model").String(s.model);
     w.Key("position").NumberArray(s.pose.position.data(), 3);
-    const Vec3 deg = s.pose.euler * (180.0 / kPi);
+    const Vec3 deg = Degrees(s.pose.euler);
     w.Key("rotation_deg").NumberArray(deg.data(), 3);
     if (s.bounds) {
       w.Key("bounds");
@@ -1003,13 +1027,13 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
   for (std::size_t i = 0; i < sc.models.size(); ++i) {
     const SensorModel& m = sc.models[i];
     y << "  " << YamlQuote(m.name) << ":\n";
-    y << "    receiver_fov_deg: [" << YamlNum(RadToDeg(m.receiver_fov_azimuth)) << ", "
-      << YamlNum(RadToDeg(m.receiver_fov_elevation)) << "]\n";
+    y << "    receiver_fov_deg: [" << YamlNum(Degrees(m.receiver_fov_azimuth)) << ", "
+      << YamlNum(Degrees(m.receiver_fov_elevation)) << "]\n";
     if (m.emitter_divergence)
-      y << "    emitter_divergence_deg: [" << YamlNum(RadToDeg((*m.emitter_divergence)[0])) << ", "
-        << YamlNum(RadToDeg((*m.emitter_divergence)[1])) << "]\n";
+      y << "    emitter_divergence_deg: [" << YamlNum(Degrees((*m.emitter_divergence)[0])) << ", "
+        << YamlNum(Degrees((*m.emitter_divergence)[1])) << "]\n";
     y << "    emitter_baseline: " << YamlVec(m.emitter_baseline) << "\n";
-    y << "    emitter_rotation_deg: " << YamlVec(m.emitter_rotation, 180.0 / kPi) << "\n";
+    y << "    emitter_rotation_deg: " << YamlVec(Degrees(m.emitter_rotation)) << "\n";
     y << "    pixels: [" << m.width_px << ", " << m.height_px << "]\n";
     y << "    pulse_width_ns: " << YamlNum(m.pulse_width_s * 1e9) << "\n";
     y << "    timer_resolution_ns: "
@@ -1026,7 +1050,7 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
   y << "application:\n";
   if (a.required_resolution)
     y << "  required_resolution: " << YamlNum(*a.required_resolution) << "\n";
-  y << "  acceptable_view_angle_deg: " << YamlNum(RadToDeg(a.acceptable_view_angle)) << "\n";
+  y << "  acceptable_view_angle_deg: " << YamlNum(Degrees(a.acceptable_view_angle)) << "\n";
   y << "  decay: " << YamlNum(a.decay) << "\n";
   y << "  coverage_floor: " << YamlNum(a.coverage_floor) << "\n";
   y << "  view_angle: " << (a.view_angle == ViewAngleMode::kBoresight ? "boresight" : "ray")
@@ -1037,7 +1061,7 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
   y << "sensors:\n";
   for (const SensorSpec& s : sensors) {
     y << "  - {model: " << YamlQuote(s.model) << ", position: " << YamlVec(s.pose.position)
-      << ", rotation_deg: " << YamlVec(s.pose.euler, 180.0 / kPi);
+      << ", rotation_deg: " << YamlVec(Degrees(s.pose.euler));
     if (s.bounds) y << ", bounds: " << YamlBox(*s.bounds);
     std::string fixed;
     for (int k = 0; k < 6; ++k)

@@ -89,11 +89,11 @@ struct OptimizeOptions {
   bool refine = false;
 };
 
-enum class HeatmapField { kCoverage, kCovered, kK, kSensor, kReason };
+enum class HeatmapField { kOverview, kCoverage, kCovered, kK, kSensor, kReason };
 
 struct HeatmapOptions {
   double resolution = 0;  // m per pixel; 0 = auto (longest side 2048 px)
-  HeatmapField field = HeatmapField::kCoverage;
+  HeatmapField field = HeatmapField::kOverview;
 };
 
 struct Scene {
