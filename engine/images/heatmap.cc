@@ -30,6 +30,7 @@ constexpr double kUiMax = 2;
 // Lambert shading: light from the north-west, above (the cartographic convention).
 constexpr double kAmbient = 0.45, kDiffuse = 0.55;
 constexpr double kShadeMin = 0.4, kShadeMax = 1.2;
+constexpr double kMutedShading = 0.35;  // overview, uncovered: 0.4 … 1.2 becomes 0.79 … 1.07
 // A height step between neighbouring pixels above max(kEdgeStepMin, kEdgeStepPerPixel ×
 // resolution) is drawn as a dark line (the outline of a building); the per-pixel term keeps
 // slopes up to about 68° free of lines.
@@ -531,9 +532,13 @@ cv::Point MarkerAt(const MapCanvas& c, std::size_t i) {
   return cv::Point(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
 }
 
-// 1. Surface colours: colour_of(task point) × shade, dark where the height steps.
-template <class ColourOf>
-void DrawSurface(const MapCanvas& canvas, const ColourOf& colour_of) {
+// 1. Surface colours: colour_of(task point) × shade, dark where the height steps. With
+// `muted_shading(point)` true the shade is toned down to kMutedShading of its strength (the
+// overview's uncovered tones stay lighter than its ramp on any slope).
+template <class ColourOf, class MutedShading = bool (*)(std::uint32_t)>
+void DrawSurface(
+    const MapCanvas& canvas, const ColourOf& colour_of,
+    const MutedShading& muted_shading = [](std::uint32_t) { return false; }) {
   const HeatmapLayout& L = canvas.L;
   const MapHits* hits = &canvas.hits;
   const int W = canvas.W, H = canvas.H;
@@ -556,6 +561,7 @@ void DrawSurface(const MapCanvas& canvas, const ColourOf& colour_of) {
           if (std::isnan(zn) || std::abs(zn - z) > step) edge = true;
         }
         double f = hits->shade[idx(r, c)];
+        if (muted_shading(pt)) f = 1 + kMutedShading * (f - 1);
         if (edge) f *= kEdgeDarken;
         row[c] = Scale(colour_of(pt), f);
       }
@@ -1130,7 +1136,11 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
   out.legend = fc.legend;
   cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
   const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
-  DrawSurface(canvas, [&](std::uint32_t t) { return fc.point[t]; });
+  const bool overview = q.field == HeatmapField::kOverview;
+  const PointResults& pr = q.evaluation.points;
+  DrawSurface(
+      canvas, [&](std::uint32_t t) { return fc.point[t]; },
+      [&](std::uint32_t t) { return overview && pr.k[t] == 0; });
   for (std::size_t i = 0; i < placed.size(); ++i)
     DrawOutline(img, footprints[i], cv::Point(L.left, L.top), draw::Bgr(SensorColour(i)), st);
   if (q.paths) DrawPaths(canvas);
