@@ -6,6 +6,7 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "apps/job_progress.h"
 #include "apps/run_info.h"
 #include "engine/base/atomic_file.h"
 #include "engine/base/json.h"
@@ -50,6 +51,7 @@ struct Outputs {
   const OutputChoice& choice;
   OutputSet& set;
   OutputTimes& times;
+  JobProgress& progress;
 };
 
 std::string TrajectoryCsv(const std::vector<TrajectoryRow>& rows, std::size_t n_sensors) {
@@ -153,7 +155,8 @@ struct Configurations {
 void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& evaluator,
                  const Outputs& out, Configurations& c) {
   const OptimizeOptions& opt = in.scene.optimize;
-  Progress progress("greedy", args.quiet());
+  JobProgress& progress = out.progress;
+  progress.Stage("greedy");
   const int max_sensors = opt.max_sensors.value_or(static_cast<int>(in.candidates.size()));
   const GreedyResult g = RunGreedy(
       evaluator, in.candidates, opt.target_covered_fraction, max_sensors, [&](int n, double f) {
@@ -161,17 +164,19 @@ void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& ev
             static_cast<double>(n) / max_sensors,
             std::to_string(n) + " sensors, covered " + std::to_string(100 * f).substr(0, 5) + "%");
       });
-  progress.Done();
   if (out.choice.Wants("trajectory"))
     TimeOutput(out.times, "trajectory", [&] { out.set.Add("greedy.csv", GreedyCsv(g)); });
   c.final_sensors.clear();
   for (int pick : g.picks) c.final_sensors.push_back(in.candidates[static_cast<std::size_t>(pick)]);
   if (!args.quiet()) {
-    std::printf("greedy: %zu sensors picked", c.final_sensors.size());
-    if (!g.rows.empty())
-      std::printf(", covered %.2f%%, H = %.6g", 100 * g.rows.back().covered_fraction,
-                  g.rows.back().H);
-    std::printf("\n");
+    std::string line = "greedy: " + std::to_string(c.final_sensors.size()) + " sensors picked";
+    if (!g.rows.empty()) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, ", covered %.2f%%, H = %.6g",
+                    100 * g.rows.back().covered_fraction, g.rows.back().H);
+      line += buf;
+    }
+    progress.Message(line, stdout);
   }
   c.start = c.final_sensors;
   if (opt.refine) c.before_sensors = c.start;
@@ -186,14 +191,14 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
   go.visibility_refresh_steps = opt.visibility_refresh_steps;
   go.stop_window = opt.stop_window;
   go.stop_rel_tol = opt.stop_rel_tol;
-  Progress progress("optimize", args.quiet());
+  JobProgress& progress = out.progress;
+  progress.Stage("optimize");
   go.progress = [&](double t, double total, double H) {
     char buf[64];
     std::snprintf(buf, sizeof buf, "t = %.1f s, H = %.6g", t, H);
     progress.Update(total > 0 ? t / total : 1.0, buf);
   };
   const GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
-  progress.Done();
   if (out.choice.Wants("trajectory"))
     TimeOutput(out.times, "trajectory", [&] {
       out.set.Add("trajectory.csv", TrajectoryCsv(r.trajectory, c.start.size()));
@@ -210,15 +215,18 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
     for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
   c.final_sensors = r.final_sensors;
   c.final_ev = r.final_evaluation;
-  if (!args.quiet())
-    std::printf(
+  if (!args.quiet()) {
+    char buf[256];
+    std::snprintf(
+        buf, sizeof buf,
         "optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
-        "(%llu more pairs found hidden by their last blocker, %llu more by its "
-        "certificate)\n",
+        "(%llu more pairs found hidden by their last blocker, %llu more by its certificate)",
         r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
         100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
         r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
         static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified));
+    progress.Message(buf, stdout);
+  }
 }
 
 // before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.
@@ -276,10 +284,13 @@ int Optimize(int argc, char** argv) {
   CheckOutputPlan(plan);
   OutputSet set(plan);
   RunTimings timings;
-  const Outputs out{choice, set, timings.outputs};
+  JobProgress progress(args.quiet());
+  const Outputs out{choice, set, timings.outputs, progress};
   SetStep("loading the meshes and building the BVH");
+  progress.Stage("load");
+  so.on_stage = [&](const char* stage) { progress.Stage(stage); };
   std::unique_ptr<Session> s = OpenSession(in.scene, so);
-  for (const auto& w : s->world.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  for (const auto& w : s->world.warnings) progress.Message("warning: " + w);
   const Evaluator evaluator = s->MakeEvaluator();
   SetStep("optimizing");
   if (maps) (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails first
@@ -292,6 +303,7 @@ int Optimize(int argc, char** argv) {
     GradientStage(args, in, *s, evaluator, out, c);
   EvaluateOptions eo;
   eo.occlusion = s->scene.app.occlusion_enabled;  // as evaluate (and the optimizers) do
+  progress.Stage("evaluation");
   if (!c.final_ev) c.final_ev = evaluator.Evaluate(PlaceSensors(c.final_sensors, s->world), eo);
   if (maps && !c.before_ev)
     c.before_ev = evaluator.Evaluate(PlaceSensors(c.before_sensors, s->world), eo);
@@ -300,6 +312,7 @@ int Optimize(int argc, char** argv) {
   SetStep("writing the outputs");
   t0 = std::chrono::steady_clock::now();
   if (maps) {
+    progress.Stage("before and after maps");
     TimeOutput(timings.outputs, "heatmap", [&] { WriteMaps(*s, c, set); });
     timings.images = SecondsSince(t0);
   }
@@ -309,12 +322,16 @@ int Optimize(int argc, char** argv) {
     TimeOutput(timings.outputs, "optimized_scene", [&] {
       set.Add("optimized.yaml", SceneYaml(final_scene, c.final_sensors, in.out_dir));
     });
+  progress.Stage("report");
   TimeOutput(timings.outputs, "report", [&] {
     set.Add("report.json", ReportJson(final_scene, s->world, c.final_sensors, *c.final_ev, {}));
   });
   timings.write = SecondsSince(t0);
+  progress.Stage("commit");
   set.Add("run.json", RunJson(args, in.scene_file, final_scene, timings));
   set.Commit(FileSha256(in.scene_file));
+  progress.Finish();
+  progress.PrintSummary();
   if (!args.quiet())
     std::printf("final: H = %.6g, covered %.2f%% with %zu sensors\noutputs in %s\n", c.final_ev->H,
                 100 * c.final_ev->covered_fraction, c.final_sensors.size(),

@@ -92,10 +92,14 @@ void JobProgress::Draw(bool force) {
   open_ = true;
 }
 
-void JobProgress::Message(const std::string& line) {
+void JobProgress::Message(const std::string& line, std::FILE* stream) {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (enabled_ && open_) std::fprintf(stderr, "\r%*s\r", kLineWidth, "");
-  std::fprintf(stderr, "%s\n", line.c_str());
+  if (enabled_ && open_) {
+    std::fprintf(stderr, "\r%*s\r", kLineWidth, "");
+    std::fflush(stderr);
+  }
+  std::fprintf(stream, "%s\n", line.c_str());
+  std::fflush(stream);
   if (enabled_ && open_) Draw(true);
 }
 

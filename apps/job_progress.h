@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <mutex>
 #include <string>
 #include <utility>
@@ -30,8 +31,9 @@ class JobProgress {
   void Update(double fraction, const std::string& detail = "");
   // Update as an engine callback (engine/base/progress.h).
   ProgressFn Fn();
-  // Prints `line` on stderr (a warning) without mixing it into the progress line.
-  void Message(const std::string& line);
+  // Prints `line` on `stream` (a warning on stderr, a result on stdout) without mixing it into
+  // the progress line.
+  void Message(const std::string& line, std::FILE* stream = stderr);
   // Ends the current stage and clears the line.
   void Finish();
   // "load 0.27 s, BVH 0.41 s, …": each finished stage's time.
