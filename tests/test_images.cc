@@ -15,6 +15,7 @@
 #include "engine/images/depth.h"
 #include "engine/images/heatmap.h"
 #include "engine/images/plots.h"
+#include "engine/images/png.h"
 #include "engine/output/sensor_mesh.h"
 #include "engine/world/scene.h"
 #include "engine/world/task_points.h"
@@ -350,6 +351,32 @@ TEST(Heatmap, SameBytesForAnyThreadCount) {
   }
   all = RenderHeatmapPng(f->Request(HeatmapField::kReason));
   EXPECT_EQ(one, all);
+}
+
+// ----------------------------------------------------------------------------------------------
+// The maps' PNG encoder
+
+TEST(MapPng, DecodesToTheSameImageAndTheSameBytesForAnyThreadCount) {
+  std::mt19937 rng(7);
+  // A 1 x 1 image, one strip exactly, a strip and a row, wide and odd; smooth areas and noise.
+  for (const auto& [w, h] : std::vector<std::pair<int, int>>{
+           {1, 1}, {5, draw::kPngRowsPerStrip}, {37, draw::kPngRowsPerStrip + 1}, {1001, 333}}) {
+    cv::Mat img(h, w, CV_8UC3);
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w; ++c) {
+        const bool noisy = (r / 17 + c / 23) % 2 == 0;
+        for (int k = 0; k < 3; ++k)
+          img.at<cv::Vec3b>(r, c)[k] =
+              noisy ? static_cast<std::uint8_t>(rng()) : static_cast<std::uint8_t>(40 * k + r % 7);
+      }
+    const std::string png = draw::EncodeMapPng(img);
+    const cv::Mat back = Decode(png);
+    ASSERT_EQ(back.type(), CV_8UC3) << w << " x " << h;
+    ASSERT_EQ(back.size(), img.size());
+    EXPECT_EQ(cv::norm(back, img, cv::NORM_INF), 0) << w << " x " << h;
+    ThreadLimit limit(1);
+    EXPECT_EQ(draw::EncodeMapPng(img), png) << w << " x " << h;
+  }
 }
 
 // ----------------------------------------------------------------------------------------------

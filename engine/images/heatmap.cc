@@ -15,6 +15,7 @@
 #include "engine/base/palette.h"
 #include "engine/base/parallel.h"
 #include "engine/images/draw.h"
+#include "engine/images/png.h"
 #include "engine/output/output.h"
 #include "sensors/error.h"
 #include "sensors/measure.h"
@@ -1119,7 +1120,7 @@ HeatmapImage RenderSensorMap(const HeatmapRequest& base, const MapHits& shared,
   DrawKey(canvas, any_vertical, panel);
   DrawLocator(canvas, sh, shared, frame, panel);
   DrawScaleBar(canvas);
-  out.png = draw::EncodePng(img);
+  out.png = draw::EncodeMapPng(img);
   return out;
 }
 
@@ -1150,7 +1151,7 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
   DrawLegend(canvas, out.legend, panel);
   DrawKey(canvas, any_vertical, panel);
   DrawScaleBar(canvas);
-  out.png = draw::EncodePng(img);
+  out.png = draw::EncodeMapPng(img);
   return out;
 }
 
