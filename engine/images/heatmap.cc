@@ -222,7 +222,7 @@ MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLa
   const std::size_t H = static_cast<std::size_t>(L.map_height);
   h.point.assign(W * H, kNoPoint);
   h.z.assign(W * H, std::numeric_limits<float>::quiet_NaN());
-  h.shade.assign(W * H, 1.0f);
+  h.shade.assign(W * H, 100);
   const double extent = (world.bounds_max - world.bounds_min).norm();
   const double z_top = world.bounds_max.z() + std::max(1.0, 1e-3 * extent);
   const float tfar = static_cast<float>(z_top - world.bounds_min.z() + 1.0);
@@ -259,7 +259,7 @@ MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLa
         shade = std::clamp((kAmbient + kDiffuse * std::max(0.0, n.dot(light))) / flat, kShadeMin,
                            kShadeMax);
       }
-      h.shade[pixel] = static_cast<float>(shade);
+      h.shade[pixel] = static_cast<std::uint8_t>(std::lround(100 * shade));
     }
   });
   return h;
@@ -315,10 +315,33 @@ const char* ReasonHint(Reason r) {
   return "";
 }
 
-// Per-point colours and the legend of one map.
+// The legend of one map and the colour of each task point on it, found as a pixel needs it
+// (no array per task point: a city's tens of millions stay out of the map's memory).
 struct FieldColours {
-  std::vector<cv::Vec3b> point;  // BGR per task point
+  HeatmapField field = HeatmapField::kOverview;
+  const PointResults* pr = nullptr;
   HeatmapLegend legend;
+
+  cv::Vec3b Colour(std::size_t t) const {
+    const HeatmapLegend& lg = legend;
+    switch (field) {
+      case HeatmapField::kOverview:
+        if (pr->k[t] > 0) return draw::Bgr3(OverviewRampColour(pr->coverage[t], lg.lo, lg.hi));
+        return draw::Bgr3(kMutedReasonPalette[pr->reason[t]]);
+      case HeatmapField::kCoverage:
+        if (pr->Best(t) >= 0) return draw::Bgr3(CoverageFieldColour(pr->coverage[t], lg.lo, lg.hi));
+        return draw::Bgr3(kNoSensorColour);
+      case HeatmapField::kCovered:
+        return draw::Bgr3(pr->k[t] > 0 ? kCoveredColour : kUncoveredColour);
+      case HeatmapField::kK:
+        return draw::Bgr3(KColour(pr->k[t]));
+      case HeatmapField::kSensor:
+        return draw::Bgr3(pr->Best(t) >= 0 ? Pastel(SensorColour(pr->Best(t))) : kNoSensorColour);
+      case HeatmapField::kReason:
+        return draw::Bgr3(kReasonPalette[pr->reason[t]]);
+    }
+    return draw::Bgr3(kNoSensorColour);
+  }
 };
 
 void SetContinuousTicks(HeatmapLegend& lg) {
@@ -347,26 +370,26 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
   const Evaluation& ev = q.evaluation;
   const double total = ev.total_area;
   FieldColours fc;
-  fc.point.assign(n, draw::Bgr3(kNoSensorColour));
+  fc.field = q.field;
+  fc.pr = &pr;
   HeatmapLegend& lg = fc.legend;
   auto entry = [&](const std::string& label, const Rgb& colour) {
     lg.entries.push_back(label);
     lg.entry_colours.push_back(colour);
   };
-  // A continuous field: its range and colours over the points `each` visits, in increasing
-  // index (each(f) calls f(t, value) for them).
+  // A continuous field: its range over the points `each` visits (each(f) calls f(value) for
+  // them).
   auto range = [&](const auto& each) {
     lg.continuous = true;
     lg.lo = kInf, lg.hi = -kInf;
-    each([&](std::size_t, double v) { lg.lo = std::min(lg.lo, v), lg.hi = std::max(lg.hi, v); });
+    each([&](double v) { lg.lo = std::min(lg.lo, v), lg.hi = std::max(lg.hi, v); });
     lg.has_range = lg.lo <= lg.hi;
     if (!lg.has_range) lg.lo = lg.hi = 0;
-    each([&](std::size_t t, double v) {
-      fc.point[t] = draw::Bgr3(lg.ramp_top < 1 ? OverviewRampColour(v, lg.lo, lg.hi)
-                                               : CoverageFieldColour(v, lg.lo, lg.hi));
-    });
     SetContinuousTicks(lg);
   };
+  // Fields coloured by reason need an evaluation with reasons.
+  if (q.field == HeatmapField::kOverview || q.field == HeatmapField::kReason)
+    for (std::size_t t = 0; t < n; ++t) FLASHCOV_CHECK_LT(pr.reason[t], kReasonCount);
 
   switch (q.field) {
     case HeatmapField::kOverview: {
@@ -376,13 +399,8 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
       lg.note = "ends = covered points' min, max";
       range([&](const auto& f) {
         for (std::size_t t = 0; t < n; ++t)
-          if (pr.k[t] > 0) f(t, pr.coverage[t]);
+          if (pr.k[t] > 0) f(pr.coverage[t]);
       });
-      for (std::size_t t = 0; t < n; ++t) {
-        if (pr.k[t] > 0) continue;
-        FLASHCOV_CHECK_LT(pr.reason[t], kReasonCount);  // an evaluation with reasons
-        fc.point[t] = draw::Bgr3(kMutedReasonPalette[pr.reason[t]]);
-      }
       lg.entries.push_back("covered  " + Percent(ev.covered_area, total) + " (the bar)");
       lg.entry_colours.push_back(OverviewRampColour(0.5, 0, 1));
       for (int r = 1; r < kReasonCount; ++r)
@@ -396,7 +414,7 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
       lg.note = "ends = data min, max; C > 0 is not 'covered'";
       range([&](const auto& f) {
         for (std::size_t t = 0; t < n; ++t)
-          if (pr.Best(t) >= 0) f(t, pr.coverage[t]);
+          if (pr.Best(t) >= 0) f(pr.coverage[t]);
       });
       double none = 0;
       for (std::size_t t = 0; t < n; ++t)
@@ -406,8 +424,6 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     }
     case HeatmapField::kCovered: {
       lg.heading = "covered by >= 1 sensor";
-      for (std::size_t t = 0; t < n; ++t)
-        fc.point[t] = draw::Bgr3(pr.k[t] > 0 ? kCoveredColour : kUncoveredColour);
       entry("covered  " + Percent(ev.covered_area, total), kCoveredColour);
       entry("not covered  " + Percent(total - ev.covered_area, total), kUncoveredColour);
       break;
@@ -415,10 +431,7 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     case HeatmapField::kK: {
       lg.heading = "k: sensors covering";
       int k_max = 1;
-      for (std::size_t t = 0; t < n; ++t) {
-        fc.point[t] = draw::Bgr3(KColour(pr.k[t]));
-        k_max = std::max<int>(k_max, pr.k[t]);
-      }
+      for (std::size_t t = 0; t < n; ++t) k_max = std::max<int>(k_max, pr.k[t]);
       // k ≥ 8 share the ramp's last colour: one entry "k >= 8" with their summed area.
       for (int k = 0; k <= std::min(k_max, 8); ++k) {
         double area = 0;
@@ -436,8 +449,6 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     case HeatmapField::kSensor: {
       lg.heading = "Voronoi cell (best sensor)";
       double none = total;
-      for (std::size_t t = 0; t < n; ++t)
-        if (pr.Best(t) >= 0) fc.point[t] = draw::Bgr3(Pastel(SensorColour(pr.Best(t))));
       for (std::size_t i = 0; i < placed.size(); ++i) {
         entry(Printf("sensor %zu  ", i) + Percent(ev.sensors[i].cell_area, total),
               Pastel(SensorColour(i)));
@@ -448,10 +459,6 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     }
     case HeatmapField::kReason: {
       lg.heading = "why (not) covered";
-      for (std::size_t t = 0; t < n; ++t) {
-        FLASHCOV_CHECK_LT(pr.reason[t], kReasonCount);  // an evaluation with reasons
-        fc.point[t] = draw::Bgr3(kReasonPalette[pr.reason[t]]);
-      }
       for (int r = 0; r < kReasonCount; ++r)
         entry(std::string(ReasonHint(static_cast<Reason>(r))) + "  " +
                   Percent(ev.area_by_reason[r], total),
@@ -561,7 +568,7 @@ void DrawSurface(
           const float zn = hits->z[idx(q2[0], q2[1])];
           if (std::isnan(zn) || std::abs(zn - z) > step) edge = true;
         }
-        double f = hits->shade[idx(r, c)];
+        double f = hits->Shade(idx(r, c));
         if (muted_shading(pt)) f = 1 + kMutedShading * (f - 1);
         if (edge) f *= kEdgeDarken;
         row[c] = Scale(colour_of(pt), f);
@@ -998,7 +1005,7 @@ SensorMapShared MakeSensorMapShared(const HeatmapRequest& q,
     cv::Vec3b* row = grey.ptr<cv::Vec3b>(r);
     for (int c = 0; c < L.map_width; ++c) {
       const std::size_t i = static_cast<std::size_t>(r) * L.map_width + c;
-      if (hits.point[i] != kNoPoint) row[c] = Scale(draw::Bgr3(kNoSensorColour), hits.shade[i]);
+      if (hits.point[i] != kNoPoint) row[c] = Scale(draw::Bgr3(kNoSensorColour), hits.Shade(i));
     }
   }
   const int width = kMarginRight - 32;
@@ -1140,7 +1147,7 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
   const bool overview = q.field == HeatmapField::kOverview;
   const PointResults& pr = q.evaluation.points;
   DrawSurface(
-      canvas, [&](std::uint32_t t) { return fc.point[t]; },
+      canvas, [&](std::uint32_t t) { return fc.Colour(t); },
       [&](std::uint32_t t) { return overview && pr.k[t] == 0; });
   for (std::size_t i = 0; i < placed.size(); ++i)
     DrawOutline(img, footprints[i], cv::Point(L.left, L.top), draw::Bgr(SensorColour(i)), st);
@@ -1211,7 +1218,7 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
   const std::size_t n_sensor_maps = sensor_maps ? placed.size() : 0;
   const std::size_t total = (heatmap ? 1 : 0) + n_sensor_maps;
   const std::size_t batch =
-      4 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
+      2 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
   std::vector<std::string> png(std::min(batch, total));
   double heatmap_job_s = 0;
   auto name_of = [&](std::size_t job) {

@@ -70,7 +70,8 @@ struct MapHits {
   HeatmapLayout layout;
   std::vector<std::uint32_t> point;  // task point, kNoPoint for no hit
   std::vector<float> z;              // local height of the hit (NaN for no hit)
-  std::vector<float> shade;          // Lambert factor, 1 on a horizontal surface
+  std::vector<std::uint8_t> shade;   // Lambert factor in percent, 100 on a horizontal surface
+  double Shade(std::size_t pixel) const { return shade[pixel] / 100.0; }
 };
 
 // Casts the map's rays (parallel over row blocks; deterministic for any thread count).
