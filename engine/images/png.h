@@ -2,8 +2,8 @@
 // zlib stream deflated in strips of kPngRowsPerStrip rows side by side (each strip a deflate
 // segment ending on a byte boundary, the segments concatenated, their Adler-32 sums combined:
 // a valid stream whatever the strip count). The same bytes for any thread count. On the
-// 2048-px maps of a city it encodes in about half the time of OpenCV's encoder at level 3,
-// the file about 10 % larger (data/bench/README.md, "Maps").
+// project's maps it encodes 2.2 to 2.7 times faster than OpenCV's encoder at level 3, the
+// files 3 to 8 % larger (data/bench/README.md, "Maps").
 #pragma once
 
 #include <opencv2/core.hpp>
