@@ -12,6 +12,7 @@ set(FLASHCOV_TEST_SOURCES
   test_buffer.cc
   test_cli.cc
   test_outputs.cc
+  test_output_files.cc
   test_hostile_cli.cc
   test_formats.cc
   test_gencity.cc

@@ -5,9 +5,13 @@
 
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <memory>
+#include <vector>
 
 namespace flashcov {
 
@@ -24,6 +28,11 @@ class ThreadLimit {
   std::unique_ptr<tbb::global_control> control_;
 };
 
+// The threads a parallel loop started here may use (ThreadLimit's, or all cores).
+inline std::size_t WorkerCount() {
+  return static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
+}
+
 // Calls f(block) for block in [0, block_count), in parallel, one block per task.
 template <class F>
 void ParallelForBlocks(std::size_t block_count, const F& f) {
@@ -37,6 +46,51 @@ void ParallelForBlocks(std::size_t block_count, const F& f) {
 
 inline std::size_t BlockCount(std::size_t n, std::size_t block) {
   return (n + block - 1) / block;
+}
+
+// Makes chunks 0 … chunk_count − 1 in parallel, make(chunk, buffer), and hands each to
+// take(chunk, buffer) in chunk order, one at a time: a file written from several threads, its
+// writing overlapped with the making of the next chunks, the same bytes for any thread count.
+// At most `in_flight` chunks are alive at once, each in one of `in_flight` buffers that are
+// reused (chunk c gets the buffer of chunk c − in_flight, taken before c is made), so memory
+// is bounded whatever the chunk count. An exception in make or take stops the pipeline and is
+// rethrown here.
+template <class Buffer, class Make, class Take>
+void OrderedChunks(std::size_t chunk_count, std::size_t in_flight, const Make& make,
+                   const Take& take) {
+  if (chunk_count == 0) return;
+  in_flight = std::clamp<std::size_t>(in_flight, 1, chunk_count);
+  // Each buffer on its own cache lines: two threads appending to neighbouring std::strings
+  // would otherwise share the line of their sizes (the per-point CSV ran slower on 2
+  // threads than on 1).
+  struct alignas(64) Slot {
+    Buffer buffer;
+  };
+  std::vector<Slot> slots(in_flight);
+  struct Item {
+    std::size_t chunk = 0;
+    Buffer* buffer = nullptr;
+  };
+  std::size_t next = 0;
+  // Chunks enter in order and leave in order, so the live ones are consecutive: when chunk c
+  // enters, chunk c − in_flight has left and its buffer is free.
+  const auto enter = [&](tbb::flow_control& control) {
+    if (next == chunk_count) {
+      control.stop();
+      return Item{};
+    }
+    const std::size_t c = next++;
+    return Item{c, &slots[c % in_flight].buffer};
+  };
+  const auto make_one = [&](Item item) {
+    make(item.chunk, *item.buffer);
+    return item;
+  };
+  const auto take_one = [&](Item item) { take(item.chunk, *item.buffer); };
+  tbb::parallel_pipeline(
+      in_flight, tbb::make_filter<void, Item>(tbb::filter_mode::serial_in_order, enter) &
+                     tbb::make_filter<Item, Item>(tbb::filter_mode::parallel, make_one) &
+                     tbb::make_filter<Item, void>(tbb::filter_mode::serial_in_order, take_one));
 }
 
 }  // namespace flashcov

@@ -1,11 +1,17 @@
 #include "engine/output/output.h"
 
+#include <array>
+#include <bit>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <functional>
+#include <string_view>
 
 #include "engine/base/json.h"
 #include "engine/base/parallel.h"
+#include "sensors/error.h"
 
 namespace flashcov {
 
@@ -51,6 +57,47 @@ std::string ReportJson(const Scene& scene, const World& world,
 }
 
 namespace {
+
+// Streamed files go to the sink in chunks of about kChunkBytes, made on all threads while the
+// earlier ones are written, with at most kMaxChunksInFlight alive (a few tens of MB whatever
+// the file's size). A megabyte is where writing coverage.ply on the Linz benchmark stops
+// getting faster (256 KiB … 4 MiB measured).
+constexpr std::size_t kChunkBytes = std::size_t{1} << 20;
+constexpr std::size_t kMaxChunksInFlight = 32;
+
+// A run of a streamed file's items (rows, vertices, faces), `per_chunk` to a chunk:
+// write(begin, end, out) makes `out` the bytes of items [begin, end). `out` is a buffer of an
+// earlier chunk, so a writer of fixed-size records only resizes it (no fill, no allocation).
+struct Section {
+  std::size_t items = 0;
+  std::size_t per_chunk = 1;
+  std::function<void(std::size_t begin, std::size_t end, std::string& out)> write;
+};
+
+// `head`, then the sections' items in order, chunk by chunk through OrderedChunks
+// (engine/base/parallel.h): the same bytes for any thread count. `progress` is told the
+// fraction of chunks written after each one.
+void StreamSections(std::string_view head, const std::vector<Section>& sections,
+                    const OutputSet::Sink& sink, const ProgressFn& progress) {
+  sink(head);
+  std::vector<std::size_t> first_chunk{0};
+  for (const Section& s : sections)
+    first_chunk.push_back(first_chunk.back() + BlockCount(s.items, s.per_chunk));
+  const std::size_t chunks = first_chunk.back();
+  const auto make = [&](std::size_t c, std::string& out) {
+    std::size_t s = 0;
+    while (c >= first_chunk[s + 1]) ++s;
+    const Section& section = sections[s];
+    const std::size_t begin = (c - first_chunk[s]) * section.per_chunk;
+    section.write(begin, std::min(section.items, begin + section.per_chunk), out);
+  };
+  const auto take = [&](std::size_t c, const std::string& out) {
+    sink(out);
+    Report(progress, static_cast<double>(c + 1) / static_cast<double>(chunks));
+  };
+  OrderedChunks<std::string>(chunks, std::min(kMaxChunksInFlight, 2 * WorkerCount()), make, take);
+  if (chunks == 0) Report(progress, 1.0);
+}
 
 // printf("%.<digits>g", x) in the C locale, as std::to_chars defines it (the same bytes; no
 // locale, no format parsing: several times faster).
@@ -103,6 +150,9 @@ void AppendPointRow(std::string& out, const Scene& scene, const World& world,
   out += '\n';
 }
 
+// Rows per chunk of the per-point CSV: a row is 70 to 130 bytes.
+constexpr std::size_t kCsvRowsPerChunk = kChunkBytes / 80;
+
 }  // namespace
 
 std::string PerPointCsv(const Scene& scene, const World& world,
@@ -113,25 +163,17 @@ std::string PerPointCsv(const Scene& scene, const World& world,
 }
 
 void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
-                 const Evaluation& ev, const OutputSet::Sink& sink) {
-  // Rows are formatted in parallel, kRows to a piece, and handed to the sink in order, a
-  // batch of kPieces at a time (about 20 MB in flight): the same bytes for any thread count.
-  constexpr std::size_t kRows = 8192, kPieces = 32;
-  const std::size_t n = world.points.size();
+                 const Evaluation& ev, const OutputSet::Sink& sink, const ProgressFn& progress) {
   const std::vector<SensorFrameT<double>> frames = SensorFrames(sensors);
-  sink("index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n");
-  std::vector<std::string> pieces(kPieces);
-  for (std::size_t first = 0; first < n; first += kRows * kPieces) {
-    const std::size_t count = std::min(kPieces, BlockCount(n - first, kRows));
-    ParallelForBlocks(count, [&](std::size_t b) {
-      std::string& out = pieces[b];
-      out.clear();
-      const std::size_t t0 = first + b * kRows, t1 = std::min(n, t0 + kRows);
-      for (std::size_t t = t0; t < t1; ++t)
-        AppendPointRow(out, scene, world, sensors, frames, ev, t);
-    });
-    for (std::size_t b = 0; b < count; ++b) sink(pieces[b]);
-  }
+  Section rows;
+  rows.items = world.points.size();
+  rows.per_chunk = kCsvRowsPerChunk;
+  rows.write = [&](std::size_t t0, std::size_t t1, std::string& out) {
+    out.clear();
+    for (std::size_t t = t0; t < t1; ++t) AppendPointRow(out, scene, world, sensors, frames, ev, t);
+  };
+  StreamSections("index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason\n",
+                 {rows}, sink, progress);
 }
 
 void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
@@ -147,86 +189,163 @@ void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
         static_cast<unsigned char>(std::lround(kAnchors[i][k] * (1 - f) + kAnchors[i + 1][k] * f));
 }
 
+namespace {
+
+// ---- coverage.ply: colours (apps/README.md, "coverage.ply") ----
+
+// The colour ramp's ends: the smallest and largest coverage of the points with a best
+// sensor; lo > hi when there is none.
+struct Ramp {
+  double lo = kInf, hi = -kInf;
+};
+
+Ramp SeenRamp(const PointResults& p, std::size_t n) {
+  constexpr std::size_t kBlock = std::size_t{1} << 16;
+  std::vector<Ramp> block(BlockCount(n, kBlock));
+  ParallelForBlocks(block.size(), [&](std::size_t b) {
+    Ramp r;
+    for (std::size_t t = b * kBlock, t1 = std::min(n, t + kBlock); t < t1; ++t)
+      if (p.Best(t) >= 0)
+        r.lo = std::min(r.lo, p.coverage[t]), r.hi = std::max(r.hi, p.coverage[t]);
+    block[b] = r;
+  });
+  Ramp all;  // min and max: the same in any order
+  for (const Ramp& r : block) all.lo = std::min(all.lo, r.lo), all.hi = std::max(all.hi, r.hi);
+  return all;
+}
+
+// The colour of task point t: a covered point on the ramp, a point a sensor sees but none
+// covers grey 110, a point no sensor sees grey 150.
+using Rgb = std::array<unsigned char, 3>;
+Rgb PointColour(const PointResults& p, std::size_t t, const Ramp& ramp) {
+  constexpr unsigned char kSeenGrey = 110, kUnseenGrey = 150;
+  Rgb rgb;
+  if (p.k[t] > 0 && p.Best(t) >= 0) {
+    CoverageColour(p.coverage[t], ramp.lo, ramp.hi, rgb.data());
+    return rgb;
+  }
+  rgb.fill(p.Best(t) >= 0 ? kSeenGrey : kUnseenGrey);
+  return rgb;
+}
+
+// ---- coverage.ply: records ----
+
+// coverage.ply's records (little-endian, no padding) are written field by field, each from a
+// register: a record assembled in memory and copied whole stalls on store forwarding, about
+// three times slower on the Linz benchmark.
+static_assert(std::endian::native == std::endian::little);
+constexpr std::size_t kPositionBytes = 3 * 8;     // x, y, z (double)
+constexpr std::size_t kRgbBytes = 3;              // red, green, blue (uchar)
+constexpr std::size_t kFieldBytes = 4 + 2 + 4;    // coverage (float), k (ushort), best_sensor (int)
+constexpr std::size_t kIndicesBytes = 1 + 3 * 4;  // vertex_indices (list uchar int, always 3)
+// Three vertices of position, colour and fields per face, and a face of indices and fields.
+constexpr std::size_t kFaceVertexBytes = kPositionBytes + kRgbBytes + kFieldBytes;
+constexpr std::size_t kPerFaceFaceBytes = kIndicesBytes + kFieldBytes;
+
+template <class T>
+char* Put(char* dst, T value) {
+  std::memcpy(dst, &value, sizeof value);
+  return dst + sizeof value;
+}
+
+char* PutPosition(char* dst, const Vec3& file) {
+  dst = Put(dst, file.x());
+  dst = Put(dst, file.y());
+  return Put(dst, file.z());
+}
+
+char* PutRgb(char* dst, const Rgb& rgb) {
+  for (const unsigned char c : rgb) dst = Put(dst, c);
+  return dst;
+}
+
+char* PutFields(char* dst, const PointResults& p, std::size_t t) {
+  dst = Put(dst, static_cast<float>(p.coverage[t]));
+  dst = Put(dst, p.k[t]);
+  return Put(dst, static_cast<std::int32_t>(p.Best(t)));
+}
+
+char* PutIndices(char* dst, std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+  dst = Put(dst, std::uint8_t{3});
+  for (const std::uint32_t v : {a, b, c}) dst = Put(dst, static_cast<std::int32_t>(v));
+  return dst;
+}
+
+// The corners of task point t, local coordinates.
+std::array<Vec3, 3> LocalCorners(const World& w, std::size_t t) {
+  const TaskPoints& tp = w.points;
+  std::array<Vec3, 3> v;
+  if (tp.corners.empty()) {
+    const std::uint32_t* tri = w.triangles.data() + 3 * w.TriangleOfPoint(t);
+    for (int j = 0; j < 3; ++j) v[j] = w.LocalVertex(tri[j]);
+  } else {
+    const double* c = tp.corners.data() + 9 * t;
+    for (int j = 0; j < 3; ++j) v[j] = Vec3(c[3 * j], c[3 * j + 1], c[3 * j + 2]);
+  }
+  return v;
+}
+
+// Items [begin, end) into `out`, `bytes` each, by put_one(dst, item) (returning the end).
+template <class PutOne>
+void PutRecords(std::size_t begin, std::size_t end, std::size_t bytes, std::string& out,
+                const PutOne& put_one) {
+  out.resize((end - begin) * bytes);
+  char* dst = out.data();
+  for (std::size_t i = begin; i < end; ++i) dst = put_one(dst, i);
+  FLASHCOV_CHECK_EQ(static_cast<std::size_t>(dst - out.data()), out.size());
+}
+
+std::string PlyHead(const std::string& comment, std::size_t vertices,
+                    const std::string& vertex_properties, std::size_t faces,
+                    const std::string& face_properties) {
+  return "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: " + comment + "\n" +
+         "element vertex " + std::to_string(vertices) + "\n" + vertex_properties + "element face " +
+         std::to_string(faces) + "\n" + face_properties + "end_header\n";
+}
+
+const char* const kXyz = "property double x\nproperty double y\nproperty double z\n";
+const char* const kRgb = "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+const char* const kFields =
+    "property float coverage\nproperty ushort k\nproperty int best_sensor\n";
+const char* const kIndices = "property list uchar int vertex_indices\n";
+
+// ---- coverage.ply ----
+
+void PerFacePly(const World& w, const PointResults& p, const Ramp& ramp,
+                const OutputSet::Sink& sink, const ProgressFn& progress) {
+  const std::size_t n = w.points.size();
+  Section vertices{n, kChunkBytes / (3 * kFaceVertexBytes), [&](auto t0, auto t1, auto& out) {
+                     PutRecords(t0, t1, 3 * kFaceVertexBytes, out, [&](char* dst, std::size_t t) {
+                       const std::array<Vec3, 3> corner = LocalCorners(w, t);
+                       const Rgb rgb = PointColour(p, t, ramp);
+                       for (const Vec3& c : corner)
+                         dst = PutFields(PutRgb(PutPosition(dst, w.ToFile(c)), rgb), p, t);
+                       return dst;
+                     });
+                   }};
+  Section faces{n, kChunkBytes / kPerFaceFaceBytes, [&](auto t0, auto t1, auto& out) {
+                  PutRecords(t0, t1, kPerFaceFaceBytes, out, [&](char* dst, std::size_t t) {
+                    const auto v = static_cast<std::uint32_t>(3 * t);
+                    return PutFields(PutIndices(dst, v, v + 1, v + 2), p, t);
+                  });
+                }};
+  const std::string head =
+      PlyHead("file coordinates, one face per task point", 3 * n,
+              std::string(kXyz) + kRgb + kFields, n, std::string(kIndices) + kFields);
+  StreamSections(head, {vertices, faces}, sink, progress);
+}
+
+}  // namespace
+
 std::string CoveragePly(const World& world, const Evaluation& ev) {
   std::string all;
   CoveragePly(world, ev, [&](std::string_view chunk) { all += chunk; });
   return all;
 }
 
-void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink) {
-  const TaskPoints& tp = world.points;
-  const std::size_t n = tp.size();
-  double lo = kInf, hi = -kInf;
-  for (std::size_t t = 0; t < n; ++t)
-    if (ev.points.Best(t) >= 0)
-      lo = std::min(lo, ev.points.coverage[t]), hi = std::max(hi, ev.points.coverage[t]);
-  const std::string head =
-      "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: file coordinates, "
-      "one face per task point\nelement vertex " +
-      std::to_string(3 * n) +
-      "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\n"
-      "property uchar green\nproperty uchar blue\nproperty float coverage\nproperty ushort k\n"
-      "property int best_sensor\nelement face " +
-      std::to_string(n) +
-      "\nproperty list uchar int vertex_indices\nproperty float coverage\nproperty ushort k\n"
-      "property int best_sensor\nend_header\n";
-  sink(head);
-  constexpr std::size_t kVertexBytes = 3 * 8 + 3 + 4 + 2 + 4;
-  constexpr std::size_t kFaceBytes = 1 + 3 * 4 + 4 + 2 + 4;
-  constexpr std::size_t kPointsPerChunk = 1 << 15;
-  auto put = [](char*& dst, const void* src, std::size_t bytes) {
-    std::memcpy(dst, src, bytes);
-    dst += bytes;
-  };
-  std::string buf;
-  // Vertices (3 per task point), then faces, chunk by chunk.
-  for (int pass = 0; pass < 2; ++pass) {
-    for (std::size_t t0 = 0; t0 < n; t0 += kPointsPerChunk) {
-      const std::size_t t1 = std::min(n, t0 + kPointsPerChunk);
-      buf.resize((t1 - t0) * (pass == 0 ? 3 * kVertexBytes : kFaceBytes));
-      char* dst = buf.data();
-      for (std::size_t t = t0; t < t1; ++t) {
-        const float cov = static_cast<float>(ev.points.coverage[t]);
-        const std::uint16_t k = ev.points.k[t];
-        const std::int32_t best = ev.points.Best(t);
-        if (pass == 1) {
-          const unsigned char three = 3;
-          put(dst, &three, 1);
-          for (int c = 0; c < 3; ++c) {
-            const std::int32_t idx = static_cast<std::int32_t>(3 * t + c);
-            put(dst, &idx, 4);
-          }
-          put(dst, &cov, 4);
-          put(dst, &k, 2);
-          put(dst, &best, 4);
-          continue;
-        }
-        Vec3 corner[3];
-        if (!tp.corners.empty()) {
-          for (int c = 0; c < 3; ++c)
-            corner[c] = Vec3(tp.corners[9 * t + 3 * c], tp.corners[9 * t + 3 * c + 1],
-                             tp.corners[9 * t + 3 * c + 2]);
-        } else {
-          const std::uint32_t tri = world.TriangleOfPoint(t);
-          for (int c = 0; c < 3; ++c) corner[c] = world.LocalVertex(world.triangles[3 * tri + c]);
-        }
-        unsigned char rgb[3] = {150, 150, 150};
-        if (ev.points.Best(t) >= 0 && ev.points.k[t] > 0)
-          CoverageColour(ev.points.coverage[t], lo, hi, rgb);
-        else if (ev.points.Best(t) >= 0)
-          rgb[0] = rgb[1] = rgb[2] = 110;  // seen, not covered
-        for (int c = 0; c < 3; ++c) {
-          const Vec3 p = world.ToFile(corner[c]);
-          put(dst, p.data(), 24);
-          put(dst, rgb, 3);
-          put(dst, &cov, 4);
-          put(dst, &k, 2);
-          put(dst, &best, 4);
-        }
-      }
-      sink(buf);
-    }
-  }
+void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
+                 const ProgressFn& progress) {
+  PerFacePly(world, ev.points, SeenRamp(ev.points, world.points.size()), sink, progress);
 }
 
 }  // namespace flashcov

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "engine/base/atomic_file.h"
+#include "engine/base/progress.h"
 #include "engine/coverage/evaluator.h"
 
 namespace flashcov {
@@ -17,16 +18,23 @@ std::string ReportJson(const Scene& scene, const World& world,
 
 // index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason (file coordinates).
 // `sensors` are the evaluated sensors (local frame, PlaceSensors): Γ and Ψ of each point's best
-// sensor are recomputed from them.
+// sensor are recomputed from them. The sink gets the rows in order, formatted on all threads
+// about a megabyte at a time while earlier ones are written (a few tens of MB in flight at
+// most): the same bytes for any thread count. `progress` is told the fraction written after
+// each chunk.
 std::string PerPointCsv(const Scene& scene, const World& world,
                         const std::vector<PlacedSensor>& sensors, const Evaluation& ev);
 void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
-                 const Evaluation& ev, const OutputSet::Sink& sink);
+                 const Evaluation& ev, const OutputSet::Sink& sink,
+                 const ProgressFn& progress = {});
 
-// coverage.ply: unshared vertices (double, file coordinates), vertex colours, and coverage,
-// k, best_sensor as vertex and face properties, binary little-endian.
+// coverage.ply (apps/README.md, "coverage.ply"), binary little-endian in file coordinates:
+// unshared vertices (double) with colours, coverage, k and best_sensor, and the same fields on
+// the faces. Streamed like PerPointCsv: the same bytes for any thread count, bounded memory,
+// `progress` per chunk.
 std::string CoveragePly(const World& world, const Evaluation& ev);
-void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink);
+void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
+                 const ProgressFn& progress = {});
 
 // The colour of a coverage value in coverage.ply (and the heatmap's scale): `lo`..`hi` mapped
 // through a perceptual ramp; uncovered points are grey.
