@@ -193,20 +193,24 @@ namespace {
 
 // ---- coverage.ply: colours (apps/README.md, "coverage.ply") ----
 
-// The colour ramp's ends: the smallest and largest coverage of the points with a best
-// sensor; lo > hi when there is none.
+// The colour ramp's ends: the smallest and largest coverage of the covered points; lo > hi
+// when none is covered.
 struct Ramp {
   double lo = kInf, hi = -kInf;
+  bool Empty() const { return !(lo <= hi); }
 };
 
-Ramp SeenRamp(const PointResults& p, std::size_t n) {
+bool Covered(const PointResults& p, std::size_t t) {
+  return p.k[t] > 0 && p.Best(t) >= 0;
+}
+
+Ramp CoveredRamp(const PointResults& p, std::size_t n) {
   constexpr std::size_t kBlock = std::size_t{1} << 16;
   std::vector<Ramp> block(BlockCount(n, kBlock));
   ParallelForBlocks(block.size(), [&](std::size_t b) {
     Ramp r;
     for (std::size_t t = b * kBlock, t1 = std::min(n, t + kBlock); t < t1; ++t)
-      if (p.Best(t) >= 0)
-        r.lo = std::min(r.lo, p.coverage[t]), r.hi = std::max(r.hi, p.coverage[t]);
+      if (Covered(p, t)) r.lo = std::min(r.lo, p.coverage[t]), r.hi = std::max(r.hi, p.coverage[t]);
     block[b] = r;
   });
   Ramp all;  // min and max: the same in any order
@@ -214,18 +218,29 @@ Ramp SeenRamp(const PointResults& p, std::size_t n) {
   return all;
 }
 
-// The colour of task point t: a covered point on the ramp, a point a sensor sees but none
-// covers grey 110, a point no sensor sees grey 150.
+// The colour of task point t, the one place coverage.ply's colours are chosen: a covered point
+// on the ramp, a point a sensor sees but none covers grey 110, a point no sensor sees grey 150.
 using Rgb = std::array<unsigned char, 3>;
 Rgb PointColour(const PointResults& p, std::size_t t, const Ramp& ramp) {
   constexpr unsigned char kSeenGrey = 110, kUnseenGrey = 150;
   Rgb rgb;
-  if (p.k[t] > 0 && p.Best(t) >= 0) {
+  if (Covered(p, t)) {
     CoverageColour(p.coverage[t], ramp.lo, ramp.hi, rgb.data());
     return rgb;
   }
   rgb.fill(p.Best(t) >= 0 ? kSeenGrey : kUnseenGrey);
   return rgb;
+}
+
+// The header comment giving the ramp's ends, as the shortest decimals that read back as the
+// same doubles.
+std::string RampComment(const Ramp& ramp) {
+  if (ramp.Empty()) return "comment flashcov ramp: none (no covered points)\n";
+  char lo[32], hi[32];
+  const auto l = std::to_chars(lo, lo + sizeof lo, ramp.lo);
+  const auto h = std::to_chars(hi, hi + sizeof hi, ramp.hi);
+  return "comment flashcov ramp: coverage " + std::string(lo, l.ptr) + " .. " +
+         std::string(hi, h.ptr) + " (covered points)\n";
 }
 
 // ---- coverage.ply: records ----
@@ -295,12 +310,13 @@ void PutRecords(std::size_t begin, std::size_t end, std::size_t bytes, std::stri
   FLASHCOV_CHECK_EQ(static_cast<std::size_t>(dst - out.data()), out.size());
 }
 
-std::string PlyHead(const std::string& comment, std::size_t vertices,
+std::string PlyHead(const std::string& comment, const Ramp& ramp, std::size_t vertices,
                     const std::string& vertex_properties, std::size_t faces,
                     const std::string& face_properties) {
   return "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: " + comment + "\n" +
-         "element vertex " + std::to_string(vertices) + "\n" + vertex_properties + "element face " +
-         std::to_string(faces) + "\n" + face_properties + "end_header\n";
+         RampComment(ramp) + "element vertex " + std::to_string(vertices) + "\n" +
+         vertex_properties + "element face " + std::to_string(faces) + "\n" + face_properties +
+         "end_header\n";
 }
 
 const char* const kXyz = "property double x\nproperty double y\nproperty double z\n";
@@ -330,7 +346,7 @@ void PerFacePly(const World& w, const PointResults& p, const Ramp& ramp,
                   });
                 }};
   const std::string head =
-      PlyHead("file coordinates, one face per task point", 3 * n,
+      PlyHead("file coordinates, one face per task point", ramp, 3 * n,
               std::string(kXyz) + kRgb + kFields, n, std::string(kIndices) + kFields);
   StreamSections(head, {vertices, faces}, sink, progress);
 }
@@ -345,7 +361,7 @@ std::string CoveragePly(const World& world, const Evaluation& ev) {
 
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
                  const ProgressFn& progress) {
-  PerFacePly(world, ev.points, SeenRamp(ev.points, world.points.size()), sink, progress);
+  PerFacePly(world, ev.points, CoveredRamp(ev.points, world.points.size()), sink, progress);
 }
 
 }  // namespace flashcov

@@ -30,8 +30,9 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
 
 // coverage.ply (apps/README.md, "coverage.ply"), binary little-endian in file coordinates:
 // unshared vertices (double) with colours, coverage, k and best_sensor, and the same fields on
-// the faces. Streamed like PerPointCsv: the same bytes for any thread count, bounded memory,
-// `progress` per chunk.
+// the faces. Colours follow a ramp over the covered points' coverage, whose ends a header
+// comment gives. Streamed like PerPointCsv: the same bytes for any thread count, bounded
+// memory, `progress` per chunk.
 std::string CoveragePly(const World& world, const Evaluation& ev);
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
                  const ProgressFn& progress = {});
