@@ -101,8 +101,9 @@ int Evaluate(int argc, char** argv) {
   SetStep("writing the outputs");
   t0 = std::chrono::steady_clock::now();
   out.Add("report.json", ReportJson(s->scene, s->world, s->scene.sensors, ev, gradient));
-  out.AddStreamed("coverage.ply",
-                  [&](const OutputSet::Sink& sink) { CoveragePly(s->world, ev, sink); });
+  out.AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) {
+    CoveragePly(s->world, ev, sink, {.shared_vertices = s->scene.coverage_ply_shared_vertices});
+  });
   out.AddStreamed("sensors.ply", [&](const OutputSet::Sink& sink) {
     SensorsPly(s->scene, s->scene.sensors, sink);
   });

@@ -1,16 +1,18 @@
-// engine/output: coverage.ply's colour ramp (apps/README.md, "coverage.ply"), and the streaming
-// of coverage.ply and the per-point CSV (chunks, progress, errors).
+// engine/output: coverage.ply in both layouts (apps/README.md, "coverage.ply"), its colour ramp,
+// and the streaming of coverage.ply and the per-point CSV (chunks, progress, errors).
 #include <gtest/gtest.h>
 
 #include <array>
 #include <charconv>
 #include <cstring>
+#include <map>
 #include <set>
 #include <stdexcept>
 
 #include "engine/base/parallel.h"
 #include "engine/coverage/session.h"
 #include "engine/output/output.h"
+#include "engine/tools/gencity.h"
 #include "test_util.h"
 
 namespace flashcov {
@@ -84,6 +86,26 @@ struct PerFaceRecords {
   const Ply& ply;
 };
 
+// The shared layout: V vertices (x, y, z; 24 bytes), then n faces (3, three indices, red,
+// green, blue, coverage, k, best_sensor; 26 bytes).
+struct SharedRecords {
+  explicit SharedRecords(const Ply& p) : ply(p) {
+    EXPECT_EQ(ply.body_bytes, 24 * ply.vertices + 26 * ply.faces);
+  }
+  Xyz Position(std::size_t v) const {
+    const char* r = ply.Body() + 24 * v;
+    return {Get<double>(r), Get<double>(r + 8), Get<double>(r + 16)};
+  }
+  const char* Face(std::size_t f) const { return ply.Body() + 24 * ply.vertices + 26 * f; }
+  std::int32_t Index(std::size_t f, int j) const { return Get<std::int32_t>(Face(f) + 1 + 4 * j); }
+  Rgb Colour(std::size_t f) const {
+    return {Get<unsigned char>(Face(f) + 13), Get<unsigned char>(Face(f) + 14),
+            Get<unsigned char>(Face(f) + 15)};
+  }
+  std::string FaceFields(std::size_t f) const { return std::string(Face(f) + 16, 10); }
+  const Ply& ply;
+};
+
 // The per-point results coverage.ply reads (coverage, cell, k) for n task points, zeros (no
 // sensor sees any), to be filled in by hand.
 Evaluation ZeroResults(std::size_t n) {
@@ -153,6 +175,12 @@ TEST(CoveragePlyRamp, EndsAreTheCoveredPointsExtremes) {
   const Rgb want[6] = {kFirstAnchor, kLastAnchor, kMiddleAnchor, kSeenGrey, kSeenGrey, kUnseenGrey};
   for (std::size_t t = 0; t < 6; ++t)
     for (int j = 0; j < 3; ++j) EXPECT_EQ(r.Colour(3 * t + j), want[t]) << t;
+  // The same colours on the faces of the shared layout.
+  const Ply sp = ParsePly(CoveragePly(w, ev, {.shared_vertices = true}));
+  EXPECT_TRUE(sp.HasLine("comment flashcov ramp: coverage 0.5 .. 0.9 (covered points)"));
+  const SharedRecords s(sp);
+  for (std::size_t t = 0; t < 6; ++t) EXPECT_EQ(s.Colour(t), want[t]) << t;
+
   // One covered value: the ramp is a point, at the last anchor. None: no ramp.
   set(1, 0.5, 1, 2);
   set(2, 0.5, 0, 1);
@@ -203,9 +231,145 @@ TEST(CoveragePlyRamp, LinzCoveredFacesGetAtLeastThirtyColours) {
   fs::remove_all(dir);
 }
 
+// ---- shared vertices ----
+
+// Without max_edge the vertices are the mesh's kept ones in first-use order: a 3 × 3 grid's 16,
+// not an unused vertex nor one that only a degenerate triangle uses. Each face indexes the
+// coordinates and carries the colour and fields of the per-face layout's face.
+TEST(CoveragePlyShared, MeshVerticesOnceAndFacesAsPerFace) {
+  RawMesh m;
+  test::AddGrid(m, 0, 0, 3, 3, 0, 3);                         // vertices 0 … 15, 18 triangles
+  m.positions.insert(m.positions.end(), {9, 9, 9, 5, 5, 0});  // 16 unused, 17 …
+  m.triangles.insert(m.triangles.end(), {17, 17, 2});         // … only in a degenerate one
+  const World w = MakeWorld(m);
+  ASSERT_EQ(w.points.size(), 18u);
+  Evaluation ev = ZeroResults(18);
+  for (std::size_t t = 0; t < 18; ++t) {
+    ev.points.coverage[t] = 0.3 + 0.01 * static_cast<double>(t);
+    ev.points.cell[t] = static_cast<std::uint16_t>(t % 3);
+    ev.points.k[t] = static_cast<std::uint16_t>(t % 3 == 2 ? 0 : t % 3);
+  }
+  const std::string per_face = CoveragePly(w, ev), shared = CoveragePly(w, ev, {true});
+  const Ply pp = ParsePly(per_face), sp = ParsePly(shared);
+  EXPECT_EQ(sp.vertices, 16u);
+  EXPECT_EQ(sp.faces, 18u);
+  EXPECT_TRUE(
+      sp.HasLine("comment flashcov coverage: file coordinates, one face per task "
+                 "point, shared vertices"));
+  const std::vector<std::string> want_header = {
+      "element vertex 16",   "property double x",
+      "property double y",   "property double z",
+      "element face 18",     "property list uchar int vertex_indices",
+      "property uchar red",  "property uchar green",
+      "property uchar blue", "property float coverage",
+      "property ushort k",   "property int best_sensor",
+      "end_header"};
+  EXPECT_EQ(std::vector<std::string>(sp.header.end() - 13, sp.header.end()), want_header);
+  const PerFaceRecords p(pp);
+  const SharedRecords s(sp);
+  for (std::size_t t = 0; t < 18; ++t) {
+    for (int j = 0; j < 3; ++j) {
+      ASSERT_GE(s.Index(t, j), 0);
+      ASSERT_LT(s.Index(t, j), 16);
+      EXPECT_EQ(s.Position(s.Index(t, j)), p.Position(3 * t + j)) << t << " " << j;
+    }
+    EXPECT_EQ(s.Colour(t), p.Colour(3 * t));
+    EXPECT_EQ(s.FaceFields(t), p.FaceFields(t));
+  }
+  // First-use order: the first face's corners (mesh vertices 0, 1, 5) are vertices 0, 1, 2,
+  // in file coordinates.
+  for (int j = 0; j < 3; ++j) EXPECT_EQ(s.Index(0, j), j);
+  EXPECT_EQ(s.Position(2), (Xyz{1.0, 1.0, 0.0}));
+  // flashcov's own PLY reader reads the file back: the same triangles.
+  const fs::path dir = test::TempDir("shared_ply");
+  test::WriteText(dir / "coverage.ply", shared);
+  const RawMesh back = ReadMeshFile(dir / "coverage.ply");
+  ASSERT_EQ(back.VertexCount(), 16u);
+  ASSERT_EQ(back.TriangleCount(), 18u);
+  for (std::size_t t = 0; t < 18; ++t)
+    for (int j = 0; j < 3; ++j) {
+      const std::uint32_t v = back.triangles[3 * t + j];
+      EXPECT_EQ((Xyz{back.positions[3 * v], back.positions[3 * v + 1], back.positions[3 * v + 2]}),
+                p.Position(3 * t + j));
+    }
+  fs::remove_all(dir);
+}
+
+// With max_edge the leaves' corners are shared by exact coordinates. A 4 m square of two
+// triangles, max_edge 2: each triangle splits twice (hypotenuse 5.66 → 1.41), 16 leaves on a
+// triangular grid of 15 corners; the diagonal's 5 are in both: 25 vertices, the square's 1 m grid.
+TEST(CoveragePlyShared, SubdividedCornersAreSharedByExactCoordinates) {
+  RawMesh m;
+  test::AddGrid(m, 0.1, 0.3, 4.1, 4.3, 0.7, 1);
+  const World w = MakeWorld(m, "  max_edge: 2.0\n");
+  ASSERT_EQ(w.points.size(), 32u);
+  const Evaluation ev = ZeroResults(32);
+  const Ply sp = ParsePly(CoveragePly(w, ev, {true}));
+  EXPECT_EQ(sp.vertices, 25u);
+  const std::string per_face = CoveragePly(w, ev);
+  const Ply pp = ParsePly(per_face);
+  const PerFaceRecords p(pp);
+  const SharedRecords s(sp);
+  std::set<Xyz> distinct;
+  for (std::size_t v = 0; v < 25; ++v) distinct.insert(s.Position(v));
+  EXPECT_EQ(distinct.size(), 25u);
+  for (std::size_t t = 0; t < 32; ++t)
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(s.Position(s.Index(t, j)), p.Position(3 * t + j));
+}
+
+// Several chunks and buckets of the corner sharing: a 100 × 100 grid split once (each cell's 2
+// triangles, max_edge 0.2 on 0.2 m cells) has the (2 · 100 + 1)² points of the half-cell grid; the
+// numbering is a plain map's first-use order, for any thread count.
+TEST(CoveragePlyShared, SubdividedGridMatchesAMapAndAnyThreadCount) {
+  RawMesh m;
+  test::AddGrid(m, -10, -10, 10, 10, 0.5, 100);
+  const World w = MakeWorld(m, "  max_edge: 0.2\n");
+  const std::size_t n = w.points.size();
+  ASSERT_EQ(n, 4u * 20000u);
+  const Evaluation zeros = ZeroResults(n);
+  std::string one, two;
+  {
+    ThreadLimit limit(1);
+    one = CoveragePly(w, zeros, {true});
+  }
+  {
+    ThreadLimit limit(2);
+    two = CoveragePly(w, zeros, {true});
+  }
+  ASSERT_TRUE(one == two);
+  const Ply sp = ParsePly(one);
+  EXPECT_EQ(sp.vertices, 201u * 201u);
+  const SharedRecords s(sp);
+  std::map<Xyz, std::int32_t> first;
+  for (std::size_t t = 0; t < n; ++t)
+    for (int j = 0; j < 3; ++j) {
+      const double* c = w.points.corners.data() + 9 * t + 3 * j;
+      const Vec3 file = w.ToFile(Vec3(c[0], c[1], c[2]));
+      const auto it =
+          first.emplace(Xyz{file.x(), file.y(), file.z()}, static_cast<std::int32_t>(first.size()));
+      ASSERT_EQ(s.Index(t, j), it.first->second) << t << " " << j;
+    }
+  for (const auto& [xyz, v] : first) ASSERT_EQ(s.Position(v), xyz);
+}
+
+// On a box city (gencity: 10-triangle boxes, a ground grid) the shared layout is about a
+// third of the per-face one (26 bytes a face and 24 a vertex against 134 a face), with and
+// without max_edge.
+TEST(CoveragePlyShared, AboutAThirdOfThePerFaceSizeOnACity) {
+  const GeneratedCity city = GenerateCity({.triangles = 20000, .seed = 3});
+  for (const std::string extra : {"", "  max_edge: 4\n"}) {
+    const World w = MakeWorld(city.mesh, extra);
+    const Evaluation ev = ZeroResults(w.points.size());
+    const double ratio = static_cast<double>(CoveragePly(w, ev, {true}).size()) /
+                         static_cast<double>(CoveragePly(w, ev).size());
+    EXPECT_GT(ratio, 0.25) << extra;
+    EXPECT_LT(ratio, 0.36) << extra;
+  }
+}
+
 // ---- streaming ----
 
-// coverage.ply and the CSV: the same bytes for any thread count; chunks of about a megabyte
+// Both layouts and the CSV: the same bytes for any thread count; chunks of about a megabyte
 // (at most two) after the header; progress once per chunk, increasing, ending at 1.
 TEST(StreamedOutputs, SameBytesForAnyThreadCountChunkedWithProgress) {
   Evaluation ev;
@@ -214,7 +378,8 @@ TEST(StreamedOutputs, SameBytesForAnyThreadCountChunkedWithProgress) {
   const auto placed = PlaceSensors(f->scene.sensors, f->world);
   using Write = std::function<void(const OutputSet::Sink&, const ProgressFn&)>;
   const std::vector<Write> writes = {
-      [&](auto& sink, auto& progress) { CoveragePly(f->world, ev, sink, progress); },
+      [&](auto& sink, auto& progress) { CoveragePly(f->world, ev, sink, {}, progress); },
+      [&](auto& sink, auto& progress) { CoveragePly(f->world, ev, sink, {true}, progress); },
       [&](auto& sink, auto& progress) {
         PerPointCsv(f->scene, f->world, placed, ev, sink, progress);
       }};

@@ -9,6 +9,7 @@
 #include <functional>
 #include <string_view>
 
+#include "engine/base/buffer.h"
 #include "engine/base/json.h"
 #include "engine/base/parallel.h"
 #include "sensors/error.h"
@@ -253,9 +254,11 @@ constexpr std::size_t kPositionBytes = 3 * 8;     // x, y, z (double)
 constexpr std::size_t kRgbBytes = 3;              // red, green, blue (uchar)
 constexpr std::size_t kFieldBytes = 4 + 2 + 4;    // coverage (float), k (ushort), best_sensor (int)
 constexpr std::size_t kIndicesBytes = 1 + 3 * 4;  // vertex_indices (list uchar int, always 3)
-// Three vertices of position, colour and fields per face, and a face of indices and fields.
+// Per face: three vertices of position, colour and fields, and a face of indices and fields.
 constexpr std::size_t kFaceVertexBytes = kPositionBytes + kRgbBytes + kFieldBytes;
 constexpr std::size_t kPerFaceFaceBytes = kIndicesBytes + kFieldBytes;
+// Shared: a vertex is its position; a face has indices, colour and fields.
+constexpr std::size_t kSharedFaceBytes = kIndicesBytes + kRgbBytes + kFieldBytes;
 
 template <class T>
 char* Put(char* dst, T value) {
@@ -325,7 +328,228 @@ const char* const kFields =
     "property float coverage\nproperty ushort k\nproperty int best_sensor\n";
 const char* const kIndices = "property list uchar int vertex_indices\n";
 
-// ---- coverage.ply ----
+// ---- coverage.ply: corners shared by exact coordinates (shared vertices with max_edge) ----
+
+// The task points' corners (corner c = 3 t + j is corner j of point t) shared by exact file
+// coordinates: vertex[c] is corner c's vertex, numbered in first-use (corner) order, with
+// kFirstUse set on the corner that introduces it; the corners of chunk k (kCornersPerChunk
+// each) introduce vertices first_vertex[k] … first_vertex[k + 1] − 1.
+constexpr std::uint32_t kFirstUse = 0x80000000u;
+constexpr std::size_t kCornersPerChunk = std::size_t{1} << 15;
+struct SharedCorners {
+  Buffer<std::uint32_t> vertex;
+  std::vector<std::uint32_t> first_vertex;
+};
+
+// Corner c with max_edge, file coordinates.
+Vec3 FileCorner(const World& w, std::size_t c) {
+  const double* p = w.points.corners.data() + 3 * c;
+  return w.ToFile(Vec3(p[0], p[1], p[2]));
+}
+
+// splitmix64's finaliser.
+std::uint64_t Mix(std::uint64_t h) {
+  h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ull;
+  h = (h ^ (h >> 27)) * 0x94d049bb133111ebull;
+  return h ^ (h >> 31);
+}
+
+// Equal coordinates hash equally (−0 as 0, which == takes for equal).
+std::uint64_t CornerHash(const Vec3& p) {
+  std::uint64_t h = 0;
+  for (int d = 0; d < 3; ++d) h = Mix(h ^ std::bit_cast<std::uint64_t>(p[d] == 0 ? 0.0 : p[d]));
+  return h;
+}
+
+// Corners by their coordinates' hash: an open-addressing table, at most half full, whose Reset
+// is O(1) (a new generation), reused by one task for many small sets.
+class CornerTable {
+ public:
+  void Reset(std::size_t count) {
+    std::size_t size = 64;
+    while (size < 2 * count) size *= 2;
+    if (size > slots_.size()) slots_.assign(size, Slot{}), generation_ = 0;
+    mask_ = size - 1;
+    ++generation_;
+  }
+  // The corner first added with this hash for which same(corner) holds (equal coordinates);
+  // `corner`, added, when there is none.
+  template <class Same>
+  std::uint32_t First(std::uint64_t hash, std::uint32_t corner, const Same& same) {
+    for (std::size_t s = hash & mask_;; s = (s + 1) & mask_) {
+      Slot& slot = slots_[s];
+      if (slot.generation != generation_) {
+        slot = {hash, corner, generation_};
+        return corner;
+      }
+      if (slot.hash == hash && same(slot.corner)) return slot.corner;
+    }
+  }
+
+ private:
+  struct Slot {
+    std::uint64_t hash = 0;
+    std::uint32_t corner = 0, generation = 0;
+  };
+  std::vector<Slot> slots_;
+  std::size_t mask_ = 0;
+  std::uint32_t generation_ = 0;
+};
+
+// Step 1, chunk by chunk (kLocalCorners each: a patch of the mesh, which shares most of its
+// vertices within itself): first[c] = the lowest corner of c's chunk at c's coordinates.
+constexpr std::size_t kLocalCorners = std::size_t{1} << 14;
+void LocalFirsts(const World& w, Buffer<std::uint32_t>& first) {
+  const std::size_t n = first.size(), chunks = BlockCount(n, kLocalCorners);
+  constexpr std::size_t kChunksPerTask = 16;  // one table each
+  ParallelForBlocks(BlockCount(chunks, kChunksPerTask), [&](std::size_t g) {
+    CornerTable table;
+    for (std::size_t k = g * kChunksPerTask; k < std::min(chunks, (g + 1) * kChunksPerTask); ++k) {
+      table.Reset(kLocalCorners);
+      for (std::size_t c = k * kLocalCorners, c1 = std::min(n, c + kLocalCorners); c < c1; ++c) {
+        const Vec3 p = FileCorner(w, c);
+        first[c] = table.First(CornerHash(p), static_cast<std::uint32_t>(c),
+                               [&](std::uint32_t other) { return FileCorner(w, other) == p; });
+      }
+    }
+  });
+}
+
+// Step 2, over the candidates, the corners that are their chunk's first at their coordinates
+// (only they can be the lowest of all), in corner order: each is hashed; they are scattered
+// by the top `bits` bits of the hash into buckets (increasing within one), hash and corner
+// together; each bucket goes through a table, coordinates compared only where hashes agree;
+// the answers are gathered back in corner order: first[c] = the lowest corner of all at c's
+// coordinates. Every pass reads and writes its arrays in order but those comparisons.
+void GlobalFirsts(const World& w, Buffer<std::uint32_t>& first) {
+  const std::size_t n = first.size();
+  constexpr std::size_t kMaxScanChunks = 256;  // the per-chunk bucket counters stay small
+  const std::size_t chunk = std::max(kCornersPerChunk, BlockCount(n, kMaxScanChunks));
+  const std::size_t chunks = BlockCount(n, chunk);
+  // Calls f(c, i) for chunk k's candidates c, i their index in corner order.
+  std::vector<std::size_t> candidate_begin(chunks + 1, 0);
+  const auto each_candidate = [&](std::size_t k, const auto& f) {
+    std::size_t i = candidate_begin[k];
+    for (std::size_t c = k * chunk, c1 = std::min(n, c + chunk); c < c1; ++c)
+      if (first[c] == c) f(c, i++);
+  };
+  ParallelForBlocks(chunks, [&](std::size_t k) {
+    each_candidate(k, [&](std::size_t, std::size_t) { ++candidate_begin[k + 1]; });
+  });
+  for (std::size_t k = 0; k < chunks; ++k) candidate_begin[k + 1] += candidate_begin[k];
+  const std::size_t m = candidate_begin[chunks];
+  Buffer<std::uint64_t> hash(m);
+  ParallelForBlocks(chunks, [&](std::size_t k) {
+    each_candidate(k,
+                   [&](std::size_t c, std::size_t i) { hash[i] = CornerHash(FileCorner(w, c)); });
+  });
+  int bits = 0;  // buckets of about 16 k candidates, at most 1024 buckets
+  while (bits < 10 && (m >> bits) > (std::size_t{1} << 14)) ++bits;
+  const std::size_t buckets = std::size_t{1} << bits;
+  const auto bucket = [&](std::size_t i) {
+    return bits == 0 ? std::size_t{0} : static_cast<std::size_t>(hash[i] >> (64 - bits));
+  };
+  // Each chunk's count per bucket, then where its candidates go in each bucket.
+  std::vector<std::uint32_t> at(chunks * buckets, 0);
+  ParallelForBlocks(chunks, [&](std::size_t k) {
+    each_candidate(k, [&](std::size_t, std::size_t i) { ++at[k * buckets + bucket(i)]; });
+  });
+  std::vector<std::uint32_t> begin(buckets + 1);
+  std::uint32_t sum = 0;
+  for (std::size_t b = 0; b < buckets; ++b) {
+    begin[b] = sum;
+    for (std::size_t k = 0; k < chunks; ++k) {
+      const std::uint32_t count = at[k * buckets + b];
+      at[k * buckets + b] = sum;
+      sum += count;
+    }
+  }
+  begin[buckets] = sum;
+  Buffer<std::uint64_t> sorted_hash(m);
+  Buffer<std::uint32_t> sorted_corner(m);
+  const auto each_in_bucket_order = [&](const auto& f) {
+    ParallelForBlocks(chunks, [&](std::size_t k) {
+      std::vector<std::uint32_t> cursor(at.begin() + k * buckets, at.begin() + (k + 1) * buckets);
+      each_candidate(k, [&](std::size_t c, std::size_t i) { f(c, i, cursor[bucket(i)]++); });
+    });
+  };
+  each_in_bucket_order([&](std::size_t c, std::size_t i, std::size_t j) {
+    sorted_hash[j] = hash[i];
+    sorted_corner[j] = static_cast<std::uint32_t>(c);
+  });
+  constexpr std::size_t kBucketsPerTask = 16;  // one table each
+  ParallelForBlocks(BlockCount(buckets, kBucketsPerTask), [&](std::size_t g) {
+    CornerTable table;
+    for (std::size_t b = g * kBucketsPerTask; b < std::min(buckets, (g + 1) * kBucketsPerTask);
+         ++b) {
+      table.Reset(begin[b + 1] - begin[b]);
+      for (std::size_t j = begin[b]; j < begin[b + 1]; ++j) {
+        const std::uint32_t c = sorted_corner[j];
+        sorted_corner[j] = table.First(sorted_hash[j], c, [&](std::uint32_t other) {
+          return FileCorner(w, other) == FileCorner(w, c);
+        });
+      }
+    }
+  });
+  each_in_bucket_order(
+      [&](std::size_t c, std::size_t, std::size_t j) { first[c] = sorted_corner[j]; });
+}
+
+// Step 3: a corner that was not its chunk's first takes its chunk's first's lowest corner.
+// (A candidate whose lowest lies before its chunk got it in step 2 and is left alone; a
+// chunk's first is only read here.)
+void ResolveFirsts(Buffer<std::uint32_t>& first) {
+  const std::size_t n = first.size();
+  ParallelForBlocks(BlockCount(n, kLocalCorners), [&](std::size_t k) {
+    const std::size_t c0 = k * kLocalCorners;
+    for (std::size_t c = c0, c1 = std::min(n, c0 + kLocalCorners); c < c1; ++c)
+      if (first[c] != c && first[c] >= c0) first[c] = first[first[c]];
+  });
+}
+
+// Vertex numbers from the first corners, in place: chunk by chunk the corners that are their
+// own first get the next numbers (and kFirstUse), then every other corner its first's number.
+SharedCorners NumberVertices(Buffer<std::uint32_t> first) {
+  const std::size_t n = first.size(), chunks = BlockCount(n, kCornersPerChunk);
+  SharedCorners sc;
+  sc.first_vertex.assign(chunks + 1, 0);
+  const auto each_corner = [&](std::size_t k, const auto& f) {
+    for (std::size_t c = k * kCornersPerChunk, c1 = std::min(n, c + kCornersPerChunk); c < c1; ++c)
+      f(c);
+  };
+  ParallelForBlocks(chunks, [&](std::size_t k) {
+    std::uint32_t count = 0;
+    each_corner(k, [&](std::size_t c) { count += first[c] == c; });
+    sc.first_vertex[k + 1] = count;
+  });
+  for (std::size_t k = 0; k < chunks; ++k) sc.first_vertex[k + 1] += sc.first_vertex[k];
+  ParallelForBlocks(chunks, [&](std::size_t k) {
+    std::uint32_t next = sc.first_vertex[k];
+    each_corner(k, [&](std::size_t c) {
+      if (first[c] == c) first[c] = next++ | kFirstUse;
+    });
+  });
+  // A first corner is only read here, never written: the chunks may run in any order.
+  ParallelForBlocks(chunks, [&](std::size_t k) {
+    each_corner(k, [&](std::size_t c) {
+      if (!(first[c] & kFirstUse)) first[c] = first[first[c]] & ~kFirstUse;
+    });
+  });
+  sc.vertex = std::move(first);
+  return sc;
+}
+
+SharedCorners ShareCorners(const World& w) {
+  const std::size_t n = 3 * w.points.size();
+  FLASHCOV_CHECK_LT(n, std::size_t{kFirstUse});  // 3 · 4·10⁸ corners at most
+  Buffer<std::uint32_t> first(n);                // written whole by step 1
+  LocalFirsts(w, first);
+  GlobalFirsts(w, first);
+  ResolveFirsts(first);
+  return NumberVertices(std::move(first));
+}
+
+// ---- coverage.ply: the two layouts ----
 
 void PerFacePly(const World& w, const PointResults& p, const Ramp& ramp,
                 const OutputSet::Sink& sink, const ProgressFn& progress) {
@@ -351,17 +575,67 @@ void PerFacePly(const World& w, const PointResults& p, const Ramp& ramp,
   StreamSections(head, {vertices, faces}, sink, progress);
 }
 
+// Shared vertices: the kept mesh vertices (already compacted in first-use order, and point t
+// on triangle t) without max_edge; the corners shared by exact coordinates with it.
+void SharedVertexPly(const World& w, const PointResults& p, const Ramp& ramp,
+                     const OutputSet::Sink& sink, const ProgressFn& progress) {
+  const std::size_t n = w.points.size();
+  const bool split = !w.points.corners.empty();
+  SharedCorners sc;
+  if (split) sc = ShareCorners(w);
+  Section vertices;
+  if (split) {
+    vertices.items = sc.first_vertex.size() - 1;  // corner chunks
+    vertices.write = [&](std::size_t k, std::size_t, std::string& out) {
+      out.resize((sc.first_vertex[k + 1] - sc.first_vertex[k]) * kPositionBytes);
+      char* dst = out.data();
+      for (std::size_t c = k * kCornersPerChunk, c1 = std::min(3 * n, c + kCornersPerChunk); c < c1;
+           ++c)
+        if (sc.vertex[c] & kFirstUse) dst = PutPosition(dst, FileCorner(w, c));
+      FLASHCOV_CHECK_EQ(static_cast<std::size_t>(dst - out.data()), out.size());
+    };
+  } else {
+    vertices.items = w.vertices.size() / 3;
+    vertices.per_chunk = kChunkBytes / kPositionBytes;
+    vertices.write = [&](std::size_t v0, std::size_t v1, std::string& out) {
+      PutRecords(v0, v1, kPositionBytes, out, [&](char* dst, std::size_t v) {
+        return PutPosition(dst, w.ToFile(w.LocalVertex(static_cast<std::uint32_t>(v))));
+      });
+    };
+  }
+  const auto vertex_of = [&](std::size_t t, int j) {
+    return split ? sc.vertex[3 * t + j] & ~kFirstUse : w.triangles[3 * w.TriangleOfPoint(t) + j];
+  };
+  Section faces{n, kChunkBytes / kSharedFaceBytes, [&](auto t0, auto t1, auto& out) {
+                  PutRecords(t0, t1, kSharedFaceBytes, out, [&](char* dst, std::size_t t) {
+                    dst = PutIndices(dst, vertex_of(t, 0), vertex_of(t, 1), vertex_of(t, 2));
+                    return PutFields(PutRgb(dst, PointColour(p, t, ramp)), p, t);
+                  });
+                }};
+  const std::size_t vertex_count = split ? sc.first_vertex.back() : w.vertices.size() / 3;
+  const std::string head =
+      PlyHead("file coordinates, one face per task point, shared vertices", ramp, vertex_count,
+              kXyz, n, std::string(kIndices) + kRgb + kFields);
+  StreamSections(head, {vertices, faces}, sink, progress);
+}
+
 }  // namespace
 
-std::string CoveragePly(const World& world, const Evaluation& ev) {
+std::string CoveragePly(const World& world, const Evaluation& ev,
+                        const CoveragePlyOptions& options) {
   std::string all;
-  CoveragePly(world, ev, [&](std::string_view chunk) { all += chunk; });
+  CoveragePly(
+      world, ev, [&](std::string_view chunk) { all += chunk; }, options);
   return all;
 }
 
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
-                 const ProgressFn& progress) {
-  PerFacePly(world, ev.points, CoveredRamp(ev.points, world.points.size()), sink, progress);
+                 const CoveragePlyOptions& options, const ProgressFn& progress) {
+  const Ramp ramp = CoveredRamp(ev.points, world.points.size());
+  if (options.shared_vertices)
+    SharedVertexPly(world, ev.points, ramp, sink, progress);
+  else
+    PerFacePly(world, ev.points, ramp, sink, progress);
 }
 
 }  // namespace flashcov

@@ -28,14 +28,22 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
                  const Evaluation& ev, const OutputSet::Sink& sink,
                  const ProgressFn& progress = {});
 
-// coverage.ply (apps/README.md, "coverage.ply"), binary little-endian in file coordinates:
-// unshared vertices (double) with colours, coverage, k and best_sensor, and the same fields on
-// the faces. Colours follow a ramp over the covered points' coverage, whose ends a header
-// comment gives. Streamed like PerPointCsv: the same bytes for any thread count, bounded
-// memory, `progress` per chunk.
-std::string CoveragePly(const World& world, const Evaluation& ev);
+struct CoveragePlyOptions {
+  // output.coverage_ply.vertices: shared. Each distinct vertex once (x, y, z only) and the
+  // colours on the faces, about a third of the size; per face (false) each face has its own
+  // three coloured vertices.
+  bool shared_vertices = false;
+};
+
+// coverage.ply (apps/README.md, "coverage.ply"), binary little-endian in file coordinates: per
+// face, unshared vertices (double) with colours, coverage, k and best_sensor, and the same
+// fields on the faces; shared, the distinct vertices and every field on the faces. Colours
+// follow a ramp over the covered points' coverage, whose ends a header comment gives. Streamed
+// like PerPointCsv: the same bytes for any thread count, bounded memory, `progress` per chunk.
+std::string CoveragePly(const World& world, const Evaluation& ev,
+                        const CoveragePlyOptions& options = {});
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
-                 const ProgressFn& progress = {});
+                 const CoveragePlyOptions& options = {}, const ProgressFn& progress = {});
 
 // The colour of a coverage value in coverage.ply (and the heatmap's scale): `lo`..`hi` mapped
 // through a perceptual ramp; uncovered points are grey.
