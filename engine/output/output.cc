@@ -103,6 +103,13 @@ void StreamSections(std::string_view head, const std::vector<Section>& sections,
 // printf("%.<digits>g", x) in the C locale, as std::to_chars defines it (the same bytes; no
 // locale, no format parsing: several times faster).
 void AppendG(std::string& out, double x, int digits = 10) {
+  // The values most rows hold (φ = 1 without relevance boxes, no coverage, the normals of
+  // ground and walls) as printf writes them at any precision, without the general conversion.
+  if (x == 0.0 || x == 1.0 || x == -1.0) {
+    if (std::signbit(x)) out += '-';
+    out += x == 0.0 ? '0' : '1';
+    return;
+  }
   char buf[40];
   const auto r = std::to_chars(buf, buf + sizeof buf, x, std::chars_format::general, digits);
   out.append(buf, r.ptr);
