@@ -92,8 +92,10 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
   if (want.Wants("coverage_ply"))
     TimeOutput(times, "coverage_ply", [&] {
       progress.Stage("coverage.ply");
-      out.AddStreamed("coverage.ply",
-                      [&](const OutputSet::Sink& sink) { CoveragePly(s.world, e.ev, sink); });
+      out.AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) {
+        CoveragePly(s.world, e.ev, sink, {.shared_vertices = s.scene.coverage_ply_shared_vertices},
+                    progress.Fn());
+      });
     });
   if (want.Wants("sensors_ply"))
     TimeOutput(times, "sensors_ply", [&] {
@@ -107,7 +109,7 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
     TimeOutput(times, "per_point", [&] {
       progress.Stage("CSV");
       out.AddStreamed(*job.per_point, [&](const OutputSet::Sink& sink) {
-        PerPointCsv(s.scene, s.world, e.placed, e.ev, sink);
+        PerPointCsv(s.scene, s.world, e.placed, e.ev, sink, progress.Fn());
       });
     });
   return times;
