@@ -9,6 +9,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "engine/base/palette.h"
 #include "engine/base/parallel.h"
 #include "engine/coverage/session.h"
 #include "engine/output/output.h"
@@ -143,8 +144,15 @@ std::unique_ptr<test::SceneFixture> Evaluated(Evaluation& ev, const std::string&
   return f;
 }
 
-constexpr Rgb kFirstAnchor{68, 1, 84}, kMiddleAnchor{33, 145, 140}, kLastAnchor{253, 231, 37};
+// The overview's ramp (the coverage ramp up to 0.6 of it): its first anchor, its middle (1.2
+// anchors in: 0.8 (59, 82, 139) + 0.2 (33, 145, 140)) and its end (2.4 anchors in:
+// 0.6 (33, 145, 140) + 0.4 (94, 201, 98)), rounded.
+constexpr Rgb kFirstAnchor{68, 1, 84}, kMiddleAnchor{54, 95, 139}, kLastAnchor{57, 167, 123};
 constexpr Rgb kSeenGrey{110, 110, 110}, kUnseenGrey{150, 150, 150};
+Rgb Muted(Reason r) {
+  const auto& c = kMutedReasonPalette[static_cast<int>(r)];
+  return {c[0], c[1], c[2]};
+}
 
 // ---- the ramp ----
 
@@ -168,11 +176,24 @@ TEST(CoveragePlyRamp, EndsAreTheCoveredPointsExtremes) {
   set(2, 0.7, 0, 1);   // halfway: the middle anchor
   set(3, 0.1, 1, 0);   // seen, not covered, below every covered point: does not move the ramp
   set(4, 0.95, 0, 0);  // seen, not covered, above them: neither
-  // point 5: no sensor sees it
+  // point 5: no sensor sees it. The uncovered points take their reason's muted tone.
+  ResizeZeroed(ev.points.reason, 6);
+  ev.points.reason[3] = static_cast<std::uint8_t>(Reason::kOccluded);
+  ev.points.reason[4] = static_cast<std::uint8_t>(Reason::kViewAngle);
+  ev.points.reason[5] = static_cast<std::uint8_t>(Reason::kOutsideFov);
   const Ply ply = ParsePly(CoveragePly(w, ev));
   EXPECT_TRUE(ply.HasLine("comment flashcov ramp: coverage 0.5 .. 0.9 (covered points)"));
+  EXPECT_TRUE(ply.HasLine(
+      "comment flashcov uncovered by reason (red green blue): occluded 232 160 118, view_angle "
+      "222 196 160, too_near 246 240 160, too_far 138 178 228, outside_fov 228 228 228, "
+      "outside_beam 184 214 242"));
   const PerFaceRecords r(ply);
-  const Rgb want[6] = {kFirstAnchor, kLastAnchor, kMiddleAnchor, kSeenGrey, kSeenGrey, kUnseenGrey};
+  const Rgb want[6] = {kFirstAnchor,
+                       kLastAnchor,
+                       kMiddleAnchor,
+                       Muted(Reason::kOccluded),
+                       Muted(Reason::kViewAngle),
+                       Muted(Reason::kOutsideFov)};
   for (std::size_t t = 0; t < 6; ++t)
     for (int j = 0; j < 3; ++j) EXPECT_EQ(r.Colour(3 * t + j), want[t]) << t;
   // The same colours on the faces of the shared layout.
@@ -187,10 +208,13 @@ TEST(CoveragePlyRamp, EndsAreTheCoveredPointsExtremes) {
   const Ply one = ParsePly(CoveragePly(w, ev));
   EXPECT_TRUE(one.HasLine("comment flashcov ramp: coverage 0.5 .. 0.5 (covered points)"));
   EXPECT_EQ(PerFaceRecords(one).Colour(0), kLastAnchor);
+  // Without reasons (an evaluation that did not search them): grey, lighter where unseen.
   for (std::size_t t = 0; t < 3; ++t) ev.points.k[t] = 0;
+  ev.points.reason = {};
   const Ply none = ParsePly(CoveragePly(w, ev));
   EXPECT_TRUE(none.HasLine("comment flashcov ramp: none (no covered points)"));
   EXPECT_EQ(PerFaceRecords(none).Colour(0), kSeenGrey);
+  EXPECT_EQ(PerFaceRecords(none).Colour(3 * 5), kUnseenGrey);
 }
 
 // The benchmark's Linz (data/bench/linz.yaml: the shared Linz centre, the generated ground, 64

@@ -275,8 +275,9 @@ Rgb CoverageFieldColour(double value, double lo, double hi) {
 }
 
 Rgb OverviewRampColour(double value, double lo, double hi) {
-  const double s = hi > lo ? std::clamp((value - lo) / (hi - lo), 0.0, 1.0) : 1.0;
-  return CoverageFieldColour(kOverviewRampTop * s, 0.0, 1.0);
+  unsigned char rgb[3];
+  OverviewColour(value, lo, hi, rgb);
+  return {rgb[0], rgb[1], rgb[2]};
 }
 
 Rgb KColour(int k) {

@@ -11,6 +11,7 @@
 
 #include "engine/base/buffer.h"
 #include "engine/base/json.h"
+#include "engine/base/palette.h"
 #include "engine/base/parallel.h"
 #include "sensors/error.h"
 
@@ -184,6 +185,11 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
                  {rows}, sink, progress);
 }
 
+void OverviewColour(double value, double lo, double hi, unsigned char rgb[3]) {
+  const double s = hi > lo ? std::clamp((value - lo) / (hi - lo), 0.0, 1.0) : 1.0;
+  CoverageColour(kOverviewRampTop * s, 0.0, 1.0, rgb);
+}
+
 void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]) {
   // A viridis-like ramp by five anchors (dark blue → teal → green → yellow).
   static const double kAnchors[5][3] = {
@@ -226,18 +232,33 @@ Ramp CoveredRamp(const PointResults& p, std::size_t n) {
   return all;
 }
 
-// The colour of task point t, the one place coverage.ply's colours are chosen: a covered point
-// on the ramp, a point a sensor sees but none covers grey 110, a point no sensor sees grey 150.
+// The colour of task point t, the one place coverage.ply's colours are chosen, as the
+// overview map chooses them (apps/README.md, "heatmap.png"): a covered point on the overview's
+// ramp, any other in the muted tone of its reason; without a reason (an evaluation without
+// them) grey 110 where a sensor sees it, grey 150 where none does.
 using Rgb = std::array<unsigned char, 3>;
 Rgb PointColour(const PointResults& p, std::size_t t, const Ramp& ramp) {
   constexpr unsigned char kSeenGrey = 110, kUnseenGrey = 150;
   Rgb rgb;
   if (Covered(p, t)) {
-    CoverageColour(p.coverage[t], ramp.lo, ramp.hi, rgb.data());
+    OverviewColour(p.coverage[t], ramp.lo, ramp.hi, rgb.data());
     return rgb;
   }
+  if (t < p.reason.size() && p.reason[t] > 0 && p.reason[t] < kReasonCount)
+    return kMutedReasonPalette[p.reason[t]];
   rgb.fill(p.Best(t) >= 0 ? kSeenGrey : kUnseenGrey);
   return rgb;
+}
+
+// The header comment naming the uncovered tones.
+std::string TonesComment() {
+  std::string s = "comment flashcov uncovered by reason (red green blue):";
+  for (int r = 1; r < kReasonCount; ++r) {
+    const Rgb& c = kMutedReasonPalette[r];
+    s += std::string(" ") + ReasonName(static_cast<Reason>(r)) + " " + std::to_string(c[0]) + " " +
+         std::to_string(c[1]) + " " + std::to_string(c[2]) + (r + 1 < kReasonCount ? "," : "");
+  }
+  return s + "\n";
 }
 
 // The header comment giving the ramp's ends, as the shortest decimals that read back as the
@@ -324,7 +345,7 @@ std::string PlyHead(const std::string& comment, const Ramp& ramp, std::size_t ve
                     const std::string& vertex_properties, std::size_t faces,
                     const std::string& face_properties) {
   return "ply\nformat binary_little_endian 1.0\ncomment flashcov coverage: " + comment + "\n" +
-         RampComment(ramp) + "element vertex " + std::to_string(vertices) + "\n" +
+         RampComment(ramp) + TonesComment() + "element vertex " + std::to_string(vertices) + "\n" +
          vertex_properties + "element face " + std::to_string(faces) + "\n" + face_properties +
          "end_header\n";
 }

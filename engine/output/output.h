@@ -45,8 +45,11 @@ std::string CoveragePly(const World& world, const Evaluation& ev,
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
                  const CoveragePlyOptions& options = {}, const ProgressFn& progress = {});
 
-// The colour of a coverage value in coverage.ply (and the heatmap's scale): `lo`..`hi` mapped
-// through a perceptual ramp; uncovered points are grey.
+// The colour of a coverage value on the heatmap's coverage field: `lo`..`hi` mapped through a
+// perceptual ramp (dark purple to yellow).
 void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]);
+// The overview's colour of a covered point (heatmap.png's default field, coverage.ply): the
+// same ramp up to kOverviewRampTop (engine/base/palette.h), dark purple to teal.
+void OverviewColour(double value, double lo, double hi, unsigned char rgb[3]);
 
 }  // namespace flashcov
