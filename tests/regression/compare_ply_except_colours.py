@@ -5,7 +5,8 @@
 
 For a change that may recolour coverage.ply and nothing else (the ramp of apps/README.md,
 "coverage.ply"). The headers must be the same line for line once the ramp's comment line
-(`comment flashcov ramp: ...`) is left out of both; then every record of every element must be
+(`comment flashcov ramp: ...`) and the tones' (`comment flashcov uncovered by reason ...`)
+are left out of both; then every record of every element must be
 the same bytes with its `red`, `green` and `blue` properties masked. Prints what it compared:
 the header, each element's records and the properties compared and masked, how many records
 changed colour, and the distinct colours among covered records (k >= 1) in each file.
@@ -18,6 +19,7 @@ SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, 
          "double": 8, "float64": 8}
 COLOURS = ("red", "green", "blue")
 RAMP_COMMENT = "comment flashcov ramp:"
+TONES_COMMENT = "comment flashcov uncovered by reason"
 RECORDS_PER_READ = 1 << 20
 
 
@@ -86,7 +88,7 @@ def main():
     old_name, new_name = sys.argv[1:]
     with open(old_name, "rb") as old, open(new_name, "rb") as new:
         old_head, new_head = read_header(old), read_header(new)
-        strip = lambda h: [l for l in h if not l.startswith(RAMP_COMMENT)]
+        strip = lambda h: [l for l in h if not l.startswith((RAMP_COMMENT, TONES_COMMENT))]
         ramp = [l for l in new_head if l.startswith(RAMP_COMMENT)]
         if strip(old_head) != strip(new_head):
             print("header: differs beyond the ramp comment")
