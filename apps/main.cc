@@ -154,6 +154,13 @@ int main(int argc, char** argv) {
     try {
       TakeMemoryLimit(argc, argv);
       const int status = c.run(argc - 2, argv + 2);
+      if (flashcov::CancelRequested() && flashcov::OutputsCommitted()) {
+        // The signal came during the commit, which it let finish: the new set is in place.
+        std::fprintf(stderr,
+                     "flashcov: a signal came as the outputs were committed; they are "
+                     "complete\n");
+        return status;
+      }
       flashcov::ThrowIfCancelled();  // validate, model: no output to keep, the signal decides
       return status;
     } catch (const flashcov::Cancelled& e) {

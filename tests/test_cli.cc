@@ -19,18 +19,8 @@ struct CliScene {
     dir = test::TempDir("cliscene");
     test::WriteText(dir / "city.obj", test::ObjText(test::WallAndBoxCity()));
     scene = dir / "scene.yaml";
-    test::WriteText(scene, R"(scene:
-  mesh: city.obj
-models:
-  wide:
-    receiver_fov_deg: [90, 60]
-    emitter_divergence_deg: [100, 70]
-    pixels: [64, 32]
-    pulse_width_ns: 10
-    nominal_range: 15
-application:
-  acceptable_view_angle_deg: 70
-sensors:
+    test::WriteText(scene,
+                    "scene:\n  mesh: city.obj\n" + test::kWideModelAndApplication + R"(sensors:
   - {model: wide, position: [5, 5, 6], rotation_deg: [180, 0, 0]}
   - {model: wide, position: [14, 8, 7], look_at: [14, 14, 0]}
   - {model: wide, position: [4, 16, 5], rotation_deg: [200, 10, 30]}

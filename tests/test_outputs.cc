@@ -84,18 +84,8 @@ struct OutScene {
     std::string list;
     for (int i = 0; i < sensors; ++i) list += std::string("  - {model: wide, ") + poses[i] + "}\n";
     list = test::Sub(list, "X0", std::to_string(x0));
-    test::WriteText(scene, "scene:\n  mesh: " + mesh + R"(
-models:
-  wide:
-    receiver_fov_deg: [90, 60]
-    emitter_divergence_deg: [100, 70]
-    pixels: [64, 32]
-    pulse_width_ns: 10
-    nominal_range: 15
-application:
-  acceptable_view_angle_deg: 70
-sensors:
-)" + list + "output:\n  heatmap: {resolution: 0.2}\n");
+    test::WriteText(scene, "scene:\n  mesh: " + mesh + "\n" + test::kWideModelAndApplication +
+                               "sensors:\n" + list + "output:\n  heatmap: {resolution: 0.2}\n");
   }
   ~OutScene() { fs::remove_all(dir); }
 };
@@ -291,6 +281,32 @@ TEST(OutputSet, FaultInjectionAtEveryPointLeavesTheOldSet) {
   // 9 files (report, run, 2 PLYs, heatmap, 3 sensor maps, the CSV) before each of which a
   // write can fail, their 9 renames, and 4 blocks of 1,024 task points (3,204 points).
   EXPECT_EQ(failures, 9 + 9 + 4);
+}
+
+// A signal that comes while a commit moves its files lets the commit finish: at each of the 9
+// moves (FLASHCOV_FAIL_AT=signal:K raises SIGINT there) the run ends with exit 0, says its
+// outputs are complete, and leaves the whole new set and nothing staged.
+TEST(OutputSet, SignalDuringTheCommitLeavesTheWholeNewSet) {
+  OutScene s(3);
+  const fs::path out = s.dir / "out", per_point = s.dir / "points.csv";
+  const std::string extra = "--gradient --per-point " + per_point.string();
+  ASSERT_EQ(RunCli(Evaluate(s, out, extra)).status, 0);
+  const Snapshot old_set = Snap(out);
+  s.Write(3, "city.obj", 6);  // the new run's results differ
+  const fs::path reference = s.dir / "reference";
+  ASSERT_EQ(RunCli(Evaluate(s, reference, "--gradient")).status, 0);
+  const Snapshot new_set = Snap(reference);
+  for (int k = 1; k <= 9; ++k) {
+    const std::string env = "FLASHCOV_FAIL_AT=signal:" + std::to_string(k);
+    const auto r = RunCli(Evaluate(s, out, extra), env);
+    ASSERT_EQ(r.status, 0) << env << "\n" << r.err;
+    EXPECT_NE(r.err.find("outputs were committed; they are complete"), std::string::npos) << r.err;
+    const Snapshot got = Snap(out);
+    EXPECT_EQ(Visible(got), Visible(new_set)) << env;
+    EXPECT_EQ(got.at("report.json"), new_set.at("report.json")) << env;
+    EXPECT_NE(got.at("report.json"), old_set.at("report.json")) << env;
+    EXPECT_TRUE(Leftovers(s.dir).empty()) << env;
+  }
 }
 
 // The cancellation mechanism a front end calls: a request makes the evaluation's next

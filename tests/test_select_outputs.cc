@@ -52,18 +52,8 @@ struct SelectScene {
   explicit SelectScene(const std::string& output_extra = "") { Write(output_extra); }
   void Write(const std::string& output_extra) const {
     test::WriteText(dir / "city.obj", test::ObjText(test::WallAndBoxCity()));
-    test::WriteText(scene, R"(scene:
-  mesh: city.obj
-models:
-  wide:
-    receiver_fov_deg: [90, 60]
-    emitter_divergence_deg: [100, 70]
-    pixels: [64, 32]
-    pulse_width_ns: 10
-    nominal_range: 15
-application:
-  acceptable_view_angle_deg: 70
-sensors:
+    test::WriteText(scene,
+                    "scene:\n  mesh: city.obj\n" + test::kWideModelAndApplication + R"(sensors:
   - {model: wide, position: [5, 5, 6], rotation_deg: [180, 0, 0]}
   - {model: wide, position: [14, 8, 7], look_at: [14, 14, 0]}
 optimize:

@@ -167,6 +167,19 @@ sensors:
   - {model: vu8, position: [10, 10, 6], rotation_deg: [180, 0, 0]}
 )";
 
+// The `wide` model (90° × 60°, 64 × 32 px, 10 ns, 15 m) and a 70° view angle: the models and
+// application of the command-line suites' scenes over WallAndBoxCity.
+inline const std::string kWideModelAndApplication = R"(models:
+  wide:
+    receiver_fov_deg: [90, 60]
+    emitter_divergence_deg: [100, 70]
+    pixels: [64, 32]
+    pulse_width_ns: 10
+    nominal_range: 15
+application:
+  acceptable_view_angle_deg: 70
+)";
+
 // Replaces the first `key` in `s` by `value`.
 inline std::string Sub(std::string s, const std::string& key, const std::string& value) {
   return s.replace(s.find(key), key.size(), value);

@@ -517,6 +517,7 @@ void OutputSet::Commit(const std::string& scene_sha256) {
   WriteTemp(staging_ / "manifest.tmp", manifest, ManifestText(m, false));
   std::rename((staging_ / "manifest.tmp").c_str(), manifest.c_str());
   committed_ = true;
+  NoteOutputsCommitted();
   fs::remove_all(staging_, ec);
 }
 

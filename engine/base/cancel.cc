@@ -47,6 +47,17 @@ bool CancelRequested() noexcept {
   return g_signal.load(std::memory_order_relaxed) >= 0;
 }
 
+namespace {
+std::atomic<bool> g_committed{false};
+}  // namespace
+
+void NoteOutputsCommitted() noexcept {
+  g_committed.store(true, std::memory_order_relaxed);
+}
+bool OutputsCommitted() noexcept {
+  return g_committed.load(std::memory_order_relaxed);
+}
+
 void ThrowIfCancelled() {
   const int s = g_signal.load(std::memory_order_relaxed);
   if (s >= 0) throw Cancelled(s);
@@ -63,8 +74,14 @@ void InstallCancelSignalHandlers() {
 
 void FaultPoint(const char* kind) {
   FaultPlan& p = Plan();
-  if (p.at <= 0 || p.kind != kind) return;
-  if (p.seen.fetch_add(1) + 1 == p.at) throw InjectedFault();
+  // signal:K raises SIGINT at the K-th commit point instead (a signal during the moves).
+  const bool signal = p.kind == "signal" && std::string_view(kind) == "commit";
+  if (p.at <= 0 || (p.kind != kind && !signal)) return;
+  if (p.seen.fetch_add(1) + 1 != p.at) return;
+  if (signal)
+    std::raise(SIGINT);
+  else
+    throw InjectedFault();
 }
 
 }  // namespace flashcov

@@ -30,12 +30,20 @@ bool CancelRequested() noexcept;
 // Throws Cancelled when a request is pending.
 void ThrowIfCancelled();
 
+// Notes that a run's outputs are committed (OutputSet::Commit, past its last checkpoint): a
+// signal that came during the commit let it finish, so the run did write its outputs and the
+// front end reports that rather than "stopped".
+void NoteOutputsCommitted() noexcept;
+bool OutputsCommitted() noexcept;
+
 // Installs handlers for SIGINT and SIGTERM that call RequestCancel.
 void InstallCancelSignalHandlers();
 
 // Fault injection for the tests of the output guarantees: FLASHCOV_FAIL_AT=write:K makes the
 // K-th output file (1-based) fail before it is written, FLASHCOV_FAIL_AT=block:K the K-th
-// evaluation block; both raise an InjectedFault, which the app reports as exit 1.
+// evaluation block, FLASHCOV_FAIL_AT=commit:K the K-th move of a commit; these raise an
+// InjectedFault, which the app reports as exit 1. FLASHCOV_FAIL_AT=signal:K raises SIGINT at
+// the K-th move instead (the commit finishes, the run reports its outputs complete).
 class InjectedFault : public std::exception {
  public:
   const char* what() const noexcept override { return "injected fault (FLASHCOV_FAIL_AT)"; }

@@ -93,4 +93,24 @@ void OrderedChunks(std::size_t chunk_count, std::size_t in_flight, const Make& m
                      tbb::make_filter<Item, void>(tbb::filter_mode::serial_in_order, take_one));
 }
 
+// A counting sort's offsets. `slot` holds, part by part (`buckets` entries a part), how many
+// of the part's items fall in each bucket; it becomes where the part's first item of each
+// bucket goes: buckets in order, and within a bucket the parts in order (a stable scatter,
+// whatever the thread count). Returns each bucket's begin, and the total last.
+template <class T>
+std::vector<T> BucketOffsets(std::vector<T>& slot, std::size_t parts, std::size_t buckets) {
+  std::vector<T> begin(buckets + 1);
+  T at = 0;
+  for (std::size_t b = 0; b < buckets; ++b) {
+    begin[b] = at;
+    for (std::size_t p = 0; p < parts; ++p) {
+      const T count = slot[p * buckets + b];
+      slot[p * buckets + b] = at;
+      at += count;
+    }
+  }
+  begin[buckets] = at;
+  return begin;
+}
+
 }  // namespace flashcov

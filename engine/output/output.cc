@@ -482,17 +482,7 @@ void GlobalFirsts(const World& w, Buffer<std::uint32_t>& first) {
   ParallelForBlocks(chunks, [&](std::size_t k) {
     each_candidate(k, [&](std::size_t, std::size_t i) { ++at[k * buckets + bucket(i)]; });
   });
-  std::vector<std::uint32_t> begin(buckets + 1);
-  std::uint32_t sum = 0;
-  for (std::size_t b = 0; b < buckets; ++b) {
-    begin[b] = sum;
-    for (std::size_t k = 0; k < chunks; ++k) {
-      const std::uint32_t count = at[k * buckets + b];
-      at[k * buckets + b] = sum;
-      sum += count;
-    }
-  }
-  begin[buckets] = sum;
+  const std::vector<std::uint32_t> begin = BucketOffsets(at, chunks, buckets);
   Buffer<std::uint64_t> sorted_hash(m);
   Buffer<std::uint32_t> sorted_corner(m);
   const auto each_in_bucket_order = [&](const auto& f) {

@@ -530,17 +530,7 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
     std::size_t* count = &slot[r * kBuckets];
     for (std::size_t t = range_begin(r); t < range_begin(r + 1); ++t) ++count[keys[t] >> kShift];
   });
-  std::vector<std::size_t> bucket_begin(kBuckets + 1);
-  std::size_t at = 0;
-  for (std::size_t b = 0; b < kBuckets; ++b) {
-    bucket_begin[b] = at;
-    for (std::size_t r = 0; r < kRanges; ++r) {
-      const std::size_t c = slot[r * kBuckets + b];
-      slot[r * kBuckets + b] = at;
-      at += c;
-    }
-  }
-  bucket_begin[kBuckets] = at;
+  const std::vector<std::size_t> bucket_begin = BucketOffsets(slot, kRanges, kBuckets);
   std::vector<std::uint32_t> order;
   ReserveLarge(order, n);
   order.resize(n);
