@@ -1,6 +1,7 @@
 // Top-down coverage maps (apps/README.md: heatmap.png, sensor_<i>.png, before/after.png).
 //
-// An orthographic render over the world's bounding box (local frame, +y up = north): one
+// An orthographic render (local frame, +y up = north) over the world's bounding box, or for
+// sensor_<i>.png over the frame of what that sensor reaches (engine/README.md, "Images"): one
 // first-hit ray per map pixel along −Z from above the scene, each pixel coloured by the task
 // point it hits (the field, apps/README.md), lightly Lambert-shaded by the surface normal, with
 // dark lines where the surface height jumps (building outlines). On top: each sensor's footprint
@@ -13,6 +14,7 @@
 //   height = kMarginTop u + max(map_h, kMinPanelHeight u) + kMarginBottom u
 // with map_w = ceil(Δx / resolution), map_h = ceil(Δy / resolution) over the bounding box of
 // the kept triangles; resolution = output.heatmap.resolution, or auto: the longer side 2048 px.
+// A sensor map: its frame at 600 px on the longer side, its panel at least 660 u high.
 #pragma once
 
 #include <array>
