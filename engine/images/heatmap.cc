@@ -1051,7 +1051,7 @@ HeatmapLegend SensorLegend(const SensorMapShared& sh, int i) {
   lg.lo = lg.has_range ? sh.c_lo[i] : 0;
   lg.hi = lg.has_range ? sh.c_hi[i] : 0;
   SetContinuousTicks(lg);
-  lg.entries = {Printf("its cell (best sensor), not covered by it"),
+  lg.entries = {std::string("its cell (best sensor), not covered by it"),
                 Printf("not covered by sensor %d", i)};
   lg.entry_colours = {kOwnCellColour, kNoSensorColour};
   return lg;
