@@ -34,11 +34,7 @@ TEST(JobProgress, StagesInOrderWithTheirTimes) {
   EXPECT_EQ(p.stages()[0].first, "load");
   EXPECT_EQ(p.stages()[1].first, "evaluation");
   EXPECT_EQ(p.stages()[2].first, "heatmap");
-  double total = 0;
-  for (const auto& [name, s] : p.stages()) {
-    EXPECT_GE(s, 0.0) << name;
-    total += s;
-  }
+  for (const auto& [name, s] : p.stages()) EXPECT_GE(s, 0.0) << name;
   const std::string sum = p.Summary();
   EXPECT_EQ(sum.rfind("load ", 0), 0u) << sum;
   EXPECT_NE(sum.find(", evaluation "), std::string::npos) << sum;
