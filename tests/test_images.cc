@@ -86,6 +86,16 @@ std::unique_ptr<Fixture> Make(const std::string& sensors, const RawMesh& mesh,
   return f;
 }
 
+// The task point under image pixel `px` of a map with layout `l`: the map's own first hit
+// (not the nearest centroid, which need not be the triangle under the pixel).
+std::uint32_t PointUnder(const Fixture& f, const HeatmapLayout& l, const std::array<int, 2>& px) {
+  const MapHits hits = ComputeMapHits(f.world, *f.rays, l);
+  const std::uint32_t t =
+      hits.point[static_cast<std::size_t>(px[1] - l.top) * l.map_width + (px[0] - l.left)];
+  EXPECT_NE(t, kNoPoint);
+  return t == kNoPoint ? 0 : t;  // a failed probe still indexes a point
+}
+
 constexpr const char* kDown = "  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}";
 
 // A 20 m × 10 m ground (0.1 m cells) and a wall x = 1, 0 ≤ z ≤ 2, across it.
@@ -185,14 +195,7 @@ TEST(Heatmap, CoveredAndShadowPixelsHaveTheirColours) {
     const HeatmapImage hm = RenderHeatmap(f->Request(HeatmapField::kCoverage));
     const cv::Mat img = Decode(hm.png);
     EXPECT_EQ(PixelRgb(img, shadow), kNoSensorColour);
-    // The task point under the covered probe: nearest centroid.
-    std::size_t best = 0;
-    double d2 = kInf;
-    for (std::size_t i = 0; i < f->world.points.size(); ++i) {
-      const double dx = f->world.points.cx[i] - l.PixelX(covered[0] - l.left),
-                   dy = f->world.points.cy[i] - l.PixelY(covered[1] - l.top);
-      if (f->world.points.nz[i] > 0.5 && dx * dx + dy * dy < d2) d2 = dx * dx + dy * dy, best = i;
-    }
+    const std::uint32_t best = PointUnder(*f, l, covered);
     EXPECT_EQ(PixelRgb(img, covered),
               CoverageFieldColour(f->ev.points.coverage[best], hm.legend.lo, hm.legend.hi));
   }
@@ -214,13 +217,7 @@ TEST(Heatmap, CoveredAndShadowPixelsHaveTheirColours) {
     EXPECT_LT(s.resolution, l.resolution);  // finer than the whole map
     const auto covered0 = s.ImagePixel(-1.5, -1.2), shadow0 = s.ImagePixel(1.45, -1.2),
                outside0 = s.ImagePixel(-6, 3);
-    std::size_t best = 0;
-    double d2 = kInf;
-    for (std::size_t i = 0; i < f->world.points.size(); ++i) {
-      const double dx = f->world.points.cx[i] - s.PixelX(covered0[0] - s.left),
-                   dy = f->world.points.cy[i] - s.PixelY(covered0[1] - s.top);
-      if (f->world.points.nz[i] > 0.5 && dx * dx + dy * dy < d2) d2 = dx * dx + dy * dy, best = i;
-    }
+    const std::uint32_t best = PointUnder(*f, s, covered0);
     const SensorFrameT<double> frame =
         MakeSensorFrame<double>(PlaceSensors(f->scene.sensors, f->world)[0].pose);
     const double c0 =
@@ -456,7 +453,6 @@ TEST(Heatmap, OverviewShowsCoveredOnTheRampAndTheRestByReason) {
                                         {-1.5, 1.6, static_cast<int>(Reason::kOutsideBeam)}}};
   const HeatmapImage hm = RenderHeatmap(f->Request(HeatmapField::kOverview));
   const cv::Mat img = Decode(hm.png);
-  const MapHits hits = ComputeMapHits(f->scene, f->world, *f->rays);
   const PointResults& pr = f->ev.points;
   // The ramp's ends: the covered points' min and max of C.
   double lo = kInf, hi = -kInf;
@@ -468,10 +464,7 @@ TEST(Heatmap, OverviewShowsCoveredOnTheRampAndTheRestByReason) {
   std::vector<Rgb> seen;
   for (const Probe& p : probes) {
     const auto px = l.ImagePixel(p.x, p.y);
-    // The task point under the probe's pixel (the map's own first hit).
-    const std::uint32_t t =
-        hits.point[static_cast<std::size_t>(px[1] - l.top) * l.map_width + (px[0] - l.left)];
-    ASSERT_NE(t, kNoPoint);
+    const std::uint32_t t = PointUnder(*f, l, px);
     ASSERT_EQ(pr.reason[t], p.reason) << p.x << ", " << p.y;
     const Rgb want = p.reason == static_cast<int>(Reason::kCovered)
                          ? OverviewRampColour(pr.coverage[t], lo, hi)

@@ -201,6 +201,16 @@ TEST(SceneErrors, EachNamesFileAndKey) {
   ExpectError(
       Replace(kBase, "rotation_deg: [180, 0, 0]", "rotation_deg: [180, 0, 0], look_at: [0, 0, 0]"),
       "sensors[0]", "either");
+  // The output section's keys of the whole-job outputs.
+  ExpectError(std::string(kBase) + "output:\n  files: [report, maps]\n", "output.files[1]",
+              "unknown output 'maps'; known: report, heatmap");
+  ExpectError(std::string(kBase) + "output:\n  files: heatmap\n", "output.files", "list");
+  ExpectError(std::string(kBase) + "output:\n  coverage_ply: {vertices: shard}\n",
+              "output.coverage_ply.vertices", "expected shared or per_face");
+  ExpectError(std::string(kBase) + "output:\n  coverage_ply: {colours: 1}\n",
+              "output.coverage_ply.colours", "unknown key");
+  ExpectError(std::string(kBase) + "output:\n  heatmap: {field: overveiw}\n",
+              "output.heatmap.field", "expected overview, coverage");
 }
 
 // The 16-bit indices of the evaluator (sensors) and of the task points' φ (relevance boxes).

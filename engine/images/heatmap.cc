@@ -40,6 +40,7 @@ constexpr double kEdgeStepPerPixel = 2.5;
 constexpr double kEdgeDarken = 0.5;
 constexpr double kCellPastel = 0.6;  // sensor field: cell colour = 0.6 palette + 0.4 white
 constexpr double kLeafInsideTolerance = -1e-3;  // barycentric slack accepting a descended leaf
+constexpr int kPanelGap = 24, kPanelEdge = 8;   // px at u = 1: map to legend, legend to edge
 constexpr double kVerticalBoresight = 0.1;      // |horizontal part| below: drawn as a ring
 
 std::string Printf(const char* fmt, auto... args) {
@@ -776,8 +777,8 @@ LegendPanel MakeLegendPanel(const MapCanvas& canvas) {
   const HeatmapLayout& L = canvas.L;
   const draw::Style& st = canvas.st;
   LegendPanel p;
-  p.px0 = L.left + canvas.W + st.Px(24);
-  p.panel_w = L.image_width - p.px0 - st.Px(8);
+  p.px0 = L.left + canvas.W + st.Px(kPanelGap);
+  p.panel_w = L.image_width - p.px0 - st.Px(kPanelEdge);
   p.panel_bottom = L.top + L.panel_height;
   p.font = st.Font(0.45);
   p.thick = st.Thick(1.1);
@@ -1009,7 +1010,7 @@ SensorMapShared MakeSensorMapShared(const HeatmapRequest& q,
       if (hits.point[i] != kNoPoint) row[c] = Scale(draw::Bgr3(kNoSensorColour), hits.Shade(i));
     }
   }
-  const int width = kMarginRight - 32;
+  const int width = kMarginRight - kPanelGap - kPanelEdge;  // the legend panel's, at u = 1
   sh.locator_scale = std::min(static_cast<double>(width) / L.map_width,
                               static_cast<double>(kLocatorMaxHeight) / L.map_height);
   const cv::Size size(std::max(1, static_cast<int>(std::lround(L.map_width * sh.locator_scale))),
