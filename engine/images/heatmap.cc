@@ -1213,7 +1213,7 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
     sh.footprints = std::move(footprints);
   const double shared_s = seconds(t0, Clock::now());
 
-  // The maps side by side (a map's PNG encoding is serial), heatmap.png first, a batch of a
+  // The maps side by side (a map alone keeps few threads busy), heatmap.png first, a batch of a
   // few per thread at a time, handed on in order: the same bytes for any thread count, and the
   // memory of a batch whatever the sensor count. Isolated: a thread waiting inside one map's
   // parallel loops takes no other map, so at most one map per thread is being drawn.
