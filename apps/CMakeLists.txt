@@ -16,6 +16,8 @@ add_executable(flashcov
 target_compile_definitions(flashcov PRIVATE FLASHCOV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(flashcov PRIVATE flashcov::engine flashcov_warnings)
 install(TARGETS flashcov RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The page of the output `viewer`, bundled when node is found (apps/viewer/README.md).
+add_subdirectory(viewer)
 
 # The C++ API (libflashcov) and the Python module over it, front ends like the command line.
 if(FLASHCOV_LIBRARY)

@@ -11,6 +11,7 @@
 #include "engine/coverage/session.h"
 #include "engine/geo/geo.h"
 #include "engine/images/heatmap.h"
+#include "engine/images/viewer.h"
 #include "engine/output/output.h"
 #include "engine/output/sensor_mesh.h"
 
@@ -19,6 +20,10 @@ namespace flashcov::cli {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+constexpr const char* kNoViewerPage =
+    "viewer: this flashcov was built without node, so it has no viewer.html to write "
+    "(apps/viewer/README.md)";
 
 bool DrawsMaps(const OutputChoice& outputs) {
   return outputs.Wants("heatmap") || outputs.Wants("sensor_maps");
@@ -127,13 +132,16 @@ void AddGeo(const Session& s, const Evaluation& ev, SharedMapHits& hits, OutputS
 }
 
 // Every chosen output but run.json, in the plan's order, each timed.
-OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job, OutputSet& out,
-                       double& images_s, JobProgress& progress) {
+OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job,
+                       const std::filesystem::path& viewer_page, OutputSet& out, double& images_s,
+                       JobProgress& progress) {
   OutputTimes times;
   const OutputChoice& want = job.outputs;
   progress.Stage("report");
+  std::string report_json;
   TimeOutput(times, "report", [&] {
-    out.Add("report.json", ReportJson(s.scene, s.world, s.scene.sensors, e.ev, e.gradient));
+    report_json = ReportJson(s.scene, s.world, s.scene.sensors, e.ev, e.gradient);
+    out.Add("report.json", report_json);
   });
   if (want.Wants("coverage_ply"))
     TimeOutput(times, "coverage_ply", [&] {
@@ -157,6 +165,16 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
   images_s = DrawsMaps(want) ? AddMaps(s, e.ev, job, hits, out, times, progress) : 0.0;
   if (WritesGeo(s.scene, want))
     TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, out, progress); });
+  if (!viewer_page.empty())
+    TimeOutput(times, "viewer", [&] {
+      progress.Stage("viewer");
+      out.Add("viewer.html", ReadViewerPage(viewer_page));
+      out.AddStreamed("viewer_data.js", [&](const OutputSet::Sink& sink) {
+        ViewerDataJs({s.scene, s.world, s.scene.sensors, e.ev, report_json,
+                      std::filesystem::path(job.scene_file).filename().string()},
+                     sink);
+      });
+    });
   if (job.per_point)
     TimeOutput(times, "per_point", [&] {
       progress.Stage("CSV");
@@ -181,6 +199,7 @@ std::vector<std::string> EvaluateFileNames(const OutputChoice& outputs, std::siz
       names.push_back("sensor_" + std::to_string(i) + ".png");
   if (outputs.Wants("geo") && georeferenced)
     names.insert(names.end(), {"heatmap.tif", "heatmap.pgw", "sensors.geojson"});
+  if (outputs.Wants("viewer")) names.insert(names.end(), {"viewer.html", "viewer_data.js"});
   names.emplace_back("run.json");
   return names;
 }
@@ -190,10 +209,19 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   OutputPlan plan = PlanOutputs("evaluate", job.out_dir, scene);
   plan.names = EvaluateFileNames(job.outputs, scene.sensors.size(), scene.crs.has_value());
   if (job.per_point) plan.external.push_back(*job.per_point);
+  // The viewer's page is built only where the build found node (apps/viewer/README.md).
+  const std::filesystem::path viewer_page =
+      job.outputs.Wants("viewer") ? FindViewerPage() : std::filesystem::path();
+  const bool no_viewer = job.outputs.Wants("viewer") && viewer_page.empty();
+  if (no_viewer && job.outputs.Listed()) throw UsageError(kNoViewerPage);
+  if (no_viewer)
+    std::erase_if(plan.names,
+                  [](const std::string& n) { return n == "viewer.html" || n == "viewer_data.js"; });
   CheckOutputPlan(plan);
   OutputSet out(plan);
 
   JobProgress progress(job.quiet);
+  if (no_viewer) progress.Message(std::string(kNoViewerPage) + "; not written");
   if (job.outputs.Wants("geo") && !scene.crs && job.outputs.Listed())
     progress.Message(
         "geo: the scene has no scene.crs; heatmap.tif, heatmap.pgw and sensors.geojson are not "
@@ -218,7 +246,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   RunTimings& t = sum.timings;
   t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
   const auto t0 = Clock::now();
-  t.outputs = AddOutputs(*s, e, job, out, t.images, progress);
+  t.outputs = AddOutputs(*s, e, job, viewer_page, out, t.images, progress);
   t.write = SecondsSince(t0);
   progress.Stage("commit");
   out.Add("run.json", RunJson(args, job.scene_file, s->scene, t));

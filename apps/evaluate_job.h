@@ -18,7 +18,8 @@ namespace flashcov::cli {
 
 // The outputs `evaluate` writes, in the order of its help (apps/README.md, "Choosing outputs").
 inline const std::vector<std::string> kEvaluateOutputs = {
-    "report", "heatmap", "sensor_maps", "geo", "coverage_ply", "sensors_ply", "sensors_csv"};
+    "report",       "heatmap",     "sensor_maps", "geo",
+    "coverage_ply", "sensors_ply", "sensors_csv", "viewer"};
 
 struct EvaluateJob {
   std::string scene_file;  // as given: run.json's `scene`, the maps' title

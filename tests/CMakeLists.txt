@@ -28,6 +28,7 @@ set(FLASHCOV_TEST_SOURCES
   test_citygml.cc
   test_crs.cc
   test_geo.cc
+  test_viewer.cc
 )
 # The job progress line is the command line's (apps/); its test links it directly.
 add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES} ${PROJECT_SOURCE_DIR}/apps/job_progress.cc)
@@ -59,3 +60,18 @@ if(TARGET flashcov_python)
   set_tests_properties(Python.Suite PROPERTIES TIMEOUT 900 ENVIRONMENT
     "FLASHCOV_BINARY=$<TARGET_FILE:flashcov>;FLASHCOV_PYTHON_DIR=${FLASHCOV_PYTHON_DIR};PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# The viewer in Debian's Chromium through playwright-core (tests/viewer, tests/README.md
+# "Viewer"): skipped (exit 77) where Chromium or playwright-core is missing, and without node.
+foreach(scene delft linz_district)
+  if(FLASHCOV_NODE AND FLASHCOV_NPM)
+    add_test(NAME Viewer.${scene}
+             COMMAND ${FLASHCOV_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/viewer/viewer_test.mjs
+                     --flashcov $<TARGET_FILE:flashcov>
+                     --scene ${PROJECT_SOURCE_DIR}/data/scenes/${scene}.yaml
+                     --out ${CMAKE_CURRENT_BINARY_DIR}/viewer/${scene})
+  else()
+    add_test(NAME Viewer.${scene} COMMAND sh -c "echo 'SKIP: the build found no node'; exit 77")
+  endif()
+  set_tests_properties(Viewer.${scene} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endforeach()

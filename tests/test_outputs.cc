@@ -15,6 +15,7 @@
 
 #include "engine/base/atomic_file.h"
 #include "engine/base/cancel.h"
+#include "engine/images/viewer.h"
 #include "test_util.h"
 
 extern char** environ;
@@ -278,15 +279,16 @@ TEST(OutputSet, FaultInjectionAtEveryPointLeavesTheOldSet) {
     old_set = Snap(out);  // the same results; run.json and the manifest's time are new
     s.Write(3, "city.obj", 6);
   }
-  // 10 files (report, run, 2 PLYs, sensors.csv, heatmap, 3 sensor maps, the per-point CSV)
-  // before each of which a write can fail, their 10 renames, and 4 blocks of 1,024 task points
-  // (3,204 points).
-  EXPECT_EQ(failures, 10 + 10 + 4);
+  // 10 files (report, run, 2 PLYs, sensors.csv, heatmap, 3 sensor maps, the per-point CSV), and
+  // viewer.html and viewer_data.js where the build made the viewer's page, before each of which
+  // a write can fail, their renames, and 4 blocks of 1,024 task points (3,204 points).
+  const int files = FindViewerPage().empty() ? 10 : 12;
+  EXPECT_EQ(failures, files + files + 4);
 }
 
 // A signal that comes while a commit moves its files lets the commit finish: at each of the 10
-// moves (FLASHCOV_FAIL_AT=signal:K raises SIGINT there) the run ends with exit 0, says its
-// outputs are complete, and leaves the whole new set and nothing staged.
+// moves, 12 with the viewer's files (FLASHCOV_FAIL_AT=signal:K raises SIGINT there) the run ends
+// with exit 0, says its outputs are complete, and leaves the whole new set and nothing staged.
 TEST(OutputSet, SignalDuringTheCommitLeavesTheWholeNewSet) {
   OutScene s(3);
   const fs::path out = s.dir / "out", per_point = s.dir / "points.csv";
@@ -297,7 +299,8 @@ TEST(OutputSet, SignalDuringTheCommitLeavesTheWholeNewSet) {
   const fs::path reference = s.dir / "reference";
   ASSERT_EQ(RunCli(Evaluate(s, reference, "--gradient")).status, 0);
   const Snapshot new_set = Snap(reference);
-  for (int k = 1; k <= 10; ++k) {
+  const int moves = FindViewerPage().empty() ? 10 : 12;
+  for (int k = 1; k <= moves; ++k) {
     const std::string env = "FLASHCOV_FAIL_AT=signal:" + std::to_string(k);
     const auto r = RunCli(Evaluate(s, out, extra), env);
     ASSERT_EQ(r.status, 0) << env << "\n" << r.err;

@@ -7,6 +7,7 @@
 #include <regex>
 #include <set>
 
+#include "engine/images/viewer.h"
 #include "test_util.h"
 
 namespace flashcov {
@@ -77,6 +78,12 @@ Names With(Names n, const Names& more) {
   return n;
 }
 
+// The viewer's files, in the default set where the build made its page (apps/viewer).
+const bool kHasViewer = !FindViewerPage().empty();
+const Names kViewer = kHasViewer ? Names{"viewer.html", "viewer_data.js"} : Names{};
+const Names kEveryOutput = With(kViewer, {"heatmap.png", "sensor_0.png", "sensor_1.png",
+                                          "coverage.ply", "sensors.ply", "sensors.csv"});
+
 TEST(SelectOutputs, ReportAloneWritesReportAndRunJson) {
   SelectScene s;
   const fs::path out = s.dir / "out";
@@ -116,8 +123,7 @@ TEST(SelectOutputs, TheScenesListIsUsedAndTheCommandLineWins) {
   s.Write("");
   r = RunCli(s.Cmd("evaluate", out, ""));
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_EQ(Files(out), With(kReport, {"heatmap.png", "sensor_0.png", "sensor_1.png",
-                                       "coverage.ply", "sensors.ply", "sensors.csv"}));
+  EXPECT_EQ(Files(out), With(kReport, kEveryOutput));
 }
 
 TEST(SelectOutputs, UnknownOrForeignNamesOnTheCommandLineExitTwoWritingNothing) {
@@ -129,7 +135,8 @@ TEST(SelectOutputs, UnknownOrForeignNamesOnTheCommandLineExitTwoWritingNothing) 
   struct Case {
     std::string command, list, says, names;
   };
-  const std::string evaluate_names = "report, heatmap, sensor_maps, geo, coverage_ply, sensors_ply";
+  const std::string evaluate_names =
+      "report, heatmap, sensor_maps, geo, coverage_ply, sensors_ply, sensors_csv, viewer";
   const std::vector<Case> cases = {
       {"evaluate", "report,bogus", "unknown output 'bogus'", evaluate_names},
       {"evaluate", "heatmap,", "comma-separated list", evaluate_names},
@@ -165,9 +172,7 @@ TEST(SelectOutputs, FewerOutputsRemoveOnlyThePreviousSetsOtherFiles) {
   ASSERT_EQ(RunCli(s.Cmd("depth", out, "--sensor 0")).status, 0);
   const Names others = {"notes.txt", "depth_0.png", "depth_0.json", "depth_0_preview.png",
                         ".flashcov/depth_0.json"};
-  ASSERT_EQ(Files(out),
-            With(With(kReport, others), {"heatmap.png", "sensor_0.png", "sensor_1.png",
-                                         "coverage.ply", "sensors.ply", "sensors.csv"}));
+  ASSERT_EQ(Files(out), With(With(kReport, others), kEveryOutput));
   ASSERT_EQ(RunCli(s.Cmd("evaluate", out, "--threads 2 --outputs heatmap")).status, 0);
   EXPECT_EQ(Files(out), With(With(kReport, others), {"heatmap.png"}));
   EXPECT_EQ(test::ReadText(out / "heatmap.png"), heatmap);
@@ -180,6 +185,36 @@ TEST(SelectOutputs, FewerOutputsRemoveOnlyThePreviousSetsOtherFiles) {
   EXPECT_TRUE(fs::exists(out / "sensor_1.png"));
 }
 
+// A flashcov built without node has no viewer's page (apps/viewer/README.md; FLASHCOV_VIEWER_DIR
+// pointing at an empty folder stands for it): the default set goes without the viewer's files,
+// saying so in one line, and a list naming `viewer` exits 2 in one line, writing nothing.
+TEST(SelectOutputs, WithoutTheViewersPageTheDefaultSkipsItAndNamingItExitsTwo) {
+  SelectScene s;
+  const fs::path out = s.dir / "out", fresh = s.dir / "fresh", empty = s.dir / "no_page";
+  fs::create_directories(empty);
+  const std::string env = "FLASHCOV_VIEWER_DIR=" + empty.string();
+  auto r = RunCli(s.Cmd("evaluate", out, ""), env);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(Files(out), With(kReport, {"heatmap.png", "sensor_0.png", "sensor_1.png",
+                                       "coverage.ply", "sensors.ply", "sensors.csv"}));
+  EXPECT_EQ(test::CountLines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("viewer: this flashcov was built without node"), std::string::npos) << r.err;
+  const std::string run = test::ReadText(out / "run.json");
+  EXPECT_EQ(ObjectKeys(run, "outputs"),
+            (std::vector<std::string>{"report", "coverage_ply", "sensors_ply", "sensors_csv",
+                                      "heatmap", "sensor_maps"}));
+  for (const fs::path& dir : {out, fresh}) {
+    const Names before = Files(dir);
+    r = RunCli(s.Cmd("evaluate", dir, "--outputs report,viewer"), env);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_EQ(test::CountLines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("viewer: this flashcov was built without node"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(Files(dir), before);
+  }
+  EXPECT_FALSE(fs::exists(fresh));
+}
+
 TEST(SelectOutputs, RunJsonTimesExactlyTheOutputsWritten) {
   SelectScene s;
   const fs::path out = s.dir / "out";
@@ -187,8 +222,11 @@ TEST(SelectOutputs, RunJsonTimesExactlyTheOutputsWritten) {
     std::string extra;
     std::vector<std::string> keys;
   };
+  std::vector<std::string> every = {"report",      "coverage_ply", "sensors_ply",
+                                    "sensors_csv", "heatmap",      "sensor_maps"};
+  if (kHasViewer) every.emplace_back("viewer");
   const std::vector<Case> cases = {
-      {"", {"report", "coverage_ply", "sensors_ply", "sensors_csv", "heatmap", "sensor_maps"}},
+      {"", every},
       {"--outputs sensors_csv", {"report", "sensors_csv"}},
       {"--outputs report", {"report"}},
       {"--outputs sensor_maps,sensors_ply", {"report", "sensors_ply", "sensor_maps"}},

@@ -9,7 +9,7 @@
 
 namespace flashcov {
 
-inline constexpr std::array<std::string_view, 10> kOutputNames = {
+inline constexpr std::array<std::string_view, 11> kOutputNames = {
     "report",       // report.json, run.json
     "heatmap",      // heatmap.png (evaluate); before.png, after.png (optimize)
     "sensor_maps",  // sensor_<i>.png
@@ -20,6 +20,7 @@ inline constexpr std::array<std::string_view, 10> kOutputNames = {
     "depth",            // depth_<i>.png, depth_<i>.json, depth_<i>_preview.png (depth)
     "geo",              // heatmap.tif, heatmap.pgw, sensors.geojson (evaluate, with scene.crs)
     "sensors_csv",      // sensors.csv (evaluate)
+    "viewer",           // viewer.html, viewer_data.js (evaluate)
 };
 
 inline bool IsOutputName(std::string_view name) {

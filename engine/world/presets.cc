@@ -64,11 +64,17 @@ std::vector<PresetSource> ParseSources(const Cursor& c) {
 
 }  // namespace
 
+std::vector<fs::path> ShareFolders(const std::string& name) {
+  std::vector<fs::path> out;
+  for (const fs::path& bin : {ExecutableFolder(), CodeFolder()})
+    if (!bin.empty()) AddFolder(out, bin.parent_path() / "share" / "flashcov" / name);
+  return out;
+}
+
 std::vector<fs::path> PresetDirectories() {
   std::vector<fs::path> out;
   if (const char* env = std::getenv("FLASHCOV_SENSORS_DIR"); env && *env) AddFolder(out, env);
-  for (const fs::path& bin : {ExecutableFolder(), CodeFolder()})
-    if (!bin.empty()) AddFolder(out, bin.parent_path() / "share" / "flashcov" / "sensors");
+  for (const fs::path& dir : ShareFolders("sensors")) AddFolder(out, dir);
 #ifdef FLASHCOV_BUILD_SENSORS_DIR
   AddFolder(out, FLASHCOV_BUILD_SENSORS_DIR);
 #endif

@@ -41,6 +41,10 @@ struct Preset {
 // are listed.
 std::vector<std::filesystem::path> PresetDirectories();
 
+// The existing folders share/flashcov/`name` above the executable's folder and above
+// libflashcov's (as PresetDirectories looks for `sensors`), in that order.
+std::vector<std::filesystem::path> ShareFolders(const std::string& name);
+
 // True when a `preset:` value names a file rather than an id.
 bool IsPresetPath(std::string_view value);
 

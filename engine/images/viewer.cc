@@ -1,0 +1,458 @@
+#include "engine/images/viewer.h"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <optional>
+#include <string_view>
+#include <tuple>
+#include <unordered_map>
+
+#include "engine/base/json.h"
+#include "engine/base/palette.h"
+#include "engine/base/parallel.h"
+#include "engine/images/heatmap.h"
+#include "engine/output/output.h"
+#include "engine/output/sensor_mesh.h"
+#include "engine/world/presets.h"
+#include "sensors/error.h"
+#include "sensors/measure.h"
+
+namespace flashcov {
+
+namespace fs = std::filesystem;
+static_assert(std::endian::native == std::endian::little,
+              "viewer_data.js holds little-endian typed arrays");
+
+namespace {
+
+// ---- The drawn surface ----
+
+// A task point's three corners (local, double) in the order its centroid adds them.
+std::array<Vec3, 3> Corners(const World& w, std::size_t t) {
+  const TaskPoints& tp = w.points;
+  if (!tp.corners.empty()) {
+    const double* c = tp.corners.data() + 9 * t;
+    return {Vec3(c[0], c[1], c[2]), Vec3(c[3], c[4], c[5]), Vec3(c[6], c[7], c[8])};
+  }
+  const std::uint32_t* v = w.triangles.data() + 3 * t;
+  return {w.LocalVertex(v[0]), w.LocalVertex(v[1]), w.LocalVertex(v[2])};
+}
+
+// Vertices shared by exact coordinates (the leaves of max_edge carry their own corners).
+struct VertexIndex {
+  std::vector<double>& vertices;
+  std::unordered_map<std::string, std::uint32_t> index;
+  std::uint32_t Of(const Vec3& v) {
+    std::string key(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
+    const auto [it, added] = index.emplace(std::move(key), 0);
+    if (added) {
+      it->second = static_cast<std::uint32_t>(vertices.size() / 3);
+      vertices.insert(vertices.end(), {v.x(), v.y(), v.z()});
+    }
+    return it->second;
+  }
+};
+
+// An uncovered, horizontal task point that is half of an axis-aligned grid square: the square,
+// its height and reason, and which of the square's corners (0 (x0, y0), 1 (x1, y0), 2 (x1, y1),
+// 3 (x0, y1)) it lacks. Two halves make the square when they lack opposite corners.
+struct Half {
+  double z, x0, y0, x1, y1;
+  std::uint8_t reason, missing;
+  std::uint32_t point;
+  auto Key() const { return std::tie(z, reason, y0, y1, x0, x1); }
+};
+
+std::optional<Half> GroundHalf(const World& w, const Evaluation& ev, std::size_t t) {
+  const PointResults& pr = ev.points;
+  if (pr.k[t] != 0 || w.points.nz[t] != 1.0) return std::nullopt;
+  const auto c = Corners(w, t);
+  if (c[0].z() != c[1].z() || c[0].z() != c[2].z()) return std::nullopt;
+  Half h{c[0].z(), c[0].x(),     c[0].y(), c[0].x(),
+         c[0].y(), pr.reason[t], 0,        static_cast<std::uint32_t>(t)};
+  for (const Vec3& v : c) {
+    h.x0 = std::min(h.x0, v.x()), h.x1 = std::max(h.x1, v.x());
+    h.y0 = std::min(h.y0, v.y()), h.y1 = std::max(h.y1, v.y());
+  }
+  if (!(h.x0 < h.x1 && h.y0 < h.y1)) return std::nullopt;
+  bool has[4] = {false, false, false, false};
+  for (const Vec3& v : c) {
+    const bool x = v.x() == h.x1, y = v.y() == h.y1;
+    if ((v.x() != h.x0 && !x) || (v.y() != h.y0 && !y)) return std::nullopt;  // not a corner
+    has[y ? (x ? 2 : 3) : (x ? 1 : 0)] = true;
+  }
+  int missing = -1, count = 0;
+  for (int k = 0; k < 4; ++k)
+    if (!has[k]) missing = k, ++count;
+  if (count != 1) return std::nullopt;
+  h.missing = static_cast<std::uint8_t>(missing);
+  return h;
+}
+
+struct Rect {
+  double z, x0, y0, x1, y1;
+  std::uint8_t reason;
+  std::uint32_t squares;
+};
+
+// Joins the rectangles adjacent in one direction: sorted by `key`, each joins the one before it
+// where `adjacent`, which `extend` grows. `owner[i]` becomes the index of the rectangle holding
+// r[i].
+template <class Key, class Adjacent, class Extend>
+std::vector<Rect> Join(const std::vector<Rect>& r, std::vector<std::uint32_t>& owner,
+                       const Key& key, const Adjacent& adjacent, const Extend& extend) {
+  std::vector<std::uint32_t> order(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return std::tuple_cat(key(r[a]), std::tie(a)) < std::tuple_cat(key(r[b]), std::tie(b));
+  });
+  std::vector<Rect> out;
+  owner.resize(r.size());
+  for (const std::uint32_t i : order) {
+    if (!out.empty() && adjacent(out.back(), r[i])) {
+      extend(out.back(), r[i]);
+      out.back().squares += r[i].squares;
+    } else {
+      out.push_back(r[i]);
+    }
+    owner[i] = static_cast<std::uint32_t>(out.size() - 1);
+  }
+  return out;
+}
+
+// Rows of squares joined along x, then runs of equal rows along y; `owner[q]` becomes the
+// rectangle holding square q.
+std::vector<Rect> MergeSquares(const std::vector<Rect>& squares,
+                               std::vector<std::uint32_t>& owner) {
+  std::vector<std::uint32_t> row_of, rect_of;
+  const std::vector<Rect> rows = Join(
+      squares, row_of, [](const Rect& a) { return std::tie(a.z, a.reason, a.y0, a.y1, a.x0); },
+      [](const Rect& a, const Rect& b) {
+        return a.z == b.z && a.reason == b.reason && a.y0 == b.y0 && a.y1 == b.y1 && a.x1 == b.x0;
+      },
+      [](Rect& a, const Rect& b) { a.x1 = b.x1; });
+  std::vector<Rect> rects = Join(
+      rows, rect_of, [](const Rect& a) { return std::tie(a.z, a.reason, a.x0, a.x1, a.y0); },
+      [](const Rect& a, const Rect& b) {
+        return a.z == b.z && a.reason == b.reason && a.x0 == b.x0 && a.x1 == b.x1 && a.y1 == b.y0;
+      },
+      [](Rect& a, const Rect& b) { a.y1 = b.y1; });
+  owner.resize(squares.size());
+  for (std::size_t q = 0; q < squares.size(); ++q) owner[q] = rect_of[row_of[q]];
+  return rects;
+}
+
+}  // namespace
+
+ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::size_t budget) {
+  const std::size_t n = world.points.size();
+  FLASHCOV_CHECK_EQ(ev.points.k.size(), n);
+  ViewerSurface s;
+  std::vector<char> merged;  // per task point: drawn inside a rectangle
+  std::vector<Rect> rects;
+  if (n > budget) {
+    std::vector<std::optional<Half>> halves(n);
+    ParallelForBlocks(BlockCount(n, kSumBlockSize), [&](std::size_t b) {
+      for (std::size_t t = b * kSumBlockSize, t1 = std::min(n, t + kSumBlockSize); t < t1; ++t)
+        halves[t] = GroundHalf(world, ev, t);
+    });
+    std::vector<Half> all;
+    for (const auto& h : halves)
+      if (h) all.push_back(*h);
+    halves = {};
+    std::sort(all.begin(), all.end(), [](const Half& a, const Half& b) {
+      return std::tuple_cat(a.Key(), std::tie(a.point)) <
+             std::tuple_cat(b.Key(), std::tie(b.point));
+    });
+    // Squares: two halves of one square lacking opposite corners, each half used once.
+    std::vector<std::array<std::uint32_t, 2>> pairs;
+    std::vector<Rect> squares;
+    for (std::size_t i = 0; i < all.size();) {
+      std::size_t j = i;
+      while (j < all.size() && all[j].Key() == all[i].Key()) ++j;
+      if (j - i == 2 && (all[i].missing + 2) % 4 == all[i + 1].missing) {
+        const Half& h = all[i];
+        squares.push_back({h.z, h.x0, h.y0, h.x1, h.y1, h.reason, 1});
+        pairs.push_back({all[i].point, all[i + 1].point});
+      }
+      i = j;
+    }
+    all = {};
+    // A square joins a rectangle only where the rectangle holds two or more: a lone square
+    // keeps its task points (and their values on a click).
+    std::vector<std::uint32_t> owner;
+    const std::vector<Rect> joined = MergeSquares(squares, owner);
+    merged.assign(n, 0);
+    for (std::size_t q = 0; q < squares.size(); ++q)
+      if (joined[owner[q]].squares >= 2) {
+        merged[pairs[q][0]] = merged[pairs[q][1]] = 1;
+        s.merged_points += 2;
+      }
+    for (const Rect& r : joined)
+      if (r.squares >= 2) rects.push_back(r);
+  }
+  // The task points' own triangles, in index order, then the rectangles.
+  const bool keep_all = merged.empty();
+  if (!keep_all) s.point.reserve(n - s.merged_points + 2 * rects.size());
+  s.triangles.reserve(3 * (n - s.merged_points + 2 * rects.size()));
+  if (world.points.corners.empty()) {
+    s.vertices = world.vertices;
+    for (std::size_t t = 0; t < n; ++t) {
+      if (!keep_all && merged[t]) continue;
+      const std::uint32_t* v = world.triangles.data() + 3 * t;
+      s.triangles.insert(s.triangles.end(), v, v + 3);
+      if (!keep_all) s.point.push_back(static_cast<std::uint32_t>(t));
+    }
+  } else {
+    VertexIndex vi{s.vertices, {}};
+    for (std::size_t t = 0; t < n; ++t) {
+      if (!keep_all && merged[t]) continue;
+      for (const Vec3& c : Corners(world, t)) s.triangles.push_back(vi.Of(c));
+      if (!keep_all) s.point.push_back(static_cast<std::uint32_t>(t));
+    }
+  }
+  for (const Rect& r : rects) {
+    const auto base = static_cast<std::uint32_t>(s.vertices.size() / 3);
+    s.vertices.insert(s.vertices.end(),
+                      {r.x0, r.y0, r.z, r.x1, r.y0, r.z, r.x1, r.y1, r.z, r.x0, r.y1, r.z});
+    // Counter-clockwise from above: the normal up, as the task points'.
+    s.triangles.insert(s.triangles.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+    s.point.insert(s.point.end(), {kMergedTriangle, kMergedTriangle});
+    s.merged_reason.insert(s.merged_reason.end(), {r.reason, r.reason});
+  }
+  return s;
+}
+
+namespace {
+
+// ---- viewer_data.js ----
+
+constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+// `bytes` as base64, made on all threads in pieces of 3 MiB.
+std::string Base64(const void* data, std::size_t bytes) {
+  const auto* in = static_cast<const unsigned char*>(data);
+  std::string out(4 * ((bytes + 2) / 3), '=');
+  constexpr std::size_t kPiece = 3 << 20;  // a multiple of 3
+  ParallelForBlocks(BlockCount(bytes, kPiece), [&](std::size_t b) {
+    const std::size_t i0 = b * kPiece, i1 = std::min(bytes, i0 + kPiece);
+    char* o = out.data() + i0 / 3 * 4;
+    std::size_t i = i0;
+    for (; i + 3 <= i1; i += 3, o += 4) {
+      const std::uint32_t v = (in[i] << 16) | (in[i + 1] << 8) | in[i + 2];
+      o[0] = kBase64[v >> 18], o[1] = kBase64[(v >> 12) & 63], o[2] = kBase64[(v >> 6) & 63];
+      o[3] = kBase64[v & 63];
+    }
+    if (i < i1) {  // the last 1 or 2 bytes (only in the last piece)
+      const std::uint32_t v = (in[i] << 16) | (i + 1 < i1 ? in[i + 1] << 8 : 0);
+      o[0] = kBase64[v >> 18], o[1] = kBase64[(v >> 12) & 63];
+      if (i + 1 < i1) o[2] = kBase64[(v >> 6) & 63];
+    }
+  });
+  return out;
+}
+
+template <class T>
+void PutArray(const OutputSet::Sink& sink, std::string_view name, const T* data, std::size_t n,
+              bool last = false) {
+  sink("\"");
+  sink(name);
+  sink("\":\"");
+  sink(Base64(data, n * sizeof(T)));
+  sink(last ? "\"\n" : "\",\n");
+}
+
+void RgbArray(JsonWriter& w, const Rgb& c) {
+  w.BeginArray();
+  for (const std::uint8_t v : c) w.Int(v);
+  w.EndArray();
+}
+
+// The page's colours: the palettes of engine/base/palette.h and the ramps of heatmap.png,
+// 256 steps over the covered points' range.
+void WriteColours(JsonWriter& w, std::size_t sensors) {
+  constexpr int kSteps = 256;
+  w.Key("colours").BeginObject();
+  w.Key("overview_ramp").BeginArray();
+  for (int i = 0; i < kSteps; ++i) RgbArray(w, OverviewRampColour(i, 0, kSteps - 1));
+  w.EndArray();
+  w.Key("coverage_ramp").BeginArray();
+  for (int i = 0; i < kSteps; ++i) RgbArray(w, CoverageFieldColour(i, 0, kSteps - 1));
+  w.EndArray();
+  w.Key("k").BeginArray();
+  for (int k = 0; k <= 8; ++k) RgbArray(w, KColour(k));
+  w.EndArray();
+  w.Key("reason").BeginArray();
+  for (const Rgb& c : kReasonPalette) RgbArray(w, c);
+  w.EndArray();
+  w.Key("muted_reason").BeginArray();
+  for (const Rgb& c : kMutedReasonPalette) RgbArray(w, c);
+  w.EndArray();
+  w.Key("sensor").BeginArray();
+  for (std::size_t i = 0; i < sensors; ++i) RgbArray(w, SensorColour(i));
+  w.EndArray();
+  w.Key("uncovered");
+  RgbArray(w, kNoSensorColour);
+  w.EndObject();
+}
+
+// D_E's wireframe in the sensor frame: SensingRegionMesh's parallels and meridians (its
+// vertices: the far pole, rings × segments, the near pole), as pairs of vertex indices.
+constexpr int kWireRings = 12, kWireSegments = 24;
+std::vector<std::uint32_t> WireEdges() {
+  std::vector<std::uint32_t> e;
+  auto ring = [](int j, int k) {
+    return static_cast<std::uint32_t>(1 + (j - 1) * kWireSegments + (k % kWireSegments));
+  };
+  const auto bottom = static_cast<std::uint32_t>(1 + (kWireRings - 1) * kWireSegments);
+  for (int k = 0; k < kWireSegments; ++k) {
+    e.insert(e.end(), {0u, ring(1, k)});
+    for (int j = 1; j < kWireRings; ++j) {
+      e.insert(e.end(), {ring(j, k), ring(j, k + 1)});
+      if (j + 1 < kWireRings) e.insert(e.end(), {ring(j, k), ring(j + 1, k)});
+    }
+    e.insert(e.end(), {ring(kWireRings - 1, k), bottom});
+  }
+  return e;
+}
+
+}  // namespace
+
+void ViewerDataJs(const ViewerRequest& q, const OutputSet::Sink& sink) {
+  const World& world = q.world;
+  const Evaluation& ev = q.evaluation;
+  const PointResults& pr = ev.points;
+  const std::size_t n = world.points.size();
+  const ViewerSurface s = MakeViewerSurface(world, ev, q.budget);
+  const std::size_t drawn = s.DrawnCount();
+
+  // Covered points' coverage range: the ramps' ends (heatmap.png's overview and coverage.ply).
+  double lo = kInf, hi = -kInf;
+  for (std::size_t t = 0; t < n; ++t)
+    if (pr.k[t] > 0) lo = std::min(lo, pr.coverage[t]), hi = std::max(hi, pr.coverage[t]);
+
+  JsonWriter w(0);
+  w.BeginObject();
+  w.Key("title").String(q.title);
+  w.Key("task_points").Int(static_cast<long long>(n));
+  w.Key("triangles_drawn").Int(static_cast<long long>(drawn));
+  w.Key("triangle_budget").Int(static_cast<long long>(q.budget));
+  w.Key("merged_points").Int(static_cast<long long>(s.merged_points));
+  w.Key("merged_triangles").Int(static_cast<long long>(s.merged_reason.size()));
+  w.Key("origin").NumberArray(world.origin.data(), 3);
+  w.Key("bounds_min").NumberArray(world.bounds_min.data(), 3);
+  w.Key("bounds_max").NumberArray(world.bounds_max.data(), 3);
+  w.Key("covered_range").BeginArray();
+  if (lo <= hi) w.Number(lo).Number(hi);
+  w.EndArray();
+  w.Key("reasons").BeginArray();
+  for (int r = 0; r < kReasonCount; ++r) w.String(ReasonName(static_cast<Reason>(r)));
+  w.EndArray();
+  WriteColours(w, q.sensors.size());
+  // Sensors: local position, R (world from sensor, row-major), D_E's wireframe vertices.
+  std::vector<float> wire;
+  const std::vector<std::uint32_t> edges = WireEdges();
+  std::vector<std::optional<TriangleMesh>> model_mesh(q.scene.models.size());
+  w.Key("sensors").BeginArray();
+  for (std::size_t i = 0; i < q.sensors.size(); ++i) {
+    const SensorSpec& spec = q.sensors[i];
+    std::optional<TriangleMesh>& m = model_mesh[spec.model_index];
+    if (!m)
+      m = SensingRegionMesh(q.scene.geometry[spec.model_index].region, kWireRings, kWireSegments);
+    const Mat3 r = RotationFromEuler<double>(spec.pose.euler);
+    const Vec3 p = world.ToLocal(spec.pose.position);
+    w.BeginObject();
+    w.Key("model").String(spec.model);
+    w.Key("position").NumberArray(p.data(), 3);
+    const double rm[9] = {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1),
+                          r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
+    w.Key("rotation").NumberArray(rm, 9);
+    w.Key("wire_first").Int(static_cast<long long>(wire.size() / 3));
+    for (const std::uint32_t v : edges) {
+      const Vec3 x = r * m->vertices[v] + p;
+      wire.insert(wire.end(), {static_cast<float>(x.x()), static_cast<float>(x.y()),
+                               static_cast<float>(x.z())});
+    }
+    w.Key("wire_count").Int(static_cast<long long>(edges.size()));
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("report").Raw(q.report_json);
+  w.EndObject();
+
+  sink(
+      "// flashcov viewer data (apps/README.md, \"viewer.html\"): read by viewer.html beside "
+      "it.\nwindow.flashcovViewerData = {\"meta\":");
+  sink(w.str());
+  sink(",\n\"arrays\":{\n");
+  PutArray(sink, "vertices", s.vertices.data(), s.vertices.size());
+  PutArray(sink, "triangles", s.triangles.data(), s.triangles.size());
+  PutArray(sink, "wire", wire.data(), wire.size());
+  if (s.point.empty()) {
+    PutArray(sink, "coverage", pr.coverage.data(), n);
+    PutArray(sink, "cell", pr.cell.data(), n);
+    PutArray(sink, "k", pr.k.data(), n);
+    PutArray(sink, "reason", pr.reason.data(), n, /*last=*/true);
+  } else {
+    // Per drawn triangle: its task point's values, a rectangle's k = 0 and reason.
+    std::vector<double> coverage(drawn, 0.0);
+    std::vector<std::uint16_t> cell(drawn, 0), k(drawn, 0);
+    std::vector<std::uint8_t> reason(drawn, 0);
+    const std::size_t own = drawn - s.merged_reason.size();
+    for (std::size_t d = 0; d < own; ++d) {
+      const std::uint32_t t = s.point[d];
+      coverage[d] = pr.coverage[t], cell[d] = pr.cell[t], k[d] = pr.k[t];
+      reason[d] = pr.reason[t];
+    }
+    for (std::size_t d = own; d < drawn; ++d) reason[d] = s.merged_reason[d - own];
+    PutArray(sink, "point", s.point.data(), drawn);
+    PutArray(sink, "coverage", coverage.data(), drawn);
+    PutArray(sink, "cell", cell.data(), drawn);
+    PutArray(sink, "k", k.data(), drawn);
+    PutArray(sink, "reason", reason.data(), drawn, /*last=*/true);
+  }
+  sink("}};\n");
+}
+
+std::string ViewerDataJs(const ViewerRequest& request) {
+  std::string all;
+  ViewerDataJs(request, [&](std::string_view chunk) { all += chunk; });
+  return all;
+}
+
+fs::path FindViewerPage() {
+  std::vector<fs::path> dirs;
+  if (const char* env = std::getenv("FLASHCOV_VIEWER_DIR")) {
+    dirs.emplace_back(env);  // alone: a test's way to a flashcov built without node
+  } else {
+    dirs = ShareFolders("viewer");
+#ifdef FLASHCOV_BUILD_VIEWER_DIR
+    dirs.emplace_back(FLASHCOV_BUILD_VIEWER_DIR);
+#endif
+#ifdef FLASHCOV_INSTALL_VIEWER_DIR
+    dirs.emplace_back(FLASHCOV_INSTALL_VIEWER_DIR);
+#endif
+  }
+  for (const fs::path& dir : dirs) {
+    std::error_code ec;
+    const fs::path page = dir / "viewer.html";
+    if (fs::is_regular_file(page, ec)) return page;
+  }
+  return {};
+}
+
+std::string ReadViewerPage(const fs::path& page) {
+  std::ifstream in(page, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) throw InputError(page.string(), "", "cannot read the viewer's page");
+  if (bytes.empty()) throw InputError(page.string(), "", "the viewer's page is empty");
+  return bytes;
+}
+
+}  // namespace flashcov

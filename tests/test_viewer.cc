@@ -1,0 +1,184 @@
+// The output `viewer` (engine/images/viewer.h, apps/README.md "viewer.html"): the drawn surface
+// and its merging above the triangle budget on grids with hand-counted rectangles, and
+// viewer_data.js's arrays decoded back to the evaluation's bytes. The page itself is tested in
+// a browser (tests/viewer).
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "engine/images/viewer.h"
+#include "test_util.h"
+
+namespace flashcov {
+namespace {
+
+// An nx × ny grid of 1 m squares at height z, two triangles each ((x0,y0),(x1,y0),(x1,y1) and
+// (x0,y0),(x1,y1),(x0,y1): counter-clockwise from above), square (i, j) the triangles
+// 2 (j nx + i) and 2 (j nx + i) + 1.
+RawMesh Grid(int nx, int ny, double z = 0) {
+  RawMesh m;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) m.positions.insert(m.positions.end(), {double(i), double(j), z});
+  auto v = [&](int i, int j) { return static_cast<std::uint32_t>(j * (nx + 1) + i); };
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      m.triangles.insert(m.triangles.end(), {v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j),
+                                             v(i + 1, j + 1), v(i, j + 1)});
+  return m;
+}
+
+// An evaluation of `world` with every point uncovered for `reason`, sized as Evaluate sizes it.
+Evaluation Uncovered(const World& world, Reason reason) {
+  const std::size_t n = world.points.size();
+  Evaluation ev;
+  PointResults& p = ev.points;
+  p.coverage.resize(n), p.cell.resize(n), p.k.resize(n), p.delta.resize(n), p.reason.resize(n);
+  for (std::size_t t = 0; t < n; ++t) {
+    p.coverage[t] = 0.25 + 0.5 * static_cast<double>(t) / static_cast<double>(n);
+    p.cell[t] = static_cast<std::uint16_t>(t % 3), p.k[t] = 0, p.delta[t] = 0;
+    p.reason[t] = static_cast<std::uint8_t>(reason);
+  }
+  return ev;
+}
+
+World GridWorld(int nx, int ny) {
+  const Scene scene =
+      ParseScene(test::BiSceneText("", "", "  - {model: bi, position: [0, 0, 3]}\n"), "s.yaml", ".",
+                 {}, /*check_mesh_files=*/false);
+  return BuildWorld(scene, {Grid(nx, ny)}, {"m.obj"});
+}
+
+// The area of drawn triangle d.
+double DrawnArea(const ViewerSurface& s, std::size_t d) {
+  auto v = [&](int k) {
+    const std::uint32_t i = s.triangles[3 * d + k];
+    return Vec3(s.vertices[3 * i], s.vertices[3 * i + 1], s.vertices[3 * i + 2]);
+  };
+  return 0.5 * (v(1) - v(0)).cross(v(2) - v(0)).z();  // signed: > 0 counter-clockwise from above
+}
+
+TEST(Viewer, WithinTheBudgetEveryTaskPointIsDrawnAsItsTriangle) {
+  const World w = GridWorld(4, 3);
+  const Evaluation ev = Uncovered(w, Reason::kOutsideFov);
+  const ViewerSurface s = MakeViewerSurface(w, ev, /*budget=*/24);
+  ASSERT_EQ(s.DrawnCount(), 24u);
+  EXPECT_TRUE(s.point.empty());  // the identity
+  EXPECT_EQ(s.merged_points, 0u);
+  EXPECT_EQ(s.vertices, w.vertices);
+  EXPECT_EQ(s.triangles, w.triangles);
+}
+
+TEST(Viewer, AboveTheBudgetOneUncoveredReasonMergesIntoOneRectangle) {
+  const World w = GridWorld(4, 3);
+  const Evaluation ev = Uncovered(w, Reason::kOutsideFov);
+  const ViewerSurface s = MakeViewerSurface(w, ev, /*budget=*/23);
+  ASSERT_EQ(s.DrawnCount(), 2u);
+  EXPECT_EQ(s.merged_points, 24u);
+  EXPECT_EQ(s.point, (std::vector<std::uint32_t>{kMergedTriangle, kMergedTriangle}));
+  EXPECT_EQ(s.merged_reason, (std::vector<std::uint8_t>{5, 5}));
+  // The rectangle [0, 4] × [0, 3]: 12 m² in two counter-clockwise halves.
+  EXPECT_DOUBLE_EQ(DrawnArea(s, 0) + DrawnArea(s, 1), 12.0);
+  EXPECT_GT(DrawnArea(s, 0), 0);
+  EXPECT_GT(DrawnArea(s, 1), 0);
+}
+
+TEST(Viewer, CoveredPointsAndOtherReasonsSplitTheRectangles) {
+  // 4 × 3 squares; square (1, 1) has a covered half; the column x ∈ [3, 4] is occluded. The
+  // covered square splits the outside_fov rows into [0,3]×[0,1], [0,1]×[1,2], [2,3]×[1,2] and
+  // [0,3]×[2,3] (the first and last do not touch); the column joins into [3,4]×[0,3]. The two
+  // lone squares keep their task points.
+  const World w = GridWorld(4, 3);
+  Evaluation ev = Uncovered(w, Reason::kOutsideFov);
+  auto square = [](int i, int j) { return static_cast<std::size_t>(2 * (j * 4 + i)); };
+  ev.points.k[square(1, 1)] = 1;
+  ev.points.reason[square(1, 1)] = static_cast<std::uint8_t>(Reason::kCovered);
+  for (int j = 0; j < 3; ++j)
+    for (int h = 0; h < 2; ++h)
+      ev.points.reason[square(3, j) + h] = static_cast<std::uint8_t>(Reason::kOccluded);
+  const ViewerSurface s = MakeViewerSurface(w, ev, /*budget=*/0);
+  // Kept: the covered square's 2 points (one covered, its other half alone), squares (0, 1)
+  // and (2, 1): 6 task points; merged: 3 rectangles of 3 squares = 18 points.
+  EXPECT_EQ(s.merged_points, 18u);
+  ASSERT_EQ(s.DrawnCount(), 6u + 6u);
+  const std::vector<std::uint32_t> kept(s.point.begin(), s.point.begin() + 6);
+  EXPECT_EQ(kept, (std::vector<std::uint32_t>{8, 9, 10, 11, 12, 13}));
+  double merged_area = 0;
+  for (std::size_t d = 6; d < s.DrawnCount(); ++d) {
+    EXPECT_EQ(s.point[d], kMergedTriangle);
+    merged_area += DrawnArea(s, d);
+  }
+  EXPECT_DOUBLE_EQ(merged_area, 9.0);
+  // Reasons per rectangle, in the order of the joined rows: by (z, reason, x0, ...): the
+  // occluded column (reason 1) first, then the two outside_fov rows (reason 5).
+  EXPECT_EQ(s.merged_reason, (std::vector<std::uint8_t>{1, 1, 5, 5, 5, 5}));
+}
+
+// The base64 text of `key` in viewer_data.js, decoded.
+std::string Array(const std::string& js, const std::string& key) {
+  const std::string open = "\"" + key + "\":\"";
+  const std::size_t a = js.find(open);
+  if (a == std::string::npos) return "absent";
+  const std::size_t b = js.find('"', a + open.size());
+  const std::string text = js.substr(a + open.size(), b - a - open.size());
+  auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    return c == '+' ? 62 : c == '/' ? 63 : -1;
+  };
+  std::string out;
+  unsigned bits = 0;
+  int have = 0;
+  for (const char c : text) {
+    if (c == '=') break;
+    bits = (bits << 6) | static_cast<unsigned>(value(c));
+    have += 6;
+    if (have >= 8) {
+      have -= 8;
+      out += static_cast<char>((bits >> have) & 0xff);
+    }
+  }
+  return out;
+}
+
+template <class T>
+std::string Bytes(const T* data, std::size_t n) {
+  return std::string(reinterpret_cast<const char*>(data), n * sizeof(T));
+}
+
+TEST(Viewer, TheDataFileHoldsTheEvaluationsOwnBytes) {
+  test::SceneFixture f;
+  f.Build(
+      test::BiSceneText("", "",
+                        "  - {model: bi, position: [0.5, 0.5, 3], rotation_deg: [180, 0, 0]}\n"
+                        "  - {model: bi, position: [3.5, 2.5, 3], rotation_deg: [180, 0, 0]}\n"),
+      Grid(4, 3));
+  const Evaluation ev = f.Eval().Evaluate(PlaceSensors(f.scene.sensors, f.world), {});
+  const std::string report = "{\"H\": 1}";
+  const std::string js = ViewerDataJs({f.scene, f.world, f.scene.sensors, ev, report, "s.yaml"});
+  const std::size_t n = f.world.points.size();
+  ASSERT_EQ(n, 24u);
+  EXPECT_EQ(js.rfind("window.flashcovViewerData = {\"meta\":", 200), js.find("window"));
+  EXPECT_NE(js.find("\"task_points\":24"), std::string::npos);
+  EXPECT_NE(js.find("\"triangles_drawn\":24"), std::string::npos);
+  EXPECT_NE(js.find("\"report\":{\"H\": 1}"), std::string::npos);
+  EXPECT_EQ(Array(js, "vertices"), Bytes(f.world.vertices.data(), f.world.vertices.size()));
+  EXPECT_EQ(Array(js, "triangles"), Bytes(f.world.triangles.data(), f.world.triangles.size()));
+  EXPECT_EQ(Array(js, "coverage"), Bytes(ev.points.coverage.data(), n));
+  EXPECT_EQ(Array(js, "cell"), Bytes(ev.points.cell.data(), n));
+  EXPECT_EQ(Array(js, "k"), Bytes(ev.points.k.data(), n));
+  EXPECT_EQ(Array(js, "reason"), Bytes(ev.points.reason.data(), n));
+  EXPECT_EQ(Array(js, "point"), "absent");
+  // Both sensors cover something here, so the test holds covered and uncovered points.
+  int covered = 0;
+  for (std::size_t t = 0; t < n; ++t) covered += ev.points.k[t] > 0;
+  EXPECT_GT(covered, 0);
+  EXPECT_LT(covered, 24);
+  // Each sensor's wireframe: per meridian, a pole edge each side, 11 parallel and 10 meridian
+  // edges: 24 × 23 edges, 1,104 vertices.
+  EXPECT_NE(js.find("\"wire_first\":0,"), std::string::npos);
+  EXPECT_NE(js.find("\"wire_first\":1104,"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace flashcov
