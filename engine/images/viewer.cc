@@ -1,5 +1,7 @@
 #include "engine/images/viewer.h"
 
+#include <zlib.h>
+
 #include <algorithm>
 #include <array>
 #include <bit>
@@ -101,25 +103,73 @@ struct Rect {
   std::uint32_t squares;
 };
 
+// The grid squares of two uncovered halves each (GroundHalf), and each one's two task points:
+// two halves of one square lacking opposite corners that are consecutive task points (how
+// grids are written), or else the only two halves of their square.
+std::vector<Rect> FindSquares(const World& w, const Evaluation& ev,
+                              std::vector<std::array<std::uint32_t, 2>>& pairs) {
+  const std::size_t n = w.points.size();
+  std::vector<std::vector<Half>> block(BlockCount(n, kSumBlockSize));
+  ParallelForBlocks(block.size(), [&](std::size_t b) {
+    for (std::size_t t = b * kSumBlockSize, t1 = std::min(n, t + kSumBlockSize); t < t1; ++t)
+      if (const std::optional<Half> h = GroundHalf(w, ev, t)) block[b].push_back(*h);
+  });
+  std::vector<Rect> squares;
+  std::vector<Half> rest;
+  auto add = [&](const Half& a, const Half& b) {
+    squares.push_back({a.z, a.x0, a.y0, a.x1, a.y1, a.reason, 1});
+    pairs.push_back({a.point, b.point});
+  };
+  auto pair = [](const Half& a, const Half& b) {
+    return a.Key() == b.Key() && (a.missing + 2) % 4 == b.missing;
+  };
+  const Half* previous = nullptr;
+  for (std::vector<Half>& halves : block) {
+    for (const Half& h : halves) {
+      if (previous && previous->point + 1 == h.point && pair(*previous, h)) {
+        add(*previous, h);
+        previous = nullptr;
+        continue;
+      }
+      if (previous) rest.push_back(*previous);
+      previous = &h;
+    }
+    if (previous) rest.push_back(*previous);  // a block's last half pairs only through `rest`
+    previous = nullptr;
+    std::vector<Half>().swap(halves);
+  }
+  std::sort(rest.begin(), rest.end(), [](const Half& a, const Half& b) {
+    return std::tuple_cat(a.Key(), std::tie(a.point)) < std::tuple_cat(b.Key(), std::tie(b.point));
+  });
+  for (std::size_t i = 0; i < rest.size();) {
+    std::size_t j = i;
+    while (j < rest.size() && rest[j].Key() == rest[i].Key()) ++j;
+    if (j - i == 2 && pair(rest[i], rest[i + 1])) add(rest[i], rest[i + 1]);
+    i = j;
+  }
+  return squares;
+}
+
 // Joins the rectangles adjacent in one direction: sorted by `key`, each joins the one before it
 // where `adjacent`, which `extend` grows. `owner[i]` becomes the index of the rectangle holding
 // r[i].
 template <class Key, class Adjacent, class Extend>
 std::vector<Rect> Join(const std::vector<Rect>& r, std::vector<std::uint32_t>& owner,
                        const Key& key, const Adjacent& adjacent, const Extend& extend) {
-  std::vector<std::uint32_t> order(r.size());
-  for (std::size_t i = 0; i < r.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
-  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    return std::tuple_cat(key(r[a]), std::tie(a)) < std::tuple_cat(key(r[b]), std::tie(b));
+  std::vector<std::pair<Rect, std::uint32_t>> sorted(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) sorted[i] = {r[i], static_cast<std::uint32_t>(i)};
+  std::sort(sorted.begin(), sorted.end(), [&](const auto& a, const auto& b) {
+    return std::tuple_cat(key(a.first), std::tie(a.second)) <
+           std::tuple_cat(key(b.first), std::tie(b.second));
   });
   std::vector<Rect> out;
   owner.resize(r.size());
-  for (const std::uint32_t i : order) {
-    if (!out.empty() && adjacent(out.back(), r[i])) {
-      extend(out.back(), r[i]);
-      out.back().squares += r[i].squares;
+  for (const auto& [rect, i] : sorted) {
+    if (!out.empty() && adjacent(out.back(), rect)) {
+      extend(out.back(), rect);
+      out.back().squares += rect.squares;
     } else {
-      out.push_back(r[i]);
+      out.push_back(rect);
     }
     owner[i] = static_cast<std::uint32_t>(out.size() - 1);
   }
@@ -148,6 +198,21 @@ std::vector<Rect> MergeSquares(const std::vector<Rect>& squares,
   return rects;
 }
 
+// Keeps the vertices the drawn triangles use, in first-use order.
+void CompactVertices(ViewerSurface& s) {
+  constexpr std::uint32_t kUnused = 0xffffffffu;
+  std::vector<std::uint32_t> index(s.vertices.size() / 3, kUnused);
+  std::vector<double> kept;
+  for (std::uint32_t& v : s.triangles) {
+    if (index[v] == kUnused) {
+      index[v] = static_cast<std::uint32_t>(kept.size() / 3);
+      kept.insert(kept.end(), s.vertices.begin() + 3 * v, s.vertices.begin() + 3 * v + 3);
+    }
+    v = index[v];
+  }
+  s.vertices.swap(kept);
+}
+
 }  // namespace
 
 ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::size_t budget) {
@@ -157,33 +222,8 @@ ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::s
   std::vector<char> merged;  // per task point: drawn inside a rectangle
   std::vector<Rect> rects;
   if (n > budget) {
-    std::vector<std::optional<Half>> halves(n);
-    ParallelForBlocks(BlockCount(n, kSumBlockSize), [&](std::size_t b) {
-      for (std::size_t t = b * kSumBlockSize, t1 = std::min(n, t + kSumBlockSize); t < t1; ++t)
-        halves[t] = GroundHalf(world, ev, t);
-    });
-    std::vector<Half> all;
-    for (const auto& h : halves)
-      if (h) all.push_back(*h);
-    halves = {};
-    std::sort(all.begin(), all.end(), [](const Half& a, const Half& b) {
-      return std::tuple_cat(a.Key(), std::tie(a.point)) <
-             std::tuple_cat(b.Key(), std::tie(b.point));
-    });
-    // Squares: two halves of one square lacking opposite corners, each half used once.
     std::vector<std::array<std::uint32_t, 2>> pairs;
-    std::vector<Rect> squares;
-    for (std::size_t i = 0; i < all.size();) {
-      std::size_t j = i;
-      while (j < all.size() && all[j].Key() == all[i].Key()) ++j;
-      if (j - i == 2 && (all[i].missing + 2) % 4 == all[i + 1].missing) {
-        const Half& h = all[i];
-        squares.push_back({h.z, h.x0, h.y0, h.x1, h.y1, h.reason, 1});
-        pairs.push_back({all[i].point, all[i + 1].point});
-      }
-      i = j;
-    }
-    all = {};
+    const std::vector<Rect> squares = FindSquares(world, ev, pairs);
     // A square joins a rectangle only where the rectangle holds two or more: a lone square
     // keeps its task points (and their values on a click).
     std::vector<std::uint32_t> owner;
@@ -217,6 +257,7 @@ ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::s
       if (!keep_all) s.point.push_back(static_cast<std::uint32_t>(t));
     }
   }
+  if (!keep_all) CompactVertices(s);
   for (const Rect& r : rects) {
     const auto base = static_cast<std::uint32_t>(s.vertices.size() / 3);
     s.vertices.insert(s.vertices.end(),
@@ -235,37 +276,58 @@ namespace {
 
 constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
-// `bytes` as base64, made on all threads in pieces of 3 MiB.
+// `bytes` as base64.
 std::string Base64(const void* data, std::size_t bytes) {
   const auto* in = static_cast<const unsigned char*>(data);
   std::string out(4 * ((bytes + 2) / 3), '=');
-  constexpr std::size_t kPiece = 3 << 20;  // a multiple of 3
-  ParallelForBlocks(BlockCount(bytes, kPiece), [&](std::size_t b) {
-    const std::size_t i0 = b * kPiece, i1 = std::min(bytes, i0 + kPiece);
-    char* o = out.data() + i0 / 3 * 4;
-    std::size_t i = i0;
-    for (; i + 3 <= i1; i += 3, o += 4) {
-      const std::uint32_t v = (in[i] << 16) | (in[i + 1] << 8) | in[i + 2];
-      o[0] = kBase64[v >> 18], o[1] = kBase64[(v >> 12) & 63], o[2] = kBase64[(v >> 6) & 63];
-      o[3] = kBase64[v & 63];
-    }
-    if (i < i1) {  // the last 1 or 2 bytes (only in the last piece)
-      const std::uint32_t v = (in[i] << 16) | (i + 1 < i1 ? in[i + 1] << 8 : 0);
-      o[0] = kBase64[v >> 18], o[1] = kBase64[(v >> 12) & 63];
-      if (i + 1 < i1) o[2] = kBase64[(v >> 6) & 63];
-    }
-  });
+  char* o = out.data();
+  std::size_t i = 0;
+  for (; i + 3 <= bytes; i += 3, o += 4) {
+    const std::uint32_t v = (in[i] << 16) | (in[i + 1] << 8) | in[i + 2];
+    o[0] = kBase64[v >> 18], o[1] = kBase64[(v >> 12) & 63], o[2] = kBase64[(v >> 6) & 63];
+    o[3] = kBase64[v & 63];
+  }
+  if (i < bytes) {  // the last 1 or 2 bytes
+    const std::uint32_t v = (in[i] << 16) | (i + 1 < bytes ? in[i + 1] << 8 : 0);
+    o[0] = kBase64[v >> 18], o[1] = kBase64[(v >> 12) & 63];
+    if (i + 1 < bytes) o[2] = kBase64[(v >> 6) & 63];
+  }
   return out;
+}
+
+// A typed array as {"bytes": its size, "chunks": [...]}: pieces of kDeflatePiece bytes, each
+// deflated on its own (zlib format, level 1: the page inflates them with the browser's
+// DecompressionStream) on all threads, then base64.
+constexpr std::size_t kDeflatePiece = std::size_t{4} << 20;
+void PutBytes(const OutputSet::Sink& sink, std::string_view name, const void* data,
+              std::size_t bytes, bool last) {
+  const auto* in = static_cast<const Bytef*>(data);
+  std::vector<std::string> pieces(BlockCount(bytes, kDeflatePiece));
+  ParallelForBlocks(pieces.size(), [&](std::size_t b) {
+    const std::size_t at = b * kDeflatePiece, size = std::min(bytes - at, kDeflatePiece);
+    std::string z(compressBound(static_cast<uLong>(size)), '\0');
+    uLongf z_size = static_cast<uLongf>(z.size());
+    const int rc = compress2(reinterpret_cast<Bytef*>(z.data()), &z_size, in + at,
+                             static_cast<uLong>(size), 1);
+    FLASHCOV_CHECK_EQ(rc, Z_OK);
+    pieces[b] = Base64(z.data(), z_size);
+  });
+  sink("\"");
+  sink(name);
+  sink("\":{\"bytes\":" + std::to_string(bytes) + ",\"chunks\":[");
+  for (std::size_t b = 0; b < pieces.size(); ++b) {
+    sink(b ? ",\"" : "\"");
+    sink(pieces[b]);
+    sink("\"");
+    std::string().swap(pieces[b]);
+  }
+  sink(last ? "]}\n" : "]},\n");
 }
 
 template <class T>
 void PutArray(const OutputSet::Sink& sink, std::string_view name, const T* data, std::size_t n,
               bool last = false) {
-  sink("\"");
-  sink(name);
-  sink("\":\"");
-  sink(Base64(data, n * sizeof(T)));
-  sink(last ? "\"\n" : "\",\n");
+  PutBytes(sink, name, data, n * sizeof(T), last);
 }
 
 void RgbArray(JsonWriter& w, const Rgb& c) {

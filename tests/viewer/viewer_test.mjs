@@ -75,8 +75,10 @@ try {
     if (m.type() === 'error') errors.push(m.text());
   });
   page.on('pageerror', (e) => errors.push(String(e)));
-  await page.goto(pathToFileURL(join(runDir, 'viewer.html')).href);
-  await page.waitForSelector('body[data-ready="1"]', {timeout: 100000});
+  // The data script of a city is hundreds of MB: the first frame, not the load event, is waited
+  // for.
+  await page.goto(pathToFileURL(join(runDir, 'viewer.html')).href, {waitUntil: 'commit'});
+  await page.waitForSelector('body[data-ready="1"]', {timeout: args.measure ? 600000 : 100000});
   const timings = await page.evaluate(() => window.flashcovViewer.timings);
   const body = await page.evaluate(() => ({...document.body.dataset}));
   const shots = args.shots ? resolve(args.shots) : null;
@@ -87,14 +89,19 @@ try {
   };
   await shot('overview');
   console.log(`page: viewer.html ${pageBytes} B, viewer_data.js ${dataBytes} B; ` +
-    `first frame ${timings.first_frame_ms.toFixed(0)} ms (decode ${timings.decode_ms.toFixed(0)}, ` +
-    `build ${timings.build_ms.toFixed(0)}); flashcov evaluate ${runSeconds.toFixed(1)} s; ` +
+    `first frame ${timings.first_frame_ms.toFixed(0)} ms (data parsed ${timings.data_parsed_ms.toFixed(0)}, ` +
+    `decode ${timings.decode_ms.toFixed(0)}, build ${timings.build_ms.toFixed(0)}, render ` +
+    `${timings.render_ms.toFixed(0)}); flashcov evaluate ${runSeconds.toFixed(1)} s; ` +
     `task points ${body.triangles}, drawn ${body.trianglesDrawn}, sensors ${body.sensors}`);
   if (args.measure) {
     const fps = await page.evaluate(() => window.flashcovViewer.orbit(5));
     console.log(`orbit: ${fps.toFixed(1)} frames per second`);
     await page.evaluate(() => window.flashcovViewer.viewTop());
     await shot('top');
+    await page.evaluate(() => window.flashcovViewer.viewSensors());
+    await shot('sensors');
+    await page.evaluate(() => window.flashcovViewer.setField('k'));
+    await shot('sensors_k');
     check(errors.length === 0, 'no console error: ' + errors.join(' | '));
     process.exitCode = failures.length ? 1 : 0;
   } else {
@@ -169,31 +176,35 @@ async function runChecks(page, report, body, shot) {
   check(Number(body.trianglesDrawn) === report.task_points, `data-triangles-drawn ${body.trianglesDrawn} (nothing merged)`);
   check(Number(body.sensors) === report.sensors.length, `data-sensors ${body.sensors} = ${report.sensors.length}`);
 
-  // Colour: the overview from the top.
-  await page.evaluate(() => window.flashcovViewer.viewTop());
-  await shot('top');
-  await snap(page, 'top');
-  const {surface, coloured} = await page.evaluate(() => window.flashcovTest.surface('top'));
+  // Colour: the first frame (the overview, the default 3D view).
+  await snap(page, 'first');
+  const {surface, coloured} = await page.evaluate(() => window.flashcovTest.surface('first'));
   check(surface >= 0.2 && coloured > 0.005,
     `the surface in its colours over ${(100 * surface).toFixed(1)} % of the canvas (>= 20 %), ` +
     `${(100 * coloured).toFixed(1)} % with chroma`);
 
   // Switching the field changes the picture, and switching back restores it.
+  // Each field differs from the overview and from the field before it.
+  let previous = 'first';
   for (const f of ['coverage', 'k', 'best_sensor', 'reason']) {
     await page.evaluate((x) => window.flashcovViewer.setField(x), f);
     await snap(page, f);
-    const {fraction} = await diff(page, 'top', f);
-    check(fraction > 0.01, `field ${f} changes ${(100 * fraction).toFixed(1)} % of the pixels`);
-    if (f === 'reason') await shot('reason');
+    const fromOverview = (await diff(page, 'first', f)).fraction;
+    const fromPrevious = (await diff(page, previous, f)).fraction;
+    check(fromOverview > 0.01 && fromPrevious > 0.001,
+      `field ${f} changes ${(100 * fromOverview).toFixed(1)} % of the overview's pixels, ` +
+      `${(100 * fromPrevious).toFixed(2)} % of ${previous === 'first' ? 'the overview' : previous}'s`);
+    await shot(f);
+    previous = f;
   }
   await page.evaluate(() => window.flashcovViewer.setField('overview'));
   await snap(page, 'back');
-  check((await diff(page, 'top', 'back')).changed === 0, 'back to overview: the same pixels');
+  check((await diff(page, 'first', 'back')).changed === 0, 'back to overview: the same pixels');
 
   // Hiding a sensor removes its wireframe (and marker): the pixels that change had its colour.
   const colour = await page.evaluate(() => window.flashcovViewerData.meta.colours.sensor[0]);
-  await page.evaluate(() => window.flashcovViewer.viewOblique());
-  await shot('oblique');
+  await page.evaluate(() => window.flashcovViewer.viewTop());
+  await shot('top');
   await snap(page, 'shown');
   await page.evaluate(() => window.flashcovViewer.setSensorVisible(0, false));
   await snap(page, 'hidden');

@@ -19,7 +19,7 @@ const t0 = performance.now();
 
 // ---- Data ----
 
-function decode(b64) {
+function fromBase64(b64) {
   if (Uint8Array.fromBase64) return Uint8Array.fromBase64(b64);
   const bin = atob(b64);
   const out = new Uint8Array(bin.length);
@@ -27,15 +27,30 @@ function decode(b64) {
   return out;
 }
 
-function load() {
+// An array of viewer_data.js ({bytes, chunks}: base64 of zlib streams) as an ArrayBuffer.
+async function inflate(array) {
+  const out = new Uint8Array(array.bytes);
+  let at = 0;
+  for (let c = 0; c < array.chunks.length; ++c) {
+    const stream = new Blob([fromBase64(array.chunks[c])]).stream().pipeThrough(new DecompressionStream('deflate'));
+    const piece = new Uint8Array(await new Response(stream).arrayBuffer());
+    out.set(piece, at);
+    at += piece.length;
+    array.chunks[c] = null;  // the text is no longer needed
+  }
+  if (at !== array.bytes) throw new Error(`viewer_data.js: an array holds ${at} bytes, not ${array.bytes}`);
+  return out.buffer;
+}
+
+async function load() {
   const raw = window.flashcovViewerData;
   if (!raw) throw new Error('viewer_data.js is missing or did not load (it must lie beside viewer.html)');
   const a = raw.arrays;
+  const names = Object.keys(a);
+  const buffers = await Promise.all(names.map((n) => inflate(a[n])));
   const bytes = (name) => {
-    if (a[name] === undefined) return null;
-    const u8 = decode(a[name]);
-    a[name] = null;  // the base64 text is no longer needed
-    return u8.buffer;
+    const i = names.indexOf(name);
+    return i < 0 ? null : buffers[i];
   };
   const d = {
     meta: raw.meta,
@@ -206,8 +221,8 @@ function percent(part, total) {
   return p.toFixed(1) + ' %';
 }
 
-function main() {
-  const d = load();
+async function main() {
+  const d = await load();
   const meta = d.meta, report = meta.report;
   const tDecoded = performance.now();
   const lo = meta.bounds_min, hi = meta.bounds_max;
@@ -243,7 +258,9 @@ function main() {
     render();
   }
   let pending = false;
+  let started = false;  // no frame before the page is set up: one first frame
   function render() {
+    if (!started) return;
     surface.material.uniforms.upView.value.set(0, 0, 1).transformDirection(camera.matrixWorldInverse);
     renderer.render(scene, camera);
   }
@@ -265,7 +282,7 @@ function main() {
   const half = [0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1]), 0.5 * (hi[2] - lo[2])];
   function viewOblique() {
     controls.target.set(0, 0, 0);
-    const dist = 0.7 * fitDistance(Math.hypot(half[0], half[1]), Math.hypot(half[0], half[1]) * 0.75);
+    const dist = 0.6 * fitDistance(Math.hypot(half[0], half[1]), Math.hypot(half[0], half[1]) * 0.75);
     const dir = new THREE.Vector3(-0.35, -0.8, 0.75).normalize();
     camera.position.copy(dir.multiplyScalar(dist));
     camera.up.set(0, 0, 1);
@@ -276,6 +293,18 @@ function main() {
     controls.target.set(0, 0, 0);
     const h = half[2] + 1.08 * fitDistance(half[0], half[1]);
     camera.position.set(0, -1e-4 * h, h);
+    camera.up.set(0, 0, 1);
+    controls.update();
+    render();
+  }
+  // From above the sensors, their regions filling the view.
+  function viewSensors() {
+    const box = new THREE.Box3();
+    for (const s of sensors) box.expandByObject(s.item);
+    const c = box.getCenter(new THREE.Vector3()), size = box.getSize(new THREE.Vector3());
+    controls.target.copy(c);
+    const dist = 1.15 * fitDistance(0.5 * size.x, 0.5 * size.y);
+    camera.position.set(c.x - 0.3 * dist, c.y - 0.7 * dist, c.z + 0.75 * dist);
     camera.up.set(0, 0, 1);
     controls.update();
     render();
@@ -322,8 +351,11 @@ function main() {
       el('div', {class: 'bar', style: `background: linear-gradient(to right, ${stops})`}), ticks,
       el('div', {class: 'note'}, 'ends: the covered points\' min and max')];
   }
+  // A legend line: swatch, label and, right-aligned, its share of the area.
   function entry(colour, text) {
-    return el('div', {class: 'entry'}, el('span', {class: 'swatch', style: `background:${rgb(colour)}`}), text);
+    const [label, share] = text.split('  ');
+    return el('div', {class: 'entry'}, el('span', {class: 'swatch', style: `background:${rgb(colour)}`}), label,
+      el('span', {class: 'share'}, share ?? ''));
   }
   const total = report.total_area;
   const notCovered = total - report.covered_area;
@@ -334,17 +366,19 @@ function main() {
     if (field === 'overview') {
       legend.append(...legendBar(c.overview_ramp, `covered ${percent(report.covered_area, total)}: C = exp(−μ d_s)`));
       for (let r = 1; r < reasons.length; ++r)
-        legend.append(entry(c.muted_reason[r], `not: ${reasons[r]}  ${percent(report.area_by_reason[reasons[r]], total)}`));
+        legend.append(entry(c.muted_reason[r], `not covered: ${reasons[r]}  ${percent(report.area_by_reason[reasons[r]], total)}`));
     } else if (field === 'coverage') {
       legend.append(...legendBar(c.coverage_ramp, 'coverage C of covered points'));
       legend.append(entry(c.uncovered, `not covered  ${percent(notCovered, total)}`));
     } else if (field === 'k') {
       legend.append(el('div', {class: 'heading'}, 'k: sensors covering'));
       const hist = report.k_histogram;
-      for (let k = 1; k < Math.min(hist.length, 9); ++k) {
+      let top = hist.length - 1;
+      while (top > 1 && !(hist[top] > 0)) --top;
+      for (let k = 1; k <= Math.min(top, 8); ++k) {
         let a = hist[k];
         if (k === 8) for (let j = 9; j < hist.length; ++j) a += hist[j];
-        legend.append(entry(c.k[k], `${k === 8 && hist.length > 9 ? 'k ≥ 8' : 'k = ' + k}  ${percent(a, total)}`));
+        legend.append(entry(c.k[k], `${k === 8 && top > 8 ? 'k ≥ 8' : 'k = ' + k}  ${percent(a, total)}`));
       }
       legend.append(entry(c.uncovered, `not covered  ${percent(notCovered, total)}`));
     } else if (field === 'best_sensor') {
@@ -393,6 +427,7 @@ function main() {
   });
   document.getElementById('view-top').addEventListener('click', viewTop);
   document.getElementById('view-3d').addEventListener('click', viewOblique);
+  document.getElementById('view-sensors').addEventListener('click', viewSensors);
 
   // ---- Picking ----
   const pos = surface.geometry.getAttribute('position').array;
@@ -529,33 +564,35 @@ function main() {
 
   window.addEventListener('resize', resize);
   setField('overview');
-  viewOblique();
   resize();
+  viewOblique();
   const tBuilt = performance.now();
+  started = true;
+  render();
+  const tRendered = performance.now();
   // The values pick shows for a task point, wherever it is on the screen (null when merged).
   function values(taskPoint) {
     const i = drawnOf(taskPoint);
     return i < 0 ? null : valuesOf(i);
   }
   window.flashcovViewer = {setField, setSensorVisible, screenPosition, pick, values, orbit, viewTop, viewOblique,
-    viewSensor, timings: null};
+    viewSensors, viewSensor, timings: null};
   requestAnimationFrame(() => {
     const b = document.body;
     b.dataset.triangles = String(meta.task_points);
     b.dataset.trianglesDrawn = String(d.drawn);
     b.dataset.sensors = String(meta.sensors.length);
     window.flashcovViewer.timings = {
-      decode_ms: tDecoded - t0, build_ms: tBuilt - tDecoded, first_frame_ms: performance.now(),
+      data_parsed_ms: t0, decode_ms: tDecoded - t0, build_ms: tBuilt - tDecoded, render_ms: tRendered - tBuilt,
+      first_frame_ms: performance.now(),
     };
     b.dataset.ready = '1';
   });
 }
 
-try {
-  main();
-} catch (e) {
+main().catch((e) => {
   const box = document.getElementById('error');
   box.textContent = 'flashcov viewer: ' + e.message;
   box.style.display = 'block';
-  throw e;
-}
+  console.error(e);
+});
