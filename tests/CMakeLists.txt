@@ -35,6 +35,8 @@ add_executable(flashcov_tests ${FLASHCOV_TEST_SOURCES} ${PROJECT_SOURCE_DIR}/app
 target_link_libraries(flashcov_tests PRIVATE flashcov::engine GTest::gtest_main flashcov_warnings)
 target_link_libraries(flashcov_tests PRIVATE ${OpenCV_LIBS})  # test_images.cc decodes PNGs
 target_link_libraries(flashcov_tests PRIVATE GDAL::GDAL)  # test_crs.cc, test_geo.cc (GeoTIFF, GeoJSON)
+find_package(ZLIB REQUIRED)
+target_link_libraries(flashcov_tests PRIVATE ZLIB::ZLIB)  # test_viewer.cc inflates viewer_data.js
 target_compile_definitions(flashcov_tests PRIVATE
   FLASHCOV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FLASHCOV_BINARY="$<TARGET_FILE:flashcov>"

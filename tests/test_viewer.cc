@@ -3,6 +3,7 @@
 // viewer_data.js's arrays decoded back to the evaluation's bytes. The page itself is tested in
 // a browser (tests/viewer).
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <cstring>
 
@@ -113,31 +114,50 @@ TEST(Viewer, CoveredPointsAndOtherReasonsSplitTheRectangles) {
   EXPECT_EQ(s.merged_reason, (std::vector<std::uint8_t>{1, 1, 5, 5, 5, 5}));
 }
 
-// The base64 text of `key` in viewer_data.js, decoded.
-std::string Array(const std::string& js, const std::string& key) {
-  const std::string open = "\"" + key + "\":\"";
-  const std::size_t a = js.find(open);
-  if (a == std::string::npos) return "absent";
-  const std::size_t b = js.find('"', a + open.size());
-  const std::string text = js.substr(a + open.size(), b - a - open.size());
-  auto value = [](char c) -> int {
-    if (c >= 'A' && c <= 'Z') return c - 'A';
-    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-    if (c >= '0' && c <= '9') return c - '0' + 52;
-    return c == '+' ? 62 : c == '/' ? 63 : -1;
+std::string FromBase64(const std::string& text) {
+  auto value = [](char c) -> unsigned {
+    if (c >= 'A' && c <= 'Z') return static_cast<unsigned>(c - 'A');
+    if (c >= 'a' && c <= 'z') return static_cast<unsigned>(c - 'a' + 26);
+    if (c >= '0' && c <= '9') return static_cast<unsigned>(c - '0' + 52);
+    return c == '+' ? 62u : 63u;
   };
   std::string out;
   unsigned bits = 0;
   int have = 0;
   for (const char c : text) {
     if (c == '=') break;
-    bits = (bits << 6) | static_cast<unsigned>(value(c));
+    bits = (bits << 6) | value(c);
     have += 6;
     if (have >= 8) {
       have -= 8;
       out += static_cast<char>((bits >> have) & 0xff);
     }
   }
+  return out;
+}
+
+// Array `key` of viewer_data.js ({"bytes": N, "chunks": [base64 of zlib streams]}) decoded and
+// inflated, "absent" when the file has none.
+std::string Array(const std::string& js, const std::string& key) {
+  const std::string open = "\"" + key + "\":{\"bytes\":";
+  std::size_t at = js.find(open);
+  if (at == std::string::npos) return "absent";
+  at += open.size();
+  const std::size_t bytes = std::stoul(js.substr(at, js.find(',', at) - at));
+  const std::size_t end = js.find(']', at);
+  std::string out;
+  for (std::size_t q = js.find('"', js.find('[', at)); q < end; q = js.find('"', q + 1)) {
+    const std::size_t close = js.find('"', q + 1);
+    const std::string z = FromBase64(js.substr(q + 1, close - q - 1));
+    std::string piece(std::size_t{4} << 20, '\0');
+    uLongf size = static_cast<uLongf>(piece.size());
+    EXPECT_EQ(uncompress(reinterpret_cast<Bytef*>(piece.data()), &size,
+                         reinterpret_cast<const Bytef*>(z.data()), static_cast<uLong>(z.size())),
+              Z_OK);
+    out += piece.substr(0, size);
+    q = close;
+  }
+  EXPECT_EQ(out.size(), bytes) << key;
   return out;
 }
 
@@ -178,6 +198,26 @@ TEST(Viewer, TheDataFileHoldsTheEvaluationsOwnBytes) {
   // edges: 24 × 23 edges, 1,104 vertices.
   EXPECT_NE(js.find("\"wire_first\":0,"), std::string::npos);
   EXPECT_NE(js.find("\"wire_first\":1104,"), std::string::npos);
+}
+
+TEST(Viewer, AMergedSurfaceCarriesEachDrawnTrianglesTaskPointAndValues) {
+  test::SceneFixture f;
+  f.Build(test::BiSceneText("", "", "  - {model: bi, position: [0.5, 0.5, 30]}\n"), Grid(4, 3));
+  const Evaluation ev = Uncovered(f.world, Reason::kTooFar);
+  ViewerRequest q{f.scene, f.world, f.scene.sensors, ev, "{}", "s.yaml"};
+  q.budget = 23;
+  const std::string js = ViewerDataJs(q);
+  EXPECT_NE(js.find("\"triangles_drawn\":2,"), std::string::npos);
+  EXPECT_NE(js.find("\"merged_points\":24,"), std::string::npos);
+  const std::uint32_t merged[2] = {kMergedTriangle, kMergedTriangle};
+  EXPECT_EQ(Array(js, "point"), Bytes(merged, 2));
+  const std::uint8_t too_far[2] = {4, 4};
+  EXPECT_EQ(Array(js, "reason"), Bytes(too_far, 2));
+  const std::uint16_t zero[2] = {0, 0};
+  EXPECT_EQ(Array(js, "k"), Bytes(zero, 2));
+  // The rectangle's four corners alone: the grid's 20 vertices are not drawn.
+  const double corners[12] = {0, 0, 0, 4, 0, 0, 4, 3, 0, 0, 3, 0};
+  EXPECT_EQ(Array(js, "vertices"), Bytes(corners, 12));
 }
 
 }  // namespace
