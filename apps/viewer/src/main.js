@@ -166,7 +166,15 @@ function rgb(c) {
 function buildSensors(d, centre) {
   const group = new THREE.Group();
   const sensors = [];
-  const size = Math.max(1, 0.006 * radiusOf(d));
+  // The arrows scale with the sensing regions (their median wireframe extent); the markers are
+  // points of a fixed size on the screen, whatever the scene's size.
+  const extents = d.meta.sensors.map((s) => {
+    const box = new THREE.Box3();
+    for (let j = s.wire_first; j < s.wire_first + s.wire_count; ++j)
+      box.expandByPoint(new THREE.Vector3(d.wire[3 * j], d.wire[3 * j + 1], d.wire[3 * j + 2]));
+    return box.getSize(new THREE.Vector3()).length();
+  }).sort((a, b) => a - b);
+  const size = 0.04 * (extents.length ? extents[extents.length >> 1] : radiusOf(d) * 0.01);
   d.meta.sensors.forEach((s, i) => {
     const colour = new THREE.Color().setRGB(...d.meta.colours.sensor[i].map((x) => x / 255), THREE.SRGBColorSpace);
     const first = s.wire_first, count = s.wire_count;
@@ -177,7 +185,7 @@ function buildSensors(d, centre) {
     g.setAttribute('position', new THREE.BufferAttribute(wirePos, 3));
     const wire = new THREE.LineSegments(g, new THREE.LineBasicMaterial({color: colour}));
     const p = new THREE.Vector3(s.position[0] - centre[0], s.position[1] - centre[1], s.position[2] - centre[2]);
-    const marker = new THREE.Mesh(new THREE.SphereGeometry(size, 12, 8), new THREE.MeshBasicMaterial({color: colour}));
+    const marker = pointMarker(colour, 9);
     marker.position.copy(p);
     const r = s.rotation;  // world from sensor, row-major: the boresight is its third column
     const boresight = new THREE.Vector3(r[2], r[5], r[8]);
@@ -188,6 +196,13 @@ function buildSensors(d, centre) {
     sensors.push({item, position: p, boresight, up: new THREE.Vector3(-r[1], -r[4], -r[7])});
   });
   return {group, sensors};
+}
+
+// A point drawn as a square of `px` pixels at any distance.
+function pointMarker(colour, px, onTop = false) {
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(new Float32Array(3), 3));
+  return new THREE.Points(g, new THREE.PointsMaterial({color: colour, size: px, sizeAttenuation: false, depthTest: !onTop}));
 }
 
 function radiusOf(d) {
@@ -261,6 +276,7 @@ async function main() {
   let started = false;  // no frame before the page is set up: one first frame
   function render() {
     if (!started) return;
+    camera.updateMatrixWorld();  // the view's own matrix for the light, not the last frame's
     surface.material.uniforms.upView.value.set(0, 0, 1).transformDirection(camera.matrixWorldInverse);
     renderer.render(scene, camera);
   }
@@ -503,8 +519,7 @@ async function main() {
     return [rect.left + ((p.x + 1) / 2) * rect.width, rect.top + ((1 - p.y) / 2) * rect.height];
   }
   const pickBox = document.getElementById('pick');
-  const marker = new THREE.Mesh(new THREE.SphereGeometry(Math.max(0.3, 0.004 * radius), 12, 8),
-    new THREE.MeshBasicMaterial({color: 0xff00ff, depthTest: false}));
+  const marker = pointMarker(0xff00ff, 11, true);
   marker.visible = false;
   marker.renderOrder = 1;
   scene.add(marker);
