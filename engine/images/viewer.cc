@@ -48,15 +48,25 @@ std::array<Vec3, 3> Corners(const World& w, std::size_t t) {
 
 // Vertices shared by exact coordinates (the leaves of max_edge carry their own corners).
 struct VertexIndex {
-  std::vector<double>& vertices;
-  std::unordered_map<std::string, std::uint32_t> index;
-  std::uint32_t Of(const Vec3& v) {
-    std::string key(reinterpret_cast<const char*>(v.data()), 3 * sizeof(double));
-    const auto [it, added] = index.emplace(std::move(key), 0);
-    if (added) {
-      it->second = static_cast<std::uint32_t>(vertices.size() / 3);
-      vertices.insert(vertices.end(), {v.x(), v.y(), v.z()});
+  struct Key {
+    std::array<std::uint64_t, 3> bits;
+    bool operator==(const Key&) const = default;
+  };
+  struct Hash {
+    std::size_t operator()(const Key& k) const {
+      std::uint64_t h = k.bits[0] * 0x9e3779b97f4a7c15ull;
+      h = (h ^ (h >> 29) ^ k.bits[1]) * 0xbf58476d1ce4e5b9ull;
+      h = (h ^ (h >> 32) ^ k.bits[2]) * 0x94d049bb133111ebull;
+      return static_cast<std::size_t>(h ^ (h >> 31));
     }
+  };
+  std::vector<double>& vertices;
+  std::unordered_map<Key, std::uint32_t, Hash> index;
+  std::uint32_t Of(const Vec3& v) {
+    const Key key{{std::bit_cast<std::uint64_t>(v.x()), std::bit_cast<std::uint64_t>(v.y()),
+                   std::bit_cast<std::uint64_t>(v.z())}};
+    const auto [it, added] = index.emplace(key, static_cast<std::uint32_t>(vertices.size() / 3));
+    if (added) vertices.insert(vertices.end(), {v.x(), v.y(), v.z()});
     return it->second;
   }
 };
@@ -251,6 +261,7 @@ ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::s
     }
   } else {
     VertexIndex vi{s.vertices, {}};
+    vi.index.reserve(n);
     for (std::size_t t = 0; t < n; ++t) {
       if (!keep_all && merged[t]) continue;
       for (const Vec3& c : Corners(world, t)) s.triangles.push_back(vi.Of(c));

@@ -95,7 +95,12 @@ try {
     `task points ${body.triangles}, drawn ${body.trianglesDrawn}, sensors ${body.sensors}`);
   if (args.measure) {
     const fps = await page.evaluate(() => window.flashcovViewer.orbit(5));
-    console.log(`orbit: ${fps.toFixed(1)} frames per second`);
+    const pickMs = await page.evaluate(() => {
+      const t = performance.now();
+      window.flashcovViewer.pick(400, 300);
+      return performance.now() - t;
+    });
+    console.log(`orbit: ${fps.toFixed(1)} frames per second; a pick at the centre ${pickMs.toFixed(0)} ms`);
     await page.evaluate(() => window.flashcovViewer.viewTop());
     await shot('top');
     await page.evaluate(() => window.flashcovViewer.viewSensors());
