@@ -344,7 +344,7 @@ async function main() {
   summary.append(
     el('h1', {}, meta.title || 'flashcov'),
     el('table', {},
-      el('tr', {}, el('th', {}, 'H'), el('td', {}, formatG(report.H, 6))),
+      el('tr', {}, el('th', {}, 'H'), el('td', {}, `${formatG(report.H, 6)} m² (normalized ${formatG(report.H_normalized, 3)})`)),
       el('tr', {}, el('th', {}, 'covered'), el('td', {}, `${percent(report.covered_area, report.total_area)} · ${area(report.covered_area)} of ${area(report.total_area)}`)),
       el('tr', {}, el('th', {}, 'task points'), el('td', {}, report.task_points.toLocaleString('en'))),
       el('tr', {}, el('th', {}, 'sensors'), el('td', {}, String(report.sensors.length)))),
@@ -398,7 +398,7 @@ async function main() {
       }
       legend.append(entry(c.uncovered, `not covered  ${percent(notCovered, total)}`));
     } else if (field === 'best_sensor') {
-      legend.append(el('div', {class: 'heading'}, 'best sensor (covered points)'));
+      legend.append(el('div', {class: 'heading'}, 'best sensor of covered points (share: what each covers)'));
       report.sensors.forEach((s, i) => legend.append(entry(c.sensor[i], `sensor ${i}  ${percent(s.covered_area, total)}`)));
       legend.append(entry(c.uncovered, `not covered  ${percent(notCovered, total)}`));
     } else {
