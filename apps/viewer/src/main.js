@@ -315,6 +315,7 @@ async function main() {
   }
   // From above the sensors, their regions filling the view.
   function viewSensors() {
+    if (!sensors.length) return viewOblique();
     const box = new THREE.Box3();
     for (const s of sensors) box.expandByObject(s.item);
     const c = box.getCenter(new THREE.Vector3()), size = box.getSize(new THREE.Vector3());
