@@ -47,7 +47,8 @@ async function load() {
   if (!raw) throw new Error('viewer_data.js is missing or did not load (it must lie beside viewer.html)');
   const a = raw.arrays;
   const names = Object.keys(a);
-  const buffers = await Promise.all(names.map((n) => inflate(a[n])));
+  const buffers = [];
+  for (const n of names) buffers.push(await inflate(a[n]));  // one at a time: faster than all at once
   const bytes = (name) => {
     const i = names.indexOf(name);
     return i < 0 ? null : buffers[i];
