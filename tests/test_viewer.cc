@@ -7,6 +7,7 @@
 
 #include <cstring>
 
+#include "engine/base/parallel.h"
 #include "engine/images/viewer.h"
 #include "test_util.h"
 
@@ -218,6 +219,30 @@ TEST(Viewer, AMergedSurfaceCarriesEachDrawnTrianglesTaskPointAndValues) {
   // The rectangle's four corners alone: the grid's 20 vertices are not drawn.
   const double corners[12] = {0, 0, 0, 4, 0, 0, 4, 3, 0, 0, 3, 0};
   EXPECT_EQ(Array(js, "vertices"), Bytes(corners, 12));
+}
+
+TEST(Viewer, TheDataFileIsTheSameBytesForOneAndTwoThreads) {
+  // 500 × 400 squares: 400,000 task points, arrays of more than one 4 MiB piece; with the
+  // budget below the count the merging runs too (the half y < 200 another reason).
+  const World w = GridWorld(500, 400);
+  Evaluation ev = Uncovered(w, Reason::kOutsideFov);
+  for (std::size_t t = 0; t < w.points.size(); t += 2)
+    if (w.points.cy[t] < 200) ev.points.reason[t] = ev.points.reason[t + 1] = 1;
+  const Scene scene =
+      ParseScene(test::BiSceneText("", "", "  - {model: bi, position: [0, 0, 3]}\n"), "s.yaml", ".",
+                 {}, /*check_mesh_files=*/false);
+  for (const std::size_t budget : {kViewerTriangleBudget, std::size_t{1000}}) {
+    ViewerRequest q{scene, w, scene.sensors, ev, "{}", "s.yaml"};
+    q.budget = budget;
+    std::string one, two;
+    RunInArena(1, nullptr, [&] { one = ViewerDataJs(q); });
+    RunInArena(2, nullptr, [&] { two = ViewerDataJs(q); });
+    EXPECT_EQ(one, two) << budget;
+    if (budget == kViewerTriangleBudget)  // 4.8 MB of indices: two pieces
+      EXPECT_EQ(Array(one, "triangles").size(), 12u * 400'000u);
+    else  // one rectangle per reason
+      EXPECT_NE(one.find("\"triangles_drawn\":4,"), std::string::npos);
+  }
 }
 
 }  // namespace
