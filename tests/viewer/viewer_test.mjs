@@ -244,7 +244,7 @@ async function runChecks(page, report, body, shot) {
   let clicked = null;
   for (const r of candidates) {
     const p = await page.evaluate((t) => window.flashcovViewer.screenPosition(t), Number(r.index));
-    if (!p || p[0] < 250 || p[0] > 550 || p[1] < 150 || p[1] > 450) continue;  // clear of the panels
+    if (!p || p[0] < 300 || p[0] > 500 || p[1] < 200 || p[1] > 400) continue;  // clear of the panels
     const got = await page.evaluate(([x, y]) => window.flashcovViewer.pick(x, y), p);
     if (!got || got.task_point !== r.index) continue;
     await page.mouse.click(p[0], p[1]);
