@@ -239,18 +239,24 @@ async function runChecks(page, report, body, shot) {
   // A click at a known task point shows its CSV values: the largest covered points, from the
   // top, the first whose centroid's pixel shows it (not hidden under another surface).
   await page.evaluate(() => window.flashcovViewer.viewTop());
+  const byIndex = new Map(rows.map((r) => [r.index, r]));
   const candidates = rows.filter((r) => Number(r.k) > 0)
-    .sort((a, b) => Number(b.area) - Number(a.area)).slice(0, 60);
+    .sort((a, b) => Number(b.area) - Number(a.area)).map((r) => Number(r.index));
+  // In the page: the first candidate whose screen position is clear of the panels and shows it.
+  const found = await page.evaluate((list) => {
+    for (const t of list) {
+      const p = window.flashcovViewer.screenPosition(t);
+      if (!p || p[0] < 300 || p[0] > 500 || p[1] < 200 || p[1] > 400) continue;
+      const got = window.flashcovViewer.pick(p[0], p[1]);
+      if (got && got.task_point === String(t)) return {p, got};
+    }
+    return null;
+  }, candidates);
   let clicked = null;
-  for (const r of candidates) {
-    const p = await page.evaluate((t) => window.flashcovViewer.screenPosition(t), Number(r.index));
-    if (!p || p[0] < 300 || p[0] > 500 || p[1] < 200 || p[1] > 400) continue;  // clear of the panels
-    const got = await page.evaluate(([x, y]) => window.flashcovViewer.pick(x, y), p);
-    if (!got || got.task_point !== r.index) continue;
-    await page.mouse.click(p[0], p[1]);
+  if (found) {
+    await page.mouse.click(found.p[0], found.p[1]);
     const panel = await page.$$eval('#pick td', (tds) => Object.fromEntries(tds.map((t) => [t.dataset.key, t.textContent])));
-    clicked = {r, got, panel};
-    break;
+    clicked = {r: byIndex.get(found.got.task_point), got: found.got, panel};
   }
   check(clicked !== null, 'a covered task point is found under its own screen position');
   if (clicked) {
