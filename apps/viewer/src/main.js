@@ -342,7 +342,10 @@ async function main() {
     ? `Drawn: ${meta.triangles_drawn.toLocaleString('en')} triangles (budget ${meta.triangle_budget.toLocaleString('en')}): ` +
       `${meta.merged_points.toLocaleString('en')} task points of uncovered flat ground, one reason each, ` +
       `drawn as ${meta.merged_triangles.toLocaleString('en')} triangles of merged rectangles (same colours; a click there gives the reason only).`
-    : `Drawn: every task point (${meta.triangles_drawn.toLocaleString('en')} triangles).`;
+    : `Drawn: every task point (${meta.triangles_drawn.toLocaleString('en')} triangles` +
+      (meta.triangles_drawn > meta.triangle_budget
+        ? `, above the budget of ${meta.triangle_budget.toLocaleString('en')}: no uncovered flat ground to merge).`
+        : ').');
   summary.append(
     el('h1', {}, meta.title || 'flashcov'),
     el('table', {},
