@@ -169,12 +169,13 @@ function buildSensors(d, centre) {
   const sensors = [];
   // The arrows scale with the sensing regions (their median wireframe extent); the markers are
   // points of a fixed size on the screen, whatever the scene's size.
-  const extents = d.meta.sensors.map((s) => {
+  const reach = d.meta.sensors.map((s) => {
     const box = new THREE.Box3();
     for (let j = s.wire_first; j < s.wire_first + s.wire_count; ++j)
       box.expandByPoint(new THREE.Vector3(d.wire[3 * j], d.wire[3 * j + 1], d.wire[3 * j + 2]));
     return box.getSize(new THREE.Vector3()).length();
-  }).sort((a, b) => a - b);
+  });
+  const extents = [...reach].sort((a, b) => a - b);
   const size = 0.04 * (extents.length ? extents[extents.length >> 1] : radiusOf(d) * 0.01);
   d.meta.sensors.forEach((s, i) => {
     const colour = new THREE.Color().setRGB(...d.meta.colours.sensor[i].map((x) => x / 255), THREE.SRGBColorSpace);
@@ -194,7 +195,7 @@ function buildSensors(d, centre) {
     const item = new THREE.Group();
     item.add(wire, marker, arrow);
     group.add(item);
-    sensors.push({item, position: p, boresight, up: new THREE.Vector3(-r[1], -r[4], -r[7])});
+    sensors.push({item, position: p, boresight, reach: reach[i]});
   });
   return {group, sensors};
 }
@@ -327,10 +328,12 @@ async function main() {
     controls.update();
     render();
   }
+  // From just behind and above sensor i, along its boresight: its region and what it sees.
   function viewSensor(i) {
     const s = sensors[i];
-    camera.position.copy(s.position);
-    controls.target.copy(s.position).addScaledVector(s.boresight, Math.max(5, 0.02 * radius));
+    const r = Math.max(1, s.reach);
+    camera.position.copy(s.position).addScaledVector(s.boresight, -0.3 * r).add(new THREE.Vector3(0, 0, 0.15 * r));
+    controls.target.copy(s.position).addScaledVector(s.boresight, 0.35 * r);
     camera.up.set(0, 0, 1);
     controls.update();
     render();
