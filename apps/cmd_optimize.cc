@@ -33,14 +33,15 @@ constexpr const char* kHelp =
     "  the last always with fresh visibility), optimized.yaml (a complete scene with the final\n"
     "  poses), report.json and run.json of the final poses.\n"
     "greedy: picks candidate poses (`optimize.candidates` file or `optimize.candidate_grid`)\n"
-    "  one at a time by the covered area they add, until `target_covered_fraction` or\n"
-    "  `max_sensors`; writes greedy.csv; with `refine: true` then runs the control law.\n"
+    "  one at a time by the covered area (weighted by relevance) they add, until\n"
+    "  `target_covered_fraction` of covered_weighted_fraction or `max_sensors`; writes\n"
+    "  greedy.csv and greedy.png; with `refine: true` then runs the control law.\n"
     "With `visibility_refresh_steps: K` > 1 visibility is recast only every K steps (an\n"
     "approximation for city-scale runs); the final report is always exact.\n"
     "--outputs LIST (comma-separated; wins over the scene's output.files; default all) picks\n"
     "among report (report.json and run.json, always written), heatmap (before.png,\n"
-    "after.png), trajectory (trajectory.csv, history.png, greedy.csv) and optimized_scene\n"
-    "(optimized.yaml).";
+    "after.png), trajectory (trajectory.csv, history.png, greedy.csv, greedy.png) and\n"
+    "optimized_scene (optimized.yaml).";
 
 // The outputs `optimize` writes (apps/README.md, "Choosing outputs").
 const std::vector<std::string> kOptimizeOutputs = {"report", "heatmap", "trajectory",
@@ -72,10 +73,11 @@ std::string TrajectoryCsv(const std::vector<TrajectoryRow>& rows, std::size_t n_
 }
 
 std::string GreedyCsv(const GreedyResult& g) {
-  std::string out = "count,covered_fraction,H,added\n";
+  std::string out = "count,covered_fraction,H,added,covered_weighted_fraction\n";
   for (const GreedyRow& r : g.rows)
     out += std::to_string(r.count) + "," + FormatNumber(r.covered_fraction) + "," +
-           FormatNumber(r.H) + "," + std::to_string(r.added) + "\n";
+           FormatNumber(r.H) + "," + std::to_string(r.added) + "," +
+           FormatNumber(r.covered_weighted_fraction) + "\n";
   return out;
 }
 
@@ -165,15 +167,28 @@ void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& ev
             std::to_string(n) + " sensors, covered " + std::to_string(100 * f).substr(0, 5) + "%");
       });
   if (out.choice.Wants("trajectory"))
-    TimeOutput(out.times, "trajectory", [&] { out.set.Add("greedy.csv", GreedyCsv(g)); });
+    TimeOutput(out.times, "trajectory", [&] {
+      out.set.Add("greedy.csv", GreedyCsv(g));
+      // greedy.png: H and the covered weighted fraction against the number of sensors.
+      std::vector<double> n, hs, cs;
+      for (const GreedyRow& row : g.rows)
+        n.push_back(row.count), hs.push_back(row.H), cs.push_back(row.covered_weighted_fraction);
+      out.set.Add("greedy.png",
+                  HistoryPng(n, hs, cs, in.scene.file.filename().string() + ": greedy placement",
+                             "sensors picked",
+                             in.scene.relevance.empty()
+                                 ? "covered fraction (% of the area)"
+                                 : "covered weighted fraction (% of the relevance-weighted area)"));
+    });
   c.final_sensors.clear();
   for (int pick : g.picks) c.final_sensors.push_back(in.candidates[static_cast<std::size_t>(pick)]);
   if (!args.quiet()) {
     std::string line = "greedy: " + std::to_string(c.final_sensors.size()) + " sensors picked";
     if (!g.rows.empty()) {
       char buf[96];
-      std::snprintf(buf, sizeof buf, ", covered %.2f%%, H = %.6g",
-                    100 * g.rows.back().covered_fraction, g.rows.back().H);
+      std::snprintf(buf, sizeof buf, ", covered %.2f%% (weighted %.2f%%), H = %.6g",
+                    100 * g.rows.back().covered_fraction,
+                    100 * g.rows.back().covered_weighted_fraction, g.rows.back().H);
       line += buf;
     }
     progress.Message(line, stdout);
@@ -251,7 +266,7 @@ void WriteMaps(const Session& s, const Configurations& c, OutputSet& out) {
 std::vector<std::string> OptimizeFileNames(const OutputChoice& choice, const OptimizeInputs& in) {
   std::vector<std::string> names;
   if (choice.Wants("trajectory")) {
-    if (in.method == "greedy") names.emplace_back("greedy.csv");
+    if (in.method == "greedy") names.insert(names.end(), {"greedy.csv", "greedy.png"});
     if (in.method == "gradient" || in.scene.optimize.refine)
       names.insert(names.end(), {"trajectory.csv", "history.png"});
   }

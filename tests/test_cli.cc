@@ -355,7 +355,10 @@ TEST(CliOptimize, GreedyFromCandidatesFile) {
   ASSERT_EQ(r.status, 0) << r.err;
   const auto rows = ReadCsv(test::ReadText(out / "greedy.csv"));
   ASSERT_EQ(rows.size(), 4u);  // header + 3 picks (max_sensors)
-  EXPECT_EQ(rows[0], (std::vector<std::string>{"count", "covered_fraction", "H", "added"}));
+  EXPECT_EQ(rows[0], (std::vector<std::string>{"count", "covered_fraction", "H", "added",
+                                               "covered_weighted_fraction"}));
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    EXPECT_EQ(rows[i][4], rows[i][1]);  // no relevance boxes: the two fractions are the same
   for (std::size_t i = 2; i < rows.size(); ++i)
     EXPECT_GE(std::stod(rows[i][1]), std::stod(rows[i - 1][1]));
   EXPECT_FALSE(fs::exists(out / "trajectory.csv"));  // not refined

@@ -690,7 +690,7 @@ TEST(Evaluate, PlainAndPairedRoundsAgree) {
     EvaluateOptions o;
     o.cache = &cache;
     const Evaluation e = evaluator.Evaluate(placed, o);
-    EXPECT_EQ(cache.blocker.empty(), !blockers);
+    EXPECT_EQ(cache.keeps_blockers, blockers);
     EXPECT_EQ(e.rays_cast, plain.rays_cast) << blockers;
     EXPECT_EQ(e.H, plain.H) << blockers;
     EXPECT_TRUE(e.points.coverage == plain.points.coverage) << blockers;

@@ -6,6 +6,8 @@
 
 #include "engine/coverage/session.h"
 #include "engine/optimize/optimizer.h"
+#include "engine/output/output.h"
+#include "sensors/error.h"
 #include "test_util.h"
 
 namespace flashcov {
@@ -192,7 +194,7 @@ void CheckBlockersMatchFreshEvaluations(bool emitter_rays) {
   EXPECT_GT(confirmed, fresh_rays / (emitter_rays ? 8 : 4));
   EXPECT_LE(rays + fresh_rays / (emitter_rays ? 8 : 4), fresh_rays)
       << rays << " " << confirmed << " " << fresh_rays;
-  EXPECT_GE(cache.blocker.size(), f->world.points.size() * placed.size());
+  EXPECT_TRUE(cache.keeps_blockers);
 }
 
 // Certificates (EvaluateOptions::certificates): sensors creep among walls and overhangs for 40
@@ -218,11 +220,15 @@ void CheckCertificatesChangeNothing(bool emitter_rays) {
     ExpectSameResults(a, fresh, step);
     ASSERT_FALSE(::testing::Test::HasFailure());
     ASSERT_EQ(a.rays_cast, b.rays_cast) << step;
-    ASSERT_EQ(with_cache.blocker, without_cache.blocker) << step;
-    for (std::size_t k = 0; k < with_cache.state.size(); ++k) {
-      if (with_cache.state[k] == without_cache.state[k]) continue;
-      ASSERT_EQ(with_cache.state[k], 0) << step << " " << k;
-      ASSERT_EQ(without_cache.state[k], 2) << step << " " << k;
+    std::vector<std::uint8_t> with_state, without_state;
+    std::vector<std::uint32_t> with_blocker, without_blocker;
+    with_cache.Dense(f->world.points.order, &with_state, &with_blocker);
+    without_cache.Dense(f->world.points.order, &without_state, &without_blocker);
+    ASSERT_EQ(with_blocker, without_blocker) << step;
+    for (std::size_t k = 0; k < with_state.size(); ++k) {
+      if (with_state[k] == without_state[k]) continue;
+      ASSERT_EQ(with_state[k], 0) << step << " " << k;
+      ASSERT_EQ(without_state[k], 2) << step << " " << k;
       ++left_unknown;
     }
     certified += with_cache.certified, confirmed += with_cache.confirmed, rays += a.rays_cast;
@@ -267,7 +273,10 @@ void CheckStaleSteps(bool emitter_rays) {
     const Evaluation c = ev.Evaluate(placed, with_certificates);
     n_certified += certified.certified;
     ExpectSameResults(a, b, step);
-    EXPECT_EQ(blockers.state, plain.state) << step;
+    std::vector<std::uint8_t> blockers_state, plain_state;
+    blockers.Dense(f->world.points.order, &blockers_state, nullptr);
+    plain.Dense(f->world.points.order, &plain_state, nullptr);
+    EXPECT_EQ(blockers_state, plain_state) << step;
     if (!stale) {
       const Evaluation fresh = ev.Evaluate(placed, {});
       ExpectSameResults(a, fresh, step);
@@ -465,6 +474,272 @@ TEST(Greedy, PicksTheKnownOptimumAndNeverLosesCoverage) {
   for (std::size_t i = 1; i < g.rows.size(); ++i)
     EXPECT_GE(g.rows[i].covered_fraction, g.rows[i - 1].covered_fraction);
   EXPECT_EQ(std::count(g.picks.begin(), g.picks.end(), 4), 0);  // the duplicate adds nothing
+}
+
+// The sparse cache (VisibilityCache::blocks): twelve sensors spread over a 48 m square with
+// walls, each seeing a few metres of it. The cache keeps only the pairs of the sensors each
+// block's culling keeps, far fewer than points × sensors (what a dense cache would hold), while
+// blockers still settle most hidden pairs of the creeping sensors, and every step equals a
+// fresh evaluation, pair by pair, reasons included (and with certificates, without reasons).
+TEST(Optimizer, SparseCacheStoresFewPairsAndMatchesFreshEvaluations) {
+  RawMesh m;
+  test::AddGrid(m, -24, -24, 24, 24, 0, 64);
+  for (double x : {-18.0, -6.0, 6.0, 18.0}) test::AddWallX(m, x + 0.5, -24, 24, 0, 1.5);
+  for (double y : {-12.0, 0.0, 12.0}) test::AddPlate(m, -22, y + 0.5, 22, y + 1.5, 1.2);
+  std::string sensors;
+  for (int k = 0; k < 12; ++k) {
+    const double x = -18 + 12 * (k % 4), y = -16 + 14 * (k / 4);
+    sensors += "  - {model: bi, position: [" + std::to_string(x) + ", " + std::to_string(y) +
+               ", 4], rotation_deg: [" + std::to_string(170 + 2 * k) + ", " +
+               std::to_string(5 - k) + ", " + std::to_string(15 * k) + "]}\n";
+  }
+  auto f = MakeFixture(BiSceneText("", "", sensors), m);
+  const Evaluator ev = f->Eval();
+  auto placed = PlaceSensors(f->scene.sensors, f->world);
+  const std::size_t dense_pairs = f->world.points.size() * placed.size();
+  for (const bool certificates : {false, true}) {
+    VisibilityCache cache;
+    EvaluateOptions eo;
+    eo.cache = &cache;
+    eo.reasons = !certificates;
+    eo.certificates = certificates;
+    std::uint64_t confirmed = 0, certified = 0;
+    auto at = placed;
+    for (int step = 0; step < 8; ++step) {
+      const Evaluation a = ev.Evaluate(at, eo);
+      const Evaluation b = ev.Evaluate(at, {});
+      ExpectSameResults(a, b, step);
+      if (!certificates) {
+        EXPECT_EQ(a.points.reason, b.points.reason) << step;
+      }
+      ASSERT_FALSE(::testing::Test::HasFailure());
+      EXPECT_GT(cache.StoredPairs(), 0u);
+      EXPECT_LT(4 * cache.StoredPairs(), dense_pairs) << step;
+      EXPECT_LE(cache.Bytes(),
+                2 * sizeof(CachedPair) * cache.StoredPairs() +
+                    cache.blocks.size() * (sizeof(std::vector<CachedPair>) + 16 * 12));
+      if (step > 0) confirmed += cache.confirmed, certified += cache.certified;
+      Creep(at, 1.0);
+    }
+    EXPECT_TRUE(cache.keeps_blockers);
+    EXPECT_GT(confirmed + certified, 1000u) << certificates;
+    if (certificates) {
+      EXPECT_GT(certified, 0u);
+    }
+  }
+}
+
+// Two strips, 4 m × 2 m each, 10 m apart; a relevance box gives the first φ = 0.25 (the second
+// keeps φ = 1), and one sensor looks straight down at the first. Covered fraction: the covered
+// area over 16 m²; weighted: 0.25 × the covered area over 0.25 · 8 + 1 · 8 = 10 m² (0.2 when
+// the first strip is covered whole).
+std::unique_ptr<Fixture> TwoStripsWithRelevance(const std::string& sensors) {
+  RawMesh m;
+  test::AddGrid(m, 0, -1, 4, 1, 0, 16);
+  test::AddGrid(m, 10, -1, 14, 1, 0, 16);
+  return MakeFixture(
+      BiSceneText("", "", sensors,
+                  "  relevance:\n    - {box: [[-1, -2, -1], [5, 2, 1]], phi: 0.25}\n"),
+      m);
+}
+
+TEST(CoveredWeightedFraction, IsTheRelevanceWeightedShareOfTheCoveredArea) {
+  auto f =
+      TwoStripsWithRelevance("  - {model: bi, position: [2, 0, 4], rotation_deg: [180, 0, 0]}\n");
+  const Evaluation ev = f->Eval().Evaluate(PlaceSensors(f->scene.sensors, f->world), {});
+  ASSERT_NEAR(ev.total_area, 16.0, 1e-12);
+  ASSERT_NEAR(ev.weighted_area, 10.0, 1e-12);
+  // The sensor's footprint takes the first strip whole (4 m × 2 m from 4 m up, 60° × 40°
+  // field of view: 4.6 m × 2.9 m), and nothing of the second.
+  EXPECT_NEAR(ev.covered_area, 8.0, 1e-12);
+  EXPECT_NEAR(ev.covered_fraction, 0.5, 1e-12);
+  EXPECT_NEAR(ev.covered_weighted_fraction, 0.2, 1e-12);
+  // Without relevance boxes the two fractions are the same bits.
+  RawMesh m;
+  test::AddGrid(m, 0, -1, 4, 1, 0, 16);
+  auto plain = MakeFixture(
+      BiSceneText("", "", "  - {model: bi, position: [2, 0, 4], rotation_deg: [180, 0, 0]}\n"), m);
+  const Evaluation pe =
+      plain->Eval().Evaluate(PlaceSensors(plain->scene.sensors, plain->world), {});
+  EXPECT_EQ(pe.covered_weighted_fraction, pe.covered_fraction);
+  // report.json carries it beside covered_fraction.
+  const std::string json = ReportJson(f->scene, f->world, f->scene.sensors, ev, {});
+  EXPECT_NE(json.find("\"covered_fraction\": 0.5,\n  \"covered_weighted_fraction\": 0.2,"),
+            std::string::npos)
+      << json.substr(0, 300);
+}
+
+// A sensor seen partly over the second strip (half in, φ = 1 there): the weighted fraction is
+// Σ φ A over the covered points / Σ φ A, summed here point by point from the per-point results.
+TEST(CoveredWeightedFraction, MatchesItsSumOverThePoints) {
+  auto f = TwoStripsWithRelevance(
+      "  - {model: bi, position: [3.5, 0, 4], rotation_deg: [180, 0, 0]}\n"
+      "  - {model: bi, position: [11, 0.5, 3], rotation_deg: [180, 0, 0]}\n");
+  const Evaluation ev = f->Eval().Evaluate(PlaceSensors(f->scene.sensors, f->world), {});
+  const TaskPoints& tp = f->world.points;
+  double covered_weighted = 0, weighted = 0;
+  for (std::size_t t = 0; t < tp.size(); ++t) {
+    weighted += tp.area[t] * tp.Phi(t);
+    if (ev.points.k[t] > 0) covered_weighted += tp.area[t] * tp.Phi(t);
+  }
+  ASSERT_GT(covered_weighted, 0.0);
+  EXPECT_NEAR(ev.covered_weighted_fraction, covered_weighted / weighted, 1e-12);
+  EXPECT_GT(std::abs(ev.covered_weighted_fraction - ev.covered_fraction), 0.01);
+}
+
+// Greedy rows come from each candidate's pairs, evaluated once: every row's H, covered
+// fraction and covered weighted fraction are the bits a fresh evaluation of the chosen set
+// gives, among walls and plates with occlusion on (and with the emitter's rays), and the target
+// is met on the weighted fraction.
+void CheckGreedyRowsAreFreshEvaluations(bool emitter_rays) {
+  RawMesh m;
+  test::AddGrid(m, -4, -4, 4, 4, 0, 30);
+  test::AddWallX(m, 0.5, -4, 1, 0, 1.5);
+  test::AddWallX(m, -1.5, -1, 4, 0, 1.0);
+  test::AddPlate(m, 1.0, 0.5, 3.0, 2.5, 0.8);
+  const std::string model =
+      "    emitter_divergence_deg: [64, 44]\n    emitter_baseline: [0.25, -0.1, 0]\n";
+  const std::string app = emitter_rays ? "  occlusion: {enabled: true, emitter: true}\n" : "";
+  auto f = MakeFixture(
+      BiSceneText(model, app, "  - {model: bi, position: [0, 0, 4], rotation_deg: [180, 0, 0]}\n",
+                  "  relevance:\n    - {box: [[-4, -4, -1], [0, 4, 3]], phi: 0.2}\n"),
+      m);
+  const Evaluator ev = f->Eval();
+  std::vector<SensorSpec> cand;
+  for (double x : {-3.0, -1.0, 1.0, 3.0})
+    for (double y : {-3.0, 0.0, 3.0})
+      for (double eta : {175.0, 190.0}) {
+        SensorSpec s = f->scene.sensors[0];
+        s.pose.position = Vec3(x, y, 3.5);
+        s.pose.euler = Vec3(eta, 10.0 * x, 20.0 * y) * (kPi / 180);
+        cand.push_back(s);
+      }
+  const GreedyResult all = RunGreedy(ev, cand, 1.0, static_cast<int>(cand.size()));
+  ASSERT_GE(all.rows.size(), 4u);
+  std::vector<SensorSpec> chosen;
+  for (std::size_t k = 0; k < all.rows.size(); ++k) {
+    chosen.push_back(cand[static_cast<std::size_t>(all.picks[k])]);
+    const Evaluation fresh = ev.Evaluate(PlaceSensors(chosen, f->world), {});
+    EXPECT_EQ(all.rows[k].H, fresh.H) << k;
+    EXPECT_EQ(all.rows[k].covered_fraction, fresh.covered_fraction) << k;
+    EXPECT_EQ(all.rows[k].covered_weighted_fraction, fresh.covered_weighted_fraction) << k;
+    EXPECT_GT(all.rows[k].H, 0.0);
+  }
+  // The relevance box makes the two fractions differ, and the target reads the weighted one:
+  // with the target at row 2's weighted fraction, greedy stops after row 2.
+  EXPECT_NE(all.rows[2].covered_weighted_fraction, all.rows[2].covered_fraction);
+  const GreedyResult to_target =
+      RunGreedy(ev, cand, all.rows[2].covered_weighted_fraction, static_cast<int>(cand.size()));
+  EXPECT_EQ(to_target.rows.size(), 3u);
+  EXPECT_EQ(to_target.picks, std::vector<int>(all.picks.begin(), all.picks.begin() + 3));
+}
+
+TEST(Greedy, RowsAreFreshEvaluationsOfTheChosenSet) {
+  CheckGreedyRowsAreFreshEvaluations(false);
+}
+TEST(Greedy, RowsAreFreshEvaluationsWithEmitterRays) {
+  CheckGreedyRowsAreFreshEvaluations(true);
+}
+
+// optimize.step_rule normalized: every sensor at the top speed along its own gradient.
+TEST(ControlLaw, NormalizedRuleMovesAtTopSpeedAlongTheGradient) {
+  ControlLaw law;
+  law.rule = StepRule::kNormalized;
+  const Vec6 g = (Vec6() << 3e-4, -4e-4, 0, 2e-6, -1e-6, 5e-7).finished();
+  const Vec6 u = ControlVelocity(g, law, {});
+  EXPECT_NEAR(u[kX], 0.05 * 0.6, 1e-15);
+  EXPECT_NEAR(u[kY], 0.05 * -0.8, 1e-15);
+  EXPECT_EQ(u[kZ], 0.0);
+  EXPECT_DOUBLE_EQ(u[kEta], 0.005);  // the largest angular component at τ_max
+  EXPECT_DOUBLE_EQ(u[kOmega], -0.0025);
+  EXPECT_DOUBLE_EQ(u[kGamma], 0.00125);
+  // The paper's law would barely move: K_x g = 2.5e-4 m/s.
+  EXPECT_LT(ControlVelocity(g, ControlLaw{}, {}).head<3>().norm(), 3e-4);
+  // Fixed components stay, and the rest keep the top speed; a zero gradient stays put.
+  std::array<bool, 6> fixed{};
+  fixed[kX] = fixed[kEta] = true;
+  const Vec6 v = ControlVelocity(g, law, fixed);
+  EXPECT_EQ(v[kX], 0.0);
+  EXPECT_DOUBLE_EQ(v[kY], -0.05);
+  EXPECT_EQ(v[kEta], 0.0);
+  EXPECT_DOUBLE_EQ(v[kOmega], -0.005);
+  EXPECT_EQ(ControlVelocity(Vec6::Zero(), law, {}), Vec6::Zero());
+}
+
+TEST(StepRule, ParsesTheThreeRulesAndNamesTheKeyOfABadOne) {
+  const auto parse = [](const std::string& optimize) {
+    return ParseScene(
+        BiSceneText("", "", "  - {model: bi, position: [0, 0, 4]}\n") + "optimize:\n" + optimize,
+        "s.yaml", ".", {}, false);
+  };
+  EXPECT_EQ(parse("  k_x: 0.5\n").optimize.step_rule, StepRule::kPaper);
+  EXPECT_EQ(parse("  step_rule: paper\n").optimize.step_rule, StepRule::kPaper);
+  EXPECT_EQ(parse("  step_rule: normalized\n").optimize.step_rule, StepRule::kNormalized);
+  EXPECT_EQ(parse("  step_rule: line_search\n").optimize.step_rule, StepRule::kLineSearch);
+  const auto error = [&](const std::string& optimize) {
+    try {
+      parse(optimize);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string bad = error("  step_rule: steepest\n");
+  EXPECT_NE(bad.find("s.yaml"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("optimize.step_rule"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("'steepest'"), std::string::npos) << bad;
+  const std::string stale = error("  visibility_refresh_steps: 3\n  step_rule: line_search\n");
+  EXPECT_NE(stale.find("optimize.step_rule"), std::string::npos) << stale;
+  EXPECT_NE(stale.find("visibility_refresh_steps"), std::string::npos) << stale;
+}
+
+// The rules on the blocker tests' scene: normalized moves every sensor w_max Δt a step;
+// line_search never lowers H, moves at most w_max Δt, and every row and the final evaluation
+// (with reasons) are fresh evaluations of their poses.
+TEST(StepRule, NormalizedAndLineSearchRunsAreExact) {
+  for (const StepRule rule : {StepRule::kNormalized, StepRule::kLineSearch}) {
+    auto f = WallsAndPlates();
+    f->scene.optimize.step_rule = rule;
+    const Evaluator ev = f->Eval();
+    GradientRunOptions go;
+    go.duration = 1.0;
+    const GradientRunResult r = RunGradientOptimizer(ev, f->scene.sensors, go);
+    const auto& tr = r.trajectory;
+    ASSERT_EQ(tr.size(), 11u);
+    bool moved = false;
+    for (std::size_t s = 1; s < tr.size(); ++s) {
+      for (std::size_t i = 0; i < tr[s].poses.size(); ++i) {
+        const double d = (tr[s].poses[i].position - tr[s - 1].poses[i].position).norm();
+        EXPECT_LE(d, 0.05 * 0.1 * (1 + 1e-12)) << s;
+        if (rule == StepRule::kNormalized) {
+          EXPECT_NEAR(d, 0.005, 1e-12) << s << " " << i;
+        }
+        moved |= d > 0;
+      }
+      if (rule == StepRule::kLineSearch) {
+        EXPECT_GE(tr[s].H, tr[s - 1].H) << s;
+      }
+      const Evaluation fresh = ev.Evaluate(PlaceSensors(
+                                               [&] {
+                                                 std::vector<SensorSpec> at = f->scene.sensors;
+                                                 for (std::size_t i = 0; i < at.size(); ++i)
+                                                   at[i].pose = tr[s].poses[i];
+                                                 return at;
+                                               }(),
+                                               f->world),
+                                           {});
+      EXPECT_EQ(tr[s].H, fresh.H) << s;
+      EXPECT_EQ(tr[s].covered_fraction, fresh.covered_fraction) << s;
+    }
+    EXPECT_TRUE(moved);
+    EXPECT_GT(tr.back().H, tr.front().H);
+    const Evaluation fresh = ev.Evaluate(PlaceSensors(r.final_sensors, f->world), {});
+    ExpectSameResults(r.final_evaluation, fresh, -1);
+    EXPECT_EQ(r.final_evaluation.points.reason, fresh.points.reason);
+    if (rule == StepRule::kLineSearch) {
+      EXPECT_GE(r.evaluations, tr.size() + 1);
+    }
+  }
 }
 
 }  // namespace

@@ -248,7 +248,7 @@ TEST(SelectOutputs, OptimizeWritesTheChosenOutputs) {
   // Greedy without refine writes greedy.csv as its trajectory, and no trajectory.csv.
   r = RunCli(s.Cmd("optimize", out, "--method greedy --outputs trajectory"));
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_EQ(Files(out), With(report, {"greedy.csv"}));
+  EXPECT_EQ(Files(out), With(report, {"greedy.csv", "greedy.png"}));
   // From the scene: evaluate's names are ignored.
   s.Write("  files: [sensor_maps, heatmap]\n");
   r = RunCli(s.Cmd("optimize", out, "--duration 0.2"));

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <numeric>
 
@@ -168,6 +169,7 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene,
 // Partial sums of H and the areas over a block of task points in index order.
 struct PointOrderSums {
   double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;  // k0: area with k = 0
+  double covered_weighted = 0;                                 // Σ A φ over covered points
   std::array<double, kReasonCount> reasons{};
   // The sums of the histogram for k ≥ 1 and of the sensors that the block's points added to
   // (SumSlots), as (slot, sum), in the order of their first term; the others are +0.
@@ -214,7 +216,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     // order. A point adds its area to the sum of its reason and +0 to the six others, which
     // leaves them as they are (they start at +0 and only grow: no −0 to turn into +0), so
     // that the reason needs no indexed store.
-    double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;
+    double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0, covered_weighted = 0;
     std::array<double, kReasonCount> reasons{};
     const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
     std::uint32_t offset = block_start[blk];
@@ -231,6 +233,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
           slots.Add(3u * from[c], area);
         }
         covered += area;
+        covered_weighted += area * phi;
         slots.Add(hist_slot(k), area);
       } else {
         k0 += area;
@@ -251,6 +254,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
       for (int r = 0; r < kReasonCount; ++r) reasons[r] += r == reason ? area : 0.0;
     }
     bs.H = H, bs.total = total, bs.weighted = weighted, bs.covered = covered, bs.k0 = k0;
+    bs.covered_weighted = covered_weighted;
     bs.reasons = reasons;
     bs.slots.clear();
     for (const std::uint32_t slot : slots.order) {
@@ -266,6 +270,7 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     ev.total_area += bs.total;
     ev.weighted_area += bs.weighted;
     ev.covered_area += bs.covered;
+    ev.covered_weighted_area += bs.covered_weighted;
     for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
     ev.k_histogram[0] += bs.k0;
     // A slot the block did not touch would add +0: the sum stays as it is.
@@ -527,9 +532,9 @@ void MeasureActive(const BlockView& bv, Scratch& sc, BlockCertificates* cert) {
         continue;
       }
       if (certifiable) {
-        const std::uint32_t hint = cert->blocker[p * cert->S + i];
+        const std::uint32_t hint = cert->blocker[q];
         const double path = hint & kBlockerFromEmitter ? emitter_path : receiver_path;
-        if (hint != kNoHit && path < cert->expiry[p * cert->S + i]) {
+        if (hint != kNoHit && path < cert->expiry[q]) {
           sc.g[q] = 0;
           sc.gamma[q] = sc.psi[q] = kInf;
           sc.exit[q] = kExitCertified;
@@ -711,10 +716,23 @@ struct Round {
 // Steps 0 and 1 (GeometricBlock), with the certificates when the cache makes them.
 void GeometricStep(EvaluationContext& ctx, BlockState& b) {
   Scratch& sc = b.sc;
-  if (ctx.cache && ctx.cache->certify()) {
-    BlockCertificates bc = ctx.cache->Certificates(b.p0);
-    ctx.culled_pairs += GeometricBlock(b.bv, ctx.floor, false, sc, b.bs.reason_measures, &bc);
-    ctx.cache->AddCertified(bc.certified);
+  if (ctx.cache) {
+    // GeometricBlock's steps, with the block's stored pairs loaded once the culling has
+    // picked its active sensors.
+    sc.ResizePoints(b.nb);
+    CullSensors(b.bv, ctx.floor, sc);
+    b.A = sc.active.size();
+    ctx.cache->LoadBlock(b);
+    if (ctx.cache->certify()) {
+      BlockCertificates bc = ctx.cache->Certificates(b);
+      MeasureActive(b.bv, sc, &bc);
+      ctx.cache->AddCertified(bc.certified);
+    } else {
+      MeasureActive(b.bv, sc, nullptr);
+    }
+    PointCandidates(b.bv, ctx.floor, ctx.reasons, sc, b.bs.reason_measures);
+    std::fill(sc.state.begin(), sc.state.end(), kUnknown);
+    ctx.culled_pairs += static_cast<std::uint64_t>(sc.culled.size()) * b.nb;
   } else {
     ctx.culled_pairs += GeometricBlock(b.bv, ctx.floor, ctx.reasons, sc, b.bs.reason_measures);
   }
@@ -1035,7 +1053,10 @@ void VisibilityStep(EvaluationContext& ctx, BlockState& b) {
   }
   if (ctx.cache) ctx.cache->ReadBlock(b);
   VisibilityRounds(ctx, b);
-  if (ctx.cache) ctx.cache->WriteConfirmed(b);
+  if (ctx.cache) {
+    ctx.cache->WriteConfirmed(b);
+    ctx.cache->StoreBlock(b);
+  }
 }
 
 // 3. Per point results (the sums follow in task point order, after all blocks).
@@ -1236,9 +1257,146 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
   if (cache) cache->Finish();
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
+  ev.covered_weighted_fraction =
+      ev.weighted_area > 0 ? ev.covered_weighted_area / ev.weighted_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
   ev.culled_pairs = ctx.culled_pairs;
   return ev;
+}
+
+namespace {
+
+// What the greedy passes share of Evaluate: the context of an evaluation without a cache or
+// reasons, and one round of requests chosen by `ask(p, slot)` cast for a block after its steps
+// 0 and 1; `visible(p, slot)` is then called for each request found visible.
+struct GreedyPass {
+  const Scene& scene;
+  const World& world;
+  const RayScene* rays;
+  std::vector<SensorRuntime> rt;
+  PointResults unused{};
+  std::unique_ptr<EvaluationContext> ctx;
+
+  GreedyPass(const Scene& s, const World& w, const RayScene* r,
+             const std::vector<PlacedSensor>& sensors, bool occlusion_on)
+      : scene(s), world(w), rays(r), rt(MakeRuntime(s, sensors)) {
+    const bool occlusion = occlusion_on && rays != nullptr;
+    const std::size_t n_points = world.points.size();
+    ctx.reset(
+        new EvaluationContext{.tp = world.points,
+                              .rt = rt,
+                              .rays = rays,
+                              .n_points = n_points,
+                              .floor = scene.app.coverage_floor,
+                              .margin = scene.app.segment_margin,
+                              .max_abs_coord = world.max_abs_coord,
+                              .occlusion = occlusion,
+                              .emitter_rays = occlusion && scene.app.occlusion_emitter,
+                              .reasons = false,
+                              .record_segments = nullptr,
+                              .cache = nullptr,
+                              .pr = unused,
+                              .sums = std::vector<BlockSums>(BlockCount(n_points, kBlockSize)),
+                              .index_block_k = {}});
+  }
+  template <class Ask, class Visible>
+  void Run(const Ask& ask, const Visible& visible) {
+    EvaluationContext& c = *ctx;
+    const TaskPoints& tp = world.points;
+    ParallelForBlocks(BlockCount(c.n_points, kBlockSize), [&](std::size_t blk) {
+      Scratch& sc = c.scratch_tls.local();
+      const std::size_t p0 = blk * kBlockSize, nb = std::min(kBlockSize, c.n_points - p0);
+      BlockState b{sc, c.sums[blk], BlockView{tp, &tp.order[p0], nb, rt}, p0, nb, rt.size()};
+      // Steps 0 and 1 without the candidates' order (no search here) or reasons.
+      sc.ResizePoints(nb);
+      CullSensors(b.bv, c.floor, sc);
+      const std::size_t A = b.A = sc.active.size();
+      if (A == 0) return;
+      MeasureActive(b.bv, sc, nullptr);
+      std::fill(sc.state.begin(), sc.state.end(), kUnknown);
+      sc.asked.resize(A * nb);
+      std::fill(sc.n_asked.begin(), sc.n_asked.end(), 0u);
+      Round round;
+      for (std::size_t p = 0; p < nb; ++p)
+        for (std::size_t a = 0; a < A; ++a) {
+          // PointCandidates' candidates: C at the coverage floor or above, or covered.
+          const std::size_t q = p * A + a;
+          if (sc.exit[q] == kExitBounded) continue;
+          const SensorRuntime& s = rt[sc.active[a]];
+          sc.g[q] = sc.ds[q] <= s.floor_distance
+                        ? GeometricCoverage<double>(sc.ds[q], s.geometry->decay)
+                        : 0.0;
+          if (!((sc.g[q] > 0 && sc.g[q] >= c.floor) ||
+                GeometricallyCovered(sc.gamma[q], sc.psi[q])) ||
+              !ask(b, p, a))
+            continue;
+          sc.state[p * A + a] = c.occlusion ? kPending : kVisible;
+          sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
+          ++round.n_requests;
+        }
+      if (c.occlusion && round.n_requests > 0) {
+        BuildSegments(c, b, round);
+        CastSegments(c, b);
+        ApplyAnswers(c, b, round);
+      }
+      for (std::size_t a = 0; a < A; ++a)
+        for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
+          const std::size_t p = sc.asked[a * nb + k];
+          if (sc.state[p * A + a] == kVisible) visible(b, p, a);
+        }
+    });
+  }
+  std::uint64_t Rays() const {
+    std::uint64_t n = 0;
+    for (const BlockSums& bs : ctx->sums) n += bs.rays;
+    return n;
+  }
+};
+
+}  // namespace
+
+std::vector<std::vector<std::uint32_t>> Evaluator::CoveredSets(
+    const std::vector<PlacedSensor>& sensors, bool occlusion) const {
+  FLASHCOV_CHECK_LT(sensors.size(), std::size_t{65535});
+  GreedyPass pass(scene_, world_, rays_, sensors, occlusion);
+  const std::size_t n_blocks = BlockCount(world_.points.size(), kBlockSize);
+  // Per block, its covering pairs (sensor, point), in block order.
+  std::vector<std::vector<std::pair<std::uint16_t, std::uint32_t>>> found(n_blocks);
+  pass.Run(
+      [&](const BlockState& b, std::size_t p, std::size_t a) {
+        const std::size_t q = p * b.A + a;
+        return GeometricallyCovered(b.sc.gamma[q], b.sc.psi[q]);
+      },
+      [&](const BlockState& b, std::size_t p, std::size_t a) {
+        found[b.p0 / kBlockSize].push_back({b.sc.active[a], b.bv.order[p]});
+      });
+  std::vector<std::vector<std::uint32_t>> out(sensors.size());
+  for (const auto& f : found)
+    for (const auto& [i, t] : f) out[i].push_back(t);
+  for (auto& v : out) std::sort(v.begin(), v.end());  // the blocks follow the spatial order
+  return out;
+}
+
+std::vector<std::uint32_t> Evaluator::RaiseBest(const PlacedSensor& sensor, bool occlusion,
+                                                BestSoFar& best, std::uint64_t& rays) const {
+  GreedyPass pass(scene_, world_, rays_, {sensor}, occlusion);
+  const std::size_t n_blocks = BlockCount(world_.points.size(), kBlockSize);
+  std::vector<std::vector<std::uint32_t>> changed(n_blocks);
+  pass.Run(
+      [&](const BlockState& b, std::size_t p, std::size_t a) {
+        const std::uint32_t t = b.bv.order[p];
+        return !best.has[t] || b.sc.g[p * b.A + a] > best.coverage[t];
+      },
+      [&](const BlockState& b, std::size_t p, std::size_t a) {
+        const std::uint32_t t = b.bv.order[p];
+        best.coverage[t] = b.sc.g[p * b.A + a];
+        best.has[t] = 1;
+        changed[b.p0 / kBlockSize].push_back(t);
+      });
+  rays += pass.Rays();
+  std::vector<std::uint32_t> out;
+  for (const auto& c : changed) out.insert(out.end(), c.begin(), c.end());
+  return out;
 }
 
 double Evaluator::GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const {

@@ -98,6 +98,9 @@ struct Evaluation {
   PointResults points;
   double H = 0, H_normalized = 0, total_area = 0, weighted_area = 0;
   double covered_area = 0, covered_fraction = 0;
+  // Σ A φ over the covered points (k ≥ 1), and its share of weighted_area (0 when that is 0):
+  // the covered fraction with the relevance boxes' weights (covered_fraction without them).
+  double covered_weighted_area = 0, covered_weighted_fraction = 0;
   std::vector<double> k_histogram;  // area with k = 0 … n
   std::array<double, kReasonCount> area_by_reason{};
   std::vector<SensorSummary> sensors;
@@ -148,6 +151,13 @@ struct EvaluateOptions {
   bool certificates = false;
 };
 
+// The per-point best of a set of sensors as greedy selection grows it (Evaluator::RaiseBest):
+// max_i C_i over the set's visible candidate pairs (eq. 29), and whether the point has one.
+struct BestSoFar {
+  std::vector<double> coverage;
+  std::vector<char> has;
+};
+
 class Evaluator {
  public:
   // `rays` may be null when occlusion is off.
@@ -155,6 +165,18 @@ class Evaluator {
 
   Evaluation Evaluate(const std::vector<PlacedSensor>& sensors,
                       const EvaluateOptions& options) const;
+
+  // Greedy selection's passes (engine/README.md, "Greedy placement"). CoveredSets: per sensor,
+  // the task points it covers (V = 1, Γ ≤ 1, Ψ ≤ 1), in increasing index, each geometrically
+  // covered pair's ray cast once. RaiseBest: `sensor` joins the set whose per-point best is
+  // `best` (sized to the task points): rays only for its candidate pairs whose C exceeds the
+  // point's best so far (or where there is none), which is what Evaluate of the grown set
+  // would find (its best is the first visible candidate by C). Returns the points whose best
+  // changed; adds its rays to `rays`.
+  std::vector<std::vector<std::uint32_t>> CoveredSets(const std::vector<PlacedSensor>& sensors,
+                                                      bool occlusion) const;
+  std::vector<std::uint32_t> RaiseBest(const PlacedSensor& sensor, bool occlusion, BestSoFar& best,
+                                       std::uint64_t& rays) const;
 
   // The geometric pass alone (no rays, no reductions beyond a checksum): for the benchmark.
   double GeometricPassChecksum(const std::vector<PlacedSensor>& sensors) const;

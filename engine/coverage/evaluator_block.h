@@ -138,6 +138,13 @@ struct Scratch {
   std::vector<double> try_gamma, try_psi, try_ds;
   std::vector<std::uint8_t> try_exit;
   std::vector<double> sub_bound2;  // kSubBlock
+  // With a visibility cache: the block's stored pairs of its active sensors, B × A like the
+  // pairs above (CacheUse::LoadBlock): states (CachedVisibility), blockers, certificates; and
+  // per sensor its active slot (−1: culled), S.
+  std::vector<std::uint8_t> cache_state;
+  std::vector<std::uint32_t> cache_blocker;
+  std::vector<float> cache_expiry;
+  std::vector<std::int32_t> slot_of;
   void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
     px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);
@@ -177,12 +184,13 @@ constexpr std::uint8_t kExitBounded = 0xFE;
 constexpr std::uint8_t kExitCertified = 0xFD;
 
 // What GeometricBlock needs of the certificates (EvaluateOptions::certificates): the cache's
-// rows of the block's points (block place p at p × S), and per sensor the path lengths of its
-// origins and whether its origins are the ones the cache recorded (else none is read).
+// pairs of the block's points and active sensors (pair (p, slot a) at p × A + a), and per
+// sensor the path lengths of its origins and whether its origins are the ones the cache
+// recorded (else none is read).
 struct BlockCertificates {
   const float* expiry;
   const std::uint32_t* blocker;
-  std::size_t S;
+  std::size_t A;
   const double* receiver_path;
   const double* emitter_path;
   const char* usable;
@@ -205,27 +213,33 @@ struct BlockState {
   BlockSums& bs;
   BlockView bv;
   std::size_t p0, nb, S;
-  std::size_t A = 0;                        // active sensors, after step 1
-  std::uint8_t* cached = nullptr;           // VisibilityCache::state (CachedVisibility)
-  std::uint32_t* cached_blocker = nullptr;  // VisibilityCache::blocker, with blockers
-  std::uint64_t confirmed = 0;              // pairs hidden by their blocker's re-check
+  std::size_t A = 0;  // active sensors, after step 1
+  // With a cache, the block's stored pairs (Scratch::cache_state, cache_blocker with blockers;
+  // pair (p, slot a) at p × A + a).
+  std::uint8_t* cached = nullptr;
+  std::uint32_t* cached_blocker = nullptr;
+  std::uint64_t confirmed = 0;  // pairs hidden by their blocker's re-check
 };
 
 // Step 2's use of a VisibilityCache in one evaluation (the optimizer's; `flashcov evaluate`
 // runs without one), in engine/visibility_cache.cc: which sensors' entries stay valid (their
 // ray origins stayed put), which origins are the ones the cache recorded, and the counts
 // handed back at the end. Evaluate makes one only when EvaluateOptions::cache is set (with
-// occlusion on); each block then calls ReadBlock before its rounds, RecordHidden (with
-// blockers) and WriteRound with each round's answers, and WriteConfirmed after the rounds.
+// occlusion on); each block then calls LoadBlock after its culling, ReadBlock before its
+// rounds, RecordHidden (with blockers) and WriteRound with each round's answers, and
+// WriteConfirmed and StoreBlock after the rounds.
 class CacheUse {
  public:
   CacheUse(VisibilityCache& cache, const std::vector<SensorRuntime>& rt, std::size_t n_points,
            bool emitter_rays, const RayScene& rays, double segment_margin, double max_abs_coord,
            bool certificates);
+  // After step 0's culling: the block's stored pairs of its active sensors into the scratch
+  // (b.cached, b.cached_blocker), those of the culled ones dropped.
+  void LoadBlock(BlockState& b);
   // EvaluateOptions::certificates, with blockers: step 1 reads them (Certificates) and
   // reports the pairs it found certified (AddCertified).
   bool certify() const { return certify_; }
-  BlockCertificates Certificates(std::size_t p0) const;
+  BlockCertificates Certificates(const BlockState& b) const;
   void AddCertified(std::uint64_t n) { certified_ += n; }
   // Before the rounds: the block's rows (b.cached, b.cached_blocker), the states of the
   // sensors that stayed put, and the re-checks of known blockers.
@@ -234,8 +248,10 @@ class CacheUse {
   void RecordHidden(BlockState& b);
   // A round's requests' states into the cache.
   void WriteRound(BlockState& b);
-  // After the rounds: the confirmed pairs the search reached.
+  // After the rounds: the confirmed pairs the search reached, then the block's pairs that hold
+  // a state or a blocker back into the cache.
   void WriteConfirmed(BlockState& b);
+  void StoreBlock(BlockState& b);
   // The counts (VisibilityCache::reused, confirmed, certified), after every block.
   void Finish();
 
@@ -251,7 +267,6 @@ class CacheUse {
   bool blockers_ = false;                   // the cache keeps blockers
   bool none_valid_ = false;                 // every sensor moved (the optimizer's usual step)
   bool certify_ = false;
-  float* expiry_ = nullptr;  // VisibilityCache::expiry, with blockers
   std::atomic<std::uint64_t> certified_{0}, confirmed_{0}, reused_{0};
 };
 

@@ -2,14 +2,46 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
+#include "engine/base/parallel.h"
 #include "engine/coverage/evaluator_block.h"
 
-namespace flashcov::evaluator_internal {
+namespace flashcov {
+
+std::size_t VisibilityCache::StoredPairs() const {
+  std::size_t n = 0;
+  for (const auto& b : blocks) n += b.size();
+  return n;
+}
+
+std::size_t VisibilityCache::Bytes() const {
+  std::size_t n = blocks.capacity() * sizeof(std::vector<CachedPair>);
+  for (const auto& b : blocks) n += b.capacity() * sizeof(CachedPair);
+  return n;
+}
+
+void VisibilityCache::Dense(const std::vector<std::uint32_t>& order,
+                            std::vector<std::uint8_t>* state, std::vector<std::uint32_t>* blocker,
+                            std::vector<float>* expiry) const {
+  const std::size_t S = n_sensors;
+  if (state) state->assign(n_points * S, 0);
+  if (blocker) blocker->assign(n_points * S, kNoHit);
+  if (expiry) expiry->assign(n_points * S, -std::numeric_limits<float>::infinity());
+  for (std::size_t blk = 0; blk < blocks.size(); ++blk)
+    for (const CachedPair& e : blocks[blk]) {
+      const std::size_t pair = order[blk * kSumBlockSize + e.Point()] * S + e.Sensor();
+      if (state) (*state)[pair] = static_cast<std::uint8_t>(e.State());
+      if (blocker) (*blocker)[pair] = e.blocker;
+      if (expiry) (*expiry)[pair] = e.expiry;
+    }
+}
+
+namespace evaluator_internal {
 
 namespace {
 
-// The byte VisibilityCache::state holds for `v`.
+// The byte Scratch::cache_state holds for `v`.
 constexpr std::uint8_t Byte(CachedVisibility v) {
   return static_cast<std::uint8_t>(v);
 }
@@ -28,13 +60,13 @@ CacheUse::CacheUse(VisibilityCache& cache, const std::vector<SensorRuntime>& rt,
   const std::size_t n_sensors = rt.size();
   valid_.assign(n_sensors, 0);
   exact_origin_.assign(n_sensors, 0);
-  const bool fresh = cache_.state.size() != n_points * n_sensors;
+  const bool fresh = cache_.n_points != n_points || cache_.n_sensors != n_sensors ||
+                     cache_.blocks.size() != BlockCount(n_points, kBlockSize);
   if (fresh) {
-    cache_.state.assign(n_points * n_sensors, Byte(CachedVisibility::kUnknown));
-    const bool keep_blockers = cache_.use_blockers && n_points * n_sensors <= kMaxBlockerPairs &&
-                               rays.triangle_count() < kBlockerFromEmitter;
-    cache_.blocker.assign(keep_blockers ? n_points * n_sensors : 0, kNoHit);
-    cache_.expiry.assign(keep_blockers ? n_points * n_sensors : 0, -kInfF);
+    cache_.n_points = n_points;
+    cache_.n_sensors = n_sensors;
+    cache_.blocks.assign(BlockCount(n_points, kBlockSize), {});
+    cache_.keeps_blockers = cache_.use_blockers && rays.triangle_count() < kBlockerFromEmitter;
     cache_.receiver.assign(n_sensors, Vec3::Constant(kInf));
     cache_.emitter.assign(n_sensors, Vec3::Constant(kInf));
     cache_.receiver_path.assign(n_sensors, 0.0);
@@ -66,48 +98,59 @@ CacheUse::CacheUse(VisibilityCache& cache, const std::vector<SensorRuntime>& rt,
   cache_.reused = 0;
   cache_.confirmed = 0;
   cache_.certified = 0;
-  blockers_ = cache_.use_blockers && !cache_.blocker.empty();
+  blockers_ = cache_.keeps_blockers;
   none_valid_ = std::none_of(valid_.begin(), valid_.end(), [](char v) { return v; });
   certify_ = blockers_ && certificates;
-  expiry_ = blockers_ ? cache_.expiry.data() : nullptr;
 }
 
-BlockCertificates CacheUse::Certificates(std::size_t p0) const {
-  const std::size_t S = valid_.size();
-  return BlockCertificates{
-      &cache_.expiry[p0 * S],      &cache_.blocker[p0 * S],    S,
-      cache_.receiver_path.data(), cache_.emitter_path.data(), exact_origin_.data()};
+// The block's stored pairs of its active sensors, B × A into the scratch: a moved sensor's
+// pairs lose their state (but keep their blockers, to be re-checked); a valid sensor's states
+// stay, to be reused. The pairs of sensors culled for the block are dropped.
+void CacheUse::LoadBlock(BlockState& b) {
+  Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, S = b.S, A = sc.active.size();
+  sc.cache_state.assign(nb * A, Byte(CachedVisibility::kUnknown));
+  if (blockers_) {
+    sc.cache_blocker.assign(nb * A, kNoHit);
+    sc.cache_expiry.assign(nb * A, -kInfF);
+  }
+  sc.slot_of.assign(S, -1);
+  for (std::size_t a = 0; a < A; ++a) sc.slot_of[sc.active[a]] = static_cast<std::int32_t>(a);
+  for (const CachedPair& e : cache_.blocks[b.p0 / kBlockSize]) {
+    const std::int32_t a = sc.slot_of[e.Sensor()];
+    if (a < 0) continue;
+    const std::size_t q = e.Point() * A + static_cast<std::size_t>(a);
+    if (valid_[e.Sensor()]) sc.cache_state[q] = static_cast<std::uint8_t>(e.State());
+    if (blockers_) sc.cache_blocker[q] = e.blocker, sc.cache_expiry[q] = e.expiry;
+  }
+  b.cached = sc.cache_state.data();
+  b.cached_blocker = blockers_ ? sc.cache_blocker.data() : nullptr;
+}
+
+BlockCertificates CacheUse::Certificates(const BlockState& b) const {
+  return BlockCertificates{b.sc.cache_expiry.data(),   b.sc.cache_blocker.data(),
+                           b.sc.active.size(),         cache_.receiver_path.data(),
+                           cache_.emitter_path.data(), exact_origin_.data()};
 }
 
 void CacheUse::Finish() {
   cache_.reused = reused_, cache_.confirmed = confirmed_, cache_.certified = certified_;
 }
 
-// The block's rows of the cache: a moved sensor's pairs lose their state (but keep their
-// blockers, to be re-checked); a valid sensor's states are reused. Then the re-checks.
+// The valid sensors' states into the pairs' states, then the re-checks.
 void CacheUse::ReadBlock(BlockState& b) {
   Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A;
-  std::uint8_t* const cached = &cache_.state[b.p0 * S];
-  b.cached = cached;
-  b.cached_blocker = blockers_ ? &cache_.blocker[b.p0 * S] : nullptr;
-  if (none_valid_) {  // the optimizer's usual step: every sensor moved
-    std::fill_n(cached, nb * S, Byte(CachedVisibility::kUnknown));
-  } else {
-    for (std::size_t i = 0; i < S; ++i)
-      if (!valid_[i])
-        for (std::size_t p = 0; p < nb; ++p) cached[p * S + i] = Byte(CachedVisibility::kUnknown);
-  }
+  const std::size_t nb = b.nb, A = b.A;
   std::uint64_t hits = 0;
-  for (std::size_t a = 0; a < A; ++a) {
-    const std::size_t i = sc.active[a];
-    if (!valid_[i]) continue;
-    for (std::size_t p = 0; p < nb; ++p) {
-      const std::uint8_t c = cached[p * S + i];
-      if (c != Byte(CachedVisibility::kUnknown))
-        sc.state[p * A + a] = c == Byte(CachedVisibility::kVisible) ? kVisible : kHidden, ++hits;
+  if (!none_valid_)
+    for (std::size_t a = 0; a < A; ++a) {
+      if (!valid_[sc.active[a]]) continue;
+      for (std::size_t p = 0; p < nb; ++p) {
+        const std::uint8_t c = b.cached[p * A + a];
+        if (c != Byte(CachedVisibility::kUnknown))
+          sc.state[p * A + a] = c == Byte(CachedVisibility::kVisible) ? kVisible : kHidden, ++hits;
+      }
     }
-  }
   reused_ += hits;
   if (b.cached_blocker) RecheckKnownBlockers(b);
 }
@@ -122,7 +165,7 @@ void CacheUse::ReadBlock(BlockState& b) {
 // was found hidden.
 void CacheUse::RecheckKnownBlockers(BlockState& b) {
   Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A, p0 = b.p0;
+  const std::size_t nb = b.nb, A = b.A;
   const std::uint32_t* const cached_blocker = b.cached_blocker;
   const std::vector<SensorRuntime>& rt = rt_;
   const double margin = margin_;
@@ -131,7 +174,7 @@ void CacheUse::RecheckKnownBlockers(BlockState& b) {
   for (std::size_t p = 0; p < nb; ++p)
     for (std::uint16_t r = 0; r < sc.ncand[p]; ++r) {
       const std::size_t a = sc.cand[p * A + r];
-      if (sc.state[p * A + a] == kUnknown && cached_blocker[p * S + sc.active[a]] != kNoHit)
+      if (sc.state[p * A + a] == kUnknown && cached_blocker[p * A + a] != kNoHit)
         sc.asked[a * nb + sc.n_asked[a]++] = static_cast<std::uint16_t>(p);
     }
   std::uint64_t block_confirmed = 0;
@@ -147,7 +190,7 @@ void CacheUse::RecheckKnownBlockers(BlockState& b) {
     for (int from_emitter = 0; from_emitter < (two ? 2 : 1); ++from_emitter) {
       std::size_t n_checks = 0;
       for (std::size_t k = 0; k < run_length; ++k) {
-        const std::uint32_t hint = cached_blocker[run[k] * S + i];
+        const std::uint32_t hint = cached_blocker[run[k] * A + a];
         if (((hint & kBlockerFromEmitter) != 0) != (from_emitter != 0)) continue;
         sc.check_point[n_checks] = run[k];
         sc.check_prim[n_checks++] = hint & ~kBlockerFromEmitter;
@@ -172,7 +215,7 @@ void CacheUse::RecheckKnownBlockers(BlockState& b) {
           const double rho =
               rays_.BlockerCertificate(check_run.from, sc.centroid[p].data(), sc.check_prim[c],
                                        margin, max_abs_coord_, kCertificateCap);
-          expiry_[(p0 + p) * S + i] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
+          sc.cache_expiry[p * A + a] = rho > 0 ? FloatBelow(path + rho) : -kInfF;
         }
       }
     }
@@ -182,34 +225,33 @@ void CacheUse::RecheckKnownBlockers(BlockState& b) {
 
 void CacheUse::RecordHidden(BlockState& b) {
   Scratch& sc = b.sc;
-  const std::size_t S = b.S, A = b.A, p0 = b.p0;
+  const std::size_t A = b.A;
   std::uint32_t* const cached_blocker = b.cached_blocker;
   for (std::size_t s = 0; s < sc.segments.size(); ++s) {
     if (!sc.occluded[s]) continue;
     const std::uint32_t r = sc.segment_pair[s];
-    sc.state[RequestPoint(r) * A + RequestSlot(r)] = kHidden;
-    const std::size_t pair = RequestPoint(r) * S + sc.active[RequestSlot(r)];
-    cached_blocker[pair] = sc.blocker[s] | sc.segment_origin[s];
+    const std::size_t q = RequestPoint(r) * A + RequestSlot(r);
+    sc.state[q] = kHidden;
+    cached_blocker[q] = sc.blocker[s] | sc.segment_origin[s];
     // A new blocker has no certificate yet. (A certificate that ran out stays out,
     // as paths only grow; this keeps one from outliving its blocker where a stale
     // step found a new one from an origin the cache did not record.)
-    expiry_[p0 * S + pair] = -kInfF;
+    sc.cache_expiry[q] = -kInfF;
   }
 }
 
 // The states of a round's requests into the cache (a visible pair's blocker is dropped).
 void CacheUse::WriteRound(BlockState& b) {
   const Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  const std::size_t nb = b.nb, A = b.A;
   std::uint8_t* const cached = b.cached;
   std::uint32_t* const cached_blocker = b.cached_blocker;
   for (std::size_t a = 0; a < A; ++a)
     for (std::size_t k = 0; k < sc.n_asked[a]; ++k) {
-      const std::size_t p = sc.asked[a * nb + k];
-      const bool visible = sc.state[p * A + a] == kVisible;
-      cached[p * S + sc.active[a]] =
-          Byte(visible ? CachedVisibility::kVisible : CachedVisibility::kHidden);
-      if (cached_blocker && visible) cached_blocker[p * S + sc.active[a]] = kNoHit;
+      const std::size_t p = sc.asked[a * nb + k], q = p * A + a;
+      const bool visible = sc.state[q] == kVisible;
+      cached[q] = Byte(visible ? CachedVisibility::kVisible : CachedVisibility::kHidden);
+      if (cached_blocker && visible) cached_blocker[q] = kNoHit;
     }
 }
 
@@ -218,7 +260,7 @@ void CacheUse::WriteRound(BlockState& b) {
 // them without one), and with a geometrically covered pair every covered one (round 1).
 void CacheUse::WriteConfirmed(BlockState& b) {
   const Scratch& sc = b.sc;
-  const std::size_t nb = b.nb, S = b.S, A = b.A;
+  const std::size_t nb = b.nb, A = b.A;
   if (b.confirmed > 0)
     for (std::size_t p = 0; p < nb; ++p) {
       const std::size_t nc = sc.ncand[p];
@@ -227,10 +269,32 @@ void CacheUse::WriteConfirmed(BlockState& b) {
         const std::size_t a = sc.cand[p * A + r], q = p * A + a;
         if (sc.state[q] != kConfirmed) continue;
         if (r <= sc.cursor[p] || (may_cover && GeometricallyCovered(sc.gamma[q], sc.psi[q])))
-          b.cached[p * S + sc.active[a]] = Byte(CachedVisibility::kHidden);
+          b.cached[q] = Byte(CachedVisibility::kHidden);
       }
     }
   confirmed_ += b.confirmed;
 }
 
-}  // namespace flashcov::evaluator_internal
+// The block's pairs that hold a state or a blocker, in (point, slot) order (slots in
+// increasing sensor index): the block's new entry in the cache.
+void CacheUse::StoreBlock(BlockState& b) {
+  const Scratch& sc = b.sc;
+  const std::size_t nb = b.nb, A = b.A;
+  std::vector<CachedPair>& out = cache_.blocks[b.p0 / kBlockSize];
+  out.clear();
+  for (std::size_t p = 0; p < nb; ++p)
+    for (std::size_t a = 0; a < A; ++a) {
+      const std::size_t q = p * A + a;
+      const std::uint8_t st = b.cached[q];
+      const std::uint32_t blocker = b.cached_blocker ? b.cached_blocker[q] : kNoHit;
+      if (st == Byte(CachedVisibility::kUnknown) && blocker == kNoHit) continue;
+      out.push_back({CachedPair::Key(p, sc.active[a], static_cast<CachedVisibility>(st)), blocker,
+                     b.cached_blocker ? sc.cache_expiry[q] : -kInfF});
+    }
+  // A block whose pairs shrank gives back what it no longer needs (a sensor that left).
+  if (out.capacity() > 2 * out.size() + 16) out.shrink_to_fit();
+}
+
+}  // namespace evaluator_internal
+
+}  // namespace flashcov

@@ -56,7 +56,7 @@ std::string Printf(const char* fmt, auto... args) {
 
 void Panel(cv::Mat& img, const cv::Rect& area, const std::vector<double>& t,
            const std::vector<double>& y, const Axis& ax, const std::string& ylabel,
-           const cv::Scalar& colour, bool x_label, const std::string& final_label) {
+           const cv::Scalar& colour, const std::string& x_label, const std::string& final_label) {
   std::vector<double> ys;
   for (double v : y)
     if (std::isfinite(v)) ys.push_back(v);
@@ -91,8 +91,8 @@ void Panel(cv::Mat& img, const cv::Rect& area, const std::vector<double>& t,
     const int w = draw::TextSize(final_label, 0.5, 1).width;
     draw::Text(img, final_label, {area.x + area.width - w, area.y - 12}, 0.5, draw::kDarkGrey, 1);
   }
-  if (x_label) {
-    const std::string s = "time t (s)";
+  if (!x_label.empty()) {
+    const std::string& s = x_label;
     const int w = draw::TextSize(s, 0.6, 2).width;
     draw::Text(img, s, {area.x + (area.width - w) / 2, area.y + area.height + 54}, 0.6,
                draw::kBlack, 2);
@@ -118,7 +118,8 @@ void Panel(cv::Mat& img, const cv::Rect& area, const std::vector<double>& t,
 }  // namespace
 
 std::string HistoryPng(const std::vector<double>& t, const std::vector<double>& H,
-                       const std::vector<double>& covered_fraction, const std::string& title) {
+                       const std::vector<double>& covered_fraction, const std::string& title,
+                       const std::string& x_label, const std::string& covered_label) {
   FLASHCOV_CHECK_EQ(t.size(), H.size());
   FLASHCOV_CHECK_EQ(t.size(), covered_fraction.size());
   cv::Mat img(kHeight, kWidth, CV_8UC3, draw::kWhite);
@@ -146,10 +147,10 @@ std::string HistoryPng(const std::vector<double>& t, const std::vector<double>& 
   };
   const double h0 = H.empty() ? std::nan("") : H.front(), h1 = last_finite(H);
   const double c0 = pct.empty() ? std::nan("") : pct.front(), c1 = last_finite(pct);
-  Panel(img, top, t, H, ax, "network coverage H (eq. 31)", cv::Scalar(180, 119, 31), false,
+  Panel(img, top, t, H, ax, "network coverage H (eq. 31)", cv::Scalar(180, 119, 31), "",
         std::isfinite(h0) && std::isfinite(h1) ? Printf("H: %.6g -> %.6g", h0, h1) : "");
   Panel(
-      img, bottom, t, pct, ax, "covered fraction (% of the area)", cv::Scalar(14, 127, 255), true,
+      img, bottom, t, pct, ax, covered_label, cv::Scalar(14, 127, 255), x_label,
       std::isfinite(c0) && std::isfinite(c1) ? Printf("covered: %.2f %% -> %.2f %%", c0, c1) : "");
   return draw::EncodePng(img);
 }

@@ -5,6 +5,7 @@
 #include <queue>
 
 #include "engine/base/limits.h"
+#include "engine/base/parallel.h"
 #include "sensors/error.h"
 
 namespace flashcov {
@@ -16,11 +17,24 @@ ControlLaw ControlLawFrom(const OptimizeOptions& o) {
   law.dt = o.dt;
   law.max_linear_speed = o.max_linear_speed;
   law.max_angular_speed = o.max_angular_speed;
+  law.rule = o.step_rule;
   return law;
 }
 
 Vec6 ControlVelocity(const Vec6& g, const ControlLaw& law, const std::array<bool, 6>& fixed) {
   Vec6 u;
+  if (law.rule != StepRule::kPaper) {
+    // The direction of eq. 33 (the gains are positive: ∂H/∂q itself), at the top speed.
+    Vec6 d = g;
+    for (int k = 0; k < 6; ++k)
+      if (fixed[k]) d[k] = 0;
+    u.setZero();
+    const double linear = d.head<3>().norm();
+    if (linear > 0) u.head<3>() = d.head<3>() * (law.max_linear_speed / linear);
+    const double angular = d.tail<3>().cwiseAbs().maxCoeff();
+    if (angular > 0) u.tail<3>() = d.tail<3>() * (law.max_angular_speed / angular);
+    return u;
+  }
   for (int k = 0; k < 3; ++k) u[k] = law.k_x * g[k];    // eq. 33, w = K_x ∂H/∂r
   for (int k = 3; k < 6; ++k) u[k] = law.k_phi * g[k];  // eq. 33, τ = K_φ ∂H/∂Φ
   for (int k = 0; k < 6; ++k)
@@ -92,6 +106,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     row.H = ev.H;
     row.H_normalized = ev.H_normalized;
     row.covered_fraction = ev.covered_fraction;
+    row.covered_weighted_fraction = ev.covered_weighted_fraction;
     row.exact = exact;
     for (const SensorSpec& s : sensors) row.poses.push_back(s.pose);
     result.trajectory.push_back(std::move(row));
@@ -102,16 +117,69 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   eo.cache = &cache;
   Evaluation ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
   result.rays_cast += ev.rays_cast;
+  ++result.evaluations;
   record(0.0, ev, true);
   result.initial_sensors = sensors;
   result.initial_evaluation = ev;
   if (options.progress) options.progress(0.0, options.duration, ev.H);
 
+  const bool line_search = law.rule == StepRule::kLineSearch;
+  // ParseOptimize admits line_search only with visibility_refresh_steps 1: every trial exact.
+  FLASHCOV_CHECK(!line_search || options.visibility_refresh_steps <= 1);
+  PointResults spare;  // line_search: the per-point arrays of the trial evaluations
   for (int step = 1; step <= steps; ++step) {
     // Gradient with V, cells and Δ frozen at the start of the step (sensors/README.md, "Gradient
     // with V, cells and Δ frozen"), then eq. 32-36.
     const std::vector<PlacedSensor> placed = PlaceSensors(sensors, world);
     const std::vector<Vec6> grad = evaluator.Gradient(placed, ev.points);
+    if (line_search) {
+      // The normalized direction, its length Δt, Δt / 2, … until H rises (the first trial that
+      // raises it is taken); where none does, the sensors stay. Every trial is an exact
+      // evaluation without reasons (the run's last one gets them below).
+      std::vector<Vec6> u(sensors.size());
+      for (std::size_t i = 0; i < sensors.size(); ++i)
+        u[i] = ControlVelocity(grad[i], law, sensors[i].fixed);
+      eo.reasons = false;
+      eo.certificates = true;
+      bool moved_any = false;
+      for (int trial = 0; trial < kLineSearchTrials && !moved_any; ++trial) {
+        std::vector<SensorSpec> next = sensors;
+        const double h = std::ldexp(law.dt, -trial);
+        for (std::size_t i = 0; i < sensors.size(); ++i)
+          next[i].pose = EulerStep(sensors[i].pose, u[i], h, BoundsOf(sensors[i], scene));
+        const std::vector<PlacedSensor> moved = PlaceSensors(next, world);
+        eo.recycle = &spare;
+        Evaluation tried = evaluator.Evaluate(moved, eo);
+        result.rays_cast += tried.rays_cast;
+        result.confirmed += cache.confirmed;
+        result.certified += cache.certified;
+        ++result.evaluations;
+        if (tried.H > ev.H) {
+          result.trajectory.back().frozen_H_after = evaluator.FrozenH(moved, ev.points);
+          spare = std::move(ev.points);
+          ev = std::move(tried);
+          sensors = std::move(next);
+          moved_any = true;
+        } else {
+          spare = std::move(tried.points);
+        }
+      }
+      if (!moved_any) result.trajectory.back().frozen_H_after = result.trajectory.back().H;
+      const double t = step * law.dt;
+      record(t, ev, true);
+      if (options.progress) options.progress(t, options.duration, ev.H);
+      if (options.stop_window && t >= *options.stop_window - 1e-9) {
+        const double t0 = t - *options.stop_window;
+        const TrajectoryRow* past = nullptr;
+        for (const TrajectoryRow& r : result.trajectory)
+          if (r.t <= t0 + 1e-9) past = &r;
+        if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
+          result.stopped_early = true;
+          break;
+        }
+      }
+      continue;
+    }
     for (std::size_t i = 0; i < sensors.size(); ++i) {
       const Vec6 u = ControlVelocity(grad[i], law, sensors[i].fixed);
       sensors[i].pose = EulerStep(sensors[i].pose, u, law.dt, BoundsOf(sensors[i], scene));
@@ -135,6 +203,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     result.rays_cast += ev.rays_cast;
     result.confirmed += cache.confirmed;
     result.certified += cache.certified;
+    ++result.evaluations;
     const double t = step * law.dt;
     record(t, ev, exact);
     if (options.progress) options.progress(t, options.duration, ev.H);
@@ -173,68 +242,132 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
       }
     }
   }
+  if (line_search && steps > 0) {
+    // The final poses again with reasons (the results are the same; where the last trial was
+    // the one taken, the cache answers every pair the search asks).
+    eo.reasons = true;
+    eo.certificates = false;
+    eo.recycle = &ev.points;
+    ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
+    result.rays_cast += ev.rays_cast;
+    ++result.evaluations;
+  }
   result.trajectory.back().frozen_H_after = result.trajectory.back().H;
   result.final_sensors = sensors;
   result.final_evaluation = std::move(ev);
   return result;
 }
 
+namespace {
+
+// The greedy rows' sums, as Evaluate's CoveredSetsAndSums takes them: per block of
+// kSumBlockSize task points in index order, point by point, the block sums added in block
+// order, so that each row's numbers are the bits a fresh evaluation of the chosen set gives.
+// Only the blocks a pick touched are summed again.
+struct GreedySums {
+  const TaskPoints& tp;
+  std::vector<char> covered;  // per point: a chosen sensor covers it
+  BestSoFar best;             // per point: max_i C_i over the chosen sensors
+  std::vector<double> block_covered, block_weighted_covered, block_H;
+  std::vector<char> dirty;
+  double total = 0, weighted = 0;
+
+  explicit GreedySums(const TaskPoints& points) : tp(points) {
+    const std::size_t n = tp.size(), n_blocks = BlockCount(n, kSumBlockSize);
+    covered.assign(n, 0), best.coverage.assign(n, 0.0), best.has.assign(n, 0);
+    block_covered.assign(n_blocks, 0.0), block_weighted_covered.assign(n_blocks, 0.0);
+    block_H.assign(n_blocks, 0.0), dirty.assign(n_blocks, 0);
+    for (std::size_t blk = 0; blk < n_blocks; ++blk) {
+      double t_sum = 0, w_sum = 0;
+      for (std::size_t t = blk * kSumBlockSize; t < std::min(n, (blk + 1) * kSumBlockSize); ++t)
+        t_sum += tp.area[t], w_sum += tp.area[t] * tp.Phi(t);
+      total += t_sum, weighted += w_sum;
+    }
+  }
+  void Touch(const std::vector<std::uint32_t>& points) {
+    for (const std::uint32_t t : points) dirty[t / kSumBlockSize] = 1;
+  }
+  void Cover(const std::vector<std::uint32_t>& points) {
+    for (const std::uint32_t t : points) covered[t] = 1;
+    Touch(points);
+  }
+  // The row of the chosen set: the dirty blocks' sums again, then the totals.
+  void Row(GreedyRow& row) {
+    const std::size_t n = tp.size();
+    double H = 0, covered_area = 0, covered_weighted = 0;
+    for (std::size_t blk = 0; blk < dirty.size(); ++blk) {
+      if (dirty[blk]) {
+        double c = 0, cw = 0, h = 0;
+        for (std::size_t t = blk * kSumBlockSize; t < std::min(n, (blk + 1) * kSumBlockSize); ++t) {
+          const double area = tp.area[t], phi = tp.Phi(t);
+          if (covered[t]) c += area, cw += area * phi;
+          if (best.has[t]) h += area * phi * best.coverage[t];
+        }
+        block_covered[blk] = c, block_weighted_covered[blk] = cw, block_H[blk] = h;
+        dirty[blk] = 0;
+      }
+      H += block_H[blk], covered_area += block_covered[blk];
+      covered_weighted += block_weighted_covered[blk];
+    }
+    row.H = H;
+    row.covered_fraction = total > 0 ? covered_area / total : 0.0;
+    row.covered_weighted_fraction = weighted > 0 ? covered_weighted / weighted : 0.0;
+  }
+};
+
+}  // namespace
+
 GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>& candidates,
                        double target, int max_sensors,
                        const std::function<void(int, double)>& progress) {
   const World& world = evaluator.world();
   const TaskPoints& tp = world.points;
-  EvaluateOptions eo;
-  eo.occlusion = evaluator.scene().app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
-  // One evaluation of every candidate gives each candidate's covered set (V, Γ ≤ 1, Ψ ≤ 1
-  // depend on that pair only).
-  const Evaluation all = evaluator.Evaluate(PlaceSensors(candidates, world), eo);
+  const bool occlusion = evaluator.scene().app.occlusion_enabled;
+  const std::vector<PlacedSensor> placed = PlaceSensors(candidates, world);
+  // Each candidate's covered set, every geometrically covered pair's ray cast once (V, Γ ≤ 1,
+  // Ψ ≤ 1 depend on that pair alone).
+  const std::vector<std::vector<std::uint32_t>> covers = evaluator.CoveredSets(placed, occlusion);
   const std::size_t n = candidates.size();
-  std::vector<std::vector<std::uint32_t>> covers(n);
-  for (std::size_t t = 0; t < tp.size(); ++t)
-    for (const std::uint16_t i : all.points.Covering(t))
-      covers[i].push_back(static_cast<std::uint32_t>(t));
+  // The gain of a candidate: Σ A φ over the points it covers that are not covered yet (A alone
+  // without relevance boxes, where φ = 1).
   auto gain_of = [&](std::size_t c, const std::vector<char>& covered) {
     double g = 0;
-    for (std::uint32_t t : covers[c])
-      if (!covered[t]) g += tp.area[t];
+    for (const std::uint32_t t : covers[c])
+      if (!covered[t]) g += tp.area[t] * tp.Phi(t);
     return g;
   };
 
   GreedyResult result;
-  std::vector<char> covered(tp.size(), 0);
+  GreedySums sums(tp);
   // Lazy greedy: a max-heap of upper bounds (stale gains); ties to the lower index.
   using Entry = std::pair<double, int>;  // gain, −index
   std::priority_queue<Entry> heap;
-  for (std::size_t c = 0; c < n; ++c) heap.push({gain_of(c, covered), -static_cast<int>(c)});
-  std::vector<SensorSpec> chosen;
-  double covered_area = 0;
-  const double total = all.total_area;
+  for (std::size_t c = 0; c < n; ++c) heap.push({gain_of(c, sums.covered), -static_cast<int>(c)});
+  double fraction = 0;  // the covered weighted fraction of the chosen set
   while (static_cast<int>(result.picks.size()) < max_sensors && !heap.empty()) {
-    if (total > 0 && covered_area / total >= target) break;
+    if (sums.weighted > 0 && fraction >= target) break;
     Entry top = heap.top();
     heap.pop();
     const int c = -top.second;
-    const double fresh = gain_of(static_cast<std::size_t>(c), covered);
+    const double fresh = gain_of(static_cast<std::size_t>(c), sums.covered);
     if (!heap.empty() &&
         (fresh < heap.top().first || (fresh == heap.top().first && -heap.top().second < c))) {
       heap.push({fresh, top.second});  // no longer the best: re-queue with its true gain
       continue;
     }
     if (fresh <= 0) break;  // nothing adds coverage
-    for (std::uint32_t t : covers[static_cast<std::size_t>(c)]) covered[t] = 1;
-    covered_area += fresh;
+    const auto pick = static_cast<std::size_t>(c);
+    sums.Cover(covers[pick]);
+    // H: the pick's candidate pairs that could raise a point's best, their rays alone.
+    sums.Touch(evaluator.RaiseBest(placed[pick], occlusion, sums.best, result.rays_cast));
     result.picks.push_back(c);
-    chosen.push_back(candidates[static_cast<std::size_t>(c)]);
-    // H and the covered fraction of the chosen set, evaluated exactly.
-    const Evaluation ev = evaluator.Evaluate(PlaceSensors(chosen, world), eo);
     GreedyRow row;
-    row.count = static_cast<int>(chosen.size());
-    row.covered_fraction = ev.covered_fraction;
-    row.H = ev.H;
+    sums.Row(row);
+    row.count = static_cast<int>(result.picks.size());
     row.added = c;
+    fraction = row.covered_weighted_fraction;
     result.rows.push_back(row);
-    if (progress) progress(row.count, row.covered_fraction);
+    if (progress) progress(row.count, row.covered_weighted_fraction);
   }
   return result;
 }

@@ -21,11 +21,17 @@ struct ControlLaw {
   double dt = 0.1;                   // Δt (s)
   double max_linear_speed = 0.05;    // w_max (m/s), by norm (eq. 35)
   double max_angular_speed = 0.005;  // τ_max (rad/s), per axis (eq. 36)
+  StepRule rule = StepRule::kPaper;  // optimize.step_rule
 };
+// optimize.step_rule line_search: the step lengths tried, Δt, Δt / 2, … (this many).
+inline constexpr int kLineSearchTrials = 3;
 ControlLaw ControlLawFrom(const OptimizeOptions& o);
 
 // eq. 33-36: u = [K_x ∂H/∂r, K_φ ∂H/∂Φ], w saturated by norm, τ per axis; components listed
-// in `fixed` do not move (their velocity is 0 before the saturation).
+// in `fixed` do not move (their velocity is 0 before the saturation). With the rules
+// normalized and line_search (engine/README.md, "Step rules") the gains adapt to the gradient
+// instead: w = w_max ∂H/∂r / ‖∂H/∂r‖ and τ = τ_max ∂H/∂Φ / max_k |∂H/∂Φ_k| (0 where the
+// gradient is 0), the direction of eq. 33 at the largest speed eq. 35-36 allow.
 Vec6 ControlVelocity(const Vec6& gradient, const ControlLaw& law, const std::array<bool, 6>& fixed);
 
 // eq. 32, explicit Euler: q ← q + Δt u, then the position clamped to `bounds` (file frame).
@@ -36,7 +42,7 @@ std::vector<SensorSpec> RandomInitialSensors(const RandomInit& init, const Scene
 
 struct TrajectoryRow {
   double t = 0;
-  double H = 0, H_normalized = 0, covered_fraction = 0;
+  double H = 0, H_normalized = 0, covered_fraction = 0, covered_weighted_fraction = 0;
   std::vector<Pose> poses;    // file frame
   bool exact = true;          // computed with fresh visibility
   double frozen_H_after = 0;  // H of the next poses with V, cells, Δ frozen at this row
@@ -64,26 +70,32 @@ struct GradientRunResult {
   std::uint64_t rays_cast = 0;  // over the whole run
   std::uint64_t confirmed =
       0;  // pairs found hidden by their last blocker's re-check, without a ray
-  std::uint64_t certified = 0;  // pairs found hidden by their blocker's certificate (no re-check)
+  std::uint64_t certified = 0;    // pairs found hidden by their blocker's certificate (no re-check)
+  std::uint64_t evaluations = 0;  // Evaluate calls (line_search: up to kLineSearchTrials a step)
 };
 
 // Runs the control law from `sensors` (file frame).
 GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<SensorSpec> sensors,
                                        const GradientRunOptions& options);
 
+// A greedy row: the chosen set's numbers, the bits Evaluate of that set gives.
 struct GreedyRow {
   int count = 0;
-  double covered_fraction = 0, H = 0;
+  double covered_fraction = 0, covered_weighted_fraction = 0, H = 0;
   int added = -1;  // candidate index
 };
 
 struct GreedyResult {
   std::vector<GreedyRow> rows;
-  std::vector<int> picks;  // candidate indices, in pick order
+  std::vector<int> picks;       // candidate indices, in pick order
+  std::uint64_t rays_cast = 0;  // by the picks' RaiseBest (CoveredSets' not included)
 };
 
-// Lazy greedy maximum coverage: picks candidates one at a time by the covered area they add
-// (ties to the lower index) until the covered fraction reaches `target` or `max_sensors`.
+// Lazy greedy maximum coverage: picks candidates one at a time by the covered area they add,
+// weighted by φ (ties to the lower index), until the covered weighted fraction (the covered
+// fraction without relevance boxes) reaches `target` or `max_sensors`. Each candidate's
+// covered set is found once (Evaluator::CoveredSets) and each pick adds its own pairs to the
+// rows' H (Evaluator::RaiseBest); no pick evaluates the scene again.
 GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>& candidates,
                        double target_covered_fraction, int max_sensors,
                        const std::function<void(int, double)>& progress = {});

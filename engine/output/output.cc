@@ -76,6 +76,7 @@ std::string ReportJson(const Scene& scene, const World& world,
   w.Key("weighted_area").Number(ev.weighted_area);
   w.Key("covered_area").Number(ev.covered_area);
   w.Key("covered_fraction").Number(ev.covered_fraction);
+  w.Key("covered_weighted_fraction").Number(ev.covered_weighted_fraction);
   w.Key("k_histogram").NumberArray(ev.k_histogram.data(), ev.k_histogram.size());
   w.Key("area_by_reason").BeginObject();
   for (int r = 0; r < kReasonCount; ++r)

@@ -234,8 +234,8 @@ CandidateGrid ParseCandidateGrid(const Cursor& g, const Scene& scene) {
 
 void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   c.AllowOnly({"duration", "dt", "k_x", "k_phi", "max_linear_speed", "max_angular_speed", "bounds",
-               "stop", "visibility_refresh_steps", "random_init", "candidates", "candidate_grid",
-               "target_covered_fraction", "max_sensors", "refine"});
+               "stop", "visibility_refresh_steps", "step_rule", "random_init", "candidates",
+               "candidate_grid", "target_covered_fraction", "max_sensors", "refine"});
   OptimizeOptions& o = scene.optimize;
   if (c.Has("duration")) o.duration = PositiveNumber(c.Get("duration"));
   if (c.Has("dt")) o.dt = PositiveNumber(c.Get("dt"));
@@ -280,6 +280,22 @@ void ParseOptimize(const Cursor& c, Scene& scene, const fs::path& base_dir) {
   }
   if (c.Has("visibility_refresh_steps"))
     o.visibility_refresh_steps = PositiveInt(c.Get("visibility_refresh_steps"));
+  if (c.Has("step_rule")) {
+    const std::string rule = c.Get("step_rule").Str();
+    if (rule == "paper")
+      o.step_rule = StepRule::kPaper;
+    else if (rule == "normalized")
+      o.step_rule = StepRule::kNormalized;
+    else if (rule == "line_search")
+      o.step_rule = StepRule::kLineSearch;
+    else
+      c.Get("step_rule").Fail("expected paper, normalized or line_search, got " + Quote(rule));
+    // A line search compares exact values of H: no step may reuse stale visibility.
+    if (o.step_rule == StepRule::kLineSearch && o.visibility_refresh_steps != 1)
+      c.Get("step_rule")
+          .Fail("line_search needs optimize.visibility_refresh_steps 1, got " +
+                std::to_string(o.visibility_refresh_steps));
+  }
   if (c.Has("random_init")) {
     const Cursor r = c.Get("random_init");
     r.AllowOnly({"seed", "count", "model", "box", "rotation_deg", "jitter_deg"});
@@ -461,6 +477,18 @@ int Scene::ModelIndex(const std::string& name) const {
   for (std::size_t i = 0; i < models.size(); ++i)
     if (models[i].name == name) return static_cast<int>(i);
   return -1;
+}
+
+const char* StepRuleName(StepRule r) {
+  switch (r) {
+    case StepRule::kPaper:
+      return "paper";
+    case StepRule::kNormalized:
+      return "normalized";
+    case StepRule::kLineSearch:
+      return "line_search";
+  }
+  return "paper";
 }
 
 const char* HeatmapFieldName(HeatmapField f) {
@@ -892,6 +920,7 @@ void WriteResolvedOptimize(JsonWriter& w, const Scene& sc) {
     w.Key("stop").Null();
   }
   w.Key("visibility_refresh_steps").Int(o.visibility_refresh_steps);
+  w.Key("step_rule").String(StepRuleName(o.step_rule));
   w.Key("target_covered_fraction").Number(o.target_covered_fraction);
   if (o.max_sensors)
     w.Key("max_sensors").Int(*o.max_sensors);
@@ -1021,6 +1050,7 @@ std::string SceneYaml(const Scene& sc, const std::vector<SensorSpec>& sensors,
     y << "  stop: {window: " << YamlNum(*o.stop_window) << ", rel_tol: " << YamlNum(o.stop_rel_tol)
       << "}\n";
   y << "  visibility_refresh_steps: " << o.visibility_refresh_steps << "\n";
+  y << "  step_rule: " << StepRuleName(o.step_rule) << "\n";
   y << "output:\n  heatmap: {resolution: "
     << (sc.heatmap.resolution > 0 ? YamlNum(sc.heatmap.resolution) : std::string("auto"))
     << ", field: " << HeatmapFieldName(sc.heatmap.field) << "}\n";

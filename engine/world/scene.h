@@ -77,6 +77,12 @@ inline double GridPositionsAlong(double extent, double step) {
   return std::floor(extent / step + 1e-9) + 1;
 }
 
+// optimize.step_rule: how a gradient step turns ∂H/∂q into a velocity (engine/README.md,
+// "Step rules"). kPaper: eq. 33-36 as written; kNormalized: every sensor at its top speed along
+// its own gradient; kLineSearch: the normalized direction, its length halved until H rises.
+enum class StepRule { kPaper, kNormalized, kLineSearch };
+const char* StepRuleName(StepRule r);
+
 struct OptimizeOptions {
   double duration = 90;  // s
   double dt = 0.1;       // s
@@ -88,6 +94,7 @@ struct OptimizeOptions {
   std::optional<double> stop_window;  // s
   double stop_rel_tol = 1e-4;
   int visibility_refresh_steps = 1;
+  StepRule step_rule = StepRule::kPaper;
   std::optional<RandomInit> random_init;
   std::optional<std::filesystem::path> candidates;  // resolved path
   std::string candidates_entry;                     // as written
