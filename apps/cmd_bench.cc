@@ -154,6 +154,12 @@ void PrintTable(const BenchResult& r, const std::string& scene) {
         "evaluation\n",
         "optimizer", Seconds(r.optimizer_step_s).c_str(), r.optimizer_steps,
         r.optimizer_step_samples.size(), u(r.optimizer_rays), r.optimizer_step_over_evaluate);
+  if (r.optimizer_steps > 0)
+    std::printf("  %-12s %llu pairs, %.1f MiB (%.1f bytes a pair)\n", "vis. cache",
+                u(r.optimizer_cache_pairs),
+                static_cast<double>(r.optimizer_cache_bytes) / (1 << 20),
+                Ratio(static_cast<double>(r.optimizer_cache_bytes),
+                      static_cast<double>(r.optimizer_cache_pairs)));
   std::printf(
       "  rays: naive %llu, cast %llu, saved %lld (%.2f %%)\n", u(r.naive_rays), u(r.rays_cast),
       static_cast<long long>(r.naive_rays) - static_cast<long long>(r.rays_cast),

@@ -206,6 +206,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
   go.visibility_refresh_steps = opt.visibility_refresh_steps;
   go.stop_window = opt.stop_window;
   go.stop_rel_tol = opt.stop_rel_tol;
+  go.keep_initial_points = false;
   JobProgress& progress = out.progress;
   progress.Stage("optimize");
   go.progress = [&](double t, double total, double H) {
@@ -224,22 +225,26 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
       out.set.Add("history.png",
                   HistoryPng(ts, hs, cs, s.scene.file.filename().string() + ": optimization"));
     });
-  c.before_ev = r.initial_evaluation;
+  // before.png's evaluation of the start is made again after the run where maps are wanted
+  // (the same results): the run does not hold its per-point arrays meanwhile.
+  c.before_ev.reset();
   c.paths.assign(c.start.size(), {});
   for (const TrajectoryRow& row : r.trajectory)
     for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
   c.final_sensors = r.final_sensors;
   c.final_ev = r.final_evaluation;
   if (!args.quiet()) {
-    char buf[256];
+    char buf[384];
     std::snprintf(
         buf, sizeof buf,
         "optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
-        "(%llu more pairs found hidden by their last blocker, %llu more by its certificate)",
+        "(%llu more pairs found hidden by their last blocker, %llu more by its certificate); "
+        "visibility cache %zu pairs, %.1f MiB",
         r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
         100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
         r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
-        static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified));
+        static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified),
+        r.cache_pairs, static_cast<double>(r.cache_bytes) / (1 << 20));
     progress.Message(buf, stdout);
   }
 }

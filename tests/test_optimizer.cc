@@ -369,6 +369,19 @@ TEST(Optimizer, TrajectoryIsTheSameWithoutBlockers) {
   EXPECT_GT(a.confirmed, 0u);
   EXPECT_EQ(b.confirmed, 0u);
   EXPECT_LT(a.rays_cast, b.rays_cast);
+  // Without the initial per-point arrays (optimize's run): the same trajectory, the initial
+  // sums kept, its arrays not.
+  GradientRunOptions lean = with;
+  lean.keep_initial_points = false;
+  const GradientRunResult c = RunGradientOptimizer(ev, f->scene.sensors, lean);
+  ASSERT_EQ(c.trajectory.size(), a.trajectory.size());
+  for (std::size_t s = 0; s < a.trajectory.size(); ++s)
+    EXPECT_EQ(c.trajectory[s].H, a.trajectory[s].H) << s;
+  EXPECT_EQ(c.initial_evaluation.H, a.initial_evaluation.H);
+  EXPECT_EQ(c.initial_evaluation.covered_area, a.initial_evaluation.covered_area);
+  EXPECT_EQ(c.initial_evaluation.points.coverage.size(), 0u);
+  EXPECT_EQ(a.initial_evaluation.points.coverage.size(), f->world.points.size());
+  ExpectSameResults(c.final_evaluation, a.final_evaluation, -1);
 }
 
 // The scene of the blocker tests, with two sensors.
@@ -515,9 +528,10 @@ TEST(Optimizer, SparseCacheStoresFewPairsAndMatchesFreshEvaluations) {
       ASSERT_FALSE(::testing::Test::HasFailure());
       EXPECT_GT(cache.StoredPairs(), 0u);
       EXPECT_LT(4 * cache.StoredPairs(), dense_pairs) << step;
+      // 12 bytes a pair, a block's memory within an eighth (and 4 pairs) of its pairs.
       EXPECT_LE(cache.Bytes(),
-                2 * sizeof(CachedPair) * cache.StoredPairs() +
-                    cache.blocks.size() * (sizeof(std::vector<CachedPair>) + 16 * 12));
+                sizeof(CachedPair) * (cache.StoredPairs() * 9 / 8 + 4 * cache.blocks.size() + 8) +
+                    cache.blocks.size() * sizeof(std::vector<CachedPair>));
       if (step > 0) confirmed += cache.confirmed, certified += cache.certified;
       Creep(at, 1.0);
     }

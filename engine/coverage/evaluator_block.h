@@ -145,6 +145,7 @@ struct Scratch {
   std::vector<std::uint32_t> cache_blocker;
   std::vector<float> cache_expiry;
   std::vector<std::int32_t> slot_of;
+  std::vector<CachedPair> cache_pairs;  // CacheUse::StoreBlock's pairs, before they are kept
   void ResizePoints(std::size_t b) {
     centroid.resize(b), normal.resize(b);
     px.resize(b), py.resize(b), pz.resize(b), measured.resize(b);

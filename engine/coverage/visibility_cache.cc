@@ -278,9 +278,9 @@ void CacheUse::WriteConfirmed(BlockState& b) {
 // The block's pairs that hold a state or a blocker, in (point, slot) order (slots in
 // increasing sensor index): the block's new entry in the cache.
 void CacheUse::StoreBlock(BlockState& b) {
-  const Scratch& sc = b.sc;
+  Scratch& sc = b.sc;
   const std::size_t nb = b.nb, A = b.A;
-  std::vector<CachedPair>& out = cache_.blocks[b.p0 / kBlockSize];
+  std::vector<CachedPair>& out = sc.cache_pairs;
   out.clear();
   for (std::size_t p = 0; p < nb; ++p)
     for (std::size_t a = 0; a < A; ++a) {
@@ -291,8 +291,13 @@ void CacheUse::StoreBlock(BlockState& b) {
       out.push_back({CachedPair::Key(p, sc.active[a], static_cast<CachedVisibility>(st)), blocker,
                      b.cached_blocker ? sc.cache_expiry[q] : -kInfF});
     }
-  // A block whose pairs shrank gives back what it no longer needs (a sensor that left).
-  if (out.capacity() > 2 * out.size() + 16) out.shrink_to_fit();
+  // Into the cache at their own size (a block's pairs change little from step to step: its
+  // memory is reused while it fits within an eighth).
+  std::vector<CachedPair>& kept = cache_.blocks[b.p0 / kBlockSize];
+  if (kept.capacity() < out.size() || kept.capacity() > out.size() + out.size() / 8 + 4)
+    kept = std::vector<CachedPair>(out.begin(), out.end());
+  else
+    kept.assign(out.begin(), out.end());
 }
 
 }  // namespace evaluator_internal

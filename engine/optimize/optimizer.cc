@@ -99,6 +99,10 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   VisibilityCache cache;
   cache.use_blockers = options.blockers;
   GradientRunResult result;
+  const auto measure_cache = [&] {
+    result.cache_pairs = std::max(result.cache_pairs, cache.StoredPairs());
+    result.cache_bytes = std::max(result.cache_bytes, cache.Bytes());
+  };
 
   auto record = [&](double t, const Evaluation& ev, bool exact) {
     TrajectoryRow row;
@@ -118,9 +122,16 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
   Evaluation ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
   result.rays_cast += ev.rays_cast;
   ++result.evaluations;
+  measure_cache();
   record(0.0, ev, true);
   result.initial_sensors = sensors;
-  result.initial_evaluation = ev;
+  if (options.keep_initial_points) {
+    result.initial_evaluation = ev;
+  } else {
+    PointResults points = std::move(ev.points);
+    result.initial_evaluation = ev;
+    ev.points = std::move(points);
+  }
   if (options.progress) options.progress(0.0, options.duration, ev.H);
 
   const bool line_search = law.rule == StepRule::kLineSearch;
@@ -154,6 +165,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
         result.confirmed += cache.confirmed;
         result.certified += cache.certified;
         ++result.evaluations;
+        measure_cache();
         if (tried.H > ev.H) {
           result.trajectory.back().frozen_H_after = evaluator.FrozenH(moved, ev.points);
           spare = std::move(ev.points);
@@ -204,6 +216,7 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     result.confirmed += cache.confirmed;
     result.certified += cache.certified;
     ++result.evaluations;
+    measure_cache();
     const double t = step * law.dt;
     record(t, ev, exact);
     if (options.progress) options.progress(t, options.duration, ev.H);

@@ -56,6 +56,9 @@ struct GradientRunOptions {
   // Re-check the triangle that hid a pair at the last pose before casting its ray again
   // (VisibilityCache::blocker; exact, the same trajectory either way).
   bool blockers = true;
+  // False: initial_evaluation keeps its sums but not its per-point arrays (PointResults), which
+  // a city's run would otherwise hold beside the running evaluation's.
+  bool keep_initial_points = true;
   // Progress: (t, duration, H), from the calling thread.
   std::function<void(double, double, double)> progress;
 };
@@ -63,7 +66,7 @@ struct GradientRunOptions {
 struct GradientRunResult {
   std::vector<TrajectoryRow> trajectory;  // initial configuration first, last row exact
   std::vector<SensorSpec> initial_sensors;
-  Evaluation initial_evaluation;  // of the initial poses
+  Evaluation initial_evaluation;  // of the initial poses (see keep_initial_points)
   std::vector<SensorSpec> final_sensors;
   Evaluation final_evaluation;  // exact, of the final poses
   bool stopped_early = false;
@@ -72,6 +75,8 @@ struct GradientRunResult {
       0;  // pairs found hidden by their last blocker's re-check, without a ray
   std::uint64_t certified = 0;    // pairs found hidden by their blocker's certificate (no re-check)
   std::uint64_t evaluations = 0;  // Evaluate calls (line_search: up to kLineSearchTrials a step)
+  // The visibility cache at its largest over the run: pairs stored and bytes.
+  std::size_t cache_pairs = 0, cache_bytes = 0;
 };
 
 // Runs the control law from `sensors` (file frame).

@@ -548,6 +548,7 @@ void OptimizerSteps(BenchState& s) {
   GradientRunOptions go;
   go.duration = options.optimizer_steps * ControlLawFrom(scene.optimize).dt;
   go.visibility_refresh_steps = scene.optimize.visibility_refresh_steps;
+  go.keep_initial_points = false;  // as optimize runs it
   for (int k = 0; k < s.K; ++k) {
     s.Report("optimizer " + std::to_string(k + 1) + "/" + std::to_string(s.K));
     go.progress = [&](double t, double duration, double) {
@@ -558,6 +559,7 @@ void OptimizerSteps(BenchState& s) {
     r.optimizer_step_samples.push_back(SecondsSince(t0) / options.optimizer_steps);
     FLASHCOV_CHECK_EQ(run.trajectory.size(), static_cast<std::size_t>(options.optimizer_steps) + 1);
     r.optimizer_rays = run.rays_cast;
+    r.optimizer_cache_pairs = run.cache_pairs, r.optimizer_cache_bytes = run.cache_bytes;
     s.step += 1;
   }
   r.optimizer_step_s = Median(r.optimizer_step_samples);
@@ -689,6 +691,8 @@ std::string BenchJson(const BenchResult& r, const std::string& scene) {
   w.Key("optimizer_step_s").Number(r.optimizer_step_s);
   w.Key("optimizer_step_over_evaluate").Number(r.optimizer_step_over_evaluate);
   w.Key("optimizer_rays").Int(static_cast<long long>(r.optimizer_rays));
+  w.Key("optimizer_cache_pairs").Int(static_cast<long long>(r.optimizer_cache_pairs));
+  w.Key("optimizer_cache_bytes").Int(static_cast<long long>(r.optimizer_cache_bytes));
   w.Key("outputs_s").BeginObject();
   for (const auto& [name, seconds] : r.outputs_s) w.Key(name).Number(seconds);
   w.EndObject();

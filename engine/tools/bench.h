@@ -117,6 +117,8 @@ struct BenchResult {
   std::vector<double> optimizer_step_samples;
   double optimizer_step_over_evaluate = 0;
   std::uint64_t optimizer_rays = 0;
+  // The run's visibility cache at its largest: pairs stored and their bytes (a run's).
+  std::uint64_t optimizer_cache_pairs = 0, optimizer_cache_bytes = 0;
   // With `flashcov bench --outputs LIST` (filled by the app after RunBench; empty and 0
   // without): one whole `evaluate` run of the scene writing those outputs into a temporary
   // folder, its seconds per output (run.json's timings_s.outputs, in the order written) and
