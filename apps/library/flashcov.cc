@@ -628,13 +628,14 @@ Table TrajectoryTable(const std::vector<TrajectoryRow>& rows, std::size_t n_sens
 
 Table GreedyTable(const GreedyResult& g) {
   Table t;
-  t.columns = {"count", "covered_fraction", "H", "added"};
-  t.values.assign(4, {});
+  t.columns = {"count", "covered_fraction", "H", "added", "covered_weighted_fraction"};
+  t.values.assign(5, {});
   for (const GreedyRow& r : g.rows) {
     t.values[0].push_back(r.count);
     t.values[1].push_back(r.covered_fraction);
     t.values[2].push_back(r.H);
     t.values[3].push_back(r.added);
+    t.values[4].push_back(r.covered_weighted_fraction);
   }
   return t;
 }
