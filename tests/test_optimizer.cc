@@ -164,7 +164,7 @@ void Creep(std::vector<PlacedSensor>& placed, double scale) {
   }
 }
 
-// Blockers (VisibilityCache::blocker): sensors creep in small steps, as under the control law,
+// Blockers (CachedPair::blocker): sensors creep in small steps, as under the control law,
 // among walls and overhangs; every step with the cache must equal a fresh evaluation, pair by
 // pair, while most hidden pairs are settled by re-checking their last blocker (no ray). With
 // the emitter's rays too (a bistatic model), whose blockers are tagged as the emitter's.

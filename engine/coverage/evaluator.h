@@ -140,7 +140,7 @@ struct EvaluateOptions {
   // every other result (rays included) is the same.
   bool reasons = true;
   // With a cache keeping blockers and `reasons` false: a pair of a moved sensor whose blocker's
-  // certificate covers its origin's path since (VisibilityCache::expiry) is hidden without its
+  // certificate covers its origin's path since (CachedPair::expiry) is hidden without its
   // measure or re-check, whether or not it is a candidate, and re-checks that pass make
   // certificates. Hidden pairs are never a point's best and never count in k, and the re-check
   // of every candidate with a blocker comes before the search, so each point asks the same rays

@@ -121,7 +121,7 @@ struct Scratch {
   Buffer<std::uint32_t> check_prim;
   Buffer<std::uint8_t> check_crosses;
   std::vector<std::uint8_t> occluded;
-  std::vector<std::uint32_t> blocker;  // per segment, with VisibilityCache::blocker
+  std::vector<std::uint32_t> blocker;  // per segment, with CachedPair::blocker
   // Step 3: the covering sensors of the block's points with k > 0, point by point, and for
   // each such point its task point index and where its sensors start in covered_by.
   std::vector<std::uint16_t> covered_by;

@@ -1,7 +1,8 @@
 // The visibility cache of the optimizer's evaluations (Evaluator::Evaluate with
-// EvaluateOptions::cache): the state of every (task point, sensor) pair, the origins it was
-// cast from, and the known blockers with their certificates (occlusion/README.md, "Blockers
-// and certificates"). engine/visibility_cache.cc holds what the evaluation does with it.
+// EvaluateOptions::cache): the state of the (task point, sensor) pairs that can matter, the
+// origins they were cast from, and the known blockers with their certificates
+// (occlusion/README.md, "Blockers and certificates"). engine/visibility_cache.cc holds what the
+// evaluation does with it.
 #pragma once
 
 #include <cstddef>

@@ -54,7 +54,7 @@ struct GradientRunOptions {
   std::optional<double> stop_window;
   double stop_rel_tol = 1e-4;
   // Re-check the triangle that hid a pair at the last pose before casting its ray again
-  // (VisibilityCache::blocker; exact, the same trajectory either way).
+  // (CachedPair::blocker; exact, the same trajectory either way).
   bool blockers = true;
   // False: initial_evaluation keeps its sums but not its per-point arrays (PointResults), which
   // a city's run would otherwise hold beside the running evaluation's.

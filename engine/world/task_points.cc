@@ -23,7 +23,8 @@ constexpr int kMaxSubdivisionDepth = 32;
 // What one task point costs with max_edge: its TaskPoints arrays (centroid, normal, area:
 // 7 doubles; triangle, order; 9 corner doubles; φ index), SpatialOrder's key, and one
 // evaluation's PointResults (coverage, cell, k, Δ, reason, covered_begin). Per (point, sensor)
-// pair: the optimizer's visibility state (VisibilityCache::state).
+// pair, a byte for the optimizer's visibility cache (12 bytes a CachedPair, kept only for the
+// pairs a block's culling keeps: far fewer than one in twelve at city scale).
 constexpr double kBytesPerSplitPoint =
     7 * sizeof(double) + 2 * sizeof(std::uint32_t) + 9 * sizeof(double) + sizeof(std::uint16_t) +
     sizeof(std::uint64_t) + sizeof(double) + 2 * sizeof(std::uint16_t) + sizeof(float) +
