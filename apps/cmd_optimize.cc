@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
@@ -214,7 +215,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
     std::snprintf(buf, sizeof buf, "t = %.1f s, H = %.6g", t, H);
     progress.Update(total > 0 ? t / total : 1.0, buf);
   };
-  const GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
+  GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
   if (out.choice.Wants("trajectory"))
     TimeOutput(out.times, "trajectory", [&] {
       out.set.Add("trajectory.csv", TrajectoryCsv(r.trajectory, c.start.size()));
@@ -232,7 +233,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
   for (const TrajectoryRow& row : r.trajectory)
     for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
   c.final_sensors = r.final_sensors;
-  c.final_ev = r.final_evaluation;
+  c.final_ev = std::move(r.final_evaluation);  // its per-point arrays, not a copy
   if (!args.quiet()) {
     char buf[384];
     std::snprintf(
