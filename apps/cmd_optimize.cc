@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include "apps/cli.h"
 #include "apps/commands.h"
@@ -33,14 +34,15 @@ constexpr const char* kHelp =
     "  the last always with fresh visibility), optimized.yaml (a complete scene with the final\n"
     "  poses), report.json and run.json of the final poses.\n"
     "greedy: picks candidate poses (`optimize.candidates` file or `optimize.candidate_grid`)\n"
-    "  one at a time by the covered area they add, until `target_covered_fraction` or\n"
-    "  `max_sensors`; writes greedy.csv; with `refine: true` then runs the control law.\n"
+    "  one at a time by the covered area (weighted by relevance) they add, until\n"
+    "  `target_covered_fraction` of covered_weighted_fraction or `max_sensors`; writes\n"
+    "  greedy.csv and greedy.png; with `refine: true` then runs the control law.\n"
     "With `visibility_refresh_steps: K` > 1 visibility is recast only every K steps (an\n"
     "approximation for city-scale runs); the final report is always exact.\n"
     "--outputs LIST (comma-separated; wins over the scene's output.files; default all) picks\n"
     "among report (report.json and run.json, always written), heatmap (before.png,\n"
-    "after.png), trajectory (trajectory.csv, history.png, greedy.csv) and optimized_scene\n"
-    "(optimized.yaml).";
+    "after.png), trajectory (trajectory.csv, history.png, greedy.csv, greedy.png) and\n"
+    "optimized_scene (optimized.yaml).";
 
 // The outputs `optimize` writes (apps/README.md, "Choosing outputs").
 const std::vector<std::string> kOptimizeOutputs = {"report", "heatmap", "trajectory",
@@ -72,10 +74,11 @@ std::string TrajectoryCsv(const std::vector<TrajectoryRow>& rows, std::size_t n_
 }
 
 std::string GreedyCsv(const GreedyResult& g) {
-  std::string out = "count,covered_fraction,H,added\n";
+  std::string out = "count,covered_fraction,H,added,covered_weighted_fraction\n";
   for (const GreedyRow& r : g.rows)
     out += std::to_string(r.count) + "," + FormatNumber(r.covered_fraction) + "," +
-           FormatNumber(r.H) + "," + std::to_string(r.added) + "\n";
+           FormatNumber(r.H) + "," + std::to_string(r.added) + "," +
+           FormatNumber(r.covered_weighted_fraction) + "\n";
   return out;
 }
 
@@ -165,15 +168,28 @@ void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& ev
             std::to_string(n) + " sensors, covered " + std::to_string(100 * f).substr(0, 5) + "%");
       });
   if (out.choice.Wants("trajectory"))
-    TimeOutput(out.times, "trajectory", [&] { out.set.Add("greedy.csv", GreedyCsv(g)); });
+    TimeOutput(out.times, "trajectory", [&] {
+      out.set.Add("greedy.csv", GreedyCsv(g));
+      // greedy.png: H and the covered weighted fraction against the number of sensors.
+      std::vector<double> n, hs, cs;
+      for (const GreedyRow& row : g.rows)
+        n.push_back(row.count), hs.push_back(row.H), cs.push_back(row.covered_weighted_fraction);
+      out.set.Add("greedy.png",
+                  HistoryPng(n, hs, cs, in.scene.file.filename().string() + ": greedy placement",
+                             "sensors picked",
+                             in.scene.relevance.empty()
+                                 ? "covered fraction (% of the area)"
+                                 : "covered weighted fraction (% of the relevance-weighted area)"));
+    });
   c.final_sensors.clear();
   for (int pick : g.picks) c.final_sensors.push_back(in.candidates[static_cast<std::size_t>(pick)]);
   if (!args.quiet()) {
     std::string line = "greedy: " + std::to_string(c.final_sensors.size()) + " sensors picked";
     if (!g.rows.empty()) {
       char buf[96];
-      std::snprintf(buf, sizeof buf, ", covered %.2f%%, H = %.6g",
-                    100 * g.rows.back().covered_fraction, g.rows.back().H);
+      std::snprintf(buf, sizeof buf, ", covered %.2f%% (weighted %.2f%%), H = %.6g",
+                    100 * g.rows.back().covered_fraction,
+                    100 * g.rows.back().covered_weighted_fraction, g.rows.back().H);
       line += buf;
     }
     progress.Message(line, stdout);
@@ -191,6 +207,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
   go.visibility_refresh_steps = opt.visibility_refresh_steps;
   go.stop_window = opt.stop_window;
   go.stop_rel_tol = opt.stop_rel_tol;
+  go.keep_initial_points = false;
   JobProgress& progress = out.progress;
   progress.Stage("optimize");
   go.progress = [&](double t, double total, double H) {
@@ -198,7 +215,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
     std::snprintf(buf, sizeof buf, "t = %.1f s, H = %.6g", t, H);
     progress.Update(total > 0 ? t / total : 1.0, buf);
   };
-  const GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
+  GradientRunResult r = RunGradientOptimizer(evaluator, c.start, go);
   if (out.choice.Wants("trajectory"))
     TimeOutput(out.times, "trajectory", [&] {
       out.set.Add("trajectory.csv", TrajectoryCsv(r.trajectory, c.start.size()));
@@ -209,22 +226,26 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
       out.set.Add("history.png",
                   HistoryPng(ts, hs, cs, s.scene.file.filename().string() + ": optimization"));
     });
-  c.before_ev = r.initial_evaluation;
+  // before.png's evaluation of the start is made again after the run where maps are wanted
+  // (the same results): the run does not hold its per-point arrays meanwhile.
+  c.before_ev.reset();
   c.paths.assign(c.start.size(), {});
   for (const TrajectoryRow& row : r.trajectory)
     for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
   c.final_sensors = r.final_sensors;
-  c.final_ev = r.final_evaluation;
+  c.final_ev = std::move(r.final_evaluation);  // its per-point arrays, not a copy
   if (!args.quiet()) {
-    char buf[256];
+    char buf[384];
     std::snprintf(
         buf, sizeof buf,
         "optimize: H %.6g -> %.6g (covered %.2f%% -> %.2f%%) in %zu steps%s, %llu rays "
-        "(%llu more pairs found hidden by their last blocker, %llu more by its certificate)",
+        "(%llu more pairs found hidden by their last blocker, %llu more by its certificate); "
+        "visibility cache %zu pairs, %.1f MiB",
         r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
         100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
         r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
-        static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified));
+        static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified),
+        r.cache_pairs, static_cast<double>(r.cache_bytes) / (1 << 20));
     progress.Message(buf, stdout);
   }
 }
@@ -251,7 +272,7 @@ void WriteMaps(const Session& s, const Configurations& c, OutputSet& out) {
 std::vector<std::string> OptimizeFileNames(const OutputChoice& choice, const OptimizeInputs& in) {
   std::vector<std::string> names;
   if (choice.Wants("trajectory")) {
-    if (in.method == "greedy") names.emplace_back("greedy.csv");
+    if (in.method == "greedy") names.insert(names.end(), {"greedy.csv", "greedy.png"});
     if (in.method == "gradient" || in.scene.optimize.refine)
       names.insert(names.end(), {"trajectory.csv", "history.png"});
   }
