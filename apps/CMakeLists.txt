@@ -12,9 +12,15 @@ add_executable(flashcov
   cmd_bench.cc
   cmd_optimize.cc
   cmd_depth.cc
+  mpi.cc
 )
 target_compile_definitions(flashcov PRIVATE FLASHCOV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(flashcov PRIVATE flashcov::engine flashcov_warnings)
+if(MPI_C_FOUND)
+  # The C API alone (no C++ bindings, which need their own library).
+  target_compile_definitions(flashcov PRIVATE FLASHCOV_HAVE_MPI OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)
+  target_link_libraries(flashcov PRIVATE MPI::MPI_C)
+endif()
 install(TARGETS flashcov RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The C++ API (libflashcov) and the Python module over it, front ends like the command line.

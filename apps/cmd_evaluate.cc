@@ -5,6 +5,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/evaluate_job.h"
+#include "apps/mpi.h"
 #include "engine/base/parallel.h"
 #include "engine/world/scene.h"
 
@@ -63,7 +64,7 @@ int Evaluate(int argc, char** argv) {
   job.quiet = args.quiet();
   const EvaluateSummary r = RunEvaluateJob(args, job, std::move(scene));
 
-  if (!args.quiet()) {
+  if (!args.quiet() && MpiRank() == 0) {
     const RunTimings& t = r.timings;
     std::printf(
         "H = %.6g (H_normalized %.4f) over %zu task points, %.6g m²; covered %.2f%% of the area "

@@ -1,5 +1,7 @@
 // flashcov optimize: the gradient control law (sensors/README.md, "Saturation of the control law")
 // or greedy selection from candidates.
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -7,6 +9,7 @@
 #include "apps/cli.h"
 #include "apps/commands.h"
 #include "apps/job_progress.h"
+#include "apps/mpi.h"
 #include "apps/run_info.h"
 #include "engine/base/atomic_file.h"
 #include "engine/base/json.h"
@@ -168,7 +171,7 @@ void GreedyStage(const Args& args, const OptimizeInputs& in, const Evaluator& ev
     TimeOutput(out.times, "trajectory", [&] { out.set.Add("greedy.csv", GreedyCsv(g)); });
   c.final_sensors.clear();
   for (int pick : g.picks) c.final_sensors.push_back(in.candidates[static_cast<std::size_t>(pick)]);
-  if (!args.quiet()) {
+  if (!args.quiet() && MpiRank() == 0) {
     std::string line = "greedy: " + std::to_string(c.final_sensors.size()) + " sensors picked";
     if (!g.rows.empty()) {
       char buf[96];
@@ -215,7 +218,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
     for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
   c.final_sensors = r.final_sensors;
   c.final_ev = r.final_evaluation;
-  if (!args.quiet()) {
+  if (!args.quiet() && MpiRank() == 0) {
     char buf[256];
     std::snprintf(
         buf, sizeof buf,
@@ -243,6 +246,35 @@ void WriteMaps(const Session& s, const Configurations& c, OutputSet& out) {
   after.hits = &hits;
   if (!c.paths.empty()) after.paths = &c.paths;
   out.Add("after.png", RenderHeatmapPng(after));
+}
+
+// Under mpirun, boxes (local frame) that hold every ray origin the optimizer's sensors can
+// take: a sensor moves at most max_linear_speed × duration (eq. 35: w saturated by norm), its
+// emitter lies |baseline| from its position whatever its rotation, and the bounds' clamp keeps
+// it in the bounds box; greedy's candidates are where they are (and move as refined).
+std::vector<Box> OriginReach(const OptimizeInputs& in, const World& world) {
+  const OptimizeOptions& opt = in.scene.optimize;
+  const bool moves = in.method == "gradient" || opt.refine;
+  const ControlLaw law = ControlLawFrom(opt);
+  // A step more than the duration: the step count is rounded (ControlSteps).
+  const double travel = moves ? law.max_linear_speed * (in.duration + law.dt) : 0.0;
+  std::vector<Box> boxes;
+  const auto add = [&](const std::vector<SensorSpec>& sensors) {
+    for (const SensorSpec& sp : sensors) {
+      const double r =
+          travel +
+          in.scene.models[static_cast<std::size_t>(sp.model_index)].emitter_baseline.norm();
+      const Vec3 p = world.ToLocal(sp.pose.position);
+      boxes.push_back({p.array() - r, p.array() + r});
+      if (moves && sp.bounds)
+        boxes.push_back({world.ToLocal(sp.bounds->min), world.ToLocal(sp.bounds->max)});
+    }
+  };
+  add(in.scene.sensors);
+  if (in.method == "greedy") add(in.candidates);
+  if (moves && opt.bounds)
+    boxes.push_back({world.ToLocal(opt.bounds->min), world.ToLocal(opt.bounds->max)});
+  return boxes;
 }
 
 // The files of the chosen outputs, in the order they are written (run.json last). A greedy
@@ -278,19 +310,38 @@ int Optimize(int argc, char** argv) {
   const OutputChoice choice = ChooseOutputs(args, in.scene, kOptimizeOutputs);
   const bool maps = choice.Wants("heatmap");
 
-  // Every output path is checked, and the folder locked, before any work.
-  OutputPlan plan = PlanOutputs("optimize", in.out_dir, in.scene);
-  plan.names = OptimizeFileNames(choice, in);
-  CheckOutputPlan(plan);
-  OutputSet set(plan);
+  // Every output path is checked, and the folder locked, before any work. Under mpirun every
+  // rank runs the whole optimizer on its share of each evaluation (apps/mpi.h); rank 0 writes
+  // the outputs, the others stage theirs in a folder of their own that is never committed.
+  const bool root = MpiRank() == 0;
+  std::optional<OutputPlan> plan;
+  std::optional<OutputSet> set_holder;
+  MpiStep([&] {
+    const std::filesystem::path dir =
+        root
+            ? in.out_dir
+            : std::filesystem::temp_directory_path() /
+                  ("flashcov-rank-" + std::to_string(MpiRank()) + "-" + std::to_string(::getpid()));
+    plan.emplace(PlanOutputs("optimize", dir, in.scene));
+    plan->names = OptimizeFileNames(choice, in);
+    CheckOutputPlan(*plan);
+    set_holder.emplace(*plan);
+  });
+  OutputSet& set = *set_holder;
   RunTimings timings;
-  JobProgress progress(args.quiet());
+  JobProgress progress(args.quiet() || !root);
   const Outputs out{choice, set, timings.outputs, progress};
   SetStep("loading the meshes and building the BVH");
   progress.Stage("load");
   so.on_stage = [&](const char* stage) { progress.Stage(stage); };
-  std::unique_ptr<Session> s = OpenSession(in.scene, so);
-  ReportSetup(*s, args.quiet(), [&](const std::string& line) { progress.Message(line); });
+  std::unique_ptr<Session> s;
+  std::unique_ptr<MpiShare> share;
+  MpiStep([&] {
+    s = OpenSession(in.scene, so);
+    if (MpiActive()) share = ShareSession(*s, {}, OriginReach(in, s->world));
+    if (root)
+      ReportSetup(*s, args.quiet(), [&](const std::string& line) { progress.Message(line); });
+  });
   const Evaluator evaluator = s->MakeEvaluator();
   SetStep("optimizing");
   if (maps) (void)ComputeHeatmapLayout(s->scene, s->world);  // a too-large map fails first
@@ -327,12 +378,13 @@ int Optimize(int argc, char** argv) {
     set.Add("report.json", ReportJson(final_scene, s->world, c.final_sensors, *c.final_ev, {}));
   });
   timings.write = SecondsSince(t0);
+  if (share) timings.mpi = share->Json();
   progress.Stage("commit");
   set.Add("run.json", RunJson(args, in.scene_file, final_scene, timings));
-  set.Commit(FileSha256(in.scene_file));
+  if (root) set.Commit(FileSha256(in.scene_file));
   progress.Finish();
   progress.PrintSummary();
-  if (!args.quiet())
+  if (!args.quiet() && root)
     std::printf("final: H = %.6g, covered %.2f%% with %zu sensors\noutputs in %s\n", c.final_ev->H,
                 100 * c.final_ev->covered_fraction, c.final_sensors.size(),
                 std::filesystem::absolute(in.out_dir).c_str());

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "apps/job_progress.h"
+#include "apps/mpi.h"
 #include "engine/base/atomic_file.h"
 #include "engine/base/parallel.h"
 #include "engine/coverage/session.h"
@@ -186,14 +187,22 @@ std::vector<std::string> EvaluateFileNames(const OutputChoice& outputs, std::siz
 }
 
 EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene scene) {
+  // Under mpirun rank 0 writes the outputs, and every rank takes its share of the work
+  // (apps/mpi.h): each step that can fail on one rank is agreed on before the next.
+  const bool mpi = MpiActive(), root = MpiRank() == 0;
   // Every output path is checked, and the folder locked, before any work.
-  OutputPlan plan = PlanOutputs("evaluate", job.out_dir, scene);
-  plan.names = EvaluateFileNames(job.outputs, scene.sensors.size(), scene.crs.has_value());
-  if (job.per_point) plan.external.push_back(*job.per_point);
-  CheckOutputPlan(plan);
-  OutputSet out(plan);
+  std::optional<OutputPlan> plan;
+  std::optional<OutputSet> out_set;
+  MpiStep([&] {
+    if (!root) return;
+    plan.emplace(PlanOutputs("evaluate", job.out_dir, scene));
+    plan->names = EvaluateFileNames(job.outputs, scene.sensors.size(), scene.crs.has_value());
+    if (job.per_point) plan->external.push_back(*job.per_point);
+    CheckOutputPlan(*plan);
+    out_set.emplace(*plan);
+  });
 
-  JobProgress progress(job.quiet);
+  JobProgress progress(job.quiet || !root);
   if (job.outputs.Wants("geo") && !scene.crs && job.outputs.Listed())
     progress.Message(
         "geo: the scene has no scene.crs; heatmap.tif, heatmap.pgw and sensors.geojson are not "
@@ -206,10 +215,15 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   // only sets V = 1 in the evaluation); without them only occlusion does.
   so.need_rays = CastsMapRays(scene, job.outputs) || (job.occlusion && scene.app.occlusion_enabled);
   SetStep("loading the meshes and building the BVH");
-  const std::unique_ptr<Session> s = OpenSession(std::move(scene), so);
-  ReportSetup(*s, job.quiet, [&](const std::string& line) { progress.Message(line); });
-  // A too-large map is an input error before any work (not an out-of-memory at the end).
-  if (CastsMapRays(s->scene, job.outputs)) (void)ComputeHeatmapLayout(s->scene, s->world);
+  std::unique_ptr<Session> s;
+  std::unique_ptr<MpiShare> share;
+  MpiStep([&] {
+    s = OpenSession(std::move(scene), so);
+    if (mpi) share = ShareSession(*s, PlaceSensors(s->scene.sensors, s->world), {});
+    if (root) ReportSetup(*s, job.quiet, [&](const std::string& line) { progress.Message(line); });
+    // A too-large map is an input error before any work (not an out-of-memory at the end).
+    if (CastsMapRays(s->scene, job.outputs)) (void)ComputeHeatmapLayout(s->scene, s->world);
+  });
 
   const Evaluated e = EvaluateStage(*s, job, progress);
 
@@ -218,11 +232,14 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   RunTimings& t = sum.timings;
   t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
   const auto t0 = Clock::now();
-  t.outputs = AddOutputs(*s, e, job, out, t.images, progress);
+  if (root) t.outputs = AddOutputs(*s, e, job, *out_set, t.images, progress);
   t.write = SecondsSince(t0);
-  progress.Stage("commit");
-  out.Add("run.json", RunJson(args, job.scene_file, s->scene, t));
-  out.Commit(FileSha256(job.scene_file));
+  if (share) t.mpi = share->Json();
+  if (root) {
+    progress.Stage("commit");
+    out_set->Add("run.json", RunJson(args, job.scene_file, s->scene, t));
+    out_set->Commit(FileSha256(job.scene_file));
+  }
   progress.Finish();
   progress.PrintSummary();
 

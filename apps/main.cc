@@ -12,6 +12,7 @@
 
 #include "apps/cli.h"
 #include "apps/commands.h"
+#include "apps/mpi.h"
 #include "engine/base/cancel.h"
 #include "engine/base/limits.h"
 #include "sensors/error.h"
@@ -103,15 +104,14 @@ void operator delete[](void* p, std::size_t) noexcept {
 
 namespace {
 
-int OutOfMemory() {
+std::string OutOfMemory() {
   std::string size;
   if (g_failed_allocation > 0)
     size = ": an allocation of " + flashcov::FormatBytes(static_cast<double>(g_failed_allocation)) +
            " failed";
-  std::fprintf(stderr, "error: out of memory while %s%s (memory limit %s; see --memory-limit)\n",
-               flashcov::cli::CurrentStep(), size.c_str(),
-               flashcov::FormatBytes(flashcov::MemoryBudget()).c_str());
-  return 1;
+  return std::string("error: out of memory while ") + flashcov::cli::CurrentStep() + size +
+         " (memory limit " + flashcov::FormatBytes(flashcov::MemoryBudget()) +
+         "; see --memory-limit)";
 }
 
 // --memory-limit GiB, taken out of argv by every command (the budget of engine/base/limits.h).
@@ -142,6 +142,49 @@ void TakeMemoryLimit(int& argc, char** argv) {
   }
 }
 
+// Runs command `c`: its exit status, and in `line` what to print on stderr (empty for nothing).
+int RunCommand(const Command& c, int argc, char** argv, std::string& line) {
+  try {
+    TakeMemoryLimit(argc, argv);
+    const int status = c.run(argc - 2, argv + 2);
+    if (flashcov::CancelRequested() && flashcov::OutputsCommitted()) {
+      // The signal came during the commit, which it let finish: the new set is in place.
+      line = "flashcov: a signal came as the outputs were committed; they are complete";
+      return status;
+    }
+    flashcov::ThrowIfCancelled();  // validate, model: no output to keep, the signal decides
+    return status;
+  } catch (const flashcov::cli::MpiPeersFailed& e) {
+    return e.status;  // another rank failed and prints
+  } catch (const flashcov::Cancelled& e) {
+    const int sig = e.signal() > 0 ? e.signal() : SIGINT;
+    line = std::string("flashcov: stopped by ") +
+           (sig == SIGTERM  ? "SIGTERM"
+            : sig == SIGINT ? "SIGINT"
+                            : "a signal") +
+           "; nothing was written, the output folder is as it was";
+    return 128 + sig;
+  } catch (const flashcov::cli::UsageError& e) {
+    line = e.what();
+    return 2;
+  } catch (const flashcov::InputError& e) {
+    line = std::string("error: ") + e.what();
+    return 2;
+  } catch (const std::bad_alloc&) {
+    line = OutOfMemory();
+    return 1;
+  } catch (const std::length_error&) {
+    line = OutOfMemory();
+    return 1;
+  } catch (const flashcov::InjectedFault& e) {
+    line = std::string("error: ") + e.what();
+    return 1;
+  } catch (const std::exception& e) {
+    line = std::string("internal error: ") + e.what();
+    return 1;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -157,43 +200,15 @@ int main(int argc, char** argv) {
   flashcov::InstallCancelSignalHandlers();
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) != 0) continue;
-    try {
-      TakeMemoryLimit(argc, argv);
-      const int status = c.run(argc - 2, argv + 2);
-      if (flashcov::CancelRequested() && flashcov::OutputsCommitted()) {
-        // The signal came during the commit, which it let finish: the new set is in place.
-        std::fprintf(stderr,
-                     "flashcov: a signal came as the outputs were committed; they are "
-                     "complete\n");
-        return status;
-      }
-      flashcov::ThrowIfCancelled();  // validate, model: no output to keep, the signal decides
-      return status;
-    } catch (const flashcov::Cancelled& e) {
-      const int sig = e.signal() > 0 ? e.signal() : SIGINT;
-      std::fprintf(stderr,
-                   "flashcov: stopped by %s; nothing was written, the output folder is as it was\n",
-                   sig == SIGTERM  ? "SIGTERM"
-                   : sig == SIGINT ? "SIGINT"
-                                   : "a signal");
-      return 128 + sig;
-    } catch (const flashcov::cli::UsageError& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-      return 2;
-    } catch (const flashcov::InputError& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 2;
-    } catch (const std::bad_alloc&) {
-      return OutOfMemory();
-    } catch (const std::length_error&) {
-      return OutOfMemory();
-    } catch (const flashcov::InjectedFault& e) {
-      std::fprintf(stderr, "error: %s\n", e.what());
-      return 1;
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "internal error: %s\n", e.what());
-      return 1;
-    }
+    // Under mpirun every rank runs the command; the lowest failing rank prints its line
+    // (apps/mpi.h), rank 0 the line of a success.
+    flashcov::cli::StartMpiIfLaunched(&argc, &argv);
+    std::string line;
+    int status = RunCommand(c, argc, argv, line);
+    bool print = true;
+    status = flashcov::cli::MpiFinish(status, print);
+    if (print && !line.empty()) std::fprintf(stderr, "%s\n", line.c_str());
+    return status;
   }
   std::fprintf(stderr, "flashcov: unknown command '%s'\n%s", argv[1], kUsage);
   return 2;

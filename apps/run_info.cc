@@ -35,6 +35,7 @@ std::string RunJson(const Args& args, const std::string& scene_file, const Scene
   for (const auto& [name, seconds] : t.outputs) w.Key(name).Number(seconds);
   w.EndObject();
   w.EndObject();
+  if (!t.mpi.empty()) w.Key("mpi").Raw(t.mpi);
   w.Key("resolved").Raw(ResolvedSceneJson(scene));
   w.EndObject();
   return w.str();

@@ -20,6 +20,7 @@ struct RunTimings {
   double load = 0, bvh = 0, evaluate = 0, gradient = 0, write = 0;
   double images = 0;  // beyond apps/README.md: the heatmaps (their time is also inside `write`)
   OutputTimes outputs;
+  std::string mpi;  // run.json's `mpi` object under mpirun (apps/mpi.h), empty otherwise
 };
 
 // Runs `produce` and adds its wall time to `name`'s entry of `times` (made when absent: an

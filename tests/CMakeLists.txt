@@ -59,3 +59,34 @@ if(TARGET flashcov_python)
   set_tests_properties(Python.Suite PROPERTIES TIMEOUT 900 ENVIRONMENT
     "FLASHCOV_BINARY=$<TARGET_FILE:flashcov>;FLASHCOV_PYTHON_DIR=${FLASHCOV_PYTHON_DIR};PYTHONDONTWRITEBYTECODE=1")
 endif()
+
+# flashcov under mpirun against the plain run (tests/mpi/mpi_test.sh), when the build has MPI:
+# byte-identical outputs at 1, 2 and 3 ranks, the optimizer's outputs at 2, and a failing rank
+# that stops every rank. Skipped (77) where mpirun is absent.
+if(MPI_C_FOUND)
+  set(mpi_test bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh)
+  set(scenes ${PROJECT_SOURCE_DIR}/data/scenes)
+  foreach(n 1 2 3)
+    add_test(NAME Mpi.DelftSameOutputs.np${n}
+             COMMAND ${mpi_test} same $<TARGET_FILE:flashcov> ${n} ${scenes}/delft.yaml)
+  endforeach()
+  foreach(n 2 3)
+    add_test(NAME Mpi.LinzDistrictSameOutputs.np${n}
+             COMMAND ${mpi_test} same $<TARGET_FILE:flashcov> ${n} ${scenes}/linz_district.yaml)
+  endforeach()
+  add_test(NAME Mpi.GradientSameTrajectory.np2
+           COMMAND ${mpi_test} optimize $<TARGET_FILE:flashcov> 2 ${scenes}/paper_sim.yaml
+                   --duration 5)
+  add_test(NAME Mpi.GreedySamePicks.np2
+           COMMAND ${mpi_test} optimize $<TARGET_FILE:flashcov> 2
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/greedy.yaml --method greedy)
+  add_test(NAME Mpi.RankThatCannotReadItsMeshStopsAll
+           COMMAND ${mpi_test} fail-mesh $<TARGET_FILE:flashcov> ${scenes}/delft.yaml)
+  add_test(NAME Mpi.RankThatFailsInABlockStopsAll
+           COMMAND ${mpi_test} fail-block $<TARGET_FILE:flashcov> ${scenes}/delft.yaml)
+  set_tests_properties(
+    Mpi.DelftSameOutputs.np1 Mpi.DelftSameOutputs.np2 Mpi.DelftSameOutputs.np3
+    Mpi.LinzDistrictSameOutputs.np2 Mpi.LinzDistrictSameOutputs.np3 Mpi.GradientSameTrajectory.np2
+    Mpi.GreedySamePicks.np2 Mpi.RankThatCannotReadItsMeshStopsAll Mpi.RankThatFailsInABlockStopsAll
+    PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
+endif()

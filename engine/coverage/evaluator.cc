@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <mutex>
 #include <numeric>
@@ -1152,10 +1153,104 @@ void ForEachBlock(std::size_t n_blocks, const std::function<void(double)>& progr
   progress(1.0);
 }
 
+// BlockPartition: the packed results of this process's blocks, for the other processes. Five
+// counters (rays, reason measures, candidates, requests, culled pairs), then per point of the
+// blocks in spatial order its reason and cell, its C and Δ where it has a best sensor, and
+// its k and covering sensors where k > 0.
+template <class T>
+void Put(std::vector<std::uint8_t>& out, T v) {
+  const std::size_t at = out.size();
+  out.resize(at + sizeof(T));
+  std::memcpy(out.data() + at, &v, sizeof(T));
+}
+template <class T>
+T Take(const std::vector<std::uint8_t>& in, std::size_t& at) {
+  T v;
+  FLASHCOV_CHECK_LE(at + sizeof(T), in.size());
+  std::memcpy(&v, in.data() + at, sizeof(T));
+  at += sizeof(T);
+  return v;
+}
+
+std::vector<std::uint8_t> PackBlocks(const EvaluationContext& ctx, std::size_t b0, std::size_t b1,
+                                     const std::array<std::uint64_t, 5>& counters) {
+  std::vector<std::uint8_t> out;
+  for (const std::uint64_t c : counters) Put(out, c);
+  const PointResults& pr = ctx.pr;
+  const std::size_t p1 = std::min(ctx.n_points, b1 * kBlockSize);
+  for (std::size_t p = b0 * kBlockSize; p < p1; ++p) {
+    const std::uint32_t t = ctx.tp.order[p];
+    Put(out, pr.reason[t]);
+    Put(out, pr.cell[t]);
+    if (pr.cell[t] != 0) Put(out, pr.coverage[t]), Put(out, pr.delta[t]);
+    if (pr.k[t] != 0) {
+      Put(out, pr.k[t]);
+      for (std::uint16_t c = 0; c < pr.k[t]; ++c) Put(out, ctx.staged[pr.covered_begin[t] + c]);
+    }
+  }
+  return out;
+}
+
+// The other way: process blocks [b0, b1)'s results into the per-point arrays and the staged
+// covering lists; adds its counters to `counters`.
+void UnpackBlocks(EvaluationContext& ctx, std::size_t b0, std::size_t b1,
+                  const std::vector<std::uint8_t>& in, std::array<std::uint64_t, 5>& counters) {
+  std::size_t at = 0;
+  for (std::uint64_t& c : counters) c += Take<std::uint64_t>(in, at);
+  PointResults& pr = ctx.pr;
+  const std::size_t p1 = std::min(ctx.n_points, b1 * kBlockSize);
+  for (std::size_t p = b0 * kBlockSize; p < p1; ++p) {
+    const std::uint32_t t = ctx.tp.order[p];
+    pr.reason[t] = Take<std::uint8_t>(in, at);
+    pr.cell[t] = Take<std::uint16_t>(in, at);
+    if (pr.cell[t] != 0) {
+      pr.coverage[t] = Take<double>(in, at);
+      pr.delta[t] = Take<float>(in, at);
+    }
+    // Only a covered point has k > 0 (step 3).
+    if (pr.reason[t] != static_cast<std::uint8_t>(Reason::kCovered)) continue;
+    const std::uint16_t k = Take<std::uint16_t>(in, at);
+    pr.k[t] = k;
+    if (ctx.staged.size() + k > std::size_t{0xFFFFFFFFu}) throw CoveringOverflow{};
+    pr.covered_begin[t] = static_cast<std::uint32_t>(ctx.staged.size());
+    for (std::uint16_t c = 0; c < k; ++c) ctx.staged.push_back(Take<std::uint16_t>(in, at));
+    ctx.index_block_k[t / kBlockSize].fetch_add(k, std::memory_order_relaxed);
+  }
+  FLASHCOV_CHECK_EQ(at, in.size());
+}
+
 }  // namespace
 
-Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays)
-    : scene_(scene), world_(world), rays_(rays) {}
+Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays,
+                     const BlockPartition* partition)
+    : scene_(scene), world_(world), rays_(rays), partition_(partition) {}
+
+std::vector<Evaluator::BlockReach> Evaluator::BlockReaches(
+    const std::vector<PlacedSensor>& sensors) const {
+  const TaskPoints& tp = world_.points;
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
+  std::vector<BlockReach> out(BlockCount(tp.size(), kBlockSize));
+  ParallelForBlocks(out.size(), [&](std::size_t b) {
+    // The block's box as step 0 takes it (CullSensors), and its culling rule.
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    for (std::size_t p = b * kBlockSize; p < std::min(tp.size(), (b + 1) * kBlockSize); ++p) {
+      const std::uint32_t t = tp.order[p];
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
+    }
+    BlockReach& r = out[b];
+    r.points = r.rays = Box{lo, hi};
+    for (std::size_t i = 0; i < rt.size(); ++i) {
+      if (CulledByBound(rt[i], DistanceLowerBound(rt[i], lo, hi, Terms::kAll),
+                        scene_.app.coverage_floor))
+        continue;
+      ++r.active;
+      for (const Vec3& o : {rt[i].frame.position, rt[i].emitter_origin})
+        r.rays.min = r.rays.min.cwiseMin(o), r.rays.max = r.rays.max.cwiseMax(o);
+    }
+  });
+  return out;
+}
 
 Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                                const EvaluateOptions& options) const {
@@ -1210,12 +1305,46 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                         .pr = pr,
                         .sums = std::vector<BlockSums>(n_blocks),
                         .index_block_k = std::vector<std::atomic<std::uint64_t>>(n_blocks)};
+  const InputError overflow(scene_.FileName(), "sensors",
+                            "more than 2^32 (task point, covering sensor) pairs: use fewer "
+                            "sensors or a coarser scene.max_edge");
+  // With a partition, this process's blocks only; the others' results come after them.
+  const std::size_t b0 = partition_ ? partition_->starts[partition_->rank] : 0;
+  const std::size_t b1 = partition_ ? partition_->starts[partition_->rank + 1] : n_blocks;
+  if (partition_) FLASHCOV_CHECK_EQ(partition_->starts.back(), n_blocks);
+  std::exception_ptr failure;
   try {
-    ForEachBlock(n_blocks, options.progress, [&](std::size_t b) { RunBlock(ctx, b); });
+    ForEachBlock(b1 - b0, options.progress, [&](std::size_t b) { RunBlock(ctx, b0 + b); });
   } catch (const CoveringOverflow&) {
-    throw InputError(scene_.FileName(), "sensors",
-                     "more than 2^32 (task point, covering sensor) pairs: use fewer sensors or a "
-                     "coarser scene.max_edge");
+    failure = std::make_exception_ptr(overflow);
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  std::array<std::uint64_t, 5> counters{};
+  if (partition_) {
+    for (const BlockSums& bs : ctx.sums)
+      counters[0] += bs.rays, counters[1] += bs.reason_measures, counters[2] += bs.candidates,
+          counters[3] += bs.requests;
+    counters[4] = ctx.culled_pairs;
+    std::vector<std::uint8_t> mine;
+    if (!failure) mine = PackBlocks(ctx, b0, b1, counters);
+    partition_->Agree(failure);
+    const std::vector<std::vector<std::uint8_t>> all = partition_->AllGather(mine);
+    counters = {};
+    try {
+      for (std::size_t r = 0; r < all.size(); ++r) {
+        if (static_cast<int>(r) == partition_->rank) {
+          std::size_t at = 0;
+          for (std::uint64_t& c : counters) c += Take<std::uint64_t>(mine, at);
+          continue;
+        }
+        UnpackBlocks(ctx, partition_->starts[r], partition_->starts[r + 1], all[r], counters);
+      }
+    } catch (const CoveringOverflow&) {
+      throw overflow;
+    }
+  } else if (failure) {
+    std::rethrow_exception(failure);
   }
 
   // Where each block of point indices starts in covered_by: the prefix of the counts.
@@ -1232,12 +1361,16 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     ev.rays_cast += bs.rays, ev.reason_measures += bs.reason_measures;
     ev.candidate_pairs += bs.candidates, ev.requested_pairs += bs.requests;
   }
+  if (partition_) {
+    ev.rays_cast = counters[0], ev.reason_measures = counters[1];
+    ev.candidate_pairs = counters[2], ev.requested_pairs = counters[3];
+  }
   CoveredSetsAndSums(world_, n_sensors, ctx.staged, index_block_start, ev);
   if (cache) cache->Finish();
   ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
   ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
-  ev.culled_pairs = ctx.culled_pairs;
+  ev.culled_pairs = partition_ ? counters[4] : ctx.culled_pairs.load();
   return ev;
 }
 

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <optional>
 #include <span>
@@ -148,10 +149,30 @@ struct EvaluateOptions {
   bool certificates = false;
 };
 
+// An evaluation shared among processes (apps/README.md, "MPI"; engine/README.md, "Across
+// processes"): process `rank` runs the blocks [starts[rank], starts[rank + 1]) of the spatial
+// order, and every process receives every other's per-point results, so that each holds the
+// whole Evaluation (and Gradient, FrozenH) a single process makes, bit for bit: the sums are
+// taken from the whole per-point arrays as one process takes them.
+class BlockPartition {
+ public:
+  virtual ~BlockPartition() = default;
+  int rank = 0;
+  std::vector<std::size_t> starts;  // one per process, and the block count last
+  // Every process calls it at the same step with its failure (null for none). Returns when
+  // none failed; otherwise rethrows `failure` where there is one and throws elsewhere.
+  virtual void Agree(std::exception_ptr failure) const = 0;
+  // Every process's bytes, in process order, on every process.
+  virtual std::vector<std::vector<std::uint8_t>> AllGather(
+      const std::vector<std::uint8_t>& mine) const = 0;
+};
+
 class Evaluator {
  public:
-  // `rays` may be null when occlusion is off.
-  Evaluator(const Scene& scene, const World& world, const RayScene* rays);
+  // `rays` may be null when occlusion is off. With `partition`, Evaluate runs this process's
+  // blocks only and exchanges the rest (BlockPartition); the results are the same.
+  Evaluator(const Scene& scene, const World& world, const RayScene* rays,
+            const BlockPartition* partition = nullptr);
 
   Evaluation Evaluate(const std::vector<PlacedSensor>& sensors,
                       const EvaluateOptions& options) const;
@@ -166,6 +187,16 @@ class Evaluator {
   // H with V, cells and Δ frozen from `frozen` (the quantity the gradient differentiates).
   double FrozenH(const std::vector<PlacedSensor>& sensors, const PointResults& frozen) const;
 
+  // Per block of the spatial order (BlockPartition's decomposition, engine/README.md "Across
+  // processes"): the box of its task points, the box that also holds the ray origins of every
+  // sensor step 0 keeps there (every visibility segment Evaluate casts for the block lies in
+  // it), and how many sensors it keeps (the block's work, beyond its points).
+  struct BlockReach {
+    Box points, rays;
+    std::uint32_t active = 0;
+  };
+  std::vector<BlockReach> BlockReaches(const std::vector<PlacedSensor>& sensors) const;
+
   const World& world() const { return world_; }
   const Scene& scene() const { return scene_; }
 
@@ -173,6 +204,7 @@ class Evaluator {
   const Scene& scene_;
   const World& world_;
   const RayScene* rays_;
+  const BlockPartition* partition_;
 };
 
 // The frame of every sensor (sensors/README.md, "Euler convention"), in sensor order.

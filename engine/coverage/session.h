@@ -20,8 +20,10 @@ struct Session {
   std::unique_ptr<RayScene> rays;  // null when occlusion is off and no image needs rays
   double load_s = 0;
   double bvh_s = 0;
+  // Under mpirun, this process's share of every evaluation (apps/README.md, "MPI").
+  const BlockPartition* partition = nullptr;
 
-  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get()); }
+  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get(), partition); }
 };
 
 struct SessionOptions {

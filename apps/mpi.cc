@@ -1,0 +1,320 @@
+#include "apps/mpi.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <climits>
+#include <cmath>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <new>
+#include <thread>
+
+#include "apps/cli.h"
+#include "engine/base/cancel.h"
+#include "engine/base/json.h"
+#include "engine/base/parallel.h"
+#include "sensors/error.h"
+
+#ifdef FLASHCOV_HAVE_MPI
+#include <mpi.h>
+#endif
+
+namespace flashcov::cli {
+
+namespace {
+
+bool g_active = false;
+int g_rank = 0, g_size = 1;
+#ifdef FLASHCOV_HAVE_MPI
+// Set by an agreement that found a failure: no further collective but MPI_Finalize.
+bool g_failure_agreed = false;
+int g_job_status = 0;
+int g_lowest_failing = -1;
+
+// Waits for a non-blocking collective without spinning: a rank that waits for a slower one
+// (oversubscribed ranks share cores) sleeps instead of taking the cores' time.
+void Wait(MPI_Request& request) {
+  int done = 0;
+  MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+  while (!done) {
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+  }
+}
+
+// The all-reduce of an agreement: the largest status, and the lowest rank with a non-zero one.
+void Agreement(int status) {
+  int a[2] = {status, status != 0 ? g_size - g_rank : 0};
+  MPI_Request request;
+  MPI_Iallreduce(MPI_IN_PLACE, a, 2, MPI_INT, MPI_MAX, MPI_COMM_WORLD, &request);
+  Wait(request);
+  g_job_status = a[0];
+  if (a[1] != 0) {
+    g_failure_agreed = true;
+    g_lowest_failing = g_size - a[1];
+  }
+}
+#endif
+
+}  // namespace
+
+void StartMpiIfLaunched(int* argc, char*** argv) {
+#ifdef FLASHCOV_HAVE_MPI
+  if (!std::getenv("OMPI_COMM_WORLD_SIZE")) return;
+  int provided = 0;
+  MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+  MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &g_size);
+  g_active = true;
+#else
+  (void)argc, (void)argv;
+#endif
+}
+
+bool MpiActive() {
+  return g_active;
+}
+int MpiRank() {
+  return g_rank;
+}
+int MpiSize() {
+  return g_size;
+}
+
+int StatusOf(std::exception_ptr failure) {
+  try {
+    std::rethrow_exception(failure);
+  } catch (const MpiPeersFailed& e) {
+    return e.status;
+  } catch (const Cancelled& e) {
+    return 128 + (e.signal() > 0 ? e.signal() : SIGINT);
+  } catch (const UsageError&) {
+    return 2;
+  } catch (const InputError&) {
+    return 2;
+  } catch (...) {
+    return 1;
+  }
+}
+
+void MpiAgree(std::exception_ptr failure, int status) {
+#ifdef FLASHCOV_HAVE_MPI
+  if (g_active) {
+    if (g_failure_agreed) {  // a failure agreed on before: no further collective
+      if (failure) std::rethrow_exception(failure);
+      throw MpiPeersFailed{g_job_status};
+    }
+    Agreement(failure ? std::max(status, 1) : 0);
+    if (g_failure_agreed && !failure) throw MpiPeersFailed{g_job_status};
+  }
+#else
+  (void)status;
+#endif
+  if (failure) std::rethrow_exception(failure);
+}
+
+int MpiFinish(int status, bool& print) {
+  print = true;
+  if (!g_active) return status;
+#ifdef FLASHCOV_HAVE_MPI
+  // A rank that agreed on a failure already knows the job's status; the others agree now.
+  if (!g_failure_agreed) Agreement(status);
+  print = g_failure_agreed ? g_rank == g_lowest_failing : g_rank == 0;
+  MPI_Finalize();
+  g_active = false;
+  return g_job_status;
+#else
+  return status;
+#endif
+}
+
+void MpiShare::Agree(std::exception_ptr failure) const {
+  MpiAgree(failure, failure ? StatusOf(failure) : 0);
+}
+
+std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
+    const std::vector<std::uint8_t>& mine) const {
+  std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
+#ifdef FLASHCOV_HAVE_MPI
+  if (g_active) {
+    FLASHCOV_CHECK_LE(mine.size(), static_cast<std::size_t>(INT_MAX));
+    int n = static_cast<int>(mine.size());
+    std::vector<int> counts(static_cast<std::size_t>(g_size)), offsets(counts.size());
+    MPI_Request request;
+    MPI_Iallgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD, &request);
+    Wait(request);
+    std::size_t total = 0;
+    for (std::size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = static_cast<int>(total);
+      total += static_cast<std::size_t>(counts[r]);
+    }
+    FLASHCOV_CHECK_LE(total, static_cast<std::size_t>(INT_MAX));
+    std::vector<std::uint8_t> flat(total);
+    MPI_Iallgatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(), MPI_BYTE,
+                    MPI_COMM_WORLD, &request);
+    Wait(request);
+    for (std::size_t r = 0; r < counts.size(); ++r)
+      all[r].assign(flat.begin() + offsets[r], flat.begin() + offsets[r] + counts[r]);
+    return all;
+  }
+#endif
+  all[0] = mine;
+  return all;
+}
+
+namespace {
+
+std::vector<std::uint64_t> GatherCounts(const MpiShare& share, std::uint64_t mine) {
+  std::vector<std::uint8_t> bytes(sizeof mine);
+  std::memcpy(bytes.data(), &mine, sizeof mine);
+  share.Agree(nullptr);
+  std::vector<std::uint64_t> out;
+  for (const auto& b : share.AllGather(bytes)) {
+    std::uint64_t v = 0;
+    FLASHCOV_CHECK_EQ(b.size(), sizeof v);
+    std::memcpy(&v, b.data(), sizeof v);
+    out.push_back(v);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string MpiShare::Json() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  peak_rss = GatherCounts(*this, static_cast<std::uint64_t>(u.ru_maxrss) * 1024);
+  JsonWriter w;
+  w.BeginObject();
+  w.Key("ranks").Int(static_cast<long long>(triangles.size()));
+  const auto list = [&](const char* key, const std::vector<std::uint64_t>& v) {
+    w.Key(key).BeginArray();
+    for (const std::uint64_t x : v) w.Int(static_cast<long long>(x));
+    w.EndArray();
+  };
+  list("triangles", triangles);
+  list("halo_triangles", halo_triangles);
+  list("task_points", task_points);
+  list("peak_rss_bytes", peak_rss);
+  w.EndObject();
+  return w.str();
+}
+
+namespace {
+
+// Contiguous ranges of blocks, one per rank, of nearly equal summed weight: rank r's range ends
+// at the first block where the running sum reaches (r + 1) / N of the total.
+std::vector<std::size_t> BalancedStarts(const std::vector<double>& weight, std::size_t N) {
+  double total = 0;
+  for (const double x : weight) total += x;
+  std::vector<std::size_t> starts(N + 1, weight.size());
+  starts[0] = 0;
+  double sum = 0;
+  std::size_t r = 1;
+  for (std::size_t b = 0; b < weight.size() && r < N; ++b) {
+    sum += weight[b];
+    while (r < N && sum >= total * static_cast<double>(r) / static_cast<double>(N))
+      starts[r++] = b + 1;
+  }
+  return starts;
+}
+
+// Columns of the scene's xy box, each with the z range of the boxes marked over it.
+struct ColumnGrid {
+  static constexpr int kSide = 512;
+  Vec3 lo;
+  double cell_x = 1, cell_y = 1;
+  std::vector<float> z_lo, z_hi;
+  ColumnGrid(const Vec3& min, const Vec3& max)
+      : lo(min),
+        cell_x(std::max(1e-9, (max.x() - min.x()) / kSide)),
+        cell_y(std::max(1e-9, (max.y() - min.y()) / kSide)),
+        z_lo(kSide * kSide, std::numeric_limits<float>::infinity()),
+        z_hi(kSide * kSide, -std::numeric_limits<float>::infinity()) {}
+  int Cell(double v, double origin, double cell) const {
+    return std::clamp(static_cast<int>(std::floor((v - origin) / cell)), 0, kSide - 1);
+  }
+  template <class F>
+  void ForCells(double x0, double y0, double x1, double y1, const F& f) const {
+    for (int cy = Cell(y0, lo.y(), cell_y); cy <= Cell(y1, lo.y(), cell_y); ++cy)
+      for (int cx = Cell(x0, lo.x(), cell_x); cx <= Cell(x1, lo.x(), cell_x); ++cx)
+        if (f(cy * kSide + cx)) return;
+  }
+  void Mark(const Box& b) {
+    ForCells(b.min.x(), b.min.y(), b.max.x(), b.max.y(), [&](int c) {
+      z_lo[c] = std::min(z_lo[c], static_cast<float>(b.min.z()));
+      z_hi[c] = std::max(z_hi[c], static_cast<float>(b.max.z()));
+      return false;
+    });
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
+                                       const std::vector<Box>& origins) {
+  auto share = std::make_unique<MpiShare>();
+  share->rank = g_rank;
+  const World& w = s.world;
+  const std::size_t n_points = w.points.size();
+  const std::vector<Evaluator::BlockReach> reach =
+      Evaluator(s.scene, w, nullptr).BlockReaches(sensors);
+  std::vector<double> weight(reach.size());
+  for (std::size_t b = 0; b < reach.size(); ++b)
+    weight[b] =
+        static_cast<double>(std::min(n_points, (b + 1) * kSumBlockSize) - b * kSumBlockSize) *
+        (1.0 + reach[b].active);
+  const std::size_t N = static_cast<std::size_t>(g_size);
+  share->starts = BalancedStarts(weight, N);
+  for (std::size_t r = 0; r < N; ++r)
+    share->task_points.push_back(std::min(n_points, share->starts[r + 1] * kSumBlockSize) -
+                                 std::min(n_points, share->starts[r] * kSumBlockSize));
+  s.partition = share.get();
+
+  // The halo. Segments are float: the boxes are padded far beyond their rounding.
+  const double pad = 1e-4 * std::max(1.0, w.max_abs_coord);
+  const std::size_t b0 = share->starts[g_rank], b1 = share->starts[g_rank + 1];
+  ColumnGrid grid(w.bounds_min, w.bounds_max);
+  const auto padded = [&](Box b) {
+    b.min.array() -= pad, b.max.array() += pad;
+    return b;
+  };
+  if (origins.empty()) {
+    for (std::size_t b = b0; b < b1; ++b) grid.Mark(padded(reach[b].rays));
+  } else if (b1 > b0) {
+    Box all = reach[b0].rays;
+    for (std::size_t b = b0; b < b1; ++b)
+      all.min = all.min.cwiseMin(reach[b].rays.min), all.max = all.max.cwiseMax(reach[b].rays.max);
+    for (const Box& o : origins)
+      all.min = all.min.cwiseMin(o.min), all.max = all.max.cwiseMax(o.max);
+    grid.Mark(padded(all));
+  }
+  const std::size_t nt = w.TriangleCount();
+  std::atomic<std::uint64_t> halo{0};
+  ParallelForBlocks(BlockCount(nt, 1 << 16), [&](std::size_t blk) {
+    std::uint64_t mine = 0;
+    for (std::size_t t = blk << 16; t < std::min(nt, (blk + 1) << 16); ++t) {
+      Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+      for (int c = 0; c < 3; ++c) {
+        const Vec3 v = w.LocalVertex(w.triangles[3 * t + c]);
+        lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+      }
+      bool meets = false;
+      grid.ForCells(lo.x(), lo.y(), hi.x(), hi.y(), [&](int c) {
+        meets = grid.z_hi[c] >= lo.z() && grid.z_lo[c] <= hi.z();
+        return meets;
+      });
+      mine += meets;
+    }
+    halo += mine;
+  });
+  share->halo_triangles = GatherCounts(*share, halo);
+  share->triangles.assign(N, nt);
+  return share;
+}
+
+}  // namespace flashcov::cli

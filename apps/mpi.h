@@ -1,0 +1,89 @@
+// Runs under mpirun (apps/README.md, "MPI"; engine/README.md, "Across processes"): MPI is
+// started only when the process was launched by mpirun (OMPI_COMM_WORLD_SIZE set) and the build
+// found MPI, so a plain run, the tests and the sanitizer build never touch it. Only the main
+// thread calls MPI.
+//
+// Errors: every collective step is an agreement first (MpiAgree), an all-reduce of each rank's
+// exit status, so that a rank that fails makes every rank leave at the same step: the lowest
+// failing rank prints its one line, every rank exits with the largest status (2 for input, 1
+// otherwise). A rank that failed takes part in no further collective but the last agreement
+// (MpiFinish), which matches whatever step the others are at.
+#pragma once
+
+#include <cstdint>
+#include <exception>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/coverage/evaluator.h"
+#include "engine/coverage/session.h"
+
+namespace flashcov::cli {
+
+// Thrown on a rank whose peers failed: it prints nothing and exits with `status`.
+struct MpiPeersFailed {
+  int status;
+};
+
+// Starts MPI when launched by mpirun (and built with it); a no-op otherwise.
+void StartMpiIfLaunched(int* argc, char*** argv);
+// The last agreement and MPI_Finalize: `status` is this rank's exit status (0 done). Returns the
+// job's status (the largest); `print` is set where this rank's line is the one to print (the
+// lowest failing rank). Without MPI: returns `status`, print true.
+int MpiFinish(int status, bool& print);
+bool MpiActive();
+int MpiRank();  // 0 without MPI
+int MpiSize();  // 1 without MPI
+
+// One agreement step (see above): returns when no rank failed; rethrows `failure` on this rank,
+// throws MpiPeersFailed on the others. `status` is the exit status `failure` stands for.
+void MpiAgree(std::exception_ptr failure, int status);
+// The exit status main reports for an exception (2 input and usage, 1 otherwise, 128 + signal).
+int StatusOf(std::exception_ptr failure);
+// Runs `f` as one agreement step under mpirun (a failure on any rank stops every rank after
+// it); just runs it otherwise.
+template <class F>
+void MpiStep(const F& f) {
+  if (!MpiActive()) return f();
+  std::exception_ptr failure;
+  try {
+    f();
+  } catch (const MpiPeersFailed&) {
+    throw;  // a collective inside `f` found a failure: agreed already
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  MpiAgree(failure, failure ? StatusOf(failure) : 0);
+}
+
+// This rank's share of a session (engine/README.md, "Across processes"): the blocks of the
+// spatial order split into contiguous ranges, one per rank, balanced by their work estimate.
+// Every rank's BVH holds the whole mesh (Embree's traversal of an axis-parallel segment depends
+// on the BVH's node boxes, so a BVH over a subset could answer a grazing segment differently);
+// the halo, the triangles a rank's rays can meet, is measured.
+class MpiShare : public BlockPartition {
+ public:
+  void Agree(std::exception_ptr failure) const override;
+  std::vector<std::vector<std::uint8_t>> AllGather(
+      const std::vector<std::uint8_t>& mine) const override;
+
+  std::vector<std::uint64_t> triangles;       // triangles in each rank's BVH
+  std::vector<std::uint64_t> halo_triangles;  // those each rank's rays can meet
+  std::vector<std::uint64_t> task_points;     // task points each rank evaluates
+  std::vector<std::uint64_t> peak_rss;        // each rank's peak RSS (bytes), by Json()
+
+  // run.json's `mpi` object (apps/README.md, "run.json"), peak_rss gathered first.
+  std::string Json();
+};
+
+// Splits the session's blocks among the ranks and sets s.partition. The work estimate of a
+// block is its task points times one more than the sensors step 0 keeps there for `sensors`
+// (Evaluator::BlockReaches). The halo: a triangle counts when its box meets, in a grid of
+// columns over the scene, the box of one of the rank's blocks with the ray origins of the
+// sensors it keeps, or, with `origins` (boxes where moving sensors can put their ray origins,
+// for optimize), the one box of the rank's blocks and all of `origins`.
+std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
+                                       const std::vector<Box>& origins);
+
+}  // namespace flashcov::cli

@@ -1,0 +1,93 @@
+#!/usr/bin/env bash
+# flashcov under mpirun against the plain run (apps/README.md, "MPI"). Usage:
+#   mpi_test.sh same FLASHCOV N SCENE [ARGS...]     evaluate: every output byte-identical
+#   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
+#   mpi_test.sh fail-mesh FLASHCOV SCENE            rank 1 cannot read its mesh: every rank exits 2
+#   mpi_test.sh fail-block FLASHCOV SCENE           rank 1 fails in its first block: every rank exits 1
+# run.json carries timings, so it is compared by its `mpi` object alone. Exits 77 (skipped)
+# when mpirun is absent.
+set -euo pipefail
+command -v mpirun >/dev/null || { echo "mpirun not found: skipped"; exit 77; }
+mode=$1 flashcov=$2
+shift 2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+# Containers often forbid the cross-memory attach of OpenMPI's shared-memory transport.
+export OMPI_MCA_btl_vader_single_copy_mechanism=none
+mpi=(mpirun --allow-run-as-root --oversubscribe)
+
+# Every file of folder $1 but run.json equal to $2's; run.json of $2 has mpi.ranks = $3.
+compare() {
+  local a=$1 b=$2 n=$3 f
+  [ "$(cd "$a" && ls)" = "$(cd "$b" && ls)" ] || { echo "different file lists"; exit 1; }
+  for f in $(cd "$a" && ls); do
+    [ "$f" = run.json ] && continue
+    cmp "$a/$f" "$b/$f" || { echo "$f differs"; exit 1; }
+  done
+  /usr/bin/python3 - "$a/run.json" "$b/run.json" "$n" <<'PY'
+import json, sys
+plain, ranked, n = json.load(open(sys.argv[1])), json.load(open(sys.argv[2])), int(sys.argv[3])
+assert "mpi" not in plain, "a plain run.json has no mpi object"
+m = ranked["mpi"]
+assert m["ranks"] == n, m
+for key in ("triangles", "halo_triangles", "task_points", "peak_rss_bytes"):
+    assert len(m[key]) == n, (key, m)
+assert all(h <= t for h, t in zip(m["halo_triangles"], m["triangles"])), m
+assert all(r > 0 for r in m["peak_rss_bytes"]), m
+print("mpi:", m)
+PY
+}
+
+case $mode in
+  same)
+    n=$1 scene=$2
+    shift 2
+    "$flashcov" evaluate "$scene" --out "$tmp/plain" --per-point "$tmp/plain.csv" --quiet "$@"
+    "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" --per-point "$tmp/mpi.csv" \
+      --quiet "$@"
+    cmp "$tmp/plain.csv" "$tmp/mpi.csv" || { echo "per-point CSV differs"; exit 1; }
+    compare "$tmp/plain" "$tmp/mpi" "$n"
+    ;;
+  optimize)
+    n=$1 scene=$2
+    shift 2
+    "$flashcov" optimize "$scene" --out "$tmp/plain" --quiet "$@"
+    "${mpi[@]}" -np "$n" "$flashcov" optimize "$scene" --out "$tmp/mpi" --quiet "$@"
+    compare "$tmp/plain" "$tmp/mpi" "$n"
+    ls /tmp | grep -q '^flashcov-rank-' && { echo "a rank left its staging folder"; exit 1; }
+    ;;
+  fail-mesh | fail-block)
+    scene=$1
+    out=$tmp/out
+    if [ "$mode" = fail-mesh ]; then
+      # Rank 1's scene names a mesh that ends before its header's vertex count.
+      printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n' >"$tmp/bad.ply"
+      printf 'scene:\n  mesh: %s\n' "$tmp/bad.ply" >"$tmp/bad.yaml"
+      sed -n '/^models:/,$p' "$scene" >>"$tmp/bad.yaml"
+      rank1=("$flashcov" evaluate "$tmp/bad.yaml" --out "$out" --quiet)
+      want=2
+    else
+      rank1=(env FLASHCOV_FAIL_AT=block:1 "$flashcov" evaluate "$scene" --out "$out" --quiet)
+      want=1
+    fi
+    set +e
+    # Rank 0 records its own exit status: mpirun aborts the job once a rank exits non-zero, so
+    # the file shows that rank 0 left by itself, with the job's status, before that.
+    timeout 60 "${mpi[@]}" -np 1 sh -c '"$@"; echo $? >"$0"' "$tmp/status0" \
+      "$flashcov" evaluate "$scene" --out "$out" --quiet : -np 1 "${rank1[@]}" 2>"$tmp/err"
+    status=$?
+    set -e
+    cat "$tmp/err"
+    [ $status -ne 124 ] || { echo "hung: stopped by the timeout"; exit 1; }
+    [ $status -eq $want ] || { echo "exit status $status, expected $want"; exit 1; }
+    [ "$(cat "$tmp/status0" 2>/dev/null)" = $want ] || { echo "rank 0 did not exit $want"; exit 1; }
+    [ "$(grep -c '^error: ' "$tmp/err")" = 1 ] || { echo "expected one error line"; exit 1; }
+    if [ "$mode" = fail-mesh ]; then grep -q "bad.ply" "$tmp/err" || { echo "the line names no file"; exit 1; }; fi
+    [ ! -e "$out" ] || { echo "the output folder was written"; exit 1; }
+    ;;
+  *)
+    echo "unknown mode $mode"
+    exit 2
+    ;;
+esac
+echo "ok: $mode"
