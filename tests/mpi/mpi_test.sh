@@ -52,9 +52,11 @@ case $mode in
     n=$1 scene=$2
     shift 2
     "$flashcov" optimize "$scene" --out "$tmp/plain" --quiet "$@"
-    "${mpi[@]}" -np "$n" "$flashcov" optimize "$scene" --out "$tmp/mpi" --quiet "$@"
+    # The other ranks stage in folders of their own under $TMPDIR, removed as they exit.
+    mkdir "$tmp/ranks"
+    TMPDIR=$tmp/ranks "${mpi[@]}" -np "$n" "$flashcov" optimize "$scene" --out "$tmp/mpi" --quiet "$@"
     compare "$tmp/plain" "$tmp/mpi" "$n"
-    ls /tmp | grep -q '^flashcov-rank-' && { echo "a rank left its staging folder"; exit 1; }
+    [ -z "$(ls "$tmp/ranks")" ] || { echo "a rank left its staging folder"; exit 1; }
     ;;
   fail-mesh | fail-block)
     scene=$1
