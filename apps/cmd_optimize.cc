@@ -337,8 +337,13 @@ int Optimize(int argc, char** argv) {
   std::unique_ptr<Session> s;
   std::unique_ptr<MpiShare> share;
   MpiStep([&] {
-    s = OpenSession(in.scene, so);
-    if (MpiActive()) share = ShareSession(*s, {}, OriginReach(in, s->world));
+    SessionOptions opened = so;
+    if (MpiActive()) opened.need_rays = false;  // built below
+    s = OpenSession(in.scene, opened);
+    if (MpiActive()) {
+      share = ShareSession(*s, {}, OriginReach(in, s->world));
+      MpiBuildRays(*s, *share, so, true);
+    }
     if (root)
       ReportSetup(*s, args.quiet(), [&](const std::string& line) { progress.Message(line); });
   });

@@ -218,8 +218,13 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   std::unique_ptr<Session> s;
   std::unique_ptr<MpiShare> share;
   MpiStep([&] {
-    s = OpenSession(std::move(scene), so);
-    if (mpi) share = ShareSession(*s, PlaceSensors(s->scene.sensors, s->world), {});
+    SessionOptions opened = so;
+    if (mpi) opened.need_rays = false;  // built below where this rank needs it
+    s = OpenSession(std::move(scene), opened);
+    if (mpi) {
+      share = ShareSession(*s, PlaceSensors(s->scene.sensors, s->world), {});
+      MpiBuildRays(*s, *share, so, false);
+    }
     if (root) ReportSetup(*s, job.quiet, [&](const std::string& line) { progress.Message(line); });
     // A too-large map is an input error before any work (not an out-of-memory at the end).
     if (CastsMapRays(s->scene, job.outputs)) (void)ComputeHeatmapLayout(s->scene, s->world);

@@ -313,8 +313,15 @@ std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSenso
     halo += mine;
   });
   share->halo_triangles = GatherCounts(*share, halo);
-  share->triangles.assign(N, nt);
+  for (std::size_t b = b0; b < b1; ++b) share->casts = share->casts || reach[b].active > 0;
   return share;
+}
+
+void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options, bool moving) {
+  SessionOptions o = options;
+  o.need_rays = options.need_rays && (g_rank == 0 || moving || share.casts);
+  BuildRays(s, o);
+  share.triangles = GatherCounts(share, s.rays ? s.rays->triangle_count() : 0);
 }
 
 }  // namespace flashcov::cli

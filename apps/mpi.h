@@ -72,6 +72,9 @@ class MpiShare : public BlockPartition {
   std::vector<std::uint64_t> halo_triangles;  // those each rank's rays can meet
   std::vector<std::uint64_t> task_points;     // task points each rank evaluates
   std::vector<std::uint64_t> peak_rss;        // each rank's peak RSS (bytes), by Json()
+  // Whether a block of this rank keeps a sensor (Evaluator::BlockReaches): without one it casts
+  // no ray, and needs no BVH for its evaluations.
+  bool casts = false;
 
   // run.json's `mpi` object (apps/README.md, "run.json"), peak_rss gathered first.
   std::string Json();
@@ -85,5 +88,9 @@ class MpiShare : public BlockPartition {
 // for optimize), the one box of the rank's blocks and all of `origins`.
 std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
                                        const std::vector<Box>& origins);
+// Builds the BVH of a session opened without one, as `options` asks: on rank 0 (the outputs'
+// maps and the setup checks read it), and on another rank only when it casts rays (`casts`, or
+// `moving`: the optimizer's sensors can reach any block). Fills share.triangles.
+void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options, bool moving);
 
 }  // namespace flashcov::cli

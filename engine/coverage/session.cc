@@ -8,8 +8,6 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-namespace {
-
 // The BVH of the session's world, when the options need rays.
 void BuildRays(Session& s, const SessionOptions& options) {
   if (!options.need_rays) return;
@@ -21,8 +19,6 @@ void BuildRays(Session& s, const SessionOptions& options) {
                                       s.world.triangles.data(), s.world.TriangleCount(), ro);
   s.bvh_s = SecondsSince(t0);
 }
-
-}  // namespace
 
 std::unique_ptr<Session> OpenSession(Scene scene, const SessionOptions& options) {
   auto s = std::make_unique<Session>();

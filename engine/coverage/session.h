@@ -45,6 +45,10 @@ std::unique_ptr<Session> OpenSession(Scene scene, std::vector<RawMesh> meshes,
                                      const std::vector<std::string>& names,
                                      const SessionOptions& options);
 
+// Builds the session's BVH (and times it) when `options.need_rays`: OpenSession's last stage, for
+// a caller that opened the session without it (under mpirun, a rank that casts no ray skips it).
+void BuildRays(Session& s, const SessionOptions& options);
+
 double SecondsSince(std::chrono::steady_clock::time_point t0);
 
 }  // namespace flashcov
