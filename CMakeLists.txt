@@ -64,9 +64,12 @@ find_package(yaml-cpp REQUIRED)
 find_package(citygml REQUIRED)  # CityGML input; xerces-c is its XML parser (errors by line)
 find_package(XercesC REQUIRED)
 find_package(GDAL REQUIRED)  # scene.crs and the georeferenced outputs (engine/geo)
-# mpirun across ranks (apps/README.md, "MPI"): built whenever CMake finds MPI.
-enable_language(C)  # FindMPI's C component compiles a C test
-find_package(MPI COMPONENTS C)
+# mpirun across ranks (apps/README.md, "mpirun"): built whenever CMake finds MPI, but for the
+# sanitizer build, which never touches it (OpenMPI's own allocations would read as leaks).
+if(NOT FLASHCOV_SANITIZE)
+  enable_language(C)  # FindMPI's C component compiles a C test
+  find_package(MPI COMPONENTS C)
+endif()
 
 add_subdirectory(sensors)
 add_subdirectory(occlusion)

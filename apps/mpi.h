@@ -1,4 +1,4 @@
-// Runs under mpirun (apps/README.md, "MPI"; engine/README.md, "Across processes"): MPI is
+// Runs under mpirun (apps/README.md, "mpirun"; engine/README.md, "Across processes"): MPI is
 // started only when the process was launched by mpirun (OMPI_COMM_WORLD_SIZE set) and the build
 // found MPI, so a plain run, the tests and the sanitizer build never touch it. Only the main
 // thread calls MPI.
