@@ -149,7 +149,7 @@ struct EvaluateOptions {
   bool certificates = false;
 };
 
-// An evaluation shared among processes (apps/README.md, "MPI"; engine/README.md, "Across
+// An evaluation shared among processes (apps/README.md, "mpirun"; engine/README.md, "Across
 // processes"): process `rank` runs the blocks [starts[rank], starts[rank + 1]) of the spatial
 // order, and every process receives every other's per-point results, so that each holds the
 // whole Evaluation (and Gradient, FrozenH) a single process makes, bit for bit: the sums are

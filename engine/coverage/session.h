@@ -20,7 +20,7 @@ struct Session {
   std::unique_ptr<RayScene> rays;  // null when occlusion is off and no image needs rays
   double load_s = 0;
   double bvh_s = 0;
-  // Under mpirun, this process's share of every evaluation (apps/README.md, "MPI").
+  // Under mpirun, this process's share of every evaluation (apps/README.md, "mpirun").
   const BlockPartition* partition = nullptr;
 
   Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get(), partition); }
