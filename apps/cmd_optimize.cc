@@ -218,6 +218,8 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
     for (std::size_t i = 0; i < row.poses.size(); ++i) c.paths[i].push_back(row.poses[i].position);
   c.final_sensors = r.final_sensors;
   c.final_ev = r.final_evaluation;
+  // Under mpirun each rank's cache settles the pairs of its own blocks.
+  const std::uint64_t confirmed = MpiSum(r.confirmed), certified = MpiSum(r.certified);
   if (!args.quiet() && MpiRank() == 0) {
     char buf[256];
     std::snprintf(
@@ -227,7 +229,7 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
         r.trajectory.front().H, r.trajectory.back().H, 100 * r.trajectory.front().covered_fraction,
         100 * r.trajectory.back().covered_fraction, r.trajectory.size() - 1,
         r.stopped_early ? " (stopped early)" : "", static_cast<unsigned long long>(r.rays_cast),
-        static_cast<unsigned long long>(r.confirmed), static_cast<unsigned long long>(r.certified));
+        static_cast<unsigned long long>(confirmed), static_cast<unsigned long long>(certified));
     progress.Message(buf, stdout);
   }
 }

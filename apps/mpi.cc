@@ -184,6 +184,13 @@ std::vector<std::uint64_t> GatherCounts(const MpiShare& share, std::uint64_t min
 
 }  // namespace
 
+std::uint64_t MpiSum(std::uint64_t mine) {
+  if (!g_active) return mine;
+  std::uint64_t sum = 0;
+  for (const std::uint64_t v : GatherCounts(MpiShare{}, mine)) sum += v;
+  return sum;
+}
+
 std::string MpiShare::Json() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);

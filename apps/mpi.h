@@ -57,6 +57,9 @@ void MpiStep(const F& f) {
   MpiAgree(failure, failure ? StatusOf(failure) : 0);
 }
 
+// The sum of every rank's `mine` (one agreement step); `mine` without MPI.
+std::uint64_t MpiSum(std::uint64_t mine);
+
 // This rank's share of a session (engine/README.md, "Across processes"): the blocks of the
 // spatial order split into contiguous ranges, one per rank, balanced by their work estimate.
 // Every rank's BVH holds the whole mesh (Embree's traversal of an axis-parallel segment depends
