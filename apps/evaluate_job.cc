@@ -203,7 +203,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   });
 
   JobProgress progress(job.quiet || !root);
-  if (job.outputs.Wants("geo") && !scene.crs && job.outputs.Listed())
+  if (root && job.outputs.Wants("geo") && !scene.crs && job.outputs.Listed())
     progress.Message(
         "geo: the scene has no scene.crs; heatmap.tif, heatmap.pgw and sensors.geojson are not "
         "written");
