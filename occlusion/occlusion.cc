@@ -50,7 +50,7 @@ RayScene::RayScene(const float* vertices, std::size_t vertex_count, const std::u
   impl_->vertices = vertices;
   impl_->triangles = triangles;
   impl_->scene = rtcNewScene(impl_->device);
-  // The context filter serves OccludedWithBlockers only; a query without one is unchanged.
+  // The context filter serves the occlusion queries (FilterHits); Intersect passes none.
   rtcSetSceneFlags(
       impl_->scene,
       static_cast<RTCSceneFlags>((options.robust ? RTC_SCENE_FLAG_ROBUST : RTC_SCENE_FLAG_NONE) |
@@ -109,30 +109,64 @@ inline void FillRay(RTCRay& r, const float* org, const float* dir, float tfar) {
 
 namespace {
 
-// The context of a query with blockers: Embree passes the context it was given to the filter,
-// so the filter finds the output array behind it (ray ids index it).
-struct BlockerContext {
+// The context of an occlusion query: Embree passes the context it was given to the filter, so
+// the filter finds the segments, the mesh and the blocker array (or null) behind it; ray ids
+// index the segments.
+struct OcclusionContext {
   RTCIntersectContext base;
+  const Segment* segments;
+  const float* vertices;
+  const std::uint32_t* triangles;
   std::uint32_t* blocker;
 };
 
-// Accepts every hit (the answers stay those of a query without it) and records its triangle.
-void RecordBlocker(const RTCFilterFunctionNArguments* args) {
-  auto* context = reinterpret_cast<BlockerContext*>(args->context);
+// Whether a hit on triangle `prim` by segment `s` counts (occlusion/README.md, "Hits the BVH
+// cannot cull"): the slab test of Embree's node traversal passes for the triangle's own box over
+// [0, tfar], a direction component below 1e-18 taken as +1e-18 as the traversal takes it. Every
+// node holding the triangle has a box around that one and passes too, so a hit that counts is met
+// in any BVH over any set of triangles holding it, and the answer does not depend on the BVH.
+bool HitCounts(const OcclusionContext& c, const Segment& s, std::uint32_t prim) {
+  const std::uint32_t* t = c.triangles + 3 * static_cast<std::size_t>(prim);
+  double near = 0.0, far = s.tfar;
+  for (int k = 0; k < 3; ++k) {
+    const float a = c.vertices[3 * t[0] + k], b = c.vertices[3 * t[1] + k],
+                e = c.vertices[3 * t[2] + k];
+    const double lo = std::min(a, std::min(b, e)), hi = std::max(a, std::max(b, e));
+    const double d = std::abs(s.dir[k]) < 1e-18f ? 1e-18 : double(s.dir[k]);
+    const double t0 = (lo - s.org[k]) / d, t1 = (hi - s.org[k]) / d;
+    near = std::max(near, std::min(t0, t1));
+    far = std::min(far, std::max(t0, t1));
+  }
+  return near <= far;
+}
+
+// Rejects the hits that do not count (HitCounts) and records the triangle of those that do.
+void FilterHits(const RTCFilterFunctionNArguments* args) {
+  const auto* context = reinterpret_cast<const OcclusionContext*>(args->context);
   for (unsigned i = 0; i < args->N; ++i) {
     if (args->valid[i] != -1) continue;
-    context->blocker[RTCRayN_id(args->ray, args->N, i)] = RTCHitN_primID(args->hit, args->N, i);
+    const unsigned id = RTCRayN_id(args->ray, args->N, i);
+    const std::uint32_t prim = RTCHitN_primID(args->hit, args->N, i);
+    if (!HitCounts(*context, context->segments[id], prim)) {
+      args->valid[i] = 0;
+      continue;
+    }
+    if (context->blocker) context->blocker[id] = prim;
   }
 }
 
 // Occluded and OccludedWithBlockers (`blocker` null for the former): rtcOccluded1M over
 // chunks of kStreamChunk coherent rays.
-void OccludedStream(RTCScene scene, const Segment* segments, std::size_t count,
-                    std::uint8_t* occluded, std::uint32_t* blocker) {
-  BlockerContext context;
+void OccludedStream(RTCScene scene, const float* vertices, const std::uint32_t* triangles,
+                    const Segment* segments, std::size_t count, std::uint8_t* occluded,
+                    std::uint32_t* blocker) {
+  OcclusionContext context;
   rtcInitIntersectContext(&context.base);
   context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  if (blocker) context.base.filter = &RecordBlocker;
+  context.base.filter = &FilterHits;
+  context.vertices = vertices;
+  context.triangles = triangles;
+  context.blocker = nullptr;
   RTCRay rays[kStreamChunk];
   for (std::size_t start = 0; start < count; start += kStreamChunk) {
     const std::size_t n = std::min(kStreamChunk, count - start);
@@ -141,6 +175,7 @@ void OccludedStream(RTCScene scene, const Segment* segments, std::size_t count,
       FillRay(rays[i], s.org, s.dir, s.tfar);
       rays[i].id = static_cast<unsigned>(i);
     }
+    context.segments = segments + start;
     if (blocker) {
       std::fill(blocker + start, blocker + start + n, kNoHit);
       context.blocker = blocker + start;
@@ -157,12 +192,14 @@ void OccludedStream(RTCScene scene, const Segment* segments, std::size_t count,
 }  // namespace
 
 void RayScene::Occluded(const Segment* segments, std::size_t count, std::uint8_t* occluded) const {
-  OccludedStream(impl_->scene, segments, count, occluded, nullptr);
+  OccludedStream(impl_->scene, impl_->vertices, impl_->triangles, segments, count, occluded,
+                 nullptr);
 }
 
 void RayScene::OccludedWithBlockers(const Segment* segments, std::size_t count,
                                     std::uint8_t* occluded, std::uint32_t* blocker) const {
-  OccludedStream(impl_->scene, segments, count, occluded, blocker);
+  OccludedStream(impl_->scene, impl_->vertices, impl_->triangles, segments, count, occluded,
+                 blocker);
 }
 
 bool RayScene::SegmentCrossesWellInside(const double from[3], const double to[3], double end_gap,
@@ -455,12 +492,17 @@ bool RayScene::SegmentCrossesWellInside(const Segment& s, std::uint32_t prim, do
 
 void RayScene::OccludedSingle(const Segment* segments, std::size_t count,
                               std::uint8_t* occluded) const {
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
+  OcclusionContext context;
+  rtcInitIntersectContext(&context.base);
+  context.base.filter = &FilterHits;
+  context.vertices = impl_->vertices;
+  context.triangles = impl_->triangles;
+  context.blocker = nullptr;
   for (std::size_t i = 0; i < count; ++i) {
     RTCRay r;
     FillRay(r, segments[i].org, segments[i].dir, segments[i].tfar);
-    rtcOccluded1(impl_->scene, &context, &r);
+    context.segments = segments + i;
+    rtcOccluded1(impl_->scene, &context.base, &r);
     occluded[i] = r.tfar < 0.0f ? 1 : 0;
   }
 }

@@ -76,6 +76,58 @@ TEST(RayScene, WallHidesWhatIsBehindIt) {
   EXPECT_EQ(rs.errors(), "");
 }
 
+// A segment lying in a plane through an edge of a triangle, with a direction component exactly
+// 0 (a sensor at the height of a roof's edge): Embree's node traversal takes that component as
+// +1e-18, so it culls a box whose top is at the segment's height, while its triangle test takes
+// the edge as met. The answer must be the same whatever else the BVH holds (a rank's BVH holds
+// a part of the mesh, engine/README.md "Across processes"): the hit counts only where the
+// triangle's own box passes the traversal's test (occlusion/README.md, "Hits the BVH cannot
+// cull").
+TEST(RayScene, GrazingAnswerDoesNotDependOnTheOtherTriangles) {
+  // Walls in the plane x = 5: one whose top edge is at z = 2, one whose bottom edge is.
+  const std::array<Vec3, 3> top = {Vec3(5, -1, 2), Vec3(5, 1, 2), Vec3(5, 0, -6)};
+  const std::array<Vec3, 3> bottom = {Vec3(5, -1, 2), Vec3(5, 1, 2), Vec3(5, 0, 8)};
+  const Segment segs[] = {
+      Seg({0, 0, 2}, {10, 0, 2}),      // along z = 2, through the top wall's top edge
+      Seg({0, 0, 1.5}, {10, 0, 1.5}),  // well below the top edge: met
+      Seg({0, 0, 2.5}, {10, 0, 2.5}),  // above it: not met
+  };
+  // (wall, the expected answers): the segment at z = 2 runs just above the top edge (not met)
+  // and just inside the bottom wall (met), as the traversal takes a 0 component.
+  const std::pair<std::array<Vec3, 3>, std::array<std::uint8_t, 3>> cases[] = {{top, {0, 1, 0}},
+                                                                               {bottom, {1, 0, 1}}};
+  for (const auto& [wall, expected] : cases) {
+    for (int others = 0; others < 3; ++others) {
+      TriangleSoup soup;
+      soup.Add(wall[0], wall[1], wall[2]);
+      // Copies of the wall along y (boxes of nodes ending at the wall's height), and with
+      // others = 2 a tall triangle beside each (boxes reaching higher), none on a segment.
+      for (int j = 1; j < 64 && others >= 1; ++j) {
+        const Vec3 dy(0, 3.0 * j, 0);
+        soup.Add(wall[0] + dy, wall[1] + dy, wall[2] + dy);
+      }
+      for (int j = 0; j < 64 && others >= 2; ++j) {
+        const Vec3 dy(0, 3.0 * j, 0);
+        soup.Add(Vec3(5.5, 1.3, -6) + dy, Vec3(6, 1.7, -6) + dy, Vec3(5.5, 1.5, 10) + dy);
+      }
+      RayScene rs = soup.Scene();
+      std::uint8_t occ[3] = {9, 9, 9}, single[3] = {9, 9, 9};
+      std::uint32_t blocker[3];
+      rs.Occluded(segs, 3, occ);
+      rs.OccludedSingle(segs, 3, single);
+      for (int i = 0; i < 3; ++i) {
+        EXPECT_EQ(occ[i], expected[i]) << "segment " << i << ", other triangles " << others;
+        EXPECT_EQ(single[i], expected[i]) << "segment " << i << ", other triangles " << others;
+      }
+      rs.OccludedWithBlockers(segs, 3, occ, blocker);
+      for (int i = 0; i < 3; ++i) {
+        EXPECT_EQ(occ[i], expected[i]);
+        EXPECT_EQ(blocker[i], expected[i] ? 0u : kNoHit);
+      }
+    }
+  }
+}
+
 TEST(RayScene, FirstHitDistanceAndPrimitive) {
   Wall w;
   RayScene rs(w.v.data(), 4, w.t.data(), 2);
