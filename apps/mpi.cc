@@ -302,6 +302,7 @@ std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSenso
   }
   const std::size_t nt = w.TriangleCount();
   std::atomic<std::uint64_t> halo{0};
+  share->in_halo.assign(nt, 0);
   ParallelForBlocks(BlockCount(nt, 1 << 16), [&](std::size_t blk) {
     std::uint64_t mine = 0;
     for (std::size_t t = blk << 16; t < std::min(nt, (blk + 1) << 16); ++t) {
@@ -316,6 +317,7 @@ std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSenso
         return meets;
       });
       mine += meets;
+      share->in_halo[t] = meets;
     }
     halo += mine;
   });
@@ -327,7 +329,38 @@ std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSenso
 void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options, bool moving) {
   SessionOptions o = options;
   o.need_rays = options.need_rays && (g_rank == 0 || moving || share.casts);
-  BuildRays(s, o);
+  if (!o.need_rays || g_rank == 0 || moving) {
+    BuildRays(s, o);
+  } else {
+    // The halo's triangles in their order, with the vertices they use in first-use order.
+    const auto t0 = std::chrono::steady_clock::now();
+    if (o.on_stage) o.on_stage("BVH");
+    const World& w = s.world;
+    std::vector<std::uint32_t> index(w.vertices.size() / 3,
+                                     std::numeric_limits<std::uint32_t>::max());
+    share.held_vertices.clear();
+    share.held_triangles.clear();
+    for (std::size_t t = 0; t < w.TriangleCount(); ++t) {
+      if (!share.in_halo[t]) continue;
+      for (int c = 0; c < 3; ++c) {
+        const std::uint32_t v = w.triangles[3 * t + c];
+        if (index[v] == std::numeric_limits<std::uint32_t>::max()) {
+          index[v] = static_cast<std::uint32_t>(share.held_vertices.size() / 3);
+          share.held_vertices.insert(share.held_vertices.end(), &w.vertices_f[3 * std::size_t{v}],
+                                     &w.vertices_f[3 * std::size_t{v}] + 3);
+        }
+        share.held_triangles.push_back(index[v]);
+      }
+    }
+    const std::size_t n_vertices = share.held_vertices.size() / 3;
+    share.held_vertices.push_back(0.0f);  // the padding Embree reads after the last vertex
+    RaySceneOptions ro;
+    ro.threads = o.threads;
+    s.rays = std::make_unique<RayScene>(share.held_vertices.data(), n_vertices,
+                                        share.held_triangles.data(),
+                                        share.held_triangles.size() / 3, ro);
+    s.bvh_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   share.triangles = GatherCounts(share, s.rays ? s.rays->triangle_count() : 0);
 }
 

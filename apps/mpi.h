@@ -62,9 +62,9 @@ std::uint64_t MpiSum(std::uint64_t mine);
 
 // This rank's share of a session (engine/README.md, "Across processes"): the blocks of the
 // spatial order split into contiguous ranges, one per rank, balanced by their work estimate.
-// Every rank's BVH holds the whole mesh (Embree's traversal of an axis-parallel segment depends
-// on the BVH's node boxes, so a BVH over a subset could answer a grazing segment differently);
-// the halo, the triangles a rank's rays can meet, is measured.
+// The halo is the set of triangles a rank's rays can meet; an evaluation's rank but rank 0
+// builds its BVH over it alone (RayScene's occlusion answers do not depend on what else a BVH
+// holds: occlusion/README.md, "Hits the BVH cannot cull").
 class MpiShare : public BlockPartition {
  public:
   void Agree(std::exception_ptr failure) const override;
@@ -78,6 +78,11 @@ class MpiShare : public BlockPartition {
   // Whether a block of this rank keeps a sensor (Evaluator::BlockReaches): without one it casts
   // no ray, and needs no BVH for its evaluations.
   bool casts = false;
+  // Per triangle of the world, whether it is in this rank's halo; and, on a rank that builds
+  // its BVH over the halo alone (MpiBuildRays), that BVH's buffers.
+  std::vector<std::uint8_t> in_halo;
+  std::vector<float> held_vertices;
+  std::vector<std::uint32_t> held_triangles;
 
   // run.json's `mpi` object (apps/README.md, "run.json"), peak_rss gathered first.
   std::string Json();
@@ -91,9 +96,11 @@ class MpiShare : public BlockPartition {
 // for optimize), the one box of the rank's blocks and all of `origins`.
 std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
                                        const std::vector<Box>& origins);
-// Builds the BVH of a session opened without one, as `options` asks: on rank 0 (the outputs'
-// maps and the setup checks read it), and on another rank only when it casts rays (`casts`, or
-// `moving`: the optimizer's sensors can reach any block). Fills share.triangles.
+// Builds the BVH of a session opened without one, as `options` asks: on rank 0 over the whole
+// mesh (the outputs' maps and the setup checks read it), and on another rank only when it casts
+// rays (`casts`, or `moving`: the optimizer's sensors can reach any block), over its halo alone
+// unless `moving` (the optimizer's blockers and certificates, summed over the ranks for its
+// progress line, depend on which blocker a traversal finds first). Fills share.triangles.
 void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options, bool moving);
 
 }  // namespace flashcov::cli
