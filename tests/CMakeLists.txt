@@ -61,12 +61,14 @@ if(TARGET flashcov_python)
 endif()
 
 # flashcov under mpirun against the plain run (tests/mpi/mpi_test.sh), when the build has MPI:
-# byte-identical outputs at 1, 2 and 3 ranks, the optimizer's outputs at 2, and a failing rank
-# that stops every rank. Skipped (77) where mpirun is absent.
+# byte-identical outputs at 1, 2, 3 (and on Delft 4) ranks, the optimizer's outputs at 2, and
+# a failing rank that stops every rank. Skipped (77) where mpirun is absent.
 if(MPI_C_FOUND)
   set(mpi_test bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh)
   set(scenes ${PROJECT_SOURCE_DIR}/data/scenes)
-  foreach(n 1 2 3)
+  # 4 ranks on Delft: a rank's halo BVH beside a segment along a roof's edge plane
+  # (occlusion/README.md, "Hits the BVH cannot cull").
+  foreach(n 1 2 3 4)
     add_test(NAME Mpi.DelftSameOutputs.np${n}
              COMMAND ${mpi_test} same $<TARGET_FILE:flashcov> ${n} ${scenes}/delft.yaml)
   endforeach()
@@ -86,6 +88,7 @@ if(MPI_C_FOUND)
            COMMAND ${mpi_test} fail-block $<TARGET_FILE:flashcov> ${scenes}/delft.yaml)
   set_tests_properties(
     Mpi.DelftSameOutputs.np1 Mpi.DelftSameOutputs.np2 Mpi.DelftSameOutputs.np3
+    Mpi.DelftSameOutputs.np4
     Mpi.LinzDistrictSameOutputs.np2 Mpi.LinzDistrictSameOutputs.np3 Mpi.GradientSameTrajectory.np2
     Mpi.GreedySamePicks.np2 Mpi.RankThatCannotReadItsMeshStopsAll Mpi.RankThatFailsInABlockStopsAll
     PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
