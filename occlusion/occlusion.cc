@@ -122,9 +122,11 @@ struct OcclusionContext {
 
 // Whether a hit on triangle `prim` by segment `s` counts (occlusion/README.md, "Hits the BVH
 // cannot cull"): the slab test of Embree's node traversal passes for the triangle's own box over
-// [0, tfar], a direction component below 1e-18 taken as +1e-18 as the traversal takes it. Every
-// node holding the triangle has a box around that one and passes too, so a hit that counts is met
-// in any BVH over any set of triangles holding it, and the answer does not depend on the BVH.
+// [0, tfar], a direction component below 1e-18 taken as +1e-18 as the traversal takes it, in
+// double with a slack of 2^-24 each side (the robust traversal's is 2^-22, the rest covering its
+// float rounding). Every node holding the triangle has a box around that one and passes too, so
+// a hit that counts is met in any BVH over any set of triangles holding it, and the answer does
+// not depend on the BVH.
 bool HitCounts(const OcclusionContext& c, const Segment& s, std::uint32_t prim) {
   const std::uint32_t* t = c.triangles + 3 * static_cast<std::size_t>(prim);
   double near = 0.0, far = s.tfar;
@@ -137,7 +139,7 @@ bool HitCounts(const OcclusionContext& c, const Segment& s, std::uint32_t prim) 
     near = std::max(near, std::min(t0, t1));
     far = std::min(far, std::max(t0, t1));
   }
-  return near <= far;
+  return near * (1.0 - 0x1p-24) <= far * (1.0 + 0x1p-24);
 }
 
 // Rejects the hits that do not count (HitCounts) and records the triangle of those that do.
