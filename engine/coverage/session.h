@@ -20,8 +20,10 @@ struct Session {
   std::unique_ptr<RayScene> rays;  // null when occlusion is off and no image needs rays
   double load_s = 0;
   double bvh_s = 0;
+  // Under mpirun, this process's share of every evaluation (apps/README.md, "mpirun").
+  const BlockPartition* partition = nullptr;
 
-  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get()); }
+  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get(), partition); }
 };
 
 struct SessionOptions {
@@ -42,6 +44,10 @@ std::unique_ptr<Session> OpenSession(Scene scene, const SessionOptions& options)
 std::unique_ptr<Session> OpenSession(Scene scene, std::vector<RawMesh> meshes,
                                      const std::vector<std::string>& names,
                                      const SessionOptions& options);
+
+// Builds the session's BVH (and times it) when `options.need_rays`: OpenSession's last stage, for
+// a caller that opened the session without it (under mpirun, a rank that casts no ray skips it).
+void BuildRays(Session& s, const SessionOptions& options);
 
 double SecondsSince(std::chrono::steady_clock::time_point t0);
 
