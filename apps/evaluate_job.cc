@@ -223,8 +223,9 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
     plan->names = EvaluateFileNames(job.outputs, scene.sensors.size(), scene.crs.has_value());
     if (job.per_point) plan->external.push_back(*job.per_point);
     if (no_viewer)
-      std::erase_if(plan->names,
-                    [](const std::string& n) { return n == "viewer.html" || n == "viewer_data.js"; });
+      std::erase_if(plan->names, [](const std::string& n) {
+        return n == "viewer.html" || n == "viewer_data.js";
+      });
     CheckOutputPlan(*plan);
     out_set.emplace(*plan);
   });
