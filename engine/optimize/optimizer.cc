@@ -116,6 +116,16 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     result.trajectory.push_back(std::move(row));
   };
 
+  // Early stop: H at time t rose by less than rel_tol over the window.
+  const auto levelled_off = [&](double t, double H) {
+    if (!options.stop_window || t < *options.stop_window - 1e-9) return false;
+    const double t0 = t - *options.stop_window;
+    const TrajectoryRow* past = nullptr;
+    for (const TrajectoryRow& r : result.trajectory)
+      if (r.t <= t0 + 1e-9) past = &r;
+    return past && H - past->H < options.stop_rel_tol * std::abs(past->H);
+  };
+
   EvaluateOptions eo;
   eo.occlusion = scene.app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
   eo.cache = &cache;
@@ -180,15 +190,9 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
       const double t = step * law.dt;
       record(t, ev, true);
       if (options.progress) options.progress(t, options.duration, ev.H);
-      if (options.stop_window && t >= *options.stop_window - 1e-9) {
-        const double t0 = t - *options.stop_window;
-        const TrajectoryRow* past = nullptr;
-        for (const TrajectoryRow& r : result.trajectory)
-          if (r.t <= t0 + 1e-9) past = &r;
-        if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
-          result.stopped_early = true;
-          break;
-        }
+      if (levelled_off(t, ev.H)) {
+        result.stopped_early = true;
+        break;
       }
       continue;
     }
@@ -222,37 +226,31 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
     if (options.progress) options.progress(t, options.duration, ev.H);
 
     // Early stop: H rose by less than rel_tol over the window.
-    if (options.stop_window && t >= *options.stop_window - 1e-9) {
-      const double t0 = t - *options.stop_window;
-      const TrajectoryRow* past = nullptr;
-      for (const TrajectoryRow& r : result.trajectory)
-        if (r.t <= t0 + 1e-9) past = &r;
-      if (past && ev.H - past->H < options.stop_rel_tol * std::abs(past->H)) {
-        eo.reasons = true;
-        eo.certificates = false;
-        if (exact && !last) {
-          // The step's evaluation without reasons, again with them: the same poses, so the
-          // cache answers every pair its search asks (no ray), and the results are the same.
-          // Its rays are the step's.
-          const std::uint64_t rays = ev.rays_cast;
-          eo.recycle = &ev.points;
-          ev = evaluator.Evaluate(moved, eo);
-          FLASHCOV_CHECK_EQ(ev.rays_cast, std::uint64_t{0});  // the step's search, answered
-          ev.rays_cast = rays;
-        } else if (!exact) {  // the last row is always exact
-          cache.reuse_stale = false;
-          eo.recycle = &ev.points;
-          ev = evaluator.Evaluate(moved, eo);
-          result.rays_cast += ev.rays_cast;
-          result.confirmed += cache.confirmed;
-          result.trajectory.back().H = ev.H;
-          result.trajectory.back().H_normalized = ev.H_normalized;
-          result.trajectory.back().covered_fraction = ev.covered_fraction;
-          result.trajectory.back().exact = true;
-        }
-        result.stopped_early = true;
-        break;
+    if (levelled_off(t, ev.H)) {
+      eo.reasons = true;
+      eo.certificates = false;
+      if (exact && !last) {
+        // The step's evaluation without reasons, again with them: the same poses, so the
+        // cache answers every pair its search asks (no ray), and the results are the same.
+        // Its rays are the step's.
+        const std::uint64_t rays = ev.rays_cast;
+        eo.recycle = &ev.points;
+        ev = evaluator.Evaluate(moved, eo);
+        FLASHCOV_CHECK_EQ(ev.rays_cast, std::uint64_t{0});  // the step's search, answered
+        ev.rays_cast = rays;
+      } else if (!exact) {  // the last row is always exact
+        cache.reuse_stale = false;
+        eo.recycle = &ev.points;
+        ev = evaluator.Evaluate(moved, eo);
+        result.rays_cast += ev.rays_cast;
+        result.confirmed += cache.confirmed;
+        result.trajectory.back().H = ev.H;
+        result.trajectory.back().H_normalized = ev.H_normalized;
+        result.trajectory.back().covered_fraction = ev.covered_fraction;
+        result.trajectory.back().exact = true;
       }
+      result.stopped_early = true;
+      break;
     }
   }
   if (line_search && steps > 0) {
