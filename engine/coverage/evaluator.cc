@@ -1240,6 +1240,37 @@ void UnpackBlocks(EvaluationContext& ctx, std::size_t b0, std::size_t b1,
   FLASHCOV_CHECK_EQ(at, in.size());
 }
 
+// Under a partition, after this process ran the blocks [b0, b1): agrees on `failure` with the
+// others, then gives them its blocks' per-point results and counters (rays, reason measures,
+// candidates, requests, culled pairs) and takes theirs into `ctx`; returns the counters of all.
+std::array<std::uint64_t, 5> ShareBlocks(const BlockPartition& partition, EvaluationContext& ctx,
+                                         std::size_t b0, std::size_t b1, std::exception_ptr failure,
+                                         const InputError& overflow) {
+  std::array<std::uint64_t, 5> counters{};
+  for (const BlockSums& bs : ctx.sums)
+    counters[0] += bs.rays, counters[1] += bs.reason_measures, counters[2] += bs.candidates,
+        counters[3] += bs.requests;
+  counters[4] = ctx.culled_pairs;
+  std::vector<std::uint8_t> mine;
+  if (!failure) mine = PackBlocks(ctx, b0, b1, counters);
+  partition.Agree(failure);
+  const std::vector<std::vector<std::uint8_t>> all = partition.AllGather(mine);
+  counters = {};
+  try {
+    for (std::size_t r = 0; r < all.size(); ++r) {
+      if (static_cast<int>(r) == partition.rank) {
+        std::size_t at = 0;
+        for (std::uint64_t& c : counters) c += Take<std::uint64_t>(mine, at);
+        continue;
+      }
+      UnpackBlocks(ctx, partition.starts[r], partition.starts[r + 1], all[r], counters);
+    }
+  } catch (const CoveringOverflow&) {
+    throw overflow;
+  }
+  return counters;
+}
+
 }  // namespace
 
 Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays,
@@ -1342,31 +1373,10 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     failure = std::current_exception();
   }
   std::array<std::uint64_t, 5> counters{};
-  if (partition_) {
-    for (const BlockSums& bs : ctx.sums)
-      counters[0] += bs.rays, counters[1] += bs.reason_measures, counters[2] += bs.candidates,
-          counters[3] += bs.requests;
-    counters[4] = ctx.culled_pairs;
-    std::vector<std::uint8_t> mine;
-    if (!failure) mine = PackBlocks(ctx, b0, b1, counters);
-    partition_->Agree(failure);
-    const std::vector<std::vector<std::uint8_t>> all = partition_->AllGather(mine);
-    counters = {};
-    try {
-      for (std::size_t r = 0; r < all.size(); ++r) {
-        if (static_cast<int>(r) == partition_->rank) {
-          std::size_t at = 0;
-          for (std::uint64_t& c : counters) c += Take<std::uint64_t>(mine, at);
-          continue;
-        }
-        UnpackBlocks(ctx, partition_->starts[r], partition_->starts[r + 1], all[r], counters);
-      }
-    } catch (const CoveringOverflow&) {
-      throw overflow;
-    }
-  } else if (failure) {
+  if (partition_)
+    counters = ShareBlocks(*partition_, ctx, b0, b1, failure, overflow);
+  else if (failure)
     std::rethrow_exception(failure);
-  }
 
   // Where each block of point indices starts in covered_by: the prefix of the counts.
   std::vector<std::uint32_t> index_block_start(n_blocks + 1, 0);

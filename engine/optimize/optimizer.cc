@@ -90,183 +90,218 @@ std::vector<SensorSpec> RandomInitialSensors(const RandomInit& init, const Scene
   return out;
 }
 
-GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<SensorSpec> sensors,
-                                       const GradientRunOptions& options) {
-  const Scene& scene = evaluator.scene();
-  const World& world = evaluator.world();
-  const ControlLaw law = ControlLawFrom(scene.optimize);
-  const int steps = static_cast<int>(ControlSteps(options.duration, law.dt));
-  VisibilityCache cache;
-  cache.use_blockers = options.blockers;
-  GradientRunResult result;
-  const auto measure_cache = [&] {
-    result.cache_pairs = std::max(result.cache_pairs, cache.StoredPairs());
-    result.cache_bytes = std::max(result.cache_bytes, cache.Bytes());
-  };
+namespace {
 
-  auto record = [&](double t, const Evaluation& ev, bool exact) {
-    TrajectoryRow row;
-    row.t = t;
-    row.H = ev.H;
-    row.H_normalized = ev.H_normalized;
-    row.covered_fraction = ev.covered_fraction;
-    row.covered_weighted_fraction = ev.covered_weighted_fraction;
-    row.exact = exact;
-    for (const SensorSpec& s : sensors) row.poses.push_back(s.pose);
-    result.trajectory.push_back(std::move(row));
-  };
-
-  // Early stop: H at time t rose by less than rel_tol over the window.
-  const auto levelled_off = [&](double t, double H) {
-    if (!options.stop_window || t < *options.stop_window - 1e-9) return false;
-    const double t0 = t - *options.stop_window;
-    const TrajectoryRow* past = nullptr;
-    for (const TrajectoryRow& r : result.trajectory)
-      if (r.t <= t0 + 1e-9) past = &r;
-    return past && H - past->H < options.stop_rel_tol * std::abs(past->H);
-  };
-
-  EvaluateOptions eo;
-  eo.occlusion = scene.app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
-  eo.cache = &cache;
-  Evaluation ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
-  result.rays_cast += ev.rays_cast;
-  ++result.evaluations;
-  measure_cache();
-  record(0.0, ev, true);
-  result.initial_sensors = sensors;
-  if (options.keep_initial_points) {
-    result.initial_evaluation = ev;
-  } else {
-    PointResults points = std::move(ev.points);
-    result.initial_evaluation = ev;
-    ev.points = std::move(points);
+// One run of the gradient method as its steps: the initial evaluation (the constructor), a
+// step of the control law (ControlStep) or of the line search (LineSearchStep), each telling
+// whether H levelled off, and the final evaluation (Finish).
+class GradientRun {
+ public:
+  GradientRun(const Evaluator& evaluator, std::vector<SensorSpec> sensors,
+              const GradientRunOptions& options)
+      : evaluator_(evaluator),
+        scene_(evaluator.scene()),
+        world_(evaluator.world()),
+        law_(ControlLawFrom(scene_.optimize)),
+        options_(options),
+        sensors_(std::move(sensors)) {
+    cache_.use_blockers = options.blockers;
+    eo_.occlusion = scene_.app.occlusion_enabled;  // `occlusion: {enabled: false}`: V = 1
+    eo_.cache = &cache_;
+    ev_ = evaluator_.Evaluate(PlaceSensors(sensors_, world_), eo_);
+    result_.rays_cast += ev_.rays_cast;
+    ++result_.evaluations;
+    MeasureCache();
+    Record(0.0, true);
+    result_.initial_sensors = sensors_;
+    if (options.keep_initial_points) {
+      result_.initial_evaluation = ev_;
+    } else {
+      PointResults points = std::move(ev_.points);
+      result_.initial_evaluation = ev_;
+      ev_.points = std::move(points);
+    }
+    if (options.progress) options.progress(0.0, options.duration, ev_.H);
   }
-  if (options.progress) options.progress(0.0, options.duration, ev.H);
 
-  const bool line_search = law.rule == StepRule::kLineSearch;
-  // ParseOptimize admits line_search only with visibility_refresh_steps 1: every trial exact.
-  FLASHCOV_CHECK(!line_search || options.visibility_refresh_steps <= 1);
-  PointResults spare;  // line_search: the per-point arrays of the trial evaluations
-  for (int step = 1; step <= steps; ++step) {
+  // The step at time step · Δt; true where H levelled off (the run stops there).
+  bool Step(int step, int steps) {
     // Gradient with V, cells and Δ frozen at the start of the step (sensors/README.md, "Gradient
     // with V, cells and Δ frozen"), then eq. 32-36.
-    const std::vector<PlacedSensor> placed = PlaceSensors(sensors, world);
-    const std::vector<Vec6> grad = evaluator.Gradient(placed, ev.points);
-    if (line_search) {
-      // The normalized direction, its length Δt, Δt / 2, … until H rises (the first trial that
-      // raises it is taken); where none does, the sensors stay. Every trial is an exact
-      // evaluation without reasons (the run's last one gets them below).
-      std::vector<Vec6> u(sensors.size());
-      for (std::size_t i = 0; i < sensors.size(); ++i)
-        u[i] = ControlVelocity(grad[i], law, sensors[i].fixed);
-      eo.reasons = false;
-      eo.certificates = true;
-      bool moved_any = false;
-      for (int trial = 0; trial < kLineSearchTrials && !moved_any; ++trial) {
-        std::vector<SensorSpec> next = sensors;
-        const double h = std::ldexp(law.dt, -trial);
-        for (std::size_t i = 0; i < sensors.size(); ++i)
-          next[i].pose = EulerStep(sensors[i].pose, u[i], h, BoundsOf(sensors[i], scene));
-        const std::vector<PlacedSensor> moved = PlaceSensors(next, world);
-        eo.recycle = &spare;
-        Evaluation tried = evaluator.Evaluate(moved, eo);
-        result.rays_cast += tried.rays_cast;
-        result.confirmed += cache.confirmed;
-        result.certified += cache.certified;
-        ++result.evaluations;
-        measure_cache();
-        if (tried.H > ev.H) {
-          result.trajectory.back().frozen_H_after = evaluator.FrozenH(moved, ev.points);
-          spare = std::move(ev.points);
-          ev = std::move(tried);
-          sensors = std::move(next);
-          moved_any = true;
-        } else {
-          spare = std::move(tried.points);
-        }
-      }
-      if (!moved_any) result.trajectory.back().frozen_H_after = result.trajectory.back().H;
-      const double t = step * law.dt;
-      record(t, ev, true);
-      if (options.progress) options.progress(t, options.duration, ev.H);
-      if (levelled_off(t, ev.H)) {
-        result.stopped_early = true;
-        break;
-      }
-      continue;
-    }
-    for (std::size_t i = 0; i < sensors.size(); ++i) {
-      const Vec6 u = ControlVelocity(grad[i], law, sensors[i].fixed);
-      sensors[i].pose = EulerStep(sensors[i].pose, u, law.dt, BoundsOf(sensors[i], scene));
-    }
-    const std::vector<PlacedSensor> moved = PlaceSensors(sensors, world);
-    result.trajectory.back().frozen_H_after = evaluator.FrozenH(moved, ev.points);
+    const std::vector<Vec6> grad = evaluator_.Gradient(PlaceSensors(sensors_, world_), ev_.points);
+    const bool stop = law_.rule == StepRule::kLineSearch ? LineSearchStep(step, grad)
+                                                         : ControlStep(step, steps, grad);
+    if (stop) result_.stopped_early = true;
+    return stop;
+  }
 
-    // Visibility: recast every step (exact) or reuse the last refresh for K − 1 steps.
+  GradientRunResult Finish(int steps) {
+    if (law_.rule == StepRule::kLineSearch && steps > 0) {
+      // The final poses again with reasons (the results are the same; where the last trial was
+      // the one taken, the cache answers every pair the search asks).
+      eo_.reasons = true;
+      eo_.certificates = false;
+      eo_.recycle = &ev_.points;
+      ev_ = evaluator_.Evaluate(PlaceSensors(sensors_, world_), eo_);
+      result_.rays_cast += ev_.rays_cast;
+      ++result_.evaluations;
+    }
+    result_.trajectory.back().frozen_H_after = result_.trajectory.back().H;
+    result_.final_sensors = sensors_;
+    result_.final_evaluation = std::move(ev_);
+    return std::move(result_);
+  }
+
+ private:
+  // The normalized direction, its length Δt, Δt / 2, … until H rises (the first trial that
+  // raises it is taken); where none does, the sensors stay. Every trial is an exact evaluation
+  // without reasons (the run's last one gets them in Finish).
+  bool LineSearchStep(int step, const std::vector<Vec6>& grad) {
+    std::vector<Vec6> u(sensors_.size());
+    for (std::size_t i = 0; i < sensors_.size(); ++i)
+      u[i] = ControlVelocity(grad[i], law_, sensors_[i].fixed);
+    eo_.reasons = false;
+    eo_.certificates = true;
+    bool moved_any = false;
+    for (int trial = 0; trial < kLineSearchTrials && !moved_any; ++trial) {
+      std::vector<SensorSpec> next = sensors_;
+      const double h = std::ldexp(law_.dt, -trial);
+      for (std::size_t i = 0; i < sensors_.size(); ++i)
+        next[i].pose = EulerStep(sensors_[i].pose, u[i], h, BoundsOf(sensors_[i], scene_));
+      const std::vector<PlacedSensor> moved = PlaceSensors(next, world_);
+      eo_.recycle = &spare_;
+      Evaluation tried = evaluator_.Evaluate(moved, eo_);
+      CountStep(tried);
+      if (tried.H > ev_.H) {
+        result_.trajectory.back().frozen_H_after = evaluator_.FrozenH(moved, ev_.points);
+        spare_ = std::move(ev_.points);
+        ev_ = std::move(tried);
+        sensors_ = std::move(next);
+        moved_any = true;
+      } else {
+        spare_ = std::move(tried.points);
+      }
+    }
+    if (!moved_any) result_.trajectory.back().frozen_H_after = result_.trajectory.back().H;
+    const double t = step * law_.dt;
+    Record(t, true);
+    if (options_.progress) options_.progress(t, options_.duration, ev_.H);
+    return LevelledOff(t);
+  }
+
+  // eq. 32-36 with Δt, every sensor moved; visibility recast (exact) or, with
+  // visibility_refresh_steps K, reused from the last refresh for K − 1 steps.
+  bool ControlStep(int step, int steps, const std::vector<Vec6>& grad) {
+    for (std::size_t i = 0; i < sensors_.size(); ++i) {
+      const Vec6 u = ControlVelocity(grad[i], law_, sensors_[i].fixed);
+      sensors_[i].pose = EulerStep(sensors_[i].pose, u, law_.dt, BoundsOf(sensors_[i], scene_));
+    }
+    const std::vector<PlacedSensor> moved = PlaceSensors(sensors_, world_);
+    result_.trajectory.back().frozen_H_after = evaluator_.FrozenH(moved, ev_.points);
+
     const bool last = step == steps;
-    const bool exact = last || options.visibility_refresh_steps <= 1 ||
-                       step % options.visibility_refresh_steps == 0;
-    cache.reuse_stale = !exact;
-    eo.recycle = &ev.points;  // the last step's per-point arrays are no longer needed
+    const bool exact = last || options_.visibility_refresh_steps <= 1 ||
+                       step % options_.visibility_refresh_steps == 0;
+    cache_.reuse_stale = !exact;
+    eo_.recycle = &ev_.points;  // the last step's per-point arrays are no longer needed
     // Reasons only where they are read: the last evaluation (an early stop makes its own).
     // Without them, pairs whose blocker's certificate holds need neither measure nor re-check.
-    eo.reasons = last;
+    eo_.reasons = last;
     // (Certificates leave the cache's state of the pairs they settle unknown, where a re-check
     // stores them hidden: the same to an exact step, not to a stale one.)
-    eo.certificates = !last && options.visibility_refresh_steps <= 1;
-    ev = evaluator.Evaluate(moved, eo);
-    result.rays_cast += ev.rays_cast;
-    result.confirmed += cache.confirmed;
-    result.certified += cache.certified;
-    ++result.evaluations;
-    measure_cache();
-    const double t = step * law.dt;
-    record(t, ev, exact);
-    if (options.progress) options.progress(t, options.duration, ev.H);
+    eo_.certificates = !last && options_.visibility_refresh_steps <= 1;
+    ev_ = evaluator_.Evaluate(moved, eo_);
+    CountStep(ev_);
+    const double t = step * law_.dt;
+    Record(t, exact);
+    if (options_.progress) options_.progress(t, options_.duration, ev_.H);
+    if (!LevelledOff(t)) return false;
 
-    // Early stop: H rose by less than rel_tol over the window.
-    if (levelled_off(t, ev.H)) {
-      eo.reasons = true;
-      eo.certificates = false;
-      if (exact && !last) {
-        // The step's evaluation without reasons, again with them: the same poses, so the
-        // cache answers every pair its search asks (no ray), and the results are the same.
-        // Its rays are the step's.
-        const std::uint64_t rays = ev.rays_cast;
-        eo.recycle = &ev.points;
-        ev = evaluator.Evaluate(moved, eo);
-        FLASHCOV_CHECK_EQ(ev.rays_cast, std::uint64_t{0});  // the step's search, answered
-        ev.rays_cast = rays;
-      } else if (!exact) {  // the last row is always exact
-        cache.reuse_stale = false;
-        eo.recycle = &ev.points;
-        ev = evaluator.Evaluate(moved, eo);
-        result.rays_cast += ev.rays_cast;
-        result.confirmed += cache.confirmed;
-        result.trajectory.back().H = ev.H;
-        result.trajectory.back().H_normalized = ev.H_normalized;
-        result.trajectory.back().covered_fraction = ev.covered_fraction;
-        result.trajectory.back().exact = true;
-      }
-      result.stopped_early = true;
-      break;
+    // The run stops here: its last row exact and with reasons.
+    eo_.reasons = true;
+    eo_.certificates = false;
+    if (exact && !last) {
+      // The step's evaluation without reasons, again with them: the same poses, so the cache
+      // answers every pair its search asks (no ray), and the results are the same. Its rays
+      // are the step's.
+      const std::uint64_t rays = ev_.rays_cast;
+      eo_.recycle = &ev_.points;
+      ev_ = evaluator_.Evaluate(moved, eo_);
+      FLASHCOV_CHECK_EQ(ev_.rays_cast, std::uint64_t{0});  // the step's search, answered
+      ev_.rays_cast = rays;
+    } else if (!exact) {
+      cache_.reuse_stale = false;
+      eo_.recycle = &ev_.points;
+      ev_ = evaluator_.Evaluate(moved, eo_);
+      result_.rays_cast += ev_.rays_cast;
+      result_.confirmed += cache_.confirmed;
+      result_.trajectory.pop_back();
+      Record(t, true);
     }
+    return true;
   }
-  if (line_search && steps > 0) {
-    // The final poses again with reasons (the results are the same; where the last trial was
-    // the one taken, the cache answers every pair the search asks).
-    eo.reasons = true;
-    eo.certificates = false;
-    eo.recycle = &ev.points;
-    ev = evaluator.Evaluate(PlaceSensors(sensors, world), eo);
-    result.rays_cast += ev.rays_cast;
-    ++result.evaluations;
+
+  // Early stop: H at time t rose by less than rel_tol over the window.
+  bool LevelledOff(double t) const {
+    if (!options_.stop_window || t < *options_.stop_window - 1e-9) return false;
+    const double t0 = t - *options_.stop_window;
+    const TrajectoryRow* past = nullptr;
+    for (const TrajectoryRow& r : result_.trajectory)
+      if (r.t <= t0 + 1e-9) past = &r;
+    return past && ev_.H - past->H < options_.stop_rel_tol * std::abs(past->H);
   }
-  result.trajectory.back().frozen_H_after = result.trajectory.back().H;
-  result.final_sensors = sensors;
-  result.final_evaluation = std::move(ev);
-  return result;
+
+  void Record(double t, bool exact) {
+    TrajectoryRow row;
+    row.t = t;
+    row.H = ev_.H;
+    row.H_normalized = ev_.H_normalized;
+    row.covered_fraction = ev_.covered_fraction;
+    row.covered_weighted_fraction = ev_.covered_weighted_fraction;
+    row.exact = exact;
+    for (const SensorSpec& s : sensors_) row.poses.push_back(s.pose);
+    result_.trajectory.push_back(std::move(row));
+  }
+
+  // A step's evaluation: its rays, the pairs the cache settled, the cache's size.
+  void CountStep(const Evaluation& ev) {
+    result_.rays_cast += ev.rays_cast;
+    result_.confirmed += cache_.confirmed;
+    result_.certified += cache_.certified;
+    ++result_.evaluations;
+    MeasureCache();
+  }
+
+  void MeasureCache() {
+    result_.cache_pairs = std::max(result_.cache_pairs, cache_.StoredPairs());
+    result_.cache_bytes = std::max(result_.cache_bytes, cache_.Bytes());
+  }
+
+  const Evaluator& evaluator_;
+  const Scene& scene_;
+  const World& world_;
+  const ControlLaw law_;
+  const GradientRunOptions& options_;
+  std::vector<SensorSpec> sensors_;
+  VisibilityCache cache_;
+  EvaluateOptions eo_;
+  Evaluation ev_;
+  PointResults spare_;  // line_search: the per-point arrays of the trial evaluations
+  GradientRunResult result_;
+};
+
+}  // namespace
+
+GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<SensorSpec> sensors,
+                                       const GradientRunOptions& options) {
+  const ControlLaw law = ControlLawFrom(evaluator.scene().optimize);
+  const int steps = static_cast<int>(ControlSteps(options.duration, law.dt));
+  // ParseOptimize admits line_search only with visibility_refresh_steps 1: every trial exact.
+  FLASHCOV_CHECK(law.rule != StepRule::kLineSearch || options.visibility_refresh_steps <= 1);
+  GradientRun run(evaluator, std::move(sensors), options);
+  for (int step = 1; step <= steps; ++step)
+    if (run.Step(step, steps)) break;
+  return run.Finish(steps);
 }
 
 namespace {

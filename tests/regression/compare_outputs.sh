@@ -5,7 +5,8 @@
 # benchmark cities.
 #   tests/regression/compare_outputs.sh OLD_BINARY NEW_BINARY [--large]
 # Scenes: Delft, Linz district, VU8 box (each with --per-point and --gradient), paper_sim
-# optimize (gradient), a greedy optimize over a candidate grid on Delft, depth of the VU8, and
+# optimize (gradient; with the normalized and line_search step rules; with stale visibility
+# and an early stop), a greedy optimize over a candidate grid on Delft, depth of the VU8, and
 # city200k optimize (4 s); with --large also the 1 M and 10 M cities' per-point CSVs (hashed)
 # and ray counts. Needs the benchmark meshes (data/bench/make.sh) for city200k and --large.
 # Exit 0 when everything is identical; prints each difference otherwise.
@@ -65,6 +66,16 @@ run_both linz evaluate data/scenes/linz_district.yaml --out OUT --per-point OUT/
 run_both vu8 evaluate data/scenes/vu8_box.yaml --out OUT --per-point OUT/points.csv --gradient
 run_both vu8_depth depth data/scenes/vu8_box.yaml --sensor 0 --out OUT
 run_both paper optimize data/scenes/paper_sim.yaml --out OUT
+# The step rules, and a stale-visibility run that stops early (its last row made exact).
+for rule in normalized line_search; do
+  sed -e 's#\.\./meshes/#'"$repo"'/data/meshes/#' -e "s/^  dt: 0.1$/  dt: 0.1\n  step_rule: $rule/" \
+    data/scenes/paper_sim.yaml > "$work/paper_$rule.yaml"
+  run_both "paper_$rule" optimize "$work/paper_$rule.yaml" --out OUT --duration 5
+done
+sed -e 's#\.\./meshes/#'"$repo"'/data/meshes/#' \
+  -e 's/^  dt: 0.1$/  dt: 0.1\n  visibility_refresh_steps: 3\n  stop: {window: 2, rel_tol: 0.5}/' \
+  data/scenes/paper_sim.yaml > "$work/paper_stale_stop.yaml"
+run_both paper_stale_stop optimize "$work/paper_stale_stop.yaml" --out OUT
 run_both greedy optimize "$work/delft_greedy.yaml" --out OUT --method greedy
 if [ -f out/bench/city200k.ply ]; then
   run_both city200k optimize data/bench/city200k.yaml --out OUT --duration 4
