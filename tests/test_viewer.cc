@@ -190,6 +190,19 @@ TEST(Viewer, TheDataFileHoldsTheEvaluationsOwnBytes) {
   EXPECT_EQ(Array(js, "k"), Bytes(ev.points.k.data(), n));
   EXPECT_EQ(Array(js, "reason"), Bytes(ev.points.reason.data(), n));
   EXPECT_EQ(Array(js, "point"), "absent");
+  EXPECT_EQ(Array(js, "moving_source"), "absent");  // within the moving budget
+  // Above it, the arrays of MakeMotionModel's model.
+  ViewerRequest few{f.scene, f.world, f.scene.sensors, ev, report, "s.yaml"};
+  few.moving_budget = 20;
+  const std::string js_few = ViewerDataJs(few);
+  const ViewerSurface drawn = MakeViewerSurface(f.world, ev);
+  const ViewerMotionModel m = MakeMotionModel(drawn, DrawnCovered(drawn, ev), 20);
+  ASSERT_GT(m.Count(), 0u);
+  EXPECT_EQ(Array(js_few, "moving_vertices"), Bytes(m.vertices.data(), m.vertices.size()));
+  EXPECT_EQ(Array(js_few, "moving_triangles"), Bytes(m.triangles.data(), m.triangles.size()));
+  EXPECT_EQ(Array(js_few, "moving_source"), Bytes(m.source.data(), m.source.size()));
+  EXPECT_NE(js_few.find("\"triangles_moving\":" + std::to_string(m.Count()) + ","),
+            std::string::npos);
   // Both sensors cover something here, so the test holds covered and uncovered points.
   int covered = 0;
   for (std::size_t t = 0; t < n; ++t) covered += ev.points.k[t] > 0;
@@ -238,11 +251,105 @@ TEST(Viewer, TheDataFileIsTheSameBytesForOneAndTwoThreads) {
     RunInArena(1, nullptr, [&] { one = ViewerDataJs(q); });
     RunInArena(2, nullptr, [&] { two = ViewerDataJs(q); });
     EXPECT_EQ(one, two) << budget;
-    if (budget == kViewerTriangleBudget)  // 4.8 MB of indices: two pieces
+    if (budget == kViewerTriangleBudget) {  // 4.8 MB of indices: two pieces
       EXPECT_EQ(Array(one, "triangles").size(), 12u * 400'000u);
-    else  // one rectangle per reason
+      EXPECT_NE(Array(one, "moving_source"), "absent");  // above the moving budget
+    } else                                               // one rectangle per reason
       EXPECT_NE(one.find("\"triangles_drawn\":4,"), std::string::npos);
   }
+}
+
+// ---- The model drawn while the camera moves ----
+
+ViewerSurface SurfaceOf(const RawMesh& m) {
+  ViewerSurface s;
+  s.vertices = m.positions;
+  s.triangles = m.triangles;
+  return s;
+}
+
+TEST(ViewerMotion, ClustersTheCornersOfEachCubeAtTheirMean) {
+  // 2 × 2 squares in cubes of 1.5 m: A holds the corners with x, y in {0, 1}, B those with x = 2,
+  // y in {0, 1}, C those with x in {0, 1}, y = 2, D (2, 2). Only square (1, 1)'s two triangles
+  // (drawn 6 and 7) reach three cubes: A B D and A D C. A's 14 corners ((0,0) ×2, (1,0) ×3,
+  // (0,1) ×3, (1,1) ×6) have the mean (9/14, 9/14); B's (2,0) and (2,1) ×3: (2, 3/4); C's
+  // (3/4, 2); D's (2, 2).
+  const ViewerSurface s = SurfaceOf(Grid(2, 2));
+  const ViewerMotionModel m = ClusterSurface(s, std::vector<char>(8, 0), MotionKeep::kNone, 1.5);
+  EXPECT_EQ(m.source, (std::vector<std::uint32_t>{6, 7}));
+  EXPECT_EQ(m.triangles, (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3}));
+  const std::vector<double> want = {9.0 / 14, 9.0 / 14, 0, 2, 0.75, 0, 2, 2, 0, 0.75, 2, 0};
+  ASSERT_EQ(m.vertices.size(), want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) EXPECT_NEAR(m.vertices[i], want[i], 1e-15) << i;
+  EXPECT_EQ(m.kept, 0u);
+  EXPECT_EQ(m.cell, 1.5);
+}
+
+TEST(ViewerMotion, OfTrianglesOverTheSameThreeCubesTheLowestDrawnIndexStays) {
+  // In cubes of 2 m: (0.5, 0) and (0, 0) in cube (0, 0), (3.5, 0.5) and (3, 0) in (1, 0),
+  // (0, 3) in (0, 1). Triangles 0 and 1 span the same three cubes: 0 stays. The means take
+  // every corner in the cube, the dropped triangle's too.
+  ViewerSurface s;
+  s.vertices = {0.5, 0, 0, 3.5, 0.5, 0, 0, 3, 0, 0, 0, 0, 3, 0, 0};
+  s.triangles = {0, 1, 2, 3, 4, 2};
+  const ViewerMotionModel m = ClusterSurface(s, {0, 0}, MotionKeep::kNone, 2);
+  EXPECT_EQ(m.source, (std::vector<std::uint32_t>{0}));
+  EXPECT_EQ(m.vertices, (std::vector<double>{0.25, 0, 0, 3.25, 0.25, 0, 0, 3, 0}));
+}
+
+TEST(ViewerMotion, AroundCoveredTrianglesTheSurfaceStaysAsItIs) {
+  // 4 × 1 squares in cubes of 2 m: c0 holds x in {0, 1}, c1 x in {2, 3}, c2 x = 4. Triangle 0
+  // is covered. kZone: every vertex of c0 stays, so triangles 0 and 1 are drawn as they are,
+  // and triangle 3 ((1,0), (2,1), (1,1)) joins them to c1's cluster: its 12 corners (each of
+  // (2,0), (2,1), (3,0), (3,1) three times) at (2.5, 0.5). Triangle 2 ((1,0), (2,0), (2,1))
+  // has two corners in c1 and goes; the rest lie within c1 and c2.
+  const ViewerSurface s = SurfaceOf(Grid(4, 1));
+  std::vector<char> covered(8, 0);
+  covered[0] = 1;
+  const ViewerMotionModel zone = ClusterSurface(s, covered, MotionKeep::kZone, 2);
+  EXPECT_EQ(zone.source, (std::vector<std::uint32_t>{0, 1, 3}));
+  EXPECT_EQ(zone.kept, 2u);
+  EXPECT_EQ(zone.triangles, (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3, 1, 4, 2}));
+  EXPECT_EQ(zone.vertices, (std::vector<double>{0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 2.5, 0.5, 0}));
+  // kCovered: triangle 0's corners alone stay; (0, 1) is c0's cluster, the only corner there
+  // that moves (its mean is itself), so triangle 1 is no longer drawn as it is.
+  const ViewerMotionModel own = ClusterSurface(s, covered, MotionKeep::kCovered, 2);
+  EXPECT_EQ(own.source, (std::vector<std::uint32_t>{0, 1, 3}));
+  EXPECT_EQ(own.kept, 1u);
+  EXPECT_EQ(own.vertices, zone.vertices);
+  // Without covered triangles nothing reaches three cubes.
+  EXPECT_EQ(ClusterSurface(s, std::vector<char>(8, 0), MotionKeep::kZone, 2).Count(), 0u);
+}
+
+TEST(ViewerMotion, TheCellIsTheSmallestOfItsSequenceWithinTheBudget) {
+  // 60 × 40 squares: 4,800 triangles over 2,400 m².
+  const ViewerSurface s = SurfaceOf(Grid(60, 40));
+  std::vector<char> covered(s.DrawnCount(), 0);
+  covered[1000] = covered[1001] = 1;
+  EXPECT_EQ(MakeMotionModel(s, covered, 4800).Count(), 0u);  // within the budget: none
+  for (const std::size_t budget : {std::size_t{3000}, std::size_t{500}, std::size_t{40}}) {
+    const ViewerMotionModel m = MakeMotionModel(s, covered, budget);
+    ASSERT_GT(m.Count(), 0u) << budget;
+    EXPECT_LE(m.Count(), budget);
+    EXPECT_GE(m.kept, 2u) << budget;  // the covered pair at least, as it is
+    const double h0 = std::sqrt(2 * 2400.0 / static_cast<double>(budget - 2));
+    const double steps = std::log(m.cell / h0) / std::log(1.25);
+    EXPECT_NEAR(steps, std::round(steps), 1e-9) << budget;
+    // The cell before it leaves too many.
+    EXPECT_GT(ClusterSurface(s, covered, MotionKeep::kZone, m.cell / 1.25).Count(), budget);
+  }
+  // One large triangle (100,000 m², as a merged rectangle's) makes h0 too large: the cell is
+  // found below it.
+  ViewerSurface big = s;
+  const auto b = static_cast<std::uint32_t>(big.vertices.size() / 3);
+  big.vertices.insert(big.vertices.end(), {100, 0, 0, 600, 0, 0, 100, 400, 0});
+  big.triangles.insert(big.triangles.end(), {b, b + 1, b + 2});
+  covered.push_back(0);
+  const ViewerMotionModel m = MakeMotionModel(big, covered, 500);
+  const double h0 = std::sqrt(2 * (2400.0 + 100'000.0) / 498.0);
+  EXPECT_LT(m.cell, h0 / 1.2);
+  EXPECT_LE(m.Count(), 500u);
+  EXPECT_GT(ClusterSurface(big, covered, MotionKeep::kZone, m.cell / 1.25).Count(), 500u);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <optional>
 #include <string_view>
 #include <tuple>
@@ -281,6 +282,162 @@ ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::s
   return s;
 }
 
+// ---- The model drawn while the camera moves ----
+
+ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>& covered,
+                                 MotionKeep keep, double cell) {
+  FLASHCOV_CHECK(cell > 0);
+  FLASHCOV_CHECK_EQ(covered.size(), s.DrawnCount());
+  const std::size_t nv = s.vertices.size() / 3, drawn = s.DrawnCount();
+  ViewerMotionModel m;
+  m.cell = cell;
+  if (nv == 0) return m;
+  auto vertex = [&](std::uint32_t v) {
+    return Vec3(s.vertices[3 * v], s.vertices[3 * v + 1], s.vertices[3 * v + 2]);
+  };
+  Vec3 lo = Vec3::Constant(kInf);
+  for (std::size_t v = 0; v < nv; ++v) lo = lo.cwiseMin(vertex(static_cast<std::uint32_t>(v)));
+  // Each vertex's cube as one key of 21 bits per axis; the cubes numbered in key order.
+  constexpr double kMaxCube = (1 << 21) - 1;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(nv);
+  ParallelForBlocks(BlockCount(nv, kSumBlockSize), [&](std::size_t b) {
+    for (std::size_t v = b * kSumBlockSize, v1 = std::min(nv, v + kSumBlockSize); v < v1; ++v) {
+      std::uint64_t key = 0;
+      for (int k = 0; k < 3; ++k) {
+        const double c = std::floor((s.vertices[3 * v + k] - lo[k]) / cell);
+        key |= static_cast<std::uint64_t>(std::clamp(c, 0.0, kMaxCube)) << (21 * k);
+      }
+      keyed[v] = {key, static_cast<std::uint32_t>(v)};
+    }
+  });
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::uint32_t> cube_of(nv);
+  std::uint32_t cubes = 0;
+  for (std::size_t i = 0; i < nv; ++i) {
+    if (i > 0 && keyed[i].first != keyed[i - 1].first) ++cubes;
+    cube_of[keyed[i].second] = cubes;
+  }
+  const std::uint32_t* tri = s.triangles.data();
+  // The corners that stay where they are: every vertex in a cube holding a covered triangle's
+  // corner (kZone), or the covered triangles' corners (kCovered).
+  std::vector<char> exact(nv, 0);
+  if (keep != MotionKeep::kNone) {
+    std::vector<char> zone(std::size_t{cubes} + 1, 0);
+    for (std::size_t d = 0; d < drawn; ++d)
+      if (covered[d])
+        for (int k = 0; k < 3; ++k) {
+          exact[tri[3 * d + k]] = 1;
+          zone[cube_of[tri[3 * d + k]]] = 1;
+        }
+    if (keep == MotionKeep::kZone)
+      for (std::size_t v = 0; v < nv; ++v) exact[v] = zone[cube_of[v]];
+  }
+  // A corner's place: its own (cubes + 1 + v) where exact, else its cube's cluster, at the mean
+  // of the other corners in the cube, summed in drawn order.
+  auto place = [&](std::uint32_t v) -> std::size_t {
+    return exact[v] ? std::size_t{cubes} + 1 + v : cube_of[v];
+  };
+  std::vector<Vec3> sum(std::size_t{cubes} + 1, Vec3::Zero());
+  std::vector<std::uint32_t> count(sum.size(), 0);
+  for (std::size_t i = 0; i < 3 * drawn; ++i)
+    if (!exact[tri[i]]) {
+      sum[cube_of[tri[i]]] += vertex(tri[i]);
+      ++count[cube_of[tri[i]]];
+    }
+  // The triangles over three places, the lowest drawn index of each set of three.
+  struct Spanning {
+    std::array<std::size_t, 3> set;  // sorted
+    std::uint32_t drawn;
+  };
+  std::vector<Spanning> spanning;
+  for (std::size_t d = 0; d < drawn; ++d) {
+    std::array<std::size_t, 3> c = {place(tri[3 * d]), place(tri[3 * d + 1]),
+                                    place(tri[3 * d + 2])};
+    if (c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) continue;
+    std::sort(c.begin(), c.end());
+    spanning.push_back({c, static_cast<std::uint32_t>(d)});
+  }
+  std::sort(spanning.begin(), spanning.end(), [](const Spanning& a, const Spanning& b) {
+    return std::tie(a.set, a.drawn) < std::tie(b.set, b.drawn);
+  });
+  spanning.erase(std::unique(spanning.begin(), spanning.end(),
+                             [](const Spanning& a, const Spanning& b) { return a.set == b.set; }),
+                 spanning.end());
+  std::vector<std::uint32_t> order;
+  for (const Spanning& t : spanning) order.push_back(t.drawn);
+  std::sort(order.begin(), order.end());
+  // The triangles in drawn order, their corners in the drawn triangle's order, and the places
+  // they use in first-use order.
+  constexpr std::uint32_t kUnused = 0xffffffffu;
+  std::vector<std::uint32_t> cluster_index(sum.size(), kUnused), own_index(nv, kUnused);
+  m.source.reserve(order.size());
+  m.triangles.reserve(3 * order.size());
+  for (const std::uint32_t d : order) {
+    m.source.push_back(d);
+    m.kept += exact[tri[3 * d]] && exact[tri[3 * d + 1]] && exact[tri[3 * d + 2]] ? 1 : 0;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = tri[3 * d + k], c = cube_of[v];
+      std::uint32_t& index = exact[v] ? own_index[v] : cluster_index[c];
+      if (index == kUnused) {
+        index = static_cast<std::uint32_t>(m.vertices.size() / 3);
+        const Vec3 p = exact[v] ? vertex(v) : Vec3(sum[c] / static_cast<double>(count[c]));
+        m.vertices.insert(m.vertices.end(), {p.x(), p.y(), p.z()});
+      }
+      m.triangles.push_back(index);
+    }
+  }
+  return m;
+}
+
+std::vector<char> DrawnCovered(const ViewerSurface& s, const Evaluation& ev) {
+  const std::size_t drawn = s.DrawnCount(), own = drawn - s.merged_reason.size();
+  std::vector<char> covered(drawn, 0);
+  for (std::size_t d = 0; d < own; ++d)
+    covered[d] = ev.points.k[s.point.empty() ? d : s.point[d]] > 0;
+  return covered;
+}
+
+ViewerMotionModel MakeMotionModel(const ViewerSurface& s, const std::vector<char>& covered,
+                                  std::size_t budget) {
+  if (s.DrawnCount() <= budget) return {};
+  double area = 0;
+  Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+  for (std::size_t d = 0; d < s.DrawnCount(); ++d) {
+    std::array<Vec3, 3> c;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = s.triangles[3 * d + k];
+      c[k] = Vec3(s.vertices[3 * v], s.vertices[3 * v + 1], s.vertices[3 * v + 2]);
+      lo = lo.cwiseMin(c[k]), hi = hi.cwiseMax(c[k]);
+    }
+    area += 0.5 * (c[1] - c[0]).cross(c[2] - c[0]).norm();
+  }
+  const auto n_covered = static_cast<std::size_t>(std::count(covered.begin(), covered.end(), 1));
+  const double extent = (hi - lo).maxCoeff();
+  const double room = static_cast<double>(budget > n_covered ? budget - n_covered : 1);
+  double h0 = std::sqrt(2 * area / room);
+  if (!(h0 > 0)) h0 = extent > 0 ? extent / std::sqrt(room) : 1;
+  for (const MotionKeep keep : {MotionKeep::kZone, MotionKeep::kCovered, MotionKeep::kNone}) {
+    if (keep != MotionKeep::kNone && 2 * n_covered > budget) continue;
+    auto at = [&](double cell) { return ClusterSurface(s, covered, keep, cell); };
+    ViewerMotionModel m = at(h0);
+    if (m.Count() <= budget) {
+      // Finer cubes while they fit (h0 overestimates where large triangles hold the area).
+      for (ViewerMotionModel finer = at(m.cell / 1.25); finer.Count() <= budget;
+           finer = at(m.cell / 1.25))
+        m = std::move(finer);
+    } else {
+      while (m.Count() > budget && (m.cell <= extent || keep == MotionKeep::kNone)) {
+        FLASHCOV_CHECK(m.cell <= 4 * extent + 1);  // one cube holds every corner before this
+        m = at(m.cell * 1.25);
+      }
+      if (m.Count() > budget) continue;
+    }
+    // A model of no triangle would draw nothing while the view moves: none then.
+    return m.Count() > 0 ? m : ViewerMotionModel{};
+  }
+  return {};  // not reached: kNone ends in the loop
+}
+
 namespace {
 
 // ---- viewer_data.js ----
@@ -404,6 +561,7 @@ void ViewerDataJs(const ViewerRequest& q, const OutputSet::Sink& sink) {
   const std::size_t n = world.points.size();
   const ViewerSurface s = MakeViewerSurface(world, ev, q.budget);
   const std::size_t drawn = s.DrawnCount();
+  const ViewerMotionModel moving = MakeMotionModel(s, DrawnCovered(s, ev), q.moving_budget);
 
   // Covered points' coverage range: the ramps' ends (heatmap.png's overview and coverage.ply).
   double lo = kInf, hi = -kInf;
@@ -418,6 +576,10 @@ void ViewerDataJs(const ViewerRequest& q, const OutputSet::Sink& sink) {
   w.Key("triangle_budget").Int(static_cast<long long>(q.budget));
   w.Key("merged_points").Int(static_cast<long long>(s.merged_points));
   w.Key("merged_triangles").Int(static_cast<long long>(s.merged_reason.size()));
+  w.Key("moving_budget").Int(static_cast<long long>(q.moving_budget));
+  w.Key("triangles_moving").Int(static_cast<long long>(moving.Count()));
+  w.Key("moving_cell").Number(moving.cell);
+  w.Key("moving_kept").Int(static_cast<long long>(moving.kept));
   w.Key("origin").NumberArray(world.origin.data(), 3);
   w.Key("bounds_min").NumberArray(world.bounds_min.data(), 3);
   w.Key("bounds_max").NumberArray(world.bounds_max.data(), 3);
@@ -467,6 +629,11 @@ void ViewerDataJs(const ViewerRequest& q, const OutputSet::Sink& sink) {
   PutArray(sink, "vertices", s.vertices.data(), s.vertices.size());
   PutArray(sink, "triangles", s.triangles.data(), s.triangles.size());
   PutArray(sink, "wire", wire.data(), wire.size());
+  if (moving.Count() > 0) {
+    PutArray(sink, "moving_vertices", moving.vertices.data(), moving.vertices.size());
+    PutArray(sink, "moving_triangles", moving.triangles.data(), moving.triangles.size());
+    PutArray(sink, "moving_source", moving.source.data(), moving.source.size());
+  }
   if (s.point.empty()) {
     PutArray(sink, "coverage", pr.coverage.data(), n);
     PutArray(sink, "cell", pr.cell.data(), n);

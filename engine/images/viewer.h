@@ -41,6 +41,44 @@ inline constexpr std::uint32_t kMergedTriangle = 0xffffffffu;
 ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev,
                                 std::size_t budget = kViewerTriangleBudget);
 
+// The most triangles drawn while the camera moves (orbit, pan, zoom): above it the page draws a
+// reduced model (ViewerMotionModel) while the view changes and the whole surface once it rests.
+// Software WebGL (SwiftShader, two cores) draws about 150 k triangles at 10 frames per second.
+inline constexpr std::size_t kViewerMovingBudget = 100'000;
+
+// The surface drawn while the camera moves. The drawn triangles' corners are clustered in the
+// cubes of edge `cell` of a grid from the vertices' minimum corner, each cluster at the mean of
+// its corners; a triangle stays where its corners fall in three places, one per set of three
+// places (the lowest drawn index). Around the covered triangles corners stay where they are
+// (each its own place): with `keep` kZone, every vertex of a cube that holds a covered
+// triangle's corner; with kCovered, the covered triangles' corners. The triangles between the
+// two are kept too, so the surface has no gap where it turns from one to the other. The
+// triangles are in drawn order; `source` is the drawn triangle whose colour each one takes.
+struct ViewerMotionModel {
+  std::vector<double> vertices;  // local, three per vertex
+  std::vector<std::uint32_t> triangles;
+  std::vector<std::uint32_t> source;
+  double cell = 0;
+  std::size_t kept = 0;  // triangles drawn as they are (three corners in place)
+  std::size_t Count() const { return source.size(); }
+};
+enum class MotionKeep { kZone, kCovered, kNone };
+ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>& covered,
+                                 MotionKeep keep, double cell);
+
+// Per drawn triangle: its task point is covered (a merged rectangle's is not).
+std::vector<char> DrawnCovered(const ViewerSurface& s, const Evaluation& ev);
+
+// Empty when the surface has at most `budget` triangles. Else ClusterSurface with kZone, then
+// kCovered, then kNone (the first two only while the covered fit in half the budget), at the
+// smallest cell of h0 · 1.25^i (i of either sign) that leaves at most `budget` triangles: from
+// h0 = sqrt(2 A / (budget - C)) for the drawn area A and the C covered (a surface clustered in
+// cubes of edge h keeps about 2 A / h²), down while the finer cubes fit, or up until they do
+// (to the surface's extent; kNone always ends there: one cube holds every corner). Empty too
+// where that leaves no triangle.
+ViewerMotionModel MakeMotionModel(const ViewerSurface& s, const std::vector<char>& covered,
+                                  std::size_t budget = kViewerMovingBudget);
+
 struct ViewerRequest {
   const Scene& scene;
   const World& world;
@@ -49,6 +87,7 @@ struct ViewerRequest {
   std::string report_json;  // the run's report.json, shown in the summary panel
   std::string title;        // the scene file's name
   std::size_t budget = kViewerTriangleBudget;
+  std::size_t moving_budget = kViewerMovingBudget;
 };
 
 // viewer_data.js, handed to `sink` in pieces; typed arrays as base64 (little-endian).

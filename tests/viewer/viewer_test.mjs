@@ -95,16 +95,24 @@ try {
     `task points ${body.triangles}, drawn ${body.trianglesDrawn}, sensors ${body.sensors}`);
   if (args.measure) {
     const fps = await page.evaluate(() => window.flashcovViewer.orbit(5));
+    const wholeFps = await page.evaluate(() => window.flashcovViewer.orbit(5, true));
     const pickMs = await page.evaluate(() => {
       const t = performance.now();
       window.flashcovViewer.pick(400, 300);
       return performance.now() - t;
     });
-    console.log(`orbit: ${fps.toFixed(1)} frames per second; a pick at the centre ${pickMs.toFixed(0)} ms`);
+    await page.evaluate(() => window.flashcovViewer.drawFrame(true));
+    await shot('moving');
+    await page.evaluate(() => window.flashcovViewer.drawFrame(false));
+    console.log(`orbit: ${fps.toFixed(1)} frames per second moving (${body.trianglesMoving} triangles), ` +
+      `${wholeFps.toFixed(1)} drawing the whole surface; a pick at the centre ${pickMs.toFixed(0)} ms`);
     await page.evaluate(() => window.flashcovViewer.viewTop());
     await shot('top');
     await page.evaluate(() => window.flashcovViewer.viewSensors());
     await shot('sensors');
+    await page.evaluate(() => window.flashcovViewer.drawFrame(true));
+    await shot('sensors_moving');
+    await page.evaluate(() => window.flashcovViewer.drawFrame(false));
     await page.evaluate(() => window.flashcovViewer.setField('k'));
     await shot('sensors_k');
     check(errors.length === 0, 'no console error: ' + errors.join(' | '));
@@ -205,6 +213,40 @@ async function runChecks(page, report, body, shot) {
   await page.evaluate(() => window.flashcovViewer.setField('overview'));
   await snap(page, 'back');
   check((await diff(page, 'first', 'back')).changed === 0, 'back to overview: the same pixels');
+
+  // While the view moves, the reduced model: coloured, not the whole surface's pixels, and the
+  // whole surface's again once drawn at rest. A real drag draws it, and the whole surface
+  // returns once the view has rested.
+  const meta = await page.evaluate(() => window.flashcovViewerData.meta);
+  const moving = Number(body.trianglesMoving);
+  check(moving === meta.triangles_moving && moving > 0 && moving <= meta.moving_budget &&
+    moving < Number(body.trianglesDrawn),
+  `data-triangles-moving ${moving}: the reduced model within its budget of ${meta.moving_budget} ` +
+    `(${meta.moving_kept} triangles as they are, the rest clustered in ${meta.moving_cell.toFixed(2)} m cubes)`);
+  await page.evaluate(() => window.flashcovViewer.drawFrame(true));
+  await snap(page, 'moving');
+  await shot('moving');
+  const movingSurface = await page.evaluate(() => window.flashcovTest.surface('moving'));
+  const fromWhole = (await diff(page, 'first', 'moving')).fraction;
+  check(movingSurface.surface >= 0.2 && fromWhole > 0,
+    `a moving frame: surface over ${(100 * movingSurface.surface).toFixed(1)} % of the canvas, ` +
+    `${(100 * fromWhole).toFixed(1)} % of the pixels not the whole surface's`);
+  await page.evaluate(() => window.flashcovViewer.drawFrame(false));
+  await snap(page, 'rest');
+  check((await diff(page, 'first', 'rest')).changed === 0, 'at rest: the whole surface, the same pixels');
+  const before = await page.evaluate(() => window.flashcovViewer.frameCount());
+  await page.mouse.move(400, 300);
+  await page.mouse.down();
+  await page.mouse.move(440, 310, {steps: 4});
+  await page.evaluate(() => new Promise((r) => requestAnimationFrame(r)));
+  const during = await page.evaluate(() => window.flashcovViewer.frameCount());
+  await page.mouse.up();
+  await page.waitForTimeout(800);
+  const after = await page.evaluate(() => window.flashcovViewer.frameCount());
+  const last = await page.evaluate(() => window.flashcovViewer.lastFrame());
+  check(during.moving > before.moving && after.whole > during.whole && last === 'whole',
+    `a drag draws ${during.moving - before.moving} frame(s) of the reduced model, the view at rest ` +
+    `${after.whole - during.whole} of the whole surface, the last`);
 
   // Hiding a sensor removes its wireframe (and marker): the pixels that change had its colour.
   const colour = await page.evaluate(() => window.flashcovViewerData.meta.colours.sensor[0]);

@@ -66,6 +66,12 @@ async function load() {
   const point = bytes('point');
   d.point = point ? new Uint32Array(point) : null;
   d.drawn = d.triangles.length / 3;
+  // The reduced model drawn while the camera moves (absent within its budget).
+  const movingSource = bytes('moving_source');
+  d.moving = movingSource
+    ? {vertices: new Float64Array(bytes('moving_vertices')), triangles: new Uint32Array(bytes('moving_triangles')),
+      source: new Uint32Array(movingSource)}
+    : null;
   return d;
 }
 
@@ -123,10 +129,11 @@ void main() {
   gl_FragColor = vec4(vColor * shade, 1.0);
 }`;
 
-function buildSurface(d, centre) {
-  const n = d.drawn;
+// Triangles (vertices: local, double; three indices each) as one mesh, re-centred in float32,
+// with one colour per triangle (`paint`).
+function buildSurface(v, tri, centre) {
+  const n = tri.length / 3;
   const pos = new Float32Array(9 * n);
-  const v = d.vertices, tri = d.triangles;
   for (let i = 0; i < 3 * n; ++i) {
     const j = 3 * tri[i];
     pos[3 * i] = v[j] - centre[0];
@@ -145,12 +152,15 @@ function buildSurface(d, centre) {
   return new THREE.Mesh(geometry, material);
 }
 
-function paint(mesh, d, field) {
+// Colours the mesh's triangles by `field`; triangle i takes drawn triangle source[i]'s colour
+// (the identity when source is null).
+function paint(mesh, d, field, source = null) {
   const colourOf = makeColourOf(d, field);
   const attr = mesh.geometry.getAttribute('color');
   const out = attr.array;
-  for (let i = 0; i < d.drawn; ++i) {
-    const c = colourOf(i);
+  const n = out.length / 9;
+  for (let i = 0; i < n; ++i) {
+    const c = colourOf(source ? source[i] : i);
     for (let k = 0; k < 9; k += 3) {
       out[9 * i + k] = c[0];
       out[9 * i + k + 1] = c[1];
@@ -257,13 +267,26 @@ async function main() {
   controls.enableDamping = false;
   controls.screenSpacePanning = true;
 
-  const surface = buildSurface(d, centre);
+  const surface = buildSurface(d.vertices, d.triangles, centre);
   scene.add(surface);
+  // While the view changes, the reduced model stands in for the surface; REST_MS after the last
+  // change the whole surface is drawn again.
+  const motion = d.moving ? buildSurface(d.moving.vertices, d.moving.triangles, centre) : null;
+  if (motion) {
+    motion.material = surface.material;
+    motion.visible = false;
+    scene.add(motion);
+  }
+  const REST_MS = 250;
   const {group: sensorGroup, sensors} = buildSensors(d, centre);
   scene.add(sensorGroup);
 
   let field = 'overview';
-  paint(surface, d, field);
+  function paintAll() {
+    paint(surface, d, field);
+    if (motion) paint(motion, d, field, d.moving.source);
+  }
+  paintAll();
 
   function resize() {
     const w = window.innerWidth, h = window.innerHeight;
@@ -276,21 +299,48 @@ async function main() {
   }
   let pending = false;
   let started = false;  // no frame before the page is set up: one first frame
-  function render() {
+  let restTimer = 0;
+  let lastFrame = '';  // what the last frame drew: 'moving' (the reduced model) or 'whole'
+  const frameCount = {moving: 0, whole: 0};
+
+  // A frame: of the whole surface, or with `moving` of the reduced model where there is one.
+  function render(moving = false) {
     if (!started) return;
+    const reduced = moving && motion !== null;
+    lastFrame = reduced ? 'moving' : 'whole';
+    ++frameCount[lastFrame];
+    surface.visible = !reduced;
+    if (motion) motion.visible = reduced;
     camera.updateMatrixWorld();  // the view's own matrix for the light, not the last frame's
     surface.material.uniforms.upView.value.set(0, 0, 1).transformDirection(camera.matrixWorldInverse);
     renderer.render(scene, camera);
   }
+  // The view changed (orbit, pan, zoom): a frame of the reduced model on the next animation
+  // frame, and one of the whole surface once the view has rested for REST_MS.
   function requestRender() {
+    if (motion) {
+      clearTimeout(restTimer);
+      restTimer = setTimeout(() => render(false), REST_MS);
+    }
     if (pending) return;
     pending = true;
     requestAnimationFrame(() => {
       pending = false;
-      render();
+      render(true);
     });
   }
-  controls.addEventListener('change', requestRender);
+  controls.addEventListener('change', () => {
+    if (!placing) requestRender();
+  });
+  // A view set from the page (the view buttons, the test hooks): a frame of the whole surface.
+  let placing = false;
+  function placeCamera() {
+    placing = true;
+    controls.update();
+    placing = false;
+    clearTimeout(restTimer);
+    render();
+  }
 
   // The distance at which the box of half-sizes (hx, hy) fills the view (vertical fov, aspect).
   function fitDistance(hx, hy) {
@@ -304,16 +354,14 @@ async function main() {
     const dir = new THREE.Vector3(-0.35, -0.8, 0.75).normalize();
     camera.position.copy(dir.multiplyScalar(dist));
     camera.up.set(0, 0, 1);
-    controls.update();
-    render();
+    placeCamera();
   }
   function viewTop() {
     controls.target.set(0, 0, 0);
     const h = half[2] + 1.08 * fitDistance(half[0], half[1]);
     camera.position.set(0, -1e-4 * h, h);
     camera.up.set(0, 0, 1);
-    controls.update();
-    render();
+    placeCamera();
   }
   // From above the sensors, their regions filling the view.
   function viewSensors() {
@@ -325,8 +373,7 @@ async function main() {
     const dist = 1.15 * fitDistance(0.5 * size.x, 0.5 * size.y);
     camera.position.set(c.x - 0.3 * dist, c.y - 0.7 * dist, c.z + 0.75 * dist);
     camera.up.set(0, 0, 1);
-    controls.update();
-    render();
+    placeCamera();
   }
   // From just behind and above sensor i, along its boresight: its region and what it sees.
   function viewSensor(i) {
@@ -335,8 +382,7 @@ async function main() {
     camera.position.copy(s.position).addScaledVector(s.boresight, -0.3 * r).add(new THREE.Vector3(0, 0, 0.15 * r));
     controls.target.copy(s.position).addScaledVector(s.boresight, 0.35 * r);
     camera.up.set(0, 0, 1);
-    controls.update();
-    render();
+    placeCamera();
   }
 
   // ---- Panels ----
@@ -349,6 +395,11 @@ async function main() {
       (meta.triangles_drawn > meta.triangle_budget
         ? `, above the budget of ${meta.triangle_budget.toLocaleString('en')}: no uncovered flat ground to merge).`
         : ').');
+  const whileMoving = motion
+    ? `While the view moves: a reduced model of ${d.moving.source.length.toLocaleString('en')} triangles ` +
+      `(budget ${meta.moving_budget.toLocaleString('en')}; corners merged in ${formatG(meta.moving_cell, 3)} m cubes, ` +
+      'each triangle in the colour of one it stands for); at rest, the whole surface.'
+    : '';
   summary.append(
     el('h1', {}, meta.title || 'flashcov'),
     el('table', {},
@@ -356,7 +407,8 @@ async function main() {
       el('tr', {}, el('th', {}, 'covered'), el('td', {}, `${percent(report.covered_area, report.total_area)} · ${area(report.covered_area)} of ${area(report.total_area)}`)),
       el('tr', {}, el('th', {}, 'task points'), el('td', {}, report.task_points.toLocaleString('en'))),
       el('tr', {}, el('th', {}, 'sensors'), el('td', {}, String(report.sensors.length)))),
-    el('p', {class: 'note', id: 'simplified'}, simplified));
+    el('p', {class: 'note', id: 'simplified'}, simplified),
+    ...(motion ? [el('p', {class: 'note', id: 'moving'}, whileMoving)] : []));
 
   const fieldBox = document.getElementById('fields');
   const buttons = {};
@@ -420,7 +472,7 @@ async function main() {
     if (!FIELDS.some(([f]) => f === name)) throw new Error('unknown field ' + name + ': one of ' + FIELDS.map(([f]) => f).join(', '));
     field = name;
     for (const [f] of FIELDS) buttons[f].classList.toggle('on', f === name);
-    paint(surface, d, field);
+    paintAll();
     fillLegend();
     render();
   }
@@ -561,14 +613,20 @@ async function main() {
     down = null;
   });
 
-  // Frames per second while the camera turns about the target for `seconds` (measurement).
-  function orbit(seconds = 3) {
+  // Frames per second while the camera turns about the target for `seconds` (measurement):
+  // frames of the reduced model, as while a person turns the view, or with `whole` of the
+  // whole surface. The camera then returns to where it was, and the whole surface is drawn.
+  function orbit(seconds = 3, whole = false) {
+    const from = camera.position.clone();
     return new Promise((resolve) => {
       const start = performance.now();
       let frames = 0;
       const step = () => {
         const now = performance.now();
         if (now - start >= seconds * 1000) {
+          camera.position.copy(from);
+          camera.lookAt(controls.target);
+          render();
           resolve((frames * 1000) / (now - start));
           return;
         }
@@ -577,7 +635,7 @@ async function main() {
         off.applyAxisAngle(new THREE.Vector3(0, 0, 1), a);
         camera.position.copy(controls.target).add(off);
         camera.lookAt(controls.target);
-        render();
+        render(!whole);
         ++frames;
         requestAnimationFrame(step);
       };
@@ -598,12 +656,18 @@ async function main() {
     const i = drawnOf(taskPoint);
     return i < 0 ? null : valuesOf(i);
   }
-  window.flashcovViewer = {setField, setSensorVisible, screenPosition, pick, values, orbit, viewTop, viewOblique,
-    viewSensors, viewSensor, timings: null};
+  // A frame of the current view: the reduced model when `moving` (where there is one).
+  function drawFrame(moving) {
+    clearTimeout(restTimer);
+    render(!!moving);
+  }
+  window.flashcovViewer = {setField, setSensorVisible, screenPosition, pick, values, orbit, drawFrame,
+    lastFrame: () => lastFrame, frameCount: () => ({...frameCount}), viewTop, viewOblique, viewSensors, viewSensor, timings: null};
   requestAnimationFrame(() => {
     const b = document.body;
     b.dataset.triangles = String(meta.task_points);
     b.dataset.trianglesDrawn = String(d.drawn);
+    b.dataset.trianglesMoving = String(motion ? d.moving.source.length : d.drawn);
     b.dataset.sensors = String(meta.sensors.length);
     window.flashcovViewer.timings = {
       data_parsed_ms: t0, decode_ms: tDecoded - t0, build_ms: tBuilt - tDecoded, render_ms: tRendered - tBuilt,
