@@ -284,20 +284,18 @@ ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev, std::s
 
 // ---- The model drawn while the camera moves ----
 
-ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>& covered,
-                                 MotionKeep keep, double cell) {
-  FLASHCOV_CHECK(cell > 0);
-  FLASHCOV_CHECK_EQ(covered.size(), s.DrawnCount());
-  const std::size_t nv = s.vertices.size() / 3, drawn = s.DrawnCount();
-  ViewerMotionModel m;
-  m.cell = cell;
-  if (nv == 0) return m;
-  auto vertex = [&](std::uint32_t v) {
-    return Vec3(s.vertices[3 * v], s.vertices[3 * v + 1], s.vertices[3 * v + 2]);
-  };
+namespace {
+
+Vec3 VertexOf(const ViewerSurface& s, std::uint32_t v) {
+  return Vec3(s.vertices[3 * v], s.vertices[3 * v + 1], s.vertices[3 * v + 2]);
+}
+
+// Each vertex's cube of edge `cell` from the vertices' minimum corner, the cubes numbered in
+// the order of their keys (21 bits per axis); `cubes` becomes their count.
+std::vector<std::uint32_t> CubeOfVertex(const ViewerSurface& s, double cell, std::size_t& cubes) {
+  const std::size_t nv = s.vertices.size() / 3;
   Vec3 lo = Vec3::Constant(kInf);
-  for (std::size_t v = 0; v < nv; ++v) lo = lo.cwiseMin(vertex(static_cast<std::uint32_t>(v)));
-  // Each vertex's cube as one key of 21 bits per axis; the cubes numbered in key order.
+  for (std::size_t v = 0; v < nv; ++v) lo = lo.cwiseMin(VertexOf(s, static_cast<std::uint32_t>(v)));
   constexpr double kMaxCube = (1 << 21) - 1;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(nv);
   ParallelForBlocks(BlockCount(nv, kSumBlockSize), [&](std::size_t b) {
@@ -312,45 +310,47 @@ ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>
   });
   std::sort(keyed.begin(), keyed.end());
   std::vector<std::uint32_t> cube_of(nv);
-  std::uint32_t cubes = 0;
+  cubes = 0;
   for (std::size_t i = 0; i < nv; ++i) {
     if (i > 0 && keyed[i].first != keyed[i - 1].first) ++cubes;
-    cube_of[keyed[i].second] = cubes;
+    cube_of[keyed[i].second] = static_cast<std::uint32_t>(cubes);
   }
+  cubes += nv > 0 ? 1 : 0;
+  return cube_of;
+}
+
+// The corners that stay where they are: every vertex in a cube holding a covered triangle's
+// corner (kZone), or the covered triangles' corners (kCovered), none with kNone.
+std::vector<char> ExactVertices(const ViewerSurface& s, const std::vector<char>& covered,
+                                MotionKeep keep, const std::vector<std::uint32_t>& cube_of,
+                                std::size_t cubes) {
+  const std::size_t nv = cube_of.size();
   const std::uint32_t* tri = s.triangles.data();
-  // The corners that stay where they are: every vertex in a cube holding a covered triangle's
-  // corner (kZone), or the covered triangles' corners (kCovered).
   std::vector<char> exact(nv, 0);
-  if (keep != MotionKeep::kNone) {
-    std::vector<char> zone(std::size_t{cubes} + 1, 0);
-    for (std::size_t d = 0; d < drawn; ++d)
-      if (covered[d])
-        for (int k = 0; k < 3; ++k) {
-          exact[tri[3 * d + k]] = 1;
-          zone[cube_of[tri[3 * d + k]]] = 1;
-        }
-    if (keep == MotionKeep::kZone)
-      for (std::size_t v = 0; v < nv; ++v) exact[v] = zone[cube_of[v]];
-  }
-  // A corner's place: its own (cubes + 1 + v) where exact, else its cube's cluster, at the mean
-  // of the other corners in the cube, summed in drawn order.
-  auto place = [&](std::uint32_t v) -> std::size_t {
-    return exact[v] ? std::size_t{cubes} + 1 + v : cube_of[v];
-  };
-  std::vector<Vec3> sum(std::size_t{cubes} + 1, Vec3::Zero());
-  std::vector<std::uint32_t> count(sum.size(), 0);
-  for (std::size_t i = 0; i < 3 * drawn; ++i)
-    if (!exact[tri[i]]) {
-      sum[cube_of[tri[i]]] += vertex(tri[i]);
-      ++count[cube_of[tri[i]]];
-    }
-  // The triangles over three places, the lowest drawn index of each set of three.
+  if (keep == MotionKeep::kNone) return exact;
+  std::vector<char> zone(cubes, 0);
+  for (std::size_t d = 0; d < s.DrawnCount(); ++d)
+    if (covered[d])
+      for (int k = 0; k < 3; ++k) {
+        exact[tri[3 * d + k]] = 1;
+        zone[cube_of[tri[3 * d + k]]] = 1;
+      }
+  if (keep == MotionKeep::kZone)
+    for (std::size_t v = 0; v < nv; ++v) exact[v] = zone[cube_of[v]];
+  return exact;
+}
+
+// The drawn triangles whose corners have three places (`place`), the lowest drawn index of
+// each set of three, in drawn order.
+template <class Place>
+std::vector<std::uint32_t> SpanningTriangles(const ViewerSurface& s, const Place& place) {
   struct Spanning {
     std::array<std::size_t, 3> set;  // sorted
     std::uint32_t drawn;
   };
+  const std::uint32_t* tri = s.triangles.data();
   std::vector<Spanning> spanning;
-  for (std::size_t d = 0; d < drawn; ++d) {
+  for (std::size_t d = 0; d < s.DrawnCount(); ++d) {
     std::array<std::size_t, 3> c = {place(tri[3 * d]), place(tri[3 * d + 1]),
                                     place(tri[3 * d + 2])};
     if (c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) continue;
@@ -364,12 +364,41 @@ ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>
                              [](const Spanning& a, const Spanning& b) { return a.set == b.set; }),
                  spanning.end());
   std::vector<std::uint32_t> order;
+  order.reserve(spanning.size());
   for (const Spanning& t : spanning) order.push_back(t.drawn);
   std::sort(order.begin(), order.end());
+  return order;
+}
+
+}  // namespace
+
+ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>& covered,
+                                 MotionKeep keep, double cell) {
+  FLASHCOV_CHECK(cell > 0);
+  FLASHCOV_CHECK_EQ(covered.size(), s.DrawnCount());
+  const std::size_t nv = s.vertices.size() / 3;
+  ViewerMotionModel m;
+  m.cell = cell;
+  if (nv == 0) return m;
+  std::size_t cubes = 0;
+  const std::vector<std::uint32_t> cube_of = CubeOfVertex(s, cell, cubes);
+  const std::vector<char> exact = ExactVertices(s, covered, keep, cube_of, cubes);
+  // A corner's place: its own (cubes + v) where exact, else its cube's cluster, at the mean of
+  // the other corners in the cube, summed in drawn order.
+  const std::uint32_t* tri = s.triangles.data();
+  std::vector<Vec3> sum(cubes, Vec3::Zero());
+  std::vector<std::uint32_t> count(cubes, 0);
+  for (std::size_t i = 0; i < 3 * s.DrawnCount(); ++i)
+    if (!exact[tri[i]]) {
+      sum[cube_of[tri[i]]] += VertexOf(s, tri[i]);
+      ++count[cube_of[tri[i]]];
+    }
+  const std::vector<std::uint32_t> order = SpanningTriangles(
+      s, [&](std::uint32_t v) { return exact[v] ? cubes + v : std::size_t{cube_of[v]}; });
   // The triangles in drawn order, their corners in the drawn triangle's order, and the places
   // they use in first-use order.
   constexpr std::uint32_t kUnused = 0xffffffffu;
-  std::vector<std::uint32_t> cluster_index(sum.size(), kUnused), own_index(nv, kUnused);
+  std::vector<std::uint32_t> cluster_index(cubes, kUnused), own_index(nv, kUnused);
   m.source.reserve(order.size());
   m.triangles.reserve(3 * order.size());
   for (const std::uint32_t d : order) {
@@ -380,7 +409,7 @@ ViewerMotionModel ClusterSurface(const ViewerSurface& s, const std::vector<char>
       std::uint32_t& index = exact[v] ? own_index[v] : cluster_index[c];
       if (index == kUnused) {
         index = static_cast<std::uint32_t>(m.vertices.size() / 3);
-        const Vec3 p = exact[v] ? vertex(v) : Vec3(sum[c] / static_cast<double>(count[c]));
+        const Vec3 p = exact[v] ? VertexOf(s, v) : Vec3(sum[c] / static_cast<double>(count[c]));
         m.vertices.insert(m.vertices.end(), {p.x(), p.y(), p.z()});
       }
       m.triangles.push_back(index);
