@@ -494,6 +494,50 @@ TEST(Greedy, PicksTheKnownOptimumAndNeverLosesCoverage) {
 // block's culling keeps, far fewer than points × sensors (what a dense cache would hold), while
 // blockers still settle most hidden pairs of the creeping sensors, and every step equals a
 // fresh evaluation, pair by pair, reasons included (and with certificates, without reasons).
+TEST(Optimizer, FarBlocksAreSettledFromTheirBoxesAsAFreshEvaluationSettlesThem) {
+  // A 2 km strip of ground with two sensors at its west end: the blocks of the east end lie
+  // beyond every sensor's reach (the coverage floor's), the others not.
+  RawMesh m;
+  for (double x = 0; x < 2000; x += 40) test::AddGrid(m, x, 0, x + 40, 8, 0, 8);
+  for (double x : {10.0, 30.0}) test::AddWallX(m, x, 0, 8, 0, 1.5);
+  auto f = MakeFixture(BiSceneText("", "",
+                                   "  - {model: bi, position: [2, 4, 4], rotation_deg: [180, 20, "
+                                   "0]}\n  - {model: bi, position: [20, 3, 3], rotation_deg: "
+                                   "[170, -10, 30]}\n"),
+                       m);
+  const Evaluator ev = f->Eval();
+  auto at = PlaceSensors(f->scene.sensors, f->world);
+  VisibilityCache cache;
+  EvaluateOptions eo;
+  eo.cache = &cache;
+  eo.reasons = false;
+  for (int step = 0; step < 4; ++step) {
+    const Evaluation a = ev.Evaluate(at, eo);
+    EvaluateOptions fresh;
+    fresh.reasons = false;
+    const Evaluation b = ev.Evaluate(at, fresh);
+    ExpectSameResults(a, b, step);
+    EXPECT_EQ(a.points.reason, b.points.reason) << step;  // kReasonNotSearched where uncovered
+    EXPECT_EQ(a.culled_pairs, b.culled_pairs) << step;
+    if (step == 0) {
+      EXPECT_EQ(a.rays_cast, b.rays_cast);
+    }
+    ASSERT_FALSE(::testing::Test::HasFailure());
+    // Some blocks are far, not all; a far block keeps no pair.
+    EXPECT_GT(cache.far_blocks, 0u) << step;
+    EXPECT_LT(cache.far_blocks, cache.blocks.size()) << step;
+    ASSERT_EQ(cache.block_box.size(), 2 * cache.blocks.size());
+    std::size_t empty = 0;
+    for (const auto& blk : cache.blocks) empty += blk.empty();
+    EXPECT_GE(empty, cache.far_blocks) << step;
+    Creep(at, 1.0);
+  }
+  // With reasons (the run's last evaluation) every block takes the steps: none is settled so.
+  eo.reasons = true;
+  ev.Evaluate(at, eo);
+  EXPECT_EQ(cache.far_blocks, 0u);
+}
+
 TEST(Optimizer, SparseCacheStoresFewPairsAndMatchesFreshEvaluations) {
   RawMesh m;
   test::AddGrid(m, -24, -24, 24, 24, 0, 64);

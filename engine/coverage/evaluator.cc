@@ -1130,6 +1130,25 @@ void StageCoveredLists(EvaluationContext& ctx, BlockState& b) {
     ctx.pr.covered_begin[t] = static_cast<std::uint32_t>(base + local);
 }
 
+// A block of an evaluation with the cache and without reasons (the optimizer's steps) whose
+// box, as step 0 takes it, culls every sensor: what steps 0-3 would make of it, without its
+// points (no candidate, so no ray: each point uncovered, its reason not searched, and the
+// cache keeps none of its pairs). Most blocks of a city are such. False where the block needs
+// the steps.
+bool SettleFarBlock(EvaluationContext& ctx, std::size_t blk, std::size_t nb) {
+  if (!ctx.cache || ctx.reasons || ctx.record_segments) return false;
+  const Vec3* box = ctx.cache->BlockBox(blk);
+  if (!box) return false;
+  for (const SensorRuntime& s : ctx.rt)
+    if (!CulledByBound(s, DistanceLowerBound(s, box[0], box[1], Terms::kAll), ctx.floor))
+      return false;
+  const std::uint32_t* order = &ctx.tp.order[blk * kBlockSize];
+  for (std::size_t p = 0; p < nb; ++p) ctx.pr.reason[order[p]] = kReasonNotSearched;
+  ctx.cache->ClearBlock(blk);
+  ctx.culled_pairs += static_cast<std::uint64_t>(ctx.rt.size()) * nb;
+  return true;
+}
+
 // Steps 0-3 of one block, on one thread with its own scratch.
 void RunBlock(EvaluationContext& ctx, std::size_t blk) {
   ThrowIfCancelled();  // engine/base/cancel.h: a signal stops the run between blocks
@@ -1139,6 +1158,7 @@ void RunBlock(EvaluationContext& ctx, std::size_t blk) {
   const std::size_t nb = std::min(kBlockSize, ctx.n_points - p0);
   BlockSums& bs = ctx.sums[blk];
   bs.reason_measures = 0;
+  if (SettleFarBlock(ctx, blk, nb)) return;
   BlockState b{sc, bs, BlockView{ctx.tp, &ctx.tp.order[p0], nb, ctx.rt}, p0, nb, ctx.rt.size()};
   GeometricStep(ctx, b);
   VisibilityStep(ctx, b);
@@ -1341,6 +1361,7 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                   world_.max_abs_coord, options.certificates);
   // The reason search needs every measure.
   FLASHCOV_CHECK(!(cache && cache->certify() && options.reasons));
+  if (cache && !options.reasons && !options.record_segments) cache->MakeBlockBoxes(tp);
   const std::size_t n_blocks = BlockCount(n_points, kBlockSize);
   EvaluationContext ctx{.tp = tp,
                         .rt = rt,

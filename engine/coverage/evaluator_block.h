@@ -255,6 +255,13 @@ class CacheUse {
   void StoreBlock(BlockState& b);
   // The counts (VisibilityCache::reused, confirmed, certified), after every block.
   void Finish();
+  // The box of block `blk`'s points (lo, hi), or null before the cache holds the boxes.
+  const Vec3* BlockBox(std::size_t blk) const;
+  // Block `blk` keeps no pair, as StoreBlock leaves a block without active sensors; counted in
+  // VisibilityCache::far_blocks.
+  void ClearBlock(std::size_t blk);
+  // Makes VisibilityCache::block_box for `tp` where it is missing.
+  void MakeBlockBoxes(const TaskPoints& tp);
 
  private:
   void RecheckKnownBlockers(BlockState& b);
@@ -268,7 +275,7 @@ class CacheUse {
   bool blockers_ = false;                   // the cache keeps blockers
   bool none_valid_ = false;                 // every sensor moved (the optimizer's usual step)
   bool certify_ = false;
-  std::atomic<std::uint64_t> certified_{0}, confirmed_{0}, reused_{0};
+  std::atomic<std::uint64_t> certified_{0}, confirmed_{0}, reused_{0}, far_blocks_{0};
 };
 
 }  // namespace flashcov::evaluator_internal

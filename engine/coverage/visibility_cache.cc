@@ -135,6 +135,7 @@ BlockCertificates CacheUse::Certificates(const BlockState& b) const {
 
 void CacheUse::Finish() {
   cache_.reused = reused_, cache_.confirmed = confirmed_, cache_.certified = certified_;
+  cache_.far_blocks = far_blocks_;
 }
 
 // The valid sensors' states into the pairs' states, then the re-checks.
@@ -298,6 +299,39 @@ void CacheUse::StoreBlock(BlockState& b) {
     kept = std::vector<CachedPair>(out.begin(), out.end());
   else
     kept.assign(out.begin(), out.end());
+}
+
+const Vec3* CacheUse::BlockBox(std::size_t blk) const {
+  return cache_.block_box.size() == 2 * cache_.blocks.size() ? &cache_.block_box[2 * blk] : nullptr;
+}
+
+void CacheUse::ClearBlock(std::size_t blk) {
+  ++far_blocks_;
+  std::vector<CachedPair>& kept = cache_.blocks[blk];
+  // StoreBlock's sizing with no pair to keep.
+  if (kept.capacity() > 4)
+    kept = std::vector<CachedPair>();
+  else
+    kept.clear();
+}
+
+void CacheUse::MakeBlockBoxes(const TaskPoints& tp) {
+  const std::size_t n_blocks = cache_.blocks.size();
+  if (cache_.block_box.size() == 2 * n_blocks) return;
+  cache_.block_box.assign(2 * n_blocks, Vec3::Zero());
+  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+    // CullSensors' box: the same minima and maxima of the same centroids.
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
+    for (std::size_t p = p0; p < p1; ++p) {
+      const std::size_t t = tp.order[p];
+      const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
+      lo = lo.cwiseMin(c);
+      hi = hi.cwiseMax(c);
+    }
+    cache_.block_box[2 * blk] = lo;
+    cache_.block_box[2 * blk + 1] = hi;
+  });
 }
 
 }  // namespace evaluator_internal

@@ -71,6 +71,11 @@ struct VisibilityCache {
   // with a blocker and no state is re-checked before any ray, also those the search then does
   // not reach, so that a point's rays go in the same rounds however its hidden pairs were found.
   std::uint64_t confirmed = 0;
+  // Per block, the box of its points' centroids (lo, hi: two entries a block), as step 0 of
+  // the evaluation computes it; made by the first evaluation without reasons. A block whose box
+  // culls every sensor is settled from it, without its points (engine/README.md, "Step 2").
+  std::vector<Vec3> block_box;
+  std::uint64_t far_blocks = 0;  // blocks settled from their box in the last evaluation
 
   // The pairs stored, and the bytes the blocks take (their capacity and headers).
   std::size_t StoredPairs() const;
