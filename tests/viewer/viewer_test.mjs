@@ -241,7 +241,10 @@ async function runChecks(page, report, body, shot) {
   await page.evaluate(() => new Promise((r) => requestAnimationFrame(r)));
   const during = await page.evaluate(() => window.flashcovViewer.frameCount());
   await page.mouse.up();
-  await page.waitForTimeout(800);
+  // The frame at rest comes REST_MS after the last change, once the moving frames are drawn
+  // (seconds on a loaded machine): waited for, up to 20 s.
+  await page.waitForFunction((whole) => window.flashcovViewer.frameCount().whole > whole, during.whole,
+    {timeout: 20000}).catch(() => {});
   const after = await page.evaluate(() => window.flashcovViewer.frameCount());
   const last = await page.evaluate(() => window.flashcovViewer.lastFrame());
   check(during.moving > before.moving && after.whole > during.whole && last === 'whole',
