@@ -73,7 +73,7 @@ struct VisibilityCache {
   std::uint64_t confirmed = 0;
   // Per block, the box of its points' centroids (lo, hi: two entries a block), as step 0 of
   // the evaluation computes it; made by the first evaluation without reasons. A block whose box
-  // culls every sensor is settled from it, without its points (engine/README.md, "Step 2").
+  // culls every sensor is settled from it, without its points (engine/README.md, "Step 0").
   std::vector<Vec3> block_box;
   std::uint64_t far_blocks = 0;  // blocks settled from their box in the last evaluation
 

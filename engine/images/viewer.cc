@@ -434,8 +434,7 @@ ViewerMotionModel MakeMotionModel(const ViewerSurface& s, const std::vector<char
   for (std::size_t d = 0; d < s.DrawnCount(); ++d) {
     std::array<Vec3, 3> c;
     for (int k = 0; k < 3; ++k) {
-      const std::uint32_t v = s.triangles[3 * d + k];
-      c[k] = Vec3(s.vertices[3 * v], s.vertices[3 * v + 1], s.vertices[3 * v + 2]);
+      c[k] = VertexOf(s, s.triangles[3 * d + k]);
       lo = lo.cwiseMin(c[k]), hi = hi.cwiseMax(c[k]);
     }
     area += 0.5 * (c[1] - c[0]).cross(c[2] - c[0]).norm();

@@ -43,7 +43,8 @@ ViewerSurface MakeViewerSurface(const World& world, const Evaluation& ev,
 
 // The most triangles drawn while the camera moves (orbit, pan, zoom): above it the page draws a
 // reduced model (ViewerMotionModel) while the view changes and the whole surface once it rests.
-// Software WebGL (SwiftShader, two cores) draws about 150 k triangles at 10 frames per second.
+// Software WebGL (SwiftShader, two cores) draws such a model of Linz at about 15 frames per
+// second, the whole 2.9 M triangles at 2 (apps/viewer/README.md, "Size and speed").
 inline constexpr std::size_t kViewerMovingBudget = 100'000;
 
 // The surface drawn while the camera moves. The drawn triangles' corners are clustered in the
