@@ -213,8 +213,9 @@ const char* CurrentStep() {
   return g_step;
 }
 
-void ReportSetup(const Session& s, bool quiet, const std::function<void(const std::string&)>& say) {
-  const SetupCheck check = CheckSetup(s.scene, s.world, s.rays.get());
+void ReportSetup(const Session& s, bool quiet, const std::function<void(const std::string&)>& say,
+                 const SetupCombine* combine) {
+  const SetupCheck check = CheckSetup(s.scene, s.world, s.rays.get(), combine);
   if (!quiet) say(check.Summary());
   for (const std::string& w : s.world.warnings) say("warning: " + w);
   for (const std::string& w : check.warnings) say("warning: " + w);

@@ -14,6 +14,7 @@
 
 #include "engine/base/atomic_file.h"
 #include "engine/coverage/session.h"
+#include "engine/coverage/setup_check.h"
 #include "engine/world/scene.h"
 
 namespace flashcov::cli {
@@ -105,7 +106,9 @@ std::string FileSha256(const std::filesystem::path& file);
 // The world's setup (engine/coverage/setup_check.h) at the start of a command: the
 // world's own warnings and CheckSetup's, each "warning: ..." through `say`, always; before
 // them the summary line ("mesh: ...") unless `quiet`.
-void ReportSetup(const Session& s, bool quiet, const std::function<void(const std::string&)>& say);
+// `combine`: under mpirun with parts of the world (CheckSetup), called on every rank.
+void ReportSetup(const Session& s, bool quiet, const std::function<void(const std::string&)>& say,
+                 const SetupCombine* combine = nullptr);
 
 // What the run is doing, for the message of an out-of-memory failure ("while evaluating").
 void SetStep(const char* step);

@@ -69,7 +69,9 @@ struct Evaluated {
   double evaluate_s = 0, gradient_s = 0;
 };
 
-Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& progress) {
+// `block_sums`: EvaluateOptions::block_sums (a rank holding a part of the world).
+Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& progress,
+                        std::vector<std::uint8_t>* block_sums = nullptr) {
   Evaluated e;
   const Evaluator evaluator = s.MakeEvaluator();
   e.placed = PlaceSensors(s.scene.sensors, s.world);
@@ -77,6 +79,7 @@ Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& p
   eo.occlusion = s.scene.app.occlusion_enabled && job.occlusion;
   progress.Stage("evaluation");
   eo.progress = progress.Fn();
+  eo.block_sums = block_sums;
   SetStep("evaluating");
   auto t0 = Clock::now();
   e.ev = evaluator.Evaluate(e.placed, eo);
@@ -246,20 +249,44 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   SetStep("loading the meshes and building the BVH");
   std::unique_ptr<Session> s;
   std::unique_ptr<MpiShare> share;
+  // Under mpirun, each rank holds only its part of the world where the outputs allow it
+  // (MpiHoldsParts), and the whole world otherwise.
+  const bool parts = MpiHoldsParts(scene, job.outputs, job.per_point.has_value(), job.gradient);
+  const auto say = [&](const std::string& line) {
+    if (root) progress.Message(line);
+  };
   MpiStep([&] {
     SessionOptions opened = so;
+    if (parts) {
+      share = std::make_unique<MpiShare>();
+      opened.part = MpiChoosePart(*share);
+      s = OpenSession(std::move(scene), opened);
+      MpiPartHeld(*s, *share);
+      const SetupCombine combine = MpiSetupCombine();
+      ReportSetup(*s, job.quiet, say, &combine);
+      return;
+    }
     if (mpi) opened.need_rays = false;  // built below where this rank needs it
     s = OpenSession(std::move(scene), opened);
     if (mpi) {
       share = ShareSession(*s, PlaceSensors(s->scene.sensors, s->world), {});
       MpiBuildRays(*s, *share, so, false);
     }
-    if (root) ReportSetup(*s, job.quiet, [&](const std::string& line) { progress.Message(line); });
+    if (root) ReportSetup(*s, job.quiet, say);
     // A too-large map is an input error before any work (not an out-of-memory at the end).
     if (CastsMapRays(s->scene, job.outputs)) (void)ComputeHeatmapLayout(s->scene, s->world);
   });
 
-  const Evaluated e = EvaluateStage(*s, job, progress);
+  Evaluated e;
+  if (parts) {
+    std::vector<std::uint8_t> block_sums;
+    MpiStep([&] {
+      e = EvaluateStage(*s, job, progress, &block_sums);
+      MpiAddParts(*s, block_sums, e.ev);
+    });
+  } else {
+    e = EvaluateStage(*s, job, progress);
+  }
 
   SetStep("writing the outputs");
   EvaluateSummary sum;
@@ -279,7 +306,8 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
 
   sum.H = e.ev.H, sum.H_normalized = e.ev.H_normalized, sum.total_area = e.ev.total_area;
   sum.covered_area = e.ev.covered_area, sum.covered_fraction = e.ev.covered_fraction;
-  sum.task_points = s->world.points.size(), sum.sensors = s->scene.sensors.size();
+  sum.task_points = s->world.part ? s->world.part->total_points : s->world.points.size();
+  sum.sensors = s->scene.sensors.size();
   sum.rays_cast = e.ev.rays_cast;
   return sum;
 }

@@ -232,7 +232,7 @@ std::vector<std::size_t> BalancedStarts(const std::vector<double>& weight, std::
 
 // Columns of the scene's xy box, each with the z range of the boxes marked over it.
 struct ColumnGrid {
-  static constexpr int kSide = 512;
+  static constexpr int kSide = 1024;
   Vec3 lo;
   double cell_x = 1, cell_y = 1;
   std::vector<float> z_lo, z_hi;
@@ -261,6 +261,149 @@ struct ColumnGrid {
 };
 
 }  // namespace
+
+namespace {
+
+// Rank boundaries balanced first by memory, then by work: boundary r lies where the running
+// count of task points is within a tenth of a rank's share of r / N of them, at the block
+// where the running work estimate comes nearest r / N of its total (the first such block on a
+// tie).
+std::vector<std::size_t> MemoryThenWorkStarts(const std::vector<double>& points,
+                                              const std::vector<double>& work, std::size_t N) {
+  const std::size_t n = points.size();
+  std::vector<double> P(n + 1, 0.0), W(n + 1, 0.0);
+  for (std::size_t b = 0; b < n; ++b) P[b + 1] = P[b] + points[b], W[b + 1] = W[b] + work[b];
+  std::vector<std::size_t> starts(N + 1, n);
+  starts[0] = 0;
+  const double slack = 0.02 * P[n] / static_cast<double>(N);
+  for (std::size_t r = 1; r < N; ++r) {
+    const double p_goal = P[n] * static_cast<double>(r) / static_cast<double>(N);
+    const double w_goal = W[n] * static_cast<double>(r) / static_cast<double>(N);
+    std::size_t best = starts[r - 1];
+    double best_gap = kInf;
+    for (std::size_t b = starts[r - 1]; b <= n; ++b) {
+      if (P[b] < p_goal - slack) continue;
+      if (P[b] > p_goal + slack) break;
+      const double gap = std::abs(W[b] - w_goal);
+      if (gap < best_gap) best_gap = gap, best = b;
+    }
+    if (best_gap == kInf)  // no block boundary within the slack: the first past the goal
+      while (best < n && P[best] < p_goal) ++best;
+    starts[r] = best;
+  }
+  return starts;
+}
+
+}  // namespace
+
+bool MpiHoldsParts(const Scene& scene, const OutputChoice& outputs, bool per_point, bool gradient) {
+  (void)scene;
+  if (!g_active || per_point || gradient) return false;
+  return std::all_of(outputs.names().begin(), outputs.names().end(), [](const std::string& n) {
+    return n == "report" || n == "sensors_csv" || n == "sensors_ply";
+  });
+}
+
+ChoosePart MpiChoosePart(MpiShare& share) {
+  return [&share](const Scene& scene, const World& whole, const std::vector<Box>& boxes) {
+    share.rank = g_rank;
+    const std::size_t N = static_cast<std::size_t>(g_size), n_blocks = boxes.size();
+    const std::vector<Evaluator::BlockReach> reach =
+        Evaluator::BlockReachesOf(scene, PlaceSensors(scene.sensors, whole), boxes);
+    std::vector<double> points(n_blocks), work(n_blocks);
+    for (std::size_t b = 0; b < n_blocks; ++b) {
+      // Every block is full but the last, which counts as full (a difference of less than a
+      // block in the balance).
+      points[b] = static_cast<double>(kSumBlockSize);
+      work[b] = points[b] * (1.0 + reach[b].active);
+    }
+    share.starts = MemoryThenWorkStarts(points, work, N);
+    const std::size_t b0 = share.starts[g_rank], b1 = share.starts[g_rank + 1];
+    share.casts = false;
+    for (std::size_t b = b0; b < b1; ++b) share.casts = share.casts || reach[b].active > 0;
+    // The halo, as ShareSession marks it. Segments are float: the boxes are padded far beyond
+    // their rounding.
+    const double pad = 1e-4 * std::max(1.0, whole.max_abs_coord);
+    auto grid = std::make_shared<ColumnGrid>(whole.bounds_min, whole.bounds_max);
+    for (std::size_t b = b0; b < b1; ++b) {
+      Box r = reach[b].rays;
+      r.min.array() -= pad, r.max.array() += pad;
+      grid->Mark(r);
+    }
+    PartChoice part;
+    part.first_block = b0, part.end_block = b1;
+    part.holds = [grid](const Vec3& lo, const Vec3& hi) {
+      bool meets = false;
+      grid->ForCells(lo.x(), lo.y(), hi.x(), hi.y(), [&](int c) {
+        meets = grid->z_hi[c] >= lo.z() && grid->z_lo[c] <= hi.z();
+        return meets;
+      });
+      return meets;
+    };
+    return part;
+  };
+}
+
+void MpiPartHeld(const Session& s, MpiShare& share) {
+  const WorldPart& part = *s.world.part;
+  const std::size_t n = part.total_points;
+  share.task_points.clear();
+  for (std::size_t r = 0; r + 1 < share.starts.size(); ++r)
+    share.task_points.push_back(std::min(n, share.starts[r + 1] * kSumBlockSize) -
+                                std::min(n, share.starts[r] * kSumBlockSize));
+  share.triangles = GatherCounts(share, s.world.TriangleCount());
+  share.halo_triangles = share.triangles;
+}
+
+SetupCombine MpiSetupCombine() {
+  SetupCombine c;
+  c.sum = [](double mine) {
+    std::vector<std::uint8_t> bytes(sizeof mine);
+    std::memcpy(bytes.data(), &mine, sizeof mine);
+    MpiShare share;
+    share.Agree(nullptr);
+    double sum = 0;
+    for (const auto& b : share.AllGather(bytes)) {
+      double v = 0;
+      FLASHCOV_CHECK_EQ(b.size(), sizeof v);
+      std::memcpy(&v, b.data(), sizeof v);
+      sum += v;
+    }
+    return sum;
+  };
+  c.any = [](bool mine) { return MpiSum(mine ? 1 : 0) > 0; };
+  c.nearest = [](const std::vector<SetupProbe>& mine) {
+    std::vector<std::uint8_t> bytes(mine.size() * sizeof(SetupProbe));
+    std::memcpy(bytes.data(), mine.data(), bytes.size());
+    MpiShare share;
+    share.Agree(nullptr);
+    std::vector<SetupProbe> nearest(mine.size());
+    // The nearest hit of each probe; on equal distances the lowest rank's.
+    for (const auto& b : share.AllGather(bytes)) {
+      FLASHCOV_CHECK_EQ(b.size(), bytes.size());
+      for (std::size_t k = 0; k < mine.size(); ++k) {
+        SetupProbe p;
+        std::memcpy(&p, b.data() + k * sizeof p, sizeof p);
+        if (p.t < nearest[k].t) nearest[k] = p;
+      }
+    }
+    return nearest;
+  };
+  return c;
+}
+
+void MpiAddParts(const Session& s, const std::vector<std::uint8_t>& block_sums, Evaluation& ev) {
+  MpiShare share;
+  share.Agree(nullptr);
+  const std::vector<std::vector<std::uint8_t>> all = share.AllGather(block_sums);
+  const bool classes = MpiSum(s.world.surface.empty() ? 0 : 1) > 0;
+  const std::size_t n_sensors = s.scene.sensors.size();
+  AddPackedBlockSums(all, n_sensors, classes, ev);
+  ev.rays_cast = MpiSum(ev.rays_cast), ev.reason_measures = MpiSum(ev.reason_measures);
+  ev.candidate_pairs = MpiSum(ev.candidate_pairs), ev.requested_pairs = MpiSum(ev.requested_pairs);
+  ev.culled_pairs = MpiSum(ev.culled_pairs);
+  ev.pairs = static_cast<std::uint64_t>(s.world.part->total_points) * n_sensors;
+}
 
 std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
                                        const std::vector<Box>& origins) {

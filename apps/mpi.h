@@ -16,8 +16,10 @@
 #include <string>
 #include <vector>
 
+#include "apps/cli.h"
 #include "engine/coverage/evaluator.h"
 #include "engine/coverage/session.h"
+#include "engine/coverage/setup_check.h"
 
 namespace flashcov::cli {
 
@@ -87,6 +89,22 @@ class MpiShare : public BlockPartition {
   // run.json's `mpi` object (apps/README.md, "run.json"), peak_rss gathered first.
   std::string Json();
 };
+
+// Under `evaluate`, when every output it writes comes from the sums alone (report.json,
+// sensors.csv, sensors.ply: no per-point output, map or gradient) and the scene has no
+// max_edge, each rank holds only its part of the world (engine/README.md, "Across processes").
+bool MpiHoldsParts(const Scene& scene, const OutputChoice& outputs, bool per_point, bool gradient);
+// The choice of this rank's part (SessionOptions::part): the blocks of the spatial order split
+// into contiguous ranges, balanced first by their task points (memory) and within that by the
+// work estimate, and the held triangles (the halo, as ShareSession finds it). Fills `share`'s
+// starts and task point counts; MpiPartHeld fills its triangle counts once the world is built.
+ChoosePart MpiChoosePart(MpiShare& share);
+void MpiPartHeld(const Session& s, MpiShare& share);
+// The setup check's combination over the ranks' parts (CheckSetup).
+SetupCombine MpiSetupCombine();
+// After each rank evaluated its part with EvaluateOptions::block_sums: the sums and counters of
+// the whole world, on rank 0 (every rank takes part).
+void MpiAddParts(const Session& s, const std::vector<std::uint8_t>& block_sums, Evaluation& ev);
 
 // Splits the session's blocks among the ranks and sets s.partition. The work estimate of a
 // block is its task points times one more than the sensors step 0 keeps there for `sensors`

@@ -6,6 +6,7 @@ set(FLASHCOV_TEST_SOURCES
   test_mesh_io.cc
   test_scene.cc
   test_task_points.cc
+  test_world_part.cc
   test_occlusion.cc
   test_evaluator.cc
   test_kernels.cc
@@ -79,8 +80,9 @@ foreach(scene delft linz_district)
 endforeach()
 
 # flashcov under mpirun against the plain run (tests/mpi/mpi_test.sh), when the build has MPI:
-# byte-identical outputs at 1, 2, 3 (and on Delft 4) ranks, the optimizer's outputs at 2, and
-# a failing rank that stops every rank. Skipped (77) where mpirun is absent.
+# byte-identical outputs at 1, 2, 3 (and on Delft 4) ranks, with the whole world on every rank
+# and with each rank holding its part, the optimizer's outputs at 2, and a failing rank that
+# stops every rank. Skipped (77) where mpirun is absent.
 if(MPI_C_FOUND)
   set(mpi_test bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh)
   set(scenes ${PROJECT_SOURCE_DIR}/data/scenes)
@@ -94,6 +96,21 @@ if(MPI_C_FOUND)
     add_test(NAME Mpi.LinzDistrictSameOutputs.np${n}
              COMMAND ${mpi_test} same $<TARGET_FILE:flashcov> ${n} ${scenes}/linz_district.yaml)
   endforeach()
+  # Each rank holding its part of the world (evaluate of the sums' outputs).
+  foreach(n 1 2 3 4)
+    add_test(NAME Mpi.DelftParts.np${n}
+             COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> ${n} ${scenes}/delft.yaml)
+  endforeach()
+  foreach(n 2 3)
+    add_test(NAME Mpi.LinzDistrictParts.np${n}
+             COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> ${n} ${scenes}/linz_district.yaml)
+  endforeach()
+  add_test(NAME Mpi.PartsRankThatCannotReadItsMeshStopsAll
+           COMMAND ${mpi_test} fail-mesh $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
+                   --outputs report)
+  add_test(NAME Mpi.PartsRankThatFailsInABlockStopsAll
+           COMMAND ${mpi_test} fail-block $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
+                   --outputs report)
   add_test(NAME Mpi.GradientSameTrajectory.np2
            COMMAND ${mpi_test} optimize $<TARGET_FILE:flashcov> 2 ${scenes}/paper_sim.yaml
                    --duration 5)
@@ -109,5 +126,8 @@ if(MPI_C_FOUND)
     Mpi.DelftSameOutputs.np4
     Mpi.LinzDistrictSameOutputs.np2 Mpi.LinzDistrictSameOutputs.np3 Mpi.GradientSameTrajectory.np2
     Mpi.GreedySamePicks.np2 Mpi.RankThatCannotReadItsMeshStopsAll Mpi.RankThatFailsInABlockStopsAll
+    Mpi.DelftParts.np1 Mpi.DelftParts.np2 Mpi.DelftParts.np3 Mpi.DelftParts.np4
+    Mpi.LinzDistrictParts.np2 Mpi.LinzDistrictParts.np3 Mpi.PartsRankThatCannotReadItsMeshStopsAll
+    Mpi.PartsRankThatFailsInABlockStopsAll
     PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
 endif()

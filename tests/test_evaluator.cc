@@ -539,8 +539,8 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
   const std::size_t candidates = ExpectWorkMatches(ev, expected).first;
   EXPECT_LT(candidates, ev.pairs - ev.culled_pairs) << "the floor settles pairs beyond the culled";
   // The sums of report.json from the brute force's results, in the order kSumBlockSize
-  // documents: per block of task points, point by point in index order (every point adds its
-  // A φ C, 0 or not), then the blocks in order. They must match bit for bit.
+  // documents: per block of the spatial order, point by point in that order (every point adds
+  // its A φ C, 0 or not), then the blocks in order. They must match bit for bit.
   const std::size_t S = f->scene.sensors.size();
   struct Sums {
     double H = 0, total = 0, weighted = 0, covered = 0;
@@ -566,7 +566,8 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
     block = make_sums();
   };
   bool phi_below_one = false;
-  for (std::size_t t = 0; t < tp.size(); ++t) {
+  for (std::size_t p = 0; p < tp.size(); ++p) {
+    const std::uint32_t t = tp.order[p];
     const Expected& e = expected[t];
     const double area = tp.area[t], phi = tp.Phi(t);
     phi_below_one |= phi < 1;
@@ -579,7 +580,7 @@ TEST_P(EvaluateShortcuts, AgreeWithBruteForceOverEveryPair) {
     for (const std::uint16_t i : e.covering) block.covered_area[i] += area;
     if (e.best >= 0)
       block.cell_area[e.best] += area, block.cell_H[e.best] += area * phi * e.coverage;
-    if ((t + 1) % kSumBlockSize == 0 || t + 1 == tp.size()) add_block();
+    if ((p + 1) % kSumBlockSize == 0 || p + 1 == tp.size()) add_block();
   }
   EXPECT_TRUE(phi_below_one);
   EXPECT_EQ(ev.H, all.H);

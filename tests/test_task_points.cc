@@ -169,19 +169,21 @@ TEST(World, ChecksOverManyChunksAreThoseOfOnePass) {
   }
 }
 
-// SpatialOrder against a sort of all (Morton key, index) pairs, the key built bit by bit:
-// clustered points (uneven buckets), exact duplicates (ties by index), points outside the
-// box (clamped), and a scene crowded into one bucket.
+// SpatialOrder against a sort of all (Morton key, index) pairs, the key built bit by bit from
+// coordinates scaled by the box's longest side: clustered points (uneven buckets), exact
+// duplicates (ties by index), points outside the box (clamped), and a scene crowded into one
+// bucket.
 TEST(SpatialOrder, EqualsOneSortOfKeyAndIndex) {
   const auto reference = [](const TaskPoints& tp, const Vec3& lo, const Vec3& hi) {
-    const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
+    // One scale for the three axes: the box's longest side (cubic cells, whatever the box).
+    const double extent = std::max((hi - lo).maxCoeff(), 1e-9);
     std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(tp.size());
     for (std::size_t t = 0; t < tp.size(); ++t) {
       const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
       std::uint64_t q[3], key = 0;
       for (int d = 0; d < 3; ++d)
-        q[d] = static_cast<std::uint64_t>(std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0) *
-                                          2097151.0);
+        q[d] =
+            static_cast<std::uint64_t>(std::clamp((c[d] - lo[d]) / extent, 0.0, 1.0) * 2097151.0);
       for (int bit = 0; bit < 21; ++bit)
         for (int d = 0; d < 3; ++d) key |= ((q[d] >> bit) & 1) << (3 * bit + d);
       pairs[t] = {key, static_cast<std::uint32_t>(t)};

@@ -167,11 +167,13 @@ std::vector<SensorRuntime> MakeRuntime(const Scene& scene,
   return rt;
 }
 
-// Partial sums of H and the areas over a block of task points in index order.
+// Partial sums of H and the areas over a block of the spatial order.
 struct PointOrderSums {
   double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0;  // k0: area with k = 0
   double covered_weighted = 0;                                 // Σ A φ over covered points
   std::array<double, kReasonCount> reasons{};
+  // By surface class (only when the world has classes): the area, and the covered area.
+  std::array<double, kSurfaceCount> surface{}, surface_covered{};
   // The sums of the histogram for k ≥ 1 and of the sensors that the block's points added to
   // (SumSlots), as (slot, sum), in the order of their first term; the others are +0.
   std::vector<std::pair<std::uint32_t, double>> slots;
@@ -190,26 +192,41 @@ struct SumSlots {
   }
 };
 
-// The covering sensors of every point as CSR in task point order, and the sums of
-// report.json from the per-point results, in one pass over blocks of task points in index
-// order, reduced in block order: bit-identical for any thread count and evaluation order.
-// On entry, a point t with k > 0 has its sensors at staged[covered_begin[t] ...) (k of them,
-// increasing), and block b of point indices starts at covered_by[block_start[b]].
-void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
-                        const std::vector<std::uint16_t>& staged,
-                        const std::vector<std::uint32_t>& block_start, Evaluation& ev) {
+// The covering sensors of every point as CSR in task point order, over blocks of point
+// indices. On entry, a point t with k > 0 has its sensors at staged[covered_begin[t] ...) (k
+// of them, increasing), and block b of point indices starts at covered_by[block_start[b]].
+void LayOutCoveredSets(const TaskPoints& tp, const std::vector<std::uint16_t>& staged,
+                       const std::vector<std::uint32_t>& block_start, PointResults& pr) {
+  ParallelForBlocks(BlockCount(tp.size(), kSumBlockSize), [&](std::size_t blk) {
+    const std::size_t t0 = blk * kSumBlockSize, t1 = std::min(tp.size(), t0 + kSumBlockSize);
+    std::uint32_t offset = block_start[blk];
+    for (std::size_t t = t0; t < t1; ++t) {
+      if (pr.reason[t] != static_cast<std::uint8_t>(Reason::kCovered) || pr.k[t] == 0) continue;
+      const std::uint32_t k = pr.k[t];
+      std::copy_n(&staged[pr.covered_begin[t]], k, &pr.covered_by[offset]);
+      pr.covered_begin[t] = offset;
+      offset += k;
+    }
+  });
+}
+
+// The sums of report.json from the per-point results, per block of the spatial order (the
+// evaluation's blocks), point by point in that order: each block's sums depend on its points
+// alone, so that they are the same bits in any process that holds the block (engine/README.md,
+// "Across processes"), and AddBlockSums adds them in block order.
+std::vector<PointOrderSums> BlockOrderSums(const World& world, std::size_t n_sensors,
+                                           const PointResults& pr) {
   const TaskPoints& tp = world.points;
-  PointResults& pr = ev.points;
-  const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
-  std::vector<PointOrderSums> sums(n_blocks);
+  std::vector<PointOrderSums> sums(BlockCount(tp.size(), kSumBlockSize));
   const std::size_t n_slots = 4 * n_sensors;
   const auto hist_slot = [&](std::uint32_t k) {
     return static_cast<std::uint32_t>(3 * n_sensors + k - 1);
   };
+  const bool classes = !world.surface.empty();
   tbb::enumerable_thread_specific<SumSlots> slots_tls([&] {
     return SumSlots{std::vector<double>(n_slots, 0.0), std::vector<std::uint8_t>(n_slots, 0), {}};
   });
-  ParallelForBlocks(n_blocks, [&](std::size_t blk) {
+  ParallelForBlocks(sums.size(), [&](std::size_t blk) {
     PointOrderSums& bs = sums[blk];
     SumSlots& slots = slots_tls.local();
     // The sums every point adds to live in locals (registers: no chain of stores and reloads
@@ -219,28 +236,28 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     // that the reason needs no indexed store.
     double H = 0, total = 0, weighted = 0, covered = 0, k0 = 0, covered_weighted = 0;
     std::array<double, kReasonCount> reasons{};
-    const std::size_t t0 = blk * kBlockSize, t1 = std::min(tp.size(), t0 + kBlockSize);
-    std::uint32_t offset = block_start[blk];
-    for (std::size_t t = t0; t < t1; ++t) {
+    const std::size_t p0 = blk * kSumBlockSize, p1 = std::min(tp.size(), p0 + kSumBlockSize);
+    for (std::size_t p = p0; p < p1; ++p) {
+      const std::uint32_t t = tp.order[p];
       const double area = tp.area[t], phi = tp.Phi(t);
       // Only covered points have k > 0 (no uncovered reason is kCovered): the k of the rest
       // is not read.
       const std::uint8_t reason = pr.reason[t];
       const std::uint32_t k = reason == static_cast<std::uint8_t>(Reason::kCovered) ? pr.k[t] : 0u;
       if (k > 0) {
-        const std::uint16_t* from = &staged[pr.covered_begin[t]];
-        for (std::uint32_t c = 0; c < k; ++c) {
-          pr.covered_by[offset + c] = from[c];
-          slots.Add(3u * from[c], area);
-        }
+        const std::uint16_t* from = &pr.covered_by[pr.covered_begin[t]];
+        for (std::uint32_t c = 0; c < k; ++c) slots.Add(3u * from[c], area);
         covered += area;
         covered_weighted += area * phi;
         slots.Add(hist_slot(k), area);
       } else {
         k0 += area;
       }
-      if (k > 0) pr.covered_begin[t] = offset;  // where k = 0 it stays 0
-      offset += k;
+      if (classes) {
+        const int s = static_cast<int>(world.SurfaceOfPoint(t));
+        bs.surface[s] += area;
+        if (k > 0) bs.surface_covered[s] += area;
+      }
       // A point without a best sensor has C = 0, and its A φ C = +0 (A, φ finite and ≥ 0)
       // would leave every sum as it is: its coverage is not read.
       const std::int32_t best = pr.Best(t);
@@ -264,6 +281,13 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     }
     slots.order.clear();
   });
+  return sums;
+}
+
+// The block sums added in block order into `ev` (its sums start at zero); `classes`: the world
+// has surface classes (without, the surface sums are the totals, all of them other).
+void AddBlockSums(const std::vector<PointOrderSums>& sums, std::size_t n_sensors, bool classes,
+                  Evaluation& ev) {
   ev.k_histogram.assign(n_sensors + 1, 0.0);
   ev.sensors.assign(n_sensors, SensorSummary{});
   for (const PointOrderSums& bs : sums) {
@@ -273,6 +297,9 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
     ev.covered_area += bs.covered;
     ev.covered_weighted_area += bs.covered_weighted;
     for (int r = 0; r < kReasonCount; ++r) ev.area_by_reason[r] += bs.reasons[r];
+    for (int s = 0; s < kSurfaceCount; ++s)
+      ev.area_by_surface[s] += bs.surface[s],
+          ev.covered_area_by_surface[s] += bs.surface_covered[s];
     ev.k_histogram[0] += bs.k0;
     // A slot the block did not touch would add +0: the sum stays as it is.
     for (const auto& [slot, sum] : bs.slots) {
@@ -284,6 +311,57 @@ void CoveredSetsAndSums(const World& world, std::size_t n_sensors,
       (slot % 3 == 0 ? ss.covered_area : slot % 3 == 1 ? ss.cell_area : ss.cell_H) += sum;
     }
   }
+  if (!classes) {
+    ev.area_by_surface[static_cast<int>(Surface::kOther)] = ev.total_area;
+    ev.covered_area_by_surface[static_cast<int>(Surface::kOther)] = ev.covered_area;
+  }
+}
+
+// The fractions of the sums.
+void SetFractions(Evaluation& ev) {
+  ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
+  ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
+  ev.covered_weighted_fraction =
+      ev.weighted_area > 0 ? ev.covered_weighted_area / ev.weighted_area : 0.0;
+}
+
+// EvaluateOptions::block_sums: per block its doubles, then its slot count and slots.
+template <class T>
+void Put(std::vector<std::uint8_t>& out, T v);
+template <class T>
+T Take(const std::vector<std::uint8_t>& in, std::size_t& at);
+
+void PackBlockSums(const std::vector<PointOrderSums>& sums, std::vector<std::uint8_t>& out) {
+  out.clear();
+  Put(out, static_cast<std::uint64_t>(sums.size()));
+  for (const PointOrderSums& bs : sums) {
+    for (const double x : {bs.H, bs.total, bs.weighted, bs.covered, bs.k0, bs.covered_weighted})
+      Put(out, x);
+    for (const double x : bs.reasons) Put(out, x);
+    for (const double x : bs.surface) Put(out, x);
+    for (const double x : bs.surface_covered) Put(out, x);
+    Put(out, static_cast<std::uint32_t>(bs.slots.size()));
+    for (const auto& [slot, sum] : bs.slots) Put(out, slot), Put(out, sum);
+  }
+}
+
+void UnpackBlockSums(const std::vector<std::uint8_t>& in, std::vector<PointOrderSums>& sums) {
+  std::size_t at = 0;
+  const auto n = Take<std::uint64_t>(in, at);
+  for (std::uint64_t b = 0; b < n; ++b) {
+    PointOrderSums& bs = sums.emplace_back();
+    for (double* x : {&bs.H, &bs.total, &bs.weighted, &bs.covered, &bs.k0, &bs.covered_weighted})
+      *x = Take<double>(in, at);
+    for (double& x : bs.reasons) x = Take<double>(in, at);
+    for (double& x : bs.surface) x = Take<double>(in, at);
+    for (double& x : bs.surface_covered) x = Take<double>(in, at);
+    const auto n_slots = Take<std::uint32_t>(in, at);
+    for (std::uint32_t k = 0; k < n_slots; ++k) {
+      const auto slot = Take<std::uint32_t>(in, at);
+      bs.slots.push_back({slot, Take<double>(in, at)});
+    }
+  }
+  FLASHCOV_CHECK_EQ(at, in.size());
 }
 
 // The bounding box of sub-block `sub` (kSubBlock points) of the block.
@@ -692,7 +770,7 @@ struct EvaluationContext {
   // The covering sensors: step 3 stages each block's lists (in whatever order the blocks
   // finish) and leaves in covered_begin[t] where point t's list starts, for points with
   // k > 0; it counts k over blocks of point indices (integers: the same in any order).
-  // CoveredSetsAndSums lays them out in point order.
+  // LayOutCoveredSets lays them out in point order.
   std::vector<std::atomic<std::uint64_t>> index_block_k;
   std::vector<std::uint16_t> staged{};
   std::mutex staged_mutex{}, record_mutex{};
@@ -1300,21 +1378,32 @@ Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* ray
 std::vector<Evaluator::BlockReach> Evaluator::BlockReaches(
     const std::vector<PlacedSensor>& sensors) const {
   const TaskPoints& tp = world_.points;
-  const std::vector<SensorRuntime> rt = MakeRuntime(scene_, sensors);
-  std::vector<BlockReach> out(BlockCount(tp.size(), kBlockSize));
-  ParallelForBlocks(out.size(), [&](std::size_t b) {
-    // The block's box as step 0 takes it (CullSensors), and its culling rule.
+  std::vector<Box> boxes(BlockCount(tp.size(), kBlockSize));
+  ParallelForBlocks(boxes.size(), [&](std::size_t b) {
+    // The block's box as step 0 takes it (CullSensors).
     Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
     for (std::size_t p = b * kBlockSize; p < std::min(tp.size(), (b + 1) * kBlockSize); ++p) {
       const std::uint32_t t = tp.order[p];
       const Vec3 c(tp.cx[t], tp.cy[t], tp.cz[t]);
       lo = lo.cwiseMin(c), hi = hi.cwiseMax(c);
     }
+    boxes[b] = Box{lo, hi};
+  });
+  return BlockReachesOf(scene_, sensors, boxes);
+}
+
+std::vector<Evaluator::BlockReach> Evaluator::BlockReachesOf(
+    const Scene& scene, const std::vector<PlacedSensor>& sensors, const std::vector<Box>& boxes) {
+  const std::vector<SensorRuntime> rt = MakeRuntime(scene, sensors);
+  std::vector<BlockReach> out(boxes.size());
+  ParallelForBlocks(out.size(), [&](std::size_t b) {
+    // The block's culling rule (CullSensors).
+    const Vec3 &lo = boxes[b].min, &hi = boxes[b].max;
     BlockReach& r = out[b];
-    r.points = r.rays = Box{lo, hi};
+    r.points = r.rays = boxes[b];
     for (std::size_t i = 0; i < rt.size(); ++i) {
       if (CulledByBound(rt[i], DistanceLowerBound(rt[i], lo, hi, Terms::kAll),
-                        scene_.app.coverage_floor))
+                        scene.app.coverage_floor))
         continue;
       ++r.active;
       for (const Vec3& o : {rt[i].frame.position, rt[i].emitter_origin})
@@ -1417,15 +1506,28 @@ Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
     ev.rays_cast = counters[0], ev.reason_measures = counters[1];
     ev.candidate_pairs = counters[2], ev.requested_pairs = counters[3];
   }
-  CoveredSetsAndSums(world_, n_sensors, ctx.staged, index_block_start, ev);
+  LayOutCoveredSets(tp, ctx.staged, index_block_start, pr);
+  std::vector<std::uint16_t>().swap(ctx.staged);
+  {
+    const std::vector<PointOrderSums> sums = BlockOrderSums(world_, n_sensors, pr);
+    AddBlockSums(sums, n_sensors, !world_.surface.empty(), ev);
+    if (options.block_sums) PackBlockSums(sums, *options.block_sums);
+  }
   if (cache) cache->Finish();
-  ev.H_normalized = ev.weighted_area > 0 ? ev.H / ev.weighted_area : 0.0;
-  ev.covered_fraction = ev.total_area > 0 ? ev.covered_area / ev.total_area : 0.0;
-  ev.covered_weighted_fraction =
-      ev.weighted_area > 0 ? ev.covered_weighted_area / ev.weighted_area : 0.0;
+  SetFractions(ev);
   ev.pairs = static_cast<std::uint64_t>(n_points) * n_sensors;
   ev.culled_pairs = partition_ ? counters[4] : ctx.culled_pairs.load();
   return ev;
+}
+
+void AddPackedBlockSums(const std::vector<std::vector<std::uint8_t>>& packed, std::size_t n_sensors,
+                        bool classes, Evaluation& ev) {
+  std::vector<PointOrderSums> sums;
+  for (const std::vector<std::uint8_t>& part : packed) UnpackBlockSums(part, sums);
+  ev.H = ev.total_area = ev.weighted_area = ev.covered_area = ev.covered_weighted_area = 0;
+  ev.area_by_reason = {}, ev.area_by_surface = {}, ev.covered_area_by_surface = {};
+  AddBlockSums(sums, n_sensors, classes, ev);
+  SetFractions(ev);
 }
 
 namespace {

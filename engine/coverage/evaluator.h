@@ -24,8 +24,9 @@
 namespace flashcov {
 
 // Evaluate's sums of report.json (H, the areas, the k histogram, the per-sensor sums) are each
-// taken over blocks of this many task points in index order, point by point, and the block
-// sums are added in block order: the same bits for any thread count (the tests pin this).
+// taken over the blocks of this many task points of the spatial order, point by point in that
+// order, and the block sums are added in block order: the same bits for any thread count and
+// any number of processes (the tests pin this).
 inline constexpr std::size_t kSumBlockSize = 1024;
 
 // sensors/README.md, "Reason", in report order.
@@ -104,6 +105,9 @@ struct Evaluation {
   double covered_weighted_area = 0, covered_weighted_fraction = 0;
   std::vector<double> k_histogram;  // area with k = 0 … n
   std::array<double, kReasonCount> area_by_reason{};
+  // total_area and covered_area split by the points' surface classes (by Surface code; without
+  // classes all of it other): report.json's area_by_surface and covered_area_by_surface.
+  std::array<double, kSurfaceCount> area_by_surface{}, covered_area_by_surface{};
   std::vector<SensorSummary> sensors;
   std::uint64_t rays_cast = 0;
   std::uint64_t pairs = 0;         // (task point, sensor) pairs: task points × sensors
@@ -150,7 +154,18 @@ struct EvaluateOptions {
   // unknown where a re-check would store it hidden: the same to a later exact evaluation, not
   // to a stale one (reuse_stale), so callers with stale steps go without (the optimizer does).
   bool certificates = false;
+  // When set, the sums of report.json are also written here per block of the spatial order,
+  // packed, for AddPackedBlockSums in the process that adds every process's blocks (under
+  // mpirun, each holding a part of the world: engine/README.md, "Across processes").
+  std::vector<std::uint8_t>* block_sums = nullptr;
 };
+
+// Sets `ev`'s sums (H, the areas and their fractions, the k histogram, the areas by reason and
+// surface, the per-sensor sums) from the packed block sums of every part of the world, in block
+// order (`packed` by part, the parts in block order): the bits Evaluate of the whole world
+// gives. `classes`: the world has surface classes.
+void AddPackedBlockSums(const std::vector<std::vector<std::uint8_t>>& packed, std::size_t n_sensors,
+                        bool classes, Evaluation& ev);
 
 // The per-point best of a set of sensors as greedy selection grows it (Evaluator::RaiseBest):
 // max_i C_i over the set's visible candidate pairs (eq. 29), and whether the point has one.
@@ -218,6 +233,11 @@ class Evaluator {
     std::uint32_t active = 0;
   };
   std::vector<BlockReach> BlockReaches(const std::vector<PlacedSensor>& sensors) const;
+  // The same from the boxes of the blocks' task points (`boxes`, local), before a world holds
+  // them (LoadWorldPart's choice).
+  static std::vector<BlockReach> BlockReachesOf(const Scene& scene,
+                                                const std::vector<PlacedSensor>& sensors,
+                                                const std::vector<Box>& boxes);
 
   const World& world() const { return world_; }
   const Scene& scene() const { return scene_; }

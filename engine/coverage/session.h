@@ -32,6 +32,9 @@ struct SessionOptions {
   int threads = 0;
   // Called as each stage starts: "load" (the scene file and its meshes), then "BVH".
   std::function<void(const char* stage)> on_stage;
+  // When set, the session holds a part of the world (LoadWorldPart, blocks of kSumBlockSize
+  // points): under mpirun, a rank's share (engine/README.md, "Across processes").
+  ChoosePart part;
 };
 
 // Loads the scene file, its meshes and builds the BVH. Throws InputError on bad input.

@@ -79,9 +79,8 @@ std::vector<Vec3> ProbeDirections() {
   return d;
 }
 
-// The warning about sensor `i` at local position `p`, or "".
-std::string SensorPlacementWarning(const World& w, const RayScene& rays, std::size_t i,
-                                   const Vec3& p, const Vec3& file_position) {
+// The 14 probes of sensor `i` at local position `p`: the first hit of each direction.
+void ProbeSensor(const World& w, const RayScene& rays, const Vec3& p, SetupProbe* out) {
   const std::vector<Vec3> dirs = ProbeDirections();
   std::vector<Ray> batch(dirs.size());
   for (std::size_t k = 0; k < dirs.size(); ++k) {
@@ -93,16 +92,26 @@ std::string SensorPlacementWarning(const World& w, const RayScene& rays, std::si
   }
   std::vector<Hit> hits(dirs.size());
   rays.Intersect(batch.data(), batch.size(), hits.data());
+  for (std::size_t k = 0; k < dirs.size(); ++k) {
+    if (hits[k].prim == kNoHit) continue;
+    const Vec3 n = TriangleNormal(w, hits[k].prim);
+    out[k] = SetupProbe{hits[k].t, n.dot(dirs[k]) > 0, n.z() > 0};
+  }
+}
+
+// The warning about sensor `i` at `file_position` from its probes, or "".
+std::string SensorPlacementWarning(std::size_t i, const SetupProbe* probes,
+                                   const Vec3& file_position) {
+  const std::size_t n_dirs = ProbeDirections().size();
   std::size_t backs = 0;
-  for (std::size_t k = 0; k < dirs.size(); ++k)
-    if (hits[k].prim != kNoHit && TriangleNormal(w, hits[k].prim).dot(dirs[k]) > 0) ++backs;
+  for (std::size_t k = 0; k < n_dirs; ++k) backs += probes[k].back;
   const std::string where = "sensor " + std::to_string(i) + " at " + Point(file_position);
-  if (backs == dirs.size())
+  if (backs == n_dirs)
     return where +
            " stands inside a closed mesh (a building?): its rays in all 14 directions meet the "
            "inside of a surface";
-  const Hit& up = hits[kUp];
-  if (up.prim != kNoHit && TriangleNormal(w, up.prim).z() > 0)
+  const SetupProbe& up = probes[kUp];
+  if (up.t < std::numeric_limits<float>::infinity() && up.faces_up)
     return where + " stands below the surface above it (ground or roof " + Metres(up.t) +
            " higher, facing up): is its z right?";
   return "";
@@ -123,14 +132,16 @@ std::string SetupCheck::Summary() const {
          " task points, " + area_text + ", up axis " + (up_axis == UpAxis::kZ ? "z" : "y");
 }
 
-SetupCheck CheckSetup(const Scene& scene, const World& world, const RayScene* rays) {
+SetupCheck CheckSetup(const Scene& scene, const World& world, const RayScene* rays,
+                      const SetupCombine* combine) {
   SetupCheck c;
   c.min = world.ToFile(world.bounds_min);
   c.max = world.ToFile(world.bounds_max);
-  c.triangles = world.TriangleCount();
-  c.task_points = world.points.size();
+  c.triangles = world.part ? world.part->total_triangles : world.TriangleCount();
+  c.task_points = world.part ? world.part->total_points : world.points.size();
   const TaskPoints& tp = world.points;
   for (std::size_t t = 0; t < tp.size(); ++t) c.area += tp.area[t];
+  if (combine) c.area = combine->sum(c.area);
   c.up_axis = scene.up_axis;
 
   const Vec3 e = c.Extent();
@@ -149,15 +160,23 @@ SetupCheck CheckSetup(const Scene& scene, const World& world, const RayScene* ra
 
   if (!scene.sensors.empty()) {
     c.sensors_checked = true;
-    if (!AnyPointInReach(scene, world))
+    bool in_reach = AnyPointInReach(scene, world);
+    if (combine) in_reach = combine->any(in_reach);
+    if (!in_reach)
       c.warnings.push_back(
           "no task point lies within any sensor's reach (its sensing region D_E): every "
           "coverage will be 0; check the sensors' positions, rotations and z_max");
     if (rays && !scene.app.two_sided) {
       c.rays_checked = true;
+      const std::size_t n_dirs = ProbeDirections().size();
+      std::vector<SetupProbe> probes(scene.sensors.size() * n_dirs);
+      for (std::size_t i = 0; i < scene.sensors.size(); ++i)
+        ProbeSensor(world, *rays, world.ToLocal(scene.sensors[i].pose.position),
+                    &probes[i * n_dirs]);
+      if (combine) probes = combine->nearest(probes);
       for (std::size_t i = 0; i < scene.sensors.size(); ++i) {
-        const Vec3& fp = scene.sensors[i].pose.position;
-        std::string w = SensorPlacementWarning(world, *rays, i, world.ToLocal(fp), fp);
+        std::string w =
+            SensorPlacementWarning(i, &probes[i * n_dirs], scene.sensors[i].pose.position);
         if (!w.empty()) c.warnings.push_back(std::move(w));
       }
     }

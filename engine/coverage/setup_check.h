@@ -3,6 +3,8 @@
 // A warning never stops a run: a tall tower is a valid mesh, a sensor in a tunnel may be meant.
 #pragma once
 
+#include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,20 @@ struct SetupCheck {
 // - with `rays` and consistent winding (not two_sided): a sensor whose rays in 14 directions
 //   all meet the back of a triangle (inside a closed building), or whose upward ray meets the
 //   underside of an upward-facing surface (below the ground or a roof above it).
-SetupCheck CheckSetup(const Scene& scene, const World& world, const RayScene* rays);
+// Under mpirun each process holds a part of the world (World::part) and checks it; these combine
+// the parts' answers, the same on every process.
+struct SetupProbe {
+  float t = std::numeric_limits<float>::infinity();  // the first hit's distance (none: inf)
+  bool back = false;                                 // it meets the back of its triangle
+  bool faces_up = false;                             // its triangle faces up
+};
+struct SetupCombine {
+  std::function<double(double)> sum;  // the sum of every part's value
+  std::function<bool(bool)> any;      // whether any part's value is true
+  // Per probe, the nearest of every part's hits.
+  std::function<std::vector<SetupProbe>(const std::vector<SetupProbe>&)> nearest;
+};
+SetupCheck CheckSetup(const Scene& scene, const World& world, const RayScene* rays,
+                      const SetupCombine* combine = nullptr);
 
 }  // namespace flashcov

@@ -306,14 +306,15 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
 
 namespace {
 
-// The greedy rows' sums, as Evaluate's CoveredSetsAndSums takes them: per block of
-// kSumBlockSize task points in index order, point by point, the block sums added in block
-// order, so that each row's numbers are the bits a fresh evaluation of the chosen set gives.
-// Only the blocks a pick touched are summed again.
+// The greedy rows' sums, as Evaluate takes them: per block of kSumBlockSize task points of
+// the spatial order, point by point in that order, the block sums added in block order, so
+// that each row's numbers are the bits a fresh evaluation of the chosen set gives. Only the
+// blocks a pick touched are summed again.
 struct GreedySums {
   const TaskPoints& tp;
-  std::vector<char> covered;  // per point: a chosen sensor covers it
-  BestSoFar best;             // per point: max_i C_i over the chosen sensors
+  std::vector<char> covered;            // per point: a chosen sensor covers it
+  BestSoFar best;                       // per point: max_i C_i over the chosen sensors
+  std::vector<std::uint32_t> block_of;  // per point: its block of the spatial order
   std::vector<double> block_covered, block_weighted_covered, block_H;
   std::vector<char> dirty;
   double total = 0, weighted = 0;
@@ -321,17 +322,21 @@ struct GreedySums {
   explicit GreedySums(const TaskPoints& points) : tp(points) {
     const std::size_t n = tp.size(), n_blocks = BlockCount(n, kSumBlockSize);
     covered.assign(n, 0), best.coverage.assign(n, 0.0), best.has.assign(n, 0);
+    block_of.resize(n);
     block_covered.assign(n_blocks, 0.0), block_weighted_covered.assign(n_blocks, 0.0);
     block_H.assign(n_blocks, 0.0), dirty.assign(n_blocks, 0);
     for (std::size_t blk = 0; blk < n_blocks; ++blk) {
       double t_sum = 0, w_sum = 0;
-      for (std::size_t t = blk * kSumBlockSize; t < std::min(n, (blk + 1) * kSumBlockSize); ++t)
+      for (std::size_t p = blk * kSumBlockSize; p < std::min(n, (blk + 1) * kSumBlockSize); ++p) {
+        const std::uint32_t t = tp.order[p];
+        block_of[t] = static_cast<std::uint32_t>(blk);
         t_sum += tp.area[t], w_sum += tp.area[t] * tp.Phi(t);
+      }
       total += t_sum, weighted += w_sum;
     }
   }
   void Touch(const std::vector<std::uint32_t>& points) {
-    for (const std::uint32_t t : points) dirty[t / kSumBlockSize] = 1;
+    for (const std::uint32_t t : points) dirty[block_of[t]] = 1;
   }
   void Cover(const std::vector<std::uint32_t>& points) {
     for (const std::uint32_t t : points) covered[t] = 1;
@@ -344,7 +349,8 @@ struct GreedySums {
     for (std::size_t blk = 0; blk < dirty.size(); ++blk) {
       if (dirty[blk]) {
         double c = 0, cw = 0, h = 0;
-        for (std::size_t t = blk * kSumBlockSize; t < std::min(n, (blk + 1) * kSumBlockSize); ++t) {
+        for (std::size_t p = blk * kSumBlockSize; p < std::min(n, (blk + 1) * kSumBlockSize); ++p) {
+          const std::uint32_t t = tp.order[p];
           const double area = tp.area[t], phi = tp.Phi(t);
           if (covered[t]) c += area, cw += area * phi;
           if (best.has[t]) h += area * phi * best.coverage[t];

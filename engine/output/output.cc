@@ -21,41 +21,6 @@ namespace flashcov {
 
 namespace {
 
-// report.json's area_by_surface and covered_area_by_surface (m², by Surface code): total_area
-// and covered_area split by the points' surface classes, a point covered as Evaluate counts it
-// (reason covered, k ≥ 1). Taken like Evaluate's sums, over blocks of kSumBlockSize points in
-// index order and added in block order: the same bits for any thread count. Without classes,
-// Evaluate's own sums, all of them other.
-struct SurfaceAreas {
-  std::array<double, kSurfaceCount> area{}, covered{};
-};
-SurfaceAreas AreasBySurface(const World& world, const Evaluation& ev) {
-  SurfaceAreas all;
-  if (world.surface.empty()) {
-    all.area[static_cast<int>(Surface::kOther)] = ev.total_area;
-    all.covered[static_cast<int>(Surface::kOther)] = ev.covered_area;
-    return all;
-  }
-  const TaskPoints& tp = world.points;
-  const PointResults& pr = ev.points;
-  std::vector<SurfaceAreas> blocks(BlockCount(tp.size(), kSumBlockSize));
-  ParallelForBlocks(blocks.size(), [&](std::size_t b) {
-    SurfaceAreas& sum = blocks[b];
-    for (std::size_t t = b * kSumBlockSize, t1 = std::min(tp.size(), t + kSumBlockSize); t < t1;
-         ++t) {
-      const int s = static_cast<int>(world.SurfaceOfPoint(t));
-      sum.area[s] += tp.area[t];
-      if (t < pr.reason.size() && pr.reason[t] == static_cast<std::uint8_t>(Reason::kCovered) &&
-          pr.k[t] > 0)
-        sum.covered[s] += tp.area[t];
-    }
-  });
-  for (const SurfaceAreas& b : blocks)
-    for (int s = 0; s < kSurfaceCount; ++s)
-      all.area[s] += b.area[s], all.covered[s] += b.covered[s];
-  return all;
-}
-
 void WriteBySurface(JsonWriter& w, const char* key, const std::array<double, kSurfaceCount>& a) {
   w.Key(key).BeginObject();
   for (const Surface s : kSurfaceReportOrder) w.Key(SurfaceName(s)).Number(a[static_cast<int>(s)]);
@@ -82,10 +47,11 @@ std::string ReportJson(const Scene& scene, const World& world,
   for (int r = 0; r < kReasonCount; ++r)
     w.Key(ReasonName(static_cast<Reason>(r))).Number(ev.area_by_reason[r]);
   w.EndObject();
-  const SurfaceAreas by_surface = AreasBySurface(world, ev);
-  WriteBySurface(w, "area_by_surface", by_surface.area);
-  WriteBySurface(w, "covered_area_by_surface", by_surface.covered);
-  w.Key("task_points").Int(static_cast<long long>(world.points.size()));
+
+  WriteBySurface(w, "area_by_surface", ev.area_by_surface);
+  WriteBySurface(w, "covered_area_by_surface", ev.covered_area_by_surface);
+  w.Key("task_points")
+      .Int(static_cast<long long>(world.part ? world.part->total_points : world.points.size()));
   w.Key("skipped_triangles").Int(static_cast<long long>(world.skipped_triangles));
   w.Key("rays_cast").Int(static_cast<long long>(ev.rays_cast));
   w.Key("sensors").BeginArray();

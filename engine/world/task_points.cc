@@ -1,5 +1,6 @@
 #include "engine/world/task_points.h"
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
@@ -141,24 +142,27 @@ void RequireTaskPoints(const Scene& scene, double points, const char* qualifier)
 // The task points of the max_edge subdivision of w's kept triangles, refused (InputError on
 // scene.max_edge) below the coordinates' precision, beyond kMaxTaskPoints or beyond memory:
 // first from the estimate, before any recursion, then from the exact count.
-std::size_t SplitPointCount(const Scene& scene, const World& w) {
+// `corner(t, k)`: corner k of triangle t of n_triangles (local); `counts`, when given, receives
+// each triangle's leaves.
+template <class Corner>
+std::size_t SplitPointCountOf(const Scene& scene, double max_abs_coord, std::size_t n_triangles,
+                              const Corner& corner, std::vector<std::uint32_t>* counts) {
   // Halving an edge between coordinates of magnitude R rounds its midpoints by ε R: an edge
   // no longer than a few ε R may stop halving.
-  const double precision = 4 * 0x1p-52 * w.max_abs_coord;
+  const double precision = 4 * 0x1p-52 * max_abs_coord;
   if (scene.max_edge < precision)
     throw InputError(scene.FileName(), "scene.max_edge",
                      "max_edge " + Num(scene.max_edge) +
                          " m is below the coordinates' precision (" + Num(precision) + " m at " +
-                         Num(w.max_abs_coord) + " m from the origin)");
-  const std::size_t kept = w.TriangleCount();
-  auto corner = [&](std::size_t t, int k) { return w.LocalVertex(w.triangles[3 * t + k]); };
+                         Num(max_abs_coord) + " m from the origin)");
   double estimate = 0;
-  for (std::size_t t = 0; t < kept; ++t)
+  for (std::size_t t = 0; t < n_triangles; ++t)
     estimate += SubdivisionLeafEstimate(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
   RequireTaskPoints(scene, estimate, "");
   // The exact count can differ where L / max_edge is a power of 2 within rounding.
   std::uint64_t total = 0;
-  for (std::size_t t = 0; t < kept; ++t) {
+  if (counts) counts->resize(n_triangles);
+  for (std::size_t t = 0; t < n_triangles; ++t) {
     const std::uint64_t n =
         SubdivisionLeafCount(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
     if (n == kSubdivisionRunaway)
@@ -167,9 +171,15 @@ std::size_t SplitPointCount(const Scene& scene, const World& w) {
                            " m is below the coordinates' precision (an edge stops halving)");
     total += n;
     if (total > kMaxTaskPoints) RequireTaskPoints(scene, static_cast<double>(total), "more than ");
+    if (counts) (*counts)[t] = static_cast<std::uint32_t>(n);
   }
   RequireTaskPoints(scene, static_cast<double>(total), "");
   return static_cast<std::size_t>(total);
+}
+
+std::size_t SplitPointCount(const Scene& scene, const World& w) {
+  auto corner = [&](std::size_t t, int k) { return w.LocalVertex(w.triangles[3 * t + k]); };
+  return SplitPointCountOf(scene, w.max_abs_coord, w.TriangleCount(), corner, nullptr);
 }
 
 // What BuildWorld's steps share: the scene and its mesh names, the world being built, the
@@ -468,6 +478,28 @@ void SubdivisionPoints(const Scene& scene, std::size_t kept, std::size_t n_point
   w.point_begin[kept] = static_cast<std::uint32_t>(n_points);
 }
 
+// Task point i of `tp` from the corners (local) of its triangle or leaf, on kept triangle `tri`
+// (stored where the points carry their triangle).
+void SetTaskPoint(const Scene& scene, const Vec3& origin, TaskPoints& tp, std::size_t i,
+                  const Vec3& a, const Vec3& b, const Vec3& c, std::uint32_t tri) {
+  const Vec3 cross = (b - a).cross(c - a);
+  const double norm = cross.norm();
+  const Vec3 centroid = (a + b + c) / 3.0;
+  const Vec3 n = cross / norm;
+  tp.cx[i] = centroid.x(), tp.cy[i] = centroid.y(), tp.cz[i] = centroid.z();
+  tp.nx[i] = n.x(), tp.ny[i] = n.y(), tp.nz[i] = n.z();
+  tp.area[i] = norm / 2.0;
+  if (!tp.triangle.empty()) tp.triangle[i] = tri;
+  // eq. 29 relevance: the φ of the last box containing the centroid (file coordinates).
+  if (!scene.relevance.empty()) {
+    std::uint16_t phi = 0;
+    const Vec3 file_centroid = centroid + origin;
+    for (std::size_t k = 0; k < scene.relevance.size(); ++k)
+      if (scene.relevance[k].box.Contains(file_centroid)) phi = static_cast<std::uint16_t>(k + 1);
+    tp.phi_index[i] = phi;
+  }
+}
+
 // 5. Task points: centroid, unit normal, area per kept triangle or subdivision leaf.
 void MakeTaskPoints(const Scene& scene, std::size_t kept, World& w) {
   TaskPoints& tp = w.points;
@@ -476,31 +508,255 @@ void MakeTaskPoints(const Scene& scene, std::size_t kept, World& w) {
   if (split) n_points = SplitPointCount(scene, w);
   AllocateTaskPoints(scene, split, n_points, tp);
   auto set_point = [&](std::size_t i, const Vec3& a, const Vec3& b, const Vec3& c,
-                       std::uint32_t tri) {
-    const Vec3 cross = (b - a).cross(c - a);
-    const double norm = cross.norm();
-    const Vec3 centroid = (a + b + c) / 3.0;
-    const Vec3 n = cross / norm;
-    tp.cx[i] = centroid.x(), tp.cy[i] = centroid.y(), tp.cz[i] = centroid.z();
-    tp.nx[i] = n.x(), tp.ny[i] = n.y(), tp.nz[i] = n.z();
-    tp.area[i] = norm / 2.0;
-    if (split) tp.triangle[i] = tri;
-    // eq. 29 relevance: the φ of the last box containing the centroid (file coordinates).
-    if (!scene.relevance.empty()) {
-      std::uint16_t phi = 0;
-      const Vec3 file_centroid = centroid + w.origin;
-      for (std::size_t k = 0; k < scene.relevance.size(); ++k)
-        if (scene.relevance[k].box.Contains(file_centroid)) phi = static_cast<std::uint16_t>(k + 1);
-      tp.phi_index[i] = phi;
-    }
-  };
+                       std::uint32_t tri) { SetTaskPoint(scene, w.origin, tp, i, a, b, c, tri); };
   if (!split)
     PointPerTriangle(w, kept, set_point);
   else
     SubdivisionPoints(scene, kept, n_points, w, set_point);
 }
 
+// A part of the world (BuildWorldPart): the kept triangles of the whole in input order, read
+// from the gathered arrays without compacting them.
+struct KeptTriangles {
+  const WorldBuild& b;
+  std::vector<std::uint32_t> input;  // kept triangle k is input triangle input[k]
+  Vec3 Corner(std::size_t k, int c) const {
+    const std::size_t v = b.tris[3 * std::size_t{input[k]} + static_cast<std::size_t>(c)];
+    return {b.pos[3 * v] - b.w.origin[0], b.pos[3 * v + 1] - b.w.origin[1],
+            b.pos[3 * v + 2] - b.w.origin[2]};
+  }
+  Vec3 Centroid(std::size_t k) const { return (Corner(k, 0) + Corner(k, 1) + Corner(k, 2)) / 3.0; }
+};
+
+// Where each kept triangle's task points begin, with max_edge (and the end last), refused as
+// SplitPointCount refuses.
+std::vector<std::uint32_t> SplitPointBegins(const Scene& scene, double max_abs_coord,
+                                            const KeptTriangles& kept, std::size_t n_kept) {
+  std::vector<std::uint32_t> first;
+  SplitPointCountOf(
+      scene, max_abs_coord, n_kept, [&](std::size_t t, int k) { return kept.Corner(t, k); },
+      &first);
+  std::uint32_t sum = 0;
+  for (std::uint32_t& x : first) {
+    const std::uint32_t count = x;
+    x = sum;
+    sum += count;
+  }
+  first.push_back(sum);
+  return first;
+}
+
+// The kept triangles' input indices, the skipped ones' list, and R (the largest local
+// coordinate of a kept triangle's vertex: the whole world's MakeFloatVertices value).
+KeptTriangles ListKept(WorldBuild& b) {
+  KeptTriangles k{b, {}};
+  ReserveLarge(k.input, b.kept);
+  for (std::size_t t = 0; t < b.w.input_triangles; ++t) {
+    if (b.keep[t])
+      k.input.push_back(static_cast<std::uint32_t>(t));
+    else
+      b.w.skipped_input.push_back(t);
+  }
+  std::vector<double> chunk_max(BlockCount(b.kept, kChunk), 0.0);
+  ParallelForBlocks(chunk_max.size(), [&](std::size_t blk) {
+    double m = 0;
+    for (std::size_t t = blk * kChunk, t1 = std::min(b.kept, t + kChunk); t < t1; ++t)
+      for (int c = 0; c < 3; ++c) m = std::max(m, k.Corner(t, c).cwiseAbs().maxCoeff());
+    chunk_max[blk] = m;
+  });
+  for (const double m : chunk_max) b.w.max_abs_coord = std::max(b.w.max_abs_coord, m);
+  return k;
+}
+
+// The part's triangles (held, in kept order) compacted with the vertices they use, in
+// first-use order; `held_index` receives each held kept triangle's index in the part.
+void CompactHeld(WorldBuild& b, const KeptTriangles& kept, const std::vector<char>& held,
+                 std::vector<std::uint32_t>& held_index) {
+  World& w = b.w;
+  const std::size_t n_input_vertices = b.pos.size() / 3;
+  std::vector<std::uint32_t> remap;
+  ReserveLarge(remap, n_input_vertices);
+  remap.assign(n_input_vertices, 0xFFFFFFFFu);
+  held_index.assign(b.kept, 0xFFFFFFFFu);
+  std::uint32_t n_triangles = 0, n_vertices = 0;
+  for (std::size_t k = 0; k < b.kept; ++k) {
+    if (!held[k]) continue;
+    held_index[k] = n_triangles++;
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t v = b.tris[3 * std::size_t{kept.input[k]} + static_cast<std::size_t>(c)];
+      if (remap[v] == 0xFFFFFFFFu) remap[v] = n_vertices++;
+    }
+  }
+  w.triangles.resize(3 * std::size_t{n_triangles});
+  w.vertices.resize(3 * std::size_t{n_vertices});
+  if (!b.surface.empty()) w.surface.resize(n_triangles);
+  for (std::size_t k = 0; k < b.kept; ++k) {
+    if (held_index[k] == 0xFFFFFFFFu) continue;
+    const std::size_t t = kept.input[k], out = held_index[k];
+    if (!b.surface.empty()) w.surface[out] = b.surface[t];
+    for (int c = 0; c < 3; ++c)
+      w.triangles[3 * out + static_cast<std::size_t>(c)] =
+          remap[b.tris[3 * t + static_cast<std::size_t>(c)]];
+  }
+  for (std::size_t v = 0; v < n_input_vertices; ++v)
+    if (remap[v] != 0xFFFFFFFFu)
+      for (int d = 0; d < 3; ++d)
+        w.vertices[3 * std::size_t{remap[v]} + d] = b.pos[3 * v + d] - w.origin[d];
+}
+
+// SpatialOrder's key of a centroid within the box [lo, hi]: 21 bits per axis, interleaved into
+// a 63-bit Morton key.
+struct MortonKey {
+  Vec3 lo, extent;
+  MortonKey(const Vec3& min, const Vec3& max)
+      : lo(min), extent(Vec3::Constant(std::max((max - min).maxCoeff(), 1e-9))) {}
+  static std::uint64_t Spread(std::uint64_t x) {
+    x &= 0x1FFFFF;
+    x = (x | x << 32) & 0x1F00000000FFFFull;
+    x = (x | x << 16) & 0x1F0000FF0000FFull;
+    x = (x | x << 8) & 0x100F00F00F00F00Full;
+    x = (x | x << 4) & 0x10C30C30C30C30C3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+  }
+  std::uint64_t operator()(const Vec3& c) const {
+    std::uint64_t key = 0;
+    for (int d = 0; d < 3; ++d) {
+      const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
+      key |= Spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
+    }
+    return key;
+  }
+};
+// The indices sorted by (key, index).
+std::vector<std::uint32_t> OrderOfKeys(const Buffer<std::uint64_t>& keys);
+
 }  // namespace
+
+World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
+                     const std::vector<std::string>& names, std::size_t block_size,
+                     const ChoosePart& choose) {
+  World w;
+  WorldBuild b(scene, names, w);
+  GatherSurfaces(b, meshes);  // 1.–3. as BuildWorld: the same facts of the whole world
+  GatherMeshes(b, meshes);
+  ScaleAndOrient(b);
+  SkipDegenerateTriangles(b);
+  SetOrigin(b);
+  w.mesh_first_triangle = b.mesh_first_triangle;
+  KeptTriangles kept = ListKept(b);
+  const std::size_t n_kept = b.kept;
+  // 5. The whole world's task points as BuildWorld numbers them: kept triangle k holds the
+  // points [first[k], first[k + 1]), one or its subdivision's leaves.
+  const bool split = scene.max_edge > 0;
+  std::vector<std::uint32_t> first;
+  if (split) first = SplitPointBegins(scene, w.max_abs_coord, kept, n_kept);
+  const std::size_t n = split ? first.back() : n_kept;
+  // The points of kept triangles [k0, k1): f(point, k, a, b, c) with the corners of its leaf;
+  // once the held triangles are compacted (held_index set), of the held ones alone, their
+  // corners read from the part (the same doubles).
+  std::vector<std::uint32_t> held_index;
+  const auto for_points = [&](std::size_t k0, std::size_t k1, const auto& f) {
+    std::vector<double> leaves;
+    for (std::size_t k = k0; k < k1; ++k) {
+      Vec3 a, c1, c2;
+      if (held_index.empty()) {
+        a = kept.Corner(k, 0), c1 = kept.Corner(k, 1), c2 = kept.Corner(k, 2);
+      } else {
+        const std::size_t h = held_index[k];
+        if (h == 0xFFFFFFFFu) continue;
+        a = w.LocalVertex(w.triangles[3 * h]), c1 = w.LocalVertex(w.triangles[3 * h + 1]);
+        c2 = w.LocalVertex(w.triangles[3 * h + 2]);
+      }
+      if (!split) {
+        f(k, k, a, c1, c2);
+        continue;
+      }
+      leaves.clear();
+      SubdivideTriangle(a, c1, c2, scene.max_edge, leaves);
+      for (std::size_t l = 0, t = first[k]; l < leaves.size(); l += 9, ++t)
+        f(t, k, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
+          Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
+          Vec3(leaves[l + 6], leaves[l + 7], leaves[l + 8]));
+    }
+  };
+  const auto in_chunks = [&](const auto& f) {
+    ParallelForBlocks(BlockCount(n_kept, kChunk), [&](std::size_t blk) {
+      for_points(blk * kChunk, std::min(n_kept, (blk + 1) * kChunk), f);
+    });
+  };
+  // 6. Their spatial order, and where each point stands in it.
+  Buffer<std::uint32_t> at(n);  // at[t]: point t's place in the order (written whole below)
+  {
+    Buffer<std::uint64_t> keys(n);
+    const MortonKey key(w.bounds_min, w.bounds_max);
+    in_chunks([&](std::size_t t, std::size_t, const Vec3& a, const Vec3& c1, const Vec3& c2) {
+      keys[t] = key((a + c1 + c2) / 3.0);
+    });
+    const std::vector<std::uint32_t> order = OrderOfKeys(keys);
+    ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
+      for (std::size_t p = blk * kChunk, p1 = std::min(n, p + kChunk); p < p1; ++p)
+        at[order[p]] = static_cast<std::uint32_t>(p);
+    });
+  }
+  // The box of each block's centroids: per thread, then merged (min and max: any order).
+  const std::size_t n_blocks = BlockCount(n, block_size);
+  const Box empty{Vec3::Constant(kInf), Vec3::Constant(-kInf)};
+  tbb::enumerable_thread_specific<std::vector<Box>> boxes_tls(
+      [&] { return std::vector<Box>(n_blocks, empty); });
+  in_chunks([&](std::size_t t, std::size_t, const Vec3& a, const Vec3& c1, const Vec3& c2) {
+    Box& box = boxes_tls.local()[at[t] / block_size];
+    const Vec3 c = (a + c1 + c2) / 3.0;
+    box.min = box.min.cwiseMin(c), box.max = box.max.cwiseMax(c);
+  });
+  std::vector<Box> boxes(n_blocks, empty);
+  for (const std::vector<Box>& mine : boxes_tls)
+    for (std::size_t blk = 0; blk < n_blocks; ++blk)
+      boxes[blk].min = boxes[blk].min.cwiseMin(mine[blk].min),
+      boxes[blk].max = boxes[blk].max.cwiseMax(mine[blk].max);
+  boxes_tls.clear();
+  const PartChoice part = choose(scene, w, boxes);
+  FLASHCOV_CHECK_LE(part.first_block, part.end_block);
+  FLASHCOV_CHECK_LE(part.end_block, n_blocks);
+  const std::size_t p0 = std::min(n, part.first_block * block_size);
+  const std::size_t p1 = std::min(n, part.end_block * block_size);
+  // The held triangles: those `holds` keeps, and those of the owned points.
+  std::vector<char> held(n_kept, 0);
+  ParallelForBlocks(BlockCount(n_kept, kChunk), [&](std::size_t blk) {
+    for (std::size_t k = blk * kChunk, k1 = std::min(n_kept, k + kChunk); k < k1; ++k) {
+      const Vec3 a = kept.Corner(k, 0), c1 = kept.Corner(k, 1), c2 = kept.Corner(k, 2);
+      held[k] = part.holds(a.cwiseMin(c1).cwiseMin(c2), a.cwiseMax(c1).cwiseMax(c2));
+    }
+  });
+  ParallelForBlocks(BlockCount(n_kept, kChunk), [&](std::size_t blk) {
+    for (std::size_t k = blk * kChunk, k1 = std::min(n_kept, k + kChunk); k < k1; ++k)
+      for (std::size_t t = split ? first[k] : k, t1 = split ? first[k + 1] : k + 1; t < t1; ++t)
+        if (at[t] >= p0 && at[t] < p1) held[k] = 1;
+  });
+  CompactHeld(b, kept, held, held_index);
+  std::vector<char>().swap(held);
+  // The whole mesh is read no more: its arrays go before the task points are made.
+  std::vector<double>().swap(b.pos);
+  std::vector<std::uint32_t>().swap(b.tris);
+  std::vector<char>().swap(b.keep);
+  std::vector<std::uint8_t>().swap(b.surface);
+  std::vector<std::uint32_t>().swap(kept.input);
+  // The owned task points, in the spatial order: the part's own order is the identity.
+  TaskPoints& tp = w.points;
+  AllocateTaskPoints(scene, false, p1 - p0, tp);
+  tp.triangle.resize(p1 - p0);
+  in_chunks([&](std::size_t t, std::size_t k, const Vec3& a, const Vec3& c1, const Vec3& c2) {
+    if (at[t] >= p0 && at[t] < p1)
+      SetTaskPoint(scene, w.origin, tp, at[t] - p0, a, c1, c2, held_index[k]);
+  });
+  tp.order.resize(p1 - p0);
+  for (std::size_t i = 0; i < p1 - p0; ++i) tp.order[i] = static_cast<std::uint32_t>(i);
+  const double R = w.max_abs_coord;
+  MakeFloatVertices(w);
+  w.max_abs_coord = R;  // the whole world's
+  w.part = WorldPart{part.first_block, part.end_block, n, n_kept};
+  return w;
+}
 
 World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
                  const std::vector<std::string>& names) {
@@ -534,33 +790,11 @@ void InputFacesOfPoints(const World& w, std::uint32_t* mesh, std::uint64_t* face
   }
 }
 
-std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, const Vec3& hi) {
-  // 21 bits per axis, interleaved into a 63-bit Morton key; ties keep the index order.
-  auto spread = [](std::uint64_t x) {
-    x &= 0x1FFFFF;
-    x = (x | x << 32) & 0x1F00000000FFFFull;
-    x = (x | x << 16) & 0x1F0000FF0000FFull;
-    x = (x | x << 8) & 0x100F00F00F00F00Full;
-    x = (x | x << 4) & 0x10C30C30C30C30C3ull;
-    x = (x | x << 2) & 0x1249249249249249ull;
-    return x;
-  };
-  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-9));
-  const std::size_t n = tp.size();
+namespace {
+
+std::vector<std::uint32_t> OrderOfKeys(const Buffer<std::uint64_t>& keys) {
+  const std::size_t n = keys.size();
   FLASHCOV_CHECK_LE(n, std::size_t{0xFFFFFFFFu});
-  Buffer<std::uint64_t> keys(n);  // written whole below (no zero-fill first)
-  ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
-    const std::size_t t1 = std::min(n, (blk + 1) * kChunk);
-    for (std::size_t t = blk * kChunk; t < t1; ++t) {
-      std::uint64_t key = 0;
-      const double c[3] = {tp.cx[t], tp.cy[t], tp.cz[t]};
-      for (int d = 0; d < 3; ++d) {
-        const double u = std::clamp((c[d] - lo[d]) / extent[d], 0.0, 1.0);
-        key |= spread(static_cast<std::uint64_t>(u * 2097151.0)) << d;
-      }
-      keys[t] = key;
-    }
-  });
   // The order sorts the pairs (key, index), which are unique: one result, whatever the sort.
   // The points go to buckets by the key's top bits (a counting pass and a scatter over
   // ranges of the indices, index order kept within a bucket), then each bucket is sorted on
@@ -601,14 +835,43 @@ std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, co
   return order;
 }
 
-World LoadWorld(const Scene& scene) {
+}  // namespace
+
+std::vector<std::uint32_t> SpatialOrder(const TaskPoints& tp, const Vec3& lo, const Vec3& hi) {
+  // Ties of the key keep the index order.
+  const std::size_t n = tp.size();
+  const MortonKey key(lo, hi);
+  Buffer<std::uint64_t> keys(n);  // written whole below (no zero-fill first)
+  ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
+    for (std::size_t t = blk * kChunk, t1 = std::min(n, t + kChunk); t < t1; ++t)
+      keys[t] = key(Vec3(tp.cx[t], tp.cy[t], tp.cz[t]));
+  });
+  return OrderOfKeys(keys);
+}
+
+namespace {
+
+std::vector<RawMesh> ReadMeshes(const Scene& scene, std::vector<std::string>& names) {
   std::vector<RawMesh> meshes;
-  std::vector<std::string> names;
   for (const auto& p : scene.meshes) {
     meshes.push_back(ReadMeshFile(p, {.citygml_lod = scene.citygml_lod}));
     names.push_back(p.string());
   }
+  return meshes;
+}
+
+}  // namespace
+
+World LoadWorld(const Scene& scene) {
+  std::vector<std::string> names;
+  std::vector<RawMesh> meshes = ReadMeshes(scene, names);
   return BuildWorld(scene, std::move(meshes), names);
+}
+
+World LoadWorldPart(const Scene& scene, std::size_t block_size, const ChoosePart& choose) {
+  std::vector<std::string> names;
+  std::vector<RawMesh> meshes = ReadMeshes(scene, names);
+  return BuildWorldPart(scene, std::move(meshes), names, block_size, choose);
 }
 
 }  // namespace flashcov

@@ -3,6 +3,8 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +41,15 @@ struct TaskPoints {
   double Phi(std::size_t i) const { return phi_index.empty() ? 1.0 : phi_values[phi_index[i]]; }
 };
 
+// A process's part of the world under mpirun (BuildWorldPart; engine/README.md, "Across
+// processes"): the blocks of the whole world's spatial order whose task points it holds, and
+// the whole world's counts.
+struct WorldPart {
+  std::size_t first_block = 0, end_block = 0;  // [first, end) of the spatial order's blocks
+  std::size_t total_points = 0;                // task points of the whole world
+  std::size_t total_triangles = 0;             // kept triangles of the whole world
+};
+
 struct World {
   Vec3 origin = Vec3::Zero();            // file coordinates of the local frame's origin
   std::vector<double> vertices;          // local coordinates, double (x, y, z per vertex)
@@ -60,6 +71,12 @@ struct World {
   double max_abs_coord = 0;  // R of engine/README.md's self-occlusion margin
   Vec3 bounds_min = Vec3::Zero(), bounds_max = Vec3::Zero();  // local, of kept triangles
   std::vector<std::string> warnings;
+  // Set on a part of the world (BuildWorldPart): `points` are the part's, in the whole world's
+  // spatial order (their own order is the identity, and each carries its triangle), and
+  // `vertices`, `triangles` and `surface` the triangles it holds. Everything else (origin,
+  // bounds, max_abs_coord, the counts of input and skipped triangles, warnings) is the
+  // whole world's.
+  std::optional<WorldPart> part;
 
   std::size_t TriangleCount() const { return triangles.size() / 3; }
   std::uint32_t TriangleOfPoint(std::size_t t) const {
@@ -87,6 +104,27 @@ World LoadWorld(const Scene& scene);
 // The same from meshes already in memory (tests); `names` label errors.
 World BuildWorld(const Scene& scene, std::vector<RawMesh> meshes,
                  const std::vector<std::string>& names);
+
+// What BuildWorldPart asks its caller once the whole world's spatial order is known: the part's
+// blocks, and which triangles it holds besides those of its own points (by each triangle's box,
+// local coordinates).
+struct PartChoice {
+  std::size_t first_block = 0, end_block = 0;
+  std::function<bool(const Vec3& lo, const Vec3& hi)> holds;
+};
+// Called with the scene, the world being built (origin, bounds and max_abs_coord set: the whole
+// world's) and the box of each block's task point centroids (local), in block order.
+using ChoosePart = std::function<PartChoice(const Scene& scene, const World& whole,
+                                            const std::vector<Box>& blocks)>;
+
+// A part of the world (World::part), from the same meshes BuildWorld reads: every fact of the
+// whole world is found as BuildWorld finds it, and the part's task points and held triangles are
+// the bits the whole world has. The blocks hold `block_size` points of the spatial order. Not
+// with scene.max_edge (an InputError).
+World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
+                     const std::vector<std::string>& names, std::size_t block_size,
+                     const ChoosePart& choose);
+World LoadWorldPart(const Scene& scene, std::size_t block_size, const ChoosePart& choose);
 
 // Where each task point comes from: mesh[t], the index of its mesh in scene.mesh, and face[t],
 // the index of its triangle in that mesh as read (before degenerate triangles were skipped and

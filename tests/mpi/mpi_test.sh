@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # flashcov under mpirun against the plain run (apps/README.md, "MPI"). Usage:
 #   mpi_test.sh same FLASHCOV N SCENE [ARGS...]     evaluate: every output byte-identical
+#   mpi_test.sh parts FLASHCOV N SCENE              evaluate of the sums' outputs, each rank
+#                                                   holding its part: byte-identical, and with
+#                                                   N > 1 no rank holds the whole mesh
 #   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
-#   mpi_test.sh fail-mesh FLASHCOV SCENE            rank 1 cannot read its mesh: every rank exits 2
-#   mpi_test.sh fail-block FLASHCOV SCENE           rank 1 fails in its first block: every rank exits 1
+#   mpi_test.sh fail-mesh FLASHCOV SCENE [ARGS...]  rank 1 cannot read its mesh: every rank exits 2
+#   mpi_test.sh fail-block FLASHCOV SCENE [ARGS...] rank 1 fails in its first block: every rank exits 1
 # run.json carries timings, so it is compared by its `mpi` object alone. Exits 77 (skipped)
 # when mpirun is absent.
 set -euo pipefail
@@ -48,6 +51,24 @@ case $mode in
     cmp "$tmp/plain.csv" "$tmp/mpi.csv" || { echo "per-point CSV differs"; exit 1; }
     compare "$tmp/plain" "$tmp/mpi" "$n"
     ;;
+  parts)
+    n=$1 scene=$2
+    outputs=(--outputs report,sensors_csv,sensors_ply)
+    "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" >"$tmp/plain.out" 2>&1
+    "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" --quiet
+    compare "$tmp/plain" "$tmp/mpi" "$n"
+    # The setup summary's triangle count: the whole mesh, which no rank holds at N > 1.
+    total=$(sed -n 's/.*; \([0-9]*\) triangles,.*/\1/p' "$tmp/plain.out")
+    /usr/bin/python3 - "$tmp/mpi/run.json" "$tmp/plain/report.json" "$n" "$total" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1]))["mpi"]
+points, n, total = json.load(open(sys.argv[2]))["task_points"], int(sys.argv[3]), int(sys.argv[4])
+assert sum(m["task_points"]) == points, (m, points)
+assert m["triangles"] == m["halo_triangles"], m
+assert all(0 < t <= total for t in m["triangles"]), (m, total)
+assert n == 1 and m["triangles"] == [total] or max(m["triangles"]) < total, (m, total)
+PY
+    ;;
   optimize)
     n=$1 scene=$2
     shift 2
@@ -60,23 +81,24 @@ case $mode in
     ;;
   fail-mesh | fail-block)
     scene=$1
+    shift
     out=$tmp/out
     if [ "$mode" = fail-mesh ]; then
       # Rank 1's scene names a mesh that ends before its header's vertex count.
       printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n' >"$tmp/bad.ply"
       printf 'scene:\n  mesh: %s\n' "$tmp/bad.ply" >"$tmp/bad.yaml"
       sed -n '/^models:/,$p' "$scene" >>"$tmp/bad.yaml"
-      rank1=("$flashcov" evaluate "$tmp/bad.yaml" --out "$out" --quiet)
+      rank1=("$flashcov" evaluate "$tmp/bad.yaml" --out "$out" --quiet "$@")
       want=2
     else
-      rank1=(env FLASHCOV_FAIL_AT=block:1 "$flashcov" evaluate "$scene" --out "$out" --quiet)
+      rank1=(env FLASHCOV_FAIL_AT=block:1 "$flashcov" evaluate "$scene" --out "$out" --quiet "$@")
       want=1
     fi
     set +e
     # Rank 0 records its own exit status: mpirun aborts the job once a rank exits non-zero, so
     # the file shows that rank 0 left by itself, with the job's status, before that.
     timeout 60 "${mpi[@]}" -np 1 sh -c '"$@"; echo $? >"$0"' "$tmp/status0" \
-      "$flashcov" evaluate "$scene" --out "$out" --quiet : -np 1 "${rank1[@]}" 2>"$tmp/err"
+      "$flashcov" evaluate "$scene" --out "$out" --quiet "$@" : -np 1 "${rank1[@]}" 2>"$tmp/err"
     status=$?
     set -e
     cat "$tmp/err"

@@ -1,0 +1,218 @@
+// A part of the world (BuildWorldPart, engine/README.md "Across processes"): its task points are
+// the whole world's in spatial order, bit for bit, it holds the triangles it is told to and
+// those of its points, it knows the whole world's facts, and the evaluations of the parts,
+// their block sums added (AddPackedBlockSums), give the whole world's sums bit for bit.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstring>
+
+#include "engine/base/parallel.h"
+#include "engine/coverage/evaluator.h"
+#include "engine/world/task_points.h"
+#include "occlusion/occlusion.h"
+#include "test_util.h"
+
+namespace flashcov {
+namespace {
+
+// A 20 m ground of 40 × 40 cells with a wall and a roof (WallAndBoxCity), a zero-area triangle
+// (skipped: the part counts it as the whole does), and a relevance box; `max_edge` splits it.
+const char* kScene = R"(
+scene:
+  mesh: m.obj
+  origin: auto
+MAX_EDGE  relevance:
+    - {box: [[0, 0, -1], [9, 20, 10]], phi: 0.4}
+models:
+  wide:
+    receiver_fov_deg: [90, 60]
+    pixels: [64, 32]
+    pulse_width_ns: 10
+    nominal_range: 15
+application:
+  acceptable_view_angle_deg: 70
+sensors:
+  - {model: wide, position: [4, 4, 6], rotation_deg: [180, 20, 30]}
+  - {model: wide, position: [16, 10, 5], rotation_deg: [170, -10, 120]}
+  - {model: wide, position: [10, 17, 7], rotation_deg: [175, 0, 250]}
+)";
+
+RawMesh City() {
+  RawMesh m = test::WallAndBoxCity();
+  const auto b = static_cast<std::uint32_t>(m.VertexCount());
+  m.positions.insert(m.positions.end(), {1, 1, 0, 2, 2, 0, 3, 3, 0});  // collinear: zero area
+  m.triangles.insert(m.triangles.end(), {b, b + 1, b + 2});
+  return m;
+}
+
+Scene SceneWith(const std::string& max_edge) {
+  return ParseScene(test::Sub(kScene, "MAX_EDGE", max_edge), "s.yaml", ".", {},
+                    /*check_mesh_files=*/false);
+}
+
+// The box of each block of the whole world's spatial order, as BuildWorldPart hands them on.
+std::vector<Box> WholeBlockBoxes(const World& w, std::size_t block_size) {
+  const TaskPoints& tp = w.points;
+  std::vector<Box> boxes;
+  for (std::size_t p = 0; p < tp.size(); p += block_size) {
+    Box b{Vec3::Constant(kInf), Vec3::Constant(-kInf)};
+    for (std::size_t q = p; q < std::min(tp.size(), p + block_size); ++q) {
+      b.min = b.min.cwiseMin(tp.Centroid(tp.order[q]));
+      b.max = b.max.cwiseMax(tp.Centroid(tp.order[q]));
+    }
+    boxes.push_back(b);
+  }
+  return boxes;
+}
+
+class WorldPartTest : public ::testing::TestWithParam<const char*> {};
+
+// Three parts of uneven size; each also holds the triangles whose box meets x < 5.
+TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
+  const Scene scene = SceneWith(GetParam());
+  const World whole = BuildWorld(scene, {City()}, {"m.obj"});
+  constexpr std::size_t kBlock = 256;
+  const std::size_t n_blocks = BlockCount(whole.points.size(), kBlock);
+  ASSERT_GE(n_blocks, 6u);
+  const std::vector<Box> want_boxes = WholeBlockBoxes(whole, kBlock);
+  const std::size_t starts[] = {0, n_blocks / 4, n_blocks / 2 + 1, n_blocks};
+  std::size_t owned = 0;
+  for (int r = 0; r < 3; ++r) {
+    const auto near_wall = [](const Vec3& lo, const Vec3&) { return lo.x() < 5 - 10.0; };
+    const World part = BuildWorldPart(
+        scene, {City()}, {"m.obj"}, kBlock,
+        [&](const Scene&, const World& w, const std::vector<Box>& boxes) {
+          // The whole world's facts, and its block boxes, before the part exists.
+          EXPECT_EQ(w.origin, whole.origin);
+          EXPECT_EQ(w.max_abs_coord, whole.max_abs_coord);
+          EXPECT_EQ(boxes.size(), want_boxes.size());
+          for (std::size_t b = 0; b < std::min(boxes.size(), want_boxes.size()); ++b) {
+            EXPECT_EQ(boxes[b].min, want_boxes[b].min) << b;
+            EXPECT_EQ(boxes[b].max, want_boxes[b].max) << b;
+          }
+          return PartChoice{starts[r], starts[r + 1], near_wall};
+        });
+    ASSERT_TRUE(part.part.has_value());
+    EXPECT_EQ(part.part->total_points, whole.points.size());
+    EXPECT_EQ(part.part->total_triangles, whole.TriangleCount());
+    EXPECT_EQ(part.origin, whole.origin);
+    EXPECT_EQ(part.bounds_min, whole.bounds_min);
+    EXPECT_EQ(part.bounds_max, whole.bounds_max);
+    EXPECT_EQ(part.max_abs_coord, whole.max_abs_coord);
+    EXPECT_EQ(part.input_triangles, whole.input_triangles);
+    EXPECT_EQ(part.skipped_triangles, 1u);
+    EXPECT_EQ(part.skipped_input, whole.skipped_input);
+    EXPECT_EQ(part.warnings, whole.warnings);
+    // Its points: the whole world's at places [p0, p1) of the spatial order, bit for bit, each
+    // on a held triangle with the corners of its own.
+    const std::size_t p0 = std::min(whole.points.size(), starts[r] * kBlock);
+    const std::size_t p1 = std::min(whole.points.size(), starts[r + 1] * kBlock);
+    const TaskPoints &a = part.points, &w = whole.points;
+    ASSERT_EQ(a.size(), p1 - p0);
+    owned += a.size();
+    std::vector<char> has_own_point(whole.TriangleCount(), 0);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const std::uint32_t t = w.order[p0 + i];
+      ASSERT_EQ(a.order[i], i);
+      ASSERT_EQ(a.cx[i], w.cx[t]) << i;
+      ASSERT_EQ(a.cy[i], w.cy[t]) << i;
+      ASSERT_EQ(a.cz[i], w.cz[t]) << i;
+      ASSERT_EQ(a.nx[i], w.nx[t]) << i;
+      ASSERT_EQ(a.ny[i], w.ny[t]) << i;
+      ASSERT_EQ(a.nz[i], w.nz[t]) << i;
+      ASSERT_EQ(a.area[i], w.area[t]) << i;
+      ASSERT_EQ(a.Phi(i), w.Phi(t)) << i;
+      const std::uint32_t whole_tri = whole.TriangleOfPoint(t), part_tri = part.TriangleOfPoint(i);
+      ASSERT_LT(part_tri, part.TriangleCount());
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(part.LocalVertex(part.triangles[3 * part_tri + c]),
+                  whole.LocalVertex(whole.triangles[3 * whole_tri + c]));
+      has_own_point[whole_tri] = 1;
+    }
+    // It holds the triangles near the wall and those of its points, and no other.
+    std::size_t want_held = 0;
+    for (std::size_t k = 0; k < whole.TriangleCount(); ++k) {
+      Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+      for (int c = 0; c < 3; ++c) {
+        lo = lo.cwiseMin(whole.LocalVertex(whole.triangles[3 * k + c]));
+        hi = hi.cwiseMax(whole.LocalVertex(whole.triangles[3 * k + c]));
+      }
+      want_held += has_own_point[k] || near_wall(lo, hi);
+    }
+    EXPECT_EQ(part.TriangleCount(), want_held);
+    EXPECT_LT(part.TriangleCount(), whole.TriangleCount());
+    for (std::size_t v = 0; v < part.vertices.size(); ++v)
+      ASSERT_EQ(part.vertices_f[v], static_cast<float>(part.vertices[v]));
+  }
+  EXPECT_EQ(owned, whole.points.size());
+}
+
+// Each part evaluated on a BVH over the triangles it holds (all of them here, so that every ray
+// meets what it meets in the whole), its block sums added in block order: the whole world's
+// sums, bit for bit, and every point's results the whole world's.
+TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
+  const Scene scene = SceneWith(GetParam());
+  const World whole = BuildWorld(scene, {City()}, {"m.obj"});
+  const RayScene whole_rays(whole.vertices_f.data(), whole.vertices.size() / 3,
+                            whole.triangles.data(), whole.TriangleCount());
+  const Evaluation want =
+      Evaluator(scene, whole, &whole_rays).Evaluate(PlaceSensors(scene.sensors, whole), {});
+  ASSERT_GT(want.covered_area, 0.0);
+  const std::size_t n_blocks = BlockCount(whole.points.size(), kSumBlockSize);
+  ASSERT_GE(n_blocks, 3u);
+  const std::size_t starts[] = {0, 1, n_blocks - 1, n_blocks};
+  std::vector<std::vector<std::uint8_t>> packed(3);
+  Evaluation got;
+  for (int r = 0; r < 3; ++r) {
+    const World part =
+        BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize,
+                       [&](const Scene&, const World&, const std::vector<Box>&) {
+                         return PartChoice{starts[r], starts[r + 1],
+                                           [](const Vec3&, const Vec3&) { return true; }};
+                       });
+    const RayScene rays(part.vertices_f.data(), part.vertices.size() / 3, part.triangles.data(),
+                        part.TriangleCount());
+    EvaluateOptions o;
+    o.block_sums = &packed[r];
+    const Evaluation ev =
+        Evaluator(scene, part, &rays).Evaluate(PlaceSensors(scene.sensors, part), o);
+    got.rays_cast += ev.rays_cast;
+    const std::size_t p0 = starts[r] * kSumBlockSize;
+    for (std::size_t i = 0; i < part.points.size(); ++i) {
+      const std::uint32_t t = whole.points.order[p0 + i];
+      ASSERT_EQ(ev.points.coverage[i], want.points.coverage[t]) << i;
+      ASSERT_EQ(ev.points.reason[i], want.points.reason[t]) << i;
+      ASSERT_EQ(ev.points.k[i], want.points.k[t]) << i;
+      ASSERT_EQ(ev.points.cell[i], want.points.cell[t]) << i;
+    }
+  }
+  AddPackedBlockSums(packed, scene.sensors.size(), false, got);
+  EXPECT_EQ(got.rays_cast, want.rays_cast);
+  EXPECT_EQ(got.H, want.H);
+  EXPECT_EQ(got.H_normalized, want.H_normalized);
+  EXPECT_EQ(got.total_area, want.total_area);
+  EXPECT_EQ(got.weighted_area, want.weighted_area);
+  EXPECT_EQ(got.covered_area, want.covered_area);
+  EXPECT_EQ(got.covered_fraction, want.covered_fraction);
+  EXPECT_EQ(got.covered_weighted_fraction, want.covered_weighted_fraction);
+  EXPECT_EQ(got.k_histogram, want.k_histogram);
+  EXPECT_EQ(got.area_by_reason, want.area_by_reason);
+  EXPECT_EQ(got.area_by_surface, want.area_by_surface);
+  EXPECT_EQ(got.covered_area_by_surface, want.covered_area_by_surface);
+  ASSERT_EQ(got.sensors.size(), want.sensors.size());
+  for (std::size_t i = 0; i < got.sensors.size(); ++i) {
+    EXPECT_EQ(got.sensors[i].covered_area, want.sensors[i].covered_area) << i;
+    EXPECT_EQ(got.sensors[i].cell_area, want.sensors[i].cell_area) << i;
+    EXPECT_EQ(got.sensors[i].cell_H, want.sensors[i].cell_H) << i;
+  }
+}
+
+std::string MaxEdgeName(const ::testing::TestParamInfo<const char*>& param) {
+  return param.index == 0 ? "None" : "Split";
+}
+INSTANTIATE_TEST_SUITE_P(MaxEdge, WorldPartTest, ::testing::Values("", "  max_edge: 0.3\n"),
+                         MaxEdgeName);
+
+}  // namespace
+}  // namespace flashcov
