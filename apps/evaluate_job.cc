@@ -136,9 +136,10 @@ void AddGeo(const Session& s, const Evaluation& ev, SharedMapHits& hits, OutputS
 }
 
 // Every chosen output but run.json, in the plan's order, each timed.
+// `per_point`: the per-point CSV too (a world held in parts writes it on every rank after).
 OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job,
                        const std::filesystem::path& viewer_page, OutputSet& out, double& images_s,
-                       JobProgress& progress) {
+                       JobProgress& progress, bool per_point) {
   OutputTimes times;
   const OutputChoice& want = job.outputs;
   progress.Stage("report");
@@ -179,7 +180,7 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
                      sink);
       });
     });
-  if (job.per_point)
+  if (job.per_point && per_point)
     TimeOutput(times, "per_point", [&] {
       progress.Stage("CSV");
       out.AddStreamed(*job.per_point, [&](const OutputSet::Sink& sink) {
@@ -251,7 +252,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   std::unique_ptr<MpiShare> share;
   // Under mpirun, each rank holds only its part of the world where the outputs allow it
   // (MpiHoldsParts), and the whole world otherwise.
-  const bool parts = MpiHoldsParts(scene, job.outputs, job.per_point.has_value(), job.gradient);
+  const bool parts = MpiHoldsParts(job.outputs, job.gradient);
   const auto say = [&](const std::string& line) {
     if (root) progress.Message(line);
   };
@@ -293,7 +294,19 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   RunTimings& t = sum.timings;
   t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
   const auto t0 = Clock::now();
-  if (root) t.outputs = AddOutputs(*s, e, job, viewer_page, *out_set, t.images, progress);
+  if (root) t.outputs = AddOutputs(*s, e, job, viewer_page, *out_set, t.images, progress, !parts);
+  if (parts && job.per_point) {
+    // Every rank sends its rows; rank 0 writes them (MpiPerPointCsv).
+    if (root)
+      TimeOutput(t.outputs, "per_point", [&] {
+        progress.Stage("CSV");
+        out_set->AddStreamed(*job.per_point, [&](const OutputSet::Sink& sink) {
+          MpiPerPointCsv(*s, e.placed, e.ev, &sink, progress.Fn());
+        });
+      });
+    else
+      MpiPerPointCsv(*s, e.placed, e.ev, nullptr, {});
+  }
   t.write = SecondsSince(t0);
   if (share) t.mpi = share->Json();
   if (root) {

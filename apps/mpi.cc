@@ -17,6 +17,7 @@
 #include "engine/base/cancel.h"
 #include "engine/base/json.h"
 #include "engine/base/parallel.h"
+#include "engine/output/output.h"
 #include "sensors/error.h"
 
 #ifdef FLASHCOV_HAVE_MPI
@@ -166,6 +167,37 @@ std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
   return all;
 }
 
+std::vector<std::vector<std::uint8_t>> MpiShare::GatherToRoot(
+    const std::vector<std::uint8_t>& mine) const {
+  std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
+#ifdef FLASHCOV_HAVE_MPI
+  if (g_active) {
+    FLASHCOV_CHECK_LE(mine.size(), static_cast<std::size_t>(INT_MAX));
+    int n = static_cast<int>(mine.size());
+    std::vector<int> counts(static_cast<std::size_t>(g_size)), offsets(counts.size());
+    MPI_Request request;
+    MPI_Igather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD, &request);
+    Wait(request);
+    std::size_t total = 0;
+    for (std::size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = static_cast<int>(total);
+      total += static_cast<std::size_t>(counts[r]);
+    }
+    FLASHCOV_CHECK_LE(total, static_cast<std::size_t>(INT_MAX));
+    std::vector<std::uint8_t> flat(g_rank == 0 ? total : 0);
+    MPI_Igatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(), MPI_BYTE, 0,
+                 MPI_COMM_WORLD, &request);
+    Wait(request);
+    if (g_rank == 0)
+      for (std::size_t r = 0; r < counts.size(); ++r)
+        all[r].assign(flat.begin() + offsets[r], flat.begin() + offsets[r] + counts[r]);
+    return all;
+  }
+#endif
+  all[0] = mine;
+  return all;
+}
+
 namespace {
 
 std::vector<std::uint64_t> GatherCounts(const MpiShare& share, std::uint64_t mine) {
@@ -296,9 +328,8 @@ std::vector<std::size_t> MemoryThenWorkStarts(const std::vector<double>& points,
 
 }  // namespace
 
-bool MpiHoldsParts(const Scene& scene, const OutputChoice& outputs, bool per_point, bool gradient) {
-  (void)scene;
-  if (!g_active || per_point || gradient) return false;
+bool MpiHoldsParts(const OutputChoice& outputs, bool gradient) {
+  if (!g_active || gradient) return false;
   return std::all_of(outputs.names().begin(), outputs.names().end(), [](const std::string& n) {
     return n == "report" || n == "sensors_csv" || n == "sensors_ply";
   });
@@ -403,6 +434,85 @@ void MpiAddParts(const Session& s, const std::vector<std::uint8_t>& block_sums, 
   ev.candidate_pairs = MpiSum(ev.candidate_pairs), ev.requested_pairs = MpiSum(ev.requested_pairs);
   ev.culled_pairs = MpiSum(ev.culled_pairs);
   ev.pairs = static_cast<std::uint64_t>(s.world.part->total_points) * n_sensors;
+}
+
+void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, const Evaluation& ev,
+                    const OutputSet::Sink* sink, const std::function<void(double)>& progress) {
+  const World& w = s.world;
+  const std::vector<std::uint32_t>& global = w.part->global_index;
+  const std::size_t n_total = w.part->total_points, n = w.points.size();
+  // The part's points by their index in the whole world.
+  std::vector<std::uint32_t> by_index(n);
+  for (std::size_t i = 0; i < n; ++i) by_index[i] = static_cast<std::uint32_t>(i);
+  std::sort(by_index.begin(), by_index.end(),
+            [&](std::uint32_t a, std::uint32_t b) { return global[a] < global[b]; });
+  const PointRows rows(s.scene, w, placed, ev);
+  if (sink) (*sink)(kPerPointCsvHeader);
+  const std::size_t rounds = BlockCount(n_total, kMpiCsvRows);
+  std::size_t next = 0;  // the first of by_index not yet sent
+  MpiShare share;
+  for (std::size_t round = 0; round < rounds; ++round) {
+    // This rank's rows of the round: [first, last) of by_index, formatted in pieces on all
+    // threads; packed as their count, (index, length) per row, then the text.
+    const std::size_t end_index = std::min(n_total, (round + 1) * kMpiCsvRows);
+    const std::size_t first = next;
+    while (next < n && global[by_index[next]] < end_index) ++next;
+    constexpr std::size_t kPiece = 4096;
+    std::vector<std::string> text(BlockCount(next - first, kPiece));
+    std::vector<std::uint32_t> lengths(next - first);
+    ParallelForBlocks(text.size(), [&](std::size_t piece) {
+      std::string& out = text[piece];
+      for (std::size_t j = first + piece * kPiece; j < std::min(next, first + (piece + 1) * kPiece);
+           ++j) {
+        const std::size_t before = out.size();
+        rows.Append(out, by_index[j], global[by_index[j]]);
+        lengths[j - first] = static_cast<std::uint32_t>(out.size() - before);
+      }
+    });
+    std::vector<std::uint8_t> mine;
+    const auto put = [&](const void* p, std::size_t bytes) {
+      const auto* b = static_cast<const std::uint8_t*>(p);
+      mine.insert(mine.end(), b, b + bytes);
+    };
+    const std::uint64_t count = next - first;
+    put(&count, sizeof count);
+    for (std::size_t j = first; j < next; ++j) {
+      const std::uint32_t index = global[by_index[j]];
+      put(&index, sizeof index);
+      put(&lengths[j - first], sizeof(std::uint32_t));
+    }
+    for (const std::string& piece : text) put(piece.data(), piece.size());
+    share.Agree(nullptr);
+    const std::vector<std::vector<std::uint8_t>> all = share.GatherToRoot(mine);
+    if (!sink) continue;
+    // Rank 0: each index of the round is one rank's row; in index order.
+    const std::size_t begin_index = round * kMpiCsvRows;
+    std::vector<std::pair<const std::uint8_t*, std::uint32_t>> row(end_index - begin_index,
+                                                                   {nullptr, 0});
+    for (const std::vector<std::uint8_t>& part : all) {
+      std::uint64_t k = 0;
+      std::memcpy(&k, part.data(), sizeof k);
+      const std::uint8_t* meta = part.data() + sizeof k;
+      const std::uint8_t* at = meta + k * 2 * sizeof(std::uint32_t);
+      for (std::uint64_t j = 0; j < k; ++j) {
+        std::uint32_t index = 0, length = 0;
+        std::memcpy(&index, meta + j * 8, 4);
+        std::memcpy(&length, meta + j * 8 + 4, 4);
+        FLASHCOV_CHECK(index >= begin_index && index < end_index);
+        row[index - begin_index] = {at, length};
+        at += length;
+      }
+      FLASHCOV_CHECK_EQ(static_cast<std::size_t>(at - part.data()), part.size());
+    }
+    std::string out;
+    for (const auto& [p, length] : row) {
+      FLASHCOV_CHECK(p != nullptr);
+      out.append(reinterpret_cast<const char*>(p), length);
+    }
+    (*sink)(out);
+    if (progress) progress(static_cast<double>(round + 1) / static_cast<double>(rounds));
+  }
+  if (progress && rounds == 0) progress(1.0);
 }
 
 std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <exception>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -72,6 +73,8 @@ class MpiShare : public BlockPartition {
   void Agree(std::exception_ptr failure) const override;
   std::vector<std::vector<std::uint8_t>> AllGather(
       const std::vector<std::uint8_t>& mine) const override;
+  // Every rank's bytes, in rank order, on rank 0 (empty elsewhere).
+  std::vector<std::vector<std::uint8_t>> GatherToRoot(const std::vector<std::uint8_t>& mine) const;
 
   std::vector<std::uint64_t> triangles;       // triangles in each rank's BVH
   std::vector<std::uint64_t> halo_triangles;  // those each rank's rays can meet
@@ -90,10 +93,10 @@ class MpiShare : public BlockPartition {
   std::string Json();
 };
 
-// Under `evaluate`, when every output it writes comes from the sums alone (report.json,
-// sensors.csv, sensors.ply: no per-point output, map or gradient) and the scene has no
-// max_edge, each rank holds only its part of the world (engine/README.md, "Across processes").
-bool MpiHoldsParts(const Scene& scene, const OutputChoice& outputs, bool per_point, bool gradient);
+// Under `evaluate`, when its outputs are report.json, sensors.csv, sensors.ply and the per-point
+// CSV (no map, coverage.ply, viewer or gradient), each rank holds only its part of the world
+// (engine/README.md, "Across processes").
+bool MpiHoldsParts(const OutputChoice& outputs, bool gradient);
 // The choice of this rank's part (SessionOptions::part): the blocks of the spatial order split
 // into contiguous ranges, balanced first by their task points (memory) and within that by the
 // work estimate, and the held triangles (the halo, as ShareSession finds it). Fills `share`'s
@@ -105,6 +108,13 @@ SetupCombine MpiSetupCombine();
 // After each rank evaluated its part with EvaluateOptions::block_sums: the sums and counters of
 // the whole world, on rank 0 (every rank takes part).
 void MpiAddParts(const Session& s, const std::vector<std::uint8_t>& block_sums, Evaluation& ev);
+// The per-point CSV of a world held in parts, in the whole world's point order: every rank
+// takes part, rank 0 writes to `sink` (null elsewhere). Rounds of kMpiCsvRows indices: each
+// rank formats its rows of the round on all its threads, the ranks agree, rank 0 gathers them,
+// merges them by index and writes them. The same bytes as PerPointCsv of the whole world.
+inline constexpr std::size_t kMpiCsvRows = std::size_t{1} << 18;
+void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, const Evaluation& ev,
+                    const OutputSet::Sink* sink, const std::function<void(double)>& progress);
 
 // Splits the session's blocks among the ranks and sets s.partition. The work estimate of a
 // block is its task points times one more than the sensors step 0 keeps there for `sensors`

@@ -190,9 +190,9 @@ void AppendInt(std::string& out, long long x) {
 void AppendPointRow(std::string& out, const Scene& scene, const World& world,
                     const std::vector<PlacedSensor>& sensors,
                     const std::vector<SensorFrameT<double>>& frames, const Evaluation& ev,
-                    std::size_t t) {
+                    std::size_t t, std::size_t printed) {
   const TaskPoints& tp = world.points;
-  AppendInt(out, static_cast<long long>(t));
+  AppendInt(out, static_cast<long long>(printed));
   const Vec3 c = world.ToFile(tp.Centroid(t));
   for (int k = 0; k < 3; ++k) {
     out += ',';
@@ -243,11 +243,18 @@ void PerPointCsv(const Scene& scene, const World& world, const std::vector<Place
   rows.per_chunk = kCsvRowsPerChunk;
   rows.write = [&](std::size_t t0, std::size_t t1, std::string& out) {
     out.clear();
-    for (std::size_t t = t0; t < t1; ++t) AppendPointRow(out, scene, world, sensors, frames, ev, t);
+    for (std::size_t t = t0; t < t1; ++t)
+      AppendPointRow(out, scene, world, sensors, frames, ev, t, t);
   };
-  StreamSections(
-      "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason,surface\n", {rows},
-      sink, progress);
+  StreamSections(kPerPointCsvHeader, {rows}, sink, progress);
+}
+
+PointRows::PointRows(const Scene& scene, const World& world,
+                     const std::vector<PlacedSensor>& sensors, const Evaluation& ev)
+    : scene_(scene), world_(world), sensors_(sensors), ev_(ev), frames_(SensorFrames(sensors)) {}
+
+void PointRows::Append(std::string& out, std::size_t t, std::size_t printed) const {
+  AppendPointRow(out, scene_, world_, sensors_, frames_, ev_, t, printed);
 }
 
 void OverviewColour(double value, double lo, double hi, unsigned char rgb[3]) {

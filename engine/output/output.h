@@ -45,6 +45,24 @@ std::string CsvField(const std::string& text);
 // each chunk.
 std::string PerPointCsv(const Scene& scene, const World& world,
                         const std::vector<PlacedSensor>& sensors, const Evaluation& ev);
+// The per-point CSV's first line, and its rows one at a time (PerPointCsv's bytes): the row of
+// task point t, printed with index `printed` (for a part of the world, the point's index in the
+// whole: World::part).
+inline constexpr const char* kPerPointCsvHeader =
+    "index,cx,cy,cz,nx,ny,nz,area,phi,coverage,best_sensor,k,gamma,psi,reason,surface\n";
+class PointRows {
+ public:
+  PointRows(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
+            const Evaluation& ev);
+  void Append(std::string& out, std::size_t t, std::size_t printed) const;
+
+ private:
+  const Scene& scene_;
+  const World& world_;
+  const std::vector<PlacedSensor>& sensors_;
+  const Evaluation& ev_;
+  std::vector<SensorFrameT<double>> frames_;
+};
 void PerPointCsv(const Scene& scene, const World& world, const std::vector<PlacedSensor>& sensors,
                  const Evaluation& ev, const OutputSet::Sink& sink,
                  const ProgressFn& progress = {});

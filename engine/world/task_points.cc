@@ -745,16 +745,18 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
   TaskPoints& tp = w.points;
   AllocateTaskPoints(scene, false, p1 - p0, tp);
   tp.triangle.resize(p1 - p0);
+  std::vector<std::uint32_t> global(p1 - p0);
   in_chunks([&](std::size_t t, std::size_t k, const Vec3& a, const Vec3& c1, const Vec3& c2) {
-    if (at[t] >= p0 && at[t] < p1)
-      SetTaskPoint(scene, w.origin, tp, at[t] - p0, a, c1, c2, held_index[k]);
+    if (at[t] < p0 || at[t] >= p1) return;
+    SetTaskPoint(scene, w.origin, tp, at[t] - p0, a, c1, c2, held_index[k]);
+    global[at[t] - p0] = static_cast<std::uint32_t>(t);
   });
   tp.order.resize(p1 - p0);
   for (std::size_t i = 0; i < p1 - p0; ++i) tp.order[i] = static_cast<std::uint32_t>(i);
   const double R = w.max_abs_coord;
   MakeFloatVertices(w);
   w.max_abs_coord = R;  // the whole world's
-  w.part = WorldPart{part.first_block, part.end_block, n, n_kept};
+  w.part = WorldPart{part.first_block, part.end_block, n, n_kept, std::move(global)};
   return w;
 }
 

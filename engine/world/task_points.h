@@ -48,6 +48,7 @@ struct WorldPart {
   std::size_t first_block = 0, end_block = 0;  // [first, end) of the spatial order's blocks
   std::size_t total_points = 0;                // task points of the whole world
   std::size_t total_triangles = 0;             // kept triangles of the whole world
+  std::vector<std::uint32_t> global_index;     // per point of the part: its index in the whole
 };
 
 struct World {

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # flashcov under mpirun against the plain run (apps/README.md, "MPI"). Usage:
 #   mpi_test.sh same FLASHCOV N SCENE [ARGS...]     evaluate: every output byte-identical
-#   mpi_test.sh parts FLASHCOV N SCENE              evaluate of the sums' outputs, each rank
-#                                                   holding its part: byte-identical, and with
-#                                                   N > 1 no rank holds the whole mesh
+#   mpi_test.sh parts FLASHCOV N SCENE              evaluate of the sums' outputs and the
+#                                                   per-point CSV, each rank holding its part:
+#                                                   byte-identical, and with N > 1 no rank
+#                                                   holds the whole mesh
 #   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
 #   mpi_test.sh fail-mesh FLASHCOV SCENE [ARGS...]  rank 1 cannot read its mesh: every rank exits 2
 #   mpi_test.sh fail-block FLASHCOV SCENE [ARGS...] rank 1 fails in its first block: every rank exits 1
@@ -54,8 +55,11 @@ case $mode in
   parts)
     n=$1 scene=$2
     outputs=(--outputs report,sensors_csv,sensors_ply)
-    "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" >"$tmp/plain.out" 2>&1
-    "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" --quiet
+    "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" --per-point "$tmp/plain.csv" \
+      >"$tmp/plain.out" 2>&1
+    "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" \
+      --per-point "$tmp/mpi.csv" --quiet
+    cmp "$tmp/plain.csv" "$tmp/mpi.csv" || { echo "per-point CSV differs"; exit 1; }
     compare "$tmp/plain" "$tmp/mpi" "$n"
     # The setup summary's triangle count: the whole mesh, which no rank holds at N > 1.
     total=$(sed -n 's/.*; \([0-9]*\) triangles,.*/\1/p' "$tmp/plain.out")
