@@ -137,8 +137,12 @@ void MpiShare::Agree(std::exception_ptr failure) const {
   MpiAgree(failure, failure ? StatusOf(failure) : 0);
 }
 
-std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
-    const std::vector<std::uint8_t>& mine) const {
+namespace {
+
+// Every rank's bytes, in rank order: on every rank, or on rank 0 alone (`root_only`; empty
+// elsewhere).
+std::vector<std::vector<std::uint8_t>> GatherBytes(const std::vector<std::uint8_t>& mine,
+                                                   bool root_only) {
   std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
 #ifdef FLASHCOV_HAVE_MPI
   if (g_active) {
@@ -146,7 +150,10 @@ std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
     int n = static_cast<int>(mine.size());
     std::vector<int> counts(static_cast<std::size_t>(g_size)), offsets(counts.size());
     MPI_Request request;
-    MPI_Iallgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD, &request);
+    if (root_only)
+      MPI_Igather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD, &request);
+    else
+      MPI_Iallgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD, &request);
     Wait(request);
     std::size_t total = 0;
     for (std::size_t r = 0; r < counts.size(); ++r) {
@@ -154,48 +161,37 @@ std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
       total += static_cast<std::size_t>(counts[r]);
     }
     FLASHCOV_CHECK_LE(total, static_cast<std::size_t>(INT_MAX));
-    std::vector<std::uint8_t> flat(total);
-    MPI_Iallgatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(), MPI_BYTE,
-                    MPI_COMM_WORLD, &request);
+    const bool receives = !root_only || g_rank == 0;
+    std::vector<std::uint8_t> flat(receives ? total : 0);
+    if (root_only)
+      MPI_Igatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(), MPI_BYTE,
+                   0, MPI_COMM_WORLD, &request);
+    else
+      MPI_Iallgatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(),
+                      MPI_BYTE, MPI_COMM_WORLD, &request);
     Wait(request);
-    for (std::size_t r = 0; r < counts.size(); ++r)
-      all[r].assign(flat.begin() + offsets[r], flat.begin() + offsets[r] + counts[r]);
+    if (receives)
+      for (std::size_t r = 0; r < counts.size(); ++r)
+        all[r].assign(flat.begin() + offsets[r], flat.begin() + offsets[r] + counts[r]);
     return all;
   }
+#else
+  (void)root_only;
 #endif
   all[0] = mine;
   return all;
 }
 
+}  // namespace
+
+std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
+    const std::vector<std::uint8_t>& mine) const {
+  return GatherBytes(mine, false);
+}
+
 std::vector<std::vector<std::uint8_t>> MpiShare::GatherToRoot(
     const std::vector<std::uint8_t>& mine) const {
-  std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
-#ifdef FLASHCOV_HAVE_MPI
-  if (g_active) {
-    FLASHCOV_CHECK_LE(mine.size(), static_cast<std::size_t>(INT_MAX));
-    int n = static_cast<int>(mine.size());
-    std::vector<int> counts(static_cast<std::size_t>(g_size)), offsets(counts.size());
-    MPI_Request request;
-    MPI_Igather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD, &request);
-    Wait(request);
-    std::size_t total = 0;
-    for (std::size_t r = 0; r < counts.size(); ++r) {
-      offsets[r] = static_cast<int>(total);
-      total += static_cast<std::size_t>(counts[r]);
-    }
-    FLASHCOV_CHECK_LE(total, static_cast<std::size_t>(INT_MAX));
-    std::vector<std::uint8_t> flat(g_rank == 0 ? total : 0);
-    MPI_Igatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(), MPI_BYTE, 0,
-                 MPI_COMM_WORLD, &request);
-    Wait(request);
-    if (g_rank == 0)
-      for (std::size_t r = 0; r < counts.size(); ++r)
-        all[r].assign(flat.begin() + offsets[r], flat.begin() + offsets[r] + counts[r]);
-    return all;
-  }
-#endif
-  all[0] = mine;
-  return all;
+  return GatherBytes(mine, true);
 }
 
 namespace {
@@ -297,7 +293,7 @@ struct ColumnGrid {
 namespace {
 
 // Rank boundaries balanced first by memory, then by work: boundary r lies where the running
-// count of task points is within a tenth of a rank's share of r / N of them, at the block
+// count of task points is within 2 % of a rank's share of r / N of them, at the block
 // where the running work estimate comes nearest r / N of its total (the first such block on a
 // tie).
 std::vector<std::size_t> MemoryThenWorkStarts(const std::vector<double>& points,

@@ -105,6 +105,10 @@ if(MPI_C_FOUND)
     add_test(NAME Mpi.LinzDistrictParts.np${n}
              COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> ${n} ${scenes}/linz_district.yaml)
   endforeach()
+  # Surface classes: a rank's halo may reach the whole block.
+  add_test(NAME Mpi.CityGmlParts.np2
+           COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> 2 ${scenes}/citygml_block.yaml
+                   --may-hold-all)
   add_test(NAME Mpi.PartsRankThatCannotReadItsMeshStopsAll
            COMMAND ${mpi_test} fail-mesh $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
                    --outputs report)
@@ -127,7 +131,8 @@ if(MPI_C_FOUND)
     Mpi.LinzDistrictSameOutputs.np2 Mpi.LinzDistrictSameOutputs.np3 Mpi.GradientSameTrajectory.np2
     Mpi.GreedySamePicks.np2 Mpi.RankThatCannotReadItsMeshStopsAll Mpi.RankThatFailsInABlockStopsAll
     Mpi.DelftParts.np1 Mpi.DelftParts.np2 Mpi.DelftParts.np3 Mpi.DelftParts.np4
-    Mpi.LinzDistrictParts.np2 Mpi.LinzDistrictParts.np3 Mpi.PartsRankThatCannotReadItsMeshStopsAll
+    Mpi.LinzDistrictParts.np2 Mpi.LinzDistrictParts.np3 Mpi.CityGmlParts.np2
+    Mpi.PartsRankThatCannotReadItsMeshStopsAll
     Mpi.PartsRankThatFailsInABlockStopsAll
     PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
 endif()

@@ -1,14 +1,18 @@
 // A part of the world (BuildWorldPart, engine/README.md "Across processes"): its task points are
 // the whole world's in spatial order, bit for bit, it holds the triangles it is told to and
 // those of its points, it knows the whole world's facts, and the evaluations of the parts,
-// their block sums added (AddPackedBlockSums), give the whole world's sums bit for bit.
+// their block sums added (AddPackedBlockSums), give the whole world's sums bit for bit, and
+// their setup checks combined warn as the whole world's.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
+#include <string>
 
 #include "engine/base/parallel.h"
 #include "engine/coverage/evaluator.h"
+#include "engine/coverage/setup_check.h"
 #include "engine/world/task_points.h"
 #include "occlusion/occlusion.h"
 #include "test_util.h"
@@ -94,6 +98,8 @@ TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
           return PartChoice{starts[r], starts[r + 1], near_wall};
         });
     ASSERT_TRUE(part.part.has_value());
+    EXPECT_EQ(part.part->first_block, starts[r]);
+    EXPECT_EQ(part.part->end_block, starts[r + 1]);
     EXPECT_EQ(part.part->total_points, whole.points.size());
     EXPECT_EQ(part.part->total_triangles, whole.TriangleCount());
     EXPECT_EQ(part.origin, whole.origin);
@@ -115,6 +121,7 @@ TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
     for (std::size_t i = 0; i < a.size(); ++i) {
       const std::uint32_t t = w.order[p0 + i];
       ASSERT_EQ(a.order[i], i);
+      ASSERT_EQ(part.part->global_index[i], t) << i;
       ASSERT_EQ(a.cx[i], w.cx[t]) << i;
       ASSERT_EQ(a.cy[i], w.cy[t]) << i;
       ASSERT_EQ(a.cz[i], w.cz[t]) << i;
@@ -211,6 +218,69 @@ TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
 std::string MaxEdgeName(const ::testing::TestParamInfo<const char*>& param) {
   return param.index == 0 ? "None" : "Split";
 }
+// The setup checks of the parts, combined (SetupCombine, as under mpirun), warn as the whole
+// world's do: sensor 1 stands under the roof at z = 4, whose triangles one part holds; the
+// other parts' probes up meet nothing (the ground lies below).
+TEST_P(WorldPartTest, CombinedSetupChecksAreTheWholeWorlds) {
+  const std::string sensors =
+      "sensors:\n  - {model: wide, position: [4, 4, 6], rotation_deg: [180, 20, 30]}\n"
+      "  - {model: wide, position: [13.5, 13.5, 2], rotation_deg: [180, 0, 0]}\n";
+  std::string text = test::Sub(kScene, "MAX_EDGE", GetParam());
+  text = text.substr(0, text.find("sensors:")) + sensors;
+  const Scene scene = ParseScene(text, "s.yaml", ".", {}, /*check_mesh_files=*/false);
+  const World whole = BuildWorld(scene, {City()}, {"m.obj"});
+  const RayScene whole_rays(whole.vertices_f.data(), whole.vertices.size() / 3,
+                            whole.triangles.data(), whole.TriangleCount());
+  const SetupCheck want = CheckSetup(scene, whole, &whole_rays);
+  ASSERT_EQ(want.warnings.size(), 1u);
+  EXPECT_NE(want.warnings[0].find("sensor 1 at"), std::string::npos) << want.warnings[0];
+  const std::size_t n_blocks = BlockCount(whole.points.size(), kSumBlockSize);
+  std::vector<World> parts;
+  for (std::size_t r = 0; r < 3; ++r)
+    parts.push_back(BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize,
+                                   [&](const Scene&, const World&, const std::vector<Box>&) {
+                                     return PartChoice{
+                                         r * n_blocks / 3, (r + 1) * n_blocks / 3,
+                                         [](const Vec3&, const Vec3&) { return false; }};
+                                   }));
+  std::vector<std::unique_ptr<RayScene>> rays;
+  for (const World& p : parts)
+    rays.push_back(std::make_unique<RayScene>(p.vertices_f.data(), p.vertices.size() / 3,
+                                              p.triangles.data(), p.TriangleCount()));
+  // First each part's own values, then every part's check with all of them combined.
+  std::vector<double> areas;
+  std::vector<bool> in_reach;
+  std::vector<std::vector<SetupProbe>> probes;
+  SetupCombine record;
+  record.sum = [&](double mine) { return areas.push_back(mine), mine; };
+  record.any = [&](bool mine) { return in_reach.push_back(mine), mine; };
+  record.nearest = [&](const std::vector<SetupProbe>& mine) {
+    return probes.push_back(mine), mine;
+  };
+  std::size_t alone_differ = 0;  // parts whose own check alone warns otherwise
+  for (std::size_t r = 0; r < 3; ++r)
+    alone_differ += CheckSetup(scene, parts[r], rays[r].get(), &record).warnings != want.warnings;
+  EXPECT_GE(alone_differ, 2u) << "two parts alone do not see the roof";
+  SetupCombine all;
+  all.sum = [&](double) { return areas[0] + areas[1] + areas[2]; };
+  all.any = [&](bool) { return in_reach[0] || in_reach[1] || in_reach[2]; };
+  all.nearest = [&](const std::vector<SetupProbe>&) {
+    std::vector<SetupProbe> n = probes[0];
+    for (std::size_t r = 1; r < 3; ++r)
+      for (std::size_t k = 0; k < n.size(); ++k)
+        if (probes[r][k].t < n[k].t) n[k] = probes[r][k];
+    return n;
+  };
+  for (std::size_t r = 0; r < 3; ++r) {
+    const SetupCheck got = CheckSetup(scene, parts[r], rays[r].get(), &all);
+    EXPECT_EQ(got.warnings, want.warnings) << r;
+    EXPECT_EQ(got.triangles, want.triangles);
+    EXPECT_EQ(got.task_points, want.task_points);
+    EXPECT_NEAR(got.area, want.area, 1e-9 * want.area);
+    EXPECT_EQ(got.Summary(), want.Summary());
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(MaxEdge, WorldPartTest, ::testing::Values("", "  max_edge: 0.3\n"),
                          MaxEdgeName);
 

@@ -645,6 +645,7 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
   SetOrigin(b);
   w.mesh_first_triangle = b.mesh_first_triangle;
   KeptTriangles kept = ListKept(b);
+  std::vector<char>().swap(b.keep);
   const std::size_t n_kept = b.kept;
   // 5. The whole world's task points as BuildWorld numbers them: kept triangle k holds the
   // points [first[k], first[k + 1]), one or its subdivision's leaves.
@@ -674,6 +675,8 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
       }
       leaves.clear();
       SubdivideTriangle(a, c1, c2, scene.max_edge, leaves);
+      // The leaves SplitPointBegins counted (the arrays below are not zero-filled first).
+      FLASHCOV_CHECK_EQ(leaves.size() / 9, std::size_t{first[k + 1] - first[k]});
       for (std::size_t l = 0, t = first[k]; l < leaves.size(); l += 9, ++t)
         f(t, k, Vec3(leaves[l], leaves[l + 1], leaves[l + 2]),
           Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
@@ -694,6 +697,7 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
       keys[t] = key((a + c1 + c2) / 3.0);
     });
     const std::vector<std::uint32_t> order = OrderOfKeys(keys);
+    Buffer<std::uint64_t>().swap(keys);
     ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
       for (std::size_t p = blk * kChunk, p1 = std::min(n, p + kChunk); p < p1; ++p)
         at[order[p]] = static_cast<std::uint32_t>(p);
@@ -738,7 +742,6 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
   // The whole mesh is read no more: its arrays go before the task points are made.
   std::vector<double>().swap(b.pos);
   std::vector<std::uint32_t>().swap(b.tris);
-  std::vector<char>().swap(b.keep);
   std::vector<std::uint8_t>().swap(b.surface);
   std::vector<std::uint32_t>().swap(kept.input);
   // The owned task points, in the spatial order: the part's own order is the identity.

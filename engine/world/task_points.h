@@ -74,7 +74,8 @@ struct World {
   std::vector<std::string> warnings;
   // Set on a part of the world (BuildWorldPart): `points` are the part's, in the whole world's
   // spatial order (their own order is the identity, and each carries its triangle), and
-  // `vertices`, `triangles` and `surface` the triangles it holds. Everything else (origin,
+  // `vertices`, `triangles` and `surface` the triangles it holds; `point_begin` and the points'
+  // `corners` stay empty (nothing that reads them runs on a part). Everything else (origin,
   // bounds, max_abs_coord, the counts of input and skipped triangles, warnings) is the
   // whole world's.
   std::optional<WorldPart> part;
@@ -120,8 +121,8 @@ using ChoosePart = std::function<PartChoice(const Scene& scene, const World& who
 
 // A part of the world (World::part), from the same meshes BuildWorld reads: every fact of the
 // whole world is found as BuildWorld finds it, and the part's task points and held triangles are
-// the bits the whole world has. The blocks hold `block_size` points of the spatial order. Not
-// with scene.max_edge (an InputError).
+// the bits the whole world has. The blocks hold `block_size` points of the spatial order; with
+// scene.max_edge, a point is a subdivision leaf, numbered as BuildWorld numbers them.
 World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
                      const std::vector<std::string>& names, std::size_t block_size,
                      const ChoosePart& choose);

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # flashcov under mpirun against the plain run (apps/README.md, "MPI"). Usage:
 #   mpi_test.sh same FLASHCOV N SCENE [ARGS...]     evaluate: every output byte-identical
-#   mpi_test.sh parts FLASHCOV N SCENE              evaluate of the sums' outputs and the
+#   mpi_test.sh parts FLASHCOV N SCENE [--may-hold-all]
+#                                                   evaluate of the sums' outputs and the
 #                                                   per-point CSV, each rank holding its part:
 #                                                   byte-identical, and with N > 1 no rank
-#                                                   holds the whole mesh
+#                                                   holds the whole mesh (unless a small
+#                                                   scene's halo may reach all of it)
 #   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
 #   mpi_test.sh fail-mesh FLASHCOV SCENE [ARGS...]  rank 1 cannot read its mesh: every rank exits 2
 #   mpi_test.sh fail-block FLASHCOV SCENE [ARGS...] rank 1 fails in its first block: every rank exits 1
@@ -53,24 +55,30 @@ case $mode in
     compare "$tmp/plain" "$tmp/mpi" "$n"
     ;;
   parts)
-    n=$1 scene=$2
+    n=$1 scene=$2 may_hold_all=${3:-}
     outputs=(--outputs report,sensors_csv,sensors_ply)
     "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" --per-point "$tmp/plain.csv" \
       >"$tmp/plain.out" 2>&1
     "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" \
-      --per-point "$tmp/mpi.csv" --quiet
+      --per-point "$tmp/mpi.csv" >"$tmp/mpi.out" 2>&1
     cmp "$tmp/plain.csv" "$tmp/mpi.csv" || { echo "per-point CSV differs"; exit 1; }
+    # The setup summary and warnings, combined over the parts, as one process prints them.
+    diff <(grep -E '^(mesh|warning):' "$tmp/plain.out") <(grep -E '^(mesh|warning):' "$tmp/mpi.out") ||
+      { echo "setup lines differ"; exit 1; }
     compare "$tmp/plain" "$tmp/mpi" "$n"
     # The setup summary's triangle count: the whole mesh, which no rank holds at N > 1.
     total=$(sed -n 's/.*; \([0-9]*\) triangles,.*/\1/p' "$tmp/plain.out")
-    /usr/bin/python3 - "$tmp/mpi/run.json" "$tmp/plain/report.json" "$n" "$total" <<'PY'
+    /usr/bin/python3 - "$tmp/mpi/run.json" "$tmp/plain/report.json" "$n" "$total" "$may_hold_all" <<'PY'
 import json, sys
 m = json.load(open(sys.argv[1]))["mpi"]
 points, n, total = json.load(open(sys.argv[2]))["task_points"], int(sys.argv[3]), int(sys.argv[4])
 assert sum(m["task_points"]) == points, (m, points)
 assert m["triangles"] == m["halo_triangles"], m
 assert all(0 < t <= total for t in m["triangles"]), (m, total)
-assert n == 1 and m["triangles"] == [total] or max(m["triangles"]) < total, (m, total)
+if n == 1:
+    assert m["triangles"] == [total], (m, total)
+elif sys.argv[5] != "--may-hold-all":
+    assert max(m["triangles"]) < total, (m, total)
 PY
     ;;
   optimize)
