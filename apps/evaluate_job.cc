@@ -261,6 +261,9 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
     if (parts) {
       share = std::make_unique<MpiShare>();
       opened.part = MpiChoosePart(*share);
+      // A rank holds about 1 / N of the points and its halo (a quarter more at most on the
+      // 10 M city: data/bench/README.md, "mpirun"); half as much again leaves room.
+      opened.part_share = std::min(1.0, 1.5 / MpiSize());
       s = OpenSession(std::move(scene), opened);
       MpiPartHeld(*s, *share);
       const SetupCombine combine = MpiSetupCombine();

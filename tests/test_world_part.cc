@@ -10,11 +10,13 @@
 #include <memory>
 #include <string>
 
+#include "engine/base/limits.h"
 #include "engine/base/parallel.h"
 #include "engine/coverage/evaluator.h"
 #include "engine/coverage/setup_check.h"
 #include "engine/world/task_points.h"
 #include "occlusion/occlusion.h"
+#include "sensors/error.h"
 #include "test_util.h"
 
 namespace flashcov {
@@ -85,7 +87,7 @@ TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
   for (int r = 0; r < 3; ++r) {
     const auto near_wall = [](const Vec3& lo, const Vec3&) { return lo.x() < 5 - 10.0; };
     const World part = BuildWorldPart(
-        scene, {City()}, {"m.obj"}, kBlock,
+        scene, {City()}, {"m.obj"}, kBlock, 1.0,
         [&](const Scene&, const World& w, const std::vector<Box>& boxes) {
           // The whole world's facts, and its block boxes, before the part exists.
           EXPECT_EQ(w.origin, whole.origin);
@@ -173,7 +175,7 @@ TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
   Evaluation got;
   for (int r = 0; r < 3; ++r) {
     const World part =
-        BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize,
+        BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
                        [&](const Scene&, const World&, const std::vector<Box>&) {
                          return PartChoice{starts[r], starts[r + 1],
                                            [](const Vec3&, const Vec3&) { return true; }};
@@ -215,6 +217,28 @@ TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
   }
 }
 
+// scene.max_edge's memory guard counts a part's share of the points (and the whole world's sort
+// keys): a split that the budget refuses to one process passes for a part of an eighth.
+TEST(WorldPart, MaxEdgeGuardCountsThePartsShare) {
+  const Scene scene = SceneWith("  max_edge: 0.1\n");
+  const World whole = BuildWorld(scene, {City()}, {"m.obj"});
+  const double points = static_cast<double>(whole.points.size());
+  ASSERT_GT(points, 1e5);
+  const double before = MemoryBudget();
+  // Over 150 bytes a point for one process; an eighth of that, and 16 for the keys, for a part.
+  SetMemoryBudget(60 * points);
+  const auto part = [&](double share) {
+    return BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, share,
+                          [](const Scene&, const World&, const std::vector<Box>&) {
+                            return PartChoice{0, 1, [](const Vec3&, const Vec3&) { return false; }};
+                          });
+  };
+  EXPECT_THROW(BuildWorld(scene, {City()}, {"m.obj"}), InputError);
+  EXPECT_THROW(part(1.0), InputError);
+  EXPECT_EQ(part(1.0 / 8).part->total_points, whole.points.size());
+  SetMemoryBudget(before);
+}
+
 std::string MaxEdgeName(const ::testing::TestParamInfo<const char*>& param) {
   return param.index == 0 ? "None" : "Split";
 }
@@ -237,7 +261,7 @@ TEST_P(WorldPartTest, CombinedSetupChecksAreTheWholeWorlds) {
   const std::size_t n_blocks = BlockCount(whole.points.size(), kSumBlockSize);
   std::vector<World> parts;
   for (std::size_t r = 0; r < 3; ++r)
-    parts.push_back(BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize,
+    parts.push_back(BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
                                    [&](const Scene&, const World&, const std::vector<Box>&) {
                                      return PartChoice{
                                          r * n_blocks / 3, (r + 1) * n_blocks / 3,

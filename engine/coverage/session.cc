@@ -25,8 +25,8 @@ std::unique_ptr<Session> OpenSession(Scene scene, const SessionOptions& options)
   s->scene = std::move(scene);
   const auto t0 = std::chrono::steady_clock::now();
   if (options.on_stage) options.on_stage("load");
-  s->world =
-      options.part ? LoadWorldPart(s->scene, kSumBlockSize, options.part) : LoadWorld(s->scene);
+  s->world = options.part ? LoadWorldPart(s->scene, kSumBlockSize, options.part_share, options.part)
+                          : LoadWorld(s->scene);
   s->load_s = SecondsSince(t0);
   BuildRays(*s, options);
   return s;

@@ -33,8 +33,10 @@ struct SessionOptions {
   // Called as each stage starts: "load" (the scene file and its meshes), then "BVH".
   std::function<void(const char* stage)> on_stage;
   // When set, the session holds a part of the world (LoadWorldPart, blocks of kSumBlockSize
-  // points): under mpirun, a rank's share (engine/README.md, "Across processes").
+  // points): under mpirun, a rank's share (engine/README.md, "Across processes"), about
+  // `part_share` of the task points.
   ChoosePart part;
+  double part_share = 1.0;
 };
 
 // Loads the scene file, its meshes and builds the BVH. Throws InputError on bad input.

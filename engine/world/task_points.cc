@@ -127,16 +127,21 @@ double SubdivisionLeafEstimate(const Vec3& a, const Vec3& b, const Vec3& c, doub
 
 namespace {
 
-// Refuses, naming scene.max_edge, task points beyond kMaxTaskPoints or the memory budget.
-void RequireTaskPoints(const Scene& scene, double points, const char* qualifier) {
+// Refuses, naming scene.max_edge, task points beyond kMaxTaskPoints or the memory budget. A
+// part of the world (`share` < 1, BuildWorldPart) holds `share` of the points, and sorts the
+// whole world's keys: kBytesPerPartSortPoint for each of them.
+constexpr double kBytesPerPartSortPoint = sizeof(std::uint64_t) + 2 * sizeof(std::uint32_t);
+void RequireTaskPoints(const Scene& scene, double points, const char* qualifier,
+                       double share = 1.0) {
   const std::string what =
       "max_edge " + Num(scene.max_edge) + " m makes " + qualifier + Num(points) + " task points";
   if (points > static_cast<double>(kMaxTaskPoints))
     throw InputError(scene.FileName(), "scene.max_edge",
                      what + ", more than " + std::to_string(kMaxTaskPoints));
   const double sensors = static_cast<double>(scene.sensors.size());
-  RequireMemory(scene.FileName(), "scene.max_edge", what,
-                points * (kBytesPerSplitPoint + sensors * kBytesPerPair));
+  const double per_point = share * (kBytesPerSplitPoint + sensors * kBytesPerPair) +
+                           (share < 1.0 ? kBytesPerPartSortPoint : 0.0);
+  RequireMemory(scene.FileName(), "scene.max_edge", what, points * per_point);
 }
 
 // The task points of the max_edge subdivision of w's kept triangles, refused (InputError on
@@ -146,7 +151,8 @@ void RequireTaskPoints(const Scene& scene, double points, const char* qualifier)
 // each triangle's leaves.
 template <class Corner>
 std::size_t SplitPointCountOf(const Scene& scene, double max_abs_coord, std::size_t n_triangles,
-                              const Corner& corner, std::vector<std::uint32_t>* counts) {
+                              const Corner& corner, std::vector<std::uint32_t>* counts,
+                              double share = 1.0) {
   // Halving an edge between coordinates of magnitude R rounds its midpoints by ε R: an edge
   // no longer than a few ε R may stop halving.
   const double precision = 4 * 0x1p-52 * max_abs_coord;
@@ -158,7 +164,7 @@ std::size_t SplitPointCountOf(const Scene& scene, double max_abs_coord, std::siz
   double estimate = 0;
   for (std::size_t t = 0; t < n_triangles; ++t)
     estimate += SubdivisionLeafEstimate(corner(t, 0), corner(t, 1), corner(t, 2), scene.max_edge);
-  RequireTaskPoints(scene, estimate, "");
+  RequireTaskPoints(scene, estimate, "", share);
   // The exact count can differ where L / max_edge is a power of 2 within rounding.
   std::uint64_t total = 0;
   if (counts) counts->resize(n_triangles);
@@ -170,10 +176,11 @@ std::size_t SplitPointCountOf(const Scene& scene, double max_abs_coord, std::siz
                        "max_edge " + Num(scene.max_edge) +
                            " m is below the coordinates' precision (an edge stops halving)");
     total += n;
-    if (total > kMaxTaskPoints) RequireTaskPoints(scene, static_cast<double>(total), "more than ");
+    if (total > kMaxTaskPoints)
+      RequireTaskPoints(scene, static_cast<double>(total), "more than ", share);
     if (counts) (*counts)[t] = static_cast<std::uint32_t>(n);
   }
-  RequireTaskPoints(scene, static_cast<double>(total), "");
+  RequireTaskPoints(scene, static_cast<double>(total), "", share);
   return static_cast<std::size_t>(total);
 }
 
@@ -531,11 +538,12 @@ struct KeptTriangles {
 // Where each kept triangle's task points begin, with max_edge (and the end last), refused as
 // SplitPointCount refuses.
 std::vector<std::uint32_t> SplitPointBegins(const Scene& scene, double max_abs_coord,
-                                            const KeptTriangles& kept, std::size_t n_kept) {
+                                            const KeptTriangles& kept, std::size_t n_kept,
+                                            double share) {
   std::vector<std::uint32_t> first;
   SplitPointCountOf(
-      scene, max_abs_coord, n_kept, [&](std::size_t t, int k) { return kept.Corner(t, k); },
-      &first);
+      scene, max_abs_coord, n_kept, [&](std::size_t t, int k) { return kept.Corner(t, k); }, &first,
+      share);
   std::uint32_t sum = 0;
   for (std::uint32_t& x : first) {
     const std::uint32_t count = x;
@@ -634,7 +642,7 @@ std::vector<std::uint32_t> OrderOfKeys(const Buffer<std::uint64_t>& keys);
 }  // namespace
 
 World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
-                     const std::vector<std::string>& names, std::size_t block_size,
+                     const std::vector<std::string>& names, std::size_t block_size, double share,
                      const ChoosePart& choose) {
   World w;
   WorldBuild b(scene, names, w);
@@ -651,7 +659,7 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
   // points [first[k], first[k + 1]), one or its subdivision's leaves.
   const bool split = scene.max_edge > 0;
   std::vector<std::uint32_t> first;
-  if (split) first = SplitPointBegins(scene, w.max_abs_coord, kept, n_kept);
+  if (split) first = SplitPointBegins(scene, w.max_abs_coord, kept, n_kept, share);
   const std::size_t n = split ? first.back() : n_kept;
   // The points of kept triangles [k0, k1): f(point, k, a, b, c) with the corners of its leaf;
   // once the held triangles are compacted (held_index set), of the held ones alone, their
@@ -873,10 +881,11 @@ World LoadWorld(const Scene& scene) {
   return BuildWorld(scene, std::move(meshes), names);
 }
 
-World LoadWorldPart(const Scene& scene, std::size_t block_size, const ChoosePart& choose) {
+World LoadWorldPart(const Scene& scene, std::size_t block_size, double share,
+                    const ChoosePart& choose) {
   std::vector<std::string> names;
   std::vector<RawMesh> meshes = ReadMeshes(scene, names);
-  return BuildWorldPart(scene, std::move(meshes), names, block_size, choose);
+  return BuildWorldPart(scene, std::move(meshes), names, block_size, share, choose);
 }
 
 }  // namespace flashcov

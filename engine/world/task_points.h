@@ -122,11 +122,14 @@ using ChoosePart = std::function<PartChoice(const Scene& scene, const World& who
 // A part of the world (World::part), from the same meshes BuildWorld reads: every fact of the
 // whole world is found as BuildWorld finds it, and the part's task points and held triangles are
 // the bits the whole world has. The blocks hold `block_size` points of the spatial order; with
-// scene.max_edge, a point is a subdivision leaf, numbered as BuildWorld numbers them.
+// scene.max_edge, a point is a subdivision leaf, numbered as BuildWorld numbers them. `share`:
+// about the fraction of the task points the part holds, which scene.max_edge's memory guard
+// counts (with the whole world's sort keys), instead of every point as BuildWorld does.
 World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
-                     const std::vector<std::string>& names, std::size_t block_size,
+                     const std::vector<std::string>& names, std::size_t block_size, double share,
                      const ChoosePart& choose);
-World LoadWorldPart(const Scene& scene, std::size_t block_size, const ChoosePart& choose);
+World LoadWorldPart(const Scene& scene, std::size_t block_size, double share,
+                    const ChoosePart& choose);
 
 // Where each task point comes from: mesh[t], the index of its mesh in scene.mesh, and face[t],
 // the index of its triangle in that mesh as read (before degenerate triangles were skipped and
