@@ -641,31 +641,33 @@ std::vector<std::uint32_t> OrderOfKeys(const Buffer<std::uint64_t>& keys);
 
 }  // namespace
 
-World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
-                     const std::vector<std::string>& names, std::size_t block_size, double share,
-                     const ChoosePart& choose) {
-  World w;
-  WorldBuild b(scene, names, w);
-  GatherSurfaces(b, meshes);  // 1.–3. as BuildWorld: the same facts of the whole world
-  GatherMeshes(b, meshes);
-  ScaleAndOrient(b);
-  SkipDegenerateTriangles(b);
-  SetOrigin(b);
-  w.mesh_first_triangle = b.mesh_first_triangle;
-  KeptTriangles kept = ListKept(b);
-  std::vector<char>().swap(b.keep);
-  const std::size_t n_kept = b.kept;
-  // 5. The whole world's task points as BuildWorld numbers them: kept triangle k holds the
-  // points [first[k], first[k + 1]), one or its subdivision's leaves.
-  const bool split = scene.max_edge > 0;
+namespace {
+
+// What BuildWorldPart's steps share: the whole world's build (its kept triangles), how its task
+// points are numbered, where each stands in the spatial order, and, once compacted, where each
+// held kept triangle lies in the part.
+struct PartBuild {
+  WorldBuild& b;
+  KeptTriangles kept;
+  bool split;
+  // With max_edge: kept triangle k holds the points [first[k], first[k + 1]).
   std::vector<std::uint32_t> first;
-  if (split) first = SplitPointBegins(scene, w.max_abs_coord, kept, n_kept, share);
-  const std::size_t n = split ? first.back() : n_kept;
+  std::size_t n_kept = 0, n = 0;          // kept triangles, task points of the whole world
+  Buffer<std::uint32_t> at;               // at[t]: point t's place in the spatial order
+  std::vector<std::uint32_t> held_index;  // per kept triangle: its index in the part, or ~0
+  std::size_t p0 = 0, p1 = 0;             // the part's places in the order
+
+  explicit PartBuild(WorldBuild& build)
+      : b(build), kept(ListKept(build)), split(build.scene.max_edge > 0), n_kept(build.kept) {}
+
+  bool Owned(std::size_t t) const { return at[t] >= p0 && at[t] < p1; }
+
   // The points of kept triangles [k0, k1): f(point, k, a, b, c) with the corners of its leaf;
   // once the held triangles are compacted (held_index set), of the held ones alone, their
   // corners read from the part (the same doubles).
-  std::vector<std::uint32_t> held_index;
-  const auto for_points = [&](std::size_t k0, std::size_t k1, const auto& f) {
+  template <class F>
+  void ForPoints(std::size_t k0, std::size_t k1, const F& f) const {
+    const World& w = b.w;
     std::vector<double> leaves;
     for (std::size_t k = k0; k < k1; ++k) {
       Vec3 a, c1, c2;
@@ -682,7 +684,7 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
         continue;
       }
       leaves.clear();
-      SubdivideTriangle(a, c1, c2, scene.max_edge, leaves);
+      SubdivideTriangle(a, c1, c2, b.scene.max_edge, leaves);
       // The leaves SplitPointBegins counted (the arrays below are not zero-filled first).
       FLASHCOV_CHECK_EQ(leaves.size() / 9, std::size_t{first[k + 1] - first[k]});
       for (std::size_t l = 0, t = first[k]; l < leaves.size(); l += 9, ++t)
@@ -690,34 +692,49 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
           Vec3(leaves[l + 3], leaves[l + 4], leaves[l + 5]),
           Vec3(leaves[l + 6], leaves[l + 7], leaves[l + 8]));
     }
-  };
-  const auto in_chunks = [&](const auto& f) {
+  }
+  // ForPoints over every kept triangle, in chunks on all threads.
+  template <class F>
+  void ForAllPoints(const F& f) const {
     ParallelForBlocks(BlockCount(n_kept, kChunk), [&](std::size_t blk) {
-      for_points(blk * kChunk, std::min(n_kept, (blk + 1) * kChunk), f);
-    });
-  };
-  // 6. Their spatial order, and where each point stands in it.
-  Buffer<std::uint32_t> at(n);  // at[t]: point t's place in the order (written whole below)
-  {
-    Buffer<std::uint64_t> keys(n);
-    const MortonKey key(w.bounds_min, w.bounds_max);
-    in_chunks([&](std::size_t t, std::size_t, const Vec3& a, const Vec3& c1, const Vec3& c2) {
-      keys[t] = key((a + c1 + c2) / 3.0);
-    });
-    const std::vector<std::uint32_t> order = OrderOfKeys(keys);
-    Buffer<std::uint64_t>().swap(keys);
-    ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
-      for (std::size_t p = blk * kChunk, p1 = std::min(n, p + kChunk); p < p1; ++p)
-        at[order[p]] = static_cast<std::uint32_t>(p);
+      ForPoints(blk * kChunk, std::min(n_kept, (blk + 1) * kChunk), f);
     });
   }
-  // The box of each block's centroids: per thread, then merged (min and max: any order).
-  const std::size_t n_blocks = BlockCount(n, block_size);
+};
+
+// 5. The whole world's task points as BuildWorld numbers them: one per kept triangle, or its
+// subdivision's leaves.
+void NumberPoints(PartBuild& pb, double share) {
+  if (pb.split)
+    pb.first = SplitPointBegins(pb.b.scene, pb.b.w.max_abs_coord, pb.kept, pb.n_kept, share);
+  pb.n = pb.split ? pb.first.back() : pb.n_kept;
+}
+
+// 6. Their spatial order (SpatialOrder's keys and sort), kept as each point's place in it.
+void OrderPoints(PartBuild& pb) {
+  const std::size_t n = pb.n;
+  pb.at.resize(n);  // written whole below
+  Buffer<std::uint64_t> keys(n);
+  const MortonKey key(pb.b.w.bounds_min, pb.b.w.bounds_max);
+  pb.ForAllPoints([&](std::size_t t, std::size_t, const Vec3& a, const Vec3& c1, const Vec3& c2) {
+    keys[t] = key((a + c1 + c2) / 3.0);
+  });
+  const std::vector<std::uint32_t> order = OrderOfKeys(keys);
+  Buffer<std::uint64_t>().swap(keys);
+  ParallelForBlocks(BlockCount(n, kChunk), [&](std::size_t blk) {
+    for (std::size_t p = blk * kChunk, p1 = std::min(n, p + kChunk); p < p1; ++p)
+      pb.at[order[p]] = static_cast<std::uint32_t>(p);
+  });
+}
+
+// The box of each block's centroids: per thread, then merged (min and max: any order).
+std::vector<Box> BlockBoxes(const PartBuild& pb, std::size_t block_size) {
+  const std::size_t n_blocks = BlockCount(pb.n, block_size);
   const Box empty{Vec3::Constant(kInf), Vec3::Constant(-kInf)};
   tbb::enumerable_thread_specific<std::vector<Box>> boxes_tls(
       [&] { return std::vector<Box>(n_blocks, empty); });
-  in_chunks([&](std::size_t t, std::size_t, const Vec3& a, const Vec3& c1, const Vec3& c2) {
-    Box& box = boxes_tls.local()[at[t] / block_size];
+  pb.ForAllPoints([&](std::size_t t, std::size_t, const Vec3& a, const Vec3& c1, const Vec3& c2) {
+    Box& box = boxes_tls.local()[pb.at[t] / block_size];
     const Vec3 c = (a + c1 + c2) / 3.0;
     box.min = box.min.cwiseMin(c), box.max = box.max.cwiseMax(c);
   });
@@ -726,48 +743,78 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
     for (std::size_t blk = 0; blk < n_blocks; ++blk)
       boxes[blk].min = boxes[blk].min.cwiseMin(mine[blk].min),
       boxes[blk].max = boxes[blk].max.cwiseMax(mine[blk].max);
-  boxes_tls.clear();
-  const PartChoice part = choose(scene, w, boxes);
-  FLASHCOV_CHECK_LE(part.first_block, part.end_block);
-  FLASHCOV_CHECK_LE(part.end_block, n_blocks);
-  const std::size_t p0 = std::min(n, part.first_block * block_size);
-  const std::size_t p1 = std::min(n, part.end_block * block_size);
-  // The held triangles: those `holds` keeps, and those of the owned points.
+  return boxes;
+}
+
+// The held triangles (those `holds` keeps, and those of the owned points) compacted into the
+// part; then the whole mesh goes, before the task points are made.
+void HoldTriangles(PartBuild& pb, const PartChoice& part) {
+  const std::size_t n_kept = pb.n_kept;
   std::vector<char> held(n_kept, 0);
   ParallelForBlocks(BlockCount(n_kept, kChunk), [&](std::size_t blk) {
     for (std::size_t k = blk * kChunk, k1 = std::min(n_kept, k + kChunk); k < k1; ++k) {
-      const Vec3 a = kept.Corner(k, 0), c1 = kept.Corner(k, 1), c2 = kept.Corner(k, 2);
+      const Vec3 a = pb.kept.Corner(k, 0), c1 = pb.kept.Corner(k, 1), c2 = pb.kept.Corner(k, 2);
       held[k] = part.holds(a.cwiseMin(c1).cwiseMin(c2), a.cwiseMax(c1).cwiseMax(c2));
+      for (std::size_t t = pb.split ? pb.first[k] : k, t1 = pb.split ? pb.first[k + 1] : k + 1;
+           t < t1; ++t)
+        if (pb.Owned(t)) held[k] = 1;
     }
   });
-  ParallelForBlocks(BlockCount(n_kept, kChunk), [&](std::size_t blk) {
-    for (std::size_t k = blk * kChunk, k1 = std::min(n_kept, k + kChunk); k < k1; ++k)
-      for (std::size_t t = split ? first[k] : k, t1 = split ? first[k + 1] : k + 1; t < t1; ++t)
-        if (at[t] >= p0 && at[t] < p1) held[k] = 1;
-  });
-  CompactHeld(b, kept, held, held_index);
-  std::vector<char>().swap(held);
-  // The whole mesh is read no more: its arrays go before the task points are made.
-  std::vector<double>().swap(b.pos);
-  std::vector<std::uint32_t>().swap(b.tris);
-  std::vector<std::uint8_t>().swap(b.surface);
-  std::vector<std::uint32_t>().swap(kept.input);
-  // The owned task points, in the spatial order: the part's own order is the identity.
+  CompactHeld(pb.b, pb.kept, held, pb.held_index);
+  std::vector<double>().swap(pb.b.pos);
+  std::vector<std::uint32_t>().swap(pb.b.tris);
+  std::vector<std::uint8_t>().swap(pb.b.surface);
+  std::vector<std::uint32_t>().swap(pb.kept.input);
+}
+
+// The owned task points, in the spatial order (the part's own order is the identity), each
+// with its index in the whole world.
+std::vector<std::uint32_t> MakePartPoints(const PartBuild& pb) {
+  const Scene& scene = pb.b.scene;
+  World& w = pb.b.w;
+  const std::size_t count = pb.p1 - pb.p0;
   TaskPoints& tp = w.points;
-  AllocateTaskPoints(scene, false, p1 - p0, tp);
-  tp.triangle.resize(p1 - p0);
-  std::vector<std::uint32_t> global(p1 - p0);
-  in_chunks([&](std::size_t t, std::size_t k, const Vec3& a, const Vec3& c1, const Vec3& c2) {
-    if (at[t] < p0 || at[t] >= p1) return;
-    SetTaskPoint(scene, w.origin, tp, at[t] - p0, a, c1, c2, held_index[k]);
-    global[at[t] - p0] = static_cast<std::uint32_t>(t);
+  AllocateTaskPoints(scene, false, count, tp);
+  tp.triangle.resize(count);
+  std::vector<std::uint32_t> global(count);
+  pb.ForAllPoints([&](std::size_t t, std::size_t k, const Vec3& a, const Vec3& c1, const Vec3& c2) {
+    if (!pb.Owned(t)) return;
+    SetTaskPoint(scene, w.origin, tp, pb.at[t] - pb.p0, a, c1, c2, pb.held_index[k]);
+    global[pb.at[t] - pb.p0] = static_cast<std::uint32_t>(t);
   });
-  tp.order.resize(p1 - p0);
-  for (std::size_t i = 0; i < p1 - p0; ++i) tp.order[i] = static_cast<std::uint32_t>(i);
+  tp.order.resize(count);
+  for (std::size_t i = 0; i < count; ++i) tp.order[i] = static_cast<std::uint32_t>(i);
+  return global;
+}
+
+}  // namespace
+
+World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
+                     const std::vector<std::string>& names, std::size_t block_size, double share,
+                     const ChoosePart& choose) {
+  World w;
+  WorldBuild b(scene, names, w);
+  GatherSurfaces(b, meshes);  // 1.–3. as BuildWorld: the same facts of the whole world
+  GatherMeshes(b, meshes);
+  ScaleAndOrient(b);
+  SkipDegenerateTriangles(b);
+  SetOrigin(b);
+  w.mesh_first_triangle = b.mesh_first_triangle;
+  PartBuild pb(b);  // the kept triangles, R
+  std::vector<char>().swap(b.keep);
+  NumberPoints(pb, share);  // 5. the whole world's task points, numbered
+  OrderPoints(pb);          // 6. their spatial order
+  const PartChoice part = choose(scene, w, BlockBoxes(pb, block_size));  // the part's blocks
+  FLASHCOV_CHECK_LE(part.first_block, part.end_block);
+  FLASHCOV_CHECK_LE(part.end_block, BlockCount(pb.n, block_size));
+  pb.p0 = std::min(pb.n, part.first_block * block_size);
+  pb.p1 = std::min(pb.n, part.end_block * block_size);
+  HoldTriangles(pb, part);                                 // its triangles, the mesh freed
+  std::vector<std::uint32_t> global = MakePartPoints(pb);  // its task points
   const double R = w.max_abs_coord;
   MakeFloatVertices(w);
   w.max_abs_coord = R;  // the whole world's
-  w.part = WorldPart{part.first_block, part.end_block, n, n_kept, std::move(global)};
+  w.part = WorldPart{part.first_block, part.end_block, pb.n, pb.n_kept, std::move(global)};
   return w;
 }
 
