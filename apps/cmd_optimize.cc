@@ -281,22 +281,24 @@ std::vector<Box> OriginReach(const OptimizeInputs& in, const World& world) {
   const ControlLaw law = ControlLawFrom(opt);
   // A step more than the duration: the step count is rounded (ControlSteps).
   const double travel = moves ? law.max_linear_speed * (in.duration + law.dt) : 0.0;
+  double widest = 0;  // the longest baseline of any model (opt.bounds holds any sensor)
+  for (const SensorModel& m : in.scene.models) widest = std::max(widest, m.emitter_baseline.norm());
   std::vector<Box> boxes;
+  const auto grown = [&](const Box& b, double r) {
+    return Box{world.ToLocal(b.min).array() - r, world.ToLocal(b.max).array() + r};
+  };
   const auto add = [&](const std::vector<SensorSpec>& sensors) {
     for (const SensorSpec& sp : sensors) {
-      const double r =
-          travel +
+      const double baseline =
           in.scene.models[static_cast<std::size_t>(sp.model_index)].emitter_baseline.norm();
       const Vec3 p = world.ToLocal(sp.pose.position);
-      boxes.push_back({p.array() - r, p.array() + r});
-      if (moves && sp.bounds)
-        boxes.push_back({world.ToLocal(sp.bounds->min), world.ToLocal(sp.bounds->max)});
+      boxes.push_back({p.array() - (travel + baseline), p.array() + (travel + baseline)});
+      if (moves && sp.bounds) boxes.push_back(grown(*sp.bounds, baseline));
     }
   };
   add(in.scene.sensors);
   if (in.method == "greedy") add(in.candidates);
-  if (moves && opt.bounds)
-    boxes.push_back({world.ToLocal(opt.bounds->min), world.ToLocal(opt.bounds->max)});
+  if (moves && opt.bounds) boxes.push_back(grown(*opt.bounds, widest));
   return boxes;
 }
 
@@ -359,16 +361,34 @@ int Optimize(int argc, char** argv) {
   so.on_stage = [&](const char* stage) { progress.Stage(stage); };
   std::unique_ptr<Session> s;
   std::unique_ptr<MpiShare> share;
+  // Under mpirun, the gradient method without maps holds each rank's part of the world, its
+  // halo reaching every ray origin its sensors can take (MpiChoosePart); greedy and the maps
+  // hold the whole world on every rank.
+  const bool parts = MpiActive() && in.method == "gradient" && !maps;
+  const auto say = [&](const std::string& line) {
+    if (root) progress.Message(line);
+  };
   MpiStep([&] {
     SessionOptions opened = so;
+    if (parts) {
+      share = std::make_unique<MpiShare>();
+      opened.part =
+          MpiChoosePart(*share, [&](const World& whole) { return OriginReach(in, whole); });
+      opened.part_share = 1.0;  // the halo of moving sensors may hold much of the world
+      s = OpenSession(in.scene, opened);
+      s->parts = share.get();
+      MpiPartHeld(*s, *share);
+      const SetupCombine combine = MpiSetupCombine();
+      ReportSetup(*s, args.quiet(), say, &combine);
+      return;
+    }
     if (MpiActive()) opened.need_rays = false;  // built below
     s = OpenSession(in.scene, opened);
     if (MpiActive()) {
       share = ShareSession(*s, {}, OriginReach(in, s->world));
       MpiBuildRays(*s, *share, so, true);
     }
-    if (root)
-      ReportSetup(*s, args.quiet(), [&](const std::string& line) { progress.Message(line); });
+    if (root) ReportSetup(*s, args.quiet(), say);
   });
   const Evaluator evaluator = s->MakeEvaluator();
   SetStep("optimizing");

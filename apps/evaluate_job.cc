@@ -69,9 +69,8 @@ struct Evaluated {
   double evaluate_s = 0, gradient_s = 0;
 };
 
-// `block_sums`: EvaluateOptions::block_sums (a rank holding a part of the world).
-Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& progress,
-                        std::vector<std::uint8_t>* block_sums = nullptr) {
+// A rank holding a part of the world evaluates it, with the whole world's sums (Session::parts).
+Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& progress) {
   Evaluated e;
   const Evaluator evaluator = s.MakeEvaluator();
   e.placed = PlaceSensors(s.scene.sensors, s.world);
@@ -79,7 +78,6 @@ Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& p
   eo.occlusion = s.scene.app.occlusion_enabled && job.occlusion;
   progress.Stage("evaluation");
   eo.progress = progress.Fn();
-  eo.block_sums = block_sums;
   SetStep("evaluating");
   auto t0 = Clock::now();
   e.ev = evaluator.Evaluate(e.placed, eo);
@@ -252,7 +250,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   std::unique_ptr<MpiShare> share;
   // Under mpirun, each rank holds only its part of the world where the outputs allow it
   // (MpiHoldsParts), and the whole world otherwise.
-  const bool parts = MpiHoldsParts(job.outputs, job.gradient);
+  const bool parts = MpiHoldsParts(job.outputs);
   const auto say = [&](const std::string& line) {
     if (root) progress.Message(line);
   };
@@ -265,6 +263,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
       // 10 M city: data/bench/README.md, "mpirun"); half as much again leaves room.
       opened.part_share = std::min(1.0, 1.5 / MpiSize());
       s = OpenSession(std::move(scene), opened);
+      s->parts = share.get();
       MpiPartHeld(*s, *share);
       const SetupCombine combine = MpiSetupCombine();
       ReportSetup(*s, job.quiet, say, &combine);
@@ -282,15 +281,10 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   });
 
   Evaluated e;
-  if (parts) {
-    std::vector<std::uint8_t> block_sums;
-    MpiStep([&] {
-      e = EvaluateStage(*s, job, progress, &block_sums);
-      MpiAddParts(*s, block_sums, e.ev);
-    });
-  } else {
+  if (parts)
+    MpiStep([&] { e = EvaluateStage(*s, job, progress); });
+  else
     e = EvaluateStage(*s, job, progress);
-  }
 
   SetStep("writing the outputs");
   EvaluateSummary sum;

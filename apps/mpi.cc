@@ -324,51 +324,60 @@ std::vector<std::size_t> MemoryThenWorkStarts(const std::vector<double>& points,
 
 }  // namespace
 
-bool MpiHoldsParts(const OutputChoice& outputs, bool gradient) {
-  if (!g_active || gradient) return false;
+bool MpiHoldsParts(const OutputChoice& outputs) {
+  if (!g_active) return false;
   return std::all_of(outputs.names().begin(), outputs.names().end(), [](const std::string& n) {
     return n == "report" || n == "sensors_csv" || n == "sensors_ply";
   });
 }
 
-ChoosePart MpiChoosePart(MpiShare& share) {
-  return [&share](const Scene& scene, const World& whole, const std::vector<Box>& boxes) {
-    share.rank = g_rank;
-    const std::size_t N = static_cast<std::size_t>(g_size), n_blocks = boxes.size();
-    const std::vector<Evaluator::BlockReach> reach =
-        Evaluator::BlockReachesOf(scene, PlaceSensors(scene.sensors, whole), boxes);
-    std::vector<double> points(n_blocks), work(n_blocks);
-    for (std::size_t b = 0; b < n_blocks; ++b) {
-      // Every block is full but the last, which counts as full (a difference of less than a
-      // block in the balance).
-      points[b] = static_cast<double>(kSumBlockSize);
-      work[b] = points[b] * (1.0 + reach[b].active);
-    }
-    share.starts = MemoryThenWorkStarts(points, work, N);
-    const std::size_t b0 = share.starts[g_rank], b1 = share.starts[g_rank + 1];
-    share.casts = false;
-    for (std::size_t b = b0; b < b1; ++b) share.casts = share.casts || reach[b].active > 0;
-    // The halo, as ShareSession marks it. Segments are float: the boxes are padded far beyond
-    // their rounding.
-    const double pad = 1e-4 * std::max(1.0, whole.max_abs_coord);
-    auto grid = std::make_shared<ColumnGrid>(whole.bounds_min, whole.bounds_max);
-    for (std::size_t b = b0; b < b1; ++b) {
-      Box r = reach[b].rays;
-      r.min.array() -= pad, r.max.array() += pad;
-      grid->Mark(r);
-    }
-    PartChoice part;
-    part.first_block = b0, part.end_block = b1;
-    part.holds = [grid](const Vec3& lo, const Vec3& hi) {
-      bool meets = false;
-      grid->ForCells(lo.x(), lo.y(), hi.x(), hi.y(), [&](int c) {
-        meets = grid->z_hi[c] >= lo.z() && grid->z_lo[c] <= hi.z();
-        return meets;
-      });
-      return meets;
-    };
-    return part;
-  };
+ChoosePart MpiChoosePart(MpiShare& share, const OriginsOf& origins_of) {
+  return
+      [&share, origins_of](const Scene& scene, const World& whole, const std::vector<Box>& boxes) {
+        share.rank = g_rank;
+        const std::size_t N = static_cast<std::size_t>(g_size), n_blocks = boxes.size();
+        const std::vector<Evaluator::BlockReach> reach =
+            Evaluator::BlockReachesOf(scene, PlaceSensors(scene.sensors, whole), boxes);
+        std::vector<double> points(n_blocks), work(n_blocks);
+        for (std::size_t b = 0; b < n_blocks; ++b) {
+          // Every block is full but the last, which counts as full (a difference of less than a
+          // block in the balance).
+          points[b] = static_cast<double>(kSumBlockSize);
+          work[b] = points[b] * (1.0 + reach[b].active);
+        }
+        share.starts = MemoryThenWorkStarts(points, work, N);
+        const std::size_t b0 = share.starts[g_rank], b1 = share.starts[g_rank + 1];
+        share.casts = false;
+        for (std::size_t b = b0; b < b1; ++b) share.casts = share.casts || reach[b].active > 0;
+        // The halo, as ShareSession marks it: each block's box with the ray origins of the sensors
+        // step 0 keeps there, or, for sensors that move, with every box of `origins_of` from which
+        // a sensor may reach the block. Segments are float: the boxes are padded far beyond their
+        // rounding.
+        const std::vector<Box> origins = origins_of ? origins_of(whole) : std::vector<Box>{};
+        const double pad = 1e-4 * std::max(1.0, whole.max_abs_coord);
+        auto grid = std::make_shared<ColumnGrid>(whole.bounds_min, whole.bounds_max);
+        for (std::size_t b = b0; b < b1; ++b) {
+          Box r = origins_of ? boxes[b] : reach[b].rays;
+          for (const Box& o : origins) {
+            if (!Evaluator::MayReach(scene, o, boxes[b])) continue;
+            r.min = r.min.cwiseMin(o.min), r.max = r.max.cwiseMax(o.max);
+            share.casts = true;
+          }
+          r.min.array() -= pad, r.max.array() += pad;
+          grid->Mark(r);
+        }
+        PartChoice part;
+        part.first_block = b0, part.end_block = b1;
+        part.holds = [grid](const Vec3& lo, const Vec3& hi) {
+          bool meets = false;
+          grid->ForCells(lo.x(), lo.y(), hi.x(), hi.y(), [&](int c) {
+            meets = grid->z_hi[c] >= lo.z() && grid->z_lo[c] <= hi.z();
+            return meets;
+          });
+          return meets;
+        };
+        return part;
+      };
 }
 
 void MpiPartHeld(const Session& s, MpiShare& share) {
@@ -417,19 +426,6 @@ SetupCombine MpiSetupCombine() {
     return nearest;
   };
   return c;
-}
-
-void MpiAddParts(const Session& s, const std::vector<std::uint8_t>& block_sums, Evaluation& ev) {
-  MpiShare share;
-  share.Agree(nullptr);
-  const std::vector<std::vector<std::uint8_t>> all = share.AllGather(block_sums);
-  const bool classes = MpiSum(s.world.surface.empty() ? 0 : 1) > 0;
-  const std::size_t n_sensors = s.scene.sensors.size();
-  AddPackedBlockSums(all, n_sensors, classes, ev);
-  ev.rays_cast = MpiSum(ev.rays_cast), ev.reason_measures = MpiSum(ev.reason_measures);
-  ev.candidate_pairs = MpiSum(ev.candidate_pairs), ev.requested_pairs = MpiSum(ev.requested_pairs);
-  ev.culled_pairs = MpiSum(ev.culled_pairs);
-  ev.pairs = static_cast<std::uint64_t>(s.world.part->total_points) * n_sensors;
 }
 
 void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, const Evaluation& ev,

@@ -94,20 +94,22 @@ class MpiShare : public BlockPartition {
 };
 
 // Under `evaluate`, when its outputs are report.json, sensors.csv, sensors.ply and the per-point
-// CSV (no map, coverage.ply, viewer or gradient), each rank holds only its part of the world
-// (engine/README.md, "Across processes").
-bool MpiHoldsParts(const OutputChoice& outputs, bool gradient);
+// CSV (no map, coverage.ply or viewer), with or without --gradient, each rank holds only its
+// part of the world (engine/README.md, "Across processes").
+bool MpiHoldsParts(const OutputChoice& outputs);
 // The choice of this rank's part (SessionOptions::part): the blocks of the spatial order split
 // into contiguous ranges, balanced first by their task points (memory) and within that by the
 // work estimate, and the held triangles (the halo, as ShareSession finds it). Fills `share`'s
 // starts and task point counts; MpiPartHeld fills its triangle counts once the world is built.
-ChoosePart MpiChoosePart(MpiShare& share);
+// With `origins_of` (the optimizer's sensors, which move and turn), the halo of a block holds
+// the segments to it from each of the boxes origins_of gives (local frame, from the whole
+// world's facts) whence a sensor may reach it: every ray origin a moving sensor can take lies in
+// one of them.
+using OriginsOf = std::function<std::vector<Box>(const World& whole)>;
+ChoosePart MpiChoosePart(MpiShare& share, const OriginsOf& origins_of = {});
 void MpiPartHeld(const Session& s, MpiShare& share);
 // The setup check's combination over the ranks' parts (CheckSetup).
 SetupCombine MpiSetupCombine();
-// After each rank evaluated its part with EvaluateOptions::block_sums: the sums and counters of
-// the whole world, on rank 0 (every rank takes part).
-void MpiAddParts(const Session& s, const std::vector<std::uint8_t>& block_sums, Evaluation& ev);
 // The per-point CSV of a world held in parts, in the whole world's point order: every rank
 // takes part, rank 0 writes to `sink` (null elsewhere). Rounds of kMpiCsvRows indices: each
 // rank formats its rows of the round on all its threads, the ranks agree, rank 0 gathers them,

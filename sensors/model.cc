@@ -1,5 +1,6 @@
 #include "sensors/model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -80,6 +81,18 @@ SensingRegion MakeSensingRegion(const SensorModel& m, const DerivedRanges& d) {
     r.cone_at_center = EmitterConeFunction<double>(r, r.center_emitter);
   }
   return r;
+}
+
+double RegionRadius(const SensingRegion& r) {
+  // The frustum of eq. 13 and 15-17 is the hull of its eight corners, and the distance from a
+  // point is convex: its largest value is at a corner.
+  double radius = 0;
+  for (const double z : {r.z_min, r.z_max})
+    for (const double sx : {-1.0, 1.0})
+      for (const double sy : {-1.0, 1.0})
+        radius = std::max(
+            radius, (Vec3(sx * z * r.tan_half_az, sy * z * r.tan_half_el, z) - r.center).norm());
+  return radius;
 }
 
 bool InReceiverPyramid(const SensingRegion& r, const Vec3& p) {

@@ -55,6 +55,13 @@ T EmitterConeFunction(const SensingRegion& r, const Vec3T<T>& p_emitter) {
          p_emitter.y() * p_emitter.y() * r.cone_inv_tan2_el - p_emitter.z() * p_emitter.z();
 }
 
+// The largest distance from O_c to a point of the six half-spaces' frustum (its farthest
+// corner). The gauge over those half-spaces is at least |p − O_c| / this radius at every
+// sensor-frame point p, so Γ ≥ (|r − r_s| − |O_c|) / radius for a world point r and a sensor at
+// r_s, whatever the sensor's rotation: what bounds the reach of a sensor that moves and turns
+// (apps/README.md, "mpirun").
+double RegionRadius(const SensingRegion& r);
+
 // Membership (closed sets), sensor-frame points.
 bool InReceiverPyramid(const SensingRegion& r, const Vec3& p);  // D_1, eq. 13
 bool InEmitterCone(const SensingRegion& r, const Vec3& p);      // D_2, eq. 14 (one nappe)

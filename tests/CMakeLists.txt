@@ -105,6 +105,27 @@ if(MPI_C_FOUND)
     add_test(NAME Mpi.LinzDistrictParts.np${n}
              COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> ${n} ${scenes}/linz_district.yaml)
   endforeach()
+  # --gradient from parts: the frozen sums of every part's blocks, added in block order.
+  foreach(n 2 3)
+    add_test(NAME Mpi.DelftPartsGradient.np${n}
+             COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> ${n} ${scenes}/delft.yaml
+                     --gradient)
+  endforeach()
+  # The gradient method from parts: the control law, and the line search (FrozenH, trials).
+  foreach(n 2 3)
+    add_test(NAME Mpi.DelftOptimizeParts.np${n}
+             COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> ${n} ${scenes}/delft.yaml
+                     --duration 1)
+  endforeach()
+  add_test(NAME Mpi.LineSearchParts.np3
+           COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> 3
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/delft_line_search.yaml --duration 0.5)
+  add_test(NAME Mpi.LinzDistrictOptimizeParts.np2
+           COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> 2
+                   ${scenes}/linz_district.yaml --duration 1)
+  add_test(NAME Mpi.OptimizePartsRankThatFailsInABlockStopsAll
+           COMMAND ${mpi_test} fail-block-optimize $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
+                   --outputs report,trajectory --duration 1)
   # Surface classes: a rank's halo may reach the whole block.
   add_test(NAME Mpi.CityGmlParts.np2
            COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> 2 ${scenes}/citygml_block.yaml
@@ -134,5 +155,8 @@ if(MPI_C_FOUND)
     Mpi.LinzDistrictParts.np2 Mpi.LinzDistrictParts.np3 Mpi.CityGmlParts.np2
     Mpi.PartsRankThatCannotReadItsMeshStopsAll
     Mpi.PartsRankThatFailsInABlockStopsAll
+    Mpi.DelftPartsGradient.np2 Mpi.DelftPartsGradient.np3 Mpi.DelftOptimizeParts.np2
+    Mpi.DelftOptimizeParts.np3 Mpi.LineSearchParts.np3 Mpi.LinzDistrictOptimizeParts.np2
+    Mpi.OptimizePartsRankThatFailsInABlockStopsAll
     PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
 endif()

@@ -296,6 +296,48 @@ TEST(Evaluate, CoverageFloorSkipsRaysButNotCoveredPairs) {
   EXPECT_NEAR(floor_default.H, exact.H, 1e-12 * 100);
 }
 
+// Evaluator::MayReach against brute force: a sensor anywhere in a box, at any rotation; every
+// pair whose C reaches the floor, or which is geometrically covered, has MayReach from the box
+// to its point. Points from 0.1 m to 3 km away: the far ones are not reached (a bound that
+// always holds would fail), and no candidate is missed (a radius too small would).
+TEST(Evaluate, MayReachHoldsEveryCandidateOfASensorThatMovesAndTurns) {
+  auto f = Make("  - {model: box, position: [0, 0, 5], rotation_deg: [180, 0, 0]}", Ground(),
+                "    emitter_baseline: [0.3, 0, 0]\n    emitter_divergence_deg: [70, 50]\n");
+  const Box origin{Vec3(-1, -2, 4), Vec3(1, 2, 6)};
+  std::uint64_t state = 7;
+  const auto uniform = [&] {  // [0, 1)
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1p-53;
+  };
+  const auto in = [&](double lo, double hi) { return lo + (hi - lo) * uniform(); };
+  for (const double floor : {1e-12, 1e-3, 0.3}) {
+    f->scene.app.coverage_floor = floor;
+    int candidates = 0, unreached = 0;
+    for (int i = 0; i < 100000; ++i) {
+      Pose pose;
+      for (int k = 0; k < 3; ++k) {
+        pose.position[k] = in(origin.min[k], origin.max[k]);
+        pose.euler[k] = in(-kPi, kPi);
+      }
+      const Vec3 dir = Vec3(in(-1, 1), in(-1, 1), in(-1, 1)).normalized();
+      const Vec3 r = pose.position + dir * std::exp(in(std::log(0.1), std::log(3000.0)));
+      const Vec3 n = Vec3(in(-1, 1), in(-1, 1), in(-1, 1)).normalized();
+      const PointMeasure m =
+          MeasurePoint<double>(f->scene.geometry[0], MakeSensorFrame<double>(pose), r, n);
+      const bool candidate =
+          (m.coverage > 0 && m.coverage >= floor) || GeometricallyCovered(m.gamma, m.psi);
+      const bool reach = Evaluator::MayReach(f->scene, origin, Box{r, r});
+      if (candidate) {
+        ++candidates;
+        EXPECT_TRUE(reach) << floor << ": " << r.transpose();
+      }
+      unreached += !reach;
+    }
+    EXPECT_GT(candidates, 200) << floor;
+    EXPECT_GT(unreached, 10000) << floor;
+  }
+}
+
 // Progress comes from the workers of one parallel loop: strictly increasing fractions, one
 // call at a time, ending at 1; the results are those of a run without it.
 TEST(Evaluate, ProgressIncreasesToOneWithoutChangingResults) {

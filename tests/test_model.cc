@@ -143,5 +143,43 @@ TEST(Region, MembershipOfEachSet) {
   EXPECT_FALSE(InSensingRegion(r, Vec3(5 * tl * 1.1, 0, 5)));  // in D_1, not in D_2
 }
 
+// RegionRadius: the farthest corner of the frustum from O_c, so Γ ≥ (|p| − |O_c|) / radius at
+// every sensor-frame point p (any rotation of the sensor: only |p| enters). Points in every
+// direction and at every distance, and along the farthest corner's ray, where the half-space
+// gauge grows exactly as the distance over the radius (a smaller radius fails there).
+TEST(Region, RadiusBoundsTheGaugeWhateverTheRotation) {
+  for (const double fov_az : {92.0, 150.0}) {
+    SensorModel m = Vu8();
+    m.receiver_fov_azimuth = DegToRad(fov_az);
+    const SensingRegion r = MakeSensingRegion(m, DeriveRanges(m, App()));
+    const double radius = RegionRadius(r);
+    Vec3 farthest = Vec3::Zero();
+    for (const double z : {r.z_min, r.z_max})
+      for (const double sx : {-1.0, 1.0})
+        for (const double sy : {-1.0, 1.0}) {
+          const Vec3 corner(sx * z * r.tan_half_az, sy * z * r.tan_half_el, z);
+          EXPECT_LE((corner - r.center).norm(), radius * (1 + 1e-12));
+          if ((corner - r.center).norm() > (farthest - r.center).norm()) farthest = corner;
+        }
+    EXPECT_NEAR((farthest - r.center).norm(), radius, 1e-12 * radius);
+    const auto bound = [&](const Vec3& p) { return (p.norm() - r.center.norm()) / radius; };
+    for (const double k : {1.5, 2.0, 5.0, 40.0}) {
+      const Vec3 p = r.center + k * (farthest - r.center);
+      EXPECT_GE(Gamma<double>(r, p), k * (1 - 1e-9)) << k;
+      EXPECT_GE(Gamma<double>(r, p), bound(p) * (1 - 1e-9)) << k;
+    }
+    std::uint64_t state = 12345;
+    const auto uniform = [&] {
+      state = state * 6364136223846793005ull + 1442695040888963407ull;
+      return static_cast<double>(state >> 11) * 0x1p-53 * 2 - 1;  // [-1, 1)
+    };
+    for (int i = 0; i < 20000; ++i) {
+      const Vec3 dir = Vec3(uniform(), uniform(), uniform()).normalized();
+      const Vec3 p = dir * (300 * (uniform() + 1) / 2);
+      EXPECT_GE(Gamma<double>(r, p), bound(p) * (1 - 1e-9) - 1e-12) << p.transpose();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace flashcov

@@ -1372,8 +1372,10 @@ std::array<std::uint64_t, 5> ShareBlocks(const BlockPartition& partition, Evalua
 }  // namespace
 
 Evaluator::Evaluator(const Scene& scene, const World& world, const RayScene* rays,
-                     const BlockPartition* partition)
-    : scene_(scene), world_(world), rays_(rays), partition_(partition) {}
+                     const BlockPartition* partition, const Peers* parts)
+    : scene_(scene), world_(world), rays_(rays), partition_(partition), parts_(parts) {
+  FLASHCOV_CHECK(!parts_ || (world_.part && !partition_));
+}
 
 std::vector<Evaluator::BlockReach> Evaluator::BlockReaches(
     const std::vector<PlacedSensor>& sensors) const {
@@ -1413,8 +1415,74 @@ std::vector<Evaluator::BlockReach> Evaluator::BlockReachesOf(
   return out;
 }
 
+namespace {
+
+// A part's counters in its message for the whole world's sums: rays, reason measures,
+// candidates, requests, culled pairs, and whether the part has surface classes.
+constexpr std::size_t kPartCounters = 6;
+
+}  // namespace
+
+bool Evaluator::MayReach(const Scene& scene, const Box& origin, const Box& block) {
+  // Γ ≥ (|r − r_s| − |O_c|) / RegionRadius whatever the rotation (sensors/region.h), and a pair
+  // with a lower bound of d_s whose C lies below the floor is no candidate (CulledByBound's
+  // rule, with Γ > 1: outside D_E, so not geometrically covered either). The bound is kept a
+  // millionth below, far beyond its rounding.
+  const double floor = scene.app.coverage_floor;
+  if (!(floor > 0)) return true;
+  const Vec3 gap = (origin.min - block.max).cwiseMax(block.min - origin.max).cwiseMax(0.0);
+  const double distance = gap.norm();
+  for (const SensorGeometry& g : scene.geometry) {
+    const double lb =
+        (distance - g.region.center.norm()) / RegionRadius(g.region) * (1 - 1e-6) - 1e-6;
+    if (!(lb > 1.0)) return true;
+    const double delta = std::ceil(lb) - 1.0;
+    if (GeometricCoverage<double>(lb * std::sqrt(1.0 + delta * delta), g.decay) >= floor)
+      return true;
+  }
+  return false;
+}
+
 Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                                const EvaluateOptions& options) const {
+  if (!parts_) return EvaluateHere(sensors, options);
+  // This part's evaluation, agreed on (a failure anywhere stops every process here), then
+  // every part's counters and block sums, added in block order as one process adds them.
+  std::vector<std::uint8_t> packed;
+  EvaluateOptions here = options;
+  here.block_sums = &packed;
+  Evaluation ev;
+  std::exception_ptr failure;
+  try {
+    ev = EvaluateHere(sensors, here);
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  parts_->Agree(failure);
+  const std::array<std::uint64_t, kPartCounters> counters = {
+      ev.rays_cast,       ev.reason_measures, ev.candidate_pairs,
+      ev.requested_pairs, ev.culled_pairs,    world_.surface.empty() ? 0u : 1u};
+  std::vector<std::uint8_t> mine;
+  mine.reserve(sizeof counters + packed.size());
+  for (const std::uint64_t c : counters) Put(mine, c);
+  mine.insert(mine.end(), packed.begin(), packed.end());
+  std::array<std::uint64_t, kPartCounters> total{};
+  std::vector<std::vector<std::uint8_t>> sums;
+  for (const std::vector<std::uint8_t>& m : parts_->AllGather(mine)) {
+    std::size_t at = 0;
+    for (std::uint64_t& c : total) c += Take<std::uint64_t>(m, at);
+    sums.emplace_back(m.begin() + static_cast<std::ptrdiff_t>(at), m.end());
+  }
+  AddPackedBlockSums(sums, sensors.size(), total[5] > 0, ev);
+  ev.rays_cast = total[0], ev.reason_measures = total[1];
+  ev.candidate_pairs = total[2], ev.requested_pairs = total[3], ev.culled_pairs = total[4];
+  ev.pairs = static_cast<std::uint64_t>(world_.part->total_points) * sensors.size();
+  if (options.block_sums) *options.block_sums = std::move(packed);
+  return ev;
+}
+
+Evaluation Evaluator::EvaluateHere(const std::vector<PlacedSensor>& sensors,
+                                   const EvaluateOptions& options) const {
   const TaskPoints& tp = world_.points;
   const std::size_t n_points = tp.size();
   const std::size_t n_sensors = sensors.size();
@@ -1707,21 +1775,82 @@ PoseT<Dual6> DualPose(const Pose& p) {
 
 namespace {
 
-// Σ over each sensor's cell of A φ C_i with V, cells and Δ frozen (eq. 31, 40), per sensor, in
-// scalar T: double for H itself, Dual6 for H and its six pose derivatives. Fixed-order sums.
+// A scalar of the frozen sums in a part's message: its value, and its six derivatives for Dual6.
+void PutScalar(std::vector<std::uint8_t>& out, double v) {
+  Put(out, v);
+}
+void PutScalar(std::vector<std::uint8_t>& out, const Dual6& v) {
+  Put(out, v.value());
+  for (int k = 0; k < 6; ++k) Put(out, v.derivatives()[k]);
+}
+void TakeScalar(const std::vector<std::uint8_t>& in, std::size_t& at, double& v) {
+  v = Take<double>(in, at);
+}
+void TakeScalar(const std::vector<std::uint8_t>& in, std::size_t& at, Dual6& v) {
+  v = Dual6(Take<double>(in, at), Vec6::Zero());
+  for (int k = 0; k < 6; ++k) v.derivatives()[k] = Take<double>(in, at);
+}
+
+// One block's frozen sums: the sensors that own one of its points, in increasing order, and
+// their sums.
 template <class T>
-std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
+struct FrozenBlock {
+  std::vector<std::uint32_t> sensor;
+  std::vector<T> sum;
+};
+
+// The blocks' sums of every part of the world, in block order: each part packs its blocks
+// with an owner (its global block index, then its sensors and sums), the parts gather them.
+template <class T>
+std::vector<FrozenBlock<T>> GatherFrozenBlocks(const Peers& parts, const WorldPart& part,
+                                               const std::vector<FrozenBlock<T>>& mine) {
+  std::vector<std::uint8_t> out;
+  for (std::size_t blk = 0; blk < mine.size(); ++blk) {
+    if (mine[blk].sensor.empty()) continue;
+    Put(out, static_cast<std::uint64_t>(part.first_block + blk));
+    Put(out, static_cast<std::uint32_t>(mine[blk].sensor.size()));
+    for (std::size_t j = 0; j < mine[blk].sensor.size(); ++j)
+      Put(out, mine[blk].sensor[j]), PutScalar(out, mine[blk].sum[j]);
+  }
+  parts.Agree(nullptr);
+  std::vector<FrozenBlock<T>> all;
+  std::uint64_t last = 0;
+  for (const std::vector<std::uint8_t>& in : parts.AllGather(out)) {
+    std::size_t at = 0;
+    while (at < in.size()) {
+      const auto blk = Take<std::uint64_t>(in, at);
+      FLASHCOV_CHECK(all.empty() || blk > last);  // the parts come in block order
+      last = blk;
+      FrozenBlock<T>& b = all.emplace_back();
+      const auto n = Take<std::uint32_t>(in, at);
+      b.sensor.resize(n), b.sum.resize(n);
+      for (std::uint32_t j = 0; j < n; ++j)
+        b.sensor[j] = Take<std::uint32_t>(in, at), TakeScalar(in, at, b.sum[j]);
+    }
+  }
+  return all;
+}
+
+// Σ over each sensor's cell of A φ C_i with V, cells and Δ frozen (eq. 31, 40), per sensor, in
+// scalar T: double for H itself, Dual6 for H and its six pose derivatives. Fixed-order sums:
+// per block of the spatial order, its points in that order, the blocks added in block order
+// (with `parts`, every part's blocks). A block adds only to the sensors that own one of its
+// points: its +0 to the others would leave their bits as they are (no sum is ever −0).
+template <class T>
+std::vector<T> FrozenCellSums(const Scene& scene, const World& world, const Peers* parts,
                               const std::vector<PlacedSensor>& sensors,
                               const std::vector<SensorFrameT<T>>& frames,
                               const PointResults& frozen) {
+  const TaskPoints& tp = world.points;
   const std::size_t S = sensors.size();
   const std::size_t n_blocks = BlockCount(tp.size(), kBlockSize);
-  std::vector<std::vector<T>> partial(n_blocks);
+  std::vector<FrozenBlock<T>> blocks(n_blocks);
   ParallelForBlocks(n_blocks, [&](std::size_t blk) {
-    std::vector<T>& acc = partial[blk];
-    acc.assign(S, T(0.0));
+    std::vector<T> acc(S, T(0.0));
+    std::vector<char> owns(S, 0);
     const std::size_t p0 = blk * kBlockSize, p1 = std::min(tp.size(), p0 + kBlockSize);
-    for (std::size_t t = p0; t < p1; ++t) {
+    for (std::size_t p = p0; p < p1; ++p) {
+      const std::uint32_t t = tp.order[p];
       const std::int32_t i = frozen.Best(t);
       if (i < 0) continue;
       // Δ of the owner at the frozen configuration (the paper's split into V_i¹ and V_i²).
@@ -1731,11 +1860,16 @@ std::vector<T> FrozenCellSums(const Scene& scene, const TaskPoints& tp,
       const auto m = MeasurePoint<T>(scene.geometry[sensors[i].model], frames[i], c, n, &delta);
       // With T = Dual6, ∂C/∂q = −μ C ∂d_s/∂q is carried by AutoDiff through exp (eq. 28, 40).
       acc[i] += tp.area[t] * tp.Phi(t) * m.coverage;
+      owns[i] = 1;
     }
+    for (std::size_t i = 0; i < S; ++i)
+      if (owns[i]) blocks[blk].sensor.push_back(static_cast<std::uint32_t>(i));
+    for (const std::uint32_t i : blocks[blk].sensor) blocks[blk].sum.push_back(acc[i]);
   });
+  if (parts) blocks = GatherFrozenBlocks(*parts, *world.part, blocks);
   std::vector<T> sums(S, T(0.0));
-  for (const auto& acc : partial)
-    for (std::size_t i = 0; i < S; ++i) sums[i] += acc[i];
+  for (const FrozenBlock<T>& b : blocks)
+    for (std::size_t j = 0; j < b.sensor.size(); ++j) sums[b.sensor[j]] += b.sum[j];
   return sums;
 }
 
@@ -1746,7 +1880,7 @@ std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
   std::vector<SensorFrameT<Dual6>> frames;
   for (const PlacedSensor& s : sensors) frames.push_back(MakeSensorFrame<Dual6>(DualPose(s.pose)));
   std::vector<Vec6> grad;
-  for (const Dual6& sum : FrozenCellSums<Dual6>(scene_, world_.points, sensors, frames, frozen))
+  for (const Dual6& sum : FrozenCellSums<Dual6>(scene_, world_, parts_, sensors, frames, frozen))
     grad.push_back(sum.derivatives());
   return grad;
 }
@@ -1754,7 +1888,7 @@ std::vector<Vec6> Evaluator::Gradient(const std::vector<PlacedSensor>& sensors,
 double Evaluator::FrozenH(const std::vector<PlacedSensor>& sensors,
                           const PointResults& frozen) const {
   const std::vector<double> sums =
-      FrozenCellSums<double>(scene_, world_.points, sensors, SensorFrames(sensors), frozen);
+      FrozenCellSums<double>(scene_, world_, parts_, sensors, SensorFrames(sensors), frozen);
   return std::accumulate(sums.begin(), sums.end(), 0.0);
 }
 

@@ -174,16 +174,11 @@ struct BestSoFar {
   std::vector<char> has;
 };
 
-// An evaluation shared among processes (apps/README.md, "mpirun"; engine/README.md, "Across
-// processes"): process `rank` runs the blocks [starts[rank], starts[rank + 1]) of the spatial
-// order, and every process receives every other's per-point results, so that each holds the
-// whole Evaluation (and Gradient, FrozenH) a single process makes, bit for bit: the sums are
-// taken from the whole per-point arrays as one process takes them.
-class BlockPartition {
+// The processes among which an evaluation is shared (apps/README.md, "mpirun"), as the
+// Evaluator needs them: an agreement step and an all-gather.
+class Peers {
  public:
-  virtual ~BlockPartition() = default;
-  int rank = 0;
-  std::vector<std::size_t> starts;  // one per process, and the block count last
+  virtual ~Peers() = default;
   // Every process calls it at the same step with its failure (null for none). Returns when
   // none failed; otherwise rethrows `failure` where there is one and throws elsewhere.
   virtual void Agree(std::exception_ptr failure) const = 0;
@@ -192,12 +187,27 @@ class BlockPartition {
       const std::vector<std::uint8_t>& mine) const = 0;
 };
 
+// An evaluation shared among processes that each hold the whole world (engine/README.md,
+// "Across processes"): process `rank` runs the blocks [starts[rank], starts[rank + 1]) of the
+// spatial order, and every process receives every other's per-point results, so that each
+// holds the whole Evaluation (and Gradient, FrozenH) a single process makes, bit for bit: the
+// sums are taken from the whole per-point arrays as one process takes them.
+class BlockPartition : public Peers {
+ public:
+  int rank = 0;
+  std::vector<std::size_t> starts;  // one per process, and the block count last
+};
+
 class Evaluator {
  public:
   // `rays` may be null when occlusion is off. With `partition`, Evaluate runs this process's
-  // blocks only and exchanges the rest (BlockPartition); the results are the same.
+  // blocks only and exchanges the rest (BlockPartition); the results are the same. With
+  // `parts`, the world is this process's part (World::part) and the others hold the rest:
+  // Evaluate, Gradient and FrozenH give the whole world's sums (each process's block sums
+  // gathered and added in block order, as one process adds them), while the per-point results
+  // stay the part's.
   Evaluator(const Scene& scene, const World& world, const RayScene* rays,
-            const BlockPartition* partition = nullptr);
+            const BlockPartition* partition = nullptr, const Peers* parts = nullptr);
 
   Evaluation Evaluate(const std::vector<PlacedSensor>& sensors,
                       const EvaluateOptions& options) const;
@@ -239,6 +249,12 @@ class Evaluator {
                                                 const std::vector<PlacedSensor>& sensors,
                                                 const std::vector<Box>& boxes);
 
+  // Whether a sensor of the scene whose position lies in `origin` may have a candidate pair (C
+  // at the coverage floor or above, or geometrically covered) with a point of `block`, whatever
+  // its rotation and model: where it may not, it casts no ray there (engine/README.md, "Across
+  // processes": the halo of sensors that move).
+  static bool MayReach(const Scene& scene, const Box& origin, const Box& block);
+
   const World& world() const { return world_; }
   const Scene& scene() const { return scene_; }
 
@@ -247,6 +263,10 @@ class Evaluator {
   const World& world_;
   const RayScene* rays_;
   const BlockPartition* partition_;
+  const Peers* parts_;
+
+  Evaluation EvaluateHere(const std::vector<PlacedSensor>& sensors,
+                          const EvaluateOptions& options) const;
 };
 
 // The frame of every sensor (sensors/README.md, "Euler convention"), in sensor order.

@@ -22,8 +22,10 @@ struct Session {
   double bvh_s = 0;
   // Under mpirun, this process's share of every evaluation (apps/README.md, "mpirun").
   const BlockPartition* partition = nullptr;
+  // Under mpirun with a world held in parts (World::part), the other processes holding theirs.
+  const Peers* parts = nullptr;
 
-  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get(), partition); }
+  Evaluator MakeEvaluator() const { return Evaluator(scene, world, rays.get(), partition, parts); }
 };
 
 struct SessionOptions {

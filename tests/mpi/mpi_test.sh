@@ -1,15 +1,24 @@
 #!/usr/bin/env bash
 # flashcov under mpirun against the plain run (apps/README.md, "MPI"). Usage:
 #   mpi_test.sh same FLASHCOV N SCENE [ARGS...]     evaluate: every output byte-identical
-#   mpi_test.sh parts FLASHCOV N SCENE [--may-hold-all]
+#   mpi_test.sh parts FLASHCOV N SCENE [--may-hold-all] [ARGS...]
 #                                                   evaluate of the sums' outputs and the
 #                                                   per-point CSV, each rank holding its part:
 #                                                   byte-identical, and with N > 1 no rank
 #                                                   holds the whole mesh (unless a small
 #                                                   scene's halo may reach all of it)
 #   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
+#   mpi_test.sh optimize-parts FLASHCOV N SCENE [--may-hold-all] [ARGS...]
+#                                                   the gradient method without maps, each rank
+#                                                   holding its part: trajectory.csv,
+#                                                   history.png and optimized.yaml
+#                                                   byte-identical, report.json but its count
+#                                                   of rays (the caches' blockers come from each
+#                                                   rank's BVH), and with N > 1 no rank holds
+#                                                   the whole mesh
 #   mpi_test.sh fail-mesh FLASHCOV SCENE [ARGS...]  rank 1 cannot read its mesh: every rank exits 2
 #   mpi_test.sh fail-block FLASHCOV SCENE [ARGS...] rank 1 fails in its first block: every rank exits 1
+#   mpi_test.sh fail-block-optimize FLASHCOV SCENE [ARGS...]   the same under optimize
 # run.json carries timings, so it is compared by its `mpi` object alone. Exits 77 (skipped)
 # when mpirun is absent.
 set -euo pipefail
@@ -55,12 +64,17 @@ case $mode in
     compare "$tmp/plain" "$tmp/mpi" "$n"
     ;;
   parts)
-    n=$1 scene=$2 may_hold_all=${3:-}
+    n=$1 scene=$2 may_hold_all=
+    shift 2
+    if [ "${1:-}" = --may-hold-all ]; then
+      may_hold_all=$1
+      shift
+    fi
     outputs=(--outputs report,sensors_csv,sensors_ply)
     "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" --per-point "$tmp/plain.csv" \
-      >"$tmp/plain.out" 2>&1
+      "$@" >"$tmp/plain.out" 2>&1
     "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" \
-      --per-point "$tmp/mpi.csv" >"$tmp/mpi.out" 2>&1
+      --per-point "$tmp/mpi.csv" "$@" >"$tmp/mpi.out" 2>&1
     cmp "$tmp/plain.csv" "$tmp/mpi.csv" || { echo "per-point CSV differs"; exit 1; }
     # The setup summary and warnings, combined over the parts, as one process prints them.
     diff <(grep -E '^(mesh|warning):' "$tmp/plain.out") <(grep -E '^(mesh|warning):' "$tmp/mpi.out") ||
@@ -91,10 +105,48 @@ PY
     compare "$tmp/plain" "$tmp/mpi" "$n"
     [ -z "$(ls "$tmp/ranks")" ] || { echo "a rank left its staging folder"; exit 1; }
     ;;
-  fail-mesh | fail-block)
-    scene=$1
+  optimize-parts)
+    n=$1 scene=$2 may_hold_all=
+    shift 2
+    if [ "${1:-}" = --may-hold-all ]; then
+      may_hold_all=$1
+      shift
+    fi
+    outputs=(--outputs report,trajectory,optimized_scene)
+    "$flashcov" optimize "$scene" --out "$tmp/plain" "${outputs[@]}" "$@" >"$tmp/plain.out" 2>&1
+    mkdir "$tmp/ranks"
+    TMPDIR=$tmp/ranks "${mpi[@]}" -np "$n" "$flashcov" optimize "$scene" --out "$tmp/mpi" \
+      "${outputs[@]}" "$@" >"$tmp/mpi.out" 2>&1
+    [ -z "$(ls "$tmp/ranks")" ] || { echo "a rank left its staging folder"; exit 1; }
+    for f in trajectory.csv history.png optimized.yaml; do
+      cmp "$tmp/plain/$f" "$tmp/mpi/$f" || { echo "$f differs"; exit 1; }
+    done
+    diff <(grep -E '^(mesh|warning|final):' "$tmp/plain.out") \
+      <(grep -E '^(mesh|warning|final):' "$tmp/mpi.out") || { echo "summary lines differ"; exit 1; }
+    total=$(sed -n 's/.*; \([0-9]*\) triangles,.*/\1/p' "$tmp/plain.out")
+    /usr/bin/python3 - "$tmp/plain" "$tmp/mpi" "$n" "$total" "$may_hold_all" <<'PY'
+import json, sys
+plain, ranked = (json.load(open(d + "/report.json")) for d in sys.argv[1:3])
+n, total = int(sys.argv[3]), int(sys.argv[4])
+for r in (plain, ranked):
+    r.pop("rays_cast")
+assert plain == ranked, "report.json differs beyond rays_cast"
+m = json.load(open(sys.argv[2] + "/run.json"))["mpi"]
+assert m["ranks"] == n, m
+assert sum(m["task_points"]) == plain["task_points"], (m, plain["task_points"])
+assert all(0 < t <= total for t in m["triangles"]), (m, total)
+if n > 1 and sys.argv[5] != "--may-hold-all":
+    assert max(m["triangles"]) < total, (m, total)
+print("mpi:", m)
+PY
+    ;;
+  fail-mesh | fail-block | fail-block-optimize)
+    scene=$1 cmd=evaluate
     shift
     out=$tmp/out
+    if [ "$mode" = fail-block-optimize ]; then
+      cmd=optimize
+    fi
     if [ "$mode" = fail-mesh ]; then
       # Rank 1's scene names a mesh that ends before its header's vertex count.
       printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n' >"$tmp/bad.ply"
@@ -103,14 +155,14 @@ PY
       rank1=("$flashcov" evaluate "$tmp/bad.yaml" --out "$out" --quiet "$@")
       want=2
     else
-      rank1=(env FLASHCOV_FAIL_AT=block:1 "$flashcov" evaluate "$scene" --out "$out" --quiet "$@")
+      rank1=(env FLASHCOV_FAIL_AT=block:1 "$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@")
       want=1
     fi
     set +e
     # Rank 0 records its own exit status: mpirun aborts the job once a rank exits non-zero, so
     # the file shows that rank 0 left by itself, with the job's status, before that.
     timeout 60 "${mpi[@]}" -np 1 sh -c '"$@"; echo $? >"$0"' "$tmp/status0" \
-      "$flashcov" evaluate "$scene" --out "$out" --quiet "$@" : -np 1 "${rank1[@]}" 2>"$tmp/err"
+      "$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@" : -np 1 "${rank1[@]}" 2>"$tmp/err"
     status=$?
     set -e
     cat "$tmp/err"
