@@ -133,11 +133,11 @@ void AddGeo(const Session& s, const Evaluation& ev, SharedMapHits& hits, OutputS
   out.Add("sensors.geojson", SensorsGeoJson(s.scene, s.world, ev, h));
 }
 
-// Every chosen output but run.json, in the plan's order, each timed.
-// `per_point`: the per-point CSV too (a world held in parts writes it on every rank after).
+// Every chosen output but run.json, in the plan's order, each timed. `whole`: coverage.ply and
+// the per-point CSV too (a world held in parts streams them from every rank after).
 OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job,
                        const std::filesystem::path& viewer_page, OutputSet& out, double& images_s,
-                       JobProgress& progress, bool per_point) {
+                       JobProgress& progress, bool whole) {
   OutputTimes times;
   const OutputChoice& want = job.outputs;
   progress.Stage("report");
@@ -146,7 +146,7 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
     report_json = ReportJson(s.scene, s.world, s.scene.sensors, e.ev, e.gradient);
     out.Add("report.json", report_json);
   });
-  if (want.Wants("coverage_ply"))
+  if (want.Wants("coverage_ply") && whole)
     TimeOutput(times, "coverage_ply", [&] {
       progress.Stage("coverage.ply");
       out.AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) {
@@ -178,7 +178,7 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
                      sink);
       });
     });
-  if (job.per_point && per_point)
+  if (job.per_point && whole)
     TimeOutput(times, "per_point", [&] {
       progress.Stage("CSV");
       out.AddStreamed(*job.per_point, [&](const OutputSet::Sink& sink) {
@@ -250,7 +250,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   std::unique_ptr<MpiShare> share;
   // Under mpirun, each rank holds only its part of the world where the outputs allow it
   // (MpiHoldsParts), and the whole world otherwise.
-  const bool parts = MpiHoldsParts(job.outputs);
+  const bool parts = MpiHoldsParts(job.outputs, scene);
   const auto say = [&](const std::string& line) {
     if (root) progress.Message(line);
   };
@@ -292,6 +292,18 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
   const auto t0 = Clock::now();
   if (root) t.outputs = AddOutputs(*s, e, job, viewer_page, *out_set, t.images, progress, !parts);
+  if (parts && job.outputs.Wants("coverage_ply")) {
+    // Every rank sends its records; rank 0 writes them (MpiCoveragePly).
+    if (root)
+      TimeOutput(t.outputs, "coverage_ply", [&] {
+        progress.Stage("coverage.ply");
+        out_set->AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) {
+          MpiCoveragePly(*s, e.ev, &sink, progress.Fn());
+        });
+      });
+    else
+      MpiCoveragePly(*s, e.ev, nullptr, {});
+  }
   if (parts && job.per_point) {
     // Every rank sends its rows; rank 0 writes them (MpiPerPointCsv).
     if (root)

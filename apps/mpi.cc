@@ -324,10 +324,11 @@ std::vector<std::size_t> MemoryThenWorkStarts(const std::vector<double>& points,
 
 }  // namespace
 
-bool MpiHoldsParts(const OutputChoice& outputs) {
+bool MpiHoldsParts(const OutputChoice& outputs, const Scene& scene) {
   if (!g_active) return false;
-  return std::all_of(outputs.names().begin(), outputs.names().end(), [](const std::string& n) {
-    return n == "report" || n == "sensors_csv" || n == "sensors_ply";
+  return std::all_of(outputs.names().begin(), outputs.names().end(), [&](const std::string& n) {
+    return n == "report" || n == "sensors_csv" || n == "sensors_ply" ||
+           (n == "coverage_ply" && !scene.coverage_ply_shared_vertices);
   });
 }
 
@@ -428,18 +429,28 @@ SetupCombine MpiSetupCombine() {
   return c;
 }
 
-void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, const Evaluation& ev,
-                    const OutputSet::Sink* sink, const std::function<void(double)>& progress) {
-  const World& w = s.world;
+namespace {
+
+// The part's points by their index in the whole world.
+std::vector<std::uint32_t> ByGlobalIndex(const World& w) {
   const std::vector<std::uint32_t>& global = w.part->global_index;
-  const std::size_t n_total = w.part->total_points, n = w.points.size();
-  // The part's points by their index in the whole world.
-  std::vector<std::uint32_t> by_index(n);
-  for (std::size_t i = 0; i < n; ++i) by_index[i] = static_cast<std::uint32_t>(i);
+  std::vector<std::uint32_t> by_index(w.points.size());
+  for (std::size_t i = 0; i < by_index.size(); ++i) by_index[i] = static_cast<std::uint32_t>(i);
   std::sort(by_index.begin(), by_index.end(),
             [&](std::uint32_t a, std::uint32_t b) { return global[a] < global[b]; });
-  const PointRows rows(s.scene, w, placed, ev);
-  if (sink) (*sink)(kPerPointCsvHeader);
+  return by_index;
+}
+
+// Every rank's rows of its points (append(out, t, index) appends point t's, whose index in the
+// whole world is `index`) to rank 0's `sink` (null elsewhere) in the whole world's point order:
+// rounds of kMpiCsvRows indices, each rank formatting its rows of the round on all its threads,
+// then the ranks agree, rank 0 gathers them, merges them by index and writes them.
+template <class Append>
+void StreamPointRows(const World& w, const std::vector<std::uint32_t>& by_index,
+                     const Append& append, const OutputSet::Sink* sink,
+                     const std::function<void(double)>& progress) {
+  const std::vector<std::uint32_t>& global = w.part->global_index;
+  const std::size_t n_total = w.part->total_points, n = w.points.size();
   const std::size_t rounds = BlockCount(n_total, kMpiCsvRows);
   std::size_t next = 0;  // the first of by_index not yet sent
   MpiShare share;
@@ -457,7 +468,7 @@ void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, c
       for (std::size_t j = first + piece * kPiece; j < std::min(next, first + (piece + 1) * kPiece);
            ++j) {
         const std::size_t before = out.size();
-        rows.Append(out, by_index[j], global[by_index[j]]);
+        append(out, by_index[j], global[by_index[j]]);
         lengths[j - first] = static_cast<std::uint32_t>(out.size() - before);
       }
     });
@@ -505,6 +516,52 @@ void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, c
     if (progress) progress(static_cast<double>(round + 1) / static_cast<double>(rounds));
   }
   if (progress && rounds == 0) progress(1.0);
+}
+
+}  // namespace
+
+void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, const Evaluation& ev,
+                    const OutputSet::Sink* sink, const std::function<void(double)>& progress) {
+  const PointRows rows(s.scene, s.world, placed, ev);
+  if (sink) (*sink)(kPerPointCsvHeader);
+  StreamPointRows(
+      s.world, ByGlobalIndex(s.world),
+      [&](std::string& out, std::size_t t, std::uint32_t index) { rows.Append(out, t, index); },
+      sink, progress);
+}
+
+void MpiCoveragePly(const Session& s, const Evaluation& ev, const OutputSet::Sink* sink,
+                    const std::function<void(double)>& progress) {
+  // The ramp's ends over every part's covered points: the least and the largest.
+  std::array<double, 2> ramp = CoveredRampEnds(ev);
+  std::vector<std::uint8_t> mine(sizeof ramp);
+  std::memcpy(mine.data(), ramp.data(), sizeof ramp);
+  MpiShare share;
+  share.Agree(nullptr);
+  for (const std::vector<std::uint8_t>& theirs : share.AllGather(mine)) {
+    std::array<double, 2> r{};
+    FLASHCOV_CHECK_EQ(theirs.size(), sizeof r);
+    std::memcpy(r.data(), theirs.data(), sizeof r);
+    ramp[0] = std::min(ramp[0], r[0]), ramp[1] = std::max(ramp[1], r[1]);
+  }
+  const PerFacePlyRecords records(s.world, ev, ramp);
+  if (sink) (*sink)(records.Head(s.world.part->total_points));
+  const std::vector<std::uint32_t> by_index = ByGlobalIndex(s.world);
+  const auto half = [&](double base) {
+    return [&progress, base](double f) {
+      if (progress) progress(base + f / 2);
+    };
+  };
+  StreamPointRows(
+      s.world, by_index,
+      [&](std::string& out, std::size_t t, std::uint32_t) { records.AppendVertices(out, t); }, sink,
+      half(0.0));
+  StreamPointRows(
+      s.world, by_index,
+      [&](std::string& out, std::size_t t, std::uint32_t index) {
+        records.AppendFace(out, t, index);
+      },
+      sink, half(0.5));
 }
 
 std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,

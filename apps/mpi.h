@@ -93,10 +93,11 @@ class MpiShare : public BlockPartition {
   std::string Json();
 };
 
-// Under `evaluate`, when its outputs are report.json, sensors.csv, sensors.ply and the per-point
-// CSV (no map, coverage.ply or viewer), with or without --gradient, each rank holds only its
-// part of the world (engine/README.md, "Across processes").
-bool MpiHoldsParts(const OutputChoice& outputs);
+// Under `evaluate`, when its outputs are report.json, sensors.csv, sensors.ply, coverage.ply
+// per face and the per-point CSV (no map, viewer or coverage.ply with shared vertices), with or
+// without --gradient, each rank holds only its part of the world (engine/README.md, "Across
+// processes").
+bool MpiHoldsParts(const OutputChoice& outputs, const Scene& scene);
 // The choice of this rank's part (SessionOptions::part): the blocks of the spatial order split
 // into contiguous ranges, balanced first by their task points (memory) and within that by the
 // work estimate, and the held triangles (the halo, as ShareSession finds it). Fills `share`'s
@@ -117,6 +118,10 @@ SetupCombine MpiSetupCombine();
 inline constexpr std::size_t kMpiCsvRows = std::size_t{1} << 18;
 void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, const Evaluation& ev,
                     const OutputSet::Sink* sink, const std::function<void(double)>& progress);
+// coverage.ply per face of a world held in parts, the same way (PerFacePlyRecords): the ramp's
+// ends gathered first, then the vertices' rounds and the faces' rounds. CoveragePly's bytes.
+void MpiCoveragePly(const Session& s, const Evaluation& ev, const OutputSet::Sink* sink,
+                    const std::function<void(double)>& progress);
 
 // Splits the session's blocks among the ranks and sets s.partition. The work estimate of a
 // block is its task points times one more than the sensors step 0 keeps there for `sensors`

@@ -132,6 +132,10 @@ TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
       ASSERT_EQ(a.nz[i], w.nz[t]) << i;
       ASSERT_EQ(a.area[i], w.area[t]) << i;
       ASSERT_EQ(a.Phi(i), w.Phi(t)) << i;
+      // With max_edge, its leaf's corners (coverage.ply's vertices), bit for bit.
+      ASSERT_EQ(a.corners.size(), w.corners.empty() ? 0 : 9 * a.size());
+      for (int k = 0; k < (w.corners.empty() ? 0 : 9); ++k)
+        ASSERT_EQ(a.corners[9 * i + k], w.corners[9 * t + k]) << i;
       const std::uint32_t whole_tri = whole.TriangleOfPoint(t), part_tri = part.TriangleOfPoint(i);
       ASSERT_LT(part_tri, part.TriangleCount());
       for (int c = 0; c < 3; ++c)

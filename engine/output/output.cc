@@ -652,29 +652,40 @@ SharedCorners ShareCorners(const World& w) {
 
 // ---- coverage.ply: the two layouts ----
 
+// Per face: point t's three vertices, and its face (its vertices 3 index … 3 index + 2).
+char* PutFaceVertices(char* dst, const World& w, const PointResults& p, std::size_t t,
+                      const Ramp& ramp) {
+  const std::array<Vec3, 3> corner = LocalCorners(w, t);
+  const Rgb rgb = PointColour(p, t, ramp);
+  const Surface surface = w.SurfaceOfPoint(t);
+  for (const Vec3& c : corner)
+    dst = PutFields(PutRgb(PutPosition(dst, w.ToFile(c)), rgb), p, t, surface);
+  return dst;
+}
+char* PutPerFaceFace(char* dst, const World& w, const PointResults& p, std::size_t t,
+                     std::size_t index) {
+  const auto v = static_cast<std::uint32_t>(3 * index);
+  return PutFields(PutIndices(dst, v, v + 1, v + 2), p, t, w.SurfaceOfPoint(t));
+}
+std::string PerFaceHead(const Ramp& ramp, std::size_t n) {
+  return PlyHead("file coordinates, one face per task point", ramp, 3 * n,
+                 std::string(kXyz) + kRgb + kFields, n, std::string(kIndices) + kFields);
+}
+
 void PerFacePly(const World& w, const PointResults& p, const Ramp& ramp,
                 const OutputSet::Sink& sink, const ProgressFn& progress) {
   const std::size_t n = w.points.size();
   Section vertices{n, kChunkBytes / (3 * kFaceVertexBytes), [&](auto t0, auto t1, auto& out) {
                      PutRecords(t0, t1, 3 * kFaceVertexBytes, out, [&](char* dst, std::size_t t) {
-                       const std::array<Vec3, 3> corner = LocalCorners(w, t);
-                       const Rgb rgb = PointColour(p, t, ramp);
-                       const Surface surface = w.SurfaceOfPoint(t);
-                       for (const Vec3& c : corner)
-                         dst = PutFields(PutRgb(PutPosition(dst, w.ToFile(c)), rgb), p, t, surface);
-                       return dst;
+                       return PutFaceVertices(dst, w, p, t, ramp);
                      });
                    }};
   Section faces{n, kChunkBytes / kPerFaceFaceBytes, [&](auto t0, auto t1, auto& out) {
                   PutRecords(t0, t1, kPerFaceFaceBytes, out, [&](char* dst, std::size_t t) {
-                    const auto v = static_cast<std::uint32_t>(3 * t);
-                    return PutFields(PutIndices(dst, v, v + 1, v + 2), p, t, w.SurfaceOfPoint(t));
+                    return PutPerFaceFace(dst, w, p, t, t);
                   });
                 }};
-  const std::string head =
-      PlyHead("file coordinates, one face per task point", ramp, 3 * n,
-              std::string(kXyz) + kRgb + kFields, n, std::string(kIndices) + kFields);
-  StreamSections(head, {vertices, faces}, sink, progress);
+  StreamSections(PerFaceHead(ramp, n), {vertices, faces}, sink, progress);
 }
 
 // Shared vertices: the kept mesh vertices (already compacted in first-use order, and point t
@@ -730,6 +741,36 @@ std::string CoveragePly(const World& world, const Evaluation& ev,
   CoveragePly(
       world, ev, [&](std::string_view chunk) { all += chunk; }, options);
   return all;
+}
+
+std::array<double, 2> CoveredRampEnds(const Evaluation& ev) {
+  const Ramp r = CoveredRamp(ev.points, ev.points.coverage.size());
+  return {r.lo, r.hi};
+}
+
+const std::size_t PerFacePlyRecords::kVertexBytes = 3 * kFaceVertexBytes;
+const std::size_t PerFacePlyRecords::kFaceBytes = kPerFaceFaceBytes;
+
+PerFacePlyRecords::PerFacePlyRecords(const World& world, const Evaluation& ev,
+                                     std::array<double, 2> ramp)
+    : world_(world), points_(ev.points), lo_(ramp[0]), hi_(ramp[1]) {}
+
+std::string PerFacePlyRecords::Head(std::size_t total_points) const {
+  return PerFaceHead(Ramp{lo_, hi_}, total_points);
+}
+
+void PerFacePlyRecords::AppendVertices(std::string& out, std::size_t t) const {
+  const std::size_t at = out.size();
+  out.resize(at + kVertexBytes);
+  char* end = PutFaceVertices(out.data() + at, world_, points_, t, Ramp{lo_, hi_});
+  FLASHCOV_CHECK_EQ(static_cast<std::size_t>(end - out.data()), out.size());
+}
+
+void PerFacePlyRecords::AppendFace(std::string& out, std::size_t t, std::size_t index) const {
+  const std::size_t at = out.size();
+  out.resize(at + kFaceBytes);
+  char* end = PutPerFaceFace(out.data() + at, world_, points_, t, index);
+  FLASHCOV_CHECK_EQ(static_cast<std::size_t>(end - out.data()), out.size());
 }
 
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,

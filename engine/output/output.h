@@ -85,6 +85,28 @@ std::string CoveragePly(const World& world, const Evaluation& ev,
 void CoveragePly(const World& world, const Evaluation& ev, const OutputSet::Sink& sink,
                  const CoveragePlyOptions& options = {}, const ProgressFn& progress = {});
 
+// coverage.ply per face (the default layout) from a world held in parts (World::part): its
+// header for the whole world, and each point's records, the process that writes putting every
+// part's in the whole world's point order (vertices first, then faces) for CoveragePly's bytes.
+// `ramp` holds the ends of the colour ramp over the whole world's covered points: the least and
+// largest of every part's CoveredRampEnds.
+std::array<double, 2> CoveredRampEnds(const Evaluation& ev);  // {+inf, −inf} for none
+class PerFacePlyRecords {
+ public:
+  PerFacePlyRecords(const World& world, const Evaluation& ev, std::array<double, 2> ramp);
+  static const std::size_t kVertexBytes;  // a point's three vertices
+  static const std::size_t kFaceBytes;    // a point's face
+  std::string Head(std::size_t total_points) const;
+  // Append point t's records; `index` is its index in the whole world.
+  void AppendVertices(std::string& out, std::size_t t) const;
+  void AppendFace(std::string& out, std::size_t t, std::size_t index) const;
+
+ private:
+  const World& world_;
+  const PointResults& points_;
+  double lo_, hi_;
+};
+
 // The colour of a coverage value on the heatmap's coverage field: `lo`..`hi` mapped through a
 // perceptual ramp (dark purple to yellow).
 void CoverageColour(double value, double lo, double hi, unsigned char rgb[3]);

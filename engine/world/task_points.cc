@@ -774,13 +774,20 @@ std::vector<std::uint32_t> MakePartPoints(const PartBuild& pb) {
   World& w = pb.b.w;
   const std::size_t count = pb.p1 - pb.p0;
   TaskPoints& tp = w.points;
-  AllocateTaskPoints(scene, false, count, tp);
+  // With max_edge each point keeps its leaf's corners, as the whole world's do (coverage.ply).
+  AllocateTaskPoints(scene, pb.split, count, tp);
   tp.triangle.resize(count);
   std::vector<std::uint32_t> global(count);
   pb.ForAllPoints([&](std::size_t t, std::size_t k, const Vec3& a, const Vec3& c1, const Vec3& c2) {
     if (!pb.Owned(t)) return;
-    SetTaskPoint(scene, w.origin, tp, pb.at[t] - pb.p0, a, c1, c2, pb.held_index[k]);
-    global[pb.at[t] - pb.p0] = static_cast<std::uint32_t>(t);
+    const std::size_t i = pb.at[t] - pb.p0;
+    SetTaskPoint(scene, w.origin, tp, i, a, c1, c2, pb.held_index[k]);
+    if (pb.split)
+      for (int j = 0; j < 3; ++j) {
+        const Vec3& c = j == 0 ? a : j == 1 ? c1 : c2;
+        for (int d = 0; d < 3; ++d) tp.corners[9 * i + 3 * j + d] = c[d];
+      }
+    global[i] = static_cast<std::uint32_t>(t);
   });
   tp.order.resize(count);
   for (std::size_t i = 0; i < count; ++i) tp.order[i] = static_cast<std::uint32_t>(i);

@@ -74,10 +74,10 @@ struct World {
   std::vector<std::string> warnings;
   // Set on a part of the world (BuildWorldPart): `points` are the part's, in the whole world's
   // spatial order (their own order is the identity, and each carries its triangle), and
-  // `vertices`, `triangles` and `surface` the triangles it holds; `point_begin` and the points'
-  // `corners` stay empty (nothing that reads them runs on a part). Everything else (origin,
-  // bounds, max_abs_coord, the counts of input and skipped triangles, warnings) is the
-  // whole world's.
+  // `vertices`, `triangles` and `surface` the triangles it holds (the points' `corners`, with
+  // max_edge, their leaves'); `point_begin` stays empty (nothing that reads it runs on a part).
+  // Everything else (origin, bounds, max_abs_coord, the counts of input and skipped triangles,
+  // warnings) is the whole world's.
   std::optional<WorldPart> part;
 
   std::size_t TriangleCount() const { return triangles.size() / 3; }
