@@ -361,10 +361,10 @@ int Optimize(int argc, char** argv) {
   so.on_stage = [&](const char* stage) { progress.Stage(stage); };
   std::unique_ptr<Session> s;
   std::unique_ptr<MpiShare> share;
-  // Under mpirun, the gradient method without maps holds each rank's part of the world, its
-  // halo reaching every ray origin its sensors can take (MpiChoosePart); greedy and the maps
-  // hold the whole world on every rank.
-  const bool parts = MpiActive() && in.method == "gradient" && !maps;
+  // Under mpirun, an optimizer without maps holds each rank's part of the world, its halo
+  // reaching every ray origin its sensors and candidates can take (MpiChoosePart); with maps
+  // every rank holds the whole world.
+  const bool parts = MpiActive() && !maps;
   const auto say = [&](const std::string& line) {
     if (root) progress.Message(line);
   };

@@ -123,6 +123,13 @@ if(MPI_C_FOUND)
   add_test(NAME Mpi.LinzDistrictOptimizeParts.np2
            COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> 2
                    ${scenes}/linz_district.yaml --duration 1)
+  # Greedy picks from parts, refined: gains and rows from every part's blocks.
+  foreach(n 2 3)
+    add_test(NAME Mpi.DelftGreedyParts.np${n}
+             COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> ${n}
+                     ${CMAKE_CURRENT_SOURCE_DIR}/mpi/delft_greedy.yaml --method greedy
+                     --duration 0.5)
+  endforeach()
   add_test(NAME Mpi.OptimizePartsRankThatFailsInABlockStopsAll
            COMMAND ${mpi_test} fail-block-optimize $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
                    --outputs report,trajectory --duration 1)
@@ -157,6 +164,7 @@ if(MPI_C_FOUND)
     Mpi.PartsRankThatFailsInABlockStopsAll
     Mpi.DelftPartsGradient.np2 Mpi.DelftPartsGradient.np3 Mpi.DelftOptimizeParts.np2
     Mpi.DelftOptimizeParts.np3 Mpi.LineSearchParts.np3 Mpi.LinzDistrictOptimizeParts.np2
-    Mpi.OptimizePartsRankThatFailsInABlockStopsAll
+    Mpi.OptimizePartsRankThatFailsInABlockStopsAll Mpi.DelftGreedyParts.np2
+    Mpi.DelftGreedyParts.np3
     PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
 endif()

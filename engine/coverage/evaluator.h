@@ -257,6 +257,7 @@ class Evaluator {
 
   const World& world() const { return world_; }
   const Scene& scene() const { return scene_; }
+  const Peers* parts() const { return parts_; }  // the other parts' holders, when a part
 
  private:
   const Scene& scene_;

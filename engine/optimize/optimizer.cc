@@ -1,7 +1,9 @@
 #include "engine/optimize/optimizer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <queue>
 
 #include "engine/base/limits.h"
@@ -306,34 +308,63 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
 
 namespace {
 
+// Per-block values of the spatial order added in block order: this world's blocks' (each a
+// run of `K` doubles in `local`), or with `parts` every part's, gathered (the parts come in
+// block order). The same bits either way.
+template <std::size_t K>
+std::array<double, K> AddInBlockOrder(const Peers* parts, const std::vector<double>& local) {
+  std::array<double, K> sum{};
+  const auto add = [&](const double* v, std::size_t count) {
+    for (std::size_t i = 0; i < count; i += K)
+      for (std::size_t k = 0; k < K; ++k) sum[k] += v[i + k];
+  };
+  if (!parts) {
+    add(local.data(), local.size());
+    return sum;
+  }
+  std::vector<std::uint8_t> bytes(local.size() * sizeof(double));
+  if (!bytes.empty()) std::memcpy(bytes.data(), local.data(), bytes.size());
+  parts->Agree(nullptr);
+  for (const std::vector<std::uint8_t>& theirs : parts->AllGather(bytes)) {
+    std::vector<double> v(theirs.size() / sizeof(double));
+    if (!v.empty()) std::memcpy(v.data(), theirs.data(), theirs.size());
+    add(v.data(), v.size());
+  }
+  return sum;
+}
+
 // The greedy rows' sums, as Evaluate takes them: per block of kSumBlockSize task points of
-// the spatial order, point by point in that order, the block sums added in block order, so
-// that each row's numbers are the bits a fresh evaluation of the chosen set gives. Only the
-// blocks a pick touched are summed again.
+// the spatial order, point by point in that order, the block sums added in block order (with
+// `parts`, every part's blocks), so that each row's numbers are the bits a fresh evaluation
+// of the chosen set gives. Only the blocks a pick touched are summed again.
 struct GreedySums {
   const TaskPoints& tp;
+  const Peers* parts;
   std::vector<char> covered;            // per point: a chosen sensor covers it
   BestSoFar best;                       // per point: max_i C_i over the chosen sensors
   std::vector<std::uint32_t> block_of;  // per point: its block of the spatial order
-  std::vector<double> block_covered, block_weighted_covered, block_H;
+  std::vector<std::uint32_t> place;     // per point: its place in the spatial order
+  std::vector<double> block_sums;       // per block: covered, weighted covered, H
   std::vector<char> dirty;
   double total = 0, weighted = 0;
 
-  explicit GreedySums(const TaskPoints& points) : tp(points) {
+  GreedySums(const TaskPoints& points, const Peers* peers) : tp(points), parts(peers) {
     const std::size_t n = tp.size(), n_blocks = BlockCount(n, kSumBlockSize);
     covered.assign(n, 0), best.coverage.assign(n, 0.0), best.has.assign(n, 0);
-    block_of.resize(n);
-    block_covered.assign(n_blocks, 0.0), block_weighted_covered.assign(n_blocks, 0.0);
-    block_H.assign(n_blocks, 0.0), dirty.assign(n_blocks, 0);
+    block_of.resize(n), place.resize(n);
+    block_sums.assign(3 * n_blocks, 0.0), dirty.assign(n_blocks, 0);
+    std::vector<double> areas(2 * n_blocks);
     for (std::size_t blk = 0; blk < n_blocks; ++blk) {
       double t_sum = 0, w_sum = 0;
       for (std::size_t p = blk * kSumBlockSize; p < std::min(n, (blk + 1) * kSumBlockSize); ++p) {
         const std::uint32_t t = tp.order[p];
-        block_of[t] = static_cast<std::uint32_t>(blk);
+        block_of[t] = static_cast<std::uint32_t>(blk), place[t] = static_cast<std::uint32_t>(p);
         t_sum += tp.area[t], w_sum += tp.area[t] * tp.Phi(t);
       }
-      total += t_sum, weighted += w_sum;
+      areas[2 * blk] = t_sum, areas[2 * blk + 1] = w_sum;
     }
+    const std::array<double, 2> all = AddInBlockOrder<2>(parts, areas);
+    total = all[0], weighted = all[1];
   }
   void Touch(const std::vector<std::uint32_t>& points) {
     for (const std::uint32_t t : points) dirty[block_of[t]] = 1;
@@ -345,25 +376,63 @@ struct GreedySums {
   // The row of the chosen set: the dirty blocks' sums again, then the totals.
   void Row(GreedyRow& row) {
     const std::size_t n = tp.size();
-    double H = 0, covered_area = 0, covered_weighted = 0;
     for (std::size_t blk = 0; blk < dirty.size(); ++blk) {
-      if (dirty[blk]) {
-        double c = 0, cw = 0, h = 0;
-        for (std::size_t p = blk * kSumBlockSize; p < std::min(n, (blk + 1) * kSumBlockSize); ++p) {
-          const std::uint32_t t = tp.order[p];
-          const double area = tp.area[t], phi = tp.Phi(t);
-          if (covered[t]) c += area, cw += area * phi;
-          if (best.has[t]) h += area * phi * best.coverage[t];
-        }
-        block_covered[blk] = c, block_weighted_covered[blk] = cw, block_H[blk] = h;
-        dirty[blk] = 0;
+      if (!dirty[blk]) continue;
+      double c = 0, cw = 0, h = 0;
+      for (std::size_t p = blk * kSumBlockSize; p < std::min(n, (blk + 1) * kSumBlockSize); ++p) {
+        const std::uint32_t t = tp.order[p];
+        const double area = tp.area[t], phi = tp.Phi(t);
+        if (covered[t]) c += area, cw += area * phi;
+        if (best.has[t]) h += area * phi * best.coverage[t];
       }
-      H += block_H[blk], covered_area += block_covered[blk];
-      covered_weighted += block_weighted_covered[blk];
+      block_sums[3 * blk] = c, block_sums[3 * blk + 1] = cw, block_sums[3 * blk + 2] = h;
+      dirty[blk] = 0;
     }
-    row.H = H;
-    row.covered_fraction = total > 0 ? covered_area / total : 0.0;
-    row.covered_weighted_fraction = weighted > 0 ? covered_weighted / weighted : 0.0;
+    const std::array<double, 3> all = AddInBlockOrder<3>(parts, block_sums);
+    row.H = all[2];
+    row.covered_fraction = total > 0 ? all[0] / total : 0.0;
+    row.covered_weighted_fraction = weighted > 0 ? all[1] / weighted : 0.0;
+  }
+
+  // The gains of candidates `which`: Σ A φ over the points each covers (`covers`, in the
+  // spatial order) that are not covered yet (A alone without relevance boxes, where φ = 1), per
+  // block, the blocks that hold one of its points added in block order (with `parts`, every
+  // part's).
+  std::vector<double> Gains(const std::vector<std::vector<std::uint32_t>>& covers,
+                            const std::vector<std::size_t>& which) const {
+    // Per candidate: its blocks' count, then their partial gains.
+    std::vector<double> local;
+    for (const std::size_t c : which) {
+      const std::size_t at = local.size();
+      local.push_back(0);
+      std::uint32_t blk = 0xFFFFFFFFu;
+      for (const std::uint32_t t : covers[c]) {
+        if (block_of[t] != blk) blk = block_of[t], local.push_back(0.0), local[at] += 1;
+        if (!covered[t]) local.back() += tp.area[t] * tp.Phi(t);
+      }
+    }
+    std::vector<double> gains(which.size(), 0.0);
+    const auto add = [&](const double* v, std::size_t size) {
+      std::size_t i = 0;
+      for (double& g : gains) {
+        const auto count = static_cast<std::size_t>(v[i++]);
+        for (std::size_t k = 0; k < count; ++k) g += v[i++];
+      }
+      FLASHCOV_CHECK_EQ(i, size);
+    };
+    if (!parts) {
+      add(local.data(), local.size());
+      return gains;
+    }
+    std::vector<std::uint8_t> bytes(local.size() * sizeof(double));
+    if (!bytes.empty()) std::memcpy(bytes.data(), local.data(), bytes.size());
+    parts->Agree(nullptr);
+    for (const std::vector<std::uint8_t>& theirs : parts->AllGather(bytes)) {
+      std::vector<double> v(theirs.size() / sizeof(double));
+      if (!v.empty()) std::memcpy(v.data(), theirs.data(), theirs.size());
+      add(v.data(), v.size());
+    }
+    return gains;
   }
 };
 
@@ -378,30 +447,29 @@ GreedyResult RunGreedy(const Evaluator& evaluator, const std::vector<SensorSpec>
   const std::vector<PlacedSensor> placed = PlaceSensors(candidates, world);
   // Each candidate's covered set, every geometrically covered pair's ray cast once (V, Γ ≤ 1,
   // Ψ ≤ 1 depend on that pair alone).
-  const std::vector<std::vector<std::uint32_t>> covers = evaluator.CoveredSets(placed, occlusion);
+  std::vector<std::vector<std::uint32_t>> covers = evaluator.CoveredSets(placed, occlusion);
   const std::size_t n = candidates.size();
-  // The gain of a candidate: Σ A φ over the points it covers that are not covered yet (A alone
-  // without relevance boxes, where φ = 1).
-  auto gain_of = [&](std::size_t c, const std::vector<char>& covered) {
-    double g = 0;
-    for (const std::uint32_t t : covers[c])
-      if (!covered[t]) g += tp.area[t] * tp.Phi(t);
-    return g;
-  };
-
   GreedyResult result;
-  GreedySums sums(tp);
+  GreedySums sums(tp, evaluator.parts());
+  // The gains are taken in the spatial order (GreedySums::Gains).
+  ParallelForBlocks(n, [&](std::size_t c) {
+    std::sort(covers[c].begin(), covers[c].end(),
+              [&](std::uint32_t a, std::uint32_t b) { return sums.place[a] < sums.place[b]; });
+  });
   // Lazy greedy: a max-heap of upper bounds (stale gains); ties to the lower index.
   using Entry = std::pair<double, int>;  // gain, −index
   std::priority_queue<Entry> heap;
-  for (std::size_t c = 0; c < n; ++c) heap.push({gain_of(c, sums.covered), -static_cast<int>(c)});
+  std::vector<std::size_t> all(n);
+  for (std::size_t c = 0; c < n; ++c) all[c] = c;
+  const std::vector<double> first = sums.Gains(covers, all);
+  for (std::size_t c = 0; c < n; ++c) heap.push({first[c], -static_cast<int>(c)});
   double fraction = 0;  // the covered weighted fraction of the chosen set
   while (static_cast<int>(result.picks.size()) < max_sensors && !heap.empty()) {
     if (sums.weighted > 0 && fraction >= target) break;
     Entry top = heap.top();
     heap.pop();
     const int c = -top.second;
-    const double fresh = gain_of(static_cast<std::size_t>(c), sums.covered);
+    const double fresh = sums.Gains(covers, {static_cast<std::size_t>(c)})[0];
     if (!heap.empty() &&
         (fresh < heap.top().first || (fresh == heap.top().first && -heap.top().second < c))) {
       heap.push({fresh, top.second});  // no longer the best: re-queue with its true gain

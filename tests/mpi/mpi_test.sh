@@ -9,10 +9,10 @@
 #                                                   scene's halo may reach all of it)
 #   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
 #   mpi_test.sh optimize-parts FLASHCOV N SCENE [--may-hold-all] [ARGS...]
-#                                                   the gradient method without maps, each rank
-#                                                   holding its part: trajectory.csv,
-#                                                   history.png and optimized.yaml
-#                                                   byte-identical, report.json but its count
+#                                                   optimize without maps, each rank holding
+#                                                   its part: every output byte-identical
+#                                                   (trajectory.csv, greedy.csv, the plots,
+#                                                   optimized.yaml), report.json but its count
 #                                                   of rays (the caches' blockers come from each
 #                                                   rank's BVH), and with N > 1 no rank holds
 #                                                   the whole mesh
@@ -118,7 +118,9 @@ PY
     TMPDIR=$tmp/ranks "${mpi[@]}" -np "$n" "$flashcov" optimize "$scene" --out "$tmp/mpi" \
       "${outputs[@]}" "$@" >"$tmp/mpi.out" 2>&1
     [ -z "$(ls "$tmp/ranks")" ] || { echo "a rank left its staging folder"; exit 1; }
-    for f in trajectory.csv history.png optimized.yaml; do
+    [ "$(cd "$tmp/plain" && ls)" = "$(cd "$tmp/mpi" && ls)" ] || { echo "different file lists"; exit 1; }
+    for f in $(cd "$tmp/plain" && ls); do
+      [ "$f" = run.json ] || [ "$f" = report.json ] && continue
       cmp "$tmp/plain/$f" "$tmp/mpi/$f" || { echo "$f differs"; exit 1; }
     done
     diff <(grep -E '^(mesh|warning|final):' "$tmp/plain.out") \
