@@ -308,20 +308,11 @@ GradientRunResult RunGradientOptimizer(const Evaluator& evaluator, std::vector<S
 
 namespace {
 
-// Per-block values of the spatial order added in block order: this world's blocks' (each a
-// run of `K` doubles in `local`), or with `parts` every part's, gathered (the parts come in
-// block order). The same bits either way.
-template <std::size_t K>
-std::array<double, K> AddInBlockOrder(const Peers* parts, const std::vector<double>& local) {
-  std::array<double, K> sum{};
-  const auto add = [&](const double* v, std::size_t count) {
-    for (std::size_t i = 0; i < count; i += K)
-      for (std::size_t k = 0; k < K; ++k) sum[k] += v[i + k];
-  };
-  if (!parts) {
-    add(local.data(), local.size());
-    return sum;
-  }
+// Hands `add` this world's doubles `local`, or with `parts` every part's, gathered, in part
+// order (the parts come in block order).
+template <class Add>
+void ForEachPartsDoubles(const Peers* parts, const std::vector<double>& local, const Add& add) {
+  if (!parts) return add(local.data(), local.size());
   std::vector<std::uint8_t> bytes(local.size() * sizeof(double));
   if (!bytes.empty()) std::memcpy(bytes.data(), local.data(), bytes.size());
   parts->Agree(nullptr);
@@ -330,6 +321,17 @@ std::array<double, K> AddInBlockOrder(const Peers* parts, const std::vector<doub
     if (!v.empty()) std::memcpy(v.data(), theirs.data(), theirs.size());
     add(v.data(), v.size());
   }
+}
+
+// Per-block values of the spatial order added in block order: this world's blocks' (each a
+// run of `K` doubles in `local`), or with `parts` every part's. The same bits either way.
+template <std::size_t K>
+std::array<double, K> AddInBlockOrder(const Peers* parts, const std::vector<double>& local) {
+  std::array<double, K> sum{};
+  ForEachPartsDoubles(parts, local, [&](const double* v, std::size_t count) {
+    for (std::size_t i = 0; i < count; i += K)
+      for (std::size_t k = 0; k < K; ++k) sum[k] += v[i + k];
+  });
   return sum;
 }
 
@@ -412,26 +414,14 @@ struct GreedySums {
       }
     }
     std::vector<double> gains(which.size(), 0.0);
-    const auto add = [&](const double* v, std::size_t size) {
+    ForEachPartsDoubles(parts, local, [&](const double* v, std::size_t size) {
       std::size_t i = 0;
       for (double& g : gains) {
         const auto count = static_cast<std::size_t>(v[i++]);
         for (std::size_t k = 0; k < count; ++k) g += v[i++];
       }
       FLASHCOV_CHECK_EQ(i, size);
-    };
-    if (!parts) {
-      add(local.data(), local.size());
-      return gains;
-    }
-    std::vector<std::uint8_t> bytes(local.size() * sizeof(double));
-    if (!bytes.empty()) std::memcpy(bytes.data(), local.data(), bytes.size());
-    parts->Agree(nullptr);
-    for (const std::vector<std::uint8_t>& theirs : parts->AllGather(bytes)) {
-      std::vector<double> v(theirs.size() / sizeof(double));
-      if (!v.empty()) std::memcpy(v.data(), theirs.data(), theirs.size());
-      add(v.data(), v.size());
-    }
+    });
     return gains;
   }
 };
