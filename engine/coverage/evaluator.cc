@@ -1446,26 +1446,26 @@ bool Evaluator::MayReach(const Scene& scene, const Box& origin, const Box& block
 Evaluation Evaluator::Evaluate(const std::vector<PlacedSensor>& sensors,
                                const EvaluateOptions& options) const {
   if (!parts_) return EvaluateHere(sensors, options);
-  // This part's evaluation, agreed on (a failure anywhere stops every process here), then
-  // every part's counters and block sums, added in block order as one process adds them.
-  std::vector<std::uint8_t> packed;
+  // This part's evaluation and its message, agreed on (a failure anywhere stops every process
+  // here), then every part's counters and block sums, added in block order as one process adds
+  // them.
+  std::vector<std::uint8_t> packed, mine;
   EvaluateOptions here = options;
   here.block_sums = &packed;
   Evaluation ev;
   std::exception_ptr failure;
   try {
     ev = EvaluateHere(sensors, here);
+    const std::array<std::uint64_t, kPartCounters> counters = {
+        ev.rays_cast,       ev.reason_measures, ev.candidate_pairs,
+        ev.requested_pairs, ev.culled_pairs,    world_.surface.empty() ? 0u : 1u};
+    mine.reserve(sizeof counters + packed.size());
+    for (const std::uint64_t c : counters) Put(mine, c);
+    mine.insert(mine.end(), packed.begin(), packed.end());
   } catch (...) {
     failure = std::current_exception();
   }
   parts_->Agree(failure);
-  const std::array<std::uint64_t, kPartCounters> counters = {
-      ev.rays_cast,       ev.reason_measures, ev.candidate_pairs,
-      ev.requested_pairs, ev.culled_pairs,    world_.surface.empty() ? 0u : 1u};
-  std::vector<std::uint8_t> mine;
-  mine.reserve(sizeof counters + packed.size());
-  for (const std::uint64_t c : counters) Put(mine, c);
-  mine.insert(mine.end(), packed.begin(), packed.end());
   std::array<std::uint64_t, kPartCounters> total{};
   std::vector<std::vector<std::uint8_t>> sums;
   for (const std::vector<std::uint8_t>& m : parts_->AllGather(mine)) {
