@@ -2,18 +2,25 @@
 // the whole world's in spatial order, bit for bit, it holds the triangles it is told to and
 // those of its points, it knows the whole world's facts, and the evaluations of the parts,
 // their block sums added (AddPackedBlockSums), give the whole world's sums bit for bit, and
-// their setup checks combined warn as the whole world's.
+// their setup checks combined warn as the whole world's. Evaluators of parts given their peers
+// (threads here, ranks under mpirun) give the whole world's sums, gradient, frozen H and greedy
+// rows bit for bit.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <cstring>
 #include <memory>
+#include <mutex>
+#include <stdexcept>
 #include <string>
+#include <thread>
 
 #include "engine/base/limits.h"
 #include "engine/base/parallel.h"
 #include "engine/coverage/evaluator.h"
 #include "engine/coverage/setup_check.h"
+#include "engine/optimize/optimizer.h"
 #include "engine/world/task_points.h"
 #include "occlusion/occlusion.h"
 #include "sensors/error.h"
@@ -219,6 +226,135 @@ TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
     EXPECT_EQ(got.sensors[i].cell_area, want.sensors[i].cell_area) << i;
     EXPECT_EQ(got.sensors[i].cell_H, want.sensors[i].cell_H) << i;
   }
+}
+
+// Peers among threads of one process: each exchange waits for every thread, then hands each
+// the bytes of all, in thread order.
+class ThreadPeers : public Peers {
+ public:
+  struct Shared {
+    explicit Shared(int n) : slots(static_cast<std::size_t>(n)) {}
+    std::mutex m;
+    std::condition_variable cv;
+    int arrived = 0;
+    std::uint64_t generation = 0;
+    std::vector<std::vector<std::uint8_t>> slots, all;
+  };
+  ThreadPeers(Shared& shared, int rank) : shared_(shared), rank_(rank) {}
+
+  void Agree(std::exception_ptr failure) const override {
+    bool any = false;
+    for (const auto& b : Exchange({failure ? std::uint8_t{1} : std::uint8_t{0}})) any |= b[0] != 0;
+    if (failure) std::rethrow_exception(failure);
+    if (any) throw std::runtime_error("a peer failed");
+  }
+  std::vector<std::vector<std::uint8_t>> AllGather(
+      const std::vector<std::uint8_t>& mine) const override {
+    return Exchange(mine);
+  }
+
+ private:
+  std::vector<std::vector<std::uint8_t>> Exchange(const std::vector<std::uint8_t>& mine) const {
+    std::unique_lock lock(shared_.m);
+    shared_.slots[static_cast<std::size_t>(rank_)] = mine;
+    const std::uint64_t generation = shared_.generation;
+    if (++shared_.arrived == static_cast<int>(shared_.slots.size())) {
+      shared_.all = shared_.slots;
+      shared_.arrived = 0;
+      ++shared_.generation;
+      shared_.cv.notify_all();
+    } else {
+      shared_.cv.wait(lock, [&] { return shared_.generation != generation; });
+    }
+    return shared_.all;  // stable until every thread arrives at the next exchange
+  }
+  Shared& shared_;
+  int rank_;
+};
+
+// Three parts, each on a thread with its Evaluator given the others as Peers: Evaluate's sums,
+// Gradient, FrozenH and greedy's picks and rows equal the whole world's bit for bit (the parts
+// add every part's block sums in block order, as one process adds its own).
+TEST_P(WorldPartTest, PartsWithPeersGiveTheWholeSumsGradientAndGreedy) {
+  const Scene scene = SceneWith(GetParam());
+  const World whole = BuildWorld(scene, {City()}, {"m.obj"});
+  const RayScene whole_rays(whole.vertices_f.data(), whole.vertices.size() / 3,
+                            whole.triangles.data(), whole.TriangleCount());
+  const Evaluator whole_evaluator(scene, whole, &whole_rays);
+  const std::vector<PlacedSensor> placed = PlaceSensors(scene.sensors, whole);
+  const Evaluation want = whole_evaluator.Evaluate(placed, {});
+  const std::vector<Vec6> want_gradient = whole_evaluator.Gradient(placed, want.points);
+  std::vector<SensorSpec> moved = scene.sensors, candidates = scene.sensors;
+  for (SensorSpec& sp : moved) sp.pose.position += Vec3(0.3, -0.2, 0.1);
+  for (const SensorSpec& sp : scene.sensors) {
+    SensorSpec turned = sp;
+    turned.pose.euler[2] += 1.0;
+    candidates.push_back(turned);
+  }
+  const double want_frozen = whole_evaluator.FrozenH(PlaceSensors(moved, whole), want.points);
+  const GreedyResult want_greedy = RunGreedy(whole_evaluator, candidates, 1.0, 4, {});
+  ASSERT_GE(want_greedy.picks.size(), 2u);
+  ASSERT_GT(want.covered_area, 0.0);
+  const std::size_t n_blocks = BlockCount(whole.points.size(), kSumBlockSize);
+  ASSERT_GE(n_blocks, 3u);
+  const std::size_t starts[] = {0, 1, n_blocks - 1, n_blocks};
+  struct Got {
+    Evaluation ev;
+    std::vector<Vec6> gradient;
+    double frozen = 0;
+    GreedyResult greedy;
+  };
+  std::vector<Got> got(3);
+  ThreadPeers::Shared shared(3);
+  std::vector<std::thread> threads;
+  for (int r = 0; r < 3; ++r)
+    threads.emplace_back([&, r] {
+      const World part =
+          BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
+                         [&](const Scene&, const World&, const std::vector<Box>&) {
+                           return PartChoice{starts[r], starts[r + 1],
+                                             [](const Vec3&, const Vec3&) { return true; }};
+                         });
+      const RayScene rays(part.vertices_f.data(), part.vertices.size() / 3, part.triangles.data(),
+                          part.TriangleCount());
+      const ThreadPeers peers(shared, r);
+      const Evaluator evaluator(scene, part, &rays, nullptr, &peers);
+      const std::vector<PlacedSensor> mine = PlaceSensors(scene.sensors, part);
+      Got& g = got[static_cast<std::size_t>(r)];
+      g.ev = evaluator.Evaluate(mine, {});
+      g.gradient = evaluator.Gradient(mine, g.ev.points);
+      g.frozen = evaluator.FrozenH(PlaceSensors(moved, part), g.ev.points);
+      g.greedy = RunGreedy(evaluator, candidates, 1.0, 4, {});
+    });
+  for (std::thread& t : threads) t.join();
+  for (const Got& g : got) {
+    EXPECT_EQ(g.ev.H, want.H);
+    EXPECT_EQ(g.ev.total_area, want.total_area);
+    EXPECT_EQ(g.ev.covered_area, want.covered_area);
+    EXPECT_EQ(g.ev.covered_weighted_fraction, want.covered_weighted_fraction);
+    EXPECT_EQ(g.ev.k_histogram, want.k_histogram);
+    EXPECT_EQ(g.ev.area_by_reason, want.area_by_reason);
+    EXPECT_EQ(g.ev.rays_cast, want.rays_cast);
+    EXPECT_EQ(g.ev.pairs, want.pairs);
+    ASSERT_EQ(g.ev.sensors.size(), want.sensors.size());
+    for (std::size_t i = 0; i < want.sensors.size(); ++i)
+      EXPECT_EQ(g.ev.sensors[i].cell_H, want.sensors[i].cell_H) << i;
+    ASSERT_EQ(g.gradient.size(), want_gradient.size());
+    for (std::size_t i = 0; i < want_gradient.size(); ++i)
+      EXPECT_EQ(g.gradient[i], want_gradient[i]) << i;
+    EXPECT_EQ(g.frozen, want_frozen);
+    EXPECT_EQ(g.greedy.picks, want_greedy.picks);
+    ASSERT_EQ(g.greedy.rows.size(), want_greedy.rows.size());
+    for (std::size_t k = 0; k < want_greedy.rows.size(); ++k) {
+      EXPECT_EQ(g.greedy.rows[k].H, want_greedy.rows[k].H) << k;
+      EXPECT_EQ(g.greedy.rows[k].covered_fraction, want_greedy.rows[k].covered_fraction) << k;
+      EXPECT_EQ(g.greedy.rows[k].covered_weighted_fraction,
+                want_greedy.rows[k].covered_weighted_fraction)
+          << k;
+    }
+  }
+  // The gradient is no sum of zeros: every sensor owns points here.
+  for (const Vec6& g : want_gradient) EXPECT_GT(g.norm(), 0.0);
 }
 
 // scene.max_edge's memory guard counts a part's share of the points (and the whole world's sort
