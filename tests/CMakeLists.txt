@@ -81,7 +81,8 @@ endforeach()
 
 # flashcov under mpirun against the plain run (tests/mpi/mpi_test.sh), when the build has MPI:
 # byte-identical outputs at 1, 2, 3 (and on Delft 4) ranks, with the whole world on every rank
-# and with each rank holding its part, the optimizer's outputs at 2, and a failing rank that
+# and with each rank holding its part (evaluate with and without --gradient, the gradient
+# method, the line search and greedy), the optimizer's outputs at 2, and a failing rank that
 # stops every rank. Skipped (77) where mpirun is absent.
 if(MPI_C_FOUND)
   set(mpi_test bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh)
