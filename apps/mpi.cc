@@ -139,11 +139,11 @@ void MpiShare::Agree(std::exception_ptr failure) const {
 
 namespace {
 
-// Every rank's bytes, in rank order: on every rank, or on rank 0 alone (`root_only`; empty
-// elsewhere).
-std::vector<std::vector<std::uint8_t>> GatherBytes(const std::vector<std::uint8_t>& mine,
-                                                   bool root_only) {
-  std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
+// Every rank's bytes into `flat`, in rank order, `at` their offsets and the end last: on every
+// rank, or on rank 0 alone (`root_only`; both empty elsewhere).
+void GatherFlat(const std::vector<std::uint8_t>& mine, bool root_only,
+                std::vector<std::uint8_t>& flat, std::vector<std::size_t>& at) {
+  at.assign(1, 0);
 #ifdef FLASHCOV_HAVE_MPI
   if (g_active) {
     FLASHCOV_CHECK_LE(mine.size(), static_cast<std::size_t>(INT_MAX));
@@ -155,14 +155,15 @@ std::vector<std::vector<std::uint8_t>> GatherBytes(const std::vector<std::uint8_
     else
       MPI_Iallgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, MPI_COMM_WORLD, &request);
     Wait(request);
+    const bool receives = !root_only || g_rank == 0;
     std::size_t total = 0;
     for (std::size_t r = 0; r < counts.size(); ++r) {
       offsets[r] = static_cast<int>(total);
       total += static_cast<std::size_t>(counts[r]);
+      if (receives) at.push_back(total);
     }
     FLASHCOV_CHECK_LE(total, static_cast<std::size_t>(INT_MAX));
-    const bool receives = !root_only || g_rank == 0;
-    std::vector<std::uint8_t> flat(receives ? total : 0);
+    flat.resize(receives ? total : 0);
     if (root_only)
       MPI_Igatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(), MPI_BYTE,
                    0, MPI_COMM_WORLD, &request);
@@ -170,15 +171,27 @@ std::vector<std::vector<std::uint8_t>> GatherBytes(const std::vector<std::uint8_
       MPI_Iallgatherv(mine.data(), n, MPI_BYTE, flat.data(), counts.data(), offsets.data(),
                       MPI_BYTE, MPI_COMM_WORLD, &request);
     Wait(request);
-    if (receives)
-      for (std::size_t r = 0; r < counts.size(); ++r)
-        all[r].assign(flat.begin() + offsets[r], flat.begin() + offsets[r] + counts[r]);
-    return all;
+    if (!receives) at.clear();
+    return;
   }
 #else
   (void)root_only;
 #endif
-  all[0] = mine;
+  flat = mine;
+  at.push_back(mine.size());
+}
+
+// Every rank's bytes, in rank order: on every rank, or on rank 0 alone (`root_only`; empty
+// elsewhere).
+std::vector<std::vector<std::uint8_t>> GatherBytes(const std::vector<std::uint8_t>& mine,
+                                                   bool root_only) {
+  std::vector<std::uint8_t> flat;
+  std::vector<std::size_t> at;
+  GatherFlat(mine, root_only, flat, at);
+  std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
+  for (std::size_t r = 0; r + 1 < at.size(); ++r)
+    all[r].assign(flat.begin() + static_cast<std::ptrdiff_t>(at[r]),
+                  flat.begin() + static_cast<std::ptrdiff_t>(at[r + 1]));
   return all;
 }
 
@@ -192,6 +205,11 @@ std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
 std::vector<std::vector<std::uint8_t>> MpiShare::GatherToRoot(
     const std::vector<std::uint8_t>& mine) const {
   return GatherBytes(mine, true);
+}
+
+void MpiShare::GatherToRoot(const std::vector<std::uint8_t>& mine, std::vector<std::uint8_t>& flat,
+                            std::vector<std::size_t>& at) const {
+  GatherFlat(mine, true, flat, at);
 }
 
 namespace {
@@ -454,6 +472,14 @@ void StreamPointRows(const World& w, const std::vector<std::uint32_t>& by_index,
   const std::size_t rounds = BlockCount(n_total, kMpiCsvRows);
   std::size_t next = 0;  // the first of by_index not yet sent
   MpiShare share;
+  // The rounds' buffers keep their capacity from round to round: fresh pages each round (the
+  // kernel zeroing them) cost more than the rows.
+  std::vector<std::string> text;
+  std::vector<std::uint32_t> lengths;
+  std::vector<std::uint8_t> mine, flat;
+  std::vector<std::size_t> at;
+  std::vector<std::pair<const std::uint8_t*, std::uint32_t>> row;
+  std::string out;
   for (std::size_t round = 0; round < rounds; ++round) {
     // This rank's rows of the round: [first, last) of by_index, formatted in pieces on all
     // threads; packed as their count, (index, length) per row, then the text.
@@ -461,18 +487,19 @@ void StreamPointRows(const World& w, const std::vector<std::uint32_t>& by_index,
     const std::size_t first = next;
     while (next < n && global[by_index[next]] < end_index) ++next;
     constexpr std::size_t kPiece = 4096;
-    std::vector<std::string> text(BlockCount(next - first, kPiece));
-    std::vector<std::uint32_t> lengths(next - first);
+    text.resize(BlockCount(next - first, kPiece));
+    lengths.resize(next - first);
     ParallelForBlocks(text.size(), [&](std::size_t piece) {
-      std::string& out = text[piece];
+      std::string& piece_text = text[piece];
+      piece_text.clear();
       for (std::size_t j = first + piece * kPiece; j < std::min(next, first + (piece + 1) * kPiece);
            ++j) {
-        const std::size_t before = out.size();
-        append(out, by_index[j], global[by_index[j]]);
-        lengths[j - first] = static_cast<std::uint32_t>(out.size() - before);
+        const std::size_t before = piece_text.size();
+        append(piece_text, by_index[j], global[by_index[j]]);
+        lengths[j - first] = static_cast<std::uint32_t>(piece_text.size() - before);
       }
     });
-    std::vector<std::uint8_t> mine;
+    mine.clear();
     const auto put = [&](const void* p, std::size_t bytes) {
       const auto* b = static_cast<const std::uint8_t*>(p);
       mine.insert(mine.end(), b, b + bytes);
@@ -486,28 +513,28 @@ void StreamPointRows(const World& w, const std::vector<std::uint32_t>& by_index,
     }
     for (const std::string& piece : text) put(piece.data(), piece.size());
     share.Agree(nullptr);
-    const std::vector<std::vector<std::uint8_t>> all = share.GatherToRoot(mine);
+    share.GatherToRoot(mine, flat, at);
     if (!sink) continue;
     // Rank 0: each index of the round is one rank's row; in index order.
     const std::size_t begin_index = round * kMpiCsvRows;
-    std::vector<std::pair<const std::uint8_t*, std::uint32_t>> row(end_index - begin_index,
-                                                                   {nullptr, 0});
-    for (const std::vector<std::uint8_t>& part : all) {
+    row.assign(end_index - begin_index, {nullptr, 0});
+    for (std::size_t r = 0; r + 1 < at.size(); ++r) {
+      const std::uint8_t* part = flat.data() + at[r];
       std::uint64_t k = 0;
-      std::memcpy(&k, part.data(), sizeof k);
-      const std::uint8_t* meta = part.data() + sizeof k;
-      const std::uint8_t* at = meta + k * 2 * sizeof(std::uint32_t);
+      std::memcpy(&k, part, sizeof k);
+      const std::uint8_t* meta = part + sizeof k;
+      const std::uint8_t* text_at = meta + k * 2 * sizeof(std::uint32_t);
       for (std::uint64_t j = 0; j < k; ++j) {
         std::uint32_t index = 0, length = 0;
         std::memcpy(&index, meta + j * 8, 4);
         std::memcpy(&length, meta + j * 8 + 4, 4);
         FLASHCOV_CHECK(index >= begin_index && index < end_index);
-        row[index - begin_index] = {at, length};
-        at += length;
+        row[index - begin_index] = {text_at, length};
+        text_at += length;
       }
-      FLASHCOV_CHECK_EQ(static_cast<std::size_t>(at - part.data()), part.size());
+      FLASHCOV_CHECK_EQ(static_cast<std::size_t>(text_at - flat.data()), at[r + 1]);
     }
-    std::string out;
+    out.clear();
     for (const auto& [p, length] : row) {
       FLASHCOV_CHECK(p != nullptr);
       out.append(reinterpret_cast<const char*>(p), length);

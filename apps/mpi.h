@@ -75,6 +75,10 @@ class MpiShare : public BlockPartition {
       const std::vector<std::uint8_t>& mine) const override;
   // Every rank's bytes, in rank order, on rank 0 (empty elsewhere).
   std::vector<std::vector<std::uint8_t>> GatherToRoot(const std::vector<std::uint8_t>& mine) const;
+  // The same into `flat`, one rank's bytes after another, `at` their offsets and the end last
+  // (both empty elsewhere): `flat` keeps its capacity from call to call (no fresh pages).
+  void GatherToRoot(const std::vector<std::uint8_t>& mine, std::vector<std::uint8_t>& flat,
+                    std::vector<std::size_t>& at) const;
 
   std::vector<std::uint64_t> triangles;       // triangles in each rank's BVH
   std::vector<std::uint64_t> halo_triangles;  // those each rank's rays can meet

@@ -171,6 +171,19 @@ TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
 // Each part evaluated on a BVH over the triangles it holds (all of them here, so that every ray
 // meets what it meets in the whole), its block sums added in block order: the whole world's
 // sums, bit for bit, and every point's results the whole world's.
+// The part of blocks [first, end) of the city, holding every triangle, and its BVH.
+World PartHoldingAll(const Scene& scene, std::size_t first, std::size_t end) {
+  return BuildWorldPart(
+      scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
+      [&](const Scene&, const World&, const std::vector<Box>&) {
+        return PartChoice{first, end, [](const Vec3&, const Vec3&) { return true; }};
+      });
+}
+RayScene RaysOf(const World& w) {
+  return RayScene(w.vertices_f.data(), w.vertices.size() / 3, w.triangles.data(),
+                  w.TriangleCount());
+}
+
 TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
   const Scene scene = SceneWith(GetParam());
   const World whole = BuildWorld(scene, {City()}, {"m.obj"});
@@ -185,14 +198,8 @@ TEST_P(WorldPartTest, PartsEvaluatedAndAddedAreTheWhole) {
   std::vector<std::vector<std::uint8_t>> packed(3);
   Evaluation got;
   for (int r = 0; r < 3; ++r) {
-    const World part =
-        BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
-                       [&](const Scene&, const World&, const std::vector<Box>&) {
-                         return PartChoice{starts[r], starts[r + 1],
-                                           [](const Vec3&, const Vec3&) { return true; }};
-                       });
-    const RayScene rays(part.vertices_f.data(), part.vertices.size() / 3, part.triangles.data(),
-                        part.TriangleCount());
+    const World part = PartHoldingAll(scene, starts[r], starts[r + 1]);
+    const RayScene rays = RaysOf(part);
     EvaluateOptions o;
     o.block_sums = &packed[r];
     const Evaluation ev =
@@ -309,14 +316,8 @@ TEST_P(WorldPartTest, PartsWithPeersGiveTheWholeSumsGradientAndGreedy) {
   std::vector<std::thread> threads;
   for (int r = 0; r < 3; ++r)
     threads.emplace_back([&, r] {
-      const World part =
-          BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
-                         [&](const Scene&, const World&, const std::vector<Box>&) {
-                           return PartChoice{starts[r], starts[r + 1],
-                                             [](const Vec3&, const Vec3&) { return true; }};
-                         });
-      const RayScene rays(part.vertices_f.data(), part.vertices.size() / 3, part.triangles.data(),
-                          part.TriangleCount());
+      const World part = PartHoldingAll(scene, starts[r], starts[r + 1]);
+      const RayScene rays = RaysOf(part);
       const ThreadPeers peers(shared, r);
       const Evaluator evaluator(scene, part, &rays, nullptr, &peers);
       const std::vector<PlacedSensor> mine = PlaceSensors(scene.sensors, part);
