@@ -82,7 +82,7 @@ endforeach()
 # flashcov under mpirun against the plain run (tests/mpi/mpi_test.sh), when the build has MPI:
 # byte-identical outputs at 1, 2, 3 (and on Delft 4) ranks, with the whole world on every rank
 # and with each rank holding its part (evaluate with and without --gradient, the gradient
-# method, the line search and greedy), the optimizer's outputs at 2, and a failing rank that
+# method, the line search, stale visibility with an early stop, and greedy), the optimizer's outputs at 2, and a failing rank that
 # stops every rank. Skipped (77) where mpirun is absent.
 if(MPI_C_FOUND)
   set(mpi_test bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh)
@@ -121,6 +121,9 @@ if(MPI_C_FOUND)
   add_test(NAME Mpi.LineSearchParts.np3
            COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> 3
                    ${CMAKE_CURRENT_SOURCE_DIR}/mpi/delft_line_search.yaml --duration 0.5)
+  add_test(NAME Mpi.StaleStopParts.np2
+           COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> 2
+                   ${CMAKE_CURRENT_SOURCE_DIR}/mpi/delft_stale.yaml --duration 1)
   add_test(NAME Mpi.LinzDistrictOptimizeParts.np2
            COMMAND ${mpi_test} optimize-parts $<TARGET_FILE:flashcov> 2
                    ${scenes}/linz_district.yaml --duration 1)
@@ -166,6 +169,6 @@ if(MPI_C_FOUND)
     Mpi.DelftPartsGradient.np2 Mpi.DelftPartsGradient.np3 Mpi.DelftOptimizeParts.np2
     Mpi.DelftOptimizeParts.np3 Mpi.LineSearchParts.np3 Mpi.LinzDistrictOptimizeParts.np2
     Mpi.OptimizePartsRankThatFailsInABlockStopsAll Mpi.DelftGreedyParts.np2
-    Mpi.DelftGreedyParts.np3
+    Mpi.DelftGreedyParts.np3 Mpi.StaleStopParts.np2
     PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS mpi)
 endif()
