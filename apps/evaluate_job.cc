@@ -188,6 +188,30 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
   return times;
 }
 
+// coverage.ply and the per-point CSV of a world held in parts: every rank sends its records
+// (MpiCoveragePly, MpiPerPointCsv), rank 0 (the one with `out`) writes them.
+void StreamPartOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job, OutputSet* out,
+                       OutputTimes& times, JobProgress& progress) {
+  const auto stream = [&](const char* key, const char* stage, const std::string& name,
+                          const auto& write) {
+    if (!out) return write(nullptr, ProgressFn{});
+    TimeOutput(times, key, [&] {
+      progress.Stage(stage);
+      out->AddStreamed(name, [&](const OutputSet::Sink& sink) { write(&sink, progress.Fn()); });
+    });
+  };
+  if (job.outputs.Wants("coverage_ply"))
+    stream("coverage_ply", "coverage.ply", "coverage.ply",
+           [&](const OutputSet::Sink* sink, const ProgressFn& fn) {
+             MpiCoveragePly(s, e.ev, sink, fn);
+           });
+  if (job.per_point)
+    stream("per_point", "CSV", *job.per_point,
+           [&](const OutputSet::Sink* sink, const ProgressFn& fn) {
+             MpiPerPointCsv(s, e.placed, e.ev, sink, fn);
+           });
+}
+
 }  // namespace
 
 std::vector<std::string> EvaluateFileNames(const OutputChoice& outputs, std::size_t n_sensors,
@@ -292,30 +316,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
   const auto t0 = Clock::now();
   if (root) t.outputs = AddOutputs(*s, e, job, viewer_page, *out_set, t.images, progress, !parts);
-  if (parts && job.outputs.Wants("coverage_ply")) {
-    // Every rank sends its records; rank 0 writes them (MpiCoveragePly).
-    if (root)
-      TimeOutput(t.outputs, "coverage_ply", [&] {
-        progress.Stage("coverage.ply");
-        out_set->AddStreamed("coverage.ply", [&](const OutputSet::Sink& sink) {
-          MpiCoveragePly(*s, e.ev, &sink, progress.Fn());
-        });
-      });
-    else
-      MpiCoveragePly(*s, e.ev, nullptr, {});
-  }
-  if (parts && job.per_point) {
-    // Every rank sends its rows; rank 0 writes them (MpiPerPointCsv).
-    if (root)
-      TimeOutput(t.outputs, "per_point", [&] {
-        progress.Stage("CSV");
-        out_set->AddStreamed(*job.per_point, [&](const OutputSet::Sink& sink) {
-          MpiPerPointCsv(*s, e.placed, e.ev, &sink, progress.Fn());
-        });
-      });
-    else
-      MpiPerPointCsv(*s, e.placed, e.ev, nullptr, {});
-  }
+  if (parts) StreamPartOutputs(*s, e, job, root ? &*out_set : nullptr, t.outputs, progress);
   t.write = SecondsSince(t0);
   if (share) t.mpi = share->Json();
   if (root) {

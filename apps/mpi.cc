@@ -181,30 +181,18 @@ void GatherFlat(const std::vector<std::uint8_t>& mine, bool root_only,
   at.push_back(mine.size());
 }
 
-// Every rank's bytes, in rank order: on every rank, or on rank 0 alone (`root_only`; empty
-// elsewhere).
-std::vector<std::vector<std::uint8_t>> GatherBytes(const std::vector<std::uint8_t>& mine,
-                                                   bool root_only) {
+}  // namespace
+
+std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
+    const std::vector<std::uint8_t>& mine) const {
   std::vector<std::uint8_t> flat;
   std::vector<std::size_t> at;
-  GatherFlat(mine, root_only, flat, at);
+  GatherFlat(mine, false, flat, at);
   std::vector<std::vector<std::uint8_t>> all(static_cast<std::size_t>(g_size));
   for (std::size_t r = 0; r + 1 < at.size(); ++r)
     all[r].assign(flat.begin() + static_cast<std::ptrdiff_t>(at[r]),
                   flat.begin() + static_cast<std::ptrdiff_t>(at[r + 1]));
   return all;
-}
-
-}  // namespace
-
-std::vector<std::vector<std::uint8_t>> MpiShare::AllGather(
-    const std::vector<std::uint8_t>& mine) const {
-  return GatherBytes(mine, false);
-}
-
-std::vector<std::vector<std::uint8_t>> MpiShare::GatherToRoot(
-    const std::vector<std::uint8_t>& mine) const {
-  return GatherBytes(mine, true);
 }
 
 void MpiShare::GatherToRoot(const std::vector<std::uint8_t>& mine, std::vector<std::uint8_t>& flat,

@@ -73,10 +73,9 @@ class MpiShare : public BlockPartition {
   void Agree(std::exception_ptr failure) const override;
   std::vector<std::vector<std::uint8_t>> AllGather(
       const std::vector<std::uint8_t>& mine) const override;
-  // Every rank's bytes, in rank order, on rank 0 (empty elsewhere).
-  std::vector<std::vector<std::uint8_t>> GatherToRoot(const std::vector<std::uint8_t>& mine) const;
-  // The same into `flat`, one rank's bytes after another, `at` their offsets and the end last
-  // (both empty elsewhere): `flat` keeps its capacity from call to call (no fresh pages).
+  // Every rank's bytes on rank 0, one rank's after another in rank order, into `flat`, `at`
+  // their offsets and the end last (both empty elsewhere): `flat` keeps its capacity from call
+  // to call (no fresh pages).
   void GatherToRoot(const std::vector<std::uint8_t>& mine, std::vector<std::uint8_t>& flat,
                     std::vector<std::size_t>& at) const;
 
