@@ -551,4 +551,78 @@ void RayScene::Intersect(const Ray* rays, std::size_t count, Hit* hits) const {
   }
 }
 
+namespace {
+
+// The context of IntersectTiesToLowest: the packet's rays, the mesh, and per lane the best hit
+// that counts so far.
+struct NearestContext {
+  RTCIntersectContext base;
+  OcclusionContext counts;  // its segments: the packet's rays as segments
+  Hit* best;
+};
+
+// Records a hit that counts when it beats the lane's best (t, then triangle), and rejects every
+// hit, so that the traversal visits them all.
+void FilterNearest(const RTCFilterFunctionNArguments* args) {
+  const auto* context = reinterpret_cast<const NearestContext*>(args->context);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    args->valid[i] = 0;
+    const unsigned id = RTCRayN_id(args->ray, args->N, i);
+    const std::uint32_t prim = RTCHitN_primID(args->hit, args->N, i);
+    if (!HitCounts(context->counts, context->counts.segments[id], prim)) continue;
+    const float t = RTCRayN_tfar(args->ray, args->N, i);  // the candidate's distance
+    Hit& b = context->best[id];
+    if (b.prim != kNoHit && (t > b.t || (t == b.t && prim >= b.prim))) continue;
+    b.t = t;
+    b.prim = prim;
+    b.u = RTCHitN_u(args->hit, args->N, i);
+    b.v = RTCHitN_v(args->hit, args->N, i);
+    b.ng[0] = RTCHitN_Ng_x(args->hit, args->N, i);
+    b.ng[1] = RTCHitN_Ng_y(args->hit, args->N, i);
+    b.ng[2] = RTCHitN_Ng_z(args->hit, args->N, i);
+  }
+}
+
+}  // namespace
+
+void RayScene::IntersectTiesToLowest(const Ray* rays, std::size_t count, Hit* hits) const {
+  // Packets of eight as Intersect; each ray is also the segment HitCounts tests.
+  NearestContext context;
+  rtcInitIntersectContext(&context.base);
+  context.base.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  context.base.filter = &FilterNearest;
+  context.counts.vertices = impl_->vertices;
+  context.counts.triangles = impl_->triangles;
+  context.counts.blocker = nullptr;
+  constexpr std::size_t kLanes = 8;
+  Segment segments[kLanes];
+  context.counts.segments = segments;
+  for (std::size_t start = 0; start < count; start += kLanes) {
+    const std::size_t n = std::min(kLanes, count - start);
+    alignas(32) int valid[kLanes];
+    alignas(32) RTCRayHit8 rh;
+    context.best = hits + start;
+    for (std::size_t i = 0; i < kLanes; ++i) {
+      const Ray& r = rays[start + std::min(i, n - 1)];
+      valid[i] = i < n ? -1 : 0;
+      for (int k = 0; k < 3; ++k) segments[i].org[k] = r.org[k], segments[i].dir[k] = r.dir[k];
+      segments[i].tfar = r.tfar;
+      if (i < n) hits[start + i] = Hit{};
+      rh.ray.org_x[i] = r.org[0], rh.ray.org_y[i] = r.org[1], rh.ray.org_z[i] = r.org[2];
+      rh.ray.dir_x[i] = r.dir[0], rh.ray.dir_y[i] = r.dir[1], rh.ray.dir_z[i] = r.dir[2];
+      rh.ray.tnear[i] = 0.0f;
+      rh.ray.tfar[i] = r.tfar;
+      rh.ray.time[i] = 0.0f;
+      rh.ray.mask[i] = kAllMask;
+      rh.ray.id[i] = static_cast<unsigned>(i);
+      rh.ray.flags[i] = 0;
+      rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.primID[i] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect8(valid, impl_->scene, &context.base, &rh);
+  }
+}
+
 }  // namespace flashcov

@@ -141,6 +141,87 @@ TEST(RayScene, FirstHitDistanceAndPrimitive) {
   EXPECT_EQ(h.prim, kNoHit);
 }
 
+// The maps' first hits (IntersectTiesToLowest): the nearest of stacked triangles in any order,
+// equal t to the lowest index (a vertical ray down the diagonal two coplanar triangles share),
+// and a BVH over a subset of the triangles answers as the whole set wherever the whole set's
+// first hit is in the subset.
+TEST(RayScene, NearestHitTiesToTheLowestTriangle) {
+  auto square = [](TriangleSoup& s, double z, bool flip) {
+    // Two triangles over [0, 2]², sharing the diagonal x = y; `flip` adds them in the other
+    // order.
+    const Vec3 a(0, 0, z), b(2, 0, z), c(2, 2, z), d(0, 2, z);
+    if (flip) {
+      s.Add(a, c, d);
+      s.Add(a, b, c);
+    } else {
+      s.Add(a, b, c);
+      s.Add(a, c, d);
+    }
+  };
+  for (const bool flip : {false, true}) {
+    TriangleSoup s;
+    square(s, 3, flip);   // 0, 1: the roof
+    square(s, 7, !flip);  // 2, 3: above it
+    square(s, 1, flip);   // 4, 5
+    const RayScene rs = s.Scene();
+    // On the diagonal: both triangles at z = 7 meet the ray at t = 3.
+    const Ray on{{1, 1, 10}, {0, 0, -1}, 20}, off{{1.5f, 0.5f, 10}, {0, 0, -1}, 20};
+    const Ray miss{{5, 5, 10}, {0, 0, -1}, 20}, short_ray{{1, 1, 10}, {0, 0, -1}, 2};
+    const Ray rays[4] = {on, off, miss, short_ray};
+    Hit h[4];
+    rs.IntersectTiesToLowest(rays, 4, h);
+    EXPECT_EQ(h[0].prim, 2u) << "flip " << flip;
+    EXPECT_EQ(h[0].t, 3.0f);
+    // Off the diagonal, below it: triangle (a, b, c) of the top square.
+    EXPECT_EQ(h[1].prim, flip ? 2u : 3u);
+    EXPECT_EQ(h[1].t, 3.0f);
+    EXPECT_NEAR(h[1].u + h[1].v, 0.75, 1e-6);
+    EXPECT_EQ(h[1].ng[0], 0.0f);
+    EXPECT_EQ(h[1].ng[1], 0.0f);
+    EXPECT_NE(h[1].ng[2], 0.0f);
+    EXPECT_EQ(h[2].prim, kNoHit);
+    EXPECT_EQ(h[3].prim, kNoHit);
+    // Intersect finds the same distance and, off the diagonal, the same triangle.
+    Hit first;
+    rs.Intersect(&off, 1, &first);
+    EXPECT_EQ(first.prim, h[1].prim);
+    EXPECT_EQ(first.t, h[1].t);
+    EXPECT_EQ(first.u, h[1].u);
+    EXPECT_EQ(first.v, h[1].v);
+  }
+
+  // Random triangles; the subset keeps every third, in order.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 20);
+  TriangleSoup whole, part;
+  std::vector<std::uint32_t> global;
+  for (std::uint32_t k = 0; k < 600; ++k) {
+    const Vec3 a(u(rng), u(rng), u(rng));
+    const Vec3 b = a + Vec3(u(rng), u(rng), u(rng)) / 4, c = a + Vec3(u(rng), u(rng), u(rng)) / 4;
+    whole.Add(a, b, c);
+    if (k % 3 == 0) part.Add(a, b, c), global.push_back(k);
+  }
+  const RayScene rs_whole = whole.Scene(), rs_part = part.Scene();
+  std::vector<Ray> rays(4000);
+  for (Ray& r : rays)
+    r = Ray{{static_cast<float>(u(rng)), static_cast<float>(u(rng)), 30}, {0, 0, -1}, 40};
+  std::vector<Hit> hw(rays.size()), hp(rays.size());
+  rs_whole.IntersectTiesToLowest(rays.data(), rays.size(), hw.data());
+  rs_part.IntersectTiesToLowest(rays.data(), rays.size(), hp.data());
+  int compared = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    if (hw[i].prim == kNoHit || hw[i].prim % 3 != 0) continue;
+    ++compared;
+    ASSERT_NE(hp[i].prim, kNoHit) << i;
+    EXPECT_EQ(global[hp[i].prim], hw[i].prim) << i;
+    EXPECT_EQ(hp[i].t, hw[i].t) << i;
+    EXPECT_EQ(hp[i].u, hw[i].u) << i;
+    EXPECT_EQ(hp[i].v, hw[i].v) << i;
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(hp[i].ng[k], hw[i].ng[k]) << i;
+  }
+  EXPECT_GT(compared, 300);
+}
+
 // 300 random triangles of size ~20 / `shrink` m in a 20 m box (v, t), and `segments` random
 // segments through the box.
 struct Soup {
