@@ -656,6 +656,7 @@ struct PartBuild {
   Buffer<std::uint32_t> at;               // at[t]: point t's place in the spatial order
   std::vector<std::uint32_t> held_index;  // per kept triangle: its index in the part, or ~0
   std::size_t p0 = 0, p1 = 0;             // the part's places in the order
+  std::vector<std::uint32_t> triangle_global, triangle_points;  // WorldPart's
 
   explicit PartBuild(WorldBuild& build)
       : b(build), kept(ListKept(build)), split(build.scene.max_edge > 0), n_kept(build.kept) {}
@@ -761,6 +762,12 @@ void HoldTriangles(PartBuild& pb, const PartChoice& part) {
     }
   });
   CompactHeld(pb.b, pb.kept, held, pb.held_index);
+  for (std::size_t k = 0; k < n_kept; ++k) {
+    if (!held[k]) continue;
+    pb.triangle_global.push_back(static_cast<std::uint32_t>(k));
+    if (pb.split)
+      pb.triangle_points.insert(pb.triangle_points.end(), {pb.first[k], pb.first[k + 1]});
+  }
   std::vector<double>().swap(pb.b.pos);
   std::vector<std::uint32_t>().swap(pb.b.tris);
   std::vector<std::uint8_t>().swap(pb.b.surface);
@@ -821,7 +828,14 @@ World BuildWorldPart(const Scene& scene, std::vector<RawMesh> meshes,
   const double R = w.max_abs_coord;
   MakeFloatVertices(w);
   w.max_abs_coord = R;  // the whole world's
-  w.part = WorldPart{part.first_block, part.end_block, pb.n, pb.n_kept, std::move(global)};
+  w.part = WorldPart{part.first_block,
+                     part.end_block,
+                     pb.n,
+                     pb.n_kept,
+                     std::move(global),
+                     std::move(pb.triangle_global),
+                     std::move(pb.triangle_points),
+                     scene.max_edge};
   return w;
 }
 

@@ -49,6 +49,12 @@ struct WorldPart {
   std::size_t total_points = 0;                // task points of the whole world
   std::size_t total_triangles = 0;             // kept triangles of the whole world
   std::vector<std::uint32_t> global_index;     // per point of the part: its index in the whole
+  // Per triangle held: its index among the whole world's kept triangles (increasing); with
+  // max_edge also the whole world's first task point on it and the end after its last, two per
+  // triangle (empty without). What the maps need to name the point a ray hits (heatmap.h).
+  std::vector<std::uint32_t> triangle_global;
+  std::vector<std::uint32_t> triangle_points;
+  double max_edge = 0;  // the scene's, which splits a held triangle into its leaves again
 };
 
 struct World {
