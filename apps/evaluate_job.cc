@@ -92,21 +92,23 @@ Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& p
 }
 
 // heatmap.png and sensor_<i>.png (RenderMaps: one set of first hits and footprints, the maps
-// side by side). Returns the seconds of all the maps.
-double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, SharedMapHits& hits,
-               OutputSet& out, OutputTimes& times, JobProgress& progress) {
+// side by side). Returns the seconds of all the maps. A world held in parts (`peers`; `hits`
+// null): every rank takes part, rank 0 (the one with `out`) writes.
+double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, SharedMapHits* hits,
+               const MapPeers* peers, OutputSet* out, OutputTimes& times, JobProgress& progress) {
   const auto t0 = Clock::now();
   HeatmapRequest request(s.scene, s.world, *s.rays, s.scene.sensors, ev);
   request.field = s.scene.heatmap.field;
   request.title = std::filesystem::path(job.scene_file).filename().string();
+  request.peers = peers;
   const bool heatmap = job.outputs.Wants("heatmap"), sensor_maps = job.outputs.Wants("sensor_maps");
   const std::size_t n = s.scene.sensors.size();
   progress.Stage(heatmap ? "heatmap" : "sensor maps");
   double rays_s = 0;
-  request.hits = &hits.Get(rays_s);
+  if (hits) request.hits = &hits->Get(rays_s);
   const MapTimes mt = RenderMaps(
       request, heatmap, sensor_maps,
-      [&](const std::string& name, std::string png) { out.Add(name, png); },
+      [&](const std::string& name, std::string png) { out->Add(name, png); },
       [&](const std::string& name, std::size_t done, std::size_t total) {
         if (name == "heatmap.png") {
           if (sensor_maps) progress.Stage("sensor maps");
@@ -165,7 +167,8 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
     TimeOutput(times, "sensors_csv",
                [&] { out.Add("sensors.csv", SensorsCsv(s.scene.sensors, e.ev, e.gradient)); });
   SharedMapHits hits(s);
-  images_s = DrawsMaps(want) ? AddMaps(s, e.ev, job, hits, out, times, progress) : 0.0;
+  images_s =
+      DrawsMaps(want) && whole ? AddMaps(s, e.ev, job, &hits, nullptr, &out, times, progress) : 0.0;
   if (WritesGeo(s.scene, want))
     TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, out, progress); });
   if (!viewer_page.empty())
@@ -188,10 +191,16 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
   return times;
 }
 
-// coverage.ply and the per-point CSV of a world held in parts: every rank sends its records
-// (MpiCoveragePly, MpiPerPointCsv), rank 0 (the one with `out`) writes them.
-void StreamPartOutputs(const Session& s, const Evaluated& e, const EvaluateJob& job, OutputSet* out,
-                       OutputTimes& times, JobProgress& progress) {
+// The maps, coverage.ply and the per-point CSV of a world held in parts: every rank sends its
+// pixels or records (RenderMaps with MpiMapPeers, MpiCoveragePly, MpiPerPointCsv), rank 0 (the
+// one with `out`) writes them.
+void StreamPartOutputs(const Session& s, const MpiShare& share, const Evaluated& e,
+                       const EvaluateJob& job, OutputSet* out, OutputTimes& times, double& images_s,
+                       JobProgress& progress) {
+  if (DrawsMaps(job.outputs)) {
+    const MpiMapPeers peers(share);
+    images_s = AddMaps(s, e.ev, job, nullptr, &peers, out, times, progress);
+  }
   const auto stream = [&](const char* key, const char* stage, const std::string& name,
                           const auto& write) {
     if (!out) return write(nullptr, ProgressFn{});
@@ -291,6 +300,7 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
       MpiPartHeld(*s, *share);
       const SetupCombine combine = MpiSetupCombine();
       ReportSetup(*s, job.quiet, say, &combine);
+      if (CastsMapRays(s->scene, job.outputs)) (void)ComputeHeatmapLayout(s->scene, s->world);
       return;
     }
     if (mpi) opened.need_rays = false;  // built below where this rank needs it
@@ -316,7 +326,11 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
   t.load = s->load_s, t.bvh = s->bvh_s, t.evaluate = e.evaluate_s, t.gradient = e.gradient_s;
   const auto t0 = Clock::now();
   if (root) t.outputs = AddOutputs(*s, e, job, viewer_page, *out_set, t.images, progress, !parts);
-  if (parts) StreamPartOutputs(*s, e, job, root ? &*out_set : nullptr, t.outputs, progress);
+  if (parts)
+    MpiStep([&] {
+      StreamPartOutputs(*s, *share, e, job, root ? &*out_set : nullptr, t.outputs, t.images,
+                        progress);
+    });
   t.write = SecondsSince(t0);
   if (share) t.mpi = share->Json();
   if (root) {

@@ -333,9 +333,69 @@ std::vector<std::size_t> MemoryThenWorkStarts(const std::vector<double>& points,
 bool MpiHoldsParts(const OutputChoice& outputs, const Scene& scene) {
   if (!g_active) return false;
   return std::all_of(outputs.names().begin(), outputs.names().end(), [&](const std::string& n) {
-    return n == "report" || n == "sensors_csv" || n == "sensors_ply" ||
-           (n == "coverage_ply" && !scene.coverage_ply_shared_vertices);
+    return n == "report" || n == "sensors_csv" || n == "sensors_ply" || n == "heatmap" ||
+           n == "sensor_maps" || (n == "coverage_ply" && !scene.coverage_ply_shared_vertices) ||
+           (n == "geo" && !scene.crs);  // without scene.crs, geo writes nothing
   });
+}
+
+bool MpiMapPeers::Root() const {
+  return g_rank == 0;
+}
+
+#ifdef FLASHCOV_HAVE_MPI
+namespace {
+// MPI counts are int: a map has at most kMaxImagePixels pixels, four bytes each.
+int CountOf(std::size_t n) {
+  FLASHCOV_CHECK_LE(n, static_cast<std::size_t>(std::numeric_limits<int>::max()));
+  return static_cast<int>(n);
+}
+}  // namespace
+#endif
+
+void MpiMapPeers::NearestOfAll(std::vector<NearestKey>& keys) const {
+#ifdef FLASHCOV_HAVE_MPI
+  static_assert(sizeof(NearestKey) == sizeof(float) + sizeof(int));
+  if (g_active)
+    MPI_Allreduce(MPI_IN_PLACE, keys.data(), CountOf(keys.size()), MPI_FLOAT_INT, MPI_MINLOC,
+                  MPI_COMM_WORLD);
+#else
+  (void)keys;
+#endif
+}
+
+void MpiMapPeers::MinOfAll(std::vector<double>& values) const {
+#ifdef FLASHCOV_HAVE_MPI
+  if (g_active)
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), CountOf(values.size()), MPI_DOUBLE, MPI_MIN,
+                  MPI_COMM_WORLD);
+#else
+  (void)values;
+#endif
+}
+
+void MpiMapPeers::MaxOfAll(std::vector<double>& values) const {
+#ifdef FLASHCOV_HAVE_MPI
+  if (g_active)
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), CountOf(values.size()), MPI_DOUBLE, MPI_MAX,
+                  MPI_COMM_WORLD);
+#else
+  (void)values;
+#endif
+}
+
+void MpiMapPeers::OrToRoot(std::vector<std::uint8_t>& bytes) const {
+#ifdef FLASHCOV_HAVE_MPI
+  if (g_active) {
+    const int n = CountOf(bytes.size());
+    if (g_rank == 0)
+      MPI_Reduce(MPI_IN_PLACE, bytes.data(), n, MPI_UINT8_T, MPI_BOR, 0, MPI_COMM_WORLD);
+    else
+      MPI_Reduce(bytes.data(), nullptr, n, MPI_UINT8_T, MPI_BOR, 0, MPI_COMM_WORLD);
+  }
+#else
+  (void)bytes;
+#endif
 }
 
 ChoosePart MpiChoosePart(MpiShare& share, const OriginsOf& origins_of) {

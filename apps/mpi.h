@@ -21,6 +21,7 @@
 #include "engine/coverage/evaluator.h"
 #include "engine/coverage/session.h"
 #include "engine/coverage/setup_check.h"
+#include "engine/images/heatmap.h"
 
 namespace flashcov::cli {
 
@@ -96,10 +97,31 @@ class MpiShare : public BlockPartition {
   std::string Json();
 };
 
+// The maps' exchanges among the ranks of a world held in parts (MapPeers, engine/images/
+// heatmap.h), through MPI's reductions: MINLOC over (t, triangle), MIN and MAX over doubles, and
+// a bitwise-or reduction of bytes onto rank 0. Agreements go through `share`.
+class MpiMapPeers : public MapPeers {
+ public:
+  explicit MpiMapPeers(const MpiShare& share) : share_(share) {}
+  void Agree(std::exception_ptr failure) const override { share_.Agree(failure); }
+  std::vector<std::vector<std::uint8_t>> AllGather(
+      const std::vector<std::uint8_t>& mine) const override {
+    return share_.AllGather(mine);
+  }
+  bool Root() const override;
+  void NearestOfAll(std::vector<NearestKey>& keys) const override;
+  void MinOfAll(std::vector<double>& values) const override;
+  void MaxOfAll(std::vector<double>& values) const override;
+  void OrToRoot(std::vector<std::uint8_t>& bytes) const override;
+
+ private:
+  const MpiShare& share_;
+};
+
 // Under `evaluate`, when its outputs are report.json, sensors.csv, sensors.ply, coverage.ply
-// per face and the per-point CSV (no map, viewer or coverage.ply with shared vertices), with or
-// without --gradient, each rank holds only its part of the world (engine/README.md, "Across
-// processes").
+// per face, heatmap.png, the sensor maps and the per-point CSV (not the viewer, the geo files or
+// coverage.ply with shared vertices), with or without --gradient, each rank holds only its part
+// of the world (engine/README.md, "Across processes").
 bool MpiHoldsParts(const OutputChoice& outputs, const Scene& scene);
 // The choice of this rank's part (SessionOptions::part): the blocks of the spatial order split
 // into contiguous ranges, balanced first by their task points (memory) and within that by the

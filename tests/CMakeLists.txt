@@ -97,7 +97,7 @@ if(MPI_C_FOUND)
     add_test(NAME Mpi.LinzDistrictSameOutputs.np${n}
              COMMAND ${mpi_test} same $<TARGET_FILE:flashcov> ${n} ${scenes}/linz_district.yaml)
   endforeach()
-  # Each rank holding its part of the world (evaluate of the sums' outputs).
+  # Each rank holding its part of the world (evaluate of the sums' outputs and the maps).
   foreach(n 1 2 3 4)
     add_test(NAME Mpi.DelftParts.np${n}
              COMMAND ${mpi_test} parts $<TARGET_FILE:flashcov> ${n} ${scenes}/delft.yaml)
@@ -144,6 +144,9 @@ if(MPI_C_FOUND)
   add_test(NAME Mpi.PartsRankThatCannotReadItsMeshStopsAll
            COMMAND ${mpi_test} fail-mesh $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
                    --outputs report)
+  add_test(NAME Mpi.PartsRankThatFailsInAMapStopsAll
+           COMMAND ${mpi_test} fail-map $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
+                   --outputs report,heatmap,sensor_maps)
   add_test(NAME Mpi.PartsRankThatFailsInABlockStopsAll
            COMMAND ${mpi_test} fail-block $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
                    --outputs report)
@@ -163,6 +166,7 @@ if(MPI_C_FOUND)
     Mpi.LinzDistrictSameOutputs.np2 Mpi.LinzDistrictSameOutputs.np3 Mpi.GradientSameTrajectory.np2
     Mpi.GreedySamePicks.np2 Mpi.RankThatCannotReadItsMeshStopsAll Mpi.RankThatFailsInABlockStopsAll
     Mpi.DelftParts.np1 Mpi.DelftParts.np2 Mpi.DelftParts.np3 Mpi.DelftParts.np4
+    Mpi.PartsRankThatFailsInAMapStopsAll
     Mpi.LinzDistrictParts.np2 Mpi.LinzDistrictParts.np3 Mpi.CityGmlParts.np2
     Mpi.PartsRankThatCannotReadItsMeshStopsAll
     Mpi.PartsRankThatFailsInABlockStopsAll

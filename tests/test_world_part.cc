@@ -4,7 +4,7 @@
 // their block sums added (AddPackedBlockSums), give the whole world's sums bit for bit, and
 // their setup checks combined warn as the whole world's. Evaluators of parts given their peers
 // (threads here, ranks under mpirun) give the whole world's sums, gradient, frozen H and greedy
-// rows bit for bit.
+// rows bit for bit, and draw the whole world's maps byte for byte.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -20,6 +20,7 @@
 #include "engine/base/parallel.h"
 #include "engine/coverage/evaluator.h"
 #include "engine/coverage/setup_check.h"
+#include "engine/images/heatmap.h"
 #include "engine/optimize/optimizer.h"
 #include "engine/world/task_points.h"
 #include "occlusion/occlusion.h"
@@ -162,6 +163,20 @@ TEST_P(WorldPartTest, PointsAndFactsAreTheWholeWorlds) {
     }
     EXPECT_EQ(part.TriangleCount(), want_held);
     EXPECT_LT(part.TriangleCount(), whole.TriangleCount());
+    // Each held triangle's index in the whole (increasing) and, with max_edge, its points.
+    const std::vector<std::uint32_t>& tg = part.part->triangle_global;
+    ASSERT_EQ(tg.size(), part.TriangleCount());
+    ASSERT_EQ(part.part->triangle_points.size(), whole.points.corners.empty() ? 0 : 2 * tg.size());
+    for (std::size_t h = 0; h < tg.size(); ++h) {
+      ASSERT_TRUE(h == 0 || tg[h] > tg[h - 1]) << h;
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(part.LocalVertex(part.triangles[3 * h + c]),
+                  whole.LocalVertex(whole.triangles[3 * std::size_t{tg[h]} + c]));
+      if (part.part->triangle_points.empty()) continue;
+      const auto [begin, end] = whole.PointsOfTriangle(tg[h]);
+      ASSERT_EQ(part.part->triangle_points[2 * h], begin) << h;
+      ASSERT_EQ(part.part->triangle_points[2 * h + 1], end) << h;
+    }
     for (std::size_t v = 0; v < part.vertices.size(); ++v)
       ASSERT_EQ(part.vertices_f[v], static_cast<float>(part.vertices[v]));
   }
@@ -360,6 +375,83 @@ TEST_P(WorldPartTest, PartsWithPeersGiveTheWholeSumsGradientAndGreedy) {
 
 // scene.max_edge's memory guard counts a part's share of the points (and the whole world's sort
 // keys): a split that the budget refuses to one process passes for a part of an eighth.
+// ThreadPeers as the maps' peers (MapPeers' exchanges through AllGather); the first draws.
+class ThreadMapPeers : public MapPeers {
+ public:
+  ThreadMapPeers(ThreadPeers::Shared& shared, int rank) : peers_(shared, rank), rank_(rank) {}
+  void Agree(std::exception_ptr failure) const override { peers_.Agree(failure); }
+  std::vector<std::vector<std::uint8_t>> AllGather(
+      const std::vector<std::uint8_t>& mine) const override {
+    return peers_.AllGather(mine);
+  }
+  bool Root() const override { return rank_ == 0; }
+
+ private:
+  ThreadPeers peers_;
+  int rank_;
+};
+
+// Three parts, each drawing the maps over a BVH of its own points' triangles alone (its
+// evaluation from a part holding them all): heatmap.png in every field and every sensor map,
+// merged on the first, are the whole world's bytes, and the others hand on nothing.
+TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
+  const Scene base = SceneWith(GetParam());
+  const World whole = BuildWorld(base, {City()}, {"m.obj"});
+  const RayScene whole_rays = RaysOf(whole);
+  const Evaluator whole_evaluator(base, whole, &whole_rays);
+  const Evaluation want_ev = whole_evaluator.Evaluate(PlaceSensors(base.sensors, whole), {});
+  const std::size_t n_blocks = BlockCount(whole.points.size(), kSumBlockSize);
+  const std::size_t starts[] = {0, 1, n_blocks - 1, n_blocks};
+  using Maps = std::vector<std::pair<std::string, std::string>>;
+  for (const HeatmapField field : {HeatmapField::kOverview, HeatmapField::kCoverage,
+                                   HeatmapField::kK, HeatmapField::kSensor}) {
+    Scene scene = base;
+    scene.heatmap.field = field;
+    scene.heatmap.resolution = 0.05;  // 400 px a side
+    Maps want;
+    HeatmapRequest request(scene, whole, whole_rays, scene.sensors, want_ev);
+    request.field = field;
+    RenderMaps(request, true, true,
+               [&](const std::string& name, std::string png) { want.emplace_back(name, png); });
+    ASSERT_EQ(want.size(), 1 + scene.sensors.size());
+    std::vector<Maps> got(3);
+    std::vector<std::size_t> held(3);
+    ThreadPeers::Shared shared(3);
+    std::vector<std::thread> threads;
+    for (int r = 0; r < 3; ++r)
+      threads.emplace_back([&, r] {
+        const World all = PartHoldingAll(scene, starts[r], starts[r + 1]);
+        const World own =
+            BuildWorldPart(scene, {City()}, {"m.obj"}, kSumBlockSize, 1.0,
+                           [&](const Scene&, const World&, const std::vector<Box>&) {
+                             return PartChoice{starts[r], starts[r + 1],
+                                               [](const Vec3&, const Vec3&) { return false; }};
+                           });
+        const RayScene all_rays = RaysOf(all), own_rays = RaysOf(own);
+        const ThreadMapPeers peers(shared, r);
+        const Evaluator evaluator(scene, all, &all_rays, nullptr, &peers);
+        const Evaluation ev = evaluator.Evaluate(PlaceSensors(scene.sensors, all), {});
+        held[static_cast<std::size_t>(r)] = own.TriangleCount();
+        HeatmapRequest q(scene, own, own_rays, scene.sensors, ev);
+        q.field = field;
+        q.peers = &peers;
+        RenderMaps(q, true, true, [&](const std::string& name, std::string png) {
+          got[static_cast<std::size_t>(r)].emplace_back(name, png);
+        });
+      });
+    for (std::thread& t : threads) t.join();
+    ASSERT_EQ(got[0].size(), want.size());
+    for (std::size_t m = 0; m < want.size(); ++m) {
+      EXPECT_EQ(got[0][m].first, want[m].first);
+      EXPECT_TRUE(got[0][m].second == want[m].second)
+          << want[m].first << " differs, field " << HeatmapFieldName(field);
+    }
+    EXPECT_TRUE(got[1].empty());
+    EXPECT_TRUE(got[2].empty());
+    for (const std::size_t h : held) EXPECT_LT(h, whole.TriangleCount());
+  }
+}
+
 TEST(WorldPart, MaxEdgeGuardCountsThePartsShare) {
   const Scene scene = SceneWith("  max_edge: 0.1\n");
   const World whole = BuildWorld(scene, {City()}, {"m.obj"});

@@ -63,14 +63,15 @@ void InstallCancelSignalHandlers();
 
 // Fault injection for the tests of the output guarantees: FLASHCOV_FAIL_AT=write:K makes the
 // K-th output file (1-based) fail before it is written, FLASHCOV_FAIL_AT=block:K the K-th
-// evaluation block, FLASHCOV_FAIL_AT=commit:K the K-th move of a commit; these raise an
+// evaluation block, FLASHCOV_FAIL_AT=map:K the K-th map's colours, FLASHCOV_FAIL_AT=commit:K
+// the K-th move of a commit; these raise an
 // InjectedFault, which the app reports as exit 1. FLASHCOV_FAIL_AT=signal:K raises SIGINT at
 // the K-th move instead (the commit finishes, the run reports its outputs complete).
 class InjectedFault : public std::exception {
  public:
   const char* what() const noexcept override { return "injected fault (FLASHCOV_FAIL_AT)"; }
 };
-// Counts one event of `kind` ("write", "block") and throws InjectedFault at the chosen one.
+// Counts one event of `kind` ("write", "block", "map") and throws InjectedFault at the chosen one.
 void FaultPoint(const char* kind);
 
 }  // namespace flashcov

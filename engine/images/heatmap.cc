@@ -8,10 +8,14 @@
 #include <climits>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <exception>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
+#include "engine/base/cancel.h"
 #include "engine/base/palette.h"
 #include "engine/base/parallel.h"
 #include "engine/images/draw.h"
@@ -80,8 +84,8 @@ std::array<double, 3> Barycentric(const Vec3& a, const Vec3& b, const Vec3& c, c
   return {1 - v - w, v, w};
 }
 
-double LeafScore(const World& world, std::uint32_t point, const Vec3& p) {
-  const double* k = &world.points.corners[9 * static_cast<std::size_t>(point)];
+// The smallest barycentric of `p` in the leaf with corners k[0 … 9).
+double LeafScore(const double* k, const Vec3& p) {
   const auto b =
       Barycentric(Vec3(k[0], k[1], k[2]), Vec3(k[3], k[4], k[5]), Vec3(k[6], k[7], k[8]), p);
   return std::min({b[0], b[1], b[2]});
@@ -171,11 +175,12 @@ HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world) {
 // ---------------------------------------------------------------------------------------------
 // First hits
 
-std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
-                             const Vec3& p) {
-  const auto [begin, end] = world.PointsOfTriangle(triangle);
-  const std::uint32_t count = end - begin;
-  if (count <= 1 || world.points.corners.empty()) return begin;
+namespace {
+
+// The leaf (0 … count − 1) of a triangle's subdivision holding the hit at Embree barycentrics
+// (u, v); score(i) is LeafScore of leaf i for the hit point.
+template <class Score>
+std::uint32_t LeafAtHit(std::uint32_t count, double u, double v, const Score& score) {
   const int depth = QuadDepth(count);
   if (depth >= 0) {
     // Descend the split of sensors/README.md, "Task points", in the parent's barycentrics (w0, w1,
@@ -198,24 +203,153 @@ std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double 
       }
       leaf = 4 * leaf + child;
     }
-    if (LeafScore(world, begin + leaf, p) >= kLeafInsideTolerance) return begin + leaf;
+    if (score(leaf) >= kLeafInsideTolerance) return leaf;
   }
   // A subdivision that is not uniform (or a hit the descent missed): the leaf containing the
   // point, else the nearest (largest smallest barycentric), ties to the lower index.
-  std::uint32_t best = begin;
+  std::uint32_t best = 0;
   double best_score = -kInf;
-  for (std::uint32_t i = begin; i < begin + count; ++i) {
-    const double s = LeafScore(world, i, p);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const double s = score(i);
     if (s > best_score) best_score = s, best = i;
   }
   return best;
+}
+
+// The corners of leaf `leaf` of a uniform subdivision of depth `depth` of (a, b, c), by the
+// midpoints SubdivideTriangle takes (the same doubles as its leaves').
+void PathCorners(Vec3 a, Vec3 b, Vec3 c, int depth, std::uint32_t leaf, double* k) {
+  for (int level = depth - 1; level >= 0; --level) {
+    const Vec3 m01 = (a + b) / 2, m12 = (b + c) / 2, m20 = (c + a) / 2;
+    switch ((leaf >> (2 * level)) & 3u) {
+      case 0:
+        b = m01, c = m20;
+        break;
+      case 1:
+        a = m01, c = m12;
+        break;
+      case 2:
+        a = m20, b = m12;
+        break;
+      default:
+        a = m01, b = m12, c = m20;
+    }
+  }
+  for (int d = 0; d < 3; ++d) k[d] = a[d], k[3 + d] = b[d], k[6 + d] = c[d];
+}
+
+// TaskPointAtHit on a part of the world: the whole world's index of the point hit on held
+// triangle `triangle`, its leaves' corners found from the triangle (a part keeps only its own).
+std::uint32_t PartPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
+                             const Vec3& p) {
+  const WorldPart& part = *world.part;
+  if (part.triangle_points.empty()) return part.triangle_global[triangle];
+  const std::uint32_t begin = part.triangle_points[2 * std::size_t{triangle}];
+  const std::uint32_t count = part.triangle_points[2 * std::size_t{triangle} + 1] - begin;
+  if (count <= 1) return begin;
+  const std::uint32_t* t = &world.triangles[3 * std::size_t{triangle}];
+  const Vec3 a = world.LocalVertex(t[0]), b = world.LocalVertex(t[1]), c = world.LocalVertex(t[2]);
+  const int depth = QuadDepth(count);
+  std::vector<double> leaves;  // all of them, for a subdivision that is not uniform
+  return begin + LeafAtHit(count, u, v, [&](std::uint32_t i) {
+           double k[9];
+           if (depth >= 0) {
+             PathCorners(a, b, c, depth, i, k);
+             return LeafScore(k, p);
+           }
+           if (leaves.empty()) SubdivideTriangle(a, b, c, part.max_edge, leaves);
+           return LeafScore(&leaves[9 * std::size_t{i}], p);
+         });
+}
+
+}  // namespace
+
+std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
+                             const Vec3& p) {
+  const auto [begin, end] = world.PointsOfTriangle(triangle);
+  const std::uint32_t count = end - begin;
+  if (count <= 1 || world.points.corners.empty()) return begin;
+  return begin + LeafAtHit(count, u, v, [&](std::uint32_t i) {
+           return LeafScore(&world.points.corners[9 * std::size_t{begin + i}], p);
+         });
 }
 
 MapHits ComputeMapHits(const Scene& scene, const World& world, const RayScene& rays) {
   return ComputeMapHits(world, rays, ComputeHeatmapLayout(scene, world));
 }
 
-MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout) {
+namespace {
+
+// Runs `f` on this process, then agrees with the peers: a failure on any process stops every
+// process at this step (Peers::Agree).
+template <class F>
+void AgreedStep(const Peers* peers, const F& f) {
+  if (!peers) return f();
+  std::exception_ptr failure;
+  try {
+    f();
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  peers->Agree(failure);
+}
+
+// The shade of a hit in percent, from its geometric normal (the side facing up).
+std::uint8_t ShadeOf(const float ng[3]) {
+  const Vec3 light = Vec3(-0.5, 0.5, 1.0).normalized();
+  const double flat = kAmbient + kDiffuse * light.z();
+  Vec3 n(ng[0], ng[1], ng[2]);
+  const double len = n.norm();
+  double shade = 1.0;
+  if (len > 0) {
+    n /= len;
+    if (n.z() < 0) n = -n;  // seen from above: the side facing the viewer
+    shade = std::clamp((kAmbient + kDiffuse * std::max(0.0, n.dot(light))) / flat, kShadeMin,
+                       kShadeMax);
+  }
+  return static_cast<std::uint8_t>(std::lround(100 * shade));
+}
+
+// A part's own task points by the triangle they lie on: per held triangle, (index in the whole
+// world, index in the part) by the former.
+struct OwnedPoints {
+  std::vector<std::uint32_t> begin;  // per held triangle, and the end
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> points;
+
+  explicit OwnedPoints(const World& part) {
+    const std::size_t n = part.points.size(), n_tri = part.TriangleCount();
+    begin.assign(n_tri + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) ++begin[part.TriangleOfPoint(i) + 1];
+    for (std::size_t k = 0; k < n_tri; ++k) begin[k + 1] += begin[k];
+    points.resize(n);
+    std::vector<std::uint32_t> at(begin.begin(), begin.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      points[at[part.TriangleOfPoint(i)]++] = {part.part->global_index[i],
+                                               static_cast<std::uint32_t>(i)};
+    for (std::size_t k = 0; k < n_tri; ++k)
+      if (begin[k + 1] - begin[k] > 1)
+        std::sort(points.begin() + begin[k], points.begin() + begin[k + 1]);
+  }
+  // The part's index of point `global` on held triangle `triangle`, kNoPoint when not its own.
+  std::uint32_t Find(std::uint32_t triangle, std::uint32_t global) const {
+    const auto first = points.begin() + begin[triangle],
+               last = points.begin() + begin[triangle + 1];
+    const auto it =
+        std::lower_bound(first, last, std::pair<std::uint32_t, std::uint32_t>{global, 0});
+    return it != last && it->first == global ? it->second : kNoPoint;
+  }
+};
+
+constexpr NearestKey kNoKey{std::numeric_limits<float>::infinity(),
+                            std::numeric_limits<std::int32_t>::max()};
+
+bool Before(const NearestKey& a, const NearestKey& b) {
+  return a.t < b.t || (a.t == b.t && a.triangle < b.triangle);
+}
+
+// ComputeMapHits, on a part with `owned` its own points.
+MapHits CastMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout,
+                    const MapPeers* peers, const OwnedPoints* owned) {
   MapHits h;
   h.layout = layout;
   const HeatmapLayout& L = h.layout;
@@ -227,43 +361,112 @@ MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLa
   const double extent = (world.bounds_max - world.bounds_min).norm();
   const double z_top = world.bounds_max.z() + std::max(1.0, 1e-3 * extent);
   const float tfar = static_cast<float>(z_top - world.bounds_min.z() + 1.0);
-  const Vec3 light = Vec3(-0.5, 0.5, 1.0).normalized();
-  const double flat = kAmbient + kDiffuse * light.z();
+  // On a part: this process's first hit of each pixel, and the part's point there if it owns it.
+  std::vector<NearestKey> mine;
+  if (peers) mine.assign(W * H, kNoKey);
 
-  ParallelForBlocks(BlockCount(H, kRowsPerBlock), [&](std::size_t block) {
-    const std::size_t r0 = block * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
-    std::vector<Ray> batch((r1 - r0) * W);
-    std::vector<Hit> hits(batch.size());
-    for (std::size_t r = r0; r < r1; ++r)
-      for (std::size_t c = 0; c < W; ++c) {
-        Ray& ray = batch[(r - r0) * W + c];
-        ray.org[0] = static_cast<float>(L.PixelX(static_cast<int>(c)));
-        ray.org[1] = static_cast<float>(L.PixelY(static_cast<int>(r)));
-        ray.org[2] = static_cast<float>(z_top);
-        ray.dir[0] = 0, ray.dir[1] = 0, ray.dir[2] = -1;
-        ray.tfar = tfar;
+  AgreedStep(peers, [&] {
+    ParallelForBlocks(BlockCount(H, kRowsPerBlock), [&](std::size_t block) {
+      const std::size_t r0 = block * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
+      std::vector<Ray> batch((r1 - r0) * W);
+      std::vector<Hit> hits(batch.size());
+      for (std::size_t r = r0; r < r1; ++r)
+        for (std::size_t c = 0; c < W; ++c) {
+          Ray& ray = batch[(r - r0) * W + c];
+          ray.org[0] = static_cast<float>(L.PixelX(static_cast<int>(c)));
+          ray.org[1] = static_cast<float>(L.PixelY(static_cast<int>(r)));
+          ray.org[2] = static_cast<float>(z_top);
+          ray.dir[0] = 0, ray.dir[1] = 0, ray.dir[2] = -1;
+          ray.tfar = tfar;
+        }
+      rays.IntersectTiesToLowest(batch.data(), batch.size(), hits.data());
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        const Hit& hit = hits[i];
+        if (hit.prim == kNoHit) continue;
+        const std::size_t r = r0 + i / W, c = i % W, pixel = r * W + c;
+        const Vec3 p(L.PixelX(static_cast<int>(c)), L.PixelY(static_cast<int>(r)), z_top - hit.t);
+        h.shade[pixel] = ShadeOf(hit.ng);
+        if (!peers) {
+          h.point[pixel] = TaskPointAtHit(world, hit.prim, hit.u, hit.v, p);
+          h.z[pixel] = static_cast<float>(p.z());
+          continue;
+        }
+        mine[pixel] = {hit.t, static_cast<std::int32_t>(world.part->triangle_global[hit.prim])};
+        h.point[pixel] = owned->Find(hit.prim, PartPointAtHit(world, hit.prim, hit.u, hit.v, p));
       }
-    rays.Intersect(batch.data(), batch.size(), hits.data());
-    for (std::size_t i = 0; i < batch.size(); ++i) {
-      const Hit& hit = hits[i];
-      if (hit.prim == kNoHit) continue;
-      const std::size_t r = r0 + i / W, c = i % W, pixel = r * W + c;
-      const Vec3 p(L.PixelX(static_cast<int>(c)), L.PixelY(static_cast<int>(r)), z_top - hit.t);
-      h.point[pixel] = TaskPointAtHit(world, hit.prim, hit.u, hit.v, p);
-      h.z[pixel] = static_cast<float>(p.z());
-      Vec3 n(hit.ng[0], hit.ng[1], hit.ng[2]);
-      const double len = n.norm();
-      double shade = 1.0;
-      if (len > 0) {
-        n /= len;
-        if (n.z() < 0) n = -n;  // seen from above: the side facing the viewer
-        shade = std::clamp((kAmbient + kDiffuse * std::max(0.0, n.dot(light))) / flat, kShadeMin,
-                           kShadeMax);
-      }
-      h.shade[pixel] = static_cast<std::uint8_t>(std::lround(100 * shade));
+    });
+  });
+  if (!peers) return h;
+
+  // Every process's nearest hit: the pixel is the whole world's where this process's is it.
+  std::vector<NearestKey> all = mine;
+  peers->NearestOfAll(all);
+  AgreedStep(peers, [&] {
+    for (std::size_t pixel = 0; pixel < W * H; ++pixel) {
+      const NearestKey& k = all[pixel];
+      if (k.triangle != kNoKey.triangle) h.z[pixel] = static_cast<float>(z_top - k.t);
+      if (mine[pixel].t != k.t || mine[pixel].triangle != k.triangle) h.point[pixel] = kNoPoint;
+      if (h.point[pixel] == kNoPoint) h.shade[pixel] = 0;
     }
   });
+  peers->OrToRoot(h.shade);
+  if (peers->Root())
+    for (std::size_t pixel = 0; pixel < W * H; ++pixel)
+      if (std::isnan(h.z[pixel])) h.shade[pixel] = 100;
   return h;
+}
+
+}  // namespace
+
+MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout,
+                       const MapPeers* peers) {
+  if (!peers) return CastMapHits(world, rays, layout, nullptr, nullptr);
+  FLASHCOV_CHECK(world.part.has_value());
+  const OwnedPoints owned(world);
+  return CastMapHits(world, rays, layout, peers, &owned);
+}
+
+// The defaults of MapPeers, through AllGather.
+
+namespace {
+
+template <class T>
+std::vector<std::uint8_t> BytesOf(const std::vector<T>& v) {
+  std::vector<std::uint8_t> b(v.size() * sizeof(T));
+  if (!b.empty()) std::memcpy(b.data(), v.data(), b.size());
+  return b;
+}
+
+// Combines every process's copy of `values` into it, element by element.
+template <class T, class Combine>
+void CombineAll(const Peers& peers, std::vector<T>& values, const Combine& combine) {
+  const auto all = peers.AllGather(BytesOf(values));
+  for (const auto& bytes : all) {
+    FLASHCOV_CHECK_EQ(bytes.size(), values.size() * sizeof(T));
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      T other;
+      std::memcpy(&other, bytes.data() + i * sizeof(T), sizeof(T));
+      values[i] = combine(values[i], other);
+    }
+  }
+}
+
+}  // namespace
+
+void MapPeers::NearestOfAll(std::vector<NearestKey>& keys) const {
+  CombineAll(*this, keys,
+             [](const NearestKey& a, const NearestKey& b) { return Before(b, a) ? b : a; });
+}
+void MapPeers::MinOfAll(std::vector<double>& values) const {
+  CombineAll(*this, values, [](double a, double b) { return std::min(a, b); });
+}
+void MapPeers::MaxOfAll(std::vector<double>& values) const {
+  CombineAll(*this, values, [](double a, double b) { return std::max(a, b); });
+}
+void MapPeers::OrToRoot(std::vector<std::uint8_t>& bytes) const {
+  std::vector<std::uint8_t> mine = bytes;
+  CombineAll(*this, mine, [](std::uint8_t a, std::uint8_t b) { return std::uint8_t(a | b); });
+  if (Root()) bytes = std::move(mine);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -381,10 +584,17 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
   };
   // A continuous field: its range over the points `each` visits (each(f) calls f(value) for
   // them).
+  // On a part, over every part's points.
   auto range = [&](const auto& each) {
     lg.continuous = true;
     lg.lo = kInf, lg.hi = -kInf;
     each([&](double v) { lg.lo = std::min(lg.lo, v), lg.hi = std::max(lg.hi, v); });
+    if (q.peers) {
+      std::vector<double> lo{lg.lo}, hi{lg.hi};
+      q.peers->MinOfAll(lo);
+      q.peers->MaxOfAll(hi);
+      lg.lo = lo[0], lg.hi = hi[0];
+    }
     lg.has_range = lg.lo <= lg.hi;
     if (!lg.has_range) lg.lo = lg.hi = 0;
     SetContinuousTicks(lg);
@@ -418,10 +628,10 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
         for (std::size_t t = 0; t < n; ++t)
           if (pr.Best(t) >= 0) f(pr.coverage[t]);
       });
-      double none = 0;
-      for (std::size_t t = 0; t < n; ++t)
-        if (pr.Best(t) < 0) none += tp.area[t];
-      entry("no sensor sees it  " + Percent(none, total), kNoSensorColour);
+      // No C > 0 is no Voronoi cell: the area outside every cell (as the sensor field's).
+      double none = total;
+      for (const SensorSummary& r : ev.sensors) none -= r.cell_area;
+      entry("no sensor sees it  " + Percent(std::max(0.0, none), total), kNoSensorColour);
       break;
     }
     case HeatmapField::kCovered: {
@@ -434,6 +644,11 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
       lg.heading = "k: sensors covering";
       int k_max = 1;
       for (std::size_t t = 0; t < n; ++t) k_max = std::max<int>(k_max, pr.k[t]);
+      if (q.peers) {
+        std::vector<double> most{static_cast<double>(k_max)};
+        q.peers->MaxOfAll(most);
+        k_max = static_cast<int>(most[0]);
+      }
       // k ≥ 8 share the ramp's last colour: one entry "k >= 8" with their summed area.
       for (int k = 0; k <= std::min(k_max, 8); ++k) {
         double area = 0;
@@ -542,13 +757,34 @@ cv::Point MarkerAt(const MapCanvas& c, std::size_t i) {
   return cv::Point(static_cast<int>(std::lround(ip[0])), static_cast<int>(std::lround(ip[1])));
 }
 
-// 1. Surface colours: colour_of(task point) × shade, dark where the height steps. With
-// `muted_shading(point)` true the shade is toned down to kMutedShading of its strength (the
-// overview's uncovered tones stay lighter than its ramp on any slope).
-template <class ColourOf, class MutedShading = bool (*)(std::uint32_t)>
-void DrawSurface(
-    const MapCanvas& canvas, const ColourOf& colour_of,
-    const MutedShading& muted_shading = [](std::uint32_t) { return false; }) {
+// 1. Surface colours. Per map pixel the colour of the task point hit (B, G, R) and 1 where its
+// shading is muted (`muted(point)`: the overview's uncovered tones stay lighter than its ramp
+// on any slope), four bytes a pixel, 0 where nothing is hit. On a part, those of the pixels
+// whose point it owns, merged on the root (each hit pixel has one owner).
+template <class ColourOf, class Muted>
+std::vector<std::uint8_t> PixelColours(const MapHits& hits, const MapPeers* peers,
+                                       const ColourOf& colour_of, const Muted& muted) {
+  std::vector<std::uint8_t> px(4 * hits.point.size(), 0);
+  AgreedStep(peers, [&] {
+    FaultPoint("map");
+    const std::size_t n = hits.point.size(), rows = static_cast<std::size_t>(hits.layout.map_width);
+    ParallelForBlocks(BlockCount(n, kRowsPerBlock * rows), [&](std::size_t b) {
+      for (std::size_t i = b * kRowsPerBlock * rows, i1 = std::min(n, i + kRowsPerBlock * rows);
+           i < i1; ++i) {
+        const std::uint32_t pt = hits.point[i];
+        if (pt == kNoPoint) continue;
+        const cv::Vec3b c = colour_of(pt);
+        px[4 * i] = c[0], px[4 * i + 1] = c[1], px[4 * i + 2] = c[2];
+        px[4 * i + 3] = muted(pt) ? 1 : 0;
+      }
+    });
+  });
+  if (peers) peers->OrToRoot(px);
+  return px;
+}
+
+// The surface: each hit pixel's colour (PixelColours) × shade, dark where the height steps.
+void DrawSurface(const MapCanvas& canvas, const std::vector<std::uint8_t>& colours) {
   const HeatmapLayout& L = canvas.L;
   const MapHits* hits = &canvas.hits;
   const int W = canvas.W, H = canvas.H;
@@ -560,9 +796,8 @@ void DrawSurface(
     for (int r = r0; r < r1; ++r) {
       cv::Vec3b* row = map.ptr<cv::Vec3b>(r);
       for (int c = 0; c < W; ++c) {
-        const std::uint32_t pt = hits->point[idx(r, c)];
-        if (pt == kNoPoint) continue;
         const float z = hits->z[idx(r, c)];
+        if (std::isnan(z)) continue;
         bool edge = false;
         const int nb[4][2] = {{r - 1, c}, {r + 1, c}, {r, c - 1}, {r, c + 1}};
         for (const auto& q2 : nb) {
@@ -570,10 +805,11 @@ void DrawSurface(
           const float zn = hits->z[idx(q2[0], q2[1])];
           if (std::isnan(zn) || std::abs(zn - z) > step) edge = true;
         }
+        const std::uint8_t* px = &colours[4 * idx(r, c)];
         double f = hits->Shade(idx(r, c));
-        if (muted_shading(pt)) f = 1 + kMutedShading * (f - 1);
+        if (px[3]) f = 1 + kMutedShading * (f - 1);
         if (edge) f *= kEdgeDarken;
-        row[c] = Scale(colour_of(pt), f);
+        row[c] = Scale(cv::Vec3b(px[0], px[1], px[2]), f);
       }
     }
   });
@@ -1022,6 +1258,17 @@ SensorMapShared MakeSensorMapShared(const HeatmapRequest& q,
       for (int k = 2; k < 4; ++k) all.cell[i][k] = std::max(all.cell[i][k], a.cell[i][k]);
     }
   });
+  if (q.peers) {  // over every part's points
+    std::vector<double> lo = all.lo, hi = all.hi;
+    for (const auto& c : all.cell)
+      lo.insert(lo.end(), {c[0], c[1]}), hi.insert(hi.end(), {c[2], c[3]});
+    q.peers->MinOfAll(lo);
+    q.peers->MaxOfAll(hi);
+    for (std::size_t i = 0; i < m; ++i) {
+      all.lo[i] = lo[i], all.hi[i] = hi[i];
+      all.cell[i] = {lo[m + 2 * i], lo[m + 2 * i + 1], hi[m + 2 * i], hi[m + 2 * i + 1]};
+    }
+  }
   sh.c_lo = std::move(all.lo);
   sh.c_hi = std::move(all.hi);
   sh.cell = std::move(all.cell);
@@ -1033,7 +1280,7 @@ SensorMapShared MakeSensorMapShared(const HeatmapRequest& q,
     cv::Vec3b* row = grey.ptr<cv::Vec3b>(r);
     for (int c = 0; c < L.map_width; ++c) {
       const std::size_t i = static_cast<std::size_t>(r) * L.map_width + c;
-      if (hits.point[i] != kNoPoint) row[c] = Scale(draw::Bgr3(kNoSensorColour), hits.Shade(i));
+      if (!std::isnan(hits.z[i])) row[c] = Scale(draw::Bgr3(kNoSensorColour), hits.Shade(i));
     }
   }
   const int width = kMarginRight - kPanelGap - kPanelEdge;  // the legend panel's, at u = 1
@@ -1128,9 +1375,11 @@ std::vector<std::uint8_t> RgbBytes(const cv::Mat& bgr) {
 }
 
 // sensor_<i>.png: its own rays over its frame, its C where it covers, its cell, its outline.
+// On a part (base.peers), `owned` are its own points.
 HeatmapImage RenderSensorMap(const HeatmapRequest& base, const MapHits& shared,
                              const SensorMapShared& sh, const std::vector<PlacedSensor>& placed,
-                             const std::vector<SensorFrameT<double>>& frames, int i) {
+                             const std::vector<SensorFrameT<double>>& frames, int i,
+                             const OwnedPoints* owned) {
   HeatmapRequest q = base;
   q.only_sensor = i;
   const std::array<double, 4> frame = SensorFrameBox(sh, shared, placed, i);
@@ -1138,26 +1387,32 @@ HeatmapImage RenderSensorMap(const HeatmapRequest& base, const MapHits& shared,
   const HeatmapLayout L =
       MakeLayout(frame[0], frame[3], dx, dy, std::max(dx, dy) / kSensorMapSide, kSensorPanelHeight);
   FLASHCOV_CHECK(L.map_width > 0);
-  const MapHits hits = ComputeMapHits(q.world, q.rays, L);
+  const MapHits hits = CastMapHits(q.world, q.rays, L, q.peers, owned);
   const draw::Style st{L.ui};
   HeatmapImage out;
   out.layout = L;
   out.legend = SensorLegend(sh, i);
-  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
-  const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
 
   const TaskPoints& tp = q.world.points;
   const PointResults& pr = q.evaluation.points;
   const SensorGeometry& g = q.scene.geometry[placed[i].model];
   const bool has_range = out.legend.has_range;
   const double lo = out.legend.lo, hi = out.legend.hi;
-  DrawSurface(canvas, [&](std::uint32_t t) {
-    if (has_range && pr.CoveredBy(t, i)) {
-      const double c = MeasurePoint<double>(g, frames[i], tp.Centroid(t), tp.Normal(t)).coverage;
-      return draw::Bgr3(CoverageFieldColour(c, lo, hi));
-    }
-    return draw::Bgr3(pr.Best(t) == i ? kOwnCellColour : kNoSensorColour);
-  });
+  const std::vector<std::uint8_t> colours = PixelColours(
+      hits, q.peers,
+      [&](std::uint32_t t) {
+        if (has_range && pr.CoveredBy(t, i)) {
+          const double c =
+              MeasurePoint<double>(g, frames[i], tp.Centroid(t), tp.Normal(t)).coverage;
+          return draw::Bgr3(CoverageFieldColour(c, lo, hi));
+        }
+        return draw::Bgr3(pr.Best(t) == i ? kOwnCellColour : kNoSensorColour);
+      },
+      [](std::uint32_t) { return false; });
+  if (q.peers && !q.peers->Root()) return out;  // the root draws
+  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
+  DrawSurface(canvas, colours);
   DrawOutline(img, FindFootprint(g.region, frames[i], hits), cv::Point(L.left, L.top),
               draw::Bgr(SensorColour(i)), st);
   const bool any_vertical = DrawMarkers(canvas);
@@ -1183,13 +1438,15 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
   HeatmapImage out;
   out.layout = L;
   out.legend = fc.legend;
-  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
-  const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
   const bool overview = q.field == HeatmapField::kOverview;
   const PointResults& pr = q.evaluation.points;
-  DrawSurface(
-      canvas, [&](std::uint32_t t) { return fc.Colour(t); },
+  const std::vector<std::uint8_t> colours = PixelColours(
+      hits, q.peers, [&](std::uint32_t t) { return fc.Colour(t); },
       [&](std::uint32_t t) { return overview && pr.k[t] == 0; });
+  if (q.peers && !q.peers->Root()) return out;  // the root draws
+  cv::Mat img(L.image_height, L.image_width, CV_8UC3, draw::Bgr(kBackgroundColour));
+  const MapCanvas canvas{q, hits, L, placed, frames, st, img, L.map_width, L.map_height};
+  DrawSurface(canvas, colours);
   for (std::size_t i = 0; i < placed.size(); ++i)
     DrawOutline(img, footprints[i], cv::Point(L.left, L.top), draw::Bgr(SensorColour(i)), st);
   if (q.paths) DrawPaths(canvas);
@@ -1207,6 +1464,7 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
 }  // namespace
 
 HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
+  FLASHCOV_CHECK(!q.peers);  // parts draw through RenderMaps
   MapHits own;
   const MapHits* hits = q.hits;
   if (!hits) {
@@ -1220,7 +1478,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   std::vector<MapFootprint> footprints = FindFootprints(q.scene, placed, frames, *hits);
   if (q.only_sensor < 0) return RenderWholeMap(q, *hits, placed, frames, footprints);
   const SensorMapShared sh = MakeSensorMapShared(q, placed, frames, *hits, std::move(footprints));
-  return RenderSensorMap(q, *hits, sh, placed, frames, q.only_sensor);
+  return RenderSensorMap(q, *hits, sh, placed, frames, q.only_sensor, nullptr);
 }
 
 std::string RenderHeatmapPng(const HeatmapRequest& request) {
@@ -1239,10 +1497,15 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
   FLASHCOV_CHECK_EQ(request.evaluation.points.coverage.size(), request.world.points.size());
   const std::vector<PlacedSensor> placed = PlaceSensors(request.sensors, request.world);
   const std::vector<SensorFrameT<double>> frames = SensorFrames(placed);
+  const MapPeers* peers = request.peers;
+  std::optional<OwnedPoints> owned;
+  if (peers) owned.emplace(request.world);
+  const OwnedPoints* own_points = owned ? &*owned : nullptr;
   MapHits own;
   const MapHits* hits = request.hits;
   if (!hits) {
-    own = ComputeMapHits(request.scene, request.world, request.rays);
+    own = CastMapHits(request.world, request.rays,
+                      ComputeHeatmapLayout(request.scene, request.world), peers, own_points);
     hits = &own;
   }
   std::vector<MapFootprint> footprints = FindFootprints(request.scene, placed, frames, *hits);
@@ -1258,7 +1521,7 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
   // memory of a batch whatever the sensor count. Isolated: a thread waiting inside one map's
   // parallel loops takes no other map, so at most one map per thread is being drawn.
   const std::size_t n_sensor_maps = sensor_maps ? placed.size() : 0;
-  const std::size_t total = (heatmap ? 1 : 0) + n_sensor_maps;
+  std::size_t total = (heatmap ? 1 : 0) + n_sensor_maps;
   const std::size_t batch =
       2 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
   std::vector<std::string> png(std::min(batch, total));
@@ -1267,22 +1530,32 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
     return heatmap && job == 0 ? std::string("heatmap.png")
                                : "sensor_" + std::to_string(job - (heatmap ? 1 : 0)) + ".png";
   };
+  auto render = [&](std::size_t job) {
+    if (heatmap && job == 0) {
+      const auto start = Clock::now();
+      HeatmapRequest whole = request;
+      whole.only_sensor = -1;
+      std::string out = RenderWholeMap(whole, *hits, placed, frames, sh.footprints).png;
+      heatmap_job_s = seconds(start, Clock::now());
+      return out;
+    }
+    const int i = static_cast<int>(job - (heatmap ? 1 : 0));
+    return RenderSensorMap(request, *hits, sh, placed, frames, i, own_points).png;
+  };
+  if (peers) {
+    // Parts: one map after another on the calling thread, which takes part in each map's
+    // exchanges; the root hands them on.
+    for (std::size_t job = 0; job < total; ++job) {
+      std::string map = render(job);
+      if (peers->Root()) emit(name_of(job), std::move(map));
+      if (progress) progress(name_of(job), job + 1, total);
+    }
+    total = 0;  // nothing below
+  }
   for (std::size_t first = 0; first < total; first += batch) {
     const std::size_t count = std::min(batch, total - first);
     ParallelForBlocks(count, [&](std::size_t b) {
-      const std::size_t job = first + b;
-      tbb::this_task_arena::isolate([&] {
-        if (heatmap && job == 0) {
-          const auto start = Clock::now();
-          HeatmapRequest whole = request;
-          whole.only_sensor = -1;
-          png[b] = RenderWholeMap(whole, *hits, placed, frames, sh.footprints).png;
-          heatmap_job_s = seconds(start, Clock::now());
-        } else {
-          const int i = static_cast<int>(job - (heatmap ? 1 : 0));
-          png[b] = RenderSensorMap(request, *hits, sh, placed, frames, i).png;
-        }
-      });
+      tbb::this_task_arena::isolate([&] { png[b] = render(first + b); });
     });
     for (std::size_t b = 0; b < count; ++b) {
       const std::string name = name_of(first + b);

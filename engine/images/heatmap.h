@@ -66,8 +66,35 @@ HeatmapLayout ComputeHeatmapLayout(const Scene& scene, const World& world);
 
 inline constexpr std::uint32_t kNoPoint = 0xFFFFFFFFu;
 
+// A map pixel's first hit as the processes of a world held in parts compare them: the nearest
+// t, ties to the lowest triangle (the whole world's kept-triangle index); t = +inf and
+// triangle = INT32_MAX for none. The layout of MPI's MPI_FLOAT_INT, whose MINLOC is this order.
+struct NearestKey {
+  float t;
+  std::int32_t triangle;
+};
+
+// The processes among which a world held in parts draws its maps (apps/README.md, "mpirun"):
+// every process calls each step in the same order, after an agreement (Peers::Agree). The
+// defaults go through AllGather; a transport may do better.
+class MapPeers : public Peers {
+ public:
+  // Whether this process draws the maps (the others only take part).
+  virtual bool Root() const = 0;
+  // keys[i] becomes the least of every process's keys[i] (NearestKey's order).
+  virtual void NearestOfAll(std::vector<NearestKey>& keys) const;
+  // Each value becomes the least (greatest) of every process's.
+  virtual void MinOfAll(std::vector<double>& values) const;
+  virtual void MaxOfAll(std::vector<double>& values) const;
+  // On the root, each byte becomes the bitwise or of every process's; elsewhere unchanged.
+  virtual void OrToRoot(std::vector<std::uint8_t>& bytes) const;
+};
+
 // The first hits of the map's rays, shared by every map of one scene (they do not depend on
 // the sensors): per map pixel (row-major) the task point hit, its height and its shade.
+// On a part of the world (World::part, with MapPeers): `point` is the part's own task point where
+// it holds the point hit and kNoPoint elsewhere, `z` is every process's, and `shade` holds
+// only on the root (the pixels a process does not own have 0 elsewhere).
 struct MapHits {
   HeatmapLayout layout;
   std::vector<std::uint32_t> point;  // task point, kNoPoint for no hit
@@ -78,8 +105,12 @@ struct MapHits {
 
 // Casts the map's rays (parallel over row blocks; deterministic for any thread count).
 MapHits ComputeMapHits(const Scene& scene, const World& world, const RayScene& rays);
-// The same over any layout (a per-sensor map's frame).
-MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout);
+// The same over any layout (a per-sensor map's frame). A pixel's hit is the nearest, ties to
+// the lowest triangle (RayScene::IntersectTiesToLowest), so that the parts of a world agree
+// with the whole: with `peers`, `world` is this process's part, its BVH `rays`, and every
+// process calls it with the same layout.
+MapHits ComputeMapHits(const World& world, const RayScene& rays, const HeatmapLayout& layout,
+                       const MapPeers* peers = nullptr);
 
 // A sensor's footprint on a map: the map pixels whose surface hit lies in its D_E, the set whose
 // outline the maps draw. `mask` (row-major, width × height) is 1 at those pixels and 0 elsewhere
@@ -119,6 +150,11 @@ struct HeatmapRequest {
   const MapHits* hits = nullptr;
   // Also keep the image's pixels (HeatmapImage::rgb), for a library front end.
   bool keep_rgb = false;
+  // A world held in parts (RenderMaps only): `world` and `rays` are this process's part and its
+  // BVH, `evaluation` its part's (with the whole world's sums), and every process calls
+  // RenderMaps alike, the maps one after another; the root's `emit` gets them, the others'
+  // nothing. The images are the whole world's, byte for byte.
+  const MapPeers* peers = nullptr;
 };
 
 // What the legend shows, for tests and callers: a continuous colour bar (lo … hi, tick labels

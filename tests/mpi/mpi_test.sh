@@ -2,8 +2,9 @@
 # flashcov under mpirun against the plain run (apps/README.md, "MPI"). Usage:
 #   mpi_test.sh same FLASHCOV N SCENE [ARGS...]     evaluate: every output byte-identical
 #   mpi_test.sh parts FLASHCOV N SCENE [--may-hold-all] [ARGS...]
-#                                                   evaluate of the sums' outputs and the
-#                                                   per-point CSV, each rank holding its part:
+#                                                   evaluate of the sums' outputs, the maps
+#                                                   and the per-point CSV, each rank holding
+#                                                   its part:
 #                                                   byte-identical, and with N > 1 no rank
 #                                                   holds the whole mesh (unless a small
 #                                                   scene's halo may reach all of it)
@@ -19,6 +20,8 @@
 #   mpi_test.sh fail-mesh FLASHCOV SCENE [ARGS...]  rank 1 cannot read its mesh: every rank exits 2
 #   mpi_test.sh fail-block FLASHCOV SCENE [ARGS...] rank 1 fails in its first block: every rank exits 1
 #   mpi_test.sh fail-block-optimize FLASHCOV SCENE [ARGS...]   the same under optimize
+#   mpi_test.sh fail-map FLASHCOV SCENE [ARGS...]   rank 1 fails colouring its second map (parts):
+#                                                   every rank exits 1
 # run.json carries timings, so it is compared by its `mpi` object alone. Exits 77 (skipped)
 # when mpirun is absent.
 set -euo pipefail
@@ -70,7 +73,7 @@ case $mode in
       may_hold_all=$1
       shift
     fi
-    outputs=(--outputs report,sensors_csv,sensors_ply,coverage_ply)
+    outputs=(--outputs report,sensors_csv,sensors_ply,coverage_ply,heatmap,sensor_maps)
     "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" --per-point "$tmp/plain.csv" \
       "$@" >"$tmp/plain.out" 2>&1
     "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" \
@@ -142,7 +145,7 @@ if n > 1 and sys.argv[5] != "--may-hold-all":
 print("mpi:", m)
 PY
     ;;
-  fail-mesh | fail-block | fail-block-optimize)
+  fail-mesh | fail-block | fail-block-optimize | fail-map)
     scene=$1 cmd=evaluate
     shift
     out=$tmp/out
@@ -156,6 +159,9 @@ PY
       sed -n '/^models:/,$p' "$scene" >>"$tmp/bad.yaml"
       rank1=("$flashcov" evaluate "$tmp/bad.yaml" --out "$out" --quiet "$@")
       want=2
+    elif [ "$mode" = fail-map ]; then
+      rank1=(env FLASHCOV_FAIL_AT=map:2 "$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@")
+      want=1
     else
       rank1=(env FLASHCOV_FAIL_AT=block:1 "$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@")
       want=1
