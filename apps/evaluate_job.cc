@@ -41,16 +41,18 @@ bool CastsMapRays(const Scene& scene, const OutputChoice& outputs) {
 }
 
 // The map's first hits, cast once, when the first output that reads them asks: heatmap.png,
-// the sensor maps and geo's files share them.
+// the sensor maps and geo's files share them. With `peers`, of a world held in parts (every
+// rank asks at the same step).
 class SharedMapHits {
  public:
-  explicit SharedMapHits(const Session& s) : s_(s) {}
+  explicit SharedMapHits(const Session& s, const MapPeers* peers = nullptr)
+      : s_(s), peers_(peers) {}
   // The hits; `cast_s` gets the seconds spent casting them in this call (0 if cast before).
   const MapHits& Get(double& cast_s) {
     cast_s = 0;
     if (!hits_) {
       const auto t0 = Clock::now();
-      hits_ = ComputeMapHits(s_.scene, s_.world, *s_.rays);
+      hits_ = ComputeMapHits(s_.world, *s_.rays, ComputeHeatmapLayout(s_.scene, s_.world), peers_);
       cast_s = SecondsSince(t0);
     }
     return *hits_;
@@ -58,6 +60,7 @@ class SharedMapHits {
 
  private:
   const Session& s_;
+  const MapPeers* peers_;
   std::optional<MapHits> hits_;
 };
 
@@ -124,15 +127,19 @@ double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, S
   return SecondsSince(t0);
 }
 
-// heatmap.tif, heatmap.pgw and sensors.geojson on the map's first hits (engine/geo/geo.h).
-void AddGeo(const Session& s, const Evaluation& ev, SharedMapHits& hits, OutputSet& out,
-            JobProgress& progress) {
+// heatmap.tif, heatmap.pgw and sensors.geojson on the map's first hits (engine/geo/geo.h). A
+// world held in parts (`peers`): every rank takes part in heatmap.tif, rank 0 (the one with
+// `out`) writes.
+void AddGeo(const Session& s, const Evaluation& ev, SharedMapHits& hits, const MapPeers* peers,
+            OutputSet* out, JobProgress& progress) {
   progress.Stage("geo");
   double rays_s = 0;
   const MapHits& h = hits.Get(rays_s);
-  out.Add("heatmap.tif", HeatmapGeoTiff(s.scene, s.world, h, ev));
-  out.Add("heatmap.pgw", HeatmapWorldFile(s.world, h.layout));
-  out.Add("sensors.geojson", SensorsGeoJson(s.scene, s.world, ev, h));
+  std::string tif = HeatmapGeoTiff(s.scene, s.world, h, ev, peers);
+  if (!out) return;
+  out->Add("heatmap.tif", tif);
+  out->Add("heatmap.pgw", HeatmapWorldFile(s.world, h.layout));
+  out->Add("sensors.geojson", SensorsGeoJson(s.scene, s.world, ev, h));
 }
 
 // Every chosen output but run.json, in the plan's order, each timed. `whole`: coverage.ply and
@@ -169,8 +176,8 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
   SharedMapHits hits(s);
   images_s =
       DrawsMaps(want) && whole ? AddMaps(s, e.ev, job, &hits, nullptr, &out, times, progress) : 0.0;
-  if (WritesGeo(s.scene, want))
-    TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, out, progress); });
+  if (WritesGeo(s.scene, want) && whole)
+    TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, nullptr, &out, progress); });
   if (!viewer_page.empty())
     TimeOutput(times, "viewer", [&] {
       progress.Stage("viewer");
@@ -191,16 +198,17 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
   return times;
 }
 
-// The maps, coverage.ply and the per-point CSV of a world held in parts: every rank sends its
-// pixels or records (RenderMaps with MpiMapPeers, MpiCoveragePly, MpiPerPointCsv), rank 0 (the
-// one with `out`) writes them.
+// The maps, the geo files, coverage.ply and the per-point CSV of a world held in parts: every
+// rank sends its pixels or records (RenderMaps and HeatmapGeoTiff with MpiMapPeers,
+// MpiCoveragePly, MpiPerPointCsv), rank 0 (the one with `out`) writes them.
 void StreamPartOutputs(const Session& s, const MpiShare& share, const Evaluated& e,
                        const EvaluateJob& job, OutputSet* out, OutputTimes& times, double& images_s,
                        JobProgress& progress) {
-  if (DrawsMaps(job.outputs)) {
-    const MpiMapPeers peers(share);
-    images_s = AddMaps(s, e.ev, job, nullptr, &peers, out, times, progress);
-  }
+  const MpiMapPeers peers(share);
+  SharedMapHits hits(s, &peers);
+  if (DrawsMaps(job.outputs)) images_s = AddMaps(s, e.ev, job, &hits, &peers, out, times, progress);
+  if (WritesGeo(s.scene, job.outputs))
+    TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, &peers, out, progress); });
   const auto stream = [&](const char* key, const char* stage, const std::string& name,
                           const auto& write) {
     if (!out) return write(nullptr, ProgressFn{});

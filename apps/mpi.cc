@@ -334,8 +334,8 @@ bool MpiHoldsParts(const OutputChoice& outputs, const Scene& scene) {
   if (!g_active) return false;
   return std::all_of(outputs.names().begin(), outputs.names().end(), [&](const std::string& n) {
     return n == "report" || n == "sensors_csv" || n == "sensors_ply" || n == "heatmap" ||
-           n == "sensor_maps" || (n == "coverage_ply" && !scene.coverage_ply_shared_vertices) ||
-           (n == "geo" && !scene.crs);  // without scene.crs, geo writes nothing
+           n == "sensor_maps" || n == "geo" ||
+           (n == "coverage_ply" && !scene.coverage_ply_shared_vertices);
   });
 }
 

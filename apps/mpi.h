@@ -119,7 +119,7 @@ class MpiMapPeers : public MapPeers {
 };
 
 // Under `evaluate`, when its outputs are report.json, sensors.csv, sensors.ply, coverage.ply
-// per face, heatmap.png, the sensor maps and the per-point CSV (not the viewer, the geo files or
+// per face, heatmap.png, the sensor maps, the geo files and the per-point CSV (not the viewer or
 // coverage.ply with shared vertices), with or without --gradient, each rank holds only its part
 // of the world (engine/README.md, "Across processes").
 bool MpiHoldsParts(const OutputChoice& outputs, const Scene& scene);

@@ -20,6 +20,7 @@
 #include "engine/base/parallel.h"
 #include "engine/coverage/evaluator.h"
 #include "engine/coverage/setup_check.h"
+#include "engine/geo/geo.h"
 #include "engine/images/heatmap.h"
 #include "engine/optimize/optimizer.h"
 #include "engine/world/task_points.h"
@@ -393,9 +394,13 @@ class ThreadMapPeers : public MapPeers {
 
 // Three parts, each drawing the maps over a BVH of its own points' triangles alone (its
 // evaluation from a part holding them all): heatmap.png in every field and every sensor map,
-// merged on the first, are the whole world's bytes, and the others hand on nothing.
+// merged on the first, are the whole world's bytes, and so is heatmap.tif; the others hand on
+// nothing.
 TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
-  const Scene base = SceneWith(GetParam());
+  // With a CRS, for heatmap.tif (its values from each pixel's owner, a strip at a time).
+  const Scene base =
+      ParseScene(test::Sub(kScene, "MAX_EDGE", std::string(GetParam()) + "  crs: EPSG:25832\n"),
+                 "s.yaml", ".", {}, /*check_mesh_files=*/false);
   const World whole = BuildWorld(base, {City()}, {"m.obj"});
   const RayScene whole_rays = RaysOf(whole);
   const Evaluator whole_evaluator(base, whole, &whole_rays);
@@ -413,7 +418,12 @@ TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
     request.field = field;
     RenderMaps(request, true, true,
                [&](const std::string& name, std::string png) { want.emplace_back(name, png); });
-    ASSERT_EQ(want.size(), 1 + scene.sensors.size());
+    const bool geo = field == HeatmapField::kOverview;
+    if (geo)
+      want.emplace_back(
+          "heatmap.tif",
+          HeatmapGeoTiff(scene, whole, ComputeMapHits(scene, whole, whole_rays), want_ev));
+    ASSERT_EQ(want.size(), 1 + scene.sensors.size() + (geo ? 1 : 0));
     std::vector<Maps> got(3);
     std::vector<std::size_t> held(3);
     ThreadPeers::Shared shared(3);
@@ -435,9 +445,17 @@ TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
         HeatmapRequest q(scene, own, own_rays, scene.sensors, ev);
         q.field = field;
         q.peers = &peers;
-        RenderMaps(q, true, true, [&](const std::string& name, std::string png) {
-          got[static_cast<std::size_t>(r)].emplace_back(name, png);
-        });
+        Maps& mine = got[static_cast<std::size_t>(r)];
+        RenderMaps(q, true, true,
+                   [&](const std::string& name, std::string png) { mine.emplace_back(name, png); });
+        if (!geo) return;
+        const MapHits hits =
+            ComputeMapHits(own, own_rays, ComputeHeatmapLayout(scene, own), &peers);
+        std::string tif = HeatmapGeoTiff(scene, own, hits, ev, &peers);
+        if (peers.Root())
+          mine.emplace_back("heatmap.tif", tif);
+        else
+          EXPECT_TRUE(tif.empty());
       });
     for (std::thread& t : threads) t.join();
     ASSERT_EQ(got[0].size(), want.size());

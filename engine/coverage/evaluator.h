@@ -187,6 +187,20 @@ class Peers {
       const std::vector<std::uint8_t>& mine) const = 0;
 };
 
+// Runs `f` on this process, then agrees with `peers` (none: just runs it): a failure on any
+// process stops every process at this step.
+template <class F>
+void RunAgreed(const Peers* peers, const F& f) {
+  if (!peers) return f();
+  std::exception_ptr failure;
+  try {
+    f();
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  peers->Agree(failure);
+}
+
 // An evaluation shared among processes that each hold the whole world (engine/README.md,
 // "Across processes"): process `rank` runs the blocks [starts[rank], starts[rank + 1]) of the
 // spatial order, and every process receives every other's per-point results, so that each

@@ -34,9 +34,11 @@ std::array<double, 6> MapGeoTransform(const World& world, const HeatmapLayout& l
 // (its code, ReasonName in the band's metadata as reason_<code>=<name>) of the task point under
 // each map pixel; NaN (the NoData value of every band) where the ray hits nothing. In the
 // scene's CRS, deflate-compressed with the floating-point predictor, tiled 256 × 256. The
-// same bytes for any thread count. Needs scene.crs.
+// same bytes for any thread count. Needs scene.crs. With `peers` (a world held in parts, `hits`
+// its ComputeMapHits with them): every process calls it, each sends the values of the pixels
+// whose point it owns, a strip at a time, and the root alone writes (the others get "").
 std::string HeatmapGeoTiff(const Scene& scene, const World& world, const MapHits& hits,
-                           const Evaluation& evaluation);
+                           const Evaluation& evaluation, const MapPeers* peers = nullptr);
 
 // heatmap.pgw, the world file of heatmap.png: six lines A, D, B, E, C, F with image pixel
 // (column i, row j) centred at X = A i + B j + C, Y = D i + E j + F; the map's pixels are the

@@ -280,20 +280,6 @@ MapHits ComputeMapHits(const Scene& scene, const World& world, const RayScene& r
 
 namespace {
 
-// Runs `f` on this process, then agrees with the peers: a failure on any process stops every
-// process at this step (Peers::Agree).
-template <class F>
-void AgreedStep(const Peers* peers, const F& f) {
-  if (!peers) return f();
-  std::exception_ptr failure;
-  try {
-    f();
-  } catch (...) {
-    failure = std::current_exception();
-  }
-  peers->Agree(failure);
-}
-
 // The shade of a hit in percent, from its geometric normal (the side facing up).
 std::uint8_t ShadeOf(const float ng[3]) {
   const Vec3 light = Vec3(-0.5, 0.5, 1.0).normalized();
@@ -365,7 +351,7 @@ MapHits CastMapHits(const World& world, const RayScene& rays, const HeatmapLayou
   std::vector<NearestKey> mine;
   if (peers) mine.assign(W * H, kNoKey);
 
-  AgreedStep(peers, [&] {
+  RunAgreed(peers, [&] {
     ParallelForBlocks(BlockCount(H, kRowsPerBlock), [&](std::size_t block) {
       const std::size_t r0 = block * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
       std::vector<Ray> batch((r1 - r0) * W);
@@ -401,7 +387,7 @@ MapHits CastMapHits(const World& world, const RayScene& rays, const HeatmapLayou
   // Every process's nearest hit: the pixel is the whole world's where this process's is it.
   std::vector<NearestKey> all = mine;
   peers->NearestOfAll(all);
-  AgreedStep(peers, [&] {
+  RunAgreed(peers, [&] {
     for (std::size_t pixel = 0; pixel < W * H; ++pixel) {
       const NearestKey& k = all[pixel];
       if (k.triangle != kNoKey.triangle) h.z[pixel] = static_cast<float>(z_top - k.t);
@@ -765,7 +751,7 @@ template <class ColourOf, class Muted>
 std::vector<std::uint8_t> PixelColours(const MapHits& hits, const MapPeers* peers,
                                        const ColourOf& colour_of, const Muted& muted) {
   std::vector<std::uint8_t> px(4 * hits.point.size(), 0);
-  AgreedStep(peers, [&] {
+  RunAgreed(peers, [&] {
     FaultPoint("map");
     const std::size_t n = hits.point.size(), rows = static_cast<std::size_t>(hits.layout.map_width);
     ParallelForBlocks(BlockCount(n, kRowsPerBlock * rows), [&](std::size_t b) {

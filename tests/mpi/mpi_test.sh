@@ -73,7 +73,7 @@ case $mode in
       may_hold_all=$1
       shift
     fi
-    outputs=(--outputs report,sensors_csv,sensors_ply,coverage_ply,heatmap,sensor_maps)
+    outputs=(--outputs report,sensors_csv,sensors_ply,coverage_ply,heatmap,sensor_maps,geo)
     "$flashcov" evaluate "$scene" --out "$tmp/plain" "${outputs[@]}" --per-point "$tmp/plain.csv" \
       "$@" >"$tmp/plain.out" 2>&1
     "${mpi[@]}" -np "$n" "$flashcov" evaluate "$scene" --out "$tmp/mpi" "${outputs[@]}" \
