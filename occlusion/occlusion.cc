@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -561,8 +562,9 @@ struct NearestContext {
   Hit* best;
 };
 
-// Records a hit that counts when it beats the lane's best (t, then triangle), and rejects every
-// hit, so that the traversal visits them all.
+// Records a hit that counts when it beats the lane's best (t, then triangle) and rejects the
+// others. An accepted hit leaves the ray's tfar one float beyond its t (Embree lets a filter
+// set it), so that the traversal still meets every hit at that t but none farther.
 void FilterNearest(const RTCFilterFunctionNArguments* args) {
   const auto* context = reinterpret_cast<const NearestContext*>(args->context);
   for (unsigned i = 0; i < args->N; ++i) {
@@ -571,9 +573,12 @@ void FilterNearest(const RTCFilterFunctionNArguments* args) {
     const unsigned id = RTCRayN_id(args->ray, args->N, i);
     const std::uint32_t prim = RTCHitN_primID(args->hit, args->N, i);
     if (!HitCounts(context->counts, context->counts.segments[id], prim)) continue;
-    const float t = RTCRayN_tfar(args->ray, args->N, i);  // the candidate's distance
+    float& tfar = RTCRayN_tfar(args->ray, args->N, i);
+    const float t = tfar;  // the candidate's distance
     Hit& b = context->best[id];
     if (b.prim != kNoHit && (t > b.t || (t == b.t && prim >= b.prim))) continue;
+    args->valid[i] = -1;
+    tfar = std::nextafter(t, std::numeric_limits<float>::infinity());
     b.t = t;
     b.prim = prim;
     b.u = RTCHitN_u(args->hit, args->N, i);
