@@ -30,6 +30,7 @@ namespace flashcov {
 namespace {
 
 constexpr int kRowsPerBlock = 8;           // map rows per parallel block (fixed: determinism)
+constexpr std::size_t kBandRows = 256;     // map rows a world held in parts exchanges at a time
 constexpr double kUiReferenceSide = 1024;  // px of map side at which decorations have u = 1
 constexpr double kUiMax = 2;
 // Lambert shading: light from the north-west, above (the cartographic convention).
@@ -347,54 +348,60 @@ MapHits CastMapHits(const World& world, const RayScene& rays, const HeatmapLayou
   const double extent = (world.bounds_max - world.bounds_min).norm();
   const double z_top = world.bounds_max.z() + std::max(1.0, 1e-3 * extent);
   const float tfar = static_cast<float>(z_top - world.bounds_min.z() + 1.0);
-  // On a part: this process's first hit of each pixel, and the part's point there if it owns it.
-  std::vector<NearestKey> mine;
-  if (peers) mine.assign(W * H, kNoKey);
-
-  RunAgreed(peers, [&] {
-    ParallelForBlocks(BlockCount(H, kRowsPerBlock), [&](std::size_t block) {
-      const std::size_t r0 = block * kRowsPerBlock, r1 = std::min(H, r0 + kRowsPerBlock);
-      std::vector<Ray> batch((r1 - r0) * W);
-      std::vector<Hit> hits(batch.size());
-      for (std::size_t r = r0; r < r1; ++r)
-        for (std::size_t c = 0; c < W; ++c) {
-          Ray& ray = batch[(r - r0) * W + c];
-          ray.org[0] = static_cast<float>(L.PixelX(static_cast<int>(c)));
-          ray.org[1] = static_cast<float>(L.PixelY(static_cast<int>(r)));
-          ray.org[2] = static_cast<float>(z_top);
-          ray.dir[0] = 0, ray.dir[1] = 0, ray.dir[2] = -1;
-          ray.tfar = tfar;
+  // On a part, a band of rows at a time: this process's first hit of each pixel of the band
+  // (the part's point there where it owns it), then the least of every process's.
+  const std::size_t band_rows = peers ? kBandRows : H;
+  std::vector<NearestKey> mine, all;
+  for (std::size_t b0 = 0; b0 < H; b0 += band_rows) {
+    const std::size_t b1 = std::min(H, b0 + band_rows), first = b0 * W;
+    if (peers) mine.assign((b1 - b0) * W, kNoKey);
+    RunAgreed(peers, [&] {
+      ParallelForBlocks(BlockCount(b1 - b0, kRowsPerBlock), [&](std::size_t block) {
+        const std::size_t r0 = b0 + block * kRowsPerBlock, r1 = std::min(b1, r0 + kRowsPerBlock);
+        std::vector<Ray> batch((r1 - r0) * W);
+        std::vector<Hit> hits(batch.size());
+        for (std::size_t r = r0; r < r1; ++r)
+          for (std::size_t c = 0; c < W; ++c) {
+            Ray& ray = batch[(r - r0) * W + c];
+            ray.org[0] = static_cast<float>(L.PixelX(static_cast<int>(c)));
+            ray.org[1] = static_cast<float>(L.PixelY(static_cast<int>(r)));
+            ray.org[2] = static_cast<float>(z_top);
+            ray.dir[0] = 0, ray.dir[1] = 0, ray.dir[2] = -1;
+            ray.tfar = tfar;
+          }
+        rays.IntersectTiesToLowest(batch.data(), batch.size(), hits.data());
+        for (std::size_t i = 0; i < batch.size(); ++i) {
+          const Hit& hit = hits[i];
+          if (hit.prim == kNoHit) continue;
+          const std::size_t r = r0 + i / W, c = i % W, pixel = r * W + c;
+          const Vec3 p(L.PixelX(static_cast<int>(c)), L.PixelY(static_cast<int>(r)), z_top - hit.t);
+          h.shade[pixel] = ShadeOf(hit.ng);
+          if (!peers) {
+            h.point[pixel] = TaskPointAtHit(world, hit.prim, hit.u, hit.v, p);
+            h.z[pixel] = static_cast<float>(p.z());
+            continue;
+          }
+          mine[pixel - first] = {hit.t,
+                                 static_cast<std::int32_t>(world.part->triangle_global[hit.prim])};
+          h.point[pixel] = owned->Find(hit.prim, PartPointAtHit(world, hit.prim, hit.u, hit.v, p));
         }
-      rays.IntersectTiesToLowest(batch.data(), batch.size(), hits.data());
-      for (std::size_t i = 0; i < batch.size(); ++i) {
-        const Hit& hit = hits[i];
-        if (hit.prim == kNoHit) continue;
-        const std::size_t r = r0 + i / W, c = i % W, pixel = r * W + c;
-        const Vec3 p(L.PixelX(static_cast<int>(c)), L.PixelY(static_cast<int>(r)), z_top - hit.t);
-        h.shade[pixel] = ShadeOf(hit.ng);
-        if (!peers) {
-          h.point[pixel] = TaskPointAtHit(world, hit.prim, hit.u, hit.v, p);
-          h.z[pixel] = static_cast<float>(p.z());
-          continue;
-        }
-        mine[pixel] = {hit.t, static_cast<std::int32_t>(world.part->triangle_global[hit.prim])};
-        h.point[pixel] = owned->Find(hit.prim, PartPointAtHit(world, hit.prim, hit.u, hit.v, p));
+      });
+    });
+    if (!peers) continue;
+    // The pixel is the whole world's where this process's hit is the least.
+    all = mine;
+    peers->NearestOfAll(all);
+    RunAgreed(peers, [&] {
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        const NearestKey& k = all[i];
+        const std::size_t pixel = first + i;
+        if (k.triangle != kNoKey.triangle) h.z[pixel] = static_cast<float>(z_top - k.t);
+        if (mine[i].t != k.t || mine[i].triangle != k.triangle) h.point[pixel] = kNoPoint;
+        if (h.point[pixel] == kNoPoint) h.shade[pixel] = 0;
       }
     });
-  });
+  }
   if (!peers) return h;
-
-  // Every process's nearest hit: the pixel is the whole world's where this process's is it.
-  std::vector<NearestKey> all = mine;
-  peers->NearestOfAll(all);
-  RunAgreed(peers, [&] {
-    for (std::size_t pixel = 0; pixel < W * H; ++pixel) {
-      const NearestKey& k = all[pixel];
-      if (k.triangle != kNoKey.triangle) h.z[pixel] = static_cast<float>(z_top - k.t);
-      if (mine[pixel].t != k.t || mine[pixel].triangle != k.triangle) h.point[pixel] = kNoPoint;
-      if (h.point[pixel] == kNoPoint) h.shade[pixel] = 0;
-    }
-  });
   peers->OrToRoot(h.shade);
   if (peers->Root())
     for (std::size_t pixel = 0; pixel < W * H; ++pixel)
