@@ -255,18 +255,25 @@ void GradientStage(const Args& args, const OptimizeInputs& in, const Session& s,
   }
 }
 
-// before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png.
-void WriteMaps(const Session& s, const Configurations& c, OutputSet& out) {
-  const MapHits hits = ComputeMapHits(s.scene, s.world, *s.rays);
+// before.png / after.png: heatmaps of the two configurations, the paths drawn on after.png. A
+// world held in parts (`share`): every rank takes part, rank 0 draws (the others stage empty
+// files, never committed).
+void WriteMaps(const Session& s, const Configurations& c, const MpiShare* share, OutputSet& out) {
+  std::optional<MpiMapPeers> peers;
+  if (share) peers.emplace(*share);
+  const MapPeers* p = peers ? &*peers : nullptr;
+  const MapHits hits = ComputeMapHits(s.world, *s.rays, ComputeHeatmapLayout(s.scene, s.world), p);
   HeatmapRequest before(s.scene, s.world, *s.rays, c.before_sensors, *c.before_ev);
   before.field = s.scene.heatmap.field;
   before.title = s.scene.file.filename().string() + " before";
   before.hits = &hits;
+  before.peers = p;
   out.Add("before.png", RenderHeatmapPng(before));
   HeatmapRequest after(s.scene, s.world, *s.rays, c.final_sensors, *c.final_ev);
   after.field = s.scene.heatmap.field;
   after.title = s.scene.file.filename().string() + " after";
   after.hits = &hits;
+  after.peers = p;
   if (!c.paths.empty()) after.paths = &c.paths;
   out.Add("after.png", RenderHeatmapPng(after));
 }
@@ -361,10 +368,9 @@ int Optimize(int argc, char** argv) {
   so.on_stage = [&](const char* stage) { progress.Stage(stage); };
   std::unique_ptr<Session> s;
   std::unique_ptr<MpiShare> share;
-  // Under mpirun, an optimizer without maps holds each rank's part of the world, its halo
-  // reaching every ray origin its sensors and candidates can take (MpiChoosePart); with maps
-  // every rank holds the whole world.
-  const bool parts = MpiActive() && !maps;
+  // Under mpirun, the optimizer holds each rank's part of the world, its halo reaching every ray
+  // origin its sensors and candidates can take (MpiChoosePart).
+  const bool parts = MpiActive();
   const auto say = [&](const std::string& line) {
     if (root) progress.Message(line);
   };
@@ -382,13 +388,8 @@ int Optimize(int argc, char** argv) {
       ReportSetup(*s, args.quiet(), say, &combine);
       return;
     }
-    if (MpiActive()) opened.need_rays = false;  // built below
     s = OpenSession(in.scene, opened);
-    if (MpiActive()) {
-      share = ShareSession(*s, {}, OriginReach(in, s->world));
-      MpiBuildRays(*s, *share, so, true);
-    }
-    if (root) ReportSetup(*s, args.quiet(), say);
+    ReportSetup(*s, args.quiet(), say);
   });
   const Evaluator evaluator = s->MakeEvaluator();
   SetStep("optimizing");
@@ -412,7 +413,7 @@ int Optimize(int argc, char** argv) {
   t0 = std::chrono::steady_clock::now();
   if (maps) {
     progress.Stage("before and after maps");
-    TimeOutput(timings.outputs, "heatmap", [&] { WriteMaps(*s, c, set); });
+    TimeOutput(timings.outputs, "heatmap", [&] { WriteMaps(*s, c, share.get(), set); });
     timings.images = SecondsSince(t0);
   }
   Scene final_scene = s->scene;

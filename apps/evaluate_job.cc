@@ -314,8 +314,8 @@ EvaluateSummary RunEvaluateJob(const Args& args, const EvaluateJob& job, Scene s
     if (mpi) opened.need_rays = false;  // built below where this rank needs it
     s = OpenSession(std::move(scene), opened);
     if (mpi) {
-      share = ShareSession(*s, PlaceSensors(s->scene.sensors, s->world), {});
-      MpiBuildRays(*s, *share, so, false);
+      share = ShareSession(*s, PlaceSensors(s->scene.sensors, s->world));
+      MpiBuildRays(*s, *share, so);
     }
     if (root) ReportSetup(*s, job.quiet, say);
     // A too-large map is an input error before any work (not an out-of-memory at the end).

@@ -639,8 +639,7 @@ void MpiCoveragePly(const Session& s, const Evaluation& ev, const OutputSet::Sin
       sink, half(0.5));
 }
 
-std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
-                                       const std::vector<Box>& origins) {
+std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors) {
   auto share = std::make_unique<MpiShare>();
   share->rank = g_rank;
   const World& w = s.world;
@@ -667,16 +666,7 @@ std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSenso
     b.min.array() -= pad, b.max.array() += pad;
     return b;
   };
-  if (origins.empty()) {
-    for (std::size_t b = b0; b < b1; ++b) grid.Mark(padded(reach[b].rays));
-  } else if (b1 > b0) {
-    Box all = reach[b0].rays;
-    for (std::size_t b = b0; b < b1; ++b)
-      all.min = all.min.cwiseMin(reach[b].rays.min), all.max = all.max.cwiseMax(reach[b].rays.max);
-    for (const Box& o : origins)
-      all.min = all.min.cwiseMin(o.min), all.max = all.max.cwiseMax(o.max);
-    grid.Mark(padded(all));
-  }
+  for (std::size_t b = b0; b < b1; ++b) grid.Mark(padded(reach[b].rays));
   const std::size_t nt = w.TriangleCount();
   std::atomic<std::uint64_t> halo{0};
   share->in_halo.assign(nt, 0);
@@ -703,10 +693,10 @@ std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSenso
   return share;
 }
 
-void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options, bool moving) {
+void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options) {
   SessionOptions o = options;
-  o.need_rays = options.need_rays && (g_rank == 0 || moving || share.casts);
-  if (!o.need_rays || g_rank == 0 || moving) {
+  o.need_rays = options.need_rays && (g_rank == 0 || share.casts);
+  if (!o.need_rays || g_rank == 0) {
     BuildRays(s, o);
   } else {
     // The halo's triangles in their order, with the vertices they use in first-use order.

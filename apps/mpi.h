@@ -152,15 +152,11 @@ void MpiCoveragePly(const Session& s, const Evaluation& ev, const OutputSet::Sin
 // block is its task points times one more than the sensors step 0 keeps there for `sensors`
 // (Evaluator::BlockReaches). The halo: a triangle counts when its box meets, in a grid of
 // columns over the scene, the box of one of the rank's blocks with the ray origins of the
-// sensors it keeps, or, with `origins` (boxes where moving sensors can put their ray origins,
-// for optimize), the one box of the rank's blocks and all of `origins`.
-std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors,
-                                       const std::vector<Box>& origins);
+// sensors it keeps.
+std::unique_ptr<MpiShare> ShareSession(Session& s, const std::vector<PlacedSensor>& sensors);
 // Builds the BVH of a session opened without one, as `options` asks: on rank 0 over the whole
-// mesh (the outputs' maps and the setup checks read it), and on another rank only when it casts
-// rays (`casts`, or `moving`: the optimizer's sensors can reach any block), over its halo alone
-// unless `moving` (the optimizer's blockers and certificates, summed over the ranks for its
-// progress line, depend on which blocker a traversal finds first). Fills share.triangles.
-void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options, bool moving);
+// mesh (the viewer and the setup checks read it), and on another rank only when it casts rays
+// (`casts`), over its halo alone. Fills share.triangles.
+void MpiBuildRays(Session& s, MpiShare& share, const SessionOptions& options);
 
 }  // namespace flashcov::cli

@@ -394,8 +394,8 @@ class ThreadMapPeers : public MapPeers {
 
 // Three parts, each drawing the maps over a BVH of its own points' triangles alone (its
 // evaluation from a part holding them all): heatmap.png in every field and every sensor map,
-// merged on the first, are the whole world's bytes, and so is heatmap.tif; the others hand on
-// nothing.
+// merged on the first, are the whole world's bytes, and so are heatmap.tif and a sensor map
+// drawn alone (RenderHeatmap); the others hand on nothing.
 TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
   // With a CRS, for heatmap.tif (its values from each pixel's owner, a strip at a time).
   const Scene base =
@@ -419,11 +419,16 @@ TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
     RenderMaps(request, true, true,
                [&](const std::string& name, std::string png) { want.emplace_back(name, png); });
     const bool geo = field == HeatmapField::kOverview;
-    if (geo)
+    if (geo) {
       want.emplace_back(
           "heatmap.tif",
           HeatmapGeoTiff(scene, whole, ComputeMapHits(scene, whole, whole_rays), want_ev));
-    ASSERT_EQ(want.size(), 1 + scene.sensors.size() + (geo ? 1 : 0));
+      // One map alone (optimize's before.png), sensor 1's.
+      HeatmapRequest one = request;
+      one.only_sensor = 1;
+      want.emplace_back("sensor_1 alone", RenderHeatmapPng(one));
+    }
+    ASSERT_EQ(want.size(), 1 + scene.sensors.size() + (geo ? 2 : 0));
     std::vector<Maps> got(3);
     std::vector<std::size_t> held(3);
     ThreadPeers::Shared shared(3);
@@ -452,10 +457,16 @@ TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
         const MapHits hits =
             ComputeMapHits(own, own_rays, ComputeHeatmapLayout(scene, own), &peers);
         std::string tif = HeatmapGeoTiff(scene, own, hits, ev, &peers);
-        if (peers.Root())
+        HeatmapRequest one = q;
+        one.only_sensor = 1;
+        std::string alone = RenderHeatmapPng(one);
+        if (peers.Root()) {
           mine.emplace_back("heatmap.tif", tif);
-        else
+          mine.emplace_back("sensor_1 alone", alone);
+        } else {
           EXPECT_TRUE(tif.empty());
+          EXPECT_TRUE(alone.empty());
+        }
       });
     for (std::thread& t : threads) t.join();
     ASSERT_EQ(got[0].size(), want.size());

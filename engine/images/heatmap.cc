@@ -1457,11 +1457,13 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
 }  // namespace
 
 HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
-  FLASHCOV_CHECK(!q.peers);  // parts draw through RenderMaps
+  std::optional<OwnedPoints> owned;
+  if (q.peers) owned.emplace(q.world);
   MapHits own;
   const MapHits* hits = q.hits;
   if (!hits) {
-    own = ComputeMapHits(q.scene, q.world, q.rays);
+    own = CastMapHits(q.world, q.rays, ComputeHeatmapLayout(q.scene, q.world), q.peers,
+                      owned ? &*owned : nullptr);
     hits = &own;
   }
   FLASHCOV_CHECK_LT(q.only_sensor, static_cast<int>(q.sensors.size()));
@@ -1471,7 +1473,7 @@ HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
   std::vector<MapFootprint> footprints = FindFootprints(q.scene, placed, frames, *hits);
   if (q.only_sensor < 0) return RenderWholeMap(q, *hits, placed, frames, footprints);
   const SensorMapShared sh = MakeSensorMapShared(q, placed, frames, *hits, std::move(footprints));
-  return RenderSensorMap(q, *hits, sh, placed, frames, q.only_sensor, nullptr);
+  return RenderSensorMap(q, *hits, sh, placed, frames, q.only_sensor, owned ? &*owned : nullptr);
 }
 
 std::string RenderHeatmapPng(const HeatmapRequest& request) {

@@ -150,10 +150,11 @@ struct HeatmapRequest {
   const MapHits* hits = nullptr;
   // Also keep the image's pixels (HeatmapImage::rgb), for a library front end.
   bool keep_rgb = false;
-  // A world held in parts (RenderMaps only): `world` and `rays` are this process's part and its
-  // BVH, `evaluation` its part's (with the whole world's sums), and every process calls
-  // RenderMaps alike, the maps one after another; the root's `emit` gets them, the others'
-  // nothing. The images are the whole world's, byte for byte.
+  // A world held in parts: `world` and `rays` are this process's part and its BVH, `evaluation`
+  // its part's (with the whole world's sums), `hits` (if set) its ComputeMapHits with these
+  // peers, and every process calls RenderHeatmap or RenderMaps alike. The root gets the maps
+  // (RenderMaps: one after another, to its `emit`), the others an empty PNG (nothing). The
+  // images are the whole world's, byte for byte.
   const MapPeers* peers = nullptr;
 };
 

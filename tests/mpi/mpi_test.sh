@@ -8,12 +8,13 @@
 #                                                   byte-identical, and with N > 1 no rank
 #                                                   holds the whole mesh (unless a small
 #                                                   scene's halo may reach all of it)
-#   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize: every output byte-identical
+#   mpi_test.sh optimize FLASHCOV N SCENE [ARGS...] optimize with its default outputs (from
+#                                                   parts): every output byte-identical
 #   mpi_test.sh optimize-parts FLASHCOV N SCENE [--may-hold-all] [ARGS...]
-#                                                   optimize without maps, each rank holding
-#                                                   its part: every output byte-identical
+#                                                   optimize, each rank holding its part:
+#                                                   every output byte-identical
 #                                                   (trajectory.csv, greedy.csv, the plots,
-#                                                   optimized.yaml), report.json but its count
+#                                                   the maps, optimized.yaml), report.json but its count
 #                                                   of rays (the caches' blockers come from each
 #                                                   rank's BVH), and with N > 1 no rank holds
 #                                                   the whole mesh
@@ -115,7 +116,7 @@ PY
       may_hold_all=$1
       shift
     fi
-    outputs=(--outputs report,trajectory,optimized_scene)
+    outputs=(--outputs report,trajectory,optimized_scene,heatmap)
     "$flashcov" optimize "$scene" --out "$tmp/plain" "${outputs[@]}" "$@" >"$tmp/plain.out" 2>&1
     mkdir "$tmp/ranks"
     TMPDIR=$tmp/ranks "${mpi[@]}" -np "$n" "$flashcov" optimize "$scene" --out "$tmp/mpi" \
