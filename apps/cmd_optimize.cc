@@ -413,7 +413,10 @@ int Optimize(int argc, char** argv) {
   t0 = std::chrono::steady_clock::now();
   if (maps) {
     progress.Stage("before and after maps");
-    TimeOutput(timings.outputs, "heatmap", [&] { WriteMaps(*s, c, share.get(), set); });
+    // An agreement after: a rank that fails writing a map stops the others at their next step.
+    MpiStep([&] {
+      TimeOutput(timings.outputs, "heatmap", [&] { WriteMaps(*s, c, share.get(), set); });
+    });
     timings.images = SecondsSince(t0);
   }
   Scene final_scene = s->scene;

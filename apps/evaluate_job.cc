@@ -95,9 +95,9 @@ Evaluated EvaluateStage(const Session& s, const EvaluateJob& job, JobProgress& p
 }
 
 // heatmap.png and sensor_<i>.png (RenderMaps: one set of first hits and footprints, the maps
-// side by side). Returns the seconds of all the maps. A world held in parts (`peers`; `hits`
-// null): every rank takes part, rank 0 (the one with `out`) writes.
-double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, SharedMapHits* hits,
+// side by side). Returns the seconds of all the maps. A world held in parts (`peers`, which
+// `hits` shares): every rank takes part, rank 0 (the one with `out`) writes.
+double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, SharedMapHits& hits,
                const MapPeers* peers, OutputSet* out, OutputTimes& times, JobProgress& progress) {
   const auto t0 = Clock::now();
   HeatmapRequest request(s.scene, s.world, *s.rays, s.scene.sensors, ev);
@@ -108,7 +108,7 @@ double AddMaps(const Session& s, const Evaluation& ev, const EvaluateJob& job, S
   const std::size_t n = s.scene.sensors.size();
   progress.Stage(heatmap ? "heatmap" : "sensor maps");
   double rays_s = 0;
-  if (hits) request.hits = &hits->Get(rays_s);
+  request.hits = &hits.Get(rays_s);
   const MapTimes mt = RenderMaps(
       request, heatmap, sensor_maps,
       [&](const std::string& name, std::string png) { out->Add(name, png); },
@@ -175,7 +175,7 @@ OutputTimes AddOutputs(const Session& s, const Evaluated& e, const EvaluateJob& 
                [&] { out.Add("sensors.csv", SensorsCsv(s.scene.sensors, e.ev, e.gradient)); });
   SharedMapHits hits(s);
   images_s =
-      DrawsMaps(want) && whole ? AddMaps(s, e.ev, job, &hits, nullptr, &out, times, progress) : 0.0;
+      DrawsMaps(want) && whole ? AddMaps(s, e.ev, job, hits, nullptr, &out, times, progress) : 0.0;
   if (WritesGeo(s.scene, want) && whole)
     TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, nullptr, &out, progress); });
   if (!viewer_page.empty())
@@ -206,7 +206,7 @@ void StreamPartOutputs(const Session& s, const MpiShare& share, const Evaluated&
                        JobProgress& progress) {
   const MpiMapPeers peers(share);
   SharedMapHits hits(s, &peers);
-  if (DrawsMaps(job.outputs)) images_s = AddMaps(s, e.ev, job, &hits, &peers, out, times, progress);
+  if (DrawsMaps(job.outputs)) images_s = AddMaps(s, e.ev, job, hits, &peers, out, times, progress);
   if (WritesGeo(s.scene, job.outputs))
     TimeOutput(times, "geo", [&] { AddGeo(s, e.ev, hits, &peers, out, progress); });
   const auto stream = [&](const char* key, const char* stage, const std::string& name,

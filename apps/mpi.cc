@@ -7,6 +7,7 @@
 #include <climits>
 #include <cmath>
 #include <csignal>
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -343,19 +344,30 @@ bool MpiMapPeers::Root() const {
   return g_rank == 0;
 }
 
+// Each reduction is an agreement first (apps/mpi.h): a rank that failed before it stops the
+// others there instead of leaving them in the reduction.
 #ifdef FLASHCOV_HAVE_MPI
 namespace {
-// MPI counts are int: a map has at most kMaxImagePixels pixels, four bytes each.
+// MPI counts are int: a map has at most kMaxImagePixels pixels, 16 bytes each at most
+// (heatmap.tif's four bands).
 int CountOf(std::size_t n) {
   FLASHCOV_CHECK_LE(n, static_cast<std::size_t>(std::numeric_limits<int>::max()));
   return static_cast<int>(n);
+}
+void AllReduceDoubles(std::vector<double>& values, MPI_Op op) {
+  if (g_active)
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), CountOf(values.size()), MPI_DOUBLE, op,
+                  MPI_COMM_WORLD);
 }
 }  // namespace
 #endif
 
 void MpiMapPeers::NearestOfAll(std::vector<NearestKey>& keys) const {
+  share_.Agree(nullptr);
 #ifdef FLASHCOV_HAVE_MPI
-  static_assert(sizeof(NearestKey) == sizeof(float) + sizeof(int));
+  // MPI_FLOAT_INT is struct {float; int}: NearestKey's layout.
+  static_assert(sizeof(NearestKey) == sizeof(float) + sizeof(int) &&
+                offsetof(NearestKey, triangle) == sizeof(float));
   if (g_active)
     MPI_Allreduce(MPI_IN_PLACE, keys.data(), CountOf(keys.size()), MPI_FLOAT_INT, MPI_MINLOC,
                   MPI_COMM_WORLD);
@@ -365,26 +377,25 @@ void MpiMapPeers::NearestOfAll(std::vector<NearestKey>& keys) const {
 }
 
 void MpiMapPeers::MinOfAll(std::vector<double>& values) const {
+  share_.Agree(nullptr);
 #ifdef FLASHCOV_HAVE_MPI
-  if (g_active)
-    MPI_Allreduce(MPI_IN_PLACE, values.data(), CountOf(values.size()), MPI_DOUBLE, MPI_MIN,
-                  MPI_COMM_WORLD);
+  AllReduceDoubles(values, MPI_MIN);
 #else
   (void)values;
 #endif
 }
 
 void MpiMapPeers::MaxOfAll(std::vector<double>& values) const {
+  share_.Agree(nullptr);
 #ifdef FLASHCOV_HAVE_MPI
-  if (g_active)
-    MPI_Allreduce(MPI_IN_PLACE, values.data(), CountOf(values.size()), MPI_DOUBLE, MPI_MAX,
-                  MPI_COMM_WORLD);
+  AllReduceDoubles(values, MPI_MAX);
 #else
   (void)values;
 #endif
 }
 
 void MpiMapPeers::OrToRoot(std::vector<std::uint8_t>& bytes) const {
+  share_.Agree(nullptr);
 #ifdef FLASHCOV_HAVE_MPI
   if (g_active) {
     const int n = CountOf(bytes.size());

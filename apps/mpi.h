@@ -99,7 +99,7 @@ class MpiShare : public BlockPartition {
 
 // The maps' exchanges among the ranks of a world held in parts (MapPeers, engine/images/
 // heatmap.h), through MPI's reductions: MINLOC over (t, triangle), MIN and MAX over doubles, and
-// a bitwise-or reduction of bytes onto rank 0. Agreements go through `share`.
+// a bitwise-or reduction of bytes onto rank 0, each an agreement first (through `share`).
 class MpiMapPeers : public MapPeers {
  public:
   explicit MpiMapPeers(const MpiShare& share) : share_(share) {}

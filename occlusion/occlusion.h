@@ -127,10 +127,9 @@ class RayScene {
   void Intersect(const Ray* rays, std::size_t count, Hit* hits) const;
   // The first hit of each ray by a rule that does not depend on the BVH: among the hits that
   // count (the occlusion queries' rule, occlusion/README.md "Hits the BVH cannot cull"), the
-  // smallest t, ties to the lowest triangle index. Every hit along the ray is visited, so it
-  // suits rays that meet few triangles (the maps' vertical rays). With a BVH over a subset of
-  // the triangles in their order, the answer is the whole set's wherever the whole set's first
-  // hit is in the subset.
+  // smallest t, ties to the lowest triangle index (every hit at the nearest t is visited).
+  // With a BVH over a subset of the triangles in their order, the answer is the whole set's
+  // wherever the whole set's first hit is in the subset.
   void IntersectTiesToLowest(const Ray* rays, std::size_t count, Hit* hits) const;
 
   std::size_t triangle_count() const { return triangle_count_; }

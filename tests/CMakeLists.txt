@@ -144,6 +144,9 @@ if(MPI_C_FOUND)
   add_test(NAME Mpi.PartsRankThatCannotReadItsMeshStopsAll
            COMMAND ${mpi_test} fail-mesh $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
                    --outputs report)
+  add_test(NAME Mpi.OptimizeRootThatFailsWritingAMapStopsAll
+           COMMAND ${mpi_test} fail-root-write-optimize $<TARGET_FILE:flashcov>
+                   ${scenes}/delft.yaml --outputs report,heatmap --duration 0.5)
   add_test(NAME Mpi.PartsRankThatFailsInAMapStopsAll
            COMMAND ${mpi_test} fail-map $<TARGET_FILE:flashcov> ${scenes}/delft.yaml
                    --outputs report,heatmap,sensor_maps)
@@ -166,7 +169,7 @@ if(MPI_C_FOUND)
     Mpi.LinzDistrictSameOutputs.np2 Mpi.LinzDistrictSameOutputs.np3 Mpi.GradientSameTrajectory.np2
     Mpi.GreedySamePicks.np2 Mpi.RankThatCannotReadItsMeshStopsAll Mpi.RankThatFailsInABlockStopsAll
     Mpi.DelftParts.np1 Mpi.DelftParts.np2 Mpi.DelftParts.np3 Mpi.DelftParts.np4
-    Mpi.PartsRankThatFailsInAMapStopsAll
+    Mpi.PartsRankThatFailsInAMapStopsAll Mpi.OptimizeRootThatFailsWritingAMapStopsAll
     Mpi.LinzDistrictParts.np2 Mpi.LinzDistrictParts.np3 Mpi.CityGmlParts.np2
     Mpi.PartsRankThatCannotReadItsMeshStopsAll
     Mpi.PartsRankThatFailsInABlockStopsAll

@@ -190,6 +190,35 @@ TEST(RayScene, NearestHitTiesToTheLowestTriangle) {
     EXPECT_EQ(first.v, h[1].v);
   }
 
+  // 40 × 40 flat squares of two triangles each, numbered in shuffled order so that tied
+  // triangles lie in different nodes: a ray down each square's diagonal meets both at one t,
+  // and the answer is the lower of the two indices.
+  {
+    TriangleSoup s;
+    std::vector<std::uint32_t> order(2 * 40 * 40);
+    for (std::uint32_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::shuffle(order.begin(), order.end(), std::mt19937(5));
+    std::vector<std::array<Vec3, 3>> tri(order.size());
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 40; ++j) {
+        const Vec3 a(i, j, 2), b(i + 1, j, 2), c(i + 1, j + 1, 2), d(i, j + 1, 2);
+        tri[order[2 * (40 * i + j)]] = {a, b, c};
+        tri[order[2 * (40 * i + j) + 1]] = {a, c, d};
+      }
+    for (const auto& t : tri) s.Add(t[0], t[1], t[2]);
+    const RayScene rs = s.Scene();
+    std::vector<Ray> rays;
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 40; ++j) rays.push_back(Ray{{i + 0.5f, j + 0.5f, 10}, {0, 0, -1}, 20});
+    std::vector<Hit> h(rays.size());
+    rs.IntersectTiesToLowest(rays.data(), rays.size(), h.data());
+    for (std::size_t q = 0; q < rays.size(); ++q) {
+      const std::uint32_t want = std::min(order[2 * q], order[2 * q + 1]);
+      ASSERT_EQ(h[q].prim, want) << "square " << q;
+      ASSERT_EQ(h[q].t, 8.0f);
+    }
+  }
+
   // Random triangles; the subset keeps every third, in order.
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(0, 20);

@@ -374,8 +374,6 @@ TEST_P(WorldPartTest, PartsWithPeersGiveTheWholeSumsGradientAndGreedy) {
   for (const Vec6& g : want_gradient) EXPECT_GT(g.norm(), 0.0);
 }
 
-// scene.max_edge's memory guard counts a part's share of the points (and the whole world's sort
-// keys): a split that the budget refuses to one process passes for a part of an eighth.
 // ThreadPeers as the maps' peers (MapPeers' exchanges through AllGather); the first draws.
 class ThreadMapPeers : public MapPeers {
  public:
@@ -408,8 +406,9 @@ TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
   const std::size_t n_blocks = BlockCount(whole.points.size(), kSumBlockSize);
   const std::size_t starts[] = {0, 1, n_blocks - 1, n_blocks};
   using Maps = std::vector<std::pair<std::string, std::string>>;
-  for (const HeatmapField field : {HeatmapField::kOverview, HeatmapField::kCoverage,
-                                   HeatmapField::kK, HeatmapField::kSensor}) {
+  for (const HeatmapField field :
+       {HeatmapField::kOverview, HeatmapField::kCoverage, HeatmapField::kCovered, HeatmapField::kK,
+        HeatmapField::kSensor, HeatmapField::kReason}) {
     Scene scene = base;
     scene.heatmap.field = field;
     scene.heatmap.resolution = 0.05;  // 400 px a side
@@ -481,6 +480,8 @@ TEST_P(WorldPartTest, PartsDrawTheWholeWorldsMaps) {
   }
 }
 
+// scene.max_edge's memory guard counts a part's share of the points (and the whole world's sort
+// keys): a split that the budget refuses to one process passes for a part of an eighth.
 TEST(WorldPart, MaxEdgeGuardCountsThePartsShare) {
   const Scene scene = SceneWith("  max_edge: 0.1\n");
   const World whole = BuildWorld(scene, {City()}, {"m.obj"});

@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <exception>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -241,6 +240,11 @@ void PathCorners(Vec3 a, Vec3 b, Vec3 c, int depth, std::uint32_t leaf, double* 
 
 // TaskPointAtHit on a part of the world: the whole world's index of the point hit on held
 // triangle `triangle`, its leaves' corners found from the triangle (a part keeps only its own).
+// A leaf count of 4^d is a uniform subdivision of depth d, whose leaves PathCorners rebuilds:
+// the 4^k triangles at depth k are congruent up to rounding, so their split decisions can differ
+// only at the one depth where the longest edge is within rounding of max_edge, leaving leaves
+// at depths d and d + 1; with m of the 4^d nodes at depth d split, there are 4^d + 3m leaves,
+// a power of 4 only for m = 0 or m = 4^d. Any other count takes SubdivideTriangle's leaves.
 std::uint32_t PartPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
                              const Vec3& p) {
   const WorldPart& part = *world.part;
@@ -317,6 +321,8 @@ struct OwnedPoints {
       if (begin[k + 1] - begin[k] > 1)
         std::sort(points.begin() + begin[k], points.begin() + begin[k + 1]);
   }
+  // Whether held triangle `triangle` has a point of the part's own.
+  bool Holds(std::uint32_t triangle) const { return begin[triangle + 1] > begin[triangle]; }
   // The part's index of point `global` on held triangle `triangle`, kNoPoint when not its own.
   std::uint32_t Find(std::uint32_t triangle, std::uint32_t global) const {
     const auto first = points.begin() + begin[triangle],
@@ -351,6 +357,10 @@ MapHits CastMapHits(const World& world, const RayScene& rays, const HeatmapLayou
   // On a part, a band of rows at a time: this process's first hit of each pixel of the band
   // (the part's point there where it owns it), then the least of every process's.
   const std::size_t band_rows = peers ? kBandRows : H;
+  // The keys name the whole world's triangles as MPI's int.
+  if (peers)
+    FLASHCOV_CHECK_LE(world.part->total_triangles,
+                      static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()));
   std::vector<NearestKey> mine, all;
   for (std::size_t b0 = 0; b0 < H; b0 += band_rows) {
     const std::size_t b1 = std::min(H, b0 + band_rows), first = b0 * W;
@@ -383,7 +393,9 @@ MapHits CastMapHits(const World& world, const RayScene& rays, const HeatmapLayou
           }
           mine[pixel - first] = {hit.t,
                                  static_cast<std::int32_t>(world.part->triangle_global[hit.prim])};
-          h.point[pixel] = owned->Find(hit.prim, PartPointAtHit(world, hit.prim, hit.u, hit.v, p));
+          if (owned->Holds(hit.prim))
+            h.point[pixel] =
+                owned->Find(hit.prim, PartPointAtHit(world, hit.prim, hit.u, hit.v, p));
         }
       });
     });
@@ -433,6 +445,7 @@ std::vector<std::uint8_t> BytesOf(const std::vector<T>& v) {
 // Combines every process's copy of `values` into it, element by element.
 template <class T, class Combine>
 void CombineAll(const Peers& peers, std::vector<T>& values, const Combine& combine) {
+  peers.Agree(nullptr);
   const auto all = peers.AllGather(BytesOf(values));
   for (const auto& bytes : all) {
     FLASHCOV_CHECK_EQ(bytes.size(), values.size() * sizeof(T));
@@ -560,6 +573,14 @@ void SetContinuousTicks(HeatmapLegend& lg) {
     lg.tick_labels.push_back(draw::FormatSignificant(v, digits, /*keep_zeros=*/true));
 }
 
+// The area in no Voronoi cell: the total less every cell's, 0 where that is rounding (below
+// 1e-9 of the total).
+double AreaOutsideEveryCell(const Evaluation& ev) {
+  double none = ev.total_area;
+  for (const SensorSummary& s : ev.sensors) none -= s.cell_area;
+  return none > 1e-9 * ev.total_area ? none : 0.0;
+}
+
 FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedSensor>& placed) {
   const TaskPoints& tp = q.world.points;
   const PointResults& pr = q.evaluation.points;
@@ -621,10 +642,8 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
         for (std::size_t t = 0; t < n; ++t)
           if (pr.Best(t) >= 0) f(pr.coverage[t]);
       });
-      // No C > 0 is no Voronoi cell: the area outside every cell (as the sensor field's).
-      double none = total;
-      for (const SensorSummary& r : ev.sensors) none -= r.cell_area;
-      entry("no sensor sees it  " + Percent(std::max(0.0, none), total), kNoSensorColour);
+      // No C > 0 is no Voronoi cell (the parts' sums give every cell's area).
+      entry("no sensor sees it  " + Percent(AreaOutsideEveryCell(ev), total), kNoSensorColour);
       break;
     }
     case HeatmapField::kCovered: {
@@ -658,13 +677,10 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     }
     case HeatmapField::kSensor: {
       lg.heading = "Voronoi cell (best sensor)";
-      double none = total;
-      for (std::size_t i = 0; i < placed.size(); ++i) {
+      for (std::size_t i = 0; i < placed.size(); ++i)
         entry(Printf("sensor %zu  ", i) + Percent(ev.sensors[i].cell_area, total),
               Pastel(SensorColour(i)));
-        none -= ev.sensors[i].cell_area;
-      }
-      entry("none  " + Percent(std::max(0.0, none), total), kNoSensorColour);
+      entry("none  " + Percent(AreaOutsideEveryCell(ev), total), kNoSensorColour);
       break;
     }
     case HeatmapField::kReason: {
@@ -760,10 +776,10 @@ std::vector<std::uint8_t> PixelColours(const MapHits& hits, const MapPeers* peer
   std::vector<std::uint8_t> px(4 * hits.point.size(), 0);
   RunAgreed(peers, [&] {
     FaultPoint("map");
-    const std::size_t n = hits.point.size(), rows = static_cast<std::size_t>(hits.layout.map_width);
-    ParallelForBlocks(BlockCount(n, kRowsPerBlock * rows), [&](std::size_t b) {
-      for (std::size_t i = b * kRowsPerBlock * rows, i1 = std::min(n, i + kRowsPerBlock * rows);
-           i < i1; ++i) {
+    const std::size_t n = hits.point.size();
+    const std::size_t block = kRowsPerBlock * static_cast<std::size_t>(hits.layout.map_width);
+    ParallelForBlocks(BlockCount(n, block), [&](std::size_t b) {
+      for (std::size_t i = b * block, i1 = std::min(n, i + block); i < i1; ++i) {
         const std::uint32_t pt = hits.point[i];
         if (pt == kNoPoint) continue;
         const cv::Vec3b c = colour_of(pt);
@@ -1457,8 +1473,8 @@ HeatmapImage RenderWholeMap(const HeatmapRequest& q, const MapHits& hits,
 }  // namespace
 
 HeatmapImage RenderHeatmap(const HeatmapRequest& q) {
-  std::optional<OwnedPoints> owned;
-  if (q.peers) owned.emplace(q.world);
+  std::optional<OwnedPoints> owned;  // on a part, for its own rays
+  if (q.peers && (!q.hits || q.only_sensor >= 0)) owned.emplace(q.world);
   MapHits own;
   const MapHits* hits = q.hits;
   if (!hits) {

@@ -75,8 +75,9 @@ struct NearestKey {
 };
 
 // The processes among which a world held in parts draws its maps (apps/README.md, "mpirun"):
-// every process calls each step in the same order, after an agreement (Peers::Agree). The
-// defaults go through AllGather; a transport may do better.
+// every process calls each step in the same order. Each exchange is an agreement first
+// (Peers::Agree with no failure), so that a process that failed before it stops the others there.
+// The defaults go through AllGather; a transport may do better.
 class MapPeers : public Peers {
  public:
   // Whether this process draws the maps (the others only take part).

@@ -23,6 +23,11 @@
 #   mpi_test.sh fail-block-optimize FLASHCOV SCENE [ARGS...]   the same under optimize
 #   mpi_test.sh fail-map FLASHCOV SCENE [ARGS...]   rank 1 fails colouring its second map (parts):
 #                                                   every rank exits 1
+#   mpi_test.sh fail-root-write-optimize FLASHCOV SCENE [ARGS...]
+#                                                   optimize: rank 0 fails writing its first
+#                                                   file (before.png with --outputs
+#                                                   report,heatmap) while the others draw on:
+#                                                   every rank exits 1
 # run.json carries timings, so it is compared by its `mpi` object alone. Exits 77 (skipped)
 # when mpirun is absent.
 set -euo pipefail
@@ -146,13 +151,14 @@ if n > 1 and sys.argv[5] != "--may-hold-all":
 print("mpi:", m)
 PY
     ;;
-  fail-mesh | fail-block | fail-block-optimize | fail-map)
+  fail-mesh | fail-block | fail-block-optimize | fail-map | fail-root-write-optimize)
     scene=$1 cmd=evaluate
     shift
     out=$tmp/out
-    if [ "$mode" = fail-block-optimize ]; then
+    if [ "$mode" = fail-block-optimize ] || [ "$mode" = fail-root-write-optimize ]; then
       cmd=optimize
     fi
+    rank0=("$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@")
     if [ "$mode" = fail-mesh ]; then
       # Rank 1's scene names a mesh that ends before its header's vertex count.
       printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n' >"$tmp/bad.ply"
@@ -160,6 +166,10 @@ PY
       sed -n '/^models:/,$p' "$scene" >>"$tmp/bad.yaml"
       rank1=("$flashcov" evaluate "$tmp/bad.yaml" --out "$out" --quiet "$@")
       want=2
+    elif [ "$mode" = fail-root-write-optimize ]; then
+      rank0=(env FLASHCOV_FAIL_AT=write:1 "${rank0[@]}")
+      rank1=("$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@")
+      want=1
     elif [ "$mode" = fail-map ]; then
       rank1=(env FLASHCOV_FAIL_AT=map:2 "$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@")
       want=1
@@ -171,7 +181,7 @@ PY
     # Rank 0 records its own exit status: mpirun aborts the job once a rank exits non-zero, so
     # the file shows that rank 0 left by itself, with the job's status, before that.
     timeout 60 "${mpi[@]}" -np 1 sh -c '"$@"; echo $? >"$0"' "$tmp/status0" \
-      "$flashcov" "$cmd" "$scene" --out "$out" --quiet "$@" : -np 1 "${rank1[@]}" 2>"$tmp/err"
+      "${rank0[@]}" : -np 1 "${rank1[@]}" 2>"$tmp/err"
     status=$?
     set -e
     cat "$tmp/err"
