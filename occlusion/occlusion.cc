@@ -510,6 +510,25 @@ void RayScene::OccludedSingle(const Segment* segments, std::size_t count,
   }
 }
 
+namespace {
+
+// Lane i of a packet of eight first-hit queries: ray `r`, its id i, no hit yet.
+void FillLane(RTCRayHit8& rh, std::size_t i, const Ray& r) {
+  rh.ray.org_x[i] = r.org[0], rh.ray.org_y[i] = r.org[1], rh.ray.org_z[i] = r.org[2];
+  rh.ray.dir_x[i] = r.dir[0], rh.ray.dir_y[i] = r.dir[1], rh.ray.dir_z[i] = r.dir[2];
+  rh.ray.tnear[i] = 0.0f;
+  rh.ray.tfar[i] = r.tfar;
+  rh.ray.time[i] = 0.0f;
+  rh.ray.mask[i] = kAllMask;
+  rh.ray.id[i] = static_cast<unsigned>(i);
+  rh.ray.flags[i] = 0;
+  rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID[i] = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+}
+
+}  // namespace
+
 void RayScene::Intersect(const Ray* rays, std::size_t count, Hit* hits) const {
   // Packets of eight consecutive rays (a map's neighbouring pixels: coherent) through
   // rtcIntersect8, the last one partly valid.
@@ -524,17 +543,7 @@ void RayScene::Intersect(const Ray* rays, std::size_t count, Hit* hits) const {
     for (std::size_t i = 0; i < kLanes; ++i) {
       const Ray& r = rays[start + std::min(i, n - 1)];
       valid[i] = i < n ? -1 : 0;
-      rh.ray.org_x[i] = r.org[0], rh.ray.org_y[i] = r.org[1], rh.ray.org_z[i] = r.org[2];
-      rh.ray.dir_x[i] = r.dir[0], rh.ray.dir_y[i] = r.dir[1], rh.ray.dir_z[i] = r.dir[2];
-      rh.ray.tnear[i] = 0.0f;
-      rh.ray.tfar[i] = r.tfar;
-      rh.ray.time[i] = 0.0f;
-      rh.ray.mask[i] = kAllMask;
-      rh.ray.id[i] = static_cast<unsigned>(i);
-      rh.ray.flags[i] = 0;
-      rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.primID[i] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+      FillLane(rh, i, r);
     }
     rtcIntersect8(valid, impl_->scene, &context, &rh);
     for (std::size_t i = 0; i < n; ++i) {
@@ -614,17 +623,7 @@ void RayScene::IntersectTiesToLowest(const Ray* rays, std::size_t count, Hit* hi
       for (int k = 0; k < 3; ++k) segments[i].org[k] = r.org[k], segments[i].dir[k] = r.dir[k];
       segments[i].tfar = r.tfar;
       if (i < n) hits[start + i] = Hit{};
-      rh.ray.org_x[i] = r.org[0], rh.ray.org_y[i] = r.org[1], rh.ray.org_z[i] = r.org[2];
-      rh.ray.dir_x[i] = r.dir[0], rh.ray.dir_y[i] = r.dir[1], rh.ray.dir_z[i] = r.dir[2];
-      rh.ray.tnear[i] = 0.0f;
-      rh.ray.tfar[i] = r.tfar;
-      rh.ray.time[i] = 0.0f;
-      rh.ray.mask[i] = kAllMask;
-      rh.ray.id[i] = static_cast<unsigned>(i);
-      rh.ray.flags[i] = 0;
-      rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.primID[i] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+      FillLane(rh, i, r);
     }
     rtcIntersect8(valid, impl_->scene, &context.base, &rh);
   }
