@@ -271,8 +271,8 @@ std::uint32_t PartPointAtHit(const World& world, std::uint32_t triangle, double 
 
 std::uint32_t TaskPointAtHit(const World& world, std::uint32_t triangle, double u, double v,
                              const Vec3& p) {
-  const auto [begin, end] = world.PointsOfTriangle(triangle);
-  const std::uint32_t count = end - begin;
+  const std::pair<std::uint32_t, std::uint32_t> points = world.PointsOfTriangle(triangle);
+  const std::uint32_t begin = points.first, count = points.second - points.first;
   if (count <= 1 || world.points.corners.empty()) return begin;
   return begin + LeafAtHit(count, u, v, [&](std::uint32_t i) {
            return LeafScore(&world.points.corners[9 * std::size_t{begin + i}], p);
