@@ -619,17 +619,13 @@ void MpiPerPointCsv(const Session& s, const std::vector<PlacedSensor>& placed, c
 void MpiCoveragePly(const Session& s, const Evaluation& ev, const OutputSet::Sink* sink,
                     const std::function<void(double)>& progress) {
   // The ramp's ends over every part's covered points: the least and the largest.
-  std::array<double, 2> ramp = CoveredRampEnds(ev);
-  std::vector<std::uint8_t> mine(sizeof ramp);
-  std::memcpy(mine.data(), ramp.data(), sizeof ramp);
-  MpiShare share;
-  share.Agree(nullptr);
-  for (const std::vector<std::uint8_t>& theirs : share.AllGather(mine)) {
-    std::array<double, 2> r{};
-    FLASHCOV_CHECK_EQ(theirs.size(), sizeof r);
-    std::memcpy(r.data(), theirs.data(), sizeof r);
-    ramp[0] = std::min(ramp[0], r[0]), ramp[1] = std::max(ramp[1], r[1]);
-  }
+  const std::array<double, 2> mine = CoveredRampEnds(ev);
+  std::vector<double> lo{mine[0]}, hi{mine[1]};
+  const MpiShare share;
+  const MpiMapPeers peers(share);
+  peers.MinOfAll(lo);
+  peers.MaxOfAll(hi);
+  const std::array<double, 2> ramp{lo[0], hi[0]};
   const PerFacePlyRecords records(s.world, ev, ramp);
   if (sink) (*sink)(records.Head(s.world.part->total_points));
   const std::vector<std::uint32_t> by_index = ByGlobalIndex(s.world);

@@ -597,8 +597,7 @@ FieldColours MakeFieldColours(const HeatmapRequest& q, const std::vector<PlacedS
     lg.entry_colours.push_back(colour);
   };
   // A continuous field: its range over the points `each` visits (each(f) calls f(value) for
-  // them).
-  // On a part, over every part's points.
+  // them); on a part, over every part's points.
   auto range = [&](const auto& each) {
     lg.continuous = true;
     lg.lo = kInf, lg.hi = -kInf;
@@ -1532,7 +1531,7 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
   // memory of a batch whatever the sensor count. Isolated: a thread waiting inside one map's
   // parallel loops takes no other map, so at most one map per thread is being drawn.
   const std::size_t n_sensor_maps = sensor_maps ? placed.size() : 0;
-  std::size_t total = (heatmap ? 1 : 0) + n_sensor_maps;
+  const std::size_t total = (heatmap ? 1 : 0) + n_sensor_maps;
   const std::size_t batch =
       2 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
   std::vector<std::string> png(std::min(batch, total));
@@ -1553,17 +1552,14 @@ MapTimes RenderMaps(const HeatmapRequest& request, bool heatmap, bool sensor_map
     const int i = static_cast<int>(job - (heatmap ? 1 : 0));
     return RenderSensorMap(request, *hits, sh, placed, frames, i, own_points).png;
   };
-  if (peers) {
-    // Parts: one map after another on the calling thread, which takes part in each map's
-    // exchanges; the root hands them on.
-    for (std::size_t job = 0; job < total; ++job) {
-      std::string map = render(job);
-      if (peers->Root()) emit(name_of(job), std::move(map));
-      if (progress) progress(name_of(job), job + 1, total);
-    }
-    total = 0;  // nothing below
+  // Parts: one map after another on the calling thread, which takes part in each map's
+  // exchanges; the root hands them on.
+  for (std::size_t job = 0; peers && job < total; ++job) {
+    std::string map = render(job);
+    if (peers->Root()) emit(name_of(job), std::move(map));
+    if (progress) progress(name_of(job), job + 1, total);
   }
-  for (std::size_t first = 0; first < total; first += batch) {
+  for (std::size_t first = 0; !peers && first < total; first += batch) {
     const std::size_t count = std::min(batch, total - first);
     ParallelForBlocks(count, [&](std::size_t b) {
       tbb::this_task_arena::isolate([&] { png[b] = render(first + b); });
